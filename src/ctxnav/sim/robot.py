@@ -1,0 +1,59 @@
+"""Differential-drive robot: limits, state and the kinematic step."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ctxnav.world.geometry import Footprint, Pose, wrap_angle
+
+
+@dataclass(frozen=True, slots=True)
+class Twist:
+    """A velocity command or measurement: linear m/s along x, angular rad/s about z."""
+
+    v: float = 0.0
+    w: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class RobotSpec:
+    """Physical limits of the robot (SPEC §2 defaults)."""
+
+    footprint: Footprint = field(default_factory=Footprint)
+    max_vel_x: float = 1.0
+    min_vel_x: float = -0.3
+    max_vel_theta: float = 1.0
+    acc_lim_x: float = 1.0
+    acc_lim_theta: float = 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """Pose and measured velocity of the robot at one instant."""
+
+    pose: Pose
+    v: float = 0.0
+    w: float = 0.0
+
+
+def step_diff_drive(state: RobotState, cmd: Twist, spec: RobotSpec, dt: float) -> RobotState:
+    """Advance the robot by ``dt`` seconds: clip the command to the limits, ramp by the accelerations, move."""
+    v_cmd = min(max(cmd.v, spec.min_vel_x), spec.max_vel_x)
+    w_cmd = min(max(cmd.w, -spec.max_vel_theta), spec.max_vel_theta)
+    dv = spec.acc_lim_x * dt
+    dw = spec.acc_lim_theta * dt
+    v = min(max(v_cmd, state.v - dv), state.v + dv)
+    w = min(max(w_cmd, state.w - dw), state.w + dw)
+    return RobotState(pose=integrate_unicycle(state.pose, v, w, dt), v=v, w=w)
+
+
+def integrate_unicycle(pose: Pose, v: float, w: float, dt: float) -> Pose:
+    """Move a pose along the exact arc of constant (v, w) for dt seconds."""
+    yaw = pose.yaw
+    if abs(w) < 1e-9:
+        return Pose(pose.x + v * dt * math.cos(yaw), pose.y + v * dt * math.sin(yaw), yaw)
+    new_yaw = yaw + w * dt
+    r = v / w
+    return Pose(pose.x + r * (math.sin(new_yaw) - math.sin(yaw)),
+                pose.y - r * (math.cos(new_yaw) - math.cos(yaw)), wrap_angle(new_yaw))

@@ -1,0 +1,306 @@
+"""Scenario files (SPEC §3): a map, a mission, and obstacle spawn areas drawn from a seed."""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from scipy import ndimage
+
+from ctxnav.world.errors import MapError, ScenarioError
+from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.occupancy import OccupancyMap, load_map
+
+SCENARIO_VERSION = 1
+MAX_SPAWN_DRAWS = 50  # whole-layout re-draws when a draw blocks every path
+MAX_PLACEMENT_TRIES = 400  # tries to place one obstacle inside its area
+
+
+class SpawnArea(BaseModel):
+    """An area where obstacles are spawned at run time."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    area: tuple[float, float, float, float] = Field(description="xmin, ymin, xmax, ymax in metres")
+    count: int = Field(ge=0)
+    shapes: list[Literal["cylinder", "box"]] = Field(default_factory=lambda: ["cylinder", "box"], min_length=1)
+    size: tuple[float, float] = (0.3, 0.6)
+    min_separation: float = Field(default=1.4, ge=0.0)
+
+    @field_validator("area")
+    @classmethod
+    def _area_ordered(cls, v: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        if not (v[0] < v[2] and v[1] < v[3]):
+            raise ValueError("must be [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax")
+        return v
+
+    @field_validator("size")
+    @classmethod
+    def _size_ordered(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not 0 < v[0] <= v[1]:
+            raise ValueError("must be [min, max] with 0 < min <= max")
+        return v
+
+
+class PedestrianSpec(BaseModel):
+    """A person walking back and forth between waypoints (reserved for a later issue)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    waypoints: list[tuple[float, float]] = Field(min_length=2)
+    speed: float = Field(default=1.0, gt=0)
+    radius: float = Field(default=0.25, gt=0)
+
+
+class ScenarioFile(BaseModel):
+    """The scenario YAML schema, version 1."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    version: Literal[1]
+    name: str
+    map: str
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    goal_tolerance: float = Field(default=1.0, gt=0)
+    timeout_s: float = Field(default=180.0, gt=0)
+    obstacles: list[SpawnArea] = Field(default_factory=list)
+    pedestrians: list[PedestrianSpec] = Field(default_factory=list)
+    env_type: str | None = None
+
+    @model_validator(mode="after")
+    def _finite(self) -> ScenarioFile:
+        for name in ("start", "goal"):
+            if not all(math.isfinite(v) for v in getattr(self, name)):
+                raise ValueError(f"{name} must be finite numbers")
+        return self
+
+
+@dataclass(frozen=True, slots=True)
+class Obstacle:
+    """A spawned obstacle: a cylinder (size = diameter) or a square box (size = side) rotated by yaw."""
+
+    shape: str
+    x: float
+    y: float
+    size: float
+    yaw: float = 0.0
+
+    @property
+    def radius(self) -> float:
+        """Radius of the circle that bounds the obstacle."""
+        return 0.5 * self.size if self.shape == "cylinder" else 0.5 * self.size * math.sqrt(2.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A loaded scenario: its validated file contents, the static map, and where it came from."""
+
+    spec: ScenarioFile
+    grid_map: OccupancyMap
+    path: Path | None = None
+
+    @property
+    def name(self) -> str:
+        """Scenario name."""
+        return self.spec.name
+
+    @property
+    def start(self) -> Pose:
+        """Start pose."""
+        return Pose(*self.spec.start)
+
+    @property
+    def goal(self) -> Pose:
+        """Goal pose."""
+        return Pose(*self.spec.goal)
+
+    @property
+    def env_type(self) -> str:
+        """Environment type used as a dataset key (defaults to the scenario name)."""
+        return self.spec.env_type or self.spec.name
+
+    def spawn_obstacles(self, rng: np.random.Generator, footprint: Footprint | None = None) -> list[Obstacle]:
+        """Draw the obstacles of every spawn area from ``rng`` (deterministic for a given generator state).
+
+        A layout that leaves no footprint-wide path from start to goal is re-drawn, up to
+        ``MAX_SPAWN_DRAWS`` times.
+
+        Raises:
+            ScenarioError: no obstacle layout leaves a path, or an area cannot hold its obstacles.
+        """
+        footprint = footprint or Footprint()
+        if not self.spec.obstacles:
+            return []
+        clearance = _static_clearance(self.grid_map)
+        for _ in range(MAX_SPAWN_DRAWS):
+            obstacles = self._draw(rng, footprint, clearance)
+            if path_exists(self.grid_map, self.start, self.goal, footprint, obstacles):
+                return obstacles
+        raise ScenarioError(f"{self._where()}: field 'obstacles': no draw out of {MAX_SPAWN_DRAWS} leaves a "
+                            "footprint-wide path from start to goal; lower 'count' or 'min_separation'")
+
+    def _draw(self, rng: np.random.Generator, footprint: Footprint, clearance: np.ndarray) -> list[Obstacle]:
+        placed: list[Obstacle] = []
+        keep_out = [self.start, self.goal]
+        for index, area in enumerate(self.spec.obstacles):
+            xmin, ymin, xmax, ymax = area.area
+            for k in range(area.count):
+                shape = area.shapes[k % len(area.shapes)]
+                for _ in range(MAX_PLACEMENT_TRIES):
+                    size = float(rng.uniform(area.size[0], area.size[1]))
+                    x = float(rng.uniform(xmin, xmax))
+                    y = float(rng.uniform(ymin, ymax))
+                    yaw = float(rng.uniform(-math.pi / 4, math.pi / 4)) if shape == "box" else 0.0
+                    obstacle = Obstacle(shape, x, y, size, yaw)
+                    if self._placeable(obstacle, placed, keep_out, area.min_separation, footprint, clearance):
+                        placed.append(obstacle)
+                        break
+                else:
+                    raise ScenarioError(
+                        f"{self._where()}: field 'obstacles[{index}]': cannot place {area.count} obstacles "
+                        f"{area.min_separation} m apart in area {list(area.area)}")
+        return placed
+
+    def _placeable(self, ob: Obstacle, placed: list[Obstacle], keep_out: list[Pose], separation: float,
+                   footprint: Footprint, clearance: np.ndarray) -> bool:
+        margin = footprint.circumscribed_radius_m + ob.radius + 0.1
+        if any(math.hypot(ob.x - p.x, ob.y - p.y) < margin for p in keep_out):
+            return False
+        if any(math.hypot(ob.x - o.x, ob.y - o.y) < separation for o in placed):
+            return False
+        col, row = self.grid_map.world_to_cell(ob.x, ob.y)
+        if not self.grid_map.in_bounds(col, row):
+            return False
+        return bool(clearance[row, col] >= ob.radius)
+
+    def _where(self) -> str:
+        return str(self.path) if self.path else self.spec.name
+
+
+def _static_clearance(grid_map: OccupancyMap) -> np.ndarray:
+    """Return the distance in metres from each cell centre to the nearest occupied cell."""
+    occupied = grid_map.occupied_mask()
+    if not occupied.any():
+        return np.full(occupied.shape, np.inf)
+    return ndimage.distance_transform_edt(~occupied) * grid_map.resolution
+
+
+def rasterize_obstacles(grid_map: OccupancyMap, obstacles: list[Obstacle]) -> np.ndarray:
+    """Return the static occupied mask with the spawned obstacles' cells added."""
+    mask = grid_map.occupied_mask().copy()
+    if not obstacles:
+        return mask
+    res = grid_map.resolution
+    for ob in obstacles:
+        c0, r0 = grid_map.world_to_cell(ob.x - ob.radius, ob.y - ob.radius)
+        c1, r1 = grid_map.world_to_cell(ob.x + ob.radius, ob.y + ob.radius)
+        c0, r0 = max(int(c0) - 1, 0), max(int(r0) - 1, 0)
+        c1, r1 = min(int(c1) + 1, grid_map.width - 1), min(int(r1) + 1, grid_map.height - 1)
+        if c1 < c0 or r1 < r0:
+            continue
+        cols, rows = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
+        wx, wy = grid_map.cell_to_world(cols, rows)
+        dx, dy = wx - ob.x, wy - ob.y
+        if ob.shape == "cylinder":
+            inside = dx * dx + dy * dy <= (0.5 * ob.size + 0.5 * res) ** 2
+        else:
+            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
+            half = 0.5 * ob.size + 0.5 * res
+            inside = (np.abs(lx) <= half) & (np.abs(ly) <= half)
+        mask[rows[inside], cols[inside]] = True
+    return mask
+
+
+def path_exists(grid_map: OccupancyMap, start: Pose, goal: Pose, footprint: Footprint,
+                obstacles: list[Obstacle] | None = None) -> bool:
+    """Return whether a disc as wide as the footprint can move from start to goal (8-connected grid)."""
+    mask = rasterize_obstacles(grid_map, obstacles or [])
+    clearance = ndimage.distance_transform_edt(~mask) * grid_map.resolution if mask.any() else None
+    radius = 0.5 * footprint.width_m
+    free = np.ones(mask.shape, dtype=bool) if clearance is None else clearance >= radius
+    sc, sr = (int(v) for v in grid_map.world_to_cell(start.x, start.y))
+    gc, gr = (int(v) for v in grid_map.world_to_cell(goal.x, goal.y))
+    if not (grid_map.in_bounds(sc, sr) and grid_map.in_bounds(gc, gr)):
+        return False
+    if not (free[sr, sc] and free[gr, gc]):
+        return False
+    labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+    return bool(labels[sr, sc] == labels[gr, gc])
+
+
+def load_scenario(path: str | os.PathLike, *, check_reachable: bool = True) -> Scenario:
+    """Load and validate a scenario YAML and its map.
+
+    Raises:
+        ScenarioError: malformed YAML, a bad field, a missing map, a start or goal inside an obstacle,
+            or a goal that the footprint cannot reach in the static map.
+    """
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read scenario file ({err.strerror})") from err
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "parse error"
+        raise ScenarioError(f"{path}: malformed YAML ({where})") from err
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{path}: expected a mapping of scenario fields (version, name, map, ...)")
+    try:
+        spec = ScenarioFile.model_validate(raw)
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"]) or "<root>"
+        raise ScenarioError(f"{path}: field '{loc}': {first['msg']}") from err
+    map_path = Path(spec.map) if os.path.isabs(spec.map) else path.parent / spec.map
+    try:
+        grid_map = load_map(map_path)
+    except MapError as err:
+        raise ScenarioError(f"{path}: field 'map': {err}") from err
+    scenario = Scenario(spec=spec, grid_map=grid_map, path=path)
+    validate_mission(scenario, check_reachable=check_reachable)
+    return scenario
+
+
+def validate_mission(scenario: Scenario, *, footprint: Footprint | None = None,
+                     check_reachable: bool = True) -> None:
+    """Check that start and goal are free for the footprint and that the goal is reachable.
+
+    Raises:
+        ScenarioError: naming the offending field.
+    """
+    footprint = footprint or Footprint()
+    grid_map = scenario.grid_map
+    where = scenario._where()
+    clearance = _static_clearance(grid_map)
+    for name, pose in (("start", scenario.start), ("goal", scenario.goal)):
+        col, row = grid_map.world_to_cell(pose.x, pose.y)
+        if not grid_map.in_bounds(col, row):
+            raise ScenarioError(f"{where}: field '{name}': {list(getattr(scenario.spec, name))} is outside the map")
+        if clearance[row, col] < footprint.inscribed_radius_m:
+            raise ScenarioError(f"{where}: field '{name}': {list(getattr(scenario.spec, name))} is inside an "
+                                "obstacle of the map")
+    if check_reachable and not path_exists(grid_map, scenario.start, scenario.goal, footprint):
+        raise ScenarioError(f"{where}: field 'goal': unreachable from the start for a "
+                            f"{footprint.width_m} m wide robot in the static map")
+
+
+def save_scenario(spec: ScenarioFile, path: str | os.PathLike) -> Path:
+    """Write a scenario YAML atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = spec.model_dump(mode="json", exclude_none=True)
+    for area in data.get("obstacles", []):
+        area["area"] = [float(v) for v in area["area"]]
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+    os.replace(tmp, path)
+    return path
