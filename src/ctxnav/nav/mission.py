@@ -28,6 +28,7 @@ class SwitchRequest:
     to_config: str
     reason: str
     details: Mapping[str, Any] = field(default_factory=dict)
+    delay_s: float = 0.0  # robot held still this long after the swap (ROS 1 move_base relaunch); 0 = hot swap
 
 
 class Supervisor(Protocol):
