@@ -60,23 +60,72 @@ class Scan:
 
 @dataclass(frozen=True, eq=False)
 class StaticRayGrid:
-    """The static map prepared for ray casting: occupancy plus a distance field for long safe jumps."""
+    """The static map prepared for ray casting.
+
+    Two exact casters share it: the boundary of the occupied cells merged into axis-aligned segments
+    (fast on structured maps, cost independent of ray length), and grid marching with distance-field jumps
+    (for maps whose boundary has too many segments, e.g. noisy SLAM maps). Both return the distance to the
+    first occupied cell boundary along the beam.
+    """
 
     occupied: np.ndarray  # uint8 (rows, cols), map frame
     clearance_m: np.ndarray  # float64 distance from each cell centre to the nearest occupied cell centre
     resolution: float
     origin: tuple[float, float, float]
+    segments: np.ndarray  # (n, 5) [axis (0: y = c, 1: x = c), c, lo, hi, free side (+1 or -1)], map frame
 
     @classmethod
     def from_map(cls, grid_map: OccupancyMap) -> StaticRayGrid:
-        """Build the ray grid of a map (the distance field is computed once)."""
+        """Build the ray grid of a map (distance field and boundary segments are computed once)."""
         occ = grid_map.occupied_mask()
         if occ.any():
             clearance = ndimage.distance_transform_edt(~occ) * grid_map.resolution
         else:
             clearance = np.full(occ.shape, 1e9)
-        return cls(np.ascontiguousarray(occ, dtype=np.uint8), np.ascontiguousarray(clearance),
-                   grid_map.resolution, grid_map.origin)
+        occ8 = np.ascontiguousarray(occ, dtype=np.uint8)
+        return cls(occ8, np.ascontiguousarray(clearance), grid_map.resolution, grid_map.origin,
+                   boundary_segments(occ8, grid_map.resolution))
+
+    @property
+    def use_segments(self) -> bool:
+        """Whether the segment caster is used (the map boundary is compact enough)."""
+        return self.segments.shape[0] <= MAX_SEGMENTS
+
+
+MAX_SEGMENTS = 6000
+
+
+def boundary_segments(occ: np.ndarray, res: float) -> np.ndarray:
+    """Return the occupied cells' boundary facing free cells as merged axis-aligned segments (map frame)."""
+    rows, cols = occ.shape
+    padded = np.zeros((rows + 2, cols + 2), dtype=np.int8)
+    padded[1:-1, 1:-1] = occ
+    out: list[tuple[float, float, float, float, float]] = []
+    # horizontal edges on the line y = r * res, between cell rows r - 1 and r
+    diff_h = padded[1:, 1:-1] - padded[:-1, 1:-1]  # (rows + 1, cols): +1 occupied above / free below
+    for r in range(rows + 1):
+        for side in (1, -1):
+            run = diff_h[r] == side
+            for lo, hi in _runs(run):
+                # side +1: occupied above, free below -> free side is -y
+                out.append((0.0, r * res, lo * res, hi * res, -float(side)))
+    diff_v = padded[1:-1, 1:] - padded[1:-1, :-1]  # (rows, cols + 1): +1 occupied right / free left
+    for c in range(cols + 1):
+        for side in (1, -1):
+            run = diff_v[:, c] == side
+            for lo, hi in _runs(run):
+                out.append((1.0, c * res, lo * res, hi * res, -float(side)))
+    return np.array(out, dtype=np.float64).reshape(-1, 5)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Return [start, end) index pairs of the True runs of a 1D mask."""
+    if not mask.any():
+        return []
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1)
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
 def pack_obstacles(obstacles: list[Obstacle]) -> np.ndarray:
@@ -123,6 +172,74 @@ def _cast_static(occ, clearance, res, ox, oy, dx, dy, max_range):
 
 
 @nb.njit(cache=True)
+def _cast_segments(segments, mx, my, heading, angle_min, angle_inc, beams, range_max, dirs, out):
+    """Cast all beams against front-facing boundary segments (map frame); ``out`` holds the minima."""
+    two_pi = 2.0 * math.pi
+    base = heading + angle_min
+    for k in range(segments.shape[0]):
+        axis = segments[k, 0]
+        c = segments[k, 1]
+        lo = segments[k, 2]
+        hi = segments[k, 3]
+        side = segments[k, 4]
+        if axis == 0.0:
+            # horizontal: y = c; visible only from its free side
+            off = my - c
+            if off * side <= 0.0:
+                continue
+            nearest = min(max(mx, lo), hi) - mx
+            if nearest * nearest + off * off > range_max * range_max:
+                continue
+            ax0 = lo - mx
+            ay0 = c - my
+            ax1 = hi - mx
+            ay1 = c - my
+        else:
+            off = mx - c
+            if off * side <= 0.0:
+                continue
+            nearest = min(max(my, lo), hi) - my
+            if nearest * nearest + off * off > range_max * range_max:
+                continue
+            ax0 = c - mx
+            ay0 = lo - my
+            ax1 = c - mx
+            ay1 = hi - my
+        a0 = math.atan2(ay0, ax0) - base
+        a1 = math.atan2(ay1, ax1) - base
+        a0 -= two_pi * math.floor(a0 / two_pi)
+        a1 -= two_pi * math.floor(a1 / two_pi)
+        # the segment subtends less than pi; order its ends so that [first, first + span] is the arc
+        span = a1 - a0
+        if span < 0.0:
+            span += two_pi
+        if span > math.pi:
+            a0 = a1
+            span = two_pi - span
+        j0 = int(math.ceil(a0 / angle_inc - 1e-9))
+        j1 = int(math.floor((a0 + span) / angle_inc + 1e-9))
+        full = int(round(two_pi / angle_inc))
+        for j in range(j0, j1 + 1):
+            i = j % full
+            if i >= beams:
+                continue
+            dx = dirs[i, 0]
+            dy = dirs[i, 1]
+            if axis == 0.0:
+                if abs(dy) < 1e-12:
+                    continue
+                t = (c - my) / dy
+                u = mx + t * dx
+            else:
+                if abs(dx) < 1e-12:
+                    continue
+                t = (c - mx) / dx
+                u = my + t * dy
+            if t >= 0.0 and lo - 1e-9 <= u <= hi + 1e-9 and t < out[i]:
+                out[i] = t
+
+
+@nb.njit(cache=True)
 def _ray_circle(ox, oy, dx, dy, cx, cy, r):
     """Return the entry distance of a ray into a circle, or inf."""
     fx = ox - cx
@@ -165,8 +282,8 @@ def _ray_box(ox, oy, dx, dy, cx, cy, half, yaw):
 
 
 @nb.njit(cache=True)
-def cast_scan(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, angle_min, angle_inc, beams,
-              range_min, range_max, obstacles, out):
+def cast_scan(occ, clearance, segments, use_segments, res, map_ox, map_oy, map_yaw, x, y, yaw, angle_min,
+              angle_inc, beams, range_min, range_max, obstacles, out):
     """Fill ``out`` with the ranges of one scan from pose (x, y, yaw) in the world frame."""
     cm = math.cos(map_yaw)
     sm = math.sin(map_yaw)
@@ -175,9 +292,31 @@ def cast_scan(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, angle_min
     wy = y - map_oy
     mx = cm * wx + sm * wy
     my = -sm * wx + cm * wy
+    # beam directions: world frame in dirs[:, 0:2], map frame in dirs[:, 2:4]; rotating the fixed beam
+    # offsets costs four products a beam instead of a cos and a sin
+    dirs = np.empty((beams, 4))
+    ch = math.cos(yaw + angle_min)
+    sh = math.sin(yaw + angle_min)
+    ci = math.cos(angle_inc)
+    si = math.sin(angle_inc)
     for i in range(beams):
-        a = yaw + angle_min + angle_inc * i - map_yaw
-        out[i] = _cast_static(occ, clearance, res, mx, my, math.cos(a), math.sin(a), range_max)
+        if i % 64 == 0:
+            # re-anchor the recurrence so rounding never accumulates
+            ch = math.cos(yaw + angle_min + angle_inc * i)
+            sh = math.sin(yaw + angle_min + angle_inc * i)
+        dirs[i, 0] = ch
+        dirs[i, 1] = sh
+        dirs[i, 2] = cm * ch + sm * sh
+        dirs[i, 3] = -sm * ch + cm * sh
+        ch, sh = ch * ci - sh * si, sh * ci + ch * si
+    if use_segments:
+        for i in range(beams):
+            out[i] = math.inf
+        _cast_segments(segments, mx, my, yaw - map_yaw, angle_min, angle_inc, beams, range_max,
+                       dirs[:, 2:4], out)
+    else:
+        for i in range(beams):
+            out[i] = _cast_static(occ, clearance, res, mx, my, dirs[i, 2], dirs[i, 3], range_max)
     n_obs = obstacles.shape[0]
     two_pi = 2.0 * math.pi
     for k in range(n_obs):
@@ -202,9 +341,8 @@ def cast_scan(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, angle_min
             i = j % int(round(two_pi / angle_inc)) if (j < 0 or j >= beams) else j
             if i < 0 or i >= beams:
                 continue
-            a = yaw + angle_min + angle_inc * i
-            dx = math.cos(a)
-            dy = math.sin(a)
+            dx = dirs[i, 0]
+            dy = dirs[i, 1]
             if obstacles[k, 0] == 0.0:
                 t = _ray_circle(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3])
             else:
@@ -221,9 +359,12 @@ def cast_scan(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, angle_min
 class Lidar:
     """Simulated 2D lidar bound to one static map; cast against spawned obstacles per scan."""
 
-    def __init__(self, grid: StaticRayGrid, spec: LidarSpec | None = None) -> None:
+    def __init__(self, grid: StaticRayGrid, spec: LidarSpec | None = None, *, method: str = "auto") -> None:
+        if method not in ("auto", "segments", "grid"):
+            raise ValueError(f"lidar method must be auto, segments or grid, got {method!r}")
         self.grid = grid
         self.spec = spec or LidarSpec()
+        self._use_segments = grid.use_segments if method == "auto" else method == "segments"
 
     def scan(self, x: float, y: float, yaw: float, obstacles: np.ndarray, *, stamp_s: float = 0.0,
              rng: np.random.Generator | None = None) -> Scan:
@@ -231,7 +372,8 @@ class Lidar:
         spec = self.spec
         out = np.empty(spec.beams)
         g = self.grid
-        cast_scan(g.occupied, g.clearance_m, g.resolution, g.origin[0], g.origin[1], g.origin[2],
+        cast_scan(g.occupied, g.clearance_m, g.segments, self._use_segments, g.resolution, g.origin[0], g.origin[1],
+                  g.origin[2],
                   x, y, yaw, spec.angle_min_rad, spec.angle_increment_rad, spec.beams,
                   spec.range_min_m, spec.range_max_m, obstacles, out)
         if rng is not None and (spec.noise_std_m > 0.0 or spec.dropout_prob > 0.0):
