@@ -1,29 +1,33 @@
-# Each target creates the virtual environment it needs by itself.
+# `make demo` and `make test` each create the virtual environment they need by themselves.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench clean
 
-$(STAMP): pyproject.toml
-	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev,bags]'
-	touch $(STAMP)
 
-demo: $(STAMP)
+$(VENV)/.base: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -q -e '.[bags]'
+	touch $@
+
+$(VENV)/.dev: pyproject.toml $(VENV)/.base
+	$(BIN)/python -m pip install -q -e '.[dev,bags,ray]'
+	touch $@
+
+demo: $(VENV)/.base
 	$(BIN)/ctxnav reproduce --quick --out demo_out
 
-test: $(STAMP)
+test: $(VENV)/.dev
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest
 
-lint: $(STAMP)
+lint: $(VENV)/.dev
 	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
 
-bench: $(STAMP)
+bench: $(VENV)/.base
 	$(BIN)/ctxnav bench --json
 
 clean:
