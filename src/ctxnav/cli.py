@@ -18,8 +18,8 @@ app = typer.Typer(help="Context-based, self-adaptive navigation of ground mobile
 scenario_app = typer.Typer(help="Generate and draw scenarios.", no_args_is_help=True)
 app.add_typer(scenario_app, name="scenario")
 
-console = Console()
-err_console = Console(stderr=True)
+console = Console(soft_wrap=True)
+err_console = Console(stderr=True, soft_wrap=True)
 F = TypeVar("F", bound=Callable[..., Any])
 
 
@@ -89,6 +89,197 @@ def scenario_show(
     obstacles = sc.spawn_obstacles(layout_rng)
     save_scenario_figure(sc, out, obstacles, title=f"{sc.name} (seed {seed})")
     console.print(f"wrote [bold]{out}[/] ({len(obstacles)} obstacles)")
+
+
+@app.command("configs")
+@user_errors
+def configs(
+    extra: Annotated[list[Path] | None, typer.Option("--file", help="extra configuration YAML (repeatable)")] = None,
+) -> None:
+    """List the local-planner configurations (package data plus --file)."""
+    from ctxnav.nav.configs import load_configurations
+
+    table = Table("name", "planner", "parameters")
+    for name, cfg in sorted(load_configurations(extra or ()).items()):
+        params = ", ".join(f"{k}={v}" for k, v in sorted(cfg.params.items()))
+        table.add_row(name, cfg.planner, params)
+    console.print(table)
+
+
+@app.command("run")
+@user_errors
+def run(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
+    out: Annotated[Path, typer.Option("--out", help="run directory to write")],
+    config: Annotated[str | None, typer.Option("--config", help="local-planner configuration name")] = None,
+    system: Annotated[str | None, typer.Option("--system", help="fixed:<config> | mros | mros_qm")] = None,
+    models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of obstacles and sensor noise")] = 0,
+    config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
+    delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+) -> None:
+    """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
+    from ctxnav.data.rundir import RunRequest, execute_run
+    from ctxnav.nav.configs import get_configuration, load_configurations
+    from ctxnav.world.scenario import load_scenario
+
+    if (config is None) == (system is None):
+        err_console.print("[bold red]error:[/] give exactly one of --config NAME or --system SYSTEM")
+        raise typer.Exit(2)
+    sc = load_scenario(scenario)
+    configurations = load_configurations(config_file or ())
+    factory = None
+    if system is not None:
+        from ctxnav.adapt.systems import parse_system, start_config
+        from ctxnav.experiments.experiment import ExperimentJob, _supervisor_factory
+
+        parse_system(system)
+        config = start_config(system)
+        if system != f"fixed:{config}" and models is None:
+            err_console.print(f"[bold red]error:[/] --system {system} needs --models DIR (estimates.json)")
+            raise typer.Exit(2)
+        job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
+        factory = _supervisor_factory(job)
+    get_configuration(config, configurations)
+    summary = execute_run(RunRequest(scenario=sc, config=config, seed=seed, system=system), out,
+                          configurations=configurations, supervisor_factory=factory)
+    console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · avg safety "
+                  f"{summary['avg_safety']:.3f} · min {summary['min_safety']:.3f} · below 0.6 for "
+                  f"{summary['time_below_threshold_s']:.1f} s · {len(summary['adaptations'])} adaptations → {out}")
+
+
+@app.command("observe-bag")
+@user_errors
+def observe_bag(
+    bag: Annotated[Path, typer.Argument(help="ROS 1 .bag file or ROS 2 bag directory")],
+    out: Annotated[Path, typer.Option("--out", help="Parquet file to write")],
+    scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic")] = "/scan",
+    odom_topic: Annotated[str, typer.Option(help="nav_msgs/Odometry topic")] = "/odom",
+    costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
+        "/move_base/local_costmap/costmap",
+    plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/move_base/NavfnROS/plan",
+    robot_length: Annotated[float, typer.Option(help="footprint length along x, m")] = 0.40,
+    robot_width: Annotated[float, typer.Option(help="footprint width along y (also r_width), m")] = 0.55,
+    a_max: Annotated[float, typer.Option(help="braking deceleration for safety, m/s²")] = 0.5,
+    v_max: Annotated[float, typer.Option(help="maximum speed for performance, m/s")] = 1.0,
+) -> None:
+    """Compute the observer columns from a recorded ROS bag (no ROS installation needed)."""
+    from ctxnav.observe import ObserverSettings
+    from ctxnav.observe.bag import observe_bag as run_bag
+    from ctxnav.world.geometry import Footprint
+
+    settings = ObserverSettings(footprint=Footprint(robot_length, robot_width), r_width=robot_width, a_max=a_max,
+                                v_max=v_max)
+    frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
+                    plan_topic=plan_topic, settings=settings)
+    console.print(f"wrote [bold]{out}[/] ({len(frame)} rows)")
+
+
+@app.command("collect")
+@user_errors
+def collect(
+    out: Annotated[Path, typer.Option("--out", help="campaign directory (resumes if it exists)")],
+    quick: Annotated[bool, typer.Option("--quick", help="reduced matrix for the demo and CI")] = False,
+    spec: Annotated[Path | None, typer.Option("--spec", help="campaign spec YAML")] = None,
+    backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
+    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers (default: all cores)")] = None,
+    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address")] = None,
+) -> None:
+    """Run every configuration through the training corridors and the store (resumable)."""
+    from ctxnav.data.backends import make_backend
+    from ctxnav.data.campaign import CampaignSpec, load_spec, quick_spec
+    from ctxnav.data.collect import collect as run_collect
+
+    campaign = load_spec(spec) if spec else (quick_spec() if quick else CampaignSpec())
+    report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address),
+                         warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+    console.print(f"{report.total} runs: {report.skipped} already done, {report.ran} ran, {report.failed} failed "
+                  f"in {report.wall_time_s:.0f} s")
+    if report.failed:
+        raise typer.Exit(1)
+
+
+@app.command("analyze")
+@user_errors
+def analyze(
+    data: Annotated[Path, typer.Argument(help="campaign directory")],
+    out: Annotated[Path, typer.Option("--out", help="report directory")],
+) -> None:
+    """Correlate narrowness and obstacle-density variants with safety and performance."""
+    from ctxnav.data import load
+    from ctxnav.data.analysis import analyze as run_analysis
+    from ctxnav.data.analysis import write_report
+
+    result = run_analysis(load(data, env_prefix="corridor"))
+    write_report(result, out)
+    console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → {out}")
+
+
+@app.command("train")
+@user_errors
+def train(
+    data: Annotated[Path, typer.Argument(help="campaign directory")],
+    out: Annotated[Path, typer.Option("--out", help="models directory")],
+    features: Annotated[str | None, typer.Option("--features", help="NARROWNESS,OD columns")] = None,
+    analysis: Annotated[Path | None, typer.Option("--analysis", help="use the picks of an analyze report")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the splits and learners")] = 0,
+) -> None:
+    """Train one safety model per configuration; score on held-out corridors and the store."""
+    from ctxnav.data import load
+    from ctxnav.data.analysis import read_picks
+    from ctxnav.models import train_models
+
+    chosen: tuple[str, str] = ("narrowness_1m", "od_front_1m")
+    if analysis is not None:
+        chosen = read_picks(analysis)
+    if features is not None:
+        parts = tuple(p.strip() for p in features.split(","))
+        if len(parts) != 2:
+            err_console.print("[bold red]error:[/] --features takes NARROWNESS_COLUMN,OD_COLUMN")
+            raise typer.Exit(2)
+        chosen = parts  # type: ignore[assignment]
+    train_models(load(data), out, features=chosen, seed=seed)
+    console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)")
+
+
+@app.command("experiment")
+@user_errors
+def experiment(
+    models: Annotated[Path, typer.Option("--models", help="models directory")],
+    out: Annotated[Path, typer.Option("--out", help="experiment directory (resumes if it exists)")],
+    runs: Annotated[int, typer.Option("--runs", min=1, help="seeded runs per mission and system")] = 4,
+    quick: Annotated[bool, typer.Option("--quick", help="2 runs per mission and system")] = False,
+    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
+    backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
+    delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+) -> None:
+    """Compare S0, S1, MROS and MROS_qm on store missions 1-3."""
+    from ctxnav.data.backends import make_backend
+    from ctxnav.experiments.experiment import run_experiment
+
+    result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
+                            backend=make_backend(backend, workers=workers), reconfiguration_delay_s=delay,
+                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+    console.print((out / "results.md").read_text())
+    console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}")
+
+
+@app.command("reproduce")
+@user_errors
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", help="output directory")],
+    quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (≤ 10 min on 2 cores)")] = False,
+    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
+    backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
+) -> None:
+    """The whole paper: collect → analyze → train → experiment → report.md."""
+    from ctxnav.data.backends import make_backend
+    from ctxnav.experiments.reproduce import ReproduceSettings
+    from ctxnav.experiments.reproduce import reproduce as run_reproduce
+
+    path = run_reproduce(out, ReproduceSettings.make(quick), backend=make_backend(backend, workers=workers),
+                         say=lambda m: console.print(m, highlight=False))
+    console.print(path.read_text())
 
 
 @app.command("bench")

@@ -9,7 +9,7 @@ def user_error_types() -> tuple[type[BaseException], ...]:
 
     types: list[type[BaseException]] = [WorldError]
     for module, name in (("ctxnav.nav.errors", "NavError"), ("ctxnav.observe.errors", "ObserverError"),
-                         ("ctxnav.data.errors", "DatasetError"), ("ctxnav.models.errors", "ModelFileError"),
+                         ("ctxnav.data.errors", "DatasetError"), ("ctxnav.models.errors", "ModelError"),
                          ("ctxnav.adapt.errors", "AdaptError"),
                          ("ctxnav.experiments.errors", "ExperimentError")):
         try:

@@ -1,0 +1,283 @@
+"""Data-collection campaigns: every configuration through a matrix of environments, resumable and parallel.
+
+Layout of a campaign directory (SPEC §11)::
+
+    DATA_DIR/manifest.json                       what was asked, versions, seeds, what is done
+    DATA_DIR/scenarios/<env_type>/scenario.yaml  the generated scenarios (+ map)
+    DATA_DIR/runs/<run_id>/timeseries.parquet    one time series per run
+    DATA_DIR/runs/<run_id>/summary.json          written last: its presence marks a finished run
+    DATA_DIR/failures/<run_id>.json              runs that raised, with the error
+
+A run is written in ``runs/.<run_id>.partial`` and renamed when complete, so a killed campaign never
+leaves a half-written run where data is read from; the same command resumes it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import pyarrow.parquet as pq
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from ctxnav.data.errors import DatasetError
+from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
+
+MANIFEST = "manifest.json"
+RUNS = "runs"
+FAILURES = "failures"
+SCENARIOS = "scenarios"
+
+
+class CorridorMatrix(BaseModel):
+    """The training corridors: widths × clutters × instances."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    widths: list[float] = Field(default_factory=lambda: [4.0, 3.0], min_length=1)
+    clutters: list[float] = Field(default_factory=lambda: [8.0, 4.0], min_length=1)
+    instances: int = Field(default=5, ge=0)
+
+
+class StoreMatrix(BaseModel):
+    """The validation runs in the store: missions × seeds."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    missions: list[Literal[1, 2, 3]] = Field(default_factory=lambda: [1, 2, 3])
+    seeds: int = Field(default=2, ge=0)
+
+
+class CampaignSpec(BaseModel):
+    """What a campaign runs (the YAML a user may give with ``--spec``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    version: Literal[1] = 1
+    configs: list[str] | None = None  # None: every known configuration
+    corridors: CorridorMatrix = Field(default_factory=CorridorMatrix)
+    store: StoreMatrix = Field(default_factory=StoreMatrix)
+    seed: int = 0
+    config_files: list[str] = Field(default_factory=list)
+
+
+def quick_spec() -> CampaignSpec:
+    """Return the reduced matrix of ``--quick`` (demo and CI): 2 instances per corridor type, 1 store seed."""
+    return CampaignSpec(corridors=CorridorMatrix(instances=2), store=StoreMatrix(seeds=1))
+
+
+def load_spec(path: str | Path) -> CampaignSpec:
+    """Load a campaign spec YAML.
+
+    Raises:
+        DatasetError: unreadable file or a bad field (named).
+    """
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise DatasetError(f"{path}: cannot read campaign spec ({err.strerror})") from err
+    except yaml.YAMLError as err:
+        raise DatasetError(f"{path}: malformed YAML") from err
+    try:
+        return CampaignSpec.model_validate(raw or {})
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"]) or "<root>"
+        raise DatasetError(f"{path}: field '{loc}': {first['msg']}") from err
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    """One run of a campaign, keyed by (config, env_type, instance, seed)."""
+
+    config: str
+    env_type: str
+    instance: int
+    seed: int
+    scenario_path: str
+
+    @property
+    def run_id(self) -> str:
+        """Directory name of the run."""
+        return f"{self.env_type}__i{self.instance}__s{self.seed}__{self.config}"
+
+    def keys(self) -> dict[str, Any]:
+        """Return the run keys stored in the summary."""
+        return {"config": self.config, "env_type": self.env_type, "instance": self.instance, "seed": self.seed}
+
+
+def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -> list[Job]:
+    """Write the campaign's scenarios and return its jobs in a fixed order."""
+    from ctxnav.world.corridor import corridor_env_type, write_corridor
+    from ctxnav.world.store import write_store
+
+    jobs: list[Job] = []
+    scen_root = data_dir / SCENARIOS
+    for w in spec.corridors.widths:
+        for c in spec.corridors.clutters:
+            env = corridor_env_type(w, c)
+            path = scen_root / env / "scenario.yaml"
+            if not path.exists():
+                write_corridor(path.parent, w, c)
+            for i in range(spec.corridors.instances):
+                # every configuration meets the same obstacle layout of an instance
+                seed = spec.seed + 1000 * i + 1
+                jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
+    for m in spec.store.missions:
+        env = f"store_m{m}"
+        path = scen_root / env / "scenario.yaml"
+        if not path.exists():
+            write_store(path.parent, m)
+        for i in range(spec.store.seeds):
+            seed = spec.seed + 1000 * i + 7
+            jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
+    return jobs
+
+
+def run_is_complete(run_dir: Path) -> bool:
+    """Return whether a run directory holds a readable summary and a Parquet file with its row count.
+
+    Raises:
+        DatasetError: the directory exists but a file is corrupt (the caller reports and re-runs it).
+    """
+    summary_path = run_dir / SUMMARY
+    if not summary_path.exists():
+        return False
+    try:
+        summary = json.loads(summary_path.read_text())
+        rows = pq.read_metadata(run_dir / TIMESERIES).num_rows
+    except (OSError, ValueError) as err:
+        raise DatasetError(f"{run_dir}: corrupt run ({type(err).__name__}: {err})") from err
+    if summary.get("rows") not in (None, rows):
+        raise DatasetError(f"{run_dir}: {TIMESERIES} has {rows} rows, summary says {summary.get('rows')}")
+    return True
+
+
+def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
+    """Run one job into ``runs/<run_id>`` (via a partial directory); never raises, returns a status record."""
+    from ctxnav.data.rundir import RunRequest, execute_run
+    from ctxnav.world.scenario import load_scenario
+
+    root = Path(data_dir)
+    final = root / RUNS / job.run_id
+    partial = root / RUNS / f".{job.run_id}.partial"
+    try:
+        shutil.rmtree(partial, ignore_errors=True)
+        scenario = _cached_scenario(job.scenario_path, load_scenario)
+        summary = execute_run(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
+                              partial, configurations=_cached_configurations(root), figure=False)
+        shutil.rmtree(final, ignore_errors=True)
+        os.replace(partial, final)
+        failure = root / FAILURES / f"{job.run_id}.json"
+        failure.unlink(missing_ok=True)
+        return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
+    except Exception as err:  # a failing run is recorded and the campaign goes on
+        shutil.rmtree(partial, ignore_errors=True)
+        record = {**job.keys(), "run_id": job.run_id, "error": f"{type(err).__name__}: {err}",
+                  "traceback": traceback.format_exc()}
+        (root / FAILURES).mkdir(parents=True, exist_ok=True)
+        write_json_atomic(record, root / FAILURES / f"{job.run_id}.json")
+        return {"run_id": job.run_id, "ok": False, "error": record["error"]}
+
+
+_SCENARIO_CACHE: dict[str, Any] = {}
+
+
+def _cached_scenario(path: str, loader: Callable[[str], Any]) -> Any:
+    # worker processes run many jobs on the same few scenarios; loading and validating once is enough
+    if path not in _SCENARIO_CACHE:
+        _SCENARIO_CACHE[path] = loader(path)
+    return _SCENARIO_CACHE[path]
+
+
+def _cached_configurations(root: Path):
+    key = f"configs:{root}"
+    if key not in _SCENARIO_CACHE:
+        from ctxnav.nav.configs import load_configurations
+
+        manifest = json.loads((root / MANIFEST).read_text())
+        _SCENARIO_CACHE[key] = load_configurations(manifest["spec"].get("config_files", []))
+    return _SCENARIO_CACHE[key]
+
+
+@dataclass(frozen=True)
+class CampaignReport:
+    """What a campaign call did."""
+
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    corrupt: list[str]
+    failures: list[dict[str, Any]]
+    wall_time_s: float
+
+
+def pending_jobs(jobs: Iterable[Job], data_dir: Path, warn: Callable[[str], None]) -> tuple[list[Job], list[str]]:
+    """Return the jobs without a complete run (corrupt runs are reported, removed and re-run)."""
+    todo: list[Job] = []
+    corrupt: list[str] = []
+    for job in jobs:
+        run_dir = data_dir / RUNS / job.run_id
+        try:
+            done = run_is_complete(run_dir)
+        except DatasetError as err:
+            warn(f"{err}; it will be run again")
+            corrupt.append(job.run_id)
+            shutil.rmtree(run_dir, ignore_errors=True)
+            done = False
+        if not done:
+            todo.append(job)
+    return todo, corrupt
+
+
+def versions() -> dict[str, str]:
+    """Return the versions of the packages that shape the data."""
+    import importlib.metadata as md
+
+    out = {}
+    for name in ("ctxnav", "numpy", "numba", "scipy", "pandas", "pyarrow"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:
+            out[name] = "unknown"
+    return out
+
+
+def write_manifest(data_dir: Path, spec: CampaignSpec, jobs: Sequence[Job], status: dict[str, Any]) -> None:
+    """Write the campaign manifest atomically."""
+    manifest = {
+        "format": "ctxnav-campaign/1",
+        "spec": spec.model_dump(mode="json"),
+        "versions": versions(),
+        "jobs": [{**asdict(j), "run_id": j.run_id} for j in jobs],
+        "status": status,
+    }
+    for job in manifest["jobs"]:
+        job["scenario_path"] = os.path.relpath(job["scenario_path"], data_dir)
+    write_json_atomic(manifest, data_dir / MANIFEST)
+
+
+def check_resumable(data_dir: Path, spec: CampaignSpec) -> None:
+    """Refuse to mix two different campaigns in one directory.
+
+    Raises:
+        DatasetError: the directory holds a campaign with another spec.
+    """
+    path = data_dir / MANIFEST
+    if not path.exists():
+        return
+    try:
+        existing = json.loads(path.read_text())["spec"]
+    except (OSError, ValueError, KeyError) as err:
+        raise DatasetError(f"{path}: corrupt campaign manifest") from err
+    if existing != spec.model_dump(mode="json"):
+        raise DatasetError(f"{path}: this directory holds a campaign with another spec; use a new --out")

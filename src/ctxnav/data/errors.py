@@ -1,0 +1,7 @@
+"""Errors of the data subsystem (runs, campaigns, datasets)."""
+
+from __future__ import annotations
+
+
+class DatasetError(Exception):
+    """A run directory, campaign or dataset is missing, corrupt or inconsistent; names the file."""

@@ -1,0 +1,142 @@
+"""One run on disk: ``timeseries.parquet`` + ``summary.json`` + a trajectory PNG, written atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ctxnav.data.errors import DatasetError
+from ctxnav.nav.configs import PlannerConfiguration, load_configurations
+from ctxnav.nav.mission import MissionResult, MissionRunner, MissionSettings, Supervisor
+from ctxnav.observe import ObserverSettings, ObserverSuite
+from ctxnav.world.scenario import Scenario
+
+TIMESERIES = "timeseries.parquet"
+SUMMARY = "summary.json"
+FIGURE = "trajectory.png"
+SAFETY_THRESHOLD = 0.6
+COLUMNS = ("t", "x", "y", "yaw", "v", "w", "config", "d_obs", "safety", "performance", "performance_1s",
+           "narrowness_1m", "narrowness_2m", "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m",
+           "od_front_1m", "od_front_2m", "collision")
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """What to run: a scenario, a start configuration, a seed, optional run keys and a supervisor factory."""
+
+    scenario: Scenario
+    config: str
+    seed: int
+    keys: Mapping[str, Any] = field(default_factory=dict)
+    system: str | None = None
+    safety_threshold: float = SAFETY_THRESHOLD
+
+
+def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = SAFETY_THRESHOLD) -> dict[str, Any]:
+    """Return the SPEC §11 summary figures of a mission from its time series."""
+    t = frame["t"].to_numpy()
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    safety = frame["safety"].to_numpy(dtype=float) if "safety" in frame else np.array([])
+    xy = frame[["x", "y"]].to_numpy()
+    path_length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
+    return {
+        "outcome": result.outcome,
+        "time_to_completion_s": round(result.time_s, 3),
+        "avg_safety": round(float(np.mean(safety)), 6) if safety.size else math.nan,
+        "min_safety": round(float(np.min(safety)), 6) if safety.size else math.nan,
+        "time_below_threshold_s": round(float(np.sum(safety < threshold)) * dt, 3) if safety.size else math.nan,
+        "safety_threshold": threshold,
+        "path_length_m": round(path_length, 4),
+        "collisions": int(result.collision),
+        "adaptations": [_with_position(a.to_dict(), frame) for a in result.adaptations],
+        "recoveries": [{"t": round(t_, 3), "behaviour": b} for t_, b in result.recoveries],
+        "configs_used": list(result.configs_used),
+        "replans": result.replans,
+    }
+
+
+def _with_position(adaptation: dict[str, Any], frame: pd.DataFrame) -> dict[str, Any]:
+    """Attach the robot position at the time of an adaptation (for the figure)."""
+    i = int(np.searchsorted(frame["t"].to_numpy(), adaptation["t"] - 1e-9))
+    i = min(i, len(frame) - 1)
+    return {**adaptation, "x": round(float(frame["x"].iloc[i]), 3), "y": round(float(frame["y"].iloc[i]), 3)}
+
+
+def write_parquet_atomic(frame: pd.DataFrame, path: Path) -> None:
+    """Write a DataFrame as Parquet to a temporary name, then rename it into place."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    pq.write_table(table, tmp, compression="zstd")
+    os.replace(tmp, path)
+
+
+def write_json_atomic(data: Any, path: Path) -> None:
+    """Write JSON (sorted keys, stable floats) to a temporary name, then rename it into place."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, allow_nan=True) + "\n")
+    os.replace(tmp, path)
+
+
+def execute_run(request: RunRequest, out_dir: str | Path, *,
+                configurations: Mapping[str, PlannerConfiguration] | None = None,
+                supervisor_factory: Callable[[], Supervisor | None] | None = None,
+                settings: MissionSettings | None = None, figure: bool = True) -> dict[str, Any]:
+    """Run one mission with observers and write its run directory; return the summary.
+
+    The summary is written last: a run directory with a ``summary.json`` is complete.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    configurations = configurations or load_configurations()
+    runner = MissionRunner(request.scenario, configurations, settings=settings)
+    observer = ObserverSuite(ObserverSettings(footprint=runner.robot.footprint))
+    supervisor = supervisor_factory() if supervisor_factory else None
+    result = runner.run(request.config, seed=request.seed, observer=observer, supervisor=supervisor)
+    frame = pd.DataFrame(result.rows)
+    frame = frame[[c for c in COLUMNS if c in frame.columns] + [c for c in frame.columns if c not in COLUMNS]]
+    summary = summarize(result, frame, threshold=request.safety_threshold)
+    summary.update({"rows": len(frame), "seed": request.seed, "scenario": request.scenario.name,
+                    "config": request.config,
+                    "env_type": request.scenario.env_type, **dict(request.keys)})
+    if request.system:
+        summary["system"] = request.system
+    write_parquet_atomic(frame, out / TIMESERIES)
+    if figure:
+        from ctxnav.nav.plot import save_mission_figure
+
+        safety = frame["safety"].to_numpy() if "safety" in frame else None
+        save_mission_figure(request.scenario, frame[["x", "y"]].to_numpy(), out / FIGURE,
+                            obstacles=result.obstacles, safety=safety,
+                            adaptations=summary["adaptations"],
+                            title=f"{request.scenario.name} · {request.system or request.config} · seed {request.seed}"
+                                  f" · {result.outcome} in {result.time_s:.1f} s")
+    summary["wall_time_s"] = round(time.perf_counter() - wall0, 3)
+    write_json_atomic(summary, out / SUMMARY)
+    return summary
+
+
+def read_summary(run_dir: str | Path) -> dict[str, Any]:
+    """Read a run's summary.json.
+
+    Raises:
+        DatasetError: missing or not valid JSON.
+    """
+    path = Path(run_dir) / SUMMARY
+    try:
+        return json.loads(path.read_text())
+    except OSError as err:
+        raise DatasetError(f"{path}: cannot read run summary ({err.strerror})") from err
+    except json.JSONDecodeError as err:
+        raise DatasetError(f"{path}: corrupt run summary (line {err.lineno}: {err.msg})") from err

@@ -1,0 +1,221 @@
+"""The paper's experiment (SPEC §9): store missions × systems × seeded runs, table and bar plots."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from ctxnav.data.backends import Backend, LocalBackend
+from ctxnav.data.campaign import run_is_complete
+from ctxnav.data.errors import DatasetError
+from ctxnav.data.rundir import SUMMARY, write_json_atomic
+
+DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
+RESULT_COLUMNS = ("mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety", "min_safety",
+                  "time_below_threshold_s", "adaptations")
+METRICS = ("time_to_completion_s", "avg_safety", "min_safety", "time_below_threshold_s", "adaptations")
+
+
+@dataclass(frozen=True, slots=True)
+class ExperimentJob:
+    """One run of the experiment: a store mission, a system and a seed."""
+
+    mission: int
+    system: str
+    seed: int
+    scenario_path: str
+    models_dir: str | None
+    out_dir: str
+    reconfiguration_delay_s: float = 0.0
+
+    @property
+    def run_id(self) -> str:
+        """Directory name of the run."""
+        return f"m{self.mission}__{self.system.replace(':', '-')}__s{self.seed}"
+
+
+def experiment_seeds(runs: int, base: int = 100) -> list[int]:
+    """Return the seeds every system runs with (the same obstacle draws for every system)."""
+    return [base + k for k in range(runs)]
+
+
+def _supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
+    """Return a factory of the job's supervisor (built inside the worker process)."""
+    from ctxnav.adapt.knowledge import KnowledgeBase
+    from ctxnav.adapt.mapek import MetacontrollerSettings
+    from ctxnav.adapt.systems import make_supervisor, start_config
+
+    models: dict[str, Any] | None = None
+    estimates: dict[str, Any] = {}
+    if job.models_dir:
+        from ctxnav.models import load, load_estimates
+
+        estimates = load_estimates(job.models_dir)
+        if job.system == "mros_qm":
+            try:
+                models = load(job.models_dir)
+            except Exception:  # the metacontroller runs on static estimates and says so
+                models = None
+    knowledge = KnowledgeBase.from_estimates(estimates) if estimates else None
+    settings = MetacontrollerSettings(reconfiguration_delay_s=job.reconfiguration_delay_s)
+
+    def factory():
+        if knowledge is None:
+            return None
+        return make_supervisor(job.system, knowledge=knowledge, models=models, start_config=start_config(job.system),
+                               settings=settings)
+
+    return factory
+
+
+def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
+    """Run one experiment job into ``runs/<run_id>``; never raises, returns a status record."""
+    from ctxnav.adapt.systems import start_config, system_label
+    from ctxnav.data.rundir import RunRequest, execute_run
+    from ctxnav.world.scenario import load_scenario
+
+    root = Path(job.out_dir)
+    final = root / "runs" / job.run_id
+    partial_dir = root / "runs" / f".{job.run_id}.partial"
+    try:
+        shutil.rmtree(partial_dir, ignore_errors=True)
+        scenario = load_scenario(job.scenario_path)
+        factory = _supervisor_factory(job)
+        request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed,
+                             system=job.system, keys={"mission": job.mission, "system_label": system_label(job.system)})
+        summary = execute_run(request, partial_dir, supervisor_factory=factory)
+        shutil.rmtree(final, ignore_errors=True)
+        partial_dir.replace(final)
+        return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
+    except Exception as err:  # recorded; the experiment goes on
+        shutil.rmtree(partial_dir, ignore_errors=True)
+        record = {"run_id": job.run_id, "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
+        (root / "failures").mkdir(parents=True, exist_ok=True)
+        write_json_atomic(record, root / "failures" / f"{job.run_id}.json")
+        return {"run_id": job.run_id, "ok": False, "error": record["error"]}
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """The experiment's tables."""
+
+    results: pd.DataFrame
+    summary: pd.DataFrame
+    wall_time_s: float
+    failures: list[dict[str, Any]]
+
+
+def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: int = 4,
+                   missions: Sequence[int] = (1, 2, 3), systems: Sequence[str] = DEFAULT_SYSTEMS,
+                   backend: Backend | None = None, progress: bool = True, reconfiguration_delay_s: float = 0.0,
+                   warn: Callable[[str], None] = print) -> ExperimentResult:
+    """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png."""
+    from ctxnav.adapt.systems import parse_system
+    from ctxnav.world.store import write_store
+
+    t0 = time.perf_counter()
+    root = Path(out_dir)
+    (root / "runs").mkdir(parents=True, exist_ok=True)
+    for system in systems:
+        parse_system(system)
+    if models_dir is not None and not Path(models_dir).is_dir():
+        from ctxnav.experiments.errors import ExperimentError
+
+        raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
+    jobs = []
+    for m in missions:
+        path = root / "scenarios" / f"store_m{m}" / "scenario.yaml"
+        if not path.exists():
+            write_store(path.parent, m)
+        for seed in experiment_seeds(runs):
+            jobs += [ExperimentJob(m, system, seed, str(path), str(models_dir) if models_dir else None, str(root),
+                                   reconfiguration_delay_s) for system in systems]
+    todo = []
+    for job in jobs:
+        try:
+            done = run_is_complete(root / "runs" / job.run_id)
+        except DatasetError as err:
+            warn(f"{err}; it will be run again")
+            done = False
+        if not done:
+            todo.append(job)
+    failures: list[dict[str, Any]] = []
+    columns = (TextColumn("[bold]experiment"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("[red]{task.fields[failed]} failed"), TimeElapsedColumn(), TextColumn("ETA"),
+               TimeRemainingColumn())
+    with Progress(*columns, disable=not progress) as bar:
+        task = bar.add_task("runs", total=len(jobs), completed=len(jobs) - len(todo), failed=0)
+
+        def on_done(record: dict[str, Any]) -> None:
+            if not record["ok"]:
+                failures.append(record)
+                warn(f"run {record['run_id']} failed: {record['error']}")
+            bar.update(task, advance=1, failed=len(failures))
+
+        (backend or LocalBackend()).run(partial(execute_experiment_job), todo, on_done)
+    results = collect_results(root, jobs)
+    summary = summarize_results(results)
+    write_tables(root, results, summary)
+    from ctxnav.experiments.plot import save_experiment_figure
+
+    save_experiment_figure(summary, results, root / "figure.png")
+    return ExperimentResult(results, summary, time.perf_counter() - t0, failures)
+
+
+def collect_results(root: Path, jobs: Sequence[ExperimentJob]) -> pd.DataFrame:
+    """Return one row per finished run with the SPEC §11 result columns."""
+    from ctxnav.adapt.systems import system_label
+
+    rows = []
+    for job in jobs:
+        path = root / "runs" / job.run_id / SUMMARY
+        if not path.exists():
+            continue
+        s = json.loads(path.read_text())
+        rows.append({"mission": job.mission, "system": system_label(job.system), "seed": job.seed,
+                     "outcome": s["outcome"], "time_to_completion_s": s["time_to_completion_s"],
+                     "avg_safety": s["avg_safety"], "min_safety": s["min_safety"],
+                     "time_below_threshold_s": s["time_below_threshold_s"], "adaptations": len(s["adaptations"])})
+    return pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
+
+
+def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
+    """Return mean and std of every metric per mission and system, plus outcome counts."""
+    order = {label: k for k, label in enumerate(["S0", "S1", "MROS", "MROS_qm"])}
+    grouped = results.groupby(["mission", "system"], sort=False)
+    summary = grouped[list(METRICS)].agg(["mean", "std"])
+    summary.columns = [f"{m}_{stat}" for m, stat in summary.columns]
+    summary["runs"] = grouped.size()
+    summary["reached"] = grouped["outcome"].apply(lambda o: int((o == "reached").sum()))
+    summary["collisions"] = grouped["outcome"].apply(lambda o: int((o == "collision").sum()))
+    summary = summary.reset_index()
+    summary["_order"] = summary["system"].map(lambda s: order.get(s, len(order)))
+    return summary.sort_values(["mission", "_order", "system"]).drop(columns="_order").reset_index(drop=True)
+
+
+def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> None:
+    """Write results.csv, summary.csv and results.md."""
+    results.sort_values(["mission", "system", "seed"]).to_csv(root / "results.csv", index=False, float_format="%.4f")
+    summary.to_csv(root / "summary.csv", index=False, float_format="%.4f")
+    lines = ["# Experiment results (mean ± std per mission and system)", "",
+             "| mission | system | runs | reached | collisions | time to completion [s] | avg safety | "
+             "min safety | time < 0.6 [s] | adaptations |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary.itertuples():
+        def ms(name: str, fmt: str = ".2f", row=r) -> str:
+            mean, std = getattr(row, f"{name}_mean"), getattr(row, f"{name}_std")
+            return f"{mean:{fmt}} ± {0.0 if pd.isna(std) else std:{fmt}}"
+
+        lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.collisions} | "
+                     f"{ms('time_to_completion_s', '.1f')} | {ms('avg_safety', '.3f')} | {ms('min_safety', '.3f')} | "
+                     f"{ms('time_below_threshold_s', '.2f')} | {ms('adaptations', '.1f')} |")
+    (root / "results.md").write_text("\n".join(lines) + "\n")

@@ -1,0 +1,103 @@
+"""The whole paper end to end: collect → analyze → train → experiment → report.md."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from ctxnav.data.backends import Backend
+from ctxnav.data.campaign import CampaignSpec, quick_spec
+from ctxnav.experiments.claims import analysis_claims, claims_markdown, experiment_claims, model_claims
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Sizes of the reproduction (quick: the demo / CI size)."""
+
+    campaign: CampaignSpec
+    experiment_runs: int
+    quick: bool
+
+    @classmethod
+    def make(cls, quick: bool) -> ReproduceSettings:
+        """Return the full paper-size settings or the quick ones."""
+        return cls(campaign=quick_spec() if quick else CampaignSpec(), experiment_runs=2 if quick else 4, quick=quick)
+
+
+def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Backend | None = None,
+              progress: bool = True, say: Callable[[str], None] = print) -> Path:
+    """Run every stage into ``out_dir/{data,analysis,models,experiment}`` and write ``out_dir/report.md``."""
+    from ctxnav.data import load
+    from ctxnav.data.analysis import analyze, write_report
+    from ctxnav.data.collect import collect
+    from ctxnav.experiments.experiment import run_experiment
+    from ctxnav.models import train_models
+
+    root = Path(out_dir)
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    say("1/4 collect: every configuration through the corridors and the store")
+    report = collect(root / "data", settings.campaign, backend=backend, progress=progress, warn=say)
+    timings["collect"] = time.perf_counter() - t
+    t = time.perf_counter()
+    say("2/4 analyze: correlations of the environment metrics with safety and performance")
+    corridor = load(root / "data", env_prefix="corridor")
+    analysis = analyze(corridor)
+    write_report(analysis, root / "analysis")
+    timings["analyze"] = time.perf_counter() - t
+    t = time.perf_counter()
+    say(f"3/4 train: safety models on {analysis.best_narrowness} and {analysis.best_density}")
+    frame = load(root / "data")
+    training = train_models(frame, root / "models", features=(analysis.best_narrowness, analysis.best_density),
+                            progress=progress)
+    timings["train"] = time.perf_counter() - t
+    t = time.perf_counter()
+    say("4/4 experiment: store missions × S0, S1, MROS, MROS_qm")
+    exp = run_experiment(root / "experiment", models_dir=root / "models", runs=settings.experiment_runs,
+                         backend=backend, progress=progress, warn=say)
+    timings["experiment"] = time.perf_counter() - t
+    scores = pd.read_csv(root / "models" / "scores.csv")
+    path = write_reproduce_report(root, settings, analysis.best_narrowness, analysis.best_density, scores,
+                                  exp.summary, timings, report.failed + len(exp.failures),
+                                  getattr(training, "chosen", None))
+    say(f"wrote {path}")
+    return path
+
+
+def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str, best_od: str, scores: pd.DataFrame,
+                           summary: pd.DataFrame, timings: dict[str, float], failures: int, chosen=None) -> Path:
+    """Write report.md: each of the paper's claims and whether our results support it, with numbers."""
+    spec = settings.campaign
+    n_env = len(spec.corridors.widths) * len(spec.corridors.clutters) * spec.corridors.instances
+    lines = [
+        "# ctxnav reproduction of *Context-based navigation for ground mobile robot in semi-structured indoor "
+        "environment*", "",
+        f"Mode: **{'quick' if settings.quick else 'full'}** — {n_env} corridor environment datasets, "
+        f"{spec.store.seeds} store seed(s) per mission for validation, {settings.experiment_runs} experiment runs "
+        f"per mission and system. Failed runs: {failures}.", "",
+        "Wall time per stage: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items())
+        + f" (total {sum(timings.values()):.0f} s).", "",
+        "## Environment metrics (paper §III-B)", "", *claims_markdown(analysis_claims(best_n, best_od)), "",
+        "Details: `analysis/correlations.md`, heat maps `analysis/heatmap_safety.png`.", "",
+        "## Quality models (paper §IV-B)", "", *claims_markdown(model_claims(scores)), "",
+    ]
+    val = scores[scores["split"] == "validation"]
+    if "chosen" in val.columns:
+        val = val[val["chosen"].astype(bool)]
+    if not val.empty:
+        lines += ["| config | family | store R² | store MSE |", "|---|---|---|---|"]
+        lines += [f"| {r.config} | {r.family} | {r.r2:.3f} | {r.mse:.4f} |" for r in val.itertuples()]
+        lines.append("")
+    lines += ["Details: `models/report.md`.", "", "## Experiment (paper §V)", "",
+              *claims_markdown(experiment_claims(summary)), "",
+              "Table: `experiment/results.md`; figure: `experiment/figure.png`.", ""]
+    results_md = root / "experiment" / "results.md"
+    if results_md.exists():
+        lines += results_md.read_text().splitlines()[2:]
+    path = root / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,84 @@
+"""Recovery behaviours of the mission runner, after move_base: clear costmap, rotate, back up."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from ctxnav.nav.costmap import INSCRIBED, Costmap2D
+from ctxnav.sim.robot import Twist
+from ctxnav.world.geometry import Footprint, Pose, footprint_corners
+
+
+class RecoveryStage(Enum):
+    """The recovery behaviours, tried in this order before a mission is aborted."""
+
+    CLEAR_COSTMAP = "clear_costmap"
+    ROTATE = "rotate"
+    BACK_UP = "back_up"
+
+
+RECOVERY_ORDER = (RecoveryStage.CLEAR_COSTMAP, RecoveryStage.ROTATE, RecoveryStage.BACK_UP)
+
+
+@dataclass(frozen=True, slots=True)
+class RecoverySettings:
+    """Recovery parameters (move_base-like defaults)."""
+
+    patience_s: float = 2.0  # no valid command for this long starts the next behaviour
+    rotate_speed: float = 0.8  # rad/s
+    rotate_angle: float = 2.0 * math.pi
+    back_up_speed: float = 0.15  # m/s
+    back_up_distance: float = 0.3  # m
+
+
+def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, samples_per_edge: int = 6) -> int:
+    """Return the highest cost under the footprint outline (NO_INFORMATION cells and off-map count as 255)."""
+    corners = footprint_corners(pose.x, pose.y, pose.yaw, 0.5 * footprint.length_m, 0.5 * footprint.width_m)
+    f = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)[:, None]
+    pts = np.concatenate([corners[i] + f * (corners[(i + 1) % 4] - corners[i]) for i in range(4)])
+    col, row = costmap.world_to_cell(pts[:, 0], pts[:, 1])
+    inside = costmap.in_bounds(col, row)
+    if not inside.all():
+        return 255
+    return int(costmap.costs[row, col].max())
+
+
+class RecoveryBehaviour:
+    """Runs one recovery stage to completion, one velocity command per control cycle."""
+
+    def __init__(self, stage: RecoveryStage, settings: RecoverySettings, start_pose: Pose, dt: float) -> None:
+        self.stage = stage
+        self.settings = settings
+        self.start_pose = start_pose
+        self.dt = dt
+        self._elapsed = 0.0
+        self._turned = 0.0
+        self.done = stage is RecoveryStage.CLEAR_COSTMAP
+
+    def command(self, pose: Pose, costmap: Costmap2D, footprint: Footprint) -> Twist:
+        """Return this cycle's command; sets ``done`` when the behaviour has finished or cannot go on."""
+        s = self.settings
+        self._elapsed += self.dt
+        if self.stage is RecoveryStage.ROTATE:
+            step = s.rotate_speed * self.dt
+            # rotating a rectangle sweeps its corners: stop when the next heading would touch an obstacle
+            ahead = Pose(pose.x, pose.y, pose.yaw + 3.0 * step)
+            if self._turned >= s.rotate_angle or footprint_cost(costmap, ahead, footprint) >= INSCRIBED:
+                self.done = True
+                return Twist()
+            self._turned += step
+            return Twist(0.0, s.rotate_speed)
+        if self.stage is RecoveryStage.BACK_UP:
+            moved = self.start_pose.distance_to(pose)
+            behind = Pose(pose.x - 0.1 * math.cos(pose.yaw), pose.y - 0.1 * math.sin(pose.yaw), pose.yaw)
+            too_long = self._elapsed > 3.0 * s.back_up_distance / s.back_up_speed
+            if moved >= s.back_up_distance or too_long or footprint_cost(costmap, behind, footprint) >= INSCRIBED:
+                self.done = True
+                return Twist()
+            return Twist(-s.back_up_speed, 0.0)
+        self.done = True
+        return Twist()
