@@ -10,13 +10,13 @@ from __future__ import annotations
 import statistics
 import time
 
-from harness import result
-
 from ctxnav.nav.configs import load_configurations
 from ctxnav.nav.mission import MissionRunner
 from ctxnav.observe import ObserverSettings, ObserverSuite
 from ctxnav.world.scenario import Scenario
 from ctxnav.world.store import build_store_map, store_scenario
+
+from harness import result
 
 
 def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tuple[float, float, str]:

@@ -10,6 +10,7 @@ from ctxnav.sim import SimConfig, Simulator, Twist
 from ctxnav.sim.lidar import Lidar
 from ctxnav.world.scenario import Scenario, SpawnArea
 from ctxnav.world.store import build_store_map, store_scenario
+
 from harness import result
 
 # IR-SIM reaches about 500 steps/s on a comparable scene on this kind of machine (issue 2)
