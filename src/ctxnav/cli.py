@@ -166,10 +166,9 @@ def observe_bag(
     """Compute the observer columns from a recorded ROS bag (no ROS installation needed)."""
     from ctxnav.observe import ObserverSettings
     from ctxnav.observe.bag import observe_bag as run_bag
-    from ctxnav.world.geometry import Footprint
 
-    settings = ObserverSettings(footprint=Footprint(robot_length, robot_width), r_width=robot_width, a_max=a_max,
-                                v_max=v_max)
+    settings = ObserverSettings(footprint_length_m=robot_length, footprint_width_m=robot_width,
+                                r_width_m=robot_width, a_max=a_max, v_max=v_max)
     frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                     plan_topic=plan_topic, settings=settings)
     console.print(f"wrote [bold]{out}[/] ({len(frame)} rows)")

@@ -101,7 +101,8 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     wall0 = time.perf_counter()
     configurations = configurations or load_configurations()
     runner = MissionRunner(request.scenario, configurations, settings=settings)
-    observer = ObserverSuite(ObserverSettings(footprint=runner.robot.footprint))
+    fp = runner.robot.footprint
+    observer = ObserverSuite(ObserverSettings(footprint_length_m=fp.length_m, footprint_width_m=fp.width_m))
     supervisor = supervisor_factory() if supervisor_factory else None
     result = runner.run(request.config, seed=request.seed, observer=observer, supervisor=supervisor)
     frame = pd.DataFrame(result.rows)

@@ -1,0 +1,274 @@
+"""The obstacle-density observer (SPEC §6): occupied share of square windows of the local costmap.
+
+A window is a square of side ``size_m`` aligned with the robot heading, either centred on the robot or
+shifted forward so that its rear edge passes through the robot centre. It is sampled on a lattice of
+the costmap resolution in the robot frame (sample centres at ``(k + ½)·step`` from the window edge,
+``step = size / round(size / resolution)``); each sample is rotated into the world and looks up the
+costmap cell that contains it. OD = occupied samples / all samples.
+
+Occupied means ``cost > 0`` (lethal, inscribed or inflated, as in the replication) for a costmap_2d
+``uint8`` grid, where 255 (NO_INFORMATION) is not occupied; for a ``nav_msgs/OccupancyGrid`` ``int8``
+grid (0..100, -1 unknown) occupied means ``value > 0``. Samples that fall outside the costmap count as
+free and stay in the denominator, like unknown space beyond a rolling window: the window always has the
+same number of samples, so OD is comparable between steps.
+
+When the windows share one lattice (every edge at a multiple of the resolution from the others, the
+default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled once and each window is
+read from per-row prefix sums.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ctxnav.nav.costmap import NO_INFORMATION, Costmap2D
+from ctxnav.observe.errors import ObserverError
+
+_ALIGN_TOL = 1e-6  # in lattice steps
+
+
+@dataclass(frozen=True, slots=True)
+class DensityWindow:
+    """A square window of side ``size_m`` in the robot frame, centred or with its rear edge at the robot."""
+
+    size_m: float
+    forward: bool = False
+
+    @property
+    def name(self) -> str:
+        """Column name: ``od_2m`` or ``od_front_2m``."""
+        return f"od_front_{self.size_m:g}m" if self.forward else f"od_{self.size_m:g}m"
+
+    @property
+    def x_range_m(self) -> tuple[float, float]:
+        """Extent along the heading (robot frame)."""
+        return (0.0, self.size_m) if self.forward else (-0.5 * self.size_m, 0.5 * self.size_m)
+
+    @property
+    def y_range_m(self) -> tuple[float, float]:
+        """Extent across the heading (robot frame)."""
+        return -0.5 * self.size_m, 0.5 * self.size_m
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Lattice:
+    """Sample lattice in the robot frame: samples at (x0 + (i+½)·step, y0 + (j+½)·step)."""
+
+    x0: float
+    y0: float
+    step: float
+    nx: int
+    ny: int
+    boxes: np.ndarray  # int64 (k, 4): [i0, i1, j0, j1) of each window in this lattice
+    members: tuple[int, ...]  # window index of each box
+
+
+def _near_int(value: float) -> int | None:
+    """Return the nearest integer if ``value`` is within the alignment tolerance of it, else None."""
+    k = round(value)
+    return int(k) if abs(value - k) <= _ALIGN_TOL else None
+
+
+def _build_lattices(windows: Sequence[DensityWindow], resolution: float) -> tuple[_Lattice, ...]:
+    """Return one shared lattice if all windows align on the resolution, else one lattice per window."""
+    x0 = min(w.x_range_m[0] for w in windows)
+    y0 = min(w.y_range_m[0] for w in windows)
+    boxes = []
+    for w in windows:
+        (xa, xb), (ya, yb) = w.x_range_m, w.y_range_m
+        ends = [_near_int((v - o) / resolution) for v, o in ((xa, x0), (xb, x0), (ya, y0), (yb, y0))]
+        if any(e is None for e in ends) or ends[1] <= ends[0] or ends[3] <= ends[2]:
+            break
+        boxes.append(ends)
+    else:
+        arr = np.array(boxes, dtype=np.int64)
+        return (_Lattice(x0, y0, resolution, int(arr[:, 1].max()), int(arr[:, 3].max()), arr,
+                         tuple(range(len(windows)))),)
+    out = []
+    for k, w in enumerate(windows):
+        n = max(1, round(w.size_m / resolution))
+        step = w.size_m / n
+        out.append(_Lattice(w.x_range_m[0], w.y_range_m[0], step, n, n,
+                            np.array([[0, n, 0, n]], dtype=np.int64), (k,)))
+    return tuple(out)
+
+
+@nb.njit(cache=True)
+def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
+                   x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
+                   boxes: np.ndarray, cells: np.ndarray, prefix: np.ndarray, out: np.ndarray) -> None:
+    """Count occupied samples of each box of a heading-aligned lattice into ``out``.
+
+    ``cells`` (nx,) and ``prefix`` (nx + 1,) are int64 work arrays.
+    """
+    rows, cols = costs.shape
+    flat = costs.ravel()
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    inv = 1.0 / resolution
+    # lattice steps expressed in cell units of the world grid
+    di_x = c * step * inv
+    di_y = s * step * inv
+    f_cols = float(cols)
+    f_rows = float(rows)
+    n_boxes = boxes.shape[0]
+    for k in range(n_boxes):
+        out[k] = 0
+    prefix[0] = 0
+    for j in range(ny):
+        v = y0 + (j + 0.5) * step
+        u = x0 + 0.5 * step
+        gx0 = (x + c * u - s * v - origin_x) * inv
+        gy0 = (y + s * u + c * v - origin_y) * inv
+        # two passes: branch-free cell indices first (the loop vectorises), then the lookups
+        for i in range(nx):
+            gx = gx0 + i * di_x
+            gy = gy0 + i * di_y
+            inside = (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows)
+            # non-negative, so truncation is floor; -1 marks a sample outside the grid
+            cells[i] = int(gy) * cols + int(gx) if inside else -1
+        acc = 0
+        for i in range(nx):
+            k = cells[i]
+            if k >= 0:
+                val = flat[k]
+                acc += (val > 0) & (val != unknown)
+            prefix[i + 1] = acc
+        for k in range(n_boxes):
+            if boxes[k, 2] <= j < boxes[k, 3]:
+                out[k] += prefix[boxes[k, 1]] - prefix[boxes[k, 0]]
+
+
+def _unknown_value(costs: np.ndarray) -> int:
+    """Return the grid's "unknown" value (255 for costmap_2d uint8, -1 for OccupancyGrid int8)."""
+    if costs.dtype == np.uint8:
+        return NO_INFORMATION
+    if costs.dtype == np.int8:
+        return -1
+    raise ObserverError(f"costmap costs must be uint8 (costmap_2d 0..255) or int8 (OccupancyGrid 0..100), "
+                        f"got {costs.dtype}")
+
+
+class DensitySampler:
+    """Obstacle densities of a fixed set of windows at one costmap resolution (sample offsets precomputed)."""
+
+    def __init__(self, windows: Sequence[DensityWindow], resolution: float) -> None:
+        """Precompute the sample lattices of ``windows`` for a costmap of ``resolution`` metres per cell.
+
+        Raises:
+            ObserverError: if there are no windows, a size is not positive, or the resolution is not.
+        """
+        if not windows:
+            raise ObserverError("DensitySampler needs at least one window")
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise ObserverError(f"costmap resolution must be > 0 m, got {resolution!r}")
+        for w in windows:
+            if not (math.isfinite(w.size_m) and w.size_m > 0.0):
+                raise ObserverError(f"density window size must be > 0 m, got {w.size_m!r}")
+        self.windows = tuple(windows)
+        self.resolution = float(resolution)
+        self._lattices = _build_lattices(self.windows, self.resolution)
+        self._cells = tuple(np.zeros(la.nx, dtype=np.int64) for la in self._lattices)
+        self._prefixes = tuple(np.zeros(la.nx + 1, dtype=np.int64) for la in self._lattices)
+        self._counts = tuple(np.zeros(la.boxes.shape[0], dtype=np.int64) for la in self._lattices)
+        totals = np.zeros(len(self.windows))
+        for la in self._lattices:
+            for (i0, i1, j0, j1), k in zip(la.boxes, la.members, strict=True):
+                totals[k] = (i1 - i0) * (j1 - j0)
+        self._totals = totals
+
+    @property
+    def shared_lattice(self) -> bool:
+        """Whether all windows are read from one sampled lattice."""
+        return len(self._lattices) == 1
+
+    def sample_counts(self) -> np.ndarray:
+        """Return the number of samples of each window (the denominators)."""
+        return self._totals.copy()
+
+    def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
+                  yaw: float) -> np.ndarray:
+        """Return the obstacle density of every window for a robot at (x, y, yaw).
+
+        Args:
+            costs: grid ``[row, col]`` (row 0 lowest y) at this sampler's resolution; uint8 costmap_2d
+                costs or int8 OccupancyGrid values.
+            origin_x: world x of the lower-left corner of cell (0, 0).
+            origin_y: world y of that corner.
+            x: robot x in the world frame.
+            y: robot y.
+            yaw: robot heading in radians.
+
+        Returns:
+            float64 array, one density in [0, 1] per window, in the order of ``windows``.
+
+        Raises:
+            ObserverError: if the grid is not 2-D uint8/int8.
+        """
+        if costs.ndim != 2:
+            raise ObserverError(f"costmap costs must be 2-D [row, col], got shape {costs.shape}")
+        unknown = _unknown_value(costs)
+        out = np.empty(len(self.windows))
+        for la, cells, prefix, counts in zip(self._lattices, self._cells, self._prefixes, self._counts,
+                                             strict=True):
+            lattice_counts(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
+                           la.step, la.nx, la.ny, la.boxes, cells, prefix, counts)
+            for k, member in enumerate(la.members):
+                out[member] = counts[k]
+        return out / self._totals
+
+    def densities_in(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> np.ndarray:
+        """Return the window densities on a ``Costmap2D`` (its costs uint8, or int8 0..100).
+
+        Raises:
+            ObserverError: if the costmap resolution differs from the sampler's, or the grid is malformed.
+        """
+        if abs(costmap.resolution - self.resolution) > 1e-9 * self.resolution:
+            raise ObserverError(f"costmap resolution {costmap.resolution} m differs from the sampler's "
+                                f"{self.resolution} m")
+        return self.densities(costmap.costs, costmap.origin_x, costmap.origin_y, x, y, yaw)
+
+
+def obstacle_density(costmap: Costmap2D, x: float, y: float, yaw: float, size_m: float, *,
+                     forward: bool = False) -> float:
+    """Return the obstacle density of one heading-aligned window (convenience; builds a sampler).
+
+    Args:
+        costmap: local costmap (uint8 costmap_2d costs or int8 OccupancyGrid values).
+        x: robot x in the world frame.
+        y: robot y.
+        yaw: robot heading in radians.
+        size_m: window side in metres.
+        forward: rear edge through the robot centre instead of centred on it.
+
+    Returns:
+        Occupied samples / all samples, in [0, 1].
+
+    Raises:
+        ObserverError: on a bad window size, resolution or grid.
+    """
+    sampler = DensitySampler([DensityWindow(size_m, forward)], costmap.resolution)
+    return float(sampler.densities_in(costmap, x, y, yaw)[0])
+
+
+def obstacle_density_numpy(costmap: Costmap2D, x: float, y: float, yaw: float, size_m: float, *,
+                           forward: bool = False) -> float:
+    """Return one window's density by direct numpy sampling (test oracle and benchmark baseline)."""
+    w = DensityWindow(size_m, forward)
+    n = max(1, round(size_m / costmap.resolution))
+    step = size_m / n
+    u = w.x_range_m[0] + (np.arange(n) + 0.5) * step
+    v = w.y_range_m[0] + (np.arange(n) + 0.5) * step
+    uu, vv = np.meshgrid(u, v)
+    c, s = math.cos(yaw), math.sin(yaw)
+    gx = (x + c * uu - s * vv - costmap.origin_x) / costmap.resolution
+    gy = (y + s * uu + c * vv - costmap.origin_y) / costmap.resolution
+    inside = (gx >= 0) & (gx < costmap.size_x) & (gy >= 0) & (gy < costmap.size_y)
+    vals = costmap.costs[gy[inside].astype(np.int64), gx[inside].astype(np.int64)].astype(np.int64)
+    unknown = _unknown_value(costmap.costs)
+    return float(np.count_nonzero((vals > 0) & (vals != unknown)) / (n * n))

@@ -1,0 +1,154 @@
+"""All observers of SPEC §6 behind the mission's ``StepObserver`` protocol: one call per control step."""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ctxnav.nav.costmap import Costmap2D
+from ctxnav.nav.planner import GlobalPlan
+from ctxnav.observe.density import DensitySampler, DensityWindow
+from ctxnav.observe.narrowness import beam_distance, perpendicular_beams
+from ctxnav.observe.performance import PerformanceObserver
+from ctxnav.observe.safety import clearance_kernel, safety
+from ctxnav.sim.lidar import Scan
+from ctxnav.sim.robot import RobotState
+from ctxnav.world.geometry import Footprint
+
+_PositiveTuple = tuple[float, ...]
+
+
+class ObserverSettings(BaseModel):
+    """Observer parameters (SPEC §2/§6 defaults); column names follow from the ranges and windows."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    footprint_length_m: float = Field(0.40, gt=0.0)
+    footprint_width_m: float = Field(0.55, gt=0.0)
+    r_width_m: float = Field(0.55, gt=0.0)
+    a_max: float = Field(0.5, gt=0.0, description="braking deceleration, m/s²")
+    v_max: float = Field(1.0, gt=0.0, description="speed that normalises performance, m/s")
+    performance_window_s: float = Field(2.0, gt=0.0, description="window of column 'performance'")
+    performance_short_window_s: float = Field(1.0, gt=0.0, description="window of 'performance_<T>s'")
+    narrowness_ranges_m: _PositiveTuple = (1.0, 2.0, 3.0, 4.0)
+    od_sizes_m: _PositiveTuple = (1.0, 2.0, 3.0, 4.0)
+    od_front_sizes_m: _PositiveTuple = (1.0, 2.0)
+
+    @model_validator(mode="after")
+    def _check(self) -> ObserverSettings:
+        """Reject empty, non-positive or duplicate metric variants (they name the columns)."""
+        for name in ("narrowness_ranges_m", "od_sizes_m", "od_front_sizes_m"):
+            values = getattr(self, name)
+            if not values or not all(math.isfinite(v) and v > 0.0 for v in values):
+                raise ValueError(f"{name} must be a non-empty list of positive numbers, got {list(values)}")
+            if len({f"{v:g}" for v in values}) != len(values):
+                raise ValueError(f"{name} has duplicate entries: {list(values)}")
+        if f"{self.performance_short_window_s:g}" == f"{self.performance_window_s:g}":
+            raise ValueError("performance_short_window_s must differ from performance_window_s")
+        return self
+
+    @property
+    def footprint(self) -> Footprint:
+        """The rectangular footprint."""
+        return Footprint(self.footprint_length_m, self.footprint_width_m)
+
+    def density_windows(self) -> tuple[DensityWindow, ...]:
+        """Return the obstacle-density windows: centred ones, then forward ones."""
+        return (tuple(DensityWindow(s) for s in self.od_sizes_m)
+                + tuple(DensityWindow(s, forward=True) for s in self.od_front_sizes_m))
+
+    def columns(self) -> tuple[str, ...]:
+        """Return the metric column names, in the order ``ObserverSuite.observe`` returns them."""
+        return ("d_obs", "safety", "performance", f"performance_{self.performance_short_window_s:g}s",
+                *(f"narrowness_{r:g}m" for r in self.narrowness_ranges_m),
+                *(w.name for w in self.density_windows()))
+
+
+class ObserverSuite:
+    """Compute every SPEC §6 metric once per control step (implements ``ctxnav.nav.mission.StepObserver``)."""
+
+    def __init__(self, settings: ObserverSettings | None = None) -> None:
+        """Prepare the observers for ``settings`` (defaults: SPEC §2)."""
+        self.settings = settings or ObserverSettings()
+        st = self.settings
+        self.columns = st.columns()
+        self._half_l = 0.5 * st.footprint_length_m
+        self._half_w = 0.5 * st.footprint_width_m
+        self._windows = st.density_windows()
+        self._narrow_ranges = st.narrowness_ranges_m
+        self._narrow_names = tuple(f"narrowness_{r:g}m" for r in st.narrowness_ranges_m)
+        self._od_names = tuple(w.name for w in self._windows)
+        self._perf_names = ("performance", f"performance_{st.performance_short_window_s:g}s")
+        self._beam_key: tuple[float, float, int] | None = None
+        self._beams = (0, 0)
+        self._sampler: DensitySampler | None = None
+        self._perf = (PerformanceObserver(st.performance_window_s, st.v_max),
+                      PerformanceObserver(st.performance_short_window_s, st.v_max))
+
+    def reset(self) -> None:
+        """Forget the performance history (start of a new run)."""
+        for p in self._perf:
+            p.reset()
+
+    def _perpendicular(self, scan: Scan) -> tuple[int, int]:
+        """Return the ±90° beam indices, recomputed only when the scan geometry changes."""
+        key = (scan.angle_min_rad, scan.angle_increment_rad, scan.ranges.shape[0])
+        if key != self._beam_key:
+            self._beams = perpendicular_beams(*key)
+            self._beam_key = key
+        return self._beams
+
+    def _density_sampler(self, resolution: float) -> DensitySampler:
+        """Return the sampler for this costmap resolution, rebuilt only when the resolution changes."""
+        sampler = self._sampler
+        if sampler is None or abs(sampler.resolution - resolution) > 1e-9 * resolution:
+            sampler = self._sampler = DensitySampler(self._windows, resolution)
+        return sampler
+
+    def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
+                local_costmap: Costmap2D) -> dict[str, float]:
+        """Return every metric of this step, keyed by the column names of SPEC §11.
+
+        Args:
+            t: time in seconds since the start of the run.
+            state: robot pose (world frame) and measured velocity (``v`` forward m/s).
+            scan: the lidar scan of this step (REP 117 ranges, lidar at the base centre).
+            plan: the global plan being followed, or None before the first plan.
+            local_costmap: the local costmap (uint8 costmap_2d costs or int8 OccupancyGrid values).
+
+        Returns:
+            ``{column: value}`` with exactly ``settings.columns()``.
+
+        Raises:
+            ObserverError: on a scan without ±90° beams, a malformed costmap or time going backwards.
+        """
+        st = self.settings
+        pose = state.pose
+        ranges = scan.ranges
+        r_min = scan.range_min_m
+        r_max = scan.range_max_m
+        out: dict[str, float] = {}
+
+        d_obs = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
+                                 self._half_l, self._half_w)
+        out["d_obs"] = d_obs
+        out["safety"] = safety(state.v, d_obs, st.a_max)
+
+        out[self._perf_names[0]] = self._perf[0].update(t, pose.x, pose.y, plan)
+        out[self._perf_names[1]] = self._perf[1].update(t, pose.x, pose.y, plan)
+
+        left, right = self._perpendicular(scan)
+        d_left = beam_distance(ranges[left], r_min, r_max)
+        d_right = beam_distance(ranges[right], r_min, r_max)
+        inv_width = 1.0 / st.r_width_m
+        for name, r in zip(self._narrow_names, self._narrow_ranges, strict=True):
+            out[name] = (min(d_left, r) + min(d_right, r)) * inv_width
+
+        sampler = self._density_sampler(local_costmap.resolution)
+        od = sampler.densities(local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y,
+                               pose.x, pose.y, pose.yaw)
+        for name, value in zip(self._od_names, od.tolist(), strict=True):
+            out[name] = value
+        return out
+

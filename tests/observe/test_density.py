@@ -1,0 +1,178 @@
+"""Obstacle density: heading-aligned windows sampled on the local costmap."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
+from ctxnav.observe.density import DensitySampler, DensityWindow, obstacle_density, obstacle_density_numpy
+from ctxnav.observe.errors import ObserverError
+
+RES = 0.05
+WINDOWS = ([DensityWindow(s) for s in (1.0, 2.0, 3.0, 4.0)]
+           + [DensityWindow(1.0, forward=True), DensityWindow(2.0, forward=True)])
+
+
+def rolling(fill: int = 0, dtype: type = np.uint8) -> Costmap2D:
+    """Return a 5 x 5 m costmap at 0.05 m centred on the world origin (where the robot stands)."""
+    return Costmap2D(np.full((100, 100), fill, dtype=dtype), RES, -2.5, -2.5)
+
+
+def mark(costmap: Costmap2D, x0: float, x1: float, y0: float, y1: float, value: int = LETHAL) -> None:
+    """Set the cells whose centres lie in [x0, x1) x [y0, y1) (world frame)."""
+    cols = np.arange(costmap.size_x)
+    rows = np.arange(costmap.size_y)
+    cx, cy = costmap.cell_to_world(cols, rows)
+    sel_c = (cx >= x0) & (cx < x1)
+    sel_r = (cy >= y0) & (cy < y1)
+    costmap.costs[np.ix_(sel_r, sel_c)] = value
+
+
+def densities(costmap: Costmap2D, yaw: float = 0.0, x: float = 0.0, y: float = 0.0) -> dict[str, float]:
+    sampler = DensitySampler(WINDOWS, costmap.resolution)
+    return dict(zip([w.name for w in WINDOWS], sampler.densities_in(costmap, x, y, yaw), strict=True))
+
+
+def test_default_windows_share_one_lattice() -> None:
+    sampler = DensitySampler(WINDOWS, RES)
+    assert sampler.shared_lattice
+    assert sampler.sample_counts().tolist() == [400, 1600, 3600, 6400, 400, 1600]
+
+
+def test_window_names() -> None:
+    assert [w.name for w in WINDOWS] == ["od_1m", "od_2m", "od_3m", "od_4m", "od_front_1m", "od_front_2m"]
+
+
+def test_empty_costmap_has_zero_density() -> None:
+    assert all(v == 0.0 for v in densities(rolling()).values())
+
+
+def test_full_costmap_has_density_one() -> None:
+    assert all(v == 1.0 for v in densities(rolling(LETHAL)).values())
+
+
+def test_inflated_cells_count_and_unknown_cells_do_not() -> None:
+    assert densities(rolling(1))["od_2m"] == 1.0
+    assert densities(rolling(INSCRIBED))["od_2m"] == 1.0
+    assert densities(rolling(NO_INFORMATION))["od_2m"] == 0.0
+
+
+def test_half_full_window() -> None:
+    cm = rolling()
+    mark(cm, 0.0, 9.0, -9.0, 9.0)  # everything ahead of the robot (x > 0)
+    od = densities(cm)
+    for name in ("od_1m", "od_2m", "od_3m", "od_4m"):
+        assert od[name] == 0.5
+    assert od["od_front_1m"] == 1.0
+    assert od["od_front_2m"] == 1.0
+
+
+def test_windows_turn_with_the_heading() -> None:
+    cm = rolling()
+    mark(cm, 0.0, 9.0, -9.0, 9.0)  # x > 0 occupied
+    facing_left = densities(cm, yaw=math.pi / 2)
+    assert facing_left["od_2m"] == 0.5
+    assert facing_left["od_front_2m"] == 0.5  # half of the window ahead (+y) lies at x > 0
+    facing_back = densities(cm, yaw=math.pi)
+    assert facing_back["od_front_1m"] == 0.0
+    assert facing_back["od_2m"] == 0.5
+
+
+def test_block_rotated_90_degrees() -> None:
+    cm = rolling()
+    mark(cm, 0.25, 0.75, -0.25, 0.25)  # a 0.5 x 0.5 m box ahead
+    ahead = densities(cm, yaw=0.0)
+    assert ahead["od_1m"] == pytest.approx(0.125)  # overlap 0.25 x 0.5 of 1 m²
+    assert ahead["od_2m"] == pytest.approx(0.0625)  # 0.25 m² of 4 m²
+    assert ahead["od_front_1m"] == pytest.approx(0.25)
+    # facing +y the box is on the right and only its part with y > 0 is ahead
+    left = densities(cm, yaw=math.pi / 2)
+    assert left["od_1m"] == pytest.approx(0.125)
+    assert left["od_front_1m"] == pytest.approx(0.0625)
+    assert left["od_front_2m"] == pytest.approx(0.125 / 4)
+
+
+def test_forward_window_rear_edge_passes_through_the_robot() -> None:
+    cm = rolling()
+    mark(cm, -0.05, 0.0, -9.0, 9.0)  # one column of cells just behind the robot centre
+    od = densities(cm)
+    assert od["od_front_1m"] == 0.0
+    assert od["od_1m"] == pytest.approx(1.0 / 20)
+    mark(cm, 0.0, 0.05, -9.0, 9.0)  # and the column just ahead
+    assert densities(cm)["od_front_1m"] == pytest.approx(1.0 / 20)
+
+
+def test_samples_outside_the_costmap_count_as_free() -> None:
+    cm = rolling(LETHAL)
+    od = densities(cm, x=-2.5, y=-2.5)  # robot on the lower-left corner: a quarter of each window inside
+    assert od["od_1m"] == pytest.approx(0.25)
+    assert od["od_4m"] == pytest.approx(0.25)
+    # rotated 45°, the corners of the 4 m window stick out of the 5 m map: 4 triangles of (2√2-2.5)² m²
+    expected = 1.0 - 4 * (2 * math.sqrt(2) - 2.5) ** 2 / 16
+    assert densities(cm, yaw=math.pi / 4)["od_4m"] == pytest.approx(expected, abs=0.01)
+    assert densities(cm, yaw=math.pi / 4)["od_3m"] == 1.0
+
+
+def test_occupancy_grid_values() -> None:
+    cm = rolling(0, np.int8)
+    mark(cm, 0.0, 9.0, 0.0, 9.0, 100)  # front-left quadrant lethal
+    mark(cm, 0.0, 9.0, -9.0, 0.0, -1)  # front-right unknown
+    mark(cm, -9.0, 0.0, 0.0, 9.0, 30)  # rear-left inflated
+    od = densities(cm)
+    assert od["od_2m"] == 0.5
+    assert od["od_front_2m"] == 0.5
+
+
+def test_convenience_function_matches_the_sampler() -> None:
+    cm = rolling()
+    mark(cm, 0.25, 0.75, -0.25, 0.25)
+    assert obstacle_density(cm, 0.0, 0.0, 0.0, 1.0, forward=True) == pytest.approx(0.25)
+
+
+def test_unaligned_windows_get_their_own_lattice() -> None:
+    cm = Costmap2D(np.zeros((170, 170), np.uint8), 0.03, -2.56, -2.56)
+    mark(cm, 0.0, 9.0, -9.0, 9.0)
+    sampler = DensitySampler(WINDOWS, 0.03)
+    assert not sampler.shared_lattice
+    od = sampler.densities_in(cm, 0.0, 0.0, 0.0)
+    for w, value in zip(WINDOWS, od, strict=True):
+        assert value == pytest.approx(obstacle_density_numpy(cm, 0.0, 0.0, 0.0, w.size_m, forward=w.forward))
+    # 1 m / 0.03 -> 33 samples across; the column of cells over x in [-0.01, 0.02) is marked, so 17 hit
+    assert od[0] == pytest.approx(17 / 33)
+
+
+def test_bad_inputs_are_rejected() -> None:
+    sampler = DensitySampler(WINDOWS, RES)
+    with pytest.raises(ObserverError, match="uint8"):
+        sampler.densities(np.zeros((10, 10)), 0.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ObserverError, match="2-D"):
+        sampler.densities(np.zeros(10, np.uint8), 0.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ObserverError, match=r"resolution 0.1 m differs"):
+        sampler.densities_in(Costmap2D(np.zeros((5, 5), np.uint8), 0.1, 0.0, 0.0), 0.0, 0.0, 0.0)
+    with pytest.raises(ObserverError, match="at least one window"):
+        DensitySampler([], RES)
+    with pytest.raises(ObserverError, match="window size must be > 0"):
+        DensitySampler([DensityWindow(0.0)], RES)
+    with pytest.raises(ObserverError, match="resolution must be > 0"):
+        DensitySampler(WINDOWS, 0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi),
+       st.sampled_from([0.05, 0.1, 0.025]))
+def test_sampler_matches_the_numpy_oracle(seed: int, x: float, y: float, yaw: float, res: float) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(round(5.0 / res))
+    costs = np.where(rng.random((n, n)) < 0.3, LETHAL, 0).astype(np.uint8)
+    cm = Costmap2D(costs, res, -2.5 + 0.013, -2.5 - 0.007)
+    od = DensitySampler(WINDOWS, res).densities_in(cm, x, y, yaw)
+    for w, value in zip(WINDOWS, od, strict=True):
+        samples = round(w.size_m / res) ** 2
+        # the two evaluate the sample positions in a different order: a sample on a cell edge may differ
+        oracle = obstacle_density_numpy(cm, x, y, yaw, w.size_m, forward=w.forward)
+        assert abs(value - oracle) <= 1.0 / samples

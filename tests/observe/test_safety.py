@@ -1,0 +1,133 @@
+"""Safety observer: braking distance, footprint clearance from REP 117 scans, and the safety formula."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ctxnav.observe.errors import ObserverError
+from ctxnav.observe.safety import braking_distance, footprint_clearance, footprint_clearance_numpy, safety
+from ctxnav.sim.lidar import LidarSpec, Scan
+from ctxnav.world.geometry import Footprint
+
+SPEC = LidarSpec()
+FOOTPRINT = Footprint()  # 0.40 long, 0.55 wide: half sizes 0.20 / 0.275
+AHEAD, LEFT, DIAG_LEFT = 360, 600, 480  # beams at 0°, +90°, +45°
+
+
+def scan_with(beams: dict[int, float]) -> Scan:
+    """Return a 720-beam scan with no return except the given beams."""
+    ranges = np.full(SPEC.beams, np.inf)
+    for i, r in beams.items():
+        ranges[i] = r
+    return Scan(ranges, SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.range_min_m, SPEC.range_max_m)
+
+
+def test_braking_distance_is_v_squared_over_two_a() -> None:
+    assert braking_distance(1.0, 0.5) == pytest.approx(1.0)
+    assert braking_distance(0.5) == pytest.approx(0.25)
+    assert braking_distance(0.8, 1.0) == pytest.approx(0.32)
+
+
+def test_backing_up_brakes_like_driving_forward() -> None:
+    assert braking_distance(-0.5) == braking_distance(0.5)
+    assert safety(-1.0, 0.5) == pytest.approx(0.5)
+
+
+def test_safety_at_rest_is_one_even_on_contact() -> None:
+    assert safety(0.0, 0.0) == 1.0
+    assert safety(0.0, 0.3) == 1.0
+
+
+def test_safety_is_one_outside_the_braking_distance() -> None:
+    # v = 1 m/s, a = 0.5 -> d_brake = 1 m
+    assert safety(1.0, 2.0) == 1.0
+    assert safety(1.0, 1.0) == 1.0
+    assert safety(1.0, math.inf) == 1.0
+
+
+def test_safety_is_the_ratio_inside_the_braking_distance() -> None:
+    assert safety(1.0, 0.25) == pytest.approx(0.25)
+    # v = 0.8, a = 0.5 -> d_brake = 0.64
+    assert safety(0.8, 0.32) == pytest.approx(0.5)
+
+
+def test_safety_is_zero_on_contact_at_speed() -> None:
+    assert safety(0.6, 0.0) == 0.0
+
+
+def test_safety_rejects_bad_inputs() -> None:
+    with pytest.raises(ObserverError, match="a_max must be > 0"):
+        safety(1.0, 1.0, a_max=0.0)
+    with pytest.raises(ObserverError, match="d_obs must be >= 0"):
+        safety(1.0, math.nan)
+    with pytest.raises(ObserverError, match="d_obs must be >= 0"):
+        safety(1.0, -0.1)
+
+
+def test_clearance_ahead_is_range_minus_half_length() -> None:
+    assert footprint_clearance(scan_with({AHEAD: 1.0}), FOOTPRINT) == pytest.approx(0.8)
+
+
+def test_clearance_left_is_range_minus_half_width() -> None:
+    assert footprint_clearance(scan_with({LEFT: 1.0}), FOOTPRINT) == pytest.approx(0.725)
+
+
+def test_clearance_diagonal_is_distance_to_the_corner() -> None:
+    # point (0.70711, 0.70711) against the corner (0.2, 0.275)
+    expected = math.hypot(math.sqrt(0.5) - 0.2, math.sqrt(0.5) - 0.275)
+    assert footprint_clearance(scan_with({DIAG_LEFT: 1.0}), FOOTPRINT) == pytest.approx(expected, abs=1e-12)
+
+
+def test_clearance_takes_the_nearest_return() -> None:
+    scan = scan_with({AHEAD: 3.0, LEFT: 0.5, 100: 2.0})
+    assert footprint_clearance(scan, FOOTPRINT) == pytest.approx(0.225)
+
+
+def test_clearance_is_zero_for_a_return_inside_or_on_the_footprint() -> None:
+    assert footprint_clearance(scan_with({AHEAD: 0.1}), FOOTPRINT) == 0.0
+    # on the edge: zero up to the rounding of the beam angle
+    assert footprint_clearance(scan_with({AHEAD: 0.2}), FOOTPRINT) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_clearance_counts_minus_inf_as_contact() -> None:
+    assert footprint_clearance(scan_with({AHEAD: -np.inf, LEFT: 1.0}), FOOTPRINT) == 0.0
+
+
+def test_clearance_is_inf_without_returns() -> None:
+    assert footprint_clearance(scan_with({}), FOOTPRINT) == math.inf
+
+
+def test_clearance_ignores_nan_and_out_of_range_readings() -> None:
+    scan = scan_with({AHEAD: math.nan, 100: 0.0, 200: 0.01, 300: 30.0, LEFT: 2.0})
+    assert footprint_clearance(scan, FOOTPRINT) == pytest.approx(2.0 - 0.275)
+
+
+def test_clearance_rejects_two_dimensional_ranges() -> None:
+    scan = Scan(np.ones((2, 360)), SPEC.angle_min_rad, SPEC.angle_increment_rad, 0.05, 25.0)
+    with pytest.raises(ObserverError, match="1-D"):
+        footprint_clearance(scan, FOOTPRINT)
+
+
+special = st.one_of(st.floats(0.0, 30.0), st.sampled_from([math.inf, -math.inf, math.nan]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.dictionaries(st.integers(0, 719), special, max_size=40),
+       st.floats(0.1, 1.0), st.floats(0.1, 1.0))
+def test_clearance_matches_the_numpy_oracle(seed: int, overrides: dict[int, float], length: float,
+                                            width: float) -> None:
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(0.0, 8.0, 720)
+    ranges[rng.random(720) < 0.5] = np.inf
+    for i, r in overrides.items():
+        ranges[i] = r
+    scan = Scan(ranges, SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.range_min_m, SPEC.range_max_m)
+    fp = Footprint(length, width)
+    expected = footprint_clearance_numpy(scan, fp)
+    got = footprint_clearance(scan, fp)
+    assert got == pytest.approx(expected, abs=1e-9) or (math.isinf(got) and math.isinf(expected))

@@ -1,0 +1,144 @@
+"""ObserverSuite: the SPEC §11 columns, one call per control step, live on the simulator."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from ctxnav.nav.costmap import LETHAL, Costmap2D
+from ctxnav.nav.planner import GlobalPlan
+from ctxnav.observe import ObserverError, ObserverSettings, ObserverSuite
+from ctxnav.observe.density import obstacle_density_numpy
+from ctxnav.observe.safety import footprint_clearance_numpy
+from ctxnav.sim.lidar import LidarSpec, Scan
+from ctxnav.sim.robot import RobotState, Twist
+from ctxnav.sim.simulator import Simulator
+from ctxnav.world.corridor import write_corridor
+from ctxnav.world.geometry import Pose
+from ctxnav.world.scenario import load_scenario
+
+SPEC_COLUMNS = ["d_obs", "safety", "performance", "performance_1s", "narrowness_1m", "narrowness_2m",
+                "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m", "od_front_1m",
+                "od_front_2m"]
+LIDAR = LidarSpec()
+
+
+def plan_along_x() -> GlobalPlan:
+    xs = np.arange(0.0, 30.0, 0.05)
+    return GlobalPlan(np.column_stack([xs, np.zeros_like(xs), np.zeros_like(xs)]))
+
+
+def test_columns_are_the_spec_columns() -> None:
+    assert list(ObserverSettings().columns()) == SPEC_COLUMNS
+    assert list(ObserverSuite().columns) == SPEC_COLUMNS
+
+
+def test_settings_are_validated() -> None:
+    with pytest.raises(ValidationError, match="extra_forbidden"):
+        ObserverSettings(a_maxx=1.0)
+    with pytest.raises(ValidationError, match="greater than 0"):
+        ObserverSettings(a_max=0.0)
+    with pytest.raises(ValidationError, match="od_sizes_m must be a non-empty list"):
+        ObserverSettings(od_sizes_m=())
+    with pytest.raises(ValidationError, match="duplicate"):
+        ObserverSettings(narrowness_ranges_m=(1.0, 1.0))
+    with pytest.raises(ValidationError, match="must differ"):
+        ObserverSettings(performance_short_window_s=2.0)
+    assert ObserverSettings().footprint.width_m == 0.55
+
+
+def test_one_step_by_hand() -> None:
+    ranges = np.full(LIDAR.beams, np.inf)
+    ranges[360] = 0.7  # ahead: d_obs = 0.7 - 0.2 = 0.5
+    ranges[600] = 1.2  # left
+    ranges[120] = 2.5  # right
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
+    costs = np.zeros((100, 100), np.uint8)
+    costs[:, 50:] = LETHAL  # x > 5 m occupied; robot at x = 5
+    costmap = Costmap2D(costs, 0.05, 2.5, -2.5)
+    suite = ObserverSuite()
+    m = suite.observe(0.0, RobotState(Pose(5.0, 0.0, 0.0), v=1.0), scan, plan_along_x(), costmap)
+    assert list(m) == SPEC_COLUMNS
+    assert m["d_obs"] == pytest.approx(0.5)
+    assert m["safety"] == pytest.approx(0.5)  # d_brake = 1 m
+    assert m["performance"] == 0.0 and m["performance_1s"] == 0.0
+    assert m["narrowness_1m"] == pytest.approx(2.0 / 0.55)
+    assert m["narrowness_2m"] == pytest.approx(3.2 / 0.55)
+    assert m["narrowness_4m"] == pytest.approx(3.7 / 0.55)
+    assert [m[f"od_{s}m"] for s in (1, 2, 3, 4)] == [0.5, 0.5, 0.5, 0.5]
+    assert m["od_front_1m"] == 1.0 and m["od_front_2m"] == 1.0
+    m2 = suite.observe(0.05, RobotState(Pose(5.02, 0.0, 0.0), v=0.4), scan, plan_along_x(), costmap)
+    assert m2["performance"] == pytest.approx(0.02 / 0.05)
+    assert m2["safety"] == 1.0  # d_brake = 0.16 m < 0.5 m
+
+
+def test_reset_clears_performance() -> None:
+    scan = Scan(np.full(720, np.inf), LIDAR.angle_min_rad, LIDAR.angle_increment_rad, 0.05, 25.0)
+    costmap = Costmap2D(np.zeros((10, 10), np.uint8), 0.05, 0.0, 0.0)
+    suite = ObserverSuite()
+    plan = plan_along_x()
+    suite.observe(0.0, RobotState(Pose(1.0, 0.0)), scan, plan, costmap)
+    moved = suite.observe(0.5, RobotState(Pose(1.5, 0.0)), scan, plan, costmap)
+    assert moved["performance"] == pytest.approx(1.0)
+    suite.reset()
+    assert suite.observe(0.0, RobotState(Pose(1.5, 0.0)), scan, plan, costmap)["performance"] == 0.0
+    # no return at all: nothing in the way, the corridor reads as wide as the cap allows
+    m = suite.observe(0.05, RobotState(Pose(1.5, 0.0), v=1.0), scan, plan, costmap)
+    assert m["d_obs"] == math.inf and m["safety"] == 1.0
+    assert m["narrowness_3m"] == pytest.approx(6.0 / 0.55)
+
+
+def test_scan_without_side_beams_is_rejected() -> None:
+    narrow = Scan(np.ones(100), -0.5, 0.01, 0.05, 25.0)
+    costmap = Costmap2D(np.zeros((10, 10), np.uint8), 0.05, 0.0, 0.0)
+    with pytest.raises(ObserverError, match="does not cover"):
+        ObserverSuite().observe(0.0, RobotState(Pose(0.0, 0.0)), narrow, None, costmap)
+
+
+def test_live_in_the_simulated_corridor(tmp_path: Path) -> None:
+    scenario = load_scenario(write_corridor(tmp_path, 3.0, 8.0))
+    sim = Simulator(scenario)
+    obs, _ = sim.reset(seed=0, options={"obstacles": [], "start": Pose(6.0, 0.0, 0.0)})
+    grid = scenario.grid_map
+    costmap = Costmap2D(np.where(grid.occupied_mask(), LETHAL, 0).astype(np.uint8), grid.resolution,
+                        grid.origin[0], grid.origin[1])
+    suite = ObserverSuite()
+    plan = plan_along_x()
+    rows = []
+    for _ in range(60):
+        rows.append(suite.observe(obs.t, obs.state, obs.scan, plan, costmap))
+        obs, *_ = sim.step(Twist(0.5, 0.0))
+    last = rows[-1]
+    # shelves at |y| >= 1.5 m: 1.5 m each side, 1.5 - 0.275 m of lateral clearance
+    assert last["narrowness_4m"] == pytest.approx(3.0 / 0.55, abs=1e-5)
+    assert last["d_obs"] == pytest.approx(1.5 - 0.275, abs=1e-6)
+    assert last["safety"] == 1.0
+    # after the 1 s ramp to 0.5 m/s: 2 s window covers 0.95..2.95 s
+    assert last["performance_1s"] == pytest.approx(0.5, abs=1e-9)
+    # the 4 m window spans y in [-2, 2]: shelves cover |y| >= 1.5, i.e. a quarter of it
+    assert last["od_4m"] == pytest.approx(0.25)
+    assert last["od_2m"] == 0.0
+
+
+def test_suite_matches_the_numpy_oracles() -> None:
+    rng = np.random.default_rng(7)
+    settings = ObserverSettings()
+    suite = ObserverSuite(settings)
+    for k in range(10):
+        ranges = rng.uniform(0.1, 6.0, LIDAR.beams)
+        ranges[rng.random(LIDAR.beams) < 0.3] = np.inf
+        scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, 0.05, 25.0)
+        x, y, yaw = 5.0 + 0.03 * k, rng.uniform(-0.3, 0.3), rng.uniform(-math.pi, math.pi)
+        costs = np.where(rng.random((100, 100)) < 0.2, LETHAL, 0).astype(np.uint8)
+        costmap = Costmap2D(costs, 0.05, x - 2.5 + 0.011, y - 2.5 - 0.017)
+        m = suite.observe(0.05 * k, RobotState(Pose(x, y, yaw), v=0.7), scan, plan_along_x(), costmap)
+        d_obs = footprint_clearance_numpy(scan, settings.footprint)
+        assert m["d_obs"] == pytest.approx(d_obs, abs=1e-12)
+        assert m["safety"] == pytest.approx(min(1.0, d_obs / (0.49 / 1.0)), abs=1e-12)
+        for w in settings.density_windows():
+            oracle = obstacle_density_numpy(costmap, x, y, yaw, w.size_m, forward=w.forward)
+            assert abs(m[w.name] - oracle) <= 1.0 / round(w.size_m / 0.05) ** 2
