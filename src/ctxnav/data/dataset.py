@@ -15,6 +15,7 @@ from ctxnav.data.errors import DatasetError
 from ctxnav.data.rundir import SUMMARY, TIMESERIES
 
 KEYS = ("run_id", "config", "env_type", "instance", "seed")
+RUN_FIELDS = ("outcome",)  # per-run summary fields repeated on every step
 
 
 def run_summaries(data_dir: str | Path) -> pd.DataFrame:
@@ -63,7 +64,7 @@ def load(data_dir: str | Path, *, configs: Iterable[str] | None = None, env_type
         except (OSError, pa.ArrowInvalid) as err:
             raise DatasetError(f"{run_dir / TIMESERIES}: corrupt Parquet file ({err})") from err
         n = table.num_rows
-        for key in KEYS:
+        for key in (*KEYS, *RUN_FIELDS):
             value = run_dir.name if key == "run_id" else summary.get(key)
             if key in table.column_names:
                 table = table.drop_columns([key])
