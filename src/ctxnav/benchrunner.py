@@ -33,5 +33,6 @@ def run_benchmark(path: Path, *, quick: bool = False) -> list[dict[str, Any]]:
     if spec is None or spec.loader is None:
         raise ImportError(f"cannot load benchmark {path}")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses defined in the module look themselves up here
     spec.loader.exec_module(module)
     return list(module.run(quick=quick))

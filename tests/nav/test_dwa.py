@@ -1,0 +1,374 @@
+"""DWA: config validation, window and samples, rollouts, critics, goal handling, oscillation, oracle."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from benchmarks.bench_dwa import cluttered_scene, inflate, reference_cycle
+from pydantic import ValidationError
+
+from ctxnav.nav.costmap import LETHAL, NO_INFORMATION, Costmap2D
+from ctxnav.nav.dwa import (
+    CODE_OK,
+    D_FILTERED,
+    D_OSCILLATION,
+    D_SAMPLES,
+    DWAConfig,
+    DWAPlanner,
+    dwa_cycle_kernel,
+    dynamic_window,
+    footprint_scale,
+    rollout,
+    rollout_steps,
+    velocity_samples,
+)
+from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
+from ctxnav.sim.robot import RobotSpec, RobotState, Twist, step_diff_drive
+from ctxnav.world.geometry import Pose
+
+RES = 0.05
+
+
+def free_costmap(size_m: float = 5.0, origin: tuple[float, float] = (-2.5, -2.5)) -> Costmap2D:
+    """Return an all-free costmap."""
+    n = int(round(size_m / RES))
+    return Costmap2D(np.zeros((n, n), dtype=np.uint8), RES, *origin)
+
+
+def straight_plan(y: float = 0.025, x0: float = -5.0, x1: float = 5.0) -> GlobalPlan:
+    """Return a plan along +x at height y, 5 cm spacing, points off the cell borders."""
+    xs = np.arange(x0, x1 + 1e-9, 0.05) + 0.0123
+    return GlobalPlan(np.column_stack([xs, np.full_like(xs, y), np.zeros_like(xs)]))
+
+
+def run_kernel(costmap: Costmap2D, plan: GlobalPlan, state: RobotState, config: DWAConfig,
+               flags: tuple[bool, bool, bool, bool] = (False, False, False, False)):
+    """Call the cycle kernel directly."""
+    params = config.kernel_params(RobotSpec())
+    return dwa_cycle_kernel(costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
+                            np.ascontiguousarray(plan.xy), 0, state.pose.x, state.pose.y, state.pose.yaw,
+                            state.v, state.w, params, *flags)
+
+
+def footprint_hits(costmap: Costmap2D, pose: Pose, threshold: int = LETHAL) -> bool:
+    """Return whether any cell under the (filled) footprint has at least ``threshold`` cost."""
+    xs = np.linspace(-0.2, 0.2, 17)
+    ys = np.linspace(-0.275, 0.275, 23)
+    lx, ly = np.meshgrid(xs, ys)
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    col, row = costmap.world_to_cell(pose.x + c * lx - s * ly, pose.y + s * lx + c * ly)
+    inside = costmap.in_bounds(col, row)
+    return bool(np.any(costmap.costs[row[inside], col[inside]] >= threshold)) or not inside.all()
+
+
+# --- configuration
+
+
+def test_config_defaults_follow_ros_and_spec():
+    cfg = DWAConfig()
+    assert (cfg.sim_time, cfg.sim_granularity, cfg.angular_sim_granularity) == (1.7, 0.025, 0.1)
+    assert (cfg.path_distance_bias, cfg.goal_distance_bias, cfg.occdist_scale) == (0.6, 0.8, 0.01)
+    assert (cfg.vx_samples, cfg.vth_samples, cfg.max_vel_trans, cfg.acc_lim_x) == (5, 10, 1.0, 1.0)
+    assert (cfg.max_vel_theta, cfg.acc_lim_theta, cfg.controller_frequency) == (1.0, 1.0, 20.0)
+    assert (cfg.scaling_speed, cfg.max_scaling_factor, cfg.forward_point_distance) == (0.25, 0.2, 0.325)
+
+
+@pytest.mark.parametrize(("fields", "match"), [
+    ({"min_vel_x": 0.9, "max_vel_x": 0.8}, r"min_vel_x \(0.9\) must not exceed max_vel_x \(0.8\)"),
+    ({"min_vel_trans": 1.5}, r"min_vel_trans \(1.5\) must not exceed max_vel_trans"),
+    ({"min_vel_theta": 1.2}, r"min_vel_theta \(1.2\) must not exceed max_vel_theta"),
+    ({"vx_samples": 0}, r"vx_samples\n.*greater than or equal to 1"),
+    ({"vth_samples": -3}, r"vth_samples\n.*greater than or equal to 1"),
+    ({"sim_time": 0.0}, r"sim_time\n.*greater than 0"),
+    ({"sim_granularity": float("nan")}, r"sim_granularity\n.*finite"),
+    ({"controller_frequency": -1}, r"controller_frequency\n.*greater than 0"),
+    ({"max_vel_y": 0.1}, r"max_vel_y\n.*Extra inputs are not permitted"),
+])
+def test_config_rejects_bad_values(fields, match):
+    with pytest.raises(ValidationError, match=match):
+        DWAConfig(**fields)
+
+
+# --- pure functions
+
+
+@pytest.mark.parametrize(("v", "ss", "expected"), [
+    (0.625, 0.25, 1.1),    # 1 + 0.2·0.375/0.75
+    (1.0, 0.25, 1.2),      # at max_vel_trans: 1 + max_scaling_factor
+    (-0.625, 0.25, 1.1),   # speed magnitude
+    (0.25, 0.25, 1.0),     # not above scaling_speed
+    (0.8, 1.0, 1.0),       # SPEC b0: scaling_speed == max_vel_trans
+    (1.0, 1.0, 1.0),       # ... no division by zero there
+])
+def test_footprint_scale(v, ss, expected):
+    assert footprint_scale(v, ss, 0.2, 1.0) == pytest.approx(expected)
+
+
+def test_dynamic_window_bounds():
+    params = DWAConfig(max_vel_x=0.8).kernel_params(RobotSpec())
+    assert dynamic_window(0.5, 0.0, params) == pytest.approx((0.45, 0.55, -0.05, 0.05))
+    assert dynamic_window(0.0, 0.0, params) == pytest.approx((0.0, 0.05, -0.05, 0.05))   # min_vel_x 0
+    assert dynamic_window(0.78, 0.98, params) == pytest.approx((0.73, 0.8, 0.93, 1.0))   # clipped to limits
+    slower = DWAConfig(max_vel_x=0.6).kernel_params(RobotSpec())
+    assert dynamic_window(0.8, -1.3, slower) == pytest.approx((0.6, 0.6, -1.0, -1.0))    # after a hot swap
+
+
+def test_velocity_samples_include_both_ends_and_zero():
+    np.testing.assert_allclose(velocity_samples(0.45, 0.55, 5), [0.45, 0.475, 0.5, 0.525, 0.55])
+    w = velocity_samples(-0.05, 0.05, 10)
+    assert len(w) == 11 and w[5] == 0.0 and w[0] == -0.05 and w[-1] == 0.05
+    np.testing.assert_allclose(w[:5], -0.05 + np.arange(5) * 0.1 / 9)
+    np.testing.assert_allclose(velocity_samples(-0.1, 0.1, 5), [-0.1, -0.05, 0.0, 0.05, 0.1], atol=1e-15)
+    np.testing.assert_allclose(velocity_samples(0.3, 0.3, 5), [0.3])
+    np.testing.assert_allclose(velocity_samples(0.0, 0.2, 1), [0.0, 0.2])   # at least both ends
+
+
+def test_rollout_point_count_and_euler_steps():
+    assert rollout_steps(0.4, 0.0, 1.0, 0.025, 0.1) == 16        # 0.4 m / 0.025 m
+    assert rollout_steps(0.0, 0.5, 1.0, 0.025, 0.1) == 5         # 0.5 rad / 0.1 rad
+    assert rollout_steps(0.1, 0.5, 1.0, 0.025, 0.1) == 5         # the larger of the two counts
+    assert rollout_steps(0.0, 0.0, 1.7, 0.025, 0.1) == 0
+    pts = rollout(1.0, 2.0, 0.0, 0.4, 0.0, 1.0, 0.025, 0.1)
+    assert pts.shape == (16, 3)
+    np.testing.assert_allclose(pts[0], [1.0, 2.0, 0.0])          # the current pose comes first
+    np.testing.assert_allclose(pts[-1], [1.0 + 15 * 0.4 / 16, 2.0, 0.0])
+    turn = rollout(0.0, 0.0, 0.0, 0.2, 0.5, 1.0, 0.025, 0.1)     # n = 8, dt = 0.125
+    assert turn.shape == (8, 3)
+    np.testing.assert_allclose(turn[2], [0.2 * 0.125 * (1 + math.cos(0.0625)), 0.2 * 0.125 * math.sin(0.0625),
+                                         0.125])
+
+
+# --- one cycle
+
+
+def test_cost_of_a_known_trajectory_in_free_space():
+    # plan along row 50 (y = 0.025); local goal = last plan cell inside the map: col 99
+    # best: v = 0.55 (n = 38, end x = 37·0.55·1.7/38 = 0.9103 → col 68; nose x 1.2353 → col 74), on the plan row
+    state = RobotState(Pose(0.0, 0.025, 0.0), v=0.5, w=0.0)
+    code, v, w, cost, diag = run_kernel(free_costmap(), straight_plan(), state, DWAConfig())
+    assert code == CODE_OK and diag[D_SAMPLES] == 55
+    assert v == pytest.approx(0.55)
+    assert abs(w) < 0.02                       # ties (same cells) go to the first sample in ROS order
+    assert cost == pytest.approx(RES * 0.8 * ((99 - 68) + (99 - 74)))
+
+
+def test_path_distance_pulls_back_to_the_plan():
+    # robot 0.3 m left of the plan heading along it: a right turn (w < 0) reduces the path distance
+    state = RobotState(Pose(0.0, 0.325, 0.0), v=0.5, w=0.0)
+    code, _, w, _, _ = run_kernel(free_costmap(), straight_plan(), state, DWAConfig(path_distance_bias=32.0))
+    assert code == CODE_OK and w == pytest.approx(-0.05)
+
+
+def wall_costmap(gap: tuple[float, float] | None = None, wall_x: float = 1.2) -> Costmap2D:
+    """Return a 6 × 4 m inflated costmap (origin (-1, -2)) with a wall across x = wall_x, optionally a gap in y."""
+    cols, rows = 120, 80
+    xs = -1.0 + (np.arange(cols) + 0.5) * RES
+    ys = -2.0 + (np.arange(rows) + 0.5) * RES
+    gx, gy = np.meshgrid(xs, ys)
+    lethal = np.abs(gx - wall_x) < 0.1
+    if gap is not None:
+        lethal &= ~((gy > gap[0]) & (gy < gap[1]))
+    lethal |= np.abs(gy) > 1.9
+    return Costmap2D(inflate(lethal, RES, 0.2, 0.5), RES, -1.0, -2.0)
+
+
+def drive(planner: DWAPlanner, costmap: Costmap2D, plan: GlobalPlan, state: RobotState,
+          cycles: int) -> tuple[RobotState, list[PlannerStatus]]:
+    """Run the planner against the diff-drive kinematics; fail on any footprint overlap with lethal cells."""
+    spec = RobotSpec(max_vel_x=1.0, acc_lim_x=1.0, acc_lim_theta=1.0)
+    statuses = []
+    for _ in range(cycles):
+        cmd = planner.compute_velocity(state, plan, costmap)
+        statuses.append(cmd.status)
+        state = step_diff_drive(state, cmd.twist, spec, 0.05)
+        assert not footprint_hits(costmap, state.pose), f"collision at {state.pose}"
+        if cmd.status is PlannerStatus.GOAL_REACHED:
+            break
+    return state, statuses
+
+
+def test_wall_straight_ahead_is_never_hit():
+    costmap = wall_costmap(gap=(1.0, 1.8))  # the goal stays reachable round the side; the plan is stale
+    planner = DWAPlanner(DWAConfig(max_vel_x=0.8))
+    state, statuses = drive(planner, costmap, straight_plan(y=0.0125), RobotState(Pose(-0.4, 0.0125, 0.0), v=0.5),
+                            200)
+    # it slows in the inflation, gives up before touching (the runner would recover), then turns on the spot
+    assert PlannerStatus.NO_VALID_COMMAND in statuses
+    assert state.pose.x + 0.2 < 1.1 and abs(state.v) < 1e-9
+
+
+def test_a_gap_is_used():
+    costmap = wall_costmap(gap=(0.2, 1.1))
+    xs = np.arange(-1.0, 4.0, 0.05)
+    ys = np.interp(xs, [-1.0, -0.6, 0.6, 4.0], [0.0125, 0.0125, 0.65, 0.65])
+    plan = GlobalPlan(np.column_stack([xs, ys, np.zeros_like(xs)]))
+    planner = DWAPlanner(DWAConfig(max_vel_x=0.6, path_distance_bias=32.0, goal_distance_bias=24.0))
+    state, statuses = drive(planner, costmap, plan, RobotState(Pose(-0.6, 0.0125, 0.0), v=0.3), 200)
+    assert state.pose.x > 2.0, f"stuck at {state.pose}, last status {statuses[-1]}"
+
+
+def test_boxed_in_returns_no_valid_command():
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[40:61, 40:61] = LETHAL
+    costs[47:54, 48:53] = 0  # a pocket smaller than the footprint: its outline lies on lethal cells
+    costmap = Costmap2D(costs, RES, -2.5, -2.5)
+    cmd = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0), costmap)
+    assert cmd.status is PlannerStatus.NO_VALID_COMMAND
+    assert cmd.twist == Twist(0.0, 0.0)
+    assert re.search(r"all \d+ samples rejected .*obstacle \d+", cmd.reason)
+
+
+def test_unknown_cells_reject_like_lethal():
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[:, 62:66] = NO_INFORMATION  # band 0.6–0.8 m ahead of the robot
+    costmap = Costmap2D(costs, RES, -2.5, -2.5)
+    state = RobotState(Pose(0.0, 0.025, 0.0), v=0.5)
+    code, *_ = run_kernel(costmap, straight_plan(x1=0.5), state, DWAConfig())
+    assert code != CODE_OK
+
+
+def test_plan_outside_the_costmap():
+    cmd = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.2), straight_plan(y=10.0),
+                                                  free_costmap())
+    assert cmd.status is PlannerStatus.NO_VALID_COMMAND and "no global plan point" in cmd.reason
+
+
+def test_slow_filter_is_lifted_only_when_the_whole_window_is_slow():
+    plan, costmap = straight_plan(), free_costmap()
+    at_rest = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0)), DWAConfig())
+    assert at_rest[0] == CODE_OK and at_rest[1] == pytest.approx(0.05)
+    assert at_rest[4][D_FILTERED] == 1                                  # only (0, 0): no trajectory
+    moving = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), v=0.05), DWAConfig())
+    assert moving[4][D_FILTERED] == 4 * 11                              # v < 0.1 dropped, v = 0.1 kept
+    assert moving[1] == pytest.approx(0.1)
+
+
+# --- goal handling
+
+
+def test_stop_then_rotate_inside_the_xy_tolerance():
+    plan = straight_plan(x1=1.0)  # final pose (1.0, 0.025, yaw 0)
+    planner = DWAPlanner(DWAConfig())
+    costmap = free_costmap()
+    moving = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 1.0), v=0.3, w=0.2), plan, costmap)
+    assert moving.status is PlannerStatus.OK and "stopping" in moving.reason
+    assert (moving.twist.v, moving.twist.w) == pytest.approx((0.25, 0.15))
+    turning = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 1.0)), plan, costmap)
+    assert turning.twist.v == 0.0 and turning.twist.w == pytest.approx(-0.4)   # min_vel_theta, towards yaw 0
+    still_turning = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 0.5), w=-0.4), plan, costmap)
+    assert still_turning.twist.w == pytest.approx(-0.45) and "rotating" in still_turning.reason
+    done = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 0.05)), plan, costmap)
+    assert done.status is PlannerStatus.GOAL_REACHED and done.twist == Twist()
+    outside = planner.compute_velocity(RobotState(Pose(0.85, 0.025, 0.0), v=0.3), plan, costmap)
+    assert outside.status is PlannerStatus.OK and outside.twist.v > 0.2   # 0.15 m away: normal DWA
+
+
+def test_rotation_near_an_obstacle_is_refused():
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[47:50, 55] = LETHAL  # in front of the right half: turning left swings the front-right corner into it
+    costmap = Costmap2D(costs, RES, -2.5, -2.5)
+    left = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
+                                                    GlobalPlan(np.array([[0.0, 0.0, 1.5]])), costmap)
+    assert left.status is PlannerStatus.NO_VALID_COMMAND and "collides" in left.reason
+    right = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
+                                                     GlobalPlan(np.array([[0.0, 0.0, -1.5]])), costmap)
+    assert right.status is PlannerStatus.OK and right.twist.w == pytest.approx(-0.4)
+
+
+# --- oscillation
+
+
+def test_oscillation_flags_set_restrict_and_reset():
+    planner = DWAPlanner(DWAConfig(min_vel_x=-0.3))
+    planner._update_oscillation(0.2, 0.0, 0.0, 0.0, 0.0)
+    assert not any(planner.oscillation_flags.values())
+    planner._update_oscillation(-0.1, 0.0, 0.01, 0.0, 0.0)        # sign flip forward → backward
+    assert planner.oscillation_flags["forward_neg_only"]
+    planner._update_oscillation(-0.1, 0.0, 0.03, 0.0, 0.0)        # 2 cm: not enough to clear
+    assert planner.oscillation_flags["forward_neg_only"]
+    planner._update_oscillation(-0.1, 0.0, 0.07, 0.0, 0.0)        # 6 cm > oscillation_reset_dist 0.05
+    assert not any(planner.oscillation_flags.values())
+    planner._update_oscillation(0.0, 0.3, 0.07, 0.0, 0.0)         # rotation flips count when nearly stopped
+    planner._update_oscillation(0.05, -0.3, 0.07, 0.0, 0.1)
+    assert planner.oscillation_flags["rot_neg_only"]
+    planner._update_oscillation(0.05, -0.3, 0.07, 0.0, 0.35)      # 0.25 rad > 0.2
+    assert not any(planner.oscillation_flags.values())
+    planner._update_oscillation(0.5, 0.3, 0.0, 0.0, 0.0)
+    planner._update_oscillation(0.5, -0.3, 0.0, 0.0, 0.0)         # moving: rotation flips ignored
+    assert not any(planner.oscillation_flags.values())
+    planner._update_oscillation(-0.1, 0.0, 0.0, 0.0, 0.0)
+    assert planner.oscillation_flags["forward_neg_only"]
+    planner.set_plan(straight_plan())                             # a new plan clears the flags
+    assert not any(planner.oscillation_flags.values())
+
+
+def test_flagged_direction_is_rejected_by_the_kernel():
+    # from rest with min_vel_x -0.3: v ∈ {-0.05, -0.025, 0, 0.025, 0.05} × 11 ω; 22 samples go backwards
+    state = RobotState(Pose(0.0, 0.025, 0.0))
+    cfg = DWAConfig(min_vel_x=-0.3)
+    _, v, _, _, diag = run_kernel(free_costmap(), straight_plan(), state, cfg, flags=(False, True, False, False))
+    assert diag[D_OSCILLATION] == 2 * 11   # forward_neg_only: every v > 0 sample
+    assert v <= 0.0
+
+
+# --- oracle and contract
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize(("sim_time", "scaling_speed"), [(1.7, 0.25), (1.0, 1.0)])
+def test_kernel_matches_reference(seed, sim_time, scaling_speed):
+    scene = cluttered_scene(seed, inflation_radius=0.5 if seed % 2 else 0.2)
+    cfg = DWAConfig(max_vel_x=0.8, sim_time=sim_time, scaling_speed=scaling_speed)
+    code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
+    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
+    assert (code == CODE_OK) == (ref[0] == 0)
+    assert (v, w) == (ref[1], ref[2])
+    assert cost == pytest.approx(ref[3])
+
+
+def test_kernel_matches_reference_with_many_samples_and_hard_scenes():
+    for seed in (11, 12):
+        scene = cluttered_scene(seed, crates=14, inflation_radius=0.55)
+        cfg = DWAConfig(max_vel_x=0.8, vx_samples=12, vth_samples=15, path_distance_bias=32, goal_distance_bias=24)
+        code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
+        ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
+        assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
+
+
+def test_planner_implements_the_contract():
+    planner = DWAPlanner(DWAConfig())
+    assert isinstance(planner, LocalPlanner) and planner.name == "dwa"
+
+
+@pytest.mark.slow
+def test_closed_loop_reaches_the_goal_in_the_simulator(tmp_path):
+    from ctxnav.sim import SimConfig, Simulator
+    from ctxnav.world.occupancy import OCCUPIED
+    from ctxnav.world.scenario import load_scenario
+    from tests.helpers import ROOM_SCENARIO, write_room_scenario
+
+    scenario = load_scenario(write_room_scenario(tmp_path, ROOM_SCENARIO.replace("goal: [5.0, 2.0, 0.0]",
+                                                                                "goal: [4.5, 1.6, 1.0]")))
+    grid = scenario.grid_map
+    costmap = Costmap2D(inflate(grid.data == OCCUPIED, grid.resolution, 0.2, 0.5), grid.resolution,
+                        grid.origin[0], grid.origin[1])
+    xs = np.linspace(1.0, 4.5, 71)
+    plan = GlobalPlan(np.column_stack([xs, np.linspace(2.0, 1.6, 71), np.full(71, 1.0)]))
+    sim = Simulator(scenario, SimConfig())
+    sim.reset(seed=3)
+    planner = DWAPlanner(DWAConfig(max_vel_x=0.8, xy_goal_tolerance=0.1, yaw_goal_tolerance=0.1))
+    status = None
+    for _ in range(600):
+        cmd = planner.compute_velocity(sim.state, plan, costmap)
+        status = cmd.status
+        if status is PlannerStatus.GOAL_REACHED:
+            break
+        _, _, collided, _, _ = sim.step(cmd.twist)
+        assert not collided
+    assert status is PlannerStatus.GOAL_REACHED
+    pose = sim.state.pose
+    assert math.hypot(pose.x - 4.5, pose.y - 1.6) <= 0.1 and abs(pose.yaw - 1.0) <= 0.1
+    assert 4.0 < sim.t < 20.0  # 3.5 m at up to 0.8 m/s, then the turn on the spot
