@@ -9,7 +9,7 @@ from typing import Any, Protocol
 from ctxnav.nav.configs import PlannerConfiguration, get_configuration, make_planner
 from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, LocalCostmap
 from ctxnav.nav.errors import PlannerError
-from ctxnav.nav.global_planner import GlobalPlanner, plan_is_blocked
+from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig, plan_is_blocked
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.nav.recovery import RECOVERY_ORDER, RecoveryBehaviour, RecoverySettings, RecoveryStage
 from ctxnav.sim.lidar import Scan
@@ -138,7 +138,8 @@ class MissionRunner:
                                 inflation_radius=s.local_inflation_radius_m, footprint=footprint)
         global_cm = GlobalCostmap(scenario.grid_map, inflation_radius=s.global_inflation_radius_m,
                                   footprint=footprint)
-        global_planner = GlobalPlanner()
+        # an obstacle spawned next to the goal must not make replanning fail
+        global_planner = GlobalPlanner(GlobalPlannerConfig(goal_tolerance_m=min(0.5, scenario.spec.goal_tolerance)))
         current = config
         planner = self.planner_for(current)
         planner.reset()
@@ -192,7 +193,7 @@ class MissionRunner:
                     if current not in used:
                         used.append(current)
                     hold_until = t + request.delay_s
-            blocked = plan_is_blocked(plan, local_cm.costmap, s.plan_block_lookahead_m)
+            blocked = plan_is_blocked(plan, local_cm.costmap, s.plan_block_lookahead_m, robot_xy=(pose.x, pose.y))
             if t - last_plan_t >= s.replan_period_s - 1e-9 or blocked:
                 try:
                     plan = global_planner.plan(pose, goal, global_cm.costmap)

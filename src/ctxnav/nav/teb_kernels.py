@@ -1,0 +1,742 @@
+"""Numba kernels of the TEB planner: distance field, penalty rows with Jacobians, banded LM, band resize.
+
+The optimisation vector interleaves the band as ``[x0, y0, θ0, Δt0, x1, y1, θ1, Δt1, ..., x_{n-1}, y_{n-1},
+θ_{n-1}]`` (length ``4n - 1``), so every penalty touches one contiguous window of at most ``WINDOW``
+variables and the normal matrix ``JᵀJ`` is banded with half-bandwidth ``WINDOW - 1``.
+
+Each penalty is stored as one row: its weighted residual ``r = sqrt(weight) · e`` (so ``r² = weight · e²``,
+teb_local_planner's ``eᵀΩe``), the index of the first variable of its window and the ``WINDOW`` partial
+derivatives of ``r`` over that window.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+WINDOW = 11  # pose, Δt, pose, Δt, pose: the widest penalty (acceleration)
+BANDWIDTH = WINDOW - 1
+FAR_M = 100.0  # distance reported where the field has no obstacle at all
+
+# indices into the parameter vector handed to the kernels
+P_MAX_VEL_X = 0
+P_MAX_VEL_X_BACKWARDS = 1
+P_MAX_VEL_THETA = 2
+P_ACC_LIM_X = 3
+P_ACC_LIM_THETA = 4
+P_EPS = 5
+P_W_VEL_X = 6
+P_W_VEL_THETA = 7
+P_W_ACC_X = 8
+P_W_ACC_THETA = 9
+P_W_NH = 10
+P_W_FORWARD = 11
+P_W_TIME = 12
+P_W_OBSTACLE = 13
+P_W_INFLATION = 14
+P_MIN_OBSTACLE_DIST = 15
+P_INFLATION_DIST = 16
+P_W_VIAPOINT = 17
+P_START_V = 18
+P_START_W = 19
+P_START_ACC = 20  # 1 → acceleration penalty from the measured start velocity
+P_GOAL_ACC = 21  # 1 → acceleration penalty towards standstill at the band's goal
+P_DT_MIN = 22
+N_PARAMS = 23
+
+SIGMOID_GAIN = 100.0  # teb_local_planner's fast_sigmoid(100 · Δp·heading) gives v its sign
+
+
+@nb.njit(cache=True)
+def wrap(angle: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@nb.njit(cache=True)
+def _edt_1d(f: np.ndarray, n: int, d: np.ndarray, v: np.ndarray, z: np.ndarray) -> None:
+    """Write the 1-D squared distance transform of ``f[:n]`` into ``d`` (Felzenszwalb–Huttenlocher)."""
+    k = 0
+    v[0] = 0
+    z[0] = -1e30
+    z[1] = 1e30
+    for q in range(1, n):
+        s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        while s <= z[k]:
+            k -= 1
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        k += 1
+        v[k] = q
+        z[k] = s
+        z[k + 1] = 1e30
+    k = 0
+    for q in range(n):
+        while z[k + 1] < q:
+            k += 1
+        d[q] = (q - v[k]) * (q - v[k]) + f[v[k]]
+
+
+@nb.njit(cache=True)
+def squared_edt(seeds: np.ndarray) -> np.ndarray:
+    """Return the squared Euclidean distance in cells from every cell to the nearest True cell of ``seeds``."""
+    rows, cols = seeds.shape
+    big = 1e20
+    out = np.empty((rows, cols))
+    m = max(rows, cols)
+    f = np.empty(m)
+    d = np.empty(m)
+    v = np.empty(m, dtype=np.int64)
+    z = np.empty(m + 1)
+    for c in range(cols):
+        for r in range(rows):
+            f[r] = 0.0 if seeds[r, c] else big
+        _edt_1d(f, rows, d, v, z)
+        for r in range(rows):
+            out[r, c] = d[r]
+    for r in range(rows):
+        for c in range(cols):
+            f[c] = out[r, c]
+        _edt_1d(f, cols, d, v, z)
+        for c in range(cols):
+            out[r, c] = d[c]
+    return out
+
+
+@nb.njit(cache=True)
+def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
+    """Return metres from each cell centre to the nearest lethal cell centre, negative inside obstacles.
+
+    A lethal cell on an obstacle's rim reads 0, deeper cells read minus their distance to the rim, so
+    the gradient points out of the obstacle everywhere (a band through an obstacle is pushed out).
+    """
+    rows, cols = lethal.shape
+    out = np.full((rows, cols), FAR_M)
+    if not lethal.any():
+        return out
+    outside = squared_edt(lethal)
+    free = ~lethal
+    inside = squared_edt(free) if free.any() else np.full((rows, cols), FAR_M * FAR_M)
+    for r in range(rows):
+        for c in range(cols):
+            if lethal[r, c]:
+                out[r, c] = -(math.sqrt(inside[r, c]) - 1.0) * resolution
+            else:
+                out[r, c] = min(math.sqrt(outside[r, c]) * resolution, FAR_M)
+    return out
+
+
+@nb.njit(cache=True)
+def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, y: float
+                 ) -> tuple[float, float, float]:
+    """Return the bilinear interpolation of the field at (x, y) and its gradient (d/dx, d/dy).
+
+    Samples are at cell centres; outside the grid the border value is held (zero gradient).
+    """
+    rows, cols = field.shape
+    u = (x - ox) / res - 0.5
+    w = (y - oy) / res - 0.5
+    if u < 0.0 or w < 0.0 or u > cols - 1 or w > rows - 1:
+        c = min(max(int(round(u)), 0), cols - 1)
+        r = min(max(int(round(w)), 0), rows - 1)
+        return field[r, c], 0.0, 0.0
+    c0 = min(int(math.floor(u)), cols - 2) if cols > 1 else 0
+    r0 = min(int(math.floor(w)), rows - 2) if rows > 1 else 0
+    c1 = min(c0 + 1, cols - 1)
+    r1 = min(r0 + 1, rows - 1)
+    fx = u - c0
+    fy = w - r0
+    f00 = field[r0, c0]
+    f10 = field[r0, c1]
+    f01 = field[r1, c0]
+    f11 = field[r1, c1]
+    val = (1 - fx) * (1 - fy) * f00 + fx * (1 - fy) * f10 + (1 - fx) * fy * f01 + fx * fy * f11
+    gx = ((1 - fy) * (f10 - f00) + fy * (f11 - f01)) / res
+    gy = ((1 - fx) * (f01 - f00) + fx * (f11 - f10)) / res
+    return val, gx, gy
+
+
+@nb.njit(cache=True)
+def _hinge_interval(value: float, lower: float, upper: float, eps: float) -> tuple[float, float]:
+    """Return teb's penaltyBoundToInterval(value, lower, upper, eps) and its derivative."""
+    if value < lower + eps:
+        return lower + eps - value, -1.0
+    if value <= upper - eps:
+        return 0.0, 0.0
+    return value - (upper - eps), 1.0
+
+
+@nb.njit(cache=True)
+def _velocity(x: np.ndarray, s: int, g: np.ndarray, off: int) -> float:
+    """Return the signed speed of the segment whose window starts at ``x[s]``; add dv/dvar into ``g[off:]``."""
+    xa, ya, ta, dt, xb, yb = x[s], x[s + 1], x[s + 2], x[s + 3], x[s + 4], x[s + 5]
+    dx = xb - xa
+    dy = yb - ya
+    ca = math.cos(ta)
+    sa = math.sin(ta)
+    dist = math.sqrt(dx * dx + dy * dy)
+    q = SIGMOID_GAIN * (dx * ca + dy * sa)
+    sg = q / (1.0 + abs(q))
+    dsg = SIGMOID_GAIN / ((1.0 + abs(q)) * (1.0 + abs(q)))
+    v = sg * dist / dt
+    ux = dx / dist if dist > 1e-12 else 0.0
+    uy = dy / dist if dist > 1e-12 else 0.0
+    dvx = (dsg * ca * dist + sg * ux) / dt
+    dvy = (dsg * sa * dist + sg * uy) / dt
+    g[off + 0] -= dvx
+    g[off + 1] -= dvy
+    g[off + 2] += dsg * (-dx * sa + dy * ca) * dist / dt
+    g[off + 3] -= v / dt
+    g[off + 4] += dvx
+    g[off + 5] += dvy
+    return v
+
+
+@nb.njit(cache=True)
+def _omega(x: np.ndarray, s: int, g: np.ndarray, off: int) -> float:
+    """Return the turn rate of the segment whose window starts at ``x[s]``; add dω/dvar into ``g[off:]``."""
+    dt = x[s + 3]
+    w = wrap(x[s + 6] - x[s + 2]) / dt
+    g[off + 2] -= 1.0 / dt
+    g[off + 3] -= w / dt
+    g[off + 6] += 1.0 / dt
+    return w
+
+
+@nb.njit(cache=True)
+def _emit(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, start: int, weight: float, err: float,
+          derr: float, g: np.ndarray) -> int:
+    """Store row ``m``: residual sqrt(weight)·err and its derivatives derr·g; return the next row index."""
+    sw = math.sqrt(weight)
+    R[m] = sw * err
+    S[m] = start
+    for k in range(WINDOW):
+        J[m, k] = sw * derr * g[k]
+    return m + 1
+
+
+@nb.njit(cache=True)
+def count_rows(n: int, n_via: int) -> int:
+    """Return the number of penalty rows of a band of ``n`` poses with ``n_via`` via-points."""
+    seg = n - 1
+    inner = max(n - 2, 0)
+    return 2 * seg + 2 * seg + seg + 2 * inner + 4 + 2 * inner + 2 * n_via
+
+
+@nb.njit(cache=True)
+def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, field: np.ndarray, fox: float,
+               foy: float, fres: float, via: np.ndarray, via_pose: np.ndarray, obstacle_bound: np.ndarray,
+               R: np.ndarray, S: np.ndarray, J: np.ndarray) -> int:
+    """Fill the penalty rows of the band ``x`` (interleaved, ``n`` poses); return the number of rows.
+
+    ``footprint`` rows are (lx, ly, radius) points/circles of the footprint model in the robot frame;
+    the obstacle distance of a pose is the minimum over them of field(point) − radius (teb's meaning:
+    distance from the model's boundary). ``obstacle_bound[i]`` is the distance below which pose ``i``
+    is penalised (``min_obstacle_dist + penalty_epsilon`` unless a passage is narrower, see teb.py).
+    ``via[k]`` is attracted by pose ``via_pose[k]``.
+    """
+    g = np.zeros(WINDOW)
+    h = np.zeros(WINDOW)
+    eps = p[P_EPS]
+    m = 0
+    for i in range(n - 1):
+        s = 4 * i
+        # velocity limits
+        g[:] = 0.0
+        v = _velocity(x, s, g, 0)
+        e, de = _hinge_interval(v, -p[P_MAX_VEL_X_BACKWARDS], p[P_MAX_VEL_X], eps)
+        m = _emit(R, S, J, m, s, p[P_W_VEL_X], e, de, g)
+        g[:] = 0.0
+        w = _omega(x, s, g, 0)
+        e, de = _hinge_interval(w, -p[P_MAX_VEL_THETA], p[P_MAX_VEL_THETA], eps)
+        m = _emit(R, S, J, m, s, p[P_W_VEL_THETA], e, de, g)
+        # non-holonomic kinematics and forward drive
+        xa, ya, ta, xb, yb, tb = x[s], x[s + 1], x[s + 2], x[s + 4], x[s + 5], x[s + 6]
+        dx = xb - xa
+        dy = yb - ya
+        ca, sa, cb, sb = math.cos(ta), math.sin(ta), math.cos(tb), math.sin(tb)
+        g[:] = 0.0
+        f = (ca + cb) * dy - (sa + sb) * dx
+        g[0] = sa + sb
+        g[1] = -(ca + cb)
+        g[2] = -sa * dy - ca * dx
+        g[4] = -(sa + sb)
+        g[5] = ca + cb
+        g[6] = -sb * dy - cb * dx
+        m = _emit(R, S, J, m, s, p[P_W_NH], f, 1.0, g)
+        g[:] = 0.0
+        proj = dx * ca + dy * sa
+        if proj < 0.0:
+            g[0] = ca
+            g[1] = sa
+            g[2] = dx * sa - dy * ca
+            g[4] = -ca
+            g[5] = -sa
+            m = _emit(R, S, J, m, s, p[P_W_FORWARD], -proj, 1.0, g)
+        else:
+            m = _emit(R, S, J, m, s, p[P_W_FORWARD], 0.0, 0.0, g)
+        # time optimality
+        g[:] = 0.0
+        g[0] = 1.0
+        m = _emit(R, S, J, m, s + 3, p[P_W_TIME], x[s + 3], 1.0, g)
+    # accelerations between consecutive segments
+    for i in range(1, n - 1):
+        s = 4 * (i - 1)
+        t_sum = x[s + 3] + x[s + 7]
+        for angular in range(2):
+            g[:] = 0.0
+            h[:] = 0.0
+            if angular == 0:
+                v1 = _velocity(x, s, h, 0)
+                v2 = _velocity(x, s + 4, g, 4)
+                lim, wgt = p[P_ACC_LIM_X], p[P_W_ACC_X]
+            else:
+                v1 = _omega(x, s, h, 0)
+                v2 = _omega(x, s + 4, g, 4)
+                lim, wgt = p[P_ACC_LIM_THETA], p[P_W_ACC_THETA]
+            acc = 2.0 * (v2 - v1) / t_sum
+            for k in range(WINDOW):
+                g[k] = 2.0 * (g[k] - h[k]) / t_sum
+            g[3] -= acc / t_sum
+            g[7] -= acc / t_sum
+            e, de = _hinge_interval(acc, -lim, lim, eps)
+            m = _emit(R, S, J, m, s, wgt, e, de, g)
+    # acceleration from the measured start velocity and towards standstill at the goal
+    for angular in range(2):
+        lim = p[P_ACC_LIM_THETA] if angular else p[P_ACC_LIM_X]
+        wgt = p[P_W_ACC_THETA] if angular else p[P_W_ACC_X]
+        g[:] = 0.0
+        if p[P_START_ACC] > 0.0:
+            dt = x[3]
+            v2 = _omega(x, 0, g, 0) if angular else _velocity(x, 0, g, 0)
+            v1 = p[P_START_W] if angular else p[P_START_V]
+            acc = (v2 - v1) / dt
+            for k in range(WINDOW):
+                g[k] = g[k] / dt
+            g[3] -= acc / dt
+            e, de = _hinge_interval(acc, -lim, lim, eps)
+            m = _emit(R, S, J, m, 0, wgt, e, de, g)
+        else:
+            m = _emit(R, S, J, m, 0, 0.0, 0.0, 0.0, g)
+        g[:] = 0.0
+        s = 4 * (n - 2)
+        if p[P_GOAL_ACC] > 0.0:
+            dt = x[s + 3]
+            v1 = _omega(x, s, g, 0) if angular else _velocity(x, s, g, 0)
+            acc = -v1 / dt
+            for k in range(WINDOW):
+                g[k] = -g[k] / dt
+            g[3] -= acc / dt
+            e, de = _hinge_interval(acc, -lim, lim, eps)
+            m = _emit(R, S, J, m, s, wgt, e, de, g)
+        else:
+            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+    # obstacles: minimum distance and inflation, measured from the footprint model's boundary
+    min_d = p[P_MIN_OBSTACLE_DIST]
+    infl = p[P_INFLATION_DIST]
+    for i in range(1, n - 1):
+        s = 4 * i
+        px, py, th = x[s], x[s + 1], x[s + 2]
+        c, sn = math.cos(th), math.sin(th)
+        best = 1e30
+        bgx = 0.0
+        bgy = 0.0
+        bgt = 0.0
+        for k in range(footprint.shape[0]):
+            lx, ly, rad = footprint[k, 0], footprint[k, 1], footprint[k, 2]
+            d, gx, gy = sample_field(field, fox, foy, fres, px + c * lx - sn * ly, py + sn * lx + c * ly)
+            d -= rad
+            if d < best:
+                best = d
+                bgx = gx
+                bgy = gy
+                bgt = gx * (-sn * lx - c * ly) + gy * (c * lx - sn * ly)
+        g[:] = 0.0
+        g[0] = bgx
+        g[1] = bgy
+        g[2] = bgt
+        bound = obstacle_bound[i]
+        if best < bound:
+            m = _emit(R, S, J, m, s, p[P_W_OBSTACLE], bound - best, -1.0, g)
+        else:
+            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+        if infl > min_d and best < infl:
+            m = _emit(R, S, J, m, s, p[P_W_INFLATION], infl - best, -1.0, g)
+        else:
+            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+    # via-points: squared distance to the attached pose
+    for k in range(via.shape[0]):
+        s = 4 * via_pose[k]
+        for axis in range(2):
+            g[:] = 0.0
+            g[axis] = 1.0
+            m = _emit(R, S, J, m, s, p[P_W_VIAPOINT], x[s + axis] - via[k, axis], 1.0, g)
+    return m
+
+
+@nb.njit(cache=True)
+def accumulate_normal(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, fixed: np.ndarray,
+                      H: np.ndarray, grad: np.ndarray) -> float:
+    """Build the banded normal matrix ``H[i, k] = (JᵀJ)[i + k, i]`` and ``grad = Jᵀr``; return ‖r‖².
+
+    Fixed variables get an identity row so the solve leaves them unchanged.
+    """
+    nvar = grad.size
+    H[:, :] = 0.0
+    grad[:] = 0.0
+    cost = 0.0
+    for row in range(m):
+        r = R[row]
+        cost += r * r
+        if r == 0.0:
+            # an inactive hinge contributes nothing (its derivative is zero there too)
+            continue
+        s = S[row]
+        for a in range(WINDOW):
+            ia = s + a
+            if ia >= nvar or fixed[ia]:
+                continue
+            ja = J[row, a]
+            if ja == 0.0:
+                continue
+            grad[ia] += ja * r
+            for b in range(a + 1):
+                ib = s + b
+                if fixed[ib]:
+                    continue
+                H[ib, a - b] += ja * J[row, b]
+    for i in range(nvar):
+        if fixed[i]:
+            H[i, :] = 0.0
+            H[i, 0] = 1.0
+            grad[i] = 0.0
+    return cost
+
+
+@nb.njit(cache=True)
+def banded_cholesky_solve(H: np.ndarray, damping: float, rhs: np.ndarray, L: np.ndarray,
+                          out: np.ndarray) -> bool:
+    """Solve (H + damping·I) out = rhs for a banded SPD ``H`` stored as ``H[j, k] = A[j + k, j]``.
+
+    Returns False when the matrix is not positive definite.
+    """
+    nvar, width = H.shape
+    bw = width - 1
+    # L[i, k] = chol[i, i - k]
+    for i in range(nvar):
+        lo = max(0, i - bw)
+        for j in range(lo, i + 1):
+            a = H[j, i - j]
+            if i == j:
+                a += damping
+            kmin = max(lo, j - bw)
+            for k in range(kmin, j):
+                a -= L[i, i - k] * L[j, j - k]
+            if i == j:
+                if a <= 0.0 or not np.isfinite(a):
+                    return False
+                L[i, 0] = math.sqrt(a)
+            else:
+                L[i, i - j] = a / L[j, 0]
+    for i in range(nvar):
+        a = rhs[i]
+        for k in range(max(0, i - bw), i):
+            a -= L[i, i - k] * out[k]
+        out[i] = a / L[i, 0]
+    for i in range(nvar - 1, -1, -1):
+        a = out[i]
+        for k in range(i + 1, min(nvar, i + bw + 1)):
+            a -= L[k, k - i] * out[k]
+        out[i] = a / L[i, 0]
+    return True
+
+
+@nb.njit(cache=True)
+def _clamp_dts(x: np.ndarray, n: int, dt_min: float) -> None:
+    """Keep every Δt of the interleaved band above ``dt_min``."""
+    for i in range(n - 1):
+        if x[4 * i + 3] < dt_min:
+            x[4 * i + 3] = dt_min
+
+
+@nb.njit(cache=True)
+def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footprint: np.ndarray,
+                field: np.ndarray, fox: float, foy: float, fres: float, via: np.ndarray, via_pose: np.ndarray,
+                obstacle_bound: np.ndarray, iterations: int) -> float:
+    """Run ``iterations`` Levenberg–Marquardt steps on the interleaved band ``x`` in place; return ‖r‖².
+
+    Damping follows Nielsen's rule (as g2o's Levenberg solver): shrink after a good step, double
+    (and double the factor) after each rejected trial, at most 10 trials per iteration.
+    """
+    nvar = x.size
+    mmax = count_rows(n, via.shape[0])
+    R = np.zeros(mmax)
+    S = np.zeros(mmax, dtype=np.int64)
+    J = np.zeros((mmax, WINDOW))
+    H = np.zeros((nvar, WINDOW))
+    grad = np.zeros(nvar)
+    L = np.zeros((nvar, WINDOW))
+    step = np.zeros(nvar)
+    trial = np.empty(nvar)
+    neg = np.empty(nvar)
+    dt_min = p[P_DT_MIN]
+    m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
+    cost = 0.0
+    lam = -1.0
+    nu = 2.0
+    for _ in range(iterations):
+        cost = accumulate_normal(R, S, J, m, fixed, H, grad)
+        if lam < 0.0:
+            hmax = 0.0
+            for i in range(nvar):
+                hmax = max(hmax, H[i, 0])
+            lam = 1e-5 * max(hmax, 1e-6)
+        for i in range(nvar):
+            neg[i] = -grad[i]
+        improved = False
+        for _trial in range(10):
+            if not banded_cholesky_solve(H, lam, neg, L, step):
+                lam *= nu
+                nu *= 2.0
+                continue
+            for i in range(nvar):
+                trial[i] = x[i] + step[i]
+            _clamp_dts(trial, n, dt_min)
+            m_new = build_rows(trial, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound,
+                               R, S, J)
+            new_cost = 0.0
+            for row in range(m_new):
+                new_cost += R[row] * R[row]
+            predicted = 0.0
+            for i in range(nvar):
+                predicted += step[i] * (lam * step[i] - grad[i])
+            if np.isfinite(new_cost) and new_cost < cost and predicted > 0.0:
+                rho = (cost - new_cost) / predicted
+                x[:] = trial
+                cost = new_cost
+                m = m_new
+                lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+                improved = True
+                break
+            lam *= nu
+            nu *= 2.0
+        if not improved:
+            # rows currently hold the last rejected trial: restore them for the caller's next pass
+            m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
+            break
+    for i in range(n):
+        x[4 * i + 2] = wrap(x[4 * i + 2])
+    return cost
+
+
+@nb.njit(cache=True)
+def band_cost(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, field: np.ndarray, fox: float,
+              foy: float, fres: float, via: np.ndarray, via_pose: np.ndarray, obstacle_bound: np.ndarray) -> float:
+    """Return ‖r‖² of the interleaved band."""
+    mmax = count_rows(n, via.shape[0])
+    R = np.zeros(mmax)
+    S = np.zeros(mmax, dtype=np.int64)
+    J = np.zeros((mmax, WINDOW))
+    m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
+    total = 0.0
+    for row in range(m):
+        total += R[row] * R[row]
+    return total
+
+
+@nb.njit(cache=True)
+def auto_resize(poses: np.ndarray, dts: np.ndarray, dt_ref: float, dt_hysteresis: float, min_samples: int,
+                max_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the band resized so that every Δt is near ``dt_ref`` (teb's autoResize, total time kept).
+
+    Deviation from teb: a too long *last* Δt is split or left as is instead of being cut to dt_ref,
+    which would silently drop time from the band.
+    """
+    xs = [poses[i, 0] for i in range(poses.shape[0])]
+    ys = [poses[i, 1] for i in range(poses.shape[0])]
+    ts = [poses[i, 2] for i in range(poses.shape[0])]
+    ds = [dts[i] for i in range(dts.shape[0])]
+    modified = True
+    rep = 0
+    while modified and rep < 100:
+        modified = False
+        rep += 1
+        i = 0
+        while i < len(ds):
+            n = len(xs)
+            if ds[i] > dt_ref + dt_hysteresis and n < max_samples:
+                if ds[i] > 2.0 * dt_ref:
+                    half = 0.5 * ds[i]
+                    ds[i] = half
+                    ds.insert(i + 1, half)
+                    xs.insert(i + 1, 0.5 * (xs[i] + xs[i + 1]))
+                    ys.insert(i + 1, 0.5 * (ys[i] + ys[i + 1]))
+                    ts.insert(i + 1, wrap(ts[i] + 0.5 * wrap(ts[i + 1] - ts[i])))
+                    modified = True
+                    continue
+                if i < len(ds) - 1:
+                    ds[i + 1] += ds[i] - dt_ref
+                    ds[i] = dt_ref
+            elif ds[i] < dt_ref - dt_hysteresis and n > min_samples:
+                if i < len(ds) - 1:
+                    ds[i + 1] += ds[i]
+                    ds.pop(i)
+                    xs.pop(i + 1)
+                    ys.pop(i + 1)
+                    ts.pop(i + 1)
+                else:
+                    ds[i - 1] += ds[i]
+                    ds.pop(i)
+                    xs.pop(i)
+                    ys.pop(i)
+                    ts.pop(i)
+                modified = True
+                continue
+            i += 1
+    n = len(xs)
+    out_p = np.empty((n, 3))
+    out_d = np.empty(n - 1)
+    for i in range(n):
+        out_p[i, 0] = xs[i]
+        out_p[i, 1] = ys[i]
+        out_p[i, 2] = ts[i]
+    for i in range(n - 1):
+        out_d[i] = ds[i]
+    return out_p, out_d
+
+
+@nb.njit(cache=True)
+def rectangle_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
+                          half_length: float, half_width: float, lethal: int) -> bool:
+    """Return whether a lethal cell centre lies inside the rectangle footprint at (x, y, yaw)."""
+    rows, cols = costs.shape
+    reach = math.hypot(half_length, half_width) + res
+    c0 = max(int(math.floor((x - reach - ox) / res)), 0)
+    c1 = min(int(math.floor((x + reach - ox) / res)), cols - 1)
+    r0 = max(int(math.floor((y - reach - oy) / res)), 0)
+    r1 = min(int(math.floor((y + reach - oy) / res)), rows - 1)
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    for r in range(r0, r1 + 1):
+        wy = oy + (r + 0.5) * res - y
+        for col in range(c0, c1 + 1):
+            if costs[r, col] != lethal:
+                continue
+            wx = ox + (col + 0.5) * res - x
+            if abs(c * wx + s * wy) <= half_length and abs(-s * wx + c * wy) <= half_width:
+                return True
+    return False
+
+
+@nb.njit(cache=True)
+def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy: float, res: float,
+                  half_length: float, half_width: float, step_m: float, lethal: int) -> bool:
+    """Return whether the rectangle hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
+    last = min(upto, poses.shape[0] - 1)
+    for i in range(1, last + 1):
+        x0, y0, t0 = poses[i - 1, 0], poses[i - 1, 1], poses[i - 1, 2]
+        dx = poses[i, 0] - x0
+        dy = poses[i, 1] - y0
+        dth = wrap(poses[i, 2] - t0)
+        k = max(1, int(math.ceil(max(math.hypot(dx, dy) / step_m, abs(dth) / 0.2))))
+        # pose 0 is the robot itself: only points after it are checked
+        for j in range(1, k + 1):
+            f = j / k
+            if rectangle_hits_lethal(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth,
+                                     half_length, half_width, lethal):
+                return True
+    return False
+
+
+@nb.njit(cache=True)
+def sample_points(field: np.ndarray, ox: float, oy: float, res: float, pts: np.ndarray) -> np.ndarray:
+    """Return the field at every point (k, 2)."""
+    out = np.empty(pts.shape[0])
+    for k in range(pts.shape[0]):
+        out[k] = sample_field(field, ox, oy, res, pts[k, 0], pts[k, 1])[0]
+    return out
+
+
+@nb.njit(cache=True)
+def band_min_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarray, ox: float, oy: float,
+                       res: float, step_m: float) -> float:
+    """Return the smallest footprint-model distance along the band after pose 0 (poses interpolated)."""
+    best = 1e30
+    for i in range(1, poses.shape[0]):
+        x0, y0, t0 = poses[i - 1, 0], poses[i - 1, 1], poses[i - 1, 2]
+        dx = poses[i, 0] - x0
+        dy = poses[i, 1] - y0
+        dth = wrap(poses[i, 2] - t0)
+        k = max(1, int(math.ceil(math.hypot(dx, dy) / step_m)))
+        for j in range(1, k + 1):
+            f = j / k
+            px, py, th = x0 + f * dx, y0 + f * dy, t0 + f * dth
+            c, s = math.cos(th), math.sin(th)
+            for q in range(footprint.shape[0]):
+                lx, ly = footprint[q, 0], footprint[q, 1]
+                d = sample_field(field, ox, oy, res, px + c * lx - s * ly, py + s * lx + c * ly)[0]
+                best = min(best, d - footprint[q, 2])
+    return best
+
+
+@nb.njit(cache=True)
+def _model_distance(footprint: np.ndarray, field: np.ndarray, ox: float, oy: float, res: float, x: float,
+                    y: float, c: float, s: float) -> float:
+    """Return the footprint-model distance at a pose given by position and heading cosine/sine."""
+    d = 1e30
+    for q in range(footprint.shape[0]):
+        lx, ly = footprint[q, 0], footprint[q, 1]
+        v = sample_field(field, ox, oy, res, x + c * lx - s * ly, y + s * lx + c * ly)[0]
+        d = min(d, v - footprint[q, 2])
+    return d
+
+
+@nb.njit(cache=True)
+def passage_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarray, ox: float, oy: float,
+                      res: float, enough: float, half_range_m: float, step_m: float) -> np.ndarray:
+    """Return, per pose, the best footprint-model distance reachable by a sideways shift in free space.
+
+    The shift goes out from the pose on both sides until the model touches an obstacle (so the answer
+    belongs to the passage the pose is in, not to a neighbouring one) or ``half_range_m``; poses that
+    already have ``enough`` distance are not searched.
+    """
+    n = poses.shape[0]
+    out = np.empty(n)
+    k_max = int(half_range_m / step_m)
+    for i in range(n):
+        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        best = _model_distance(footprint, field, ox, oy, res, poses[i, 0], poses[i, 1], c, s)
+        if best < enough:
+            for side in (-1.0, 1.0):
+                seen_free = best >= 0.0
+                for k in range(1, k_max + 1):
+                    shift = side * k * step_m
+                    d = _model_distance(footprint, field, ox, oy, res, poses[i, 0] - s * shift,
+                                        poses[i, 1] + c * shift, c, s)
+                    if d < 0.0 and seen_free:
+                        break
+                    seen_free = seen_free or d >= 0.0
+                    best = max(best, d)
+                    if best >= enough:
+                        break
+        out[i] = best
+    return out
+
+
+@nb.njit(cache=True)
+def window_min_along(poses: np.ndarray, values: np.ndarray, half_window_m: float) -> np.ndarray:
+    """Return, per pose, the minimum of ``values`` over the poses within ``half_window_m`` along the band."""
+    n = poses.shape[0]
+    s = np.zeros(n)
+    for i in range(1, n):
+        s[i] = s[i - 1] + math.hypot(poses[i, 0] - poses[i - 1, 0], poses[i, 1] - poses[i - 1, 1])
+    out = np.empty(n)
+    for i in range(n):
+        best = values[i]
+        for j in range(n):
+            if abs(s[j] - s[i]) <= half_window_m:
+                best = min(best, values[j])
+        out[i] = best
+    return out

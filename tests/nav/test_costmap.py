@@ -1,0 +1,388 @@
+"""Costmap layers, rolling window, global updates and OccupancyGrid values (costmap_2d semantics)."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from ctxnav.nav.costmap import (
+    FREE_SPACE,
+    INSCRIBED,
+    LETHAL,
+    NO_INFORMATION,
+    CellBounds,
+    Costmap2D,
+    GlobalCostmap,
+    GlobalCostmapConfig,
+    InflationLayer,
+    Layer,
+    LayeredCostmap,
+    LocalCostmap,
+    LocalCostmapConfig,
+    ObstacleLayer,
+    StaticLayer,
+    _clear_line,
+    inflation_cost,
+    inflation_kernel,
+    to_occupancy_grid_values,
+)
+from ctxnav.nav.errors import ConfigError
+from ctxnav.sim.lidar import Lidar, Scan, StaticRayGrid, pack_obstacles
+from ctxnav.world.geometry import Pose
+from ctxnav.world.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyMap
+from ctxnav.world.scenario import Obstacle
+from ctxnav.world.store import build_store_map
+
+RES = 0.05
+
+
+def _map(rows: int, cols: int, occupied: list[tuple[int, int]] = (), unknown: list[tuple[int, int]] = (),
+         origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> OccupancyMap:
+    data = np.full((rows, cols), FREE, dtype=np.int8)
+    for r, c in occupied:
+        data[r, c] = OCCUPIED
+    for r, c in unknown:
+        data[r, c] = UNKNOWN
+    return OccupancyMap(data=data, resolution=RES, origin=origin)
+
+
+def _scan(ranges: list[float], angle_min: float = 0.0, increment: float = 0.01) -> Scan:
+    return Scan(np.asarray(ranges, dtype=np.float64), angle_min, increment, 0.05, 25.0)
+
+
+def _oracle(lethal: np.ndarray, inflation_radius: float, inscribed: float = 0.2, k: float = 10.0) -> np.ndarray:
+    """Inflation of a lethal mask by scipy's exact distance transform (the test oracle)."""
+    dist = ndimage.distance_transform_edt(~lethal) * RES
+    out = np.zeros(lethal.shape, dtype=np.uint8)
+    for idx in zip(*np.nonzero(dist <= inflation_radius + 1e-9), strict=True):
+        out[idx] = inflation_cost(float(dist[idx]), inscribed, k)
+    return out
+
+
+# --- inflation values -------------------------------------------------------------------------------
+
+def test_inflation_cost_hand_values() -> None:
+    assert inflation_cost(0.0, 0.2, 10.0) == LETHAL
+    assert inflation_cost(0.1, 0.2, 10.0) == INSCRIBED
+    assert inflation_cost(0.2, 0.2, 10.0) == INSCRIBED
+    # 252·exp(−10·0.05) = 152.85 → 152 (truncated like the ROS unsigned char cast)
+    assert inflation_cost(0.25, 0.2, 10.0) == 152
+    # 252·exp(−10·0.2) = 34.10 → 34
+    assert inflation_cost(0.4, 0.2, 10.0) == 34
+
+
+def test_single_obstacle_costs_at_hand_computed_distances() -> None:
+    grid_map = _map(41, 41, occupied=[(20, 20)])
+    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(use_obstacle_layer=False)).costmap.costs
+    assert costs[20, 20] == LETHAL
+    assert costs[20, 24] == INSCRIBED  # 4 cells = 0.2 m = inscribed radius
+    assert costs[20, 25] == 152  # 0.25 m
+    assert costs[23, 24] == 152  # 3-4-5 triangle: 0.25 m as well
+    assert costs[20, 28] == 34  # 0.4 m = inflation radius
+    assert costs[20, 29] == FREE_SPACE  # beyond the radius
+    assert costs[26, 26] == FREE_SPACE  # 0.424 m
+
+
+def test_kernel_is_zero_beyond_radius_and_symmetric() -> None:
+    kernel = inflation_kernel(RES, 0.4, 0.2, 10.0)
+    assert kernel.shape == (17, 17)
+    assert kernel[8, 8] == LETHAL
+    assert kernel[0, 0] == 0 and kernel[0, 8] == 34
+    assert np.array_equal(kernel, kernel.T) and np.array_equal(kernel, kernel[::-1])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_static_inflation_matches_distance_transform(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    occupied = [tuple(v) for v in rng.integers(0, 60, size=(40, 2))]
+    occupied += [(r, 30) for r in range(10, 40)] + [(45, c) for c in range(5, 50)]  # walls, a solid block
+    occupied += [(r, c) for r in range(5, 12) for c in range(40, 55)]
+    grid_map = _map(60, 60, occupied=occupied)
+    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(use_obstacle_layer=False)).costmap.costs
+    assert np.array_equal(costs, _oracle(grid_map.data == OCCUPIED, 0.4))
+
+
+# --- obstacle layer -----------------------------------------------------------------------------------
+
+def _obstacle_only(width_m: float = 8.0) -> LocalCostmap:
+    return LocalCostmap(LocalCostmapConfig(width_m=width_m, height_m=width_m, use_inflation_layer=False))
+
+
+def test_beam_marks_its_return_and_clears_the_cells_before_it() -> None:
+    local = _obstacle_only()
+    pose = Pose(0.01, 0.01, 0.0)
+    local.update(pose, _scan([1.0]))
+    assert local.costmap.cost_at(1.01, 0.01) == LETHAL
+    local.update(pose, _scan([2.0]))
+    assert local.costmap.cost_at(1.01, 0.01) == FREE_SPACE  # cleared by the longer return
+    assert local.costmap.cost_at(2.01, 0.01) == LETHAL
+    assert int((local.costmap.costs == LETHAL).sum()) == 1
+
+
+def test_beam_beyond_obstacle_range_is_not_marked_but_clears() -> None:
+    local = _obstacle_only()
+    pose = Pose(0.01, 0.01, 0.0)
+    local.update(pose, _scan([2.0]))
+    local.update(pose, _scan([2.7]))  # obstacle_range 2.5 m
+    assert int((local.costmap.costs == LETHAL).sum()) == 0
+
+
+def test_inf_beam_clears_up_to_raytrace_range_only() -> None:
+    local = _obstacle_only()
+    pose = Pose(0.01, 0.01, 0.0)
+    local.update(pose, _scan([2.0]))
+    assert local.costmap.cost_at(2.01, 0.01) == LETHAL
+    local.update(pose, _scan([math.inf]))
+    assert local.costmap.cost_at(2.01, 0.01) == FREE_SPACE
+    # a mark past the raytrace range (3 m) survives a no-return beam
+    far = ObstacleLayer(obstacle_range_m=5.0)
+    far_map = LayeredCostmap(Costmap2D(np.zeros((20, 100), np.uint8), RES, -0.5, -0.5), [far])
+    far_map.update(pose, _scan([3.5]))
+    assert far_map.master.cost_at(3.51, 0.01) == LETHAL
+    far_map.update(pose, _scan([math.inf]))
+    assert far_map.master.cost_at(3.51, 0.01) == LETHAL
+    assert far_map.master.cost_at(2.9, 0.01) == FREE_SPACE
+
+
+def test_nan_and_too_close_beams_are_ignored() -> None:
+    local = _obstacle_only()
+    pose = Pose(0.01, 0.01, 0.0)
+    local.update(pose, _scan([1.0]))
+    local.update(pose, _scan([math.nan]))
+    local.update(pose, _scan([-math.inf]))
+    assert local.costmap.cost_at(1.01, 0.01) == LETHAL
+
+
+def test_scan_is_placed_with_the_sensor_yaw() -> None:
+    local = _obstacle_only()
+    local.update(Pose(0.01, 0.01, math.pi / 2), _scan([1.0]))
+    assert local.costmap.cost_at(0.01, 1.01) == LETHAL
+
+
+def test_bresenham_matches_costmap_2d_error_term() -> None:
+    @nb.njit
+    def reference(grid, x0, y0, x1, y1):
+        rows, cols = grid.shape
+        dx, dy = x1 - x0, y1 - y0
+        ax, ay = abs(dx), abs(dy)
+        sx, sy = (1 if dx >= 0 else -1), (1 if dy >= 0 else -1)
+        c, r = x0, y0
+        if ax >= ay:
+            err = ax // 2
+            for _ in range(ax + 1):
+                if not (0 <= c < cols and 0 <= r < rows):
+                    break
+                grid[r, c] = 0
+                c += sx
+                err += ay
+                if err >= ax:
+                    r += sy
+                    err -= ax
+        else:
+            err = ay // 2
+            for _ in range(ay + 1):
+                if not (0 <= c < cols and 0 <= r < rows):
+                    break
+                grid[r, c] = 0
+                r += sy
+                err += ax
+                if err >= ay:
+                    c += sx
+                    err -= ay
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        x0, y0 = (int(v) for v in rng.integers(0, 40, 2))
+        x1, y1 = (int(v) for v in rng.integers(-30, 70, 2))
+        fast = np.full((40, 40), 254, np.uint8)
+        slow = fast.copy()
+        _clear_line(fast.reshape(-1), 40, 40, x0, y0, x1, y1)
+        reference(slow, x0, y0, x1, y1)
+        assert np.array_equal(fast, slow), (x0, y0, x1, y1)
+
+
+# --- rolling window -----------------------------------------------------------------------------------
+
+def test_rolling_window_keeps_obstacles_at_their_world_position() -> None:
+    local = LocalCostmap()
+    local.update(Pose(0.0, 0.0, 0.0), _scan([1.0], angle_min=0.3))
+    hit = (1.0 * math.cos(0.3), 1.0 * math.sin(0.3))
+    assert local.costmap.cost_at(*hit) == LETHAL
+    origin_before = (local.costmap.origin_x, local.costmap.origin_y)
+    local.update(Pose(0.73, -0.41, 1.0), None)
+    assert (local.costmap.origin_x, local.costmap.origin_y) != origin_before
+    assert local.costmap.cost_at(*hit) == LETHAL
+    assert int((local.costmap.costs == LETHAL).sum()) == 1
+    # the origin stays on the global cell grid (multiples of the resolution from the anchor)
+    assert local.costmap.origin_x / RES == pytest.approx(round(local.costmap.origin_x / RES), abs=1e-9)
+    # the window is centred on the robot
+    x0, _, x1, _ = local.costmap.bounds_world()
+    assert x0 < 0.73 < x1 and abs((x0 + x1) / 2 - 0.73) <= RES
+    # driving away forgets it; coming back does not resurrect it
+    local.update(Pose(10.0, 0.0, 0.0), None)
+    local.update(Pose(0.0, 0.0, 0.0), None)
+    assert int((local.costmap.costs == LETHAL).sum()) == 0
+
+
+def test_local_costmap_inflates_to_inscribed_only_by_default() -> None:
+    local = LocalCostmap()
+    local.update(Pose(0.01, 0.01, 0.0), _scan([1.0]))
+    costs = local.costmap.costs
+    assert set(np.unique(costs).tolist()) == {FREE_SPACE, INSCRIBED, LETHAL}
+    assert np.array_equal(costs, _oracle(costs == LETHAL, 0.2))
+
+
+def test_local_costmap_on_store_scans_matches_oracle_while_driving() -> None:
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    packed = pack_obstacles([Obstacle("cylinder", 6.0, 0.7, 0.5), Obstacle("box", 7.2, -0.6, 0.4, 0.3)])
+    local = LocalCostmap(LocalCostmapConfig(inflation_radius_m=0.5))
+    for i in range(30):
+        pose = Pose(4.0 + 0.1 * i, 0.2 * math.sin(i / 5), 0.1 * i)
+        costs = local.update(pose, lidar.scan(pose.x, pose.y, pose.yaw, packed)).costs
+    assert (costs == LETHAL).sum() > 50
+    assert np.array_equal(costs, _oracle(costs == LETHAL, 0.5))
+
+
+def test_clear_forgets_obstacles() -> None:
+    local = LocalCostmap()
+    local.update(Pose(0.0, 0.0, 0.0), _scan([1.0, 1.0, 1.2]))
+    assert (local.costmap.costs == LETHAL).any()
+    local.clear()
+    assert not local.costmap.costs.any()
+
+
+def test_local_static_layer_follows_the_map() -> None:
+    grid_map = _map(200, 200, occupied=[(100, c) for c in range(200)], origin=(-5.0, -5.0, 0.0))
+    local = LocalCostmap(LocalCostmapConfig(use_static_layer=True), static_map=grid_map)
+    for x in (0.0, 0.37, 1.91):
+        costs = local.update(Pose(x, -0.6, 0.0), None).costs
+        assert local.costmap.cost_at(x, 0.02) == LETHAL  # the wall row y in [0, 0.05)
+        assert local.costmap.cost_at(x, 0.17) == INSCRIBED
+        assert np.array_equal(costs, _oracle(costs == LETHAL, 0.2))
+
+
+def test_local_static_layer_needs_a_map() -> None:
+    with pytest.raises(ConfigError, match="use_static_layer"):
+        LocalCostmap(LocalCostmapConfig(use_static_layer=True))
+
+
+def test_local_static_layer_needs_the_map_resolution() -> None:
+    with pytest.raises(ConfigError, match="resolution"):
+        LocalCostmap(LocalCostmapConfig(use_static_layer=True, resolution=0.1), static_map=_map(10, 10))
+
+
+def test_rotated_map_is_rejected() -> None:
+    with pytest.raises(ConfigError, match="origin"):
+        GlobalCostmap(_map(10, 10, origin=(0.0, 0.0, 0.3)))
+
+
+def test_window_smaller_than_a_cell_is_rejected() -> None:
+    with pytest.raises(ConfigError, match="width_m"):
+        LocalCostmap(LocalCostmapConfig(width_m=0.01))
+
+
+# --- unknown space ------------------------------------------------------------------------------------
+
+def test_unknown_cells_are_free_unless_tracked() -> None:
+    grid_map = _map(40, 40, unknown=[(5, 5)], occupied=[(20, 20)])
+    assert GlobalCostmap(grid_map).costmap.costs[5, 5] == FREE_SPACE
+    tracked = GlobalCostmap(grid_map, GlobalCostmapConfig(track_unknown_space=True)).costmap.costs
+    assert tracked[5, 5] == NO_INFORMATION
+
+
+def test_inflation_keeps_unknown_unless_inscribed() -> None:
+    unknown = [(20, c) for c in range(10, 30)]
+    grid_map = _map(40, 40, unknown=unknown, occupied=[(20, 4)])
+    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(track_unknown_space=True)).costmap.costs
+    assert costs[20, 8] == INSCRIBED  # a free cell 0.2 m from the obstacle
+    assert costs[20, 10] == NO_INFORMATION  # unknown cell at 0.3 m: cost 91 does not overwrite unknown
+    grid_map = _map(40, 40, unknown=unknown, occupied=[(20, 6)])
+    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(track_unknown_space=True)).costmap.costs
+    assert costs[20, 10] == INSCRIBED  # unknown cell at 0.2 m: inscribed does
+
+
+def test_scan_clears_unknown_space_when_tracked() -> None:
+    config = LocalCostmapConfig(track_unknown_space=True, use_inflation_layer=False)
+    local = LocalCostmap(config)
+    costs = local.update(Pose(0.01, 0.01, 0.0), _scan([1.0])).costs
+    assert local.costmap.cost_at(0.5, 0.01) == FREE_SPACE
+    assert local.costmap.cost_at(1.01, 0.01) == LETHAL
+    assert local.costmap.cost_at(0.01, 1.0) == NO_INFORMATION
+    assert int((costs != NO_INFORMATION).sum()) == 21  # the sensor cell to the return, both included
+
+
+# --- global costmap -----------------------------------------------------------------------------------
+
+def test_global_update_is_bounded_and_exact() -> None:
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    glob = GlobalCostmap(grid_map)
+    with_box = pack_obstacles([Obstacle("box", 6.0, 0.5, 0.5, 0.3), Obstacle("cylinder", 5.0, -1.0, 0.4)])
+    pose = Pose(4.5, 0.0, 0.2)
+    glob.update(pose, lidar.scan(pose.x, pose.y, pose.yaw, with_box))
+    bounds = glob.last_bounds
+    assert bounds.col1 - bounds.col0 <= 2 * (60 + 8) + 1 and bounds.row1 - bounds.row0 <= 2 * (60 + 8) + 1
+    costs = glob.costmap.costs.copy()
+    static_only = GlobalCostmap(grid_map).costmap.costs
+    new_lethal = np.argwhere((costs == LETHAL) & (static_only != LETHAL))
+    xs, ys = glob.costmap.cell_to_world(new_lethal[:, 1], new_lethal[:, 0])
+    assert (np.hypot(xs - 6.0, ys - 0.5) < 0.4).sum() >= 5  # the box's visible faces
+    assert np.array_equal(costs, _oracle(costs == LETHAL, 0.4))
+    # the obstacle goes away: its marks and their inflation are cleared by the next scans
+    empty = pack_obstacles([])
+    glob.update(pose, lidar.scan(pose.x, pose.y, pose.yaw, empty))
+    assert np.array_equal(glob.costmap.costs, _oracle(glob.costmap.costs == LETHAL, 0.4))
+    assert (glob.costmap.costs != static_only).sum() < (costs != static_only).sum()
+    glob.clear()
+    assert np.array_equal(glob.costmap.costs, static_only)
+
+
+# --- plumbing -----------------------------------------------------------------------------------------
+
+def test_layers_follow_the_protocol() -> None:
+    grid_map = _map(10, 10)
+    layers = [StaticLayer(grid_map), ObstacleLayer(), InflationLayer(inflation_radius_m=0.2, inscribed_radius_m=0.2)]
+    assert all(isinstance(layer, Layer) for layer in layers)
+
+
+def test_cell_bounds_union_expand_clip() -> None:
+    a = CellBounds(2, 3, 5, 6)
+    assert a.union(CellBounds(0, 0, 0, 0)) == a
+    assert a.union(CellBounds(4, 1, 9, 4)) == CellBounds(2, 1, 9, 6)
+    assert a.expanded(3).clipped(7, 100) == CellBounds(0, 0, 7, 9)
+    assert CellBounds(3, 3, 3, 5).expanded(2).empty
+
+
+def test_occupancy_grid_values_follow_costmap_2d_publisher() -> None:
+    costs = np.array([[0, 1, 2, 128], [252, 253, 254, 255]], dtype=np.uint8)
+    values = to_occupancy_grid_values(costs)
+    assert values.dtype == np.int8
+    # 1 + 97·(c − 1) // 251: c=2 → 1, c=128 → 50, c=252 → 98
+    assert values.tolist() == [[0, 1, 1, 50], [98, 99, 100, -1]]
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(-50, 50), y=st.floats(-50, 50), ox=st.floats(-20, 20), oy=st.floats(-20, 20),
+       res=st.sampled_from([0.025, 0.05, 0.1, 0.5]))
+def test_world_cell_world_stays_within_half_a_cell(x: float, y: float, ox: float, oy: float, res: float) -> None:
+    cm = Costmap2D(np.zeros((4, 4), dtype=np.uint8), res, ox, oy)
+    col, row = cm.world_to_cell(x, y)
+    wx, wy = cm.cell_to_world(col, row)
+    assert abs(float(wx) - x) <= 0.5 * res + 1e-9
+    assert abs(float(wy) - y) <= 0.5 * res + 1e-9
+
+
+def test_keyword_shortcuts_override_the_config() -> None:
+    local = LocalCostmap(size_m=3.0, resolution=0.1, inflation_radius=0.3)
+    assert local.costmap.costs.shape == (30, 30) and local.config.inflation_radius_m == 0.3
+    glob = GlobalCostmap(_map(41, 41, occupied=[(20, 20)]), inflation_radius=0.2)
+    assert glob.costmap.costs[20, 25] == FREE_SPACE  # 0.25 m: beyond the 0.2 m radius
+    with pytest.raises(ConfigError, match="LocalCostmapConfig: field 'resolution': Input should be greater than 0"):
+        LocalCostmap(resolution=-0.1)

@@ -1,0 +1,472 @@
+"""Tests of the TEB local planner: penalties and Jacobians, solver, band resize, planner behaviour."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydantic import ValidationError
+from scipy import ndimage, optimize
+
+from ctxnav.nav import teb_kernels as tk
+from ctxnav.nav.costmap import LETHAL, Costmap2D
+from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
+from ctxnav.nav.teb import (
+    BandProblem,
+    DistanceField,
+    TEBBand,
+    TEBConfig,
+    TEBFootprintModel,
+    TEBPlanner,
+    deflected_paths,
+    footprint_model_points,
+    init_band,
+    make_params,
+    pack_band,
+    prune_band,
+    unpack_band,
+)
+from ctxnav.sim.robot import RobotState
+from ctxnav.world.geometry import Footprint, Pose
+
+PAPER = {"max_vel_x": 0.8, "max_vel_theta": 1.0, "acc_lim_x": 1.0, "acc_lim_theta": 1.0,
+         "min_obstacle_dist": 0.3, "inflation_dist": 0.4, "weight_obstacle": 50.0}
+
+
+def empty_costmap(size_m: float = 5.0, res: float = 0.05, origin: tuple[float, float] = (-2.5, -2.5)) -> Costmap2D:
+    """Return a free square costmap."""
+    n = int(round(size_m / res))
+    return Costmap2D(np.zeros((n, n), dtype=np.uint8), res, *origin)
+
+
+def add_disc(costmap: Costmap2D, x: float, y: float, radius: float) -> Costmap2D:
+    """Mark a lethal disc into the costmap."""
+    cols, rows = np.meshgrid(np.arange(costmap.size_x), np.arange(costmap.size_y))
+    wx, wy = costmap.cell_to_world(cols, rows)
+    costmap.costs[(wx - x) ** 2 + (wy - y) ** 2 <= radius ** 2] = LETHAL
+    return costmap
+
+
+def straight_plan(x0: float, x1: float, n: int = 201) -> GlobalPlan:
+    """Return a straight plan along y = 0."""
+    return GlobalPlan(np.column_stack([np.linspace(x0, x1, n), np.zeros(n), np.zeros(n)]))
+
+
+def linear_field(a: float = 0.3, b: float = -0.2, c: float = 0.1) -> DistanceField:
+    """Return a field a·x + b·y + c sampled on cell centres (bilinear interpolation is exact on it)."""
+    res, ox, oy = 0.05, -3.0, -3.0
+    n = 120
+    xs = ox + (np.arange(n) + 0.5) * res
+    ys = oy + (np.arange(n) + 0.5) * res
+    gx, gy = np.meshgrid(xs, ys)
+    return DistanceField(a * gx + b * gy + c, ox, oy, res)
+
+
+def random_band(rng: np.random.Generator, n: int = 6, speed: float = 1.2) -> np.ndarray:
+    """Return an interleaved band with fast, turning, sometimes backwards segments (hinges active)."""
+    poses = np.zeros((n, 3))
+    poses[:, 0] = np.cumsum(rng.uniform(-0.1, 0.5, n))
+    poses[:, 1] = rng.uniform(-0.3, 0.3, n)
+    poses[:, 2] = rng.uniform(-1.0, 1.0, n)
+    dts = rng.uniform(0.15, 0.5, n - 1) / speed
+    return pack_band(poses, dts)
+
+
+def finite_difference(fun, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Return the central-difference Jacobian of a vector function."""
+    cols = []
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e[i] = h
+        cols.append((fun(x + e) - fun(x - e)) / (2 * h))
+    return np.column_stack(cols)
+
+
+ONLY = {
+    "velocity": {"weight_max_vel_x": 2.0, "weight_max_vel_theta": 1.0},
+    "acceleration": {"weight_acc_lim_x": 1.0, "weight_acc_lim_theta": 1.0},
+    "kinematics": {"weight_kinematics_nh": 1000.0, "weight_kinematics_forward_drive": 1.0},
+    "time": {"weight_optimaltime": 1.0},
+    "obstacle": {"weight_obstacle": 50.0, "weight_inflation": 0.1},
+}
+ZERO = {"weight_max_vel_x": 0.0, "weight_max_vel_theta": 0.0, "weight_acc_lim_x": 0.0, "weight_acc_lim_theta": 0.0,
+        "weight_kinematics_nh": 0.0, "weight_kinematics_forward_drive": 0.0, "weight_optimaltime": 0.0,
+        "weight_obstacle": 0.0, "weight_inflation": 0.0, "weight_viapoint": 0.0}
+
+
+# --- configuration -------------------------------------------------------------------------------------
+
+def test_config_defaults_are_teb_defaults() -> None:
+    cfg = TEBConfig()
+    assert (cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples) == (0.3, 0.1, 3, 500)
+    assert (cfg.no_outer_iterations, cfg.no_inner_iterations, cfg.weight_adapt_factor) == (4, 5, 2.0)
+    assert cfg.weight_kinematics_nh == 1000.0 and cfg.penalty_epsilon == 0.05
+    assert cfg.max_global_plan_lookahead_dist == 3.0
+    assert cfg.footprint_model.type == "polygon"
+
+
+@pytest.mark.parametrize(("fields", "match"), [
+    ({"dt_hysteresis": 0.3}, "dt_hysteresis .* must be smaller than dt_ref"),
+    ({"min_samples": 10, "max_samples": 5}, "max_samples .* must be at least min_samples"),
+    ({"penalty_epsilon": 0.5, "max_vel_x": 0.4}, "penalty_epsilon .* must be smaller than max_vel_x"),
+    ({"max_vel_x": 0.0}, "max_vel_x"),
+    ({"min_samples": 2}, "min_samples"),
+    ({"max_vel_y": 1.0}, "max_vel_y"),
+    ({"footprint_model": {"type": "polygon", "vertices": [[0, 0], [1, 0]]}}, "at least 3 vertices"),
+    ({"footprint_model": {"type": "square"}}, "footprint_model.type"),
+])
+def test_config_rejects_bad_values(fields: dict, match: str) -> None:
+    with pytest.raises(ValidationError, match=match):
+        TEBConfig(**fields)
+
+
+def test_footprint_models() -> None:
+    fp = Footprint(0.40, 0.55)
+    poly = footprint_model_points(TEBFootprintModel(), fp)
+    assert np.allclose(np.abs(poly[:, 0]).max(), 0.2) and np.allclose(np.abs(poly[:, 1]).max(), 0.275)
+    on_edge = np.isclose(np.abs(poly[:, 0]), 0.2) | np.isclose(np.abs(poly[:, 1]), 0.275)
+    assert on_edge.all() and (poly[:, 2] == 0).all()
+    spacing = np.hypot(*np.diff(np.vstack([poly[:, :2], poly[:1, :2]]), axis=0).T)
+    assert spacing.max() <= 0.1 + 1e-9
+    circle = footprint_model_points(TEBFootprintModel(type="circular"), fp)
+    assert circle.tolist() == [[0.0, 0.0, pytest.approx(0.5 * math.hypot(0.40, 0.55))]]
+    two = footprint_model_points(TEBFootprintModel(type="two_circles", front_offset=0.1, rear_offset=0.15), fp)
+    assert two.tolist() == [[0.1, 0.0, 0.2], [-0.15, 0.0, 0.2]]
+
+
+# --- distance field ------------------------------------------------------------------------------------
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(3, 30), st.integers(3, 30))
+def test_squared_edt_matches_scipy(seed: int, rows: int, cols: int) -> None:
+    mask = np.random.default_rng(seed).random((rows, cols)) < 0.1
+    mask[0, 0] = True
+    assert np.allclose(tk.squared_edt(mask), ndimage.distance_transform_edt(~mask) ** 2)
+
+
+def test_signed_field_is_zero_on_the_rim_and_negative_inside() -> None:
+    lethal = np.zeros((9, 9), dtype=bool)
+    lethal[2:7, 2:7] = True
+    f = tk.signed_distance_field(lethal, 0.1)
+    assert f[2, 4] == 0.0 and f[4, 4] == pytest.approx(-0.2) and f[3, 4] == pytest.approx(-0.1)
+    assert f[0, 4] == pytest.approx(0.2) and f[0, 0] == pytest.approx(0.2 * math.sqrt(2))
+    assert (tk.signed_distance_field(np.zeros((3, 3), dtype=bool), 0.1) == tk.FAR_M).all()
+
+
+def test_bilinear_sample_is_exact_on_a_linear_field() -> None:
+    field = linear_field(0.3, -0.2, 0.1)
+    d, gx, gy = field.at(0.123, -0.456)
+    assert d == pytest.approx(0.3 * 0.123 + 0.2 * 0.456 + 0.1)
+    assert (gx, gy) == (pytest.approx(0.3), pytest.approx(-0.2))
+    d_out, gx_out, _ = field.at(50.0, 0.02)  # row (0.02 + 3) / 0.05 - 0.5 = 59.9 → 60
+    assert gx_out == 0.0 and d_out == pytest.approx(field.values[60, -1])
+
+
+# --- penalties and Jacobians ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("term", sorted(ONLY))
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_penalty_jacobian_matches_finite_differences(term: str, seed: int) -> None:
+    cfg = TEBConfig(**{**PAPER, **ZERO, **ONLY[term]})
+    field = linear_field(0.3, -0.2, 0.25)
+    problem = BandProblem(make_params(cfg, start_v=0.2, start_w=-0.3, goal_acc=True), footprint_model_points(
+        cfg.footprint_model, Footprint()), field, np.zeros((0, 2)))
+    x = random_band(np.random.default_rng(seed))
+    r, jac = problem.rows(x)
+    assert np.abs(r).max() > 0.0, "the chosen band must activate the penalty"
+    num = finite_difference(lambda z: problem.rows(z)[0], x)
+    assert np.allclose(jac, num, atol=1e-4 * max(1.0, np.abs(num).max()))
+
+
+def test_viapoint_penalty_is_the_squared_distance() -> None:
+    cfg = TEBConfig(**{**PAPER, **ZERO, "weight_viapoint": 2.0})
+    via = np.array([[0.5, 0.3]])
+    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, Footprint()),
+                          linear_field(), via)
+    poses = np.array([[0.0, 0.0, 0.0], [0.4, 0.1, 0.0], [1.0, 0.0, 0.0]])
+    x = pack_band(poses, np.array([0.3, 0.3]))
+    assert problem.cost(x) == pytest.approx(2.0 * (0.1 ** 2 + 0.2 ** 2))
+    _, jac = problem.rows(x)
+    assert np.allclose(jac, finite_difference(lambda z: problem.rows(z)[0], x), atol=1e-6)
+
+
+def test_velocity_penalty_hand_computed() -> None:
+    cfg = TEBConfig(**{**PAPER, **ZERO, "weight_max_vel_x": 2.0})
+    problem = BandProblem(make_params(cfg), np.zeros((1, 3)), linear_field(), np.zeros((0, 2)))
+    # 0.5 m in 0.5 s → 1.0 m/s; bound 0.8 − ε 0.05 → hinge 0.25, weight 2
+    x = pack_band(np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]), np.array([0.5]))
+    sigmoid = 50.0 / 51.0  # teb's fast_sigmoid(100·0.5) gives the forward sign
+    assert problem.cost(x) == pytest.approx(2.0 * (sigmoid - 0.75) ** 2)
+
+
+# --- solver ------------------------------------------------------------------------------------------------
+
+def test_banded_cholesky_matches_dense_solve() -> None:
+    rng = np.random.default_rng(3)
+    nvar, bw = 40, tk.BANDWIDTH
+    a = rng.normal(size=(nvar, nvar))
+    a = np.triu(np.tril(a, bw), -bw)
+    dense = a @ a.T + np.eye(nvar)
+    dense = np.triu(np.tril(dense, bw), -bw) + nvar * np.eye(nvar)
+    band = np.zeros((nvar, bw + 1))
+    for k in range(bw + 1):
+        band[:nvar - k, k] = np.diagonal(dense, -k)
+    rhs = rng.normal(size=nvar)
+    out = np.zeros(nvar)
+    assert tk.banded_cholesky_solve(band, 0.5, rhs, np.zeros_like(band), out)
+    assert np.allclose(out, np.linalg.solve(dense + 0.5 * np.eye(nvar), rhs))
+    assert not tk.banded_cholesky_solve(-band, 0.0, rhs, np.zeros_like(band), out)
+
+
+def test_normal_equations_match_dense_jacobian() -> None:
+    cfg = TEBConfig(**PAPER)
+    problem = BandProblem(make_params(cfg, start_v=0.3), footprint_model_points(cfg.footprint_model, Footprint()),
+                          linear_field(0.3, -0.2, 0.25), np.zeros((0, 2)))
+    x = random_band(np.random.default_rng(5), n=8)
+    r, jac = problem.rows(x)
+    n = (x.size + 1) // 4
+    fixed = np.zeros(x.size, dtype=np.bool_)
+    mmax = tk.count_rows(n, 0)
+    R, S, J = np.zeros(mmax), np.zeros(mmax, dtype=np.int64), np.zeros((mmax, tk.WINDOW))
+    m = tk.build_rows(x, n, problem.params, problem.footprint, problem.field.values, problem.field.origin_x,
+                      problem.field.origin_y, problem.field.resolution, problem.via, np.zeros(0, dtype=np.int64),
+                      problem.bounds(n), R, S, J)
+    H, g = np.zeros((x.size, tk.WINDOW)), np.zeros(x.size)
+    cost = tk.accumulate_normal(R, S, J, m, fixed, H, g)
+    dense = jac.T @ jac
+    assert cost == pytest.approx(r @ r)
+    assert np.allclose(g, jac.T @ r)
+    for k in range(tk.WINDOW):
+        assert np.allclose(H[:x.size - k, k], np.diagonal(dense, -k))
+    assert np.allclose(np.tril(dense, -tk.WINDOW), 0.0)
+
+
+def test_lm_reaches_the_scipy_least_squares_optimum() -> None:
+    cfg = TEBConfig(**PAPER)
+    # an obstacle beside the path: active penalties, but no choice of side that could split the optima
+    costmap = add_disc(empty_costmap(), 1.0, 0.75, 0.2)
+    field = DistanceField.from_costmap(costmap)
+    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, Footprint()), field,
+                          np.zeros((0, 2)))
+    band = init_band(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 10), np.zeros(10)]),
+                     np.array([2.0, 0.0, 0.0]), cfg)
+    x0 = pack_band(band.poses, band.dts)
+    x = x0.copy()
+    ours = problem.optimize(x, 60)
+    free = ~np.isin(np.arange(x0.size), np.flatnonzero(np.r_[np.ones(3), np.zeros(x0.size - 6), np.ones(3)]))
+
+    def full(z: np.ndarray) -> np.ndarray:
+        y = x0.copy()
+        y[free] = z
+        return y
+
+    ref = optimize.least_squares(lambda z: problem.rows(full(z))[0], x0[free],
+                                 jac=lambda z: problem.rows(full(z))[1][:, free], method="trf", max_nfev=200)
+    assert ours <= 1.05 * problem.cost(full(ref.x)) + 1e-6
+    assert ours < 0.5 * problem.cost(x0)
+
+
+def test_optimizer_pulls_the_band_out_of_an_obstacle() -> None:
+    cfg = TEBConfig(**PAPER)
+    planner = TEBPlanner(cfg)
+    costmap = add_disc(empty_costmap(), 1.2, 0.1, 0.25)
+    out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), costmap)
+    assert out.status is PlannerStatus.OK
+    field = DistanceField.from_costmap(costmap)
+    fp = footprint_model_points(cfg.footprint_model, Footprint())
+    assert field.band_clearance(planner.band, fp) > 0.1
+    # the band went round one side: it left the straight line by more than the obstacle radius
+    assert np.abs(planner.band.poses[:, 1]).max() > 0.4
+
+
+def test_optimized_band_respects_velocity_limits() -> None:
+    cfg = TEBConfig(**PAPER)
+    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, Footprint()),
+                          DistanceField.from_costmap(empty_costmap()), np.zeros((0, 2)))
+    poses = np.column_stack([np.linspace(0, 2, 8), np.zeros(8), np.zeros(8)])
+    x = pack_band(poses, np.full(7, 0.1))  # 0.29 m in 0.1 s: 2.9 m/s, far above max_vel_x
+    for _ in range(4):
+        problem.optimize(x, 5)
+    p, dts = unpack_band(x)
+    v = np.hypot(*np.diff(p[:, :2], axis=0).T) / dts
+    w = np.abs(np.diff(p[:, 2])) / dts
+    # soft limits: the velocity penalty (weight 2) balances time optimality (weight 1) slightly above
+    # max_vel_x − ε, as in teb; the command itself is clipped (test_command_is_clipped_to_the_limits)
+    assert v.max() <= cfg.max_vel_x + 0.1 and w.max() <= cfg.max_vel_theta + 0.1
+    assert v.max() >= cfg.max_vel_x - 0.1
+
+
+# --- band resize and warm start ------------------------------------------------------------------------
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(0.01, 1.5), min_size=2, max_size=30), st.integers(3, 8), st.integers(8, 60))
+def test_resize_keeps_the_band_consistent(dts: list[float], min_samples: int, max_samples: int) -> None:
+    dts_a = np.asarray(dts)
+    n = dts_a.size + 1
+    poses = np.column_stack([np.cumsum(np.r_[0.0, dts_a]) * 0.5, np.zeros(n), np.zeros(n)])
+    out_p, out_d = tk.auto_resize(poses, dts_a, 0.3, 0.1, min_samples, max_samples)
+    assert out_d.sum() == pytest.approx(dts_a.sum())
+    assert out_p.shape[0] == out_d.size + 1
+    assert out_p.shape[0] <= max(max_samples, n) and out_p.shape[0] >= min(min_samples, n)
+    assert np.array_equal(out_p[0], poses[0]) and np.array_equal(out_p[-1], poses[-1])
+    assert (np.diff(out_p[:, 0]) >= -1e-12).all()  # poses stay ordered along the path: no jumps back
+    inside = (out_d >= 0.2 - 1e-9) & (out_d <= 0.4 + 1e-9)
+    if min_samples < out_p.shape[0] < max_samples:
+        assert inside[:-1].all()
+
+
+def test_resize_splits_and_merges_by_hand() -> None:
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.1, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    out_p, out_d = tk.auto_resize(poses, np.array([0.8, 0.05, 0.35]), 0.3, 0.1, 3, 500)
+    # 0.8 → 0.4 + 0.4 → (0.3, +0.1 carried) ...; 0.05 merged into its successor
+    assert out_d.sum() == pytest.approx(1.2)
+    assert out_p[1, 0] == pytest.approx(0.5)
+
+
+def test_warm_start_reuses_the_band() -> None:
+    cfg = TEBConfig(**PAPER)
+    planner = TEBPlanner(cfg)
+    costmap = empty_costmap()
+    plan = straight_plan(0.0, 6.0)
+    planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), plan, costmap)
+    first = planner.band
+    pruned = prune_band(first, np.array([first.poses[2, 0], 0.0, 0.0]), first.poses[-1], cfg.min_samples)
+    assert len(pruned) == len(first) - 2 and np.allclose(pruned.poses[1:], first.poses[3:])
+    first_cost = planner.last_cost
+    planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), plan, costmap)
+    # the second cycle continues from the first band: same size, nearby poses, no higher cost
+    assert len(planner.band) == len(first) and np.allclose(planner.band.poses, first.poses, atol=0.1)
+    assert planner.last_cost <= first_cost + 1e-9
+    planner.reset()
+    assert planner.band is None
+
+
+def test_deflected_paths_go_round_both_sides() -> None:
+    field = DistanceField.from_costmap(add_disc(empty_costmap(), 1.0, 0.0, 0.25))
+    paths = deflected_paths(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 19), np.zeros(19)]),
+                            np.array([2.0, 0.0, 0.0]), field, 0.4)
+    assert len(paths) == 2
+    at_obstacle = [p[np.argmin(np.abs(p[:, 0] - 1.0)), 1] for p in paths]
+    assert at_obstacle[0] >= 0.6 and at_obstacle[1] <= -0.6
+
+
+# --- planner behaviour ---------------------------------------------------------------------------------
+
+def test_planner_implements_the_contract_and_drives_forward() -> None:
+    planner = TEBPlanner(TEBConfig(**PAPER))
+    assert isinstance(planner, LocalPlanner) and planner.name == "teb"
+    out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.5), straight_plan(0.0, 6.0), empty_costmap())
+    assert out.status is PlannerStatus.OK
+    assert 0.3 < out.twist.v <= 0.8 and abs(out.twist.w) < 0.05
+    band = planner.band
+    assert 2.0 <= band.poses[-1, 0] <= 0.85 * 2.5 + 1e-9  # lookahead cut by the local costmap (teb)
+
+
+def test_local_goal_follows_the_lookahead() -> None:
+    planner = TEBPlanner(TEBConfig(**{**PAPER, "max_global_plan_lookahead_dist": 1.0}))
+    planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), empty_costmap())
+    assert planner.band.poses[-1, 0] == pytest.approx(1.0, abs=0.031)
+
+
+def test_command_is_clipped_to_the_limits() -> None:
+    cfg = TEBConfig(**{**PAPER, "max_vel_x": 0.3})
+    planner = TEBPlanner(cfg)
+    out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0, 6.0), empty_costmap())
+    assert 0.0 < out.twist.v <= 0.3
+
+
+def test_blocked_robot_gets_no_valid_command() -> None:
+    costmap = empty_costmap()
+    cols, rows = np.meshgrid(np.arange(costmap.size_x), np.arange(costmap.size_y))
+    wx, wy = costmap.cell_to_world(cols, rows)
+    # a wall right in front of the robot and walls on the sides: no band can leave without touching one
+    costmap.costs[((wx > 0.25) & (wx < 0.45)) | (np.abs(wy) > 0.32) & (wx > -0.3)] = LETHAL
+    planner = TEBPlanner(TEBConfig(**PAPER))
+    out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), costmap)
+    assert out.status is PlannerStatus.NO_VALID_COMMAND
+    assert (out.twist.v, out.twist.w) == (0.0, 0.0)
+    assert "collide" in out.reason and planner.band is None
+
+
+def test_empty_or_nan_plan_gets_no_valid_command() -> None:
+    planner = TEBPlanner(TEBConfig(**PAPER))
+    state = RobotState(Pose(0.0, 0.0, 0.0))
+    out = planner.compute_velocity(state, GlobalPlan(np.zeros((0, 3))), empty_costmap())
+    assert out.status is PlannerStatus.NO_VALID_COMMAND and "empty" in out.reason
+    bad = GlobalPlan(np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]]))
+    assert planner.compute_velocity(state, bad, empty_costmap()).status is PlannerStatus.NO_VALID_COMMAND
+
+
+def test_goal_reached_and_rotate_in_place() -> None:
+    cfg = TEBConfig(**{**PAPER, "xy_goal_tolerance": 0.2, "yaw_goal_tolerance": 0.1})
+    planner = TEBPlanner(cfg)
+    plan = GlobalPlan(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 1.0]]))
+    done = planner.compute_velocity(RobotState(Pose(1.9, 0.05, 0.95)), plan, empty_costmap())
+    assert done.status is PlannerStatus.GOAL_REACHED and (done.twist.v, done.twist.w) == (0.0, 0.0)
+    turn = planner.compute_velocity(RobotState(Pose(1.9, 0.05, 0.0)), plan, empty_costmap())
+    assert turn.status is PlannerStatus.OK and turn.twist.v == 0.0
+    assert turn.twist.w == pytest.approx(1.0)  # min(max_vel_theta, sqrt(2·1.0·1.0))
+    near = planner.compute_velocity(RobotState(Pose(1.9, 0.05, 0.9)), plan, empty_costmap())
+    assert near.twist.w == pytest.approx(math.sqrt(2 * 1.0 * 0.1))
+
+
+def test_band_init_respects_min_samples() -> None:
+    cfg = TEBConfig(**{**PAPER, "min_samples": 5})
+    band = init_band(np.zeros(3), np.zeros((0, 2)), np.array([0.5, 0.0, 0.0]), cfg)
+    assert len(band) == 5 and band.duration_s == pytest.approx(0.5 / 0.8)
+    assert isinstance(band, TEBBand)
+
+
+# --- closed loop ---------------------------------------------------------------------------------------
+
+def scan_costmap(scenario, obs, size_m: float = 5.0, res: float = 0.05) -> Costmap2D:
+    """Return a rolling local costmap: static map cells plus this scan's hits as lethal cells."""
+    p = obs.pose
+    costmap = empty_costmap(size_m, res, (math.floor((p.x - size_m / 2) / res) * res,
+                                          math.floor((p.y - size_m / 2) / res) * res))
+    cols, rows = np.meshgrid(np.arange(costmap.size_x), np.arange(costmap.size_y))
+    wx, wy = costmap.cell_to_world(cols, rows)
+    grid = scenario.grid_map
+    mc, mr = grid.world_to_cell(wx, wy)
+    inside = grid.in_bounds(mc, mr)
+    occupied = np.zeros(costmap.costs.shape, dtype=bool)
+    occupied[inside] = grid.occupied_mask()[mr[inside], mc[inside]]
+    ok = np.isfinite(obs.scan.ranges)
+    bearing = obs.scan.angles()[ok] + p.yaw
+    c, r = costmap.world_to_cell(p.x + obs.scan.ranges[ok] * np.cos(bearing),
+                                 p.y + obs.scan.ranges[ok] * np.sin(bearing))
+    hit = costmap.in_bounds(c, r)
+    occupied[r[hit], c[hit]] = True
+    costmap.costs[occupied] = LETHAL
+    return costmap
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_closed_loop_corridor(tmp_path, seed: int) -> None:
+    from ctxnav.sim import Simulator
+    from ctxnav.world.corridor import write_corridor
+    from ctxnav.world.scenario import load_scenario
+
+    scenario = load_scenario(write_corridor(tmp_path, 4.0, 8.0, instance=seed))
+    sim = Simulator(scenario)
+    obs, _ = sim.reset(seed=seed)
+    goal = scenario.goal
+    plan = GlobalPlan(np.column_stack([np.linspace(0.0, goal.x, 521), np.zeros(521), np.zeros(521)]))
+    planner = TEBPlanner(TEBConfig(**PAPER))
+    outcome = "timeout"
+    while True:
+        cmd = planner.compute_velocity(obs.state, plan, scan_costmap(scenario, obs))
+        obs, _, collided, truncated, _ = sim.step(cmd.twist)
+        if collided:
+            outcome = "collision"
+            break
+        if obs.pose.distance_to(goal) < scenario.spec.goal_tolerance:
+            outcome = "reached"
+            break
+        if truncated:
+            break
+    assert outcome == "reached"
