@@ -85,6 +85,10 @@ class MissionSettings:
     global_inflation_radius_m: float = 0.4
     global_costmap_period_s: float = 0.2
     log_every_n_cycles: int = 1  # 20 Hz control -> 20 Hz time series
+    # move_base's oscillation watchdog: not moving this far within the timeout starts a recovery
+    # (ROS default timeout 0 = off; 10 s as in common move_base configurations)
+    oscillation_timeout_s: float = 10.0
+    oscillation_distance_m: float = 0.5
     recovery: RecoverySettings = field(default_factory=RecoverySettings)
 
 
@@ -159,6 +163,8 @@ class MissionRunner:
         hold_until = -1.0
         failing_since: float | None = None
         recovery_index = 0
+        trigger = ""  # what started the current recovery sequence: "controlling" or "oscillation"
+        anchor_pose, anchor_t = state.pose, 0.0
         behaviour: RecoveryBehaviour | None = None
         outcome: Outcome | None = None
         cycle = 0
@@ -202,10 +208,17 @@ class MissionRunner:
                 except PlannerError:
                     pass  # keep following the last plan; recovery handles a robot that stays stuck
                 last_plan_t = t
+            if pose.distance_to(anchor_pose) >= s.oscillation_distance_m:
+                anchor_pose, anchor_t = pose, t
+                if trigger == "oscillation":
+                    recovery_index = 0
+            start_recovery = False
             if t < hold_until:
                 cmd = Twist()
+                anchor_t = t  # a reconfiguration pause is not a lack of progress
             elif behaviour is not None:
                 cmd = behaviour.command(pose, local_cm.costmap, footprint)
+                anchor_t = t  # recovering is not oscillating
                 if behaviour.done:
                     behaviour = None
                     failing_since = None
@@ -216,21 +229,27 @@ class MissionRunner:
                 if answer.status is PlannerStatus.NO_VALID_COMMAND:
                     failing_since = t if failing_since is None else failing_since
                     if t - failing_since >= s.recovery.patience_s - 1e-9:
-                        if recovery_index >= len(RECOVERY_ORDER):
-                            outcome = "aborted"
-                            rows[-1]["collision"] = bool(obs.collision)
-                            break
-                        stage = RECOVERY_ORDER[recovery_index]
-                        recovery_index += 1
-                        recoveries.append((t, stage.value))
-                        if stage is RecoveryStage.CLEAR_COSTMAP:
-                            local_cm.clear()
-                            failing_since = None
-                        else:
-                            behaviour = RecoveryBehaviour(stage, s.recovery, pose, dt)
+                        start_recovery, trigger = True, "controlling"
                 else:
                     failing_since = None
-                    recovery_index = 0
+                    if trigger == "controlling":
+                        recovery_index = 0
+                if not start_recovery and t - anchor_t >= s.oscillation_timeout_s - 1e-9:
+                    start_recovery, trigger = True, "oscillation"
+            if start_recovery:
+                if recovery_index >= len(RECOVERY_ORDER):
+                    outcome = "aborted"
+                    break
+                stage = RECOVERY_ORDER[recovery_index]
+                recovery_index += 1
+                recoveries.append((t, stage.value))
+                failing_since = None
+                anchor_pose, anchor_t = pose, t
+                cmd = Twist()
+                if stage is RecoveryStage.CLEAR_COSTMAP:
+                    local_cm.clear()
+                else:
+                    behaviour = RecoveryBehaviour(stage, s.recovery, pose, dt)
             obs, _, _, truncated, _ = self.sim.step(cmd)
             state = obs.state
             cycle += 1
