@@ -21,6 +21,7 @@ class ReproduceSettings:
     campaign: CampaignSpec
     experiment_runs: int
     quick: bool
+    missions: tuple[int, ...] = (1, 2, 3)
 
     @classmethod
     def make(cls, quick: bool) -> ReproduceSettings:
@@ -58,7 +59,7 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
     t = time.perf_counter()
     say("4/4 experiment: store missions × S0, S1, MROS, MROS_qm")
     exp = run_experiment(root / "experiment", models_dir=root / "models", runs=settings.experiment_runs,
-                         backend=backend, progress=progress, warn=say)
+                         missions=settings.missions, backend=backend, progress=progress, warn=say)
     timings["experiment"] = time.perf_counter() - t
     scores = pd.read_csv(root / "models" / "scores.csv")
     path = write_reproduce_report(root, settings, analysis.best_narrowness, analysis.best_density, scores,

@@ -1,0 +1,130 @@
+"""The mission runner: outcomes, recovery, hot swaps between two cycles, determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ctxnav.nav.configs import load_configurations
+from ctxnav.nav.mission import MissionRunner, MissionSettings, SwitchRequest
+from ctxnav.nav.planner import PlannerStatus, VelocityCommand
+from ctxnav.sim.robot import Twist
+from ctxnav.world.scenario import Scenario, ScenarioFile
+from tests.helpers import box_room
+
+CONFIGS = load_configurations()
+
+
+def room(goal=(5.0, 2.0, 0.0), timeout_s=30.0) -> Scenario:
+    spec = ScenarioFile(version=1, name="room", map="m.yaml", start=(1.0, 2.0, 0.0), goal=goal,
+                        goal_tolerance=0.5, timeout_s=timeout_s)
+    return Scenario(spec=spec, grid_map=box_room(6.0, 4.0))
+
+
+class ScriptedPlanner:
+    """A stand-in local planner that returns a fixed command and status."""
+
+    name = "scripted"
+
+    def __init__(self, twist: Twist, status: PlannerStatus = PlannerStatus.OK) -> None:
+        self.twist, self.status, self.calls = twist, status, 0
+
+    def set_plan(self, plan) -> None:
+        pass
+
+    def reset(self) -> None:
+        pass
+
+    def compute_velocity(self, state, plan, local_costmap) -> VelocityCommand:
+        self.calls += 1
+        return VelocityCommand(self.twist, self.status)
+
+
+def runner_with(planner, scenario=None, settings=None) -> MissionRunner:
+    runner = MissionRunner(scenario or room(), CONFIGS, settings=settings)
+    runner._planners["dwa_v1_a0_b0"] = planner
+    return runner
+
+
+def test_dwa_reaches_the_goal_in_a_room():
+    result = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0)
+    assert result.outcome == "reached" and not result.collision
+    assert result.rows[-1]["x"] > 4.4
+    assert 4.0 < result.time_s < 15.0
+    assert result.configs_used == ["dwa_v1_a0_b0"]
+
+
+def test_driving_into_a_wall_is_a_collision():
+    result = runner_with(ScriptedPlanner(Twist(0.0, 0.0)), room()).run("dwa_v1_a0_b0", seed=0)
+    assert result.outcome == "timeout"  # standing still until the timeout
+    wall = ScriptedPlanner(Twist(1.0, 0.0))
+    result = runner_with(wall, room(goal=(5.0, 3.5, 0.0))).run("dwa_v1_a0_b0", seed=0)
+    assert result.outcome == "collision" and result.collision and result.rows[-1]["collision"]
+
+
+def test_no_valid_command_runs_the_recoveries_then_aborts():
+    stuck = ScriptedPlanner(Twist(), PlannerStatus.NO_VALID_COMMAND)
+    result = runner_with(stuck).run("dwa_v1_a0_b0", seed=0)
+    assert result.outcome == "aborted"
+    assert [b for _, b in result.recoveries] == ["clear_costmap", "rotate", "back_up"]
+    # each behaviour starts after 2 s without a valid command
+    assert result.recoveries[0][0] == pytest.approx(2.0, abs=0.06)
+
+
+def test_standing_still_with_valid_commands_trips_the_oscillation_watchdog():
+    idle = ScriptedPlanner(Twist(0.0, 0.0))
+    settings = MissionSettings(oscillation_timeout_s=3.0)
+    result = runner_with(idle, settings=settings).run("dwa_v1_a0_b0", seed=0)
+    assert result.outcome == "aborted"
+    assert result.recoveries[0][0] == pytest.approx(3.0, abs=0.06)
+
+
+class SwitchAt:
+    """A supervisor that asks for one swap at a given time."""
+
+    def __init__(self, t_switch: float, to: str, delay_s: float = 0.0) -> None:
+        self.t_switch, self.to, self.delay_s, self.seen = t_switch, to, delay_s, []
+
+    def on_cycle(self, t, metrics, current):
+        self.seen.append((t, current))
+        if t >= self.t_switch and current != self.to:
+            return SwitchRequest(self.to, "test", {"why": "scheduled"}, delay_s=self.delay_s)
+        return None
+
+
+def test_hot_swap_between_two_cycles_loses_no_command():
+    sup = SwitchAt(1.0, "dwa_v2_a1_b0")
+    result = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=sup)
+    assert result.outcome == "reached"
+    [swap] = result.adaptations
+    assert (swap.from_config, swap.to_config, swap.reason) == ("dwa_v1_a0_b0", "dwa_v2_a1_b0", "test")
+    assert swap.t == pytest.approx(1.0, abs=1e-6) and swap.details == {"why": "scheduled"}
+    configs = [r["config"] for r in result.rows]
+    k = next(i for i, r in enumerate(result.rows) if r["config"] == "dwa_v2_a1_b0")
+    assert result.rows[k]["t"] == pytest.approx(1.05)
+    assert set(configs[:k]) == {"dwa_v1_a0_b0"} and set(configs[k:]) == {"dwa_v2_a1_b0"}
+    # the cycle of the swap was driven by the new planner: speed never drops to zero around it
+    speeds = [r["v"] for r in result.rows[k - 5:k + 5]]
+    assert min(speeds) > 0.1
+    assert result.configs_used == ["dwa_v1_a0_b0", "dwa_v2_a1_b0"]
+    assert all(c == "dwa_v2_a1_b0" for t, c in sup.seen if t > 1.0)
+
+
+def test_reconfiguration_delay_holds_the_robot():
+    sup = SwitchAt(1.0, "dwa_v2_a1_b0", delay_s=2.0)
+    result = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=sup)
+    assert result.outcome == "reached"
+    during = [r for r in result.rows if 2.2 <= r["t"] <= 3.0]
+    assert max(r["v"] for r in during) < 1e-9
+    fast = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=SwitchAt(1.0, "dwa_v2_a1_b0"))
+    assert result.time_s > fast.time_s + 1.5
+
+
+def test_same_seed_same_rows():
+    a = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=3)
+    b = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=3)
+    assert a.rows == b.rows and a.outcome == b.outcome
+    assert all(math.isfinite(r["x"]) for r in a.rows)
+    assert np.all(np.diff([r["t"] for r in a.rows]) > 0)
