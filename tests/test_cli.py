@@ -52,3 +52,33 @@ def test_store_mission_out_of_range_exits_2(tmp_path):
 def test_unknown_benchmark_exits_2():
     result = runner.invoke(app, ["bench", "warp"])
     assert result.exit_code == 2 and "unknown benchmark 'warp'" in result.output
+
+
+@pytest.mark.parametrize("args", [
+    ["observe-bag", "{tmp}/missing.bag", "--out", "{tmp}/o.parquet"],
+    ["analyze", "{tmp}", "--out", "{tmp}/a"],
+    ["train", "{tmp}", "--out", "{tmp}/m"],
+    ["collect", "--spec", "{tmp}/nothere.yaml", "--out", "{tmp}/d"],
+    ["run", "{tmp}/nothere.yaml", "--config", "dwa_v1_a0_b0", "--out", "{tmp}/r"],
+])
+def test_pipeline_commands_fail_cleanly_on_bad_input(tmp_path, args):
+    result = runner.invoke(app, [a.format(tmp=tmp_path) for a in args])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.output
+
+
+def test_unknown_configuration_is_a_clear_error(tmp_path):
+    from ctxnav.world.corridor import write_corridor
+
+    path = write_corridor(tmp_path, 4, 8)
+    result = runner.invoke(app, ["run", str(path), "--config", "dwa_v9", "--out", str(tmp_path / "r")])
+    assert result.exit_code == 2 and "unknown configuration 'dwa_v9'" in result.output
+    assert not (tmp_path / "r").exists()
+
+
+def test_configs_lists_the_sixteen():
+    result = runner.invoke(app, ["configs"])
+    assert result.exit_code == 0
+    names = [f"{p}_v{v}_a{a}_b{b}" for p in ("dwa", "teb") for v in (1, 2) for a in (0, 1) for b in (0, 1)]
+    assert all(name in result.output for name in names)

@@ -329,7 +329,8 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     cw, sw = math.cos(w * dt), math.sin(w * dt)
     worst = 0
     worst_k = 0
-    if 0 < probe < n:
+    # the main loop skips exactly the probed point, so the probe range must match it (0 included)
+    if 0 <= probe < n:
         px, py, c, s = x, y, c0, s0
         for _ in range(probe):
             px += v * c * dt
