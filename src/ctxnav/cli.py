@@ -119,7 +119,7 @@ def run(
     delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
 ) -> None:
     """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
-    from ctxnav.data.rundir import RunRequest, execute_run
+    from ctxnav.data.rundir import RunRequest, execute_run_into
     from ctxnav.nav.configs import get_configuration, load_configurations
     from ctxnav.world.scenario import load_scenario
 
@@ -141,7 +141,7 @@ def run(
         job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
         factory = _supervisor_factory(job)
     get_configuration(config, configurations)
-    summary = execute_run(RunRequest(scenario=sc, config=config, seed=seed, system=system), out,
+    summary = execute_run_into(RunRequest(scenario=sc, config=config, seed=seed, system=system), out,
                           configurations=configurations, supervisor_factory=factory)
     console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · avg safety "
                   f"{summary['avg_safety']:.3f} · min {summary['min_safety']:.3f} · below 0.6 for "

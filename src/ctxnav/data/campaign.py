@@ -163,29 +163,28 @@ def run_is_complete(run_dir: Path) -> bool:
 
 def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
     """Run one job into ``runs/<run_id>`` (via a partial directory); never raises, returns a status record."""
-    from ctxnav.data.rundir import RunRequest, execute_run
+    from ctxnav.data.rundir import RunRequest, execute_run_into
     from ctxnav.world.scenario import load_scenario
 
     root = Path(data_dir)
-    final = root / RUNS / job.run_id
-    partial = root / RUNS / f".{job.run_id}.partial"
     try:
-        shutil.rmtree(partial, ignore_errors=True)
         scenario = _cached_scenario(job.scenario_path, load_scenario)
-        summary = execute_run(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
-                              partial, configurations=_cached_configurations(root), figure=False)
-        shutil.rmtree(final, ignore_errors=True)
-        os.replace(partial, final)
-        failure = root / FAILURES / f"{job.run_id}.json"
-        failure.unlink(missing_ok=True)
+        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
+                                   root / RUNS / job.run_id, configurations=_cached_configurations(root),
+                                   figure=False)
+        (root / FAILURES / f"{job.run_id}.json").unlink(missing_ok=True)
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
     except Exception as err:  # a failing run is recorded and the campaign goes on
-        shutil.rmtree(partial, ignore_errors=True)
-        record = {**job.keys(), "run_id": job.run_id, "error": f"{type(err).__name__}: {err}",
-                  "traceback": traceback.format_exc()}
-        (root / FAILURES).mkdir(parents=True, exist_ok=True)
-        write_json_atomic(record, root / FAILURES / f"{job.run_id}.json")
-        return {"run_id": job.run_id, "ok": False, "error": record["error"]}
+        return record_failure(root, job.run_id, err, job.keys())
+
+
+def record_failure(root: Path, run_id: str, err: Exception, keys: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Write ``failures/<run_id>.json`` with the error and traceback; return the status record."""
+    record = {**(keys or {}), "run_id": run_id, "error": f"{type(err).__name__}: {err}",
+              "traceback": traceback.format_exc()}
+    (root / FAILURES).mkdir(parents=True, exist_ok=True)
+    write_json_atomic(record, root / FAILURES / f"{run_id}.json")
+    return {"run_id": run_id, "ok": False, "error": record["error"]}
 
 
 _SCENARIO_CACHE: dict[str, Any] = {}

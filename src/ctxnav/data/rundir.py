@@ -128,6 +128,23 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     return summary
 
 
+def execute_run_into(request: RunRequest, out_dir: str | Path, **kwargs: Any) -> dict[str, Any]:
+    """Run into a hidden partial directory and rename it to ``out_dir`` once complete (nothing half-written)."""
+    import shutil
+
+    final = Path(out_dir)
+    partial = final.with_name(f".{final.name}.partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    try:
+        summary = execute_run(request, partial, **kwargs)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(partial, final)
+    return summary
+
+
 def read_summary(run_dir: str | Path) -> dict[str, Any]:
     """Read a run's summary.json.
 

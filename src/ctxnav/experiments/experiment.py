@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import json
-import shutil
 import time
-import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +15,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from ctxnav.data.backends import Backend, LocalBackend
 from ctxnav.data.campaign import run_is_complete
 from ctxnav.data.errors import DatasetError
-from ctxnav.data.rundir import SUMMARY, write_json_atomic
+from ctxnav.data.rundir import SUMMARY
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
 RESULT_COLUMNS = ("mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety", "min_safety",
@@ -81,28 +78,19 @@ def _supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
 def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
     """Run one experiment job into ``runs/<run_id>``; never raises, returns a status record."""
     from ctxnav.adapt.systems import start_config, system_label
-    from ctxnav.data.rundir import RunRequest, execute_run
+    from ctxnav.data.campaign import record_failure
+    from ctxnav.data.rundir import RunRequest, execute_run_into
     from ctxnav.world.scenario import load_scenario
 
     root = Path(job.out_dir)
-    final = root / "runs" / job.run_id
-    partial_dir = root / "runs" / f".{job.run_id}.partial"
     try:
-        shutil.rmtree(partial_dir, ignore_errors=True)
         scenario = load_scenario(job.scenario_path)
-        factory = _supervisor_factory(job)
-        request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed,
-                             system=job.system, keys={"mission": job.mission, "system_label": system_label(job.system)})
-        summary = execute_run(request, partial_dir, supervisor_factory=factory)
-        shutil.rmtree(final, ignore_errors=True)
-        partial_dir.replace(final)
+        request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
+                             keys={"mission": job.mission, "system_label": system_label(job.system)})
+        summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=_supervisor_factory(job))
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
     except Exception as err:  # recorded; the experiment goes on
-        shutil.rmtree(partial_dir, ignore_errors=True)
-        record = {"run_id": job.run_id, "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
-        (root / "failures").mkdir(parents=True, exist_ok=True)
-        write_json_atomic(record, root / "failures" / f"{job.run_id}.json")
-        return {"run_id": job.run_id, "ok": False, "error": record["error"]}
+        return record_failure(root, job.run_id, err)
 
 
 @dataclass(frozen=True)
@@ -162,7 +150,7 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
                 warn(f"run {record['run_id']} failed: {record['error']}")
             bar.update(task, advance=1, failed=len(failures))
 
-        (backend or LocalBackend()).run(partial(execute_experiment_job), todo, on_done)
+        (backend or LocalBackend()).run(execute_experiment_job, todo, on_done)
     results = collect_results(root, jobs)
     summary = summarize_results(results)
     write_tables(root, results, summary)
