@@ -11,7 +11,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from benchmarks.harness import median_seconds, result
 from scipy import ndimage
 
 from ctxnav.nav.costmap import (
@@ -32,6 +31,8 @@ from ctxnav.sim.lidar import Lidar, Scan, StaticRayGrid, pack_obstacles
 from ctxnav.world.geometry import Footprint, Pose
 from ctxnav.world.scenario import Obstacle
 from ctxnav.world.store import build_store_map
+
+from harness import median_seconds, result
 
 _OBSTACLES = (Obstacle("cylinder", 5.5, 0.9, 0.5), Obstacle("box", 7.0, -0.8, 0.45, 0.4),
               Obstacle("cylinder", 8.5, 0.4, 0.35), Obstacle("box", 14.0, 0.6, 0.5, 0.2),
