@@ -20,6 +20,7 @@ import shutil
 import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -164,11 +165,10 @@ def run_is_complete(run_dir: Path) -> bool:
 def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
     """Run one job into ``runs/<run_id>`` (via a partial directory); never raises, returns a status record."""
     from ctxnav.data.rundir import RunRequest, execute_run_into
-    from ctxnav.world.scenario import load_scenario
 
     root = Path(data_dir)
     try:
-        scenario = _cached_scenario(job.scenario_path, load_scenario)
+        scenario = _cached_scenario(job.scenario_path)
         summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
                                    root / RUNS / job.run_id, configurations=_cached_configurations(root),
                                    figure=False)
@@ -187,24 +187,21 @@ def record_failure(root: Path, run_id: str, err: Exception, keys: dict[str, Any]
     return {"run_id": run_id, "ok": False, "error": record["error"]}
 
 
-_SCENARIO_CACHE: dict[str, Any] = {}
+@lru_cache(maxsize=32)
+def _cached_scenario(path: str) -> Any:
+    """Load a scenario once per worker process (workers run many jobs on the same few scenarios)."""
+    from ctxnav.world.scenario import load_scenario
+
+    return load_scenario(path)
 
 
-def _cached_scenario(path: str, loader: Callable[[str], Any]) -> Any:
-    # worker processes run many jobs on the same few scenarios; loading and validating once is enough
-    if path not in _SCENARIO_CACHE:
-        _SCENARIO_CACHE[path] = loader(path)
-    return _SCENARIO_CACHE[path]
+@lru_cache(maxsize=4)
+def _cached_configurations(root: Path) -> Any:
+    """Load the campaign's configurations (package data + the spec's files) once per worker process."""
+    from ctxnav.nav.configs import load_configurations
 
-
-def _cached_configurations(root: Path):
-    key = f"configs:{root}"
-    if key not in _SCENARIO_CACHE:
-        from ctxnav.nav.configs import load_configurations
-
-        manifest = json.loads((root / MANIFEST).read_text())
-        _SCENARIO_CACHE[key] = load_configurations(manifest["spec"].get("config_files", []))
-    return _SCENARIO_CACHE[key]
+    manifest = json.loads((root / MANIFEST).read_text())
+    return load_configurations(manifest["spec"].get("config_files", []))
 
 
 @dataclass(frozen=True)
