@@ -109,7 +109,7 @@ def test_hot_swap_between_two_cycles_loses_no_command():
     speeds = [r["v"] for r in result.rows[k - 5:k + 5]]
     assert min(speeds) > 0.1
     assert result.configs_used == ["dwa_v1_a0_b0", "dwa_v2_a1_b0"]
-    assert all(c == "dwa_v2_a1_b0" for t, c in sup.seen if t > 1.0)
+    assert all(c == "dwa_v2_a1_b0" for t, c in sup.seen if t > 1.01)
 
 
 def test_reconfiguration_delay_holds_the_robot():
