@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ctxnav.nav.configs import PlannerConfiguration, get_configuration, make_planner
-from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, LocalCostmap
+from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, GlobalCostmapConfig, LocalCostmap, LocalCostmapConfig
 from ctxnav.nav.errors import PlannerError
 from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig, plan_is_blocked
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
@@ -83,6 +83,11 @@ class MissionSettings:
     local_costmap_resolution_m: float = 0.05
     local_inflation_radius_m: float = 0.2
     global_inflation_radius_m: float = 0.4
+    # Nav2's value: a gentler decay than ROS's 10 keeps global plans out of gaps barely wider than the robot
+    global_cost_scaling_factor: float = 3.0
+    # the local costmap also carries the static map (shelf interiors, walls beyond the lidar's marking range)
+    # when the map is axis-aligned at the local resolution; otherwise it is lidar-only
+    local_static_layer: bool = True
     global_costmap_period_s: float = 0.2
     log_every_n_cycles: int = 1  # 20 Hz control -> 20 Hz time series
     # move_base's oscillation watchdog: not moving this far within the timeout starts a recovery
@@ -138,9 +143,16 @@ class MissionRunner:
         goal = scenario.goal
         footprint = self.robot.footprint
         dt = self.sim.config.dt_s
-        local_cm = LocalCostmap(size_m=s.local_costmap_size_m, resolution=s.local_costmap_resolution_m,
-                                inflation_radius=s.local_inflation_radius_m, footprint=footprint)
-        global_cm = GlobalCostmap(scenario.grid_map, inflation_radius=s.global_inflation_radius_m,
+        grid_map = scenario.grid_map
+        static = (s.local_static_layer and grid_map.origin[2] == 0.0
+                  and abs(grid_map.resolution - s.local_costmap_resolution_m) < 1e-12)
+        local_cm = LocalCostmap(LocalCostmapConfig(width_m=s.local_costmap_size_m, height_m=s.local_costmap_size_m,
+                                                   resolution=s.local_costmap_resolution_m,
+                                                   inflation_radius_m=s.local_inflation_radius_m,
+                                                   use_static_layer=static),
+                                footprint=footprint, static_map=grid_map if static else None)
+        global_cm = GlobalCostmap(grid_map, GlobalCostmapConfig(inflation_radius_m=s.global_inflation_radius_m,
+                                                                cost_scaling_factor=s.global_cost_scaling_factor),
                                   footprint=footprint)
         # an obstacle spawned next to the goal must not make replanning fail
         global_planner = GlobalPlanner(GlobalPlannerConfig(goal_tolerance_m=min(0.5, scenario.spec.goal_tolerance)))
