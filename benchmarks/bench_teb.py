@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from benchmarks.harness import median_seconds, result
 from scipy import optimize
 
 from ctxnav.nav.costmap import LETHAL, Costmap2D
@@ -14,6 +13,8 @@ from ctxnav.nav.teb import BandProblem, DistanceField, TEBConfig, TEBPlanner, in
 from ctxnav.nav.teb_kernels import auto_resize
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
+
+from harness import median_seconds, result
 
 # a 3 m corridor with shelves at y = ±1.5 and obstacles (x, y, radius) within 2 m of the robot; the plan
 # runs through the first one

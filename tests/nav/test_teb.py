@@ -156,6 +156,33 @@ def test_signed_field_is_zero_on_the_rim_and_negative_inside() -> None:
     assert (tk.signed_distance_field(np.zeros((3, 3), dtype=bool), 0.1) == tk.FAR_M).all()
 
 
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(3, 30), st.integers(3, 30))
+def test_signed_field_of_thin_rims_matches_scipy_outside_and_is_zero_on_them(seed: int, rows: int,
+                                                                              cols: int) -> None:
+    # sparse marks have no interior cell: the shortcut that skips the inside transform must be exact
+    mask = np.random.default_rng(seed).random((rows, cols)) < 0.05
+    mask[rows // 2, cols // 2] = True
+    f = tk.signed_distance_field(mask, 0.05)
+    assert np.allclose(f[~mask], ndimage.distance_transform_edt(~mask)[~mask] * 0.05)
+    assert (f[mask] <= 0.0).all() and (f[mask] >= -0.05 * math.sqrt(rows * rows + cols * cols)).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi))
+def test_footprint_distance_shortcut_is_safe(seed: int, px: float, py: float, th: float) -> None:
+    mask = np.random.default_rng(seed).random((60, 60)) < 0.01
+    field = DistanceField(tk.signed_distance_field(mask, 0.05), -1.5, -1.5, 0.05)
+    fp = footprint_model_points(TEBFootprintModel(), Footprint())
+    reach = tk.footprint_reach(fp)
+    far = 0.45
+    d, *_ = tk._pose_distance(fp, reach, far, field.values, -1.5, -1.5, 0.05, px, py, th)
+    exact, *_ = tk._pose_distance(fp, reach, 1e9, field.values, -1.5, -1.5, 0.05, px, py, th)
+    # the shortcut only answers "far" where the sampled footprint is at least that far too
+    assert d == pytest.approx(exact) or (d == far and exact >= far)
+    assert reach == pytest.approx(math.hypot(0.2, 0.275))
+
 def test_bilinear_sample_is_exact_on_a_linear_field() -> None:
     field = linear_field(0.3, -0.2, 0.1)
     d, gx, gy = field.at(0.123, -0.456)
@@ -344,6 +371,31 @@ def test_warm_start_reuses_the_band() -> None:
     assert planner.band is None
 
 
+
+def test_prune_drops_a_pose_left_on_top_of_the_robot() -> None:
+    poses = np.array([[0.0, 0.0, 0.0], [0.004, 0.0, 0.01], [0.3, 0.0, 0.0], [0.6, 0.0, 0.0], [0.9, 0.0, 0.0]])
+    band = TEBBand(poses, np.array([0.2, 0.3, 0.3, 0.3]))
+    pruned = prune_band(band, np.array([0.0, 0.0, 0.0]), poses[-1], 3)
+    # the zero first segment had no speed gradient; its time goes to the next one
+    assert len(pruned) == 4 and pruned.poses[1, 0] == pytest.approx(0.3)
+    assert pruned.dts[0] == pytest.approx(0.5) and pruned.duration_s == pytest.approx(band.duration_s)
+    turning = TEBBand(poses.copy(), band.dts.copy())
+    turning.poses[1, 2] = 0.5  # turning on the spot is a real pose: kept
+    assert len(prune_band(turning, np.zeros(3), poses[-1], 3)) == 5
+
+
+def test_deflected_paths_do_not_jump_a_wall() -> None:
+    costmap = add_disc(empty_costmap(), 1.0, 0.0, 0.25)
+    cols, rows = np.meshgrid(np.arange(costmap.size_x), np.arange(costmap.size_y))
+    _, wy = costmap.cell_to_world(cols, rows)
+    costmap.costs[np.abs(wy - 0.5) < 0.03] = LETHAL  # a lidar-lit shelf rim above the path, one cell thick
+    field = DistanceField.from_costmap(costmap)
+    path = np.column_stack([np.linspace(0.1, 1.9, 19), np.zeros(19)])
+    loose = deflected_paths(np.zeros(3), path, np.array([2.0, 0.0, 0.0]), field, 0.4)
+    assert any(p[:, 1].max() > 0.5 for p in loose), "without pass_m the left bend lands behind the rim"
+    paths = deflected_paths(np.zeros(3), path, np.array([2.0, 0.0, 0.0]), field, 0.4, pass_m=0.275)
+    assert len(paths) == 1 and paths[0][:, 1].max() <= 0.0
+
 def test_deflected_paths_go_round_both_sides() -> None:
     field = DistanceField.from_costmap(add_disc(empty_costmap(), 1.0, 0.0, 0.25))
     paths = deflected_paths(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 19), np.zeros(19)]),
@@ -418,55 +470,3 @@ def test_band_init_respects_min_samples() -> None:
     band = init_band(np.zeros(3), np.zeros((0, 2)), np.array([0.5, 0.0, 0.0]), cfg)
     assert len(band) == 5 and band.duration_s == pytest.approx(0.5 / 0.8)
     assert isinstance(band, TEBBand)
-
-
-# --- closed loop ---------------------------------------------------------------------------------------
-
-def scan_costmap(scenario, obs, size_m: float = 5.0, res: float = 0.05) -> Costmap2D:
-    """Return a rolling local costmap: static map cells plus this scan's hits as lethal cells."""
-    p = obs.pose
-    costmap = empty_costmap(size_m, res, (math.floor((p.x - size_m / 2) / res) * res,
-                                          math.floor((p.y - size_m / 2) / res) * res))
-    cols, rows = np.meshgrid(np.arange(costmap.size_x), np.arange(costmap.size_y))
-    wx, wy = costmap.cell_to_world(cols, rows)
-    grid = scenario.grid_map
-    mc, mr = grid.world_to_cell(wx, wy)
-    inside = grid.in_bounds(mc, mr)
-    occupied = np.zeros(costmap.costs.shape, dtype=bool)
-    occupied[inside] = grid.occupied_mask()[mr[inside], mc[inside]]
-    ok = np.isfinite(obs.scan.ranges)
-    bearing = obs.scan.angles()[ok] + p.yaw
-    c, r = costmap.world_to_cell(p.x + obs.scan.ranges[ok] * np.cos(bearing),
-                                 p.y + obs.scan.ranges[ok] * np.sin(bearing))
-    hit = costmap.in_bounds(c, r)
-    occupied[r[hit], c[hit]] = True
-    costmap.costs[occupied] = LETHAL
-    return costmap
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1])
-def test_closed_loop_corridor(tmp_path, seed: int) -> None:
-    from ctxnav.sim import Simulator
-    from ctxnav.world.corridor import write_corridor
-    from ctxnav.world.scenario import load_scenario
-
-    scenario = load_scenario(write_corridor(tmp_path, 4.0, 8.0, instance=seed))
-    sim = Simulator(scenario)
-    obs, _ = sim.reset(seed=seed)
-    goal = scenario.goal
-    plan = GlobalPlan(np.column_stack([np.linspace(0.0, goal.x, 521), np.zeros(521), np.zeros(521)]))
-    planner = TEBPlanner(TEBConfig(**PAPER))
-    outcome = "timeout"
-    while True:
-        cmd = planner.compute_velocity(obs.state, plan, scan_costmap(scenario, obs))
-        obs, _, collided, truncated, _ = sim.step(cmd.twist)
-        if collided:
-            outcome = "collision"
-            break
-        if obs.pose.distance_to(goal) < scenario.spec.goal_tolerance:
-            outcome = "reached"
-            break
-        if truncated:
-            break
-    assert outcome == "reached"

@@ -10,13 +10,19 @@ Deliberate differences from teb_local_planner, for speed at the same meaning:
 - obstacle distances come from a signed Euclidean distance field of the local costmap's lethal cells
   (bilinear, with gradient) instead of one edge per point obstacle; each inner pose gets one obstacle
   row (min distance of the footprint model) and one inflation row;
+- each segment's midpoint gets an obstacle row too: the local costmap holds only the lidar-lit rims of
+  obstacles, and without it two poses could sit on either side of a thin rim;
 - no homotopy-class graph; instead, when the warm band is infeasible or runs through an obstacle, and
-  every ``EXPLORE_EVERY`` cycles while obstacles are closer than ``min_obstacle_dist``, a band from the
-  plan is optimised too and, if that one runs through an obstacle, bands from the plan bent round it on
-  the left and on the right; the cheapest clear band is kept, with a selection hysteresis
+  every ``EXPLORE_EVERY`` cycles while obstacles are closer than ``min_obstacle_dist`` or the robot has
+  not moved for ``STALL_CYCLES``, a band from the plan is optimised too, and bands from the plan bent
+  round the obstacles closer to it than ``min_obstacle_dist`` on the left and on the right; the cheapest
+  clear band is kept, with a selection hysteresis that a stalled robot drops
   (:meth:`TEBPlanner.compute_velocity`);
+- a pruned band's second pose lying on the robot is merged away (its zero segment has no speed gradient);
+- LM stops early once a step gains less than ``teb_kernels.CONVERGED_REL`` of the cost, and the passage
+  bounds are searched in the first outer pass only (later passes take the nearest pose's bound);
 - in passages narrower than the footprint plus twice ``min_obstacle_dist`` the obstacle bound is capped
-  at what the passage allows (``relax_min_obstacle_dist_in_passages``, see ``_obstacle_bounds``);
+  at what the passage allows (``relax_min_obstacle_dist_in_passages``, see ``TEBPlanner._optimize``);
 - the acceleration-to-standstill penalty at the band's end is only used when the band ends at the final
   plan pose (teb applies it at every local goal unless ``free_goal_vel``).
 """
@@ -43,6 +49,11 @@ PASSAGE_HALF_RANGE_M = 1.5  # sideways search for the best clearance of a passag
 PASSAGE_WINDOW_M = 1.0  # along the band: a pose's bound follows the narrowest passage this close
 PASSAGE_MARGIN_M = 0.03  # bound below the passage's best clearance
 EXPLORE_EVERY = 5  # cycles between searches for a cheaper band while obstacles press on the band
+STALL_SPEED = 0.05  # m/s: slower than this (and not turning) counts as not progressing
+STALL_CYCLES = 20  # cycles without progress after which the running band loses its selection bonus
+MERGE_M = 0.01  # a pruned band's second pose this close to the robot (and MERGE_RAD in heading) is dropped
+MERGE_RAD = 0.05
+PASS_CHECK_FROM_M = 0.3  # a bent path must keep pass_m from obstacles from this far along it (robot may be close)
 SWITCH_HYSTERESIS = 0.8  # an alternative band must cost less than this share of the running one
 
 
@@ -276,16 +287,7 @@ class BandProblem:
 
 def attach_via_points(poses: np.ndarray, via: np.ndarray) -> np.ndarray:
     """Return, for each via-point, the index of the nearest inner pose (monotonic along the band, as teb)."""
-    n = poses.shape[0]
-    out = np.zeros(via.shape[0], dtype=np.int64)
-    if n < 3:
-        return np.full(via.shape[0], 0, dtype=np.int64)
-    start = 1
-    for k in range(via.shape[0]):
-        d = np.hypot(poses[start:n - 1, 0] - via[k, 0], poses[start:n - 1, 1] - via[k, 1])
-        start = start + int(np.argmin(d))
-        out[k] = start
-    return out
+    return tk.attach_via(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(via, dtype=np.float64))
 
 
 def make_params(config: TEBConfig, *, start_v: float = 0.0, start_w: float = 0.0, goal_acc: bool = False,
@@ -379,18 +381,27 @@ def prune_band(band: TEBBand, start: np.ndarray, goal: np.ndarray, min_samples: 
         dts = np.delete(dts, np.s_[1:nearest + 1])
     poses[0] = start
     poses[-1] = goal
+    # a pose left on top of the robot gives a zero first segment: its speed has no gradient (sigmoid sign),
+    # so the band would keep commanding standstill; merge such poses into the next segment
+    while poses.shape[0] > min_samples and math.hypot(poses[1, 0] - start[0], poses[1, 1] - start[1]) < MERGE_M \
+            and abs(wrap_angle(float(poses[1, 2] - start[2]))) < MERGE_RAD:
+        dts[1] += dts[0]
+        poses = np.delete(poses, 1, axis=0)
+        dts = np.delete(dts, 0)
     poses, dts = ensure_min_samples(poses, dts, min_samples)
     return TEBBand(poses, dts)
 
 
 def deflected_paths(start: np.ndarray, path_xy: np.ndarray, goal: np.ndarray, field: DistanceField,
-                    need_m: float, *, max_offset_m: float = 1.5, slope: float = 0.8) -> list[np.ndarray]:
+                    need_m: float, *, pass_m: float = 0.0, max_offset_m: float = 1.5, slope: float = 0.8
+                    ) -> list[np.ndarray]:
     """Return the local path bent to the left and to the right around the obstacles it runs through.
 
     Points of the path (resampled every 0.1 m) whose distance to the nearest obstacle is below
     ``need_m`` are moved sideways just far enough to reach it; the offsets are spread with a ramp of
     ``slope`` m/m so the bent path is smooth and starts at the robot. A side is dropped when some point
-    finds no free space within ``max_offset_m``. Returns at most two paths (without start and goal).
+    finds no free space within ``max_offset_m``, or when the bent path comes closer than ``pass_m`` to an
+    obstacle anywhere from ``PASS_CHECK_FROM_M`` after the start on. Returns at most two paths (without start and goal).
     """
     poly = np.vstack([start[None, :2], path_xy.reshape(-1, 2), goal[None, :2]])
     seg = np.hypot(*np.diff(poly, axis=0).T)
@@ -418,7 +429,12 @@ def deflected_paths(start: np.ndarray, path_xy: np.ndarray, goal: np.ndarray, fi
         offset[blocked] = steps[np.argmax(ok, axis=1)]
         offset = np.max(offset[None, :] - slope * np.abs(s[:, None] - s[None, :]), axis=1)
         offset = np.clip(np.minimum(offset, ramp_in), 0.0, None)
-        out.append((pts + side * offset[:, None] * normal)[1:-1])
+        bent = pts + side * offset[:, None] * normal
+        # the local costmap only holds the lidar-lit rims of obstacles: a sideways shift may have jumped a
+        # rim (a shelf) into the unseen space behind it, which the bent path then crosses
+        if (field.values_at(bent[s >= PASS_CHECK_FROM_M]) < pass_m).any():
+            continue
+        out.append(bent[1:-1])
     return out
 
 
@@ -451,6 +467,7 @@ class TEBPlanner:
         self._plan_index = 0
         self._band: TEBBand | None = None
         self._cycle = 0
+        self._stalled = 0
         self.last_cost = math.nan
 
     @property
@@ -469,6 +486,7 @@ class TEBPlanner:
         """Drop the band and the progress along the plan."""
         self._band = None
         self._plan_index = 0
+        self._stalled = 0
         self.last_cost = math.nan
 
     def compute_velocity(self, state: RobotState, plan: GlobalPlan, local_costmap: Costmap2D) -> VelocityCommand:
@@ -504,24 +522,28 @@ class TEBPlanner:
             tried.append(self._attempt(prune_band(self._band, robot, goal, cfg.min_samples), state, field, via,
                                        goal_acc, local_costmap))
         self._cycle += 1
+        self._stalled = self._stalled + 1 if abs(state.v) < STALL_SPEED else 0
+        stalled = self._stalled >= STALL_CYCLES
         warm = tried[0] if tried else None
-        crowded = warm is not None and warm[2] < cfg.min_obstacle_dist and self._cycle % EXPLORE_EVERY == 0
-        if warm is None or warm[3] or warm[2] < 0.0 or crowded:
-            # no usable warm band, or obstacles press on it: start from the plan, and if that runs through
-            # an obstacle, from the plan bent round it on either side (a stand-in for teb's homotopy classes)
+        due = self._cycle % EXPLORE_EVERY == 0 and warm is not None and (warm[2] < cfg.min_obstacle_dist or stalled)
+        if warm is None or warm[3] or warm[2] < 0.0 or due:
+            # no usable warm band, or obstacles press on it, or the robot is stuck: start from the plan and
+            # from the plan bent round the obstacles that are closer to it than min_obstacle_dist on either
+            # side (a stand-in for teb's homotopy classes)
             tried.append(self._attempt(init_band(robot, path_xy, goal, cfg), state, field, via, goal_acc,
                                        local_costmap))
-            if tried[-1][3] or tried[-1][2] < 0.0:
-                need = 0.5 * self.robot.footprint.width_m + 0.5 * cfg.min_obstacle_dist
-                for bent in deflected_paths(robot, path_xy, goal, field, need):
-                    tried.append(self._attempt(init_band(robot, bent, goal, cfg), state, field, via, goal_acc,
-                                               local_costmap))
+            need = 0.5 * self.robot.footprint.width_m + cfg.min_obstacle_dist
+            for bent in deflected_paths(robot, path_xy, goal, field, need,
+                                        pass_m=0.5 * self.robot.footprint.width_m):
+                tried.append(self._attempt(init_band(robot, bent, goal, cfg), state, field, via, goal_acc,
+                                           local_costmap))
         feasible = [t for t in tried if not t[3]]
         if not feasible:
             return self._fail(tried[0][3])
         clear = [t for t in feasible if t[2] >= 0.0]
         band, cost, _, _ = min(clear or feasible, key=lambda t: t[1])
-        if warm is not None and not warm[3] and warm[2] >= 0.0 and cost > SWITCH_HYSTERESIS * warm[1]:
+        keep = warm is not None and not warm[3] and warm[2] >= 0.0 and not stalled
+        if keep and cost > SWITCH_HYSTERESIS * warm[1]:
             # keep the running band unless an alternative is clearly cheaper (teb's selection hysteresis)
             band, cost = warm[0], warm[1]
         self._band = band
@@ -610,42 +632,23 @@ class TEBPlanner:
 
     def _optimize(self, band: TEBBand, state: RobotState, field: DistanceField, via: np.ndarray, *,
                   goal_acc: bool) -> tuple[TEBBand, float]:
-        """Run the outer loop: resize, LM inner iterations, then raise the obstacle weight (teb)."""
-        cfg = self.config
-        poses, dts = band.poses, band.dts
-        multiplier = 1.0
-        cost = math.nan
-        for _ in range(cfg.no_outer_iterations):
-            poses, dts = tk.auto_resize(poses, dts, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples,
-                                        cfg.max_samples)
-            problem = BandProblem(make_params(cfg, start_v=state.v, start_w=state.w, goal_acc=goal_acc,
-                                              obstacle_multiplier=multiplier),
-                                  self._footprint, field, via, self._obstacle_bounds(poses, field))
-            x = pack_band(poses, dts)
-            cost = problem.optimize(x, cfg.no_inner_iterations)
-            poses, dts = unpack_band(x)
-            multiplier *= cfg.weight_adapt_factor
-        return TEBBand(poses, dts), cost
+        """Run the outer loop: resize, LM inner iterations, then raise the obstacle weight (teb).
 
-    def _obstacle_bounds(self, poses: np.ndarray, field: DistanceField) -> np.ndarray | None:
-        """Return per-pose obstacle bounds, lowered where a passage cannot give min_obstacle_dist.
-
-        In a passage narrower than the footprint plus twice ``min_obstacle_dist`` teb's penalty cannot
-        be met anywhere, and its gradient slides the poses back out of the passage along the band, so
-        the robot stalls at the entrance (a known teb behaviour). Each pose's bound is therefore capped
-        at the best clearance a sideways shift could reach within ``PASSAGE_WINDOW_M`` along the band,
-        minus ``PASSAGE_MARGIN_M``: poses are still centred in the passage but no longer pushed out of it.
+        In passages narrower than the footprint plus twice ``min_obstacle_dist`` teb's penalty cannot be
+        met anywhere, and its gradient slides the poses back out of the passage along the band, so the
+        robot stalls at the entrance (a known teb behaviour). With ``relax_min_obstacle_dist_in_passages``
+        each pose's bound is therefore capped at the best clearance a sideways shift could reach within
+        ``PASSAGE_WINDOW_M`` along the band, minus ``PASSAGE_MARGIN_M``: poses are still centred in the
+        passage but no longer pushed out of it (``teb_kernels.passage_bounds``).
         """
         cfg = self.config
-        full = cfg.min_obstacle_dist + cfg.penalty_epsilon
-        if not cfg.relax_min_obstacle_dist_in_passages:
-            return None
-        best = tk.passage_clearance(poses, self._footprint, field.values, field.origin_x, field.origin_y,
-                                    field.resolution, full + PASSAGE_MARGIN_M, PASSAGE_HALF_RANGE_M, 0.05)
-        if best.min() - PASSAGE_MARGIN_M >= full:
-            return None
-        local = tk.window_min_along(poses, best, PASSAGE_WINDOW_M)
-        return np.clip(np.minimum(full, local - PASSAGE_MARGIN_M), 0.0, None)
+        params = make_params(cfg, start_v=state.v, start_w=state.w, goal_acc=goal_acc)
+        poses, dts, cost = tk.optimize_band(
+            band.poses, band.dts, params, self._footprint, field.values, field.origin_x, field.origin_y,
+            field.resolution, via, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples,
+            cfg.no_outer_iterations, cfg.no_inner_iterations, cfg.weight_adapt_factor,
+            cfg.relax_min_obstacle_dist_in_passages, PASSAGE_MARGIN_M, PASSAGE_HALF_RANGE_M, PASSAGE_WINDOW_M)
+        return TEBBand(poses, dts), float(cost)
 
     def _infeasible(self, band: TEBBand, costmap: Costmap2D) -> str:
         """Return why the band cannot be followed ('' when it can)."""

@@ -46,6 +46,8 @@ P_GOAL_ACC = 21  # 1 → acceleration penalty towards standstill at the band's g
 P_DT_MIN = 22
 N_PARAMS = 23
 
+MAX_TRIALS = 10  # damping increases per LM iteration before it gives up (g2o: 10)
+CONVERGED_REL = 1e-4  # LM stops once a step lowers ‖r‖² by less than this share
 SIGMOID_GAIN = 100.0  # teb_local_planner's fast_sigmoid(100 · Δp·heading) gives v its sign
 
 
@@ -89,12 +91,19 @@ def squared_edt(seeds: np.ndarray) -> np.ndarray:
     d = np.empty(m)
     v = np.empty(m, dtype=np.int64)
     z = np.empty(m + 1)
+    # along columns the distance to the nearest seed is two running sweeps (a binary input needs no parabolas)
     for c in range(cols):
+        last = -1
         for r in range(rows):
-            f[r] = 0.0 if seeds[r, c] else big
-        _edt_1d(f, rows, d, v, z)
-        for r in range(rows):
-            out[r, c] = d[r]
+            if seeds[r, c]:
+                last = r
+            out[r, c] = (r - last) * (r - last) if last >= 0 else big
+        last = -1
+        for r in range(rows - 1, -1, -1):
+            if seeds[r, c]:
+                last = r
+            if last >= 0:
+                out[r, c] = min(out[r, c], (last - r) * (last - r))
     for r in range(rows):
         for c in range(cols):
             f[c] = out[r, c]
@@ -116,12 +125,26 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     if not lethal.any():
         return out
     outside = squared_edt(lethal)
-    free = ~lethal
-    inside = squared_edt(free) if free.any() else np.full((rows, cols), FAR_M * FAR_M)
+    # lidar-marked obstacles are rims one or two cells thick: when every lethal cell has a free 4-neighbour
+    # its inside distance is one cell (field 0) and the second transform can be skipped
+    interior = False
+    for r in range(rows):
+        for c in range(cols):
+            if lethal[r, c] and not ((r > 0 and not lethal[r - 1, c]) or (r < rows - 1 and not lethal[r + 1, c])
+                                     or (c > 0 and not lethal[r, c - 1]) or (c < cols - 1 and not lethal[r, c + 1])):
+                interior = True
+                break
+        if interior:
+            break
+    if interior:
+        free = ~lethal
+        inside = squared_edt(free) if free.any() else np.full((rows, cols), FAR_M * FAR_M)
+    else:
+        inside = np.ones((1, 1))
     for r in range(rows):
         for c in range(cols):
             if lethal[r, c]:
-                out[r, c] = -(math.sqrt(inside[r, c]) - 1.0) * resolution
+                out[r, c] = -(math.sqrt(inside[r, c]) - 1.0) * resolution if interior else 0.0
             else:
                 out[r, c] = min(math.sqrt(outside[r, c]) * resolution, FAR_M)
     return out
@@ -217,11 +240,49 @@ def _emit(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, start: int, weigh
 
 
 @nb.njit(cache=True)
+def _pose_distance(footprint: np.ndarray, reach: float, far: float, field: np.ndarray, fox: float, foy: float,
+                   fres: float, px: float, py: float, th: float) -> tuple[float, float, float, float]:
+    """Return the footprint-model distance at a pose and its gradient (d/dx, d/dy, d/dθ).
+
+    When the field at the pose centre already shows more than ``far`` beyond the model's ``reach`` (plus
+    two cells of interpolation error) the footprint is not sampled: (far, 0, 0, 0) is returned, since
+    no penalty acts there anyway (the field is 1-Lipschitz).
+    """
+    centre = sample_field(field, fox, foy, fres, px, py)[0]
+    if centre - reach - 2.0 * fres >= far:
+        return far, 0.0, 0.0, 0.0
+    c, sn = math.cos(th), math.sin(th)
+    best = 1e30
+    bgx = 0.0
+    bgy = 0.0
+    bgt = 0.0
+    for k in range(footprint.shape[0]):
+        lx, ly, rad = footprint[k, 0], footprint[k, 1], footprint[k, 2]
+        d, gx, gy = sample_field(field, fox, foy, fres, px + c * lx - sn * ly, py + sn * lx + c * ly)
+        d -= rad
+        if d < best:
+            best = d
+            bgx = gx
+            bgy = gy
+            bgt = gx * (-sn * lx - c * ly) + gy * (c * lx - sn * ly)
+    return best, bgx, bgy, bgt
+
+
+@nb.njit(cache=True)
+def footprint_reach(footprint: np.ndarray) -> float:
+    """Return the largest distance from the base centre to the boundary of the footprint model."""
+    reach = 0.0
+    for k in range(footprint.shape[0]):
+        reach = max(reach, math.hypot(footprint[k, 0], footprint[k, 1]) + footprint[k, 2])
+    return reach
+
+
+@nb.njit(cache=True)
 def count_rows(n: int, n_via: int) -> int:
     """Return the number of penalty rows of a band of ``n`` poses with ``n_via`` via-points."""
     seg = n - 1
     inner = max(n - 2, 0)
-    return 2 * seg + 2 * seg + seg + 2 * inner + 4 + 2 * inner + 2 * n_via
+    return 2 * seg + 2 * seg + seg + 2 * inner + 4 + 2 * inner + seg + 2 * n_via
 
 
 @nb.njit(cache=True)
@@ -335,23 +396,13 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
     # obstacles: minimum distance and inflation, measured from the footprint model's boundary
     min_d = p[P_MIN_OBSTACLE_DIST]
     infl = p[P_INFLATION_DIST]
+    reach = footprint_reach(footprint)
+    far = infl
+    for i in range(n):
+        far = max(far, obstacle_bound[i])
     for i in range(1, n - 1):
         s = 4 * i
-        px, py, th = x[s], x[s + 1], x[s + 2]
-        c, sn = math.cos(th), math.sin(th)
-        best = 1e30
-        bgx = 0.0
-        bgy = 0.0
-        bgt = 0.0
-        for k in range(footprint.shape[0]):
-            lx, ly, rad = footprint[k, 0], footprint[k, 1], footprint[k, 2]
-            d, gx, gy = sample_field(field, fox, foy, fres, px + c * lx - sn * ly, py + sn * lx + c * ly)
-            d -= rad
-            if d < best:
-                best = d
-                bgx = gx
-                bgy = gy
-                bgt = gx * (-sn * lx - c * ly) + gy * (c * lx - sn * ly)
+        best, bgx, bgy, bgt = _pose_distance(footprint, reach, far, field, fox, foy, fres, x[s], x[s + 1], x[s + 2])
         g[:] = 0.0
         g[0] = bgx
         g[1] = bgy
@@ -363,6 +414,23 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
             m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
         if infl > min_d and best < infl:
             m = _emit(R, S, J, m, s, p[P_W_INFLATION], infl - best, -1.0, g)
+        else:
+            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+    # segment midpoints: the obstacles of the local costmap are the lidar-lit rims only, so without these
+    # rows two poses could sit on either side of a thin rim with the segment between them running through it
+    for i in range(n - 1):
+        s = 4 * i
+        px = 0.5 * (x[s] + x[s + 4])
+        py = 0.5 * (x[s + 1] + x[s + 5])
+        th = x[s + 2] + 0.5 * wrap(x[s + 6] - x[s + 2])
+        best, bgx, bgy, bgt = _pose_distance(footprint, reach, far, field, fox, foy, fres, px, py, th)
+        bound = min(obstacle_bound[i], obstacle_bound[i + 1])
+        g[:] = 0.0
+        if best < bound:
+            g[0] = g[4] = 0.5 * bgx
+            g[1] = g[5] = 0.5 * bgy
+            g[2] = g[6] = 0.5 * bgt
+            m = _emit(R, S, J, m, s, p[P_W_OBSTACLE], bound - best, -1.0, g)
         else:
             m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
     # via-points: squared distance to the attached pose
@@ -467,7 +535,8 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
     """Run ``iterations`` Levenberg–Marquardt steps on the interleaved band ``x`` in place; return ‖r‖².
 
     Damping follows Nielsen's rule (as g2o's Levenberg solver): shrink after a good step, double
-    (and double the factor) after each rejected trial, at most 10 trials per iteration.
+    (and double the factor) after each rejected trial, at most ``MAX_TRIALS`` trials per iteration. Stops early once
+    a step lowers the cost by less than ``CONVERGED_REL`` of it.
     """
     nvar = x.size
     mmax = count_rows(n, via.shape[0])
@@ -495,7 +564,8 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
         for i in range(nvar):
             neg[i] = -grad[i]
         improved = False
-        for _trial in range(10):
+        converged = False
+        for _trial in range(MAX_TRIALS):
             if not banded_cholesky_solve(H, lam, neg, L, step):
                 lam *= nu
                 nu *= 2.0
@@ -511,8 +581,12 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
             predicted = 0.0
             for i in range(nvar):
                 predicted += step[i] * (lam * step[i] - grad[i])
+            if predicted <= CONVERGED_REL * cost:
+                # even the model promises (almost) nothing: the band is at its optimum
+                break
             if np.isfinite(new_cost) and new_cost < cost and predicted > 0.0:
                 rho = (cost - new_cost) / predicted
+                converged = cost - new_cost <= CONVERGED_REL * cost
                 x[:] = trial
                 cost = new_cost
                 m = m_new
@@ -522,6 +596,9 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
                 break
             lam *= nu
             nu *= 2.0
+        if improved and converged:
+            # a warm-started band is usually at its optimum already: further steps would not move it
+            break
         if not improved:
             # rows currently hold the last rejected trial: restore them for the caller's next pass
             m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
@@ -740,3 +817,97 @@ def window_min_along(poses: np.ndarray, values: np.ndarray, half_window_m: float
                 best = min(best, values[j])
         out[i] = best
     return out
+
+
+@nb.njit(cache=True)
+def attach_via(poses: np.ndarray, via: np.ndarray) -> np.ndarray:
+    """Return, for each via-point, the index of the nearest inner pose (monotonic along the band, as teb)."""
+    n = poses.shape[0]
+    out = np.zeros(via.shape[0], dtype=np.int64)
+    if n < 3:
+        return out
+    start = 1
+    for k in range(via.shape[0]):
+        best = 1e30
+        arg = start
+        for i in range(start, n - 1):
+            d = math.hypot(poses[i, 0] - via[k, 0], poses[i, 1] - via[k, 1])
+            if d < best:
+                best = d
+                arg = i
+        start = arg
+        out[k] = arg
+    return out
+
+
+@nb.njit(cache=True)
+def passage_bounds(poses: np.ndarray, footprint: np.ndarray, field: np.ndarray, ox: float, oy: float, res: float,
+                   full: float, margin: float, half_range_m: float, window_m: float) -> np.ndarray:
+    """Return per-pose obstacle bounds: ``full``, capped where a passage cannot give it (see teb.py)."""
+    n = poses.shape[0]
+    best = passage_clearance(poses, footprint, field, ox, oy, res, full + margin, half_range_m, 0.05)
+    out = np.full(n, full)
+    if best.min() - margin >= full:
+        return out
+    local = window_min_along(poses, best, window_m)
+    for i in range(n):
+        out[i] = max(min(full, local[i] - margin), 0.0)
+    return out
+
+
+@nb.njit(cache=True)
+def optimize_band(poses: np.ndarray, dts: np.ndarray, p: np.ndarray, footprint: np.ndarray, field: np.ndarray,
+                  fox: float, foy: float, fres: float, via: np.ndarray, dt_ref: float, dt_hysteresis: float,
+                  min_samples: int, max_samples: int, outer: int, inner: int, adapt_factor: float, relax: bool,
+                  passage_margin: float, passage_half_range_m: float, passage_window_m: float
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Run teb's outer loop: resize, obstacle bounds, ``inner`` LM steps, raise the obstacle weight.
+
+    ``p`` is the parameter vector at obstacle multiplier 1 (not modified). Returns (poses, dts, ‖r‖² of the
+    last pass).
+    """
+    q = p.copy()
+    w_obstacle = p[P_W_OBSTACLE]
+    full = p[P_MIN_OBSTACLE_DIST] + p[P_EPS]
+    cost = math.nan
+    ref = poses.copy()
+    ref_bounds = np.full(ref.shape[0], full)
+    for it in range(outer):
+        poses, dts = auto_resize(poses, dts, dt_ref, dt_hysteresis, min_samples, max_samples)
+        n = poses.shape[0]
+        if relax and it == 0:
+            ref = poses.copy()
+            ref_bounds = passage_bounds(poses, footprint, field, fox, foy, fres, full, passage_margin,
+                                        passage_half_range_m, passage_window_m)
+        # the passage search is the dearest part of a pass: later passes take the bound of the nearest pose
+        # of the first one (the band moves little between passes)
+        bounds = np.empty(n)
+        for i in range(n):
+            best = 1e30
+            for j in range(ref.shape[0]):
+                d = (poses[i, 0] - ref[j, 0]) ** 2 + (poses[i, 1] - ref[j, 1]) ** 2
+                if d < best:
+                    best = d
+                    bounds[i] = ref_bounds[j]
+        via_pose = attach_via(poses, via)
+        x = np.empty(4 * n - 1)
+        for i in range(n):
+            x[4 * i] = poses[i, 0]
+            x[4 * i + 1] = poses[i, 1]
+            x[4 * i + 2] = poses[i, 2]
+            if i < n - 1:
+                x[4 * i + 3] = dts[i]
+        fixed = np.zeros(4 * n - 1, dtype=np.bool_)
+        fixed[0:3] = True
+        fixed[4 * (n - 1):4 * (n - 1) + 3] = True
+        q[P_W_OBSTACLE] = w_obstacle * adapt_factor ** it
+        cost = lm_optimize(x, n, fixed, q, footprint, field, fox, foy, fres, via, via_pose, bounds, inner)
+        poses = np.empty((n, 3))
+        dts = np.empty(n - 1)
+        for i in range(n):
+            poses[i, 0] = x[4 * i]
+            poses[i, 1] = x[4 * i + 1]
+            poses[i, 2] = x[4 * i + 2]
+            if i < n - 1:
+                dts[i] = x[4 * i + 3]
+    return poses, dts, cost
