@@ -226,18 +226,22 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
     close = np.flatnonzero(d2 < 1.0)
     start = progress + int(close[0] if close.size else np.argmin(d2))
     plan_cells: list[tuple[int, int]] = []
-    goal_point = (x0, y0)
+    points: list[tuple[float, float]] = []
     for px, py in _adjusted_plan(plan_xy[start:], res):
         cell = _to_cell(costs, res, ox, oy, px, py)
         if cell is not None and costs[cell[1], cell[0]] != 255:
             plan_cells.append(cell)
-            goal_point = (px, py)
+            points.append((px, py))
         elif plan_cells:
             break
     if not plan_cells:
         return CODE_NO_VALID, 0.0, 0.0, math.inf
+    # local goal: the last cropped point the BFS can enter, else the last one
+    enterable = [i for i, (c, r) in enumerate(plan_cells) if costs[r, c] < INSCRIBED]
+    goal_index = enterable[-1] if enterable else len(plan_cells) - 1
+    goal_point = points[goal_index]
     path_map = _bfs_map(costs, plan_cells)
-    goal_map = _bfs_map(costs, [plan_cells[-1]])
+    goal_map = _bfs_map(costs, [plan_cells[goal_index]])
     pdist = res * config.path_distance_bias
     gdist = res * config.goal_distance_bias
     near_goal = (goal_point[0] - x0) ** 2 + (goal_point[1] - y0) ** 2 <= config.forward_point_distance ** 2
@@ -274,12 +278,17 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
         dt = config.sim_time / n
         scale = footprint_scale(v, config.scaling_speed, config.max_scaling_factor, config.max_vel_trans)
         x, y, worst, ok = x0, y0, 0, True
+        escaping = abs(state.v) <= config.trans_stopped_vel  # and every point so far is on lethal cells
         for k in range(n):
             yaw = yaw0 + k * w * dt
             f = footprint_cost(x, y, yaw, scale)
-            if f < 0:
+            if f < 0 and escaping and k < n - 1:
+                f = INSCRIBED
+            elif f < 0:
                 ok = False
                 break
+            else:
+                escaping = False
             worst = max(worst, f)
             if k < n - 1:
                 x, y = x + v * math.cos(yaw) * dt, y + v * math.sin(yaw) * dt
@@ -292,17 +301,35 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
         if end is None or (nose is None and (gdist > 0 or p_nose_scale > 0)):
             continue
         nose = nose or (0, 0)
-        g_nose = goal_map[nose[1], nose[0]] if gdist > 0 else 0
-        p_nose = path_map[nose[1], nose[0]] if p_nose_scale > 0 else 0
-        p_end = path_map[end[1], end[0]] if pdist > 0 else 0
-        g_end = goal_map[end[1], end[0]] if gdist > 0 else 0
-        if p_end >= size or g_end >= size:
+        if (pdist > 0 and path_map[end[1], end[0]] >= size) or (gdist > 0 and goal_map[end[1], end[0]] >= size):
             continue
+        nose_x = x + config.forward_point_distance * math.cos(yaw_end)
+        nose_y = y + config.forward_point_distance * math.sin(yaw_end)
+        g_nose = _interpolated(goal_map, nose, nose_x, nose_y, res, ox, oy) if gdist > 0 else 0.0
+        p_nose = _interpolated(path_map, nose, nose_x, nose_y, res, ox, oy) if p_nose_scale > 0 else 0.0
+        p_end = _interpolated(path_map, end, x, y, res, ox, oy) if pdist > 0 else 0.0
+        g_end = _interpolated(goal_map, end, x, y, res, ox, oy) if gdist > 0 else 0.0
         total = config.occdist_scale * worst + (gdist * g_nose + p_nose_scale * p_nose + pdist * p_end
                                                 + gdist * g_end + config.twirling_scale * abs(w))
         if total < best[3]:
             best = (CODE_OK, v, w, total)
     return best
+
+
+def _interpolated(dist: np.ndarray, cell: tuple[int, int], wx: float, wy: float, res: float, ox: float,
+                  oy: float) -> float:
+    """Return the bilinear distance between the 4 cell centres around a point, the cell's own if one is not usable."""
+    rows, cols = dist.shape
+    fx, fy = (wx - ox) / res - 0.5, (wy - oy) / res - 0.5
+    i0, j0 = math.floor(fx), math.floor(fy)
+    if i0 < 0 or j0 < 0 or i0 + 1 >= cols or j0 + 1 >= rows:
+        return float(dist[cell[1], cell[0]])
+    quad = dist[j0:j0 + 2, i0:i0 + 2]
+    if quad.max() >= rows * cols:
+        return float(dist[cell[1], cell[0]])
+    tx, ty = fx - math.floor(fx), fy - math.floor(fy)
+    d00, d10, d01, d11 = (int(quad[0, 0]), int(quad[0, 1]), int(quad[1, 0]), int(quad[1, 1]))
+    return (d00 * (1.0 - tx) + d10 * tx) * (1.0 - ty) + (d01 * (1.0 - tx) + d11 * tx) * ty
 
 
 def _corners(x: float, y: float, yaw: float, half_l: float, half_w: float) -> list[tuple[float, float]]:

@@ -4,20 +4,26 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 from benchmarks.bench_dwa import cluttered_scene, inflate, reference_cycle
 from pydantic import ValidationError
 
+from ctxnav.nav.configs import load_configurations, planner_config
 from ctxnav.nav.costmap import LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.nav.dwa import (
     CODE_OK,
     D_FILTERED,
+    D_GOAL,
     D_OSCILLATION,
     D_SAMPLES,
     DWAConfig,
     DWAPlanner,
+    _obstacle_scan,
+    _prepare_grid,
+    _read_distance,
     dwa_cycle_kernel,
     dynamic_window,
     footprint_scale,
@@ -30,6 +36,7 @@ from ctxnav.sim.robot import RobotSpec, RobotState, Twist, step_diff_drive
 from ctxnav.world.geometry import Pose
 
 RES = 0.05
+DATA = Path(__file__).parent / "data"
 
 
 def free_costmap(size_m: float = 5.0, origin: tuple[float, float] = (-2.5, -2.5)) -> Costmap2D:
@@ -70,7 +77,7 @@ def footprint_hits(costmap: Costmap2D, pose: Pose, threshold: int = LETHAL) -> b
 def test_config_defaults_follow_ros_and_spec():
     cfg = DWAConfig()
     assert (cfg.sim_time, cfg.sim_granularity, cfg.angular_sim_granularity) == (1.7, 0.025, 0.1)
-    assert (cfg.path_distance_bias, cfg.goal_distance_bias, cfg.occdist_scale) == (0.6, 0.8, 0.01)
+    assert (cfg.path_distance_bias, cfg.goal_distance_bias, cfg.occdist_scale) == (32.0, 24.0, 0.01)  # DWAPlanner.cfg
     assert (cfg.vx_samples, cfg.vth_samples, cfg.max_vel_trans, cfg.acc_lim_x) == (5, 10, 1.0, 1.0)
     assert (cfg.max_vel_theta, cfg.acc_lim_theta, cfg.controller_frequency) == (1.0, 1.0, 20.0)
     assert (cfg.scaling_speed, cfg.max_scaling_factor, cfg.forward_point_distance) == (0.25, 0.2, 0.325)
@@ -152,7 +159,9 @@ def test_cost_of_a_known_trajectory_in_free_space():
     assert code == CODE_OK and diag[D_SAMPLES] == 55
     assert v == pytest.approx(0.55)
     assert abs(w) < 0.02                       # ties (same cells) go to the first sample in ROS order
-    assert cost == pytest.approx(RES * 0.8 * ((99 - 68) + (99 - 74)))
+    # distances are read bilinearly between cell centres: 99 - (x + 2.5)/0.05 + 0.5 along the plan row
+    end_x = 37 * 0.55 * 1.7 / 38
+    assert cost == pytest.approx(RES * 24.0 * ((99.5 - (end_x + 2.5) / RES) + (99.5 - (end_x + 0.325 + 2.5) / RES)))
 
 
 def test_path_distance_pulls_back_to_the_plan():
@@ -195,9 +204,9 @@ def test_wall_straight_ahead_is_never_hit():
     planner = DWAPlanner(DWAConfig(max_vel_x=0.8))
     state, statuses = drive(planner, costmap, straight_plan(y=0.0125), RobotState(Pose(-0.4, 0.0125, 0.0), v=0.5),
                             200)
-    # it slows in the inflation, gives up before touching (the runner would recover), then turns on the spot
+    # it slows in the inflation, gives up before touching (the runner would recover), then only creeps and turns
     assert PlannerStatus.NO_VALID_COMMAND in statuses
-    assert state.pose.x + 0.2 < 1.1 and abs(state.v) < 1e-9
+    assert state.pose.x + 0.2 < 1.1 and abs(state.v) < 0.05
 
 
 def test_a_gap_is_used():
@@ -372,3 +381,80 @@ def test_closed_loop_reaches_the_goal_in_the_simulator(tmp_path):
     pose = sim.state.pose
     assert math.hypot(pose.x - 4.5, pose.y - 1.6) <= 0.1 and abs(pose.yaw - 1.0) <= 0.1
     assert 4.0 < sim.t < 20.0  # 3.5 m at up to 0.8 m/s, then the turn on the spot
+
+
+# --- regressions from closed-loop runs
+
+
+def mismatch_scene():
+    """Return (costmap, plan, state) of the store scene where the kernel once disagreed with the reference."""
+    scene = np.load(DATA / "dwa_mismatch_scene.npz")
+    ox, oy, res = (float(v) for v in scene["origin"])
+    x, y, yaw, v, w = (float(q) for q in scene["state"])
+    return (Costmap2D(np.ascontiguousarray(scene["costs"]), res, ox, oy), GlobalPlan(scene["plan"]),
+            RobotState(Pose(x, y, yaw), v=v, w=w))
+
+
+def test_one_point_rollout_scores_the_current_pose():
+    # the bug: with no earlier best, the probe index came out as 0 and the main loop skipped point 0, so a
+    # slow in-place rotation (n = 1) scored obstacle cost 0 next to a cylinder and always won
+    costmap, _, state = mismatch_scene()
+    _, sat = _prepare_grid(costmap.costs)
+    p = state.pose
+    for probe in (0, -1):
+        status, worst, _ = _obstacle_scan(costmap.costs, sat, costmap.resolution, costmap.origin_x,
+                                          costmap.origin_y, p.x, p.y, p.yaw, 0.0, -0.094, 1, 1.0, 0.2, 0.275, 0.01,
+                                          0.0, np.inf, 0, -1, probe, True)
+        assert (status, worst) == (0, 253)  # the footprint outline touches inscribed cells
+
+
+def test_mismatch_scene_kernel_matches_reference():
+    costmap, plan, state = mismatch_scene()
+    cfg = planner_config(load_configurations()["dwa_v1_a0_b0"])
+    code, v, w, cost, _ = run_kernel(costmap, plan, state, cfg)
+    ref = reference_cycle(costmap, plan.xy, state, cfg)
+    assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
+    assert v > 0.0  # creeping on beats turning on the spot once both pay the same obstacle cost
+
+
+def test_local_goal_skips_a_plan_end_inside_an_obstacle():
+    # a stale plan runs into an obstacle at the costmap edge: ROS seeds the goal BFS inside it and rejects
+    # every trajectory; we take the last plan cell the BFS can enter
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[40:60, 90:100] = LETHAL
+    costmap = Costmap2D(costs, RES, -2.5, -2.5)
+    code, v, _, _, diag = run_kernel(costmap, straight_plan(), RobotState(Pose(0.0, 0.025, 0.0), v=0.5),
+                                     DWAConfig())
+    assert code == CODE_OK and diag[D_GOAL] == 0 and v > 0.4
+
+
+def test_a_footprint_on_lethal_cells_may_leave_them():
+    # a lethal cell under the rear-left corner (e.g. marked after the robot got there): ROS rejects everything
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[55, 46] = LETHAL  # world (-0.2..-0.15, 0.25..0.3): on the left edge near the rear corner
+    costmap = Costmap2D(costs, RES, -2.5, -2.5)
+    _, sat = _prepare_grid(costs)
+    args = (costs, sat, RES, -2.5, -2.5, 0.0, 0.0, 0.0)
+    forward = _obstacle_scan(*args, 0.3, 0.0, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)
+    assert forward[:2] == (0, 253)                                   # drives off the cell: valid, inscribed cost
+    assert _obstacle_scan(*args, 0.0, 0.05, 1, 1.0, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1
+    assert _obstacle_scan(*args, 0.03, 0.0, 2, 0.5, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1  # ends on
+    assert _obstacle_scan(*args, 0.3, 0.0, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, False)[0] == 1
+    cmd = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.1), straight_plan(0.0),
+                                                   costmap)
+    assert cmd.status is PlannerStatus.OK and cmd.twist.v > 0.05
+    moving = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0),
+                                                      costmap)
+    assert moving.status is PlannerStatus.NO_VALID_COMMAND   # moving: stop rather than drive on through it
+
+
+def test_distance_reads_are_bilinear_between_cell_centres():
+    dist = np.full(6 * 6, -1, dtype=np.int32)  # padded 4 x 4 map, wp = 6
+    inner = np.array([[0, 1, 2, 3], [1, 2, 3, 4], [2, 3, 4, 5], [3, 4, 5, 16]], dtype=np.int32)
+    for r in range(4):
+        dist[(r + 1) * 6 + 1:(r + 1) * 6 + 5] = inner[r]
+    # point a quarter cell right and half a cell up of the centre of cell (1, 1): 2 + 0.25 + 0.5
+    assert _read_distance(dist, 2 * 6 + 2, 1.25, 1.5, 6, 4, 4, 16) == pytest.approx(2.75)
+    # a blocked neighbour (16 = obstacle) falls back to the containing cell's value (ROS)
+    assert _read_distance(dist, 3 * 6 + 3, 2.5, 2.5, 6, 4, 4, 16) == 4.0
+    assert _read_distance(dist, 1 * 6 + 1, -0.2, 0.3, 6, 4, 4, 16) == 0.0   # at the map edge

@@ -3,8 +3,9 @@
 One control cycle = one call of :func:`dwa_cycle_kernel`: dynamic window and samples, rollouts, plan
 crop and 4-connected BFS distance maps (stopped as soon as every cell the critics will read is known),
 then the obstacle critic with early termination in order of increasing partial cost. The chosen sample
-is exactly the one ROS would pick: the first, in ROS's sample order, of the valid trajectories with the
-lowest total cost.
+is exactly the one a straightforward scoring of every sample picks (``benchmarks/bench_dwa.reference_cycle``,
+the tests' oracle): the first, in ROS's sample order, of the valid trajectories with the lowest total cost.
+:class:`DWAPlanner` lists where the critics deliberately differ from ROS.
 """
 
 from __future__ import annotations
@@ -25,14 +26,18 @@ __all__ = ["DWAConfig", "DWAPlanner", "dwa_cycle_kernel", "dynamic_window", "foo
 
 # ROS SimpleTrajectoryGenerator tolerance on the speed filters
 _EPS = 1e-4
+# obstacle score of the points of a trajectory that leaves lethal cells the robot's footprint is already on
+# (ROS rejects every trajectory then and leaves the robot stuck until a recovery moves it)
+_ESCAPE_COST = 253
 # ROS prune_plan drops plan points until the first one within 1 m of the robot
 _PRUNE_DIST_SQ = 1.0
 
 # layout of the float64 parameter vector handed to the kernel
 (P_SIM_TIME, P_SIM_GRAN, P_ANG_GRAN, P_PATH_BIAS, P_GOAL_BIAS, P_OCC, P_TWIRL, P_FPD, P_SCALING_SPEED,
  P_MAX_SCALING, P_MAX_VEL_TRANS, P_MIN_VEL_TRANS, P_MIN_VEL_THETA, P_HALF_L, P_HALF_W, P_MIN_VEL_X,
- P_MAX_VEL_X, P_MAX_VEL_THETA, P_ACC_X, P_ACC_TH, P_SIM_PERIOD, P_VX_SAMPLES, P_VTH_SAMPLES) = range(23)
-N_PARAMS = 23
+ P_MAX_VEL_X, P_MAX_VEL_THETA, P_ACC_X, P_ACC_TH, P_SIM_PERIOD, P_VX_SAMPLES, P_VTH_SAMPLES,
+ P_TRANS_STOPPED) = range(24)
+N_PARAMS = 24
 
 # kernel result codes
 CODE_OK = 0
@@ -66,8 +71,8 @@ class DWAConfig(BaseModel):
     angular_sim_granularity: float = Field(0.1, gt=0.0)
     vx_samples: int = Field(5, ge=1, le=1000)
     vth_samples: int = Field(10, ge=1, le=1000)
-    path_distance_bias: float = Field(0.6, ge=0.0)
-    goal_distance_bias: float = Field(0.8, ge=0.0)
+    path_distance_bias: float = Field(32.0, ge=0.0)
+    goal_distance_bias: float = Field(24.0, ge=0.0)
     occdist_scale: float = Field(0.01, ge=0.0)
     twirling_scale: float = Field(0.0, ge=0.0)
     forward_point_distance: float = Field(0.325, ge=0.0)
@@ -117,6 +122,7 @@ class DWAConfig(BaseModel):
         p[P_SIM_PERIOD] = 1.0 / self.controller_frequency
         p[P_VX_SAMPLES] = self.vx_samples
         p[P_VTH_SAMPLES] = self.vth_samples
+        p[P_TRANS_STOPPED] = self.trans_stopped_vel
         return p
 
 
@@ -318,19 +324,31 @@ def _footprint_cost(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, o
 def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy: float, x: float, y: float,
                    yaw: float, v: float, w: float, n: int, dt: float, lx: float, ly: float, occ: float,
                    cheap: float, best_cost: float, index: int, best_index: int,
-                   probe: int) -> tuple[int, int, int]:
+                   probe: int, may_escape: bool) -> tuple[int, int, int]:
     """Return (status, max cost, index of the max point) of a rollout's footprints.
 
-    Status 0 valid, 1 rejected, 2 cannot beat the best (``occ·max + cheap`` already above ``best_cost``,
-    or equal with a later sample index). Point ``probe`` (if in range) is scored first: where the best
-    trajectory so far had its maximum, a similar one usually has its own, so losers stop after one point.
+    Status 0 valid, 1 rejected (a footprint on lethal/unknown cells or off the map), 2 cannot beat the best
+    (``occ·max + cheap`` already above ``best_cost``, or equal with a later sample index). When the current
+    pose's footprint is already on lethal cells and ``may_escape`` (the robot is nearly stopped), the
+    trajectory may still leave them: points up to the first free one score :data:`_ESCAPE_COST`, any later
+    hit and a last point still on lethal cells reject.
+    Otherwise point ``probe`` (if in range) is scored right after the current pose: where the best trajectory
+    so far had its maximum, a similar one usually has its own, so losers stop after two points.
     """
     c0, s0 = math.cos(yaw), math.sin(yaw)
     cw, sw = math.cos(w * dt), math.sin(w * dt)
-    worst = 0
+    worst = _footprint_cost(costs, sat, res, ox, oy, x, y, c0, s0, lx, ly)
     worst_k = 0
-    # the main loop skips exactly the probed point, so the probe range must match it (0 included)
-    if 0 <= probe < n:
+    escaping = worst < 0
+    if escaping:
+        if n == 1 or not may_escape:
+            return 1, 0, 0
+        worst = _ESCAPE_COST
+        probe = -1  # the scan must run in order to find where the trajectory leaves the lethal cells
+    bound = occ * worst + cheap
+    if bound > best_cost or (bound == best_cost and index > best_index):
+        return 2, worst, worst_k
+    if 0 < probe < n:
         px, py, c, s = x, y, c0, s0
         for _ in range(probe):
             px += v * c * dt
@@ -339,26 +357,31 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
         f = _footprint_cost(costs, sat, res, ox, oy, px, py, c, s, lx, ly)
         if f < 0:
             return 1, worst, probe
-        worst = f
-        worst_k = probe
-        bound = occ * worst + cheap
-        if bound > best_cost or (bound == best_cost and index > best_index):
-            return 2, worst, worst_k
+        if f > worst:
+            worst = f
+            worst_k = probe
+            bound = occ * worst + cheap
+            if bound > best_cost or (bound == best_cost and index > best_index):
+                return 2, worst, worst_k
     c, s = c0, s0
-    for k in range(n):
-        if k != probe:
-            f = _footprint_cost(costs, sat, res, ox, oy, x, y, c, s, lx, ly)
-            if f < 0:
-                return 1, worst, k
-            if f > worst:
-                worst = f
-                worst_k = k
-                bound = occ * worst + cheap
-                if bound > best_cost or (bound == best_cost and index > best_index):
-                    return 2, worst, worst_k
+    for k in range(1, n):
         x += v * c * dt
         y += v * s * dt
         c, s = c * cw - s * sw, s * cw + c * sw
+        if k == probe:
+            continue
+        f = _footprint_cost(costs, sat, res, ox, oy, x, y, c, s, lx, ly)
+        if f < 0:
+            if escaping and k < n - 1:
+                continue
+            return 1, worst, k
+        escaping = False
+        if f > worst:
+            worst = f
+            worst_k = k
+            bound = occ * worst + cheap
+            if bound > best_cost or (bound == best_cost and index > best_index):
+                return 2, worst, worst_k
     return 0, worst, worst_k
 
 
@@ -439,6 +462,37 @@ def _seed(dist: np.ndarray, queue: np.ndarray, tail: int, idx: int, need: np.nda
 
 
 @numba.njit(cache=True)
+def _corner_cell(fx: float, fy: float, wp: int, size_x: int, size_y: int) -> int:
+    """Return the padded index of the lower-left of the 2 × 2 cell centres around a point, -1 at the map edge."""
+    i0 = int(math.floor(fx))
+    j0 = int(math.floor(fy))
+    if i0 < 0 or j0 < 0 or i0 + 1 >= size_x or j0 + 1 >= size_y:
+        return -1
+    return (j0 + 1) * wp + i0 + 1
+
+
+@numba.njit(cache=True)
+def _read_distance(dist: np.ndarray, idx: int, fx: float, fy: float, wp: int, size_x: int, size_y: int,
+                   obstacle: int) -> float:
+    """Return a BFS distance (cells) at a point: bilinear between the 4 surrounding cell centres, else its cell's.
+
+    The cell value (ROS) is used when a surrounding cell is blocked or unreached, or at the map edge.
+    """
+    base = _corner_cell(fx, fy, wp, size_x, size_y)
+    if base < 0:
+        return float(dist[idx])
+    d00 = dist[base]
+    d10 = dist[base + 1]
+    d01 = dist[base + wp]
+    d11 = dist[base + wp + 1]
+    if max(max(d00, d10), max(d01, d11)) >= obstacle or min(min(d00, d10), min(d01, d11)) < 0:
+        return float(dist[idx])
+    tx = fx - math.floor(fx)
+    ty = fy - math.floor(fy)
+    return (d00 * (1.0 - tx) + d10 * tx) * (1.0 - ty) + (d01 * (1.0 - tx) + d11 * tx) * ty
+
+
+@numba.njit(cache=True)
 def _plan_start(plan_xy: np.ndarray, progress: int, x: float, y: float) -> int:
     """Return the first plan index from ``progress`` within 1 m of the robot, else the nearest one (ROS prune)."""
     n = plan_xy.shape[0]
@@ -456,11 +510,13 @@ def _plan_start(plan_xy: np.ndarray, progress: int, x: float, y: float) -> int:
 
 @numba.njit(cache=True)
 def _crop_plan(plan_xy: np.ndarray, start: int, costs: np.ndarray, res: float, ox: float,
-               oy: float) -> tuple[np.ndarray, int, float, float]:
-    """Return the plan cells inside the local costmap (padded indices), their count and the local goal point.
+               oy: float) -> tuple[np.ndarray, int, float, float, int]:
+    """Return the plan cells inside the local costmap (padded indices), their count, the local goal point and cell.
 
     Points are interpolated so that consecutive ones are at most one cell apart (ROS adjustPlanResolution);
     leading points outside the map are skipped, the first exit ends the crop; unknown cells do not count.
+    The local goal is the last cropped point on a cell the BFS can enter (cost below inscribed), the last
+    point if there is none; the returned goal cell is its index in the cell list.
     """
     size_y, size_x = costs.shape
     wp = size_x + 2
@@ -471,6 +527,9 @@ def _crop_plan(plan_xy: np.ndarray, start: int, costs: np.ndarray, res: float, o
     started = False
     goal_x = np.nan
     goal_y = np.nan
+    goal_i = -1
+    free_x = np.nan
+    free_y = np.nan
     last_x = plan_xy[start, 0]
     last_y = plan_xy[start, 1]
     i = start
@@ -506,13 +565,19 @@ def _crop_plan(plan_xy: np.ndarray, start: int, costs: np.ndarray, res: float, o
                 grown[:count] = cells[:count]
                 cells = grown
             cells[count] = (row + 1) * wp + col + 1
+            if costs[row, col] < 253:
+                goal_i = count
+                free_x = px
+                free_y = py
             count += 1
             started = True
             goal_x = px
             goal_y = py
         elif started:
             break
-    return cells, count, goal_x, goal_y
+    if goal_i < 0:
+        return cells, count, goal_x, goal_y, count - 1
+    return cells, count, free_x, free_y, goal_i
 
 
 @numba.njit(cache=True)
@@ -524,7 +589,8 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
 
     Total = ``occdist_scale·obstacle + (gdist·goal(nose) + pdist'·path(nose) + pdist·path(end) +
     gdist·goal(end) + twirling_scale·|ω|)``, ``pdist = resolution·path_distance_bias``, ``gdist =
-    resolution·goal_distance_bias``, ``pdist' = 0`` within ``forward_point_distance`` of the local goal.
+    resolution·goal_distance_bias``, ``pdist' = 0`` within ``forward_point_distance`` of the local goal;
+    path/goal distances in cells, read bilinearly (:func:`_read_distance`).
 
     ``costs`` is the local costmap (uint8 [row, col]); ``plan_xy`` the global plan (N, 2) in the world
     frame, searched from index ``progress``. Diagnostics hold the counters ``D_*`` (``D_PROGRESS`` is the
@@ -586,7 +652,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     # --- plan crop, local goal
     start = _plan_start(plan_xy, progress, x, y)
     diag[D_PROGRESS] = start
-    cells, n_cells, goal_x, goal_y = _crop_plan(plan_xy, start, costs, res, ox, oy)
+    cells, n_cells, goal_x, goal_y, goal_cell = _crop_plan(plan_xy, start, costs, res, ox, oy)
     if n_cells == 0:
         return CODE_NO_PLAN, 0.0, 0.0, np.inf, diag
     align = (goal_x - x) ** 2 + (goal_y - y) ** 2 > fpd * fpd
@@ -595,6 +661,9 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     # --- rollout ends and noses: the cells the path/goal critics will read
     end_idx = np.full(m, -1, dtype=np.int64)
     nose_idx = np.full(m, -1, dtype=np.int64)
+    # continuous cell coordinates (cell centres at integers) of the ends and noses, for the interpolated reads
+    end_f = np.zeros((m, 2), dtype=np.float64)
+    nose_f = np.zeros((m, 2), dtype=np.float64)
     steps = np.zeros(m, dtype=np.int64)
     need = np.zeros((size_y + 2) * wp, dtype=np.uint8)
     need_path = 0
@@ -617,9 +686,13 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
         col, row = _cell(px, py, ox, oy, res, size_x, size_y)
         if col >= 0:
             end_idx[k] = (row + 1) * wp + col + 1
+        end_f[k, 0] = (px - ox) / res - 0.5
+        end_f[k, 1] = (py - oy) / res - 0.5
         col, row = _cell(px + fpd * c, py + fpd * s, ox, oy, res, size_x, size_y)
         if col >= 0:
             nose_idx[k] = (row + 1) * wp + col + 1
+        nose_f[k, 0] = (px + fpd * c - ox) / res - 0.5
+        nose_f[k, 1] = (py + fpd * s - oy) / res - 0.5
         if (pdist > 0.0 or gdist > 0.0) and end_idx[k] < 0:
             alive[k] = False
             diag[D_PATH] += 1
@@ -628,14 +701,23 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
             alive[k] = False
             diag[D_PATH] += 1
             continue
-        for idx, want_path, want_goal in ((end_idx[k], pdist > 0.0, gdist > 0.0),
-                                          (nose_idx[k], p_nose_scale > 0.0, gdist > 0.0)):
-            if want_path and not need[idx] & 1:
-                need[idx] |= 1
-                need_path += 1
-            if want_goal and not need[idx] & 2:
-                need[idx] |= 2
-                need_goal += 1
+        for idx, fx, fy, want_path, want_goal in (
+                (end_idx[k], end_f[k, 0], end_f[k, 1], pdist > 0.0, gdist > 0.0),
+                (nose_idx[k], nose_f[k, 0], nose_f[k, 1], p_nose_scale > 0.0, gdist > 0.0)):
+            base = _corner_cell(fx, fy, wp, size_x, size_y)
+            for q in range(5):
+                if q == 0:
+                    cell = idx
+                elif base < 0:
+                    break
+                else:
+                    cell = base + (q - 1) % 2 + ((q - 1) // 2) * wp
+                if want_path and not need[cell] & 1:
+                    need[cell] |= 1
+                    need_path += 1
+                if want_goal and not need[cell] & 2:
+                    need[cell] |= 2
+                    need_goal += 1
 
     # --- distance maps: from the plan cells and from the local goal
     blocked, sat = _prepare_grid(costs)
@@ -649,7 +731,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
             tail, remaining = _seed(path_map, queue, tail, cells[i], need, 1, remaining, unreached)
         _bfs(path_map, queue, tail, blocked, need, 1, remaining, wp, unreached, obstacle)
     if need_goal > 0:
-        tail, remaining = _seed(goal_map, queue, 0, cells[n_cells - 1], need, 2, need_goal, unreached)
+        tail, remaining = _seed(goal_map, queue, 0, cells[goal_cell], need, 2, need_goal, unreached)
         _bfs(goal_map, queue, tail, blocked, need, 2, remaining, wp, unreached, obstacle)
 
     # --- cheap critics (path/goal at the end and at the nose, twirling)
@@ -657,30 +739,34 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     for k in range(m):
         if not alive[k]:
             continue
-        p_end = 0
-        g_end = 0
-        p_nose = 0
-        g_nose = 0
+        p_end = 0.0
+        g_end = 0.0
+        p_nose = 0.0
+        g_nose = 0.0
         if pdist > 0.0:
-            p_end = path_map[end_idx[k]]
-            if p_end >= obstacle:
+            if path_map[end_idx[k]] >= obstacle:
                 alive[k] = False
                 diag[D_PATH] += 1
                 continue
+            p_end = _read_distance(path_map, end_idx[k], end_f[k, 0], end_f[k, 1], wp, size_x, size_y, obstacle)
         if gdist > 0.0:
-            g_end = goal_map[end_idx[k]]
-            if g_end >= obstacle:
+            if goal_map[end_idx[k]] >= obstacle:
                 alive[k] = False
                 diag[D_GOAL] += 1
                 continue
-            g_nose = goal_map[nose_idx[k]]
+            g_end = _read_distance(goal_map, end_idx[k], end_f[k, 0], end_f[k, 1], wp, size_x, size_y, obstacle)
+            g_nose = _read_distance(goal_map, nose_idx[k], nose_f[k, 0], nose_f[k, 1], wp, size_x, size_y,
+                                    obstacle)
         if p_nose_scale > 0.0:
-            p_nose = path_map[nose_idx[k]]
+            p_nose = _read_distance(path_map, nose_idx[k], nose_f[k, 0], nose_f[k, 1], wp, size_x, size_y,
+                                    obstacle)
         cheap[k] = (gdist * g_nose + p_nose_scale * p_nose + pdist * p_end + gdist * g_end
                     + twirl * abs(sw[k]))
 
     # --- obstacle critic in order of increasing partial cost, stopping once nothing can win
     order = np.argsort(cheap, kind="mergesort")
+    # a moving robot whose footprint reaches lethal cells must stop, not drive on through them
+    may_escape = abs(v0) <= params[P_TRANS_STOPPED]
     best = -1
     best_cost = np.inf
     lx_base = params[P_HALF_L]
@@ -700,7 +786,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
         probe = int(round(probe_frac * (n - 1)))
         status, worst, worst_k = _obstacle_scan(costs, sat, res, ox, oy, x, y, yaw, sv[k], sw[k], n,
                                                 sim_time / n, lx_base * scale, ly_base * scale, occ, cheap[k],
-                                                best_cost, k, best, probe)
+                                                best_cost, k, best, probe, may_escape)
         if status == 1:
             diag[D_OBSTACLE] += 1
             continue
@@ -730,6 +816,20 @@ class DWAPlanner:
     - Slow samples (below ``min_vel_trans`` and ``min_vel_theta`` at once) are dropped only if the
       window holds a faster one: ROS drops them always, so with ``acc_lim_x / controller_frequency <
       min_vel_trans`` (SPEC §5: 1.0 / 20 < 0.1) a robot at rest could never start.
+    - Path and goal distances are read bilinearly between the four cell centres around the trajectory end
+      and the nose (the cell's own value, as ROS, when one of them is blocked, unreached or off the map).
+      ROS reads the cell: with SPEC §5's ±0.05 rad/s window and 1 s rollouts, samples that turn more or less
+      land on the same cells, ties go to the first sample, and the robot turns too late to follow a plan
+      round an obstacle (it brakes into the obstacle instead).
+    - The local goal (goal-distance BFS source) is the last cropped plan point on a cell the BFS can enter:
+      ROS takes the last point even inside an obstacle seen after the plan was made, and then every
+      trajectory is rejected until the next replan.
+    - A nearly stopped robot (``|v| <= trans_stopped_vel``) whose current footprint is on lethal cells
+      (marked after it got there, or grazed between cells) may leave them: points up to the first free one
+      score inscribed cost, and only a later hit or a last point still on lethal cells rejects. ROS rejects
+      every trajectory and leaves the robot to the recovery behaviours. A one-point rollout (a slow turn on
+      the spot) is still rejected, and so is everything while the robot moves faster.
+    - The footprint grows with speed as SPEC §4 says; ROS noetic computes the scale but never applies it.
     - The goal distance at the forward point is read from the same map as at the trajectory end (the
       local goal); ROS shifts the goal by ``forward_point_distance`` for that critic.
     - The obstacle critic runs even with ``occdist_scale`` 0 (ROS would then skip collision checks).
@@ -739,6 +839,11 @@ class DWAPlanner:
     - Stopping inside the xy tolerance decelerates without a collision check; the in-place rotation is
       checked against the obstacle critic only.
     - A speed outside the limits (after a hot swap) collapses the window onto the nearest limit.
+
+    Defaults follow dwa_local_planner's DWAPlanner.cfg (``path_distance_bias`` 32, ``goal_distance_bias``
+    24, ``occdist_scale`` 0.01): 0.6/0.8 are base_local_planner's TrajectoryPlanner scales, which multiply
+    distances in cells, not ``resolution ×`` them; with them the obstacle term (0.01 · 253) outweighed 80
+    cells of progress and the robot stopped short of every inflated cell.
     """
 
     name = "dwa"
@@ -865,7 +970,7 @@ class DWAPlanner:
         status, _, _ = _obstacle_scan(costs, sat, costmap.resolution, costmap.origin_x, costmap.origin_y,
                                       state.pose.x, state.pose.y, state.pose.yaw, 0.0, w, max(n, 1),
                                       cfg.sim_time / max(n, 1), self._params[P_HALF_L], self._params[P_HALF_W],
-                                      1.0, 0.0, np.inf, 0, -1, -1)
+                                      1.0, 0.0, np.inf, 0, -1, -1, True)
         if status != 0:
             return VelocityCommand(Twist(), PlannerStatus.NO_VALID_COMMAND,
                                    "in-place rotation to the goal yaw collides")
