@@ -8,7 +8,7 @@ from enum import Enum
 
 import numpy as np
 
-from ctxnav.nav.costmap import INSCRIBED, Costmap2D
+from ctxnav.nav.costmap import LETHAL, Costmap2D
 from ctxnav.sim.robot import Twist
 from ctxnav.world.geometry import Footprint, Pose, footprint_corners
 
@@ -47,6 +47,22 @@ def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, samples
     return int(costmap.costs[row, col].max())
 
 
+def rear_sweep_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, distance_m: float) -> int:
+    """Return the highest cost swept by the footprint's rear edge when backing up ``distance_m``."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    res = costmap.resolution
+    back = np.arange(res, distance_m + 1e-9, 0.5 * res)[:, None]
+    across = np.linspace(-0.5 * footprint.width_m, 0.5 * footprint.width_m,
+                         max(2, int(footprint.width_m / (0.5 * res)) + 1))[None, :]
+    lx = -0.5 * footprint.length_m - back + 0.0 * across
+    ly = across + 0.0 * back
+    col, row = costmap.world_to_cell(pose.x + c * lx - s * ly, pose.y + s * lx + c * ly)
+    inside = costmap.in_bounds(col, row)
+    if not inside.all():
+        return 255
+    return int(costmap.costs[row, col].max()) if back.size else 0
+
+
 class RecoveryBehaviour:
     """Runs one recovery stage to completion, one velocity command per control cycle."""
 
@@ -65,18 +81,23 @@ class RecoveryBehaviour:
         self._elapsed += self.dt
         if self.stage is RecoveryStage.ROTATE:
             step = s.rotate_speed * self.dt
-            # rotating a rectangle sweeps its corners: stop when the next heading would touch an obstacle
-            ahead = Pose(pose.x, pose.y, pose.yaw + 3.0 * step)
-            if self._turned >= s.rotate_angle or footprint_cost(costmap, ahead, footprint) >= INSCRIBED:
+            # like rotate_recovery, refuse only lethal cells: with a 0.2 m local inflation every cell near an
+            # obstacle is inscribed (253). The corners sweep arcs, so the next few headings are checked.
+            blocked = any(footprint_cost(costmap, Pose(pose.x, pose.y, pose.yaw + k * step), footprint) >= LETHAL
+                          for k in (1, 2, 3, 4))
+            if self._turned >= s.rotate_angle or blocked:
                 self.done = True
                 return Twist()
             self._turned += step
             return Twist(0.0, s.rotate_speed)
         if self.stage is RecoveryStage.BACK_UP:
             moved = self.start_pose.distance_to(pose)
-            behind = Pose(pose.x - 0.1 * math.cos(pose.yaw), pose.y - 0.1 * math.sin(pose.yaw), pose.yaw)
+            remaining = max(0.0, s.back_up_distance - moved)
+            # backing up straight, only the rear edge sweeps new ground: the side edges slide along
+            # themselves. So a robot already grazing an obstacle at its side can still back away.
+            blocked = rear_sweep_cost(costmap, pose, footprint, remaining + 0.05) >= LETHAL
             too_long = self._elapsed > 3.0 * s.back_up_distance / s.back_up_speed
-            if moved >= s.back_up_distance or too_long or footprint_cost(costmap, behind, footprint) >= INSCRIBED:
+            if moved >= s.back_up_distance or too_long or blocked:
                 self.done = True
                 return Twist()
             return Twist(-s.back_up_speed, 0.0)
