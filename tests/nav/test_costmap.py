@@ -202,9 +202,24 @@ def test_bresenham_matches_costmap_2d_error_term() -> None:
         x1, y1 = (int(v) for v in rng.integers(-30, 70, 2))
         fast = np.full((40, 40), 254, np.uint8)
         slow = fast.copy()
-        _clear_line(fast.reshape(-1), 40, 40, x0, y0, x1, y1)
+        # with an unbounded keep distance every visited cell is cleared, exactly as costmap_2d does
+        _clear_line(fast.reshape(-1), 40, 40, x0, y0, x1, y1, x0 + 0.5, y0 + 0.5, 1.0, 0.0, 1e9)
         reference(slow, x0, y0, x1, y1)
         assert np.array_equal(fast, slow), (x0, y0, x1, y1)
+
+
+def test_grazing_beam_keeps_an_obstacle_corner_a_central_beam_clears_it() -> None:
+    # a beam from the centre of cell (0, 0) at a shallow angle visits cell (10, 1) near its corner only
+    angle = math.atan2(1.0, 20.0)
+    ux, uy = math.cos(angle), math.sin(angle)
+    grid = np.zeros((5, 40), np.uint8)
+    grid[1, 10] = 254
+    _clear_line(grid.reshape(-1), 5, 40, 0, 0, 20, 1, 0.5, 0.5, ux, uy, 0.35)
+    # the beam passes (10.5, 1.0): 0.5 cells from the centre (10.5, 1.5) -> the mark survives
+    assert grid[1, 10] == 254
+    grid[0, 5] = 254  # the beam passes 0.25 cells from this centre (5.5, 0.5 + 0.25)
+    _clear_line(grid.reshape(-1), 5, 40, 0, 0, 20, 1, 0.5, 0.5, ux, uy, 0.35)
+    assert grid[0, 5] == 0
 
 
 # --- rolling window -----------------------------------------------------------------------------------

@@ -721,13 +721,23 @@ def to_occupancy_grid_values(costs: np.ndarray) -> np.ndarray:
     return _occupancy_translation_table()[np.asarray(costs, dtype=np.uint8)]
 
 
+# a lethal cell survives a clearing beam that passes farther than this from its centre (in cells)
+GRAZE_KEEP_CELLS = 0.35
+
+
 @nb.njit(cache=True)
-def _clear_line(flat, rows, cols, x0, y0, x1, y1):
+def _clear_line(flat, rows, cols, x0, y0, x1, y1, px, py, ux, uy, keep_dist):
     """Set FREE the Bresenham cells from (x0, y0) (inside the grid) to (x1, y1), stopping at the grid edge.
 
     The cells are costmap_2d's (minor offset after i major steps = (major//2 + i·minor) // major), found
     with exact fixed-point arithmetic instead of the error-term branch, which keeps the loop free of
     data-dependent branches.
+
+    Deliberate difference from costmap_2d: a LETHAL cell is cleared only when the beam itself (from the
+    sensor at (px, py) in cell units along the unit direction (ux, uy)) passes within ``keep_dist`` cells of
+    the cell centre. A Bresenham line also visits cells the beam only grazes; ROS clears those, which
+    erases the corners of obstacles seen earlier (robots then drive into them). Beams through a cell's core
+    still clear it, so obstacles that moved away are still removed.
     """
     dx = x1 - x0
     dy = y1 - y0
@@ -758,7 +768,13 @@ def _clear_line(flat, rows, cols, x0, y0, x1, y1):
         slope = ((minor << 32) + major - 1) // major
     frac = ((half << 32) + major - 1) // major
     for i in range(n + 1):
-        flat[start + i * major_step + ((frac + i * slope) >> 32) * minor_step] = 0
+        idx = start + i * major_step + ((frac + i * slope) >> 32) * minor_step
+        if flat[idx] == 254:
+            cy = idx // cols
+            cx = idx - cy * cols
+            if abs((cx + 0.5 - px) * uy - (cy + 0.5 - py) * ux) > keep_dist:
+                continue
+        flat[idx] = 0
 
 
 @nb.njit(cache=True)
@@ -797,7 +813,8 @@ def _raytrace_scan(grid, origin_x, origin_y, res, sx, sy, cos_yaw, sin_yaw, cos_
         rmin = min(rmin, y1)
         rmax = max(rmax, y1)
         if inside:
-            _clear_line(flat, rows, cols, x0, y0, x1, y1)
+            _clear_line(flat, rows, cols, x0, y0, x1, y1, (sx - origin_x) / res, (sy - origin_y) / res, cb, sb,
+                        GRAZE_KEEP_CELLS)
     for i in range(n):
         r = ranges[i]
         if not (r >= range_min and r <= range_max and r < obstacle_range):
