@@ -246,7 +246,8 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
     gdist = res * config.goal_distance_bias
     near_goal = (goal_point[0] - x0) ** 2 + (goal_point[1] - y0) ** 2 <= config.forward_point_distance ** 2
     p_nose_scale = 0.0 if near_goal else pdist
-    half_l, half_w = 0.5 * robot.footprint.length_m, 0.5 * robot.footprint.width_m
+    half_l = 0.5 * robot.footprint.length_m + config.footprint_padding
+    half_w = 0.5 * robot.footprint.width_m + config.footprint_padding
     line_memo: dict[tuple[int, int, int, int], int] = {}
 
     def footprint_cost(x: float, y: float, yaw: float, scale: float) -> int:

@@ -279,10 +279,10 @@ def test_rotation_near_an_obstacle_is_refused():
     costs = np.zeros((100, 100), dtype=np.uint8)
     costs[47:50, 55] = LETHAL  # in front of the right half: turning left swings the front-right corner into it
     costmap = Costmap2D(costs, RES, -2.5, -2.5)
-    left = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
+    left = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
                                                     GlobalPlan(np.array([[0.0, 0.0, 1.5]])), costmap)
     assert left.status is PlannerStatus.NO_VALID_COMMAND and "collides" in left.reason
-    right = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
+    right = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
                                                      GlobalPlan(np.array([[0.0, 0.0, -1.5]])), costmap)
     assert right.status is PlannerStatus.OK and right.twist.w == pytest.approx(-0.4)
 
@@ -410,7 +410,7 @@ def test_one_point_rollout_scores_the_current_pose():
 
 def test_mismatch_scene_kernel_matches_reference():
     costmap, plan, state = mismatch_scene()
-    cfg = planner_config(load_configurations()["dwa_v1_a0_b0"])
+    cfg = planner_config(load_configurations()["dwa_v1_a0_b0"]).model_copy(update={"footprint_padding": 0.0})
     code, v, w, cost, _ = run_kernel(costmap, plan, state, cfg)
     ref = reference_cycle(costmap, plan.xy, state, cfg)
     assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
@@ -440,10 +440,10 @@ def test_a_footprint_on_lethal_cells_may_leave_them():
     assert _obstacle_scan(*args, 0.0, 0.05, 1, 1.0, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1
     assert _obstacle_scan(*args, 0.03, 0.0, 2, 0.5, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1  # ends on
     assert _obstacle_scan(*args, 0.3, 0.0, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, False)[0] == 1
-    cmd = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.1), straight_plan(0.0),
+    cmd = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.1), straight_plan(0.0),
                                                    costmap)
     assert cmd.status is PlannerStatus.OK and cmd.twist.v > 0.05
-    moving = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0),
+    moving = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0),
                                                       costmap)
     assert moving.status is PlannerStatus.NO_VALID_COMMAND   # moving: stop rather than drive on through it
 
@@ -458,3 +458,17 @@ def test_distance_reads_are_bilinear_between_cell_centres():
     # a blocked neighbour (16 = obstacle) falls back to the containing cell's value (ROS)
     assert _read_distance(dist, 3 * 6 + 3, 2.5, 2.5, 6, 4, 4, 16) == 4.0
     assert _read_distance(dist, 1 * 6 + 1, -0.2, 0.3, 6, 4, 4, 16) == 0.0   # at the map edge
+
+
+def test_footprint_padding_keeps_a_cell_of_distance() -> None:
+    # a wall in the cells y in [0.30, 0.35): the unpadded side (0.275 m) clears it, the padded (0.325 m) does not
+    costs = np.zeros((100, 100), np.uint8)
+    costmap = Costmap2D(costs, 0.05, -2.5, -2.5)
+    row = int(np.floor((0.31 - costmap.origin_y) / 0.05))
+    costs[row, :] = LETHAL
+    state = RobotState(Pose(0.0, 0.0, 0.0), v=0.3)
+    plan = straight_plan(0.0)
+    ok = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(state, plan, costmap)
+    padded = DWAPlanner(DWAConfig()).compute_velocity(state, plan, costmap)
+    assert ok.status is PlannerStatus.OK and ok.twist.v > 0.0
+    assert padded.status is PlannerStatus.NO_VALID_COMMAND

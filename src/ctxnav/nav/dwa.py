@@ -85,6 +85,9 @@ class DWAConfig(BaseModel):
     trans_stopped_vel: float = Field(0.1, ge=0.0)
     theta_stopped_vel: float = Field(0.1, ge=0.0)
     controller_frequency: float = Field(20.0, gt=0.0)
+    # costmap_2d's footprint_padding (ROS default 0.01 m). We pad by one 0.05 m cell: an obstacle's surface may
+    # lie anywhere in its lethal cell, so an unpadded outline can graze a corner the costmap cannot show.
+    footprint_padding: float = Field(0.05, ge=0.0)
 
     @model_validator(mode="after")
     def _check_ordering(self) -> DWAConfig:
@@ -112,8 +115,8 @@ class DWAConfig(BaseModel):
         p[P_MAX_VEL_TRANS] = self.max_vel_trans
         p[P_MIN_VEL_TRANS] = self.min_vel_trans
         p[P_MIN_VEL_THETA] = self.min_vel_theta
-        p[P_HALF_L] = 0.5 * robot.footprint.length_m
-        p[P_HALF_W] = 0.5 * robot.footprint.width_m
+        p[P_HALF_L] = 0.5 * robot.footprint.length_m + self.footprint_padding
+        p[P_HALF_W] = 0.5 * robot.footprint.width_m + self.footprint_padding
         p[P_MIN_VEL_X] = self.min_vel_x
         p[P_MAX_VEL_X] = self.max_vel_x
         p[P_MAX_VEL_THETA] = self.max_vel_theta
