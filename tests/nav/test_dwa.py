@@ -440,11 +440,10 @@ def test_a_footprint_on_lethal_cells_may_leave_them():
     assert _obstacle_scan(*args, 0.0, 0.05, 1, 1.0, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1
     assert _obstacle_scan(*args, 0.03, 0.0, 2, 0.5, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1  # ends on
     assert _obstacle_scan(*args, 0.3, 0.0, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, False)[0] == 1
-    cmd = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.1), straight_plan(0.0),
-                                                   costmap)
+    unpadded = DWAConfig(footprint_padding=0.0)
+    cmd = DWAPlanner(unpadded).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.1), straight_plan(0.0), costmap)
     assert cmd.status is PlannerStatus.OK and cmd.twist.v > 0.05
-    moving = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0),
-                                                      costmap)
+    moving = DWAPlanner(unpadded).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0), costmap)
     assert moving.status is PlannerStatus.NO_VALID_COMMAND   # moving: stop rather than drive on through it
 
 
