@@ -468,6 +468,6 @@ def test_footprint_padding_keeps_a_cell_of_distance() -> None:
     state = RobotState(Pose(0.0, 0.0, 0.0), v=0.3)
     plan = straight_plan(0.0)
     ok = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(state, plan, costmap)
-    padded = DWAPlanner(DWAConfig()).compute_velocity(state, plan, costmap)
+    padded = DWAPlanner(DWAConfig(footprint_padding=0.05)).compute_velocity(state, plan, costmap)
     assert ok.status is PlannerStatus.OK and ok.twist.v > 0.0
     assert padded.status is PlannerStatus.NO_VALID_COMMAND

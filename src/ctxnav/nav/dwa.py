@@ -85,9 +85,10 @@ class DWAConfig(BaseModel):
     trans_stopped_vel: float = Field(0.1, ge=0.0)
     theta_stopped_vel: float = Field(0.1, ge=0.0)
     controller_frequency: float = Field(20.0, gt=0.0)
-    # costmap_2d's footprint_padding (ROS default 0.01 m). We pad by one 0.05 m cell: an obstacle's surface may
-    # lie anywhere in its lethal cell, so an unpadded outline can graze a corner the costmap cannot show.
-    footprint_padding: float = Field(0.05, ge=0.0)
+    # costmap_2d's footprint_padding, added to the footprint's half sizes in the obstacle critic. Default 0:
+    # measured over the 416-mission sweep, one cell of padding (0.05 m) cut the reach rate from 80 % to 49 %
+    # (the padded outline sits on lethal cells next to every gap, so the escape rule fires far more often).
+    footprint_padding: float = Field(0.0, ge=0.0)
 
     @model_validator(mode="after")
     def _check_ordering(self) -> DWAConfig:
