@@ -35,9 +35,15 @@ class RecoverySettings:
     back_up_distance: float = 0.3  # m
 
 
-def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, samples_per_edge: int = 6) -> int:
-    """Return the highest cost under the footprint outline (NO_INFORMATION cells and off-map count as 255)."""
+def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, samples_per_edge: int | None = None) -> int:
+    """Return the highest cost under the footprint outline (NO_INFORMATION cells and off-map count as 255).
+
+    The outline is sampled at most half a cell apart, so no cell it crosses is skipped.
+    """
     corners = footprint_corners(pose.x, pose.y, pose.yaw, 0.5 * footprint.length_m, 0.5 * footprint.width_m)
+    if samples_per_edge is None:
+        longest = max(footprint.length_m, footprint.width_m)
+        samples_per_edge = int(np.ceil(longest / (0.5 * costmap.resolution))) + 1
     f = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)[:, None]
     pts = np.concatenate([corners[i] + f * (corners[(i + 1) % 4] - corners[i]) for i in range(4)])
     col, row = costmap.world_to_cell(pts[:, 0], pts[:, 1])
