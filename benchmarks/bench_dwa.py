@@ -279,7 +279,8 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
         dt = config.sim_time / n
         scale = footprint_scale(v, config.scaling_speed, config.max_scaling_factor, config.max_vel_trans)
         x, y, worst, ok = x0, y0, 0, True
-        escaping = abs(state.v) <= config.trans_stopped_vel  # and every point so far is on lethal cells
+        # nearly stopped, not turning, and every point so far on lethal cells
+        escaping = abs(state.v) <= config.trans_stopped_vel and w == 0.0
         for k in range(n):
             yaw = yaw0 + k * w * dt
             f = footprint_cost(x, y, yaw, scale)

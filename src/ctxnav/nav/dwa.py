@@ -334,8 +334,8 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     Status 0 valid, 1 rejected (a footprint on lethal/unknown cells or off the map), 2 cannot beat the best
     (``occ·max + cheap`` already above ``best_cost``, or equal with a later sample index). When the current
     pose's footprint is already on lethal cells and ``may_escape`` (the robot is nearly stopped), the
-    trajectory may still leave them: points up to the first free one score :data:`_ESCAPE_COST`, any later
-    hit and a last point still on lethal cells reject.
+    trajectory may still leave them if it does not turn: points up to the first free one score
+    :data:`_ESCAPE_COST`, any later hit and a last point still on lethal cells reject.
     Otherwise point ``probe`` (if in range) is scored right after the current pose: where the best trajectory
     so far had its maximum, a similar one usually has its own, so losers stop after two points.
     """
@@ -345,7 +345,8 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     worst_k = 0
     escaping = worst < 0
     if escaping:
-        if n == 1 or not may_escape:
+        # only straight escapes: turning in contact swings a corner into the obstacle the cells cannot resolve
+        if n == 1 or not may_escape or w != 0.0:
             return 1, 0, 0
         worst = _ESCAPE_COST
         probe = -1  # the scan must run in order to find where the trajectory leaves the lethal cells
