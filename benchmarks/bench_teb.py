@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize
+from scipy import ndimage, optimize
 
 from ctxnav.nav.costmap import LETHAL, Costmap2D
 from ctxnav.nav.planner import GlobalPlan
@@ -72,6 +72,12 @@ def scipy_optimize(planner: TEBPlanner, band, field: DistanceField, state: Robot
     return cost
 
 
+def scipy_signed_field(costmap: Costmap2D) -> np.ndarray:
+    """Return the signed distance field of the lethal cells with scipy (the reference of the numba kernel)."""
+    lethal = costmap.costs == LETHAL
+    return (ndimage.distance_transform_edt(~lethal) - ndimage.distance_transform_edt(lethal)) * costmap.resolution
+
+
 def cycle_seconds(config: dict, size_m: float, repeats: int) -> tuple[float, int, TEBPlanner]:
     """Return the median cycle time, the band size and the planner after warm-started cycles."""
     costmap = corridor_costmap(size_m)
@@ -92,17 +98,22 @@ def run(quick: bool = False) -> list[dict]:
     state = RobotState(Pose(0.0, 0.0, 0.0), v=0.4)
     plan_xy = np.column_stack([np.linspace(0.05, 2.95, 59), np.zeros(59)])
     start = init_band(state.pose.as_array(), plan_xy, np.array([3.0, 0.0, 0.0]), planner.config)
-    field_s = median_seconds(lambda: DistanceField.from_costmap(corridor_costmap(5.0)), repeats=repeats)
+    paper_map = corridor_costmap(5.0)
+    field_s = median_seconds(lambda: DistanceField.from_costmap(paper_map), repeats=repeats)
+    field_base_s = median_seconds(lambda: scipy_signed_field(paper_map), repeats=repeats)
     ours_s = median_seconds(lambda: planner._optimize(start, state, field, np.zeros((0, 2)), goal_acc=False),
                             repeats=repeats)
     base_s = median_seconds(lambda: scipy_optimize(planner, start, field, state), repeats=max(5, repeats // 20),
                             warmup=1)
     return [
         result("teb_cycle_ms", 1e3 * long_s, "ms", band_poses=long_n, obstacles=len(OBSTACLES), window_m=8.0,
-               note="full cycle: distance field, warm start, 4x5 LM, feasibility; max_vel_x 0.4"),
+               note="full cycle: distance field, warm start (1 outer pass x 5 LM at the last pass's obstacle weight), "
+                    "feasibility; max_vel_x 0.4"),
         result("teb_cycle_paper_ms", 1e3 * paper_s, "ms", band_poses=paper_n, window_m=5.0,
                note="teb_v1_a0_b0 on the 5 m local costmap"),
-        result("teb_distance_field_ms", 1e3 * field_s, "ms", cells=10000),
+        result("teb_distance_field_ms", 1e3 * field_s, "ms", cells=paper_map.costs.size,
+               baseline="scipy.ndimage distance_transform_edt outside and inside",
+               baseline_ms=round(1e3 * field_base_s, 3), speedup=round(field_base_s / field_s, 1)),
         result("teb_optimize_ms", 1e3 * ours_s, "ms", band_poses=len(start),
                baseline="scipy least_squares trf, dense analytic Jacobian, same 4x5 loop",
                baseline_ms=round(1e3 * base_s, 3), speedup=round(base_s / ours_s, 1)),

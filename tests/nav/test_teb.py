@@ -125,12 +125,17 @@ def test_config_rejects_bad_values(fields: dict, match: str) -> None:
 
 def test_footprint_models() -> None:
     fp = Footprint(0.40, 0.55)
-    poly = footprint_model_points(TEBFootprintModel(), fp)
+    model = footprint_model_points(TEBFootprintModel(), fp)
+    # the last row is the centre circle with the rectangle's inscribed radius (half the length)
+    assert model[-1].tolist() == [0.0, 0.0, pytest.approx(0.2)]
+    poly = model[:-1]
     assert np.allclose(np.abs(poly[:, 0]).max(), 0.2) and np.allclose(np.abs(poly[:, 1]).max(), 0.275)
     on_edge = np.isclose(np.abs(poly[:, 0]), 0.2) | np.isclose(np.abs(poly[:, 1]), 0.275)
     assert on_edge.all() and (poly[:, 2] == 0).all()
     spacing = np.hypot(*np.diff(np.vstack([poly[:, :2], poly[:1, :2]]), axis=0).T)
     assert spacing.max() <= 0.1 + 1e-9
+    tri = footprint_model_points(TEBFootprintModel(vertices=[(0.3, 0.0), (-0.1, 0.2), (-0.1, -0.2)]), fp)
+    assert tri[-1, 2] == pytest.approx(0.1)  # nearest edge: the rear one at x = -0.1
     circle = footprint_model_points(TEBFootprintModel(type="circular"), fp)
     assert circle.tolist() == [[0.0, 0.0, pytest.approx(0.5 * math.hypot(0.40, 0.55))]]
     two = footprint_model_points(TEBFootprintModel(type="two_circles", front_offset=0.1, rear_offset=0.15), fp)
@@ -169,6 +174,19 @@ def test_signed_field_of_thin_rims_matches_scipy_outside_and_is_zero_on_them(see
     assert (f[mask] <= 0.0).all() and (f[mask] >= -0.05 * math.sqrt(rows * rows + cols * cols)).all()
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(3, 30), st.integers(3, 30))
+def test_signed_field_of_solid_obstacles_matches_scipy(seed: int, rows: int, cols: int) -> None:
+    # dense marks have interiors: free cells get the exact distance to the nearest lethal cell, lethal cells
+    # minus the distance to the nearest rim cell (a lethal cell with a free 4-neighbour)
+    mask = np.random.default_rng(seed).random((rows, cols)) < 0.6
+    mask[0, 0], mask[-1, -1] = True, False
+    f = tk.signed_distance_field(mask, 0.05)
+    assert np.allclose(f[~mask], ndimage.distance_transform_edt(~mask)[~mask] * 0.05)
+    rim = mask & ~ndimage.binary_erosion(mask, border_value=1)
+    assert np.allclose(f[mask], -ndimage.distance_transform_edt(~rim)[mask] * 0.05)
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2 ** 31 - 1), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi))
 def test_footprint_distance_shortcut_is_safe(seed: int, px: float, py: float, th: float) -> None:
@@ -182,6 +200,17 @@ def test_footprint_distance_shortcut_is_safe(seed: int, px: float, py: float, th
     # the shortcut only answers "far" where the sampled footprint is at least that far too
     assert d == pytest.approx(exact) or (d == far and exact >= far)
     assert reach == pytest.approx(math.hypot(0.2, 0.275))
+
+def test_obstacle_inside_the_outline_reads_negative() -> None:
+    # a 0.2 m post under the base centre is missed by every boundary sample (they read about +0.1 m)
+    field = DistanceField.from_costmap(add_disc(empty_costmap(), 0.0, 0.0, 0.1))
+    fp = footprint_model_points(TEBFootprintModel(), Footprint())
+    boundary, *_ = tk._pose_distance(fp[:-1], tk.footprint_reach(fp), 1e9, field.values, field.origin_x,
+                                     field.origin_y, field.resolution, 0.0, 0.0, 0.0)
+    full, *_ = tk._pose_distance(fp, tk.footprint_reach(fp), 1e9, field.values, field.origin_x, field.origin_y,
+                                 field.resolution, 0.0, 0.0, 0.0)
+    assert boundary > 0.05 and full < -0.1
+
 
 def test_bilinear_sample_is_exact_on_a_linear_field() -> None:
     field = linear_field(0.3, -0.2, 0.1)
@@ -326,6 +355,60 @@ def test_optimized_band_respects_velocity_limits() -> None:
     assert v.max() >= cfg.max_vel_x - 0.1
 
 
+def corridor_2m(size_m: float = 8.0) -> Costmap2D:
+    """Return a costmap of a 2 m wide corridor along x (walls at |y| ≥ 1 m) centred on the origin."""
+    costmap = empty_costmap(size_m, origin=(-0.5 * size_m, -0.5 * size_m))
+    cols, rows = np.meshgrid(np.arange(costmap.size_x), np.arange(costmap.size_y))
+    _, wy = costmap.cell_to_world(cols, rows)
+    costmap.costs[np.abs(wy) >= 1.0] = LETHAL
+    return costmap
+
+
+def band_clearance_after(config: TEBConfig, costmap: Costmap2D, cycles: int = 10) -> float:
+    """Return the band's smallest footprint-model clearance after warm-started cycles at the origin."""
+    planner = TEBPlanner(config)
+    for _ in range(cycles):
+        planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.5), straight_plan(0.0, 6.0), costmap)
+    fp = footprint_model_points(config.footprint_model, Footprint())
+    return DistanceField.from_costmap(costmap).band_clearance(planner.band, fp)
+
+
+def test_inflation_dist_keeps_more_clearance_only_with_a_real_inflation_weight() -> None:
+    # a 0.15 m post 0.5 m right of the plan in a 2 m corridor: there is room to pass it at 0.4 m
+    costmap = add_disc(corridor_2m(), 1.5, -0.5, 0.15)
+
+    def clearance(inflation_dist: float, weight_inflation: float) -> float:
+        return band_clearance_after(TEBConfig(**{**PAPER, "inflation_dist": inflation_dist,
+                                                 "weight_inflation": weight_inflation}), costmap)
+
+    # min_obstacle_dist 0.3 + penalty_epsilon: both settings keep the hard bound
+    assert clearance(0.3, 0.1) == pytest.approx(0.35, abs=0.01)
+    # teb's default weight_inflation 0.1 against the time-optimality pull: below 2 mm of extra clearance
+    assert abs(clearance(0.4, 0.1) - clearance(0.3, 0.1)) < 0.002
+    # weight 10: the band moves out to about inflation_dist (measured +39 mm)
+    assert clearance(0.4, 10.0) >= clearance(0.3, 10.0) + 0.02
+    assert clearance(0.4, 10.0) >= 0.37
+
+
+def test_higher_obstacle_weight_keeps_more_clearance_where_the_bound_is_violated() -> None:
+    # band ends 0.25 m from the wall (inside the 0.35 m bound): the inner poses are pushed out, against the
+    # kinematics of the fixed ends; a stiffer penalty leaves less violation (one pass, converged LM)
+    field = DistanceField.from_costmap(corridor_2m())
+    fp = footprint_model_points(TEBFootprintModel(), Footprint())
+    inner_mean = {}
+    for weight in (50.0, 80.0):
+        cfg = TEBConfig(**{**PAPER, "weight_obstacle": weight, "inflation_dist": 0.3})
+        band = init_band(np.array([0.0, 0.5, 0.0]), np.column_stack([np.linspace(0.1, 1.9, 19), np.full(19, 0.5)]),
+                         np.array([2.0, 0.5, 0.0]), cfg)
+        x = pack_band(band.poses, band.dts)
+        BandProblem(make_params(cfg), fp, field, np.zeros((0, 2))).optimize(x, 100)
+        poses = unpack_band(x)[0]
+        d = [tk._pose_distance(fp, tk.footprint_reach(fp), 1e9, field.values, field.origin_x, field.origin_y,
+                               field.resolution, *pose)[0] for pose in poses[1:-1]]
+        inner_mean[weight] = float(np.mean(d))
+    assert inner_mean[80.0] >= inner_mean[50.0] + 0.01  # measured 0.407 vs 0.385 m
+
+
 # --- band resize and warm start ------------------------------------------------------------------------
 
 @settings(max_examples=40, deadline=None)
@@ -353,6 +436,26 @@ def test_resize_splits_and_merges_by_hand() -> None:
     assert out_p[1, 0] == pytest.approx(0.5)
 
 
+def test_a_late_first_pass_is_that_pass_alone() -> None:
+    cfg = TEBConfig(**PAPER)
+    field = DistanceField.from_costmap(add_disc(empty_costmap(), 1.2, 0.1, 0.25))
+    fp = footprint_model_points(cfg.footprint_model, Footprint())
+    band = init_band(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 19), np.zeros(19)]),
+                     np.array([2.0, 0.0, 0.0]), cfg)
+    p = make_params(cfg)
+    args = (p, fp, field.values, field.origin_x, field.origin_y, field.resolution, np.zeros((0, 2)), cfg.dt_ref,
+            cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples, 4, 5, cfg.weight_adapt_factor, False, 0.03, 1.5, 1.0)
+    poses, dts, cost = tk.optimize_band(band.poses, band.dts, *args, 3)
+    # by hand: resize, then 5 LM steps at obstacle weight × 2³
+    ref_p, ref_d = tk.auto_resize(band.poses, band.dts, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples,
+                                  cfg.max_samples)
+    x = pack_band(ref_p, ref_d)
+    ref_cost = BandProblem(make_params(cfg, obstacle_multiplier=8.0), fp, field, np.zeros((0, 2))).optimize(x, 5)
+    ref_poses, ref_dts = unpack_band(x)
+    assert cost == pytest.approx(ref_cost) and np.allclose(poses, ref_poses) and np.allclose(dts, ref_dts)
+    assert tk.optimize_band(band.poses, band.dts, *args, 0)[2] != pytest.approx(cost)  # teb's full schedule
+
+
 def test_warm_start_reuses_the_band() -> None:
     cfg = TEBConfig(**PAPER)
     planner = TEBPlanner(cfg)
@@ -364,9 +467,10 @@ def test_warm_start_reuses_the_band() -> None:
     assert len(pruned) == len(first) - 2 and np.allclose(pruned.poses[1:], first.poses[3:])
     first_cost = planner.last_cost
     planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), plan, costmap)
-    # the second cycle continues from the first band: same size, nearby poses, no higher cost
+    # the second cycle continues from the first band: same size, nearby poses, about the same cost (its one
+    # outer pass starts with a resize, which may cost a little: measured +0.07 %)
     assert len(planner.band) == len(first) and np.allclose(planner.band.poses, first.poses, atol=0.1)
-    assert planner.last_cost <= first_cost + 1e-9
+    assert planner.last_cost <= 1.002 * first_cost
     planner.reset()
     assert planner.band is None
 

@@ -21,6 +21,13 @@ Deliberate differences from teb_local_planner, for speed at the same meaning:
 - a pruned band's second pose lying on the robot is merged away (its zero segment has no speed gradient);
 - LM stops early once a step gains less than ``teb_kernels.CONVERGED_REL`` of the cost, and the passage
   bounds are searched in the first outer pass only (later passes take the nearest pose's bound);
+- the obstacle-weight schedule is carried across cycles: a warm-started band runs only the last
+  ``WARM_OUTER_PASSES`` outer passes, at their raised obstacle weights (teb restarts every cycle at
+  weight_obstacle and runs all ``no_outer_iterations``); the band is already near that optimum, so this
+  keeps teb's final weighting at a quarter of the work. Bands started from the plan run all passes;
+- the polygon footprint model has a circle at the base centre with the inscribed radius besides the
+  boundary samples, so an obstacle inside the outline is not read as clear (teb's point-to-polygon
+  distance has the same blind spot; in the store it let bands fold through gaps between small obstacles);
 - in passages narrower than the footprint plus twice ``min_obstacle_dist`` the obstacle bound is capped
   at what the passage allows (``relax_min_obstacle_dist_in_passages``, see ``TEBPlanner._optimize``);
 - the acceleration-to-standstill penalty at the band's end is only used when the band ends at the final
@@ -54,6 +61,7 @@ STALL_CYCLES = 20  # cycles without progress after which the running band loses 
 MERGE_M = 0.01  # a pruned band's second pose this close to the robot (and MERGE_RAD in heading) is dropped
 MERGE_RAD = 0.05
 PASS_CHECK_FROM_M = 0.3  # a bent path must keep pass_m from obstacles from this far along it (robot may be close)
+WARM_OUTER_PASSES = 1  # outer passes of a warm-started band, at the last passes' obstacle weights
 SWITCH_HYSTERESIS = 0.8  # an alternative band must cost less than this share of the running one
 
 
@@ -63,7 +71,9 @@ class TEBFootprintModel(BaseModel):
     ``polygon`` (default) samples the robot rectangle's boundary every ``vertex_spacing`` metres, so
     ``min_obstacle_dist`` is measured from the real 0.40 × 0.55 m outline (error below 5 mm at 0.3 m);
     a single circle would over-state the front by 0.14 m and two circles along x cannot cover a robot
-    that is wider than long without over-stating its sides.
+    that is wider than long without over-stating its sides. A polygon model also gets a circle at the base
+    centre with the polygon's inscribed radius (the base centre must lie inside the polygon), so that an
+    obstacle inside the outline reads as a negative distance.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -179,8 +189,20 @@ def footprint_model_points(model: TEBFootprintModel, footprint: Footprint) -> np
     for a, b in zip(verts, np.roll(verts, -1, axis=0), strict=True):
         k = max(1, math.ceil(float(np.hypot(*(b - a))) / model.vertex_spacing))
         points.extend(a + (b - a) * (j / k) for j in range(k))
-    pts = np.asarray(points)
-    return np.column_stack([pts, np.zeros(len(pts))])
+    pts = np.column_stack([np.asarray(points), np.zeros(len(points))])
+    # boundary samples alone read an obstacle lying wholly inside the outline as clear (small positive
+    # distance): a circle at the base centre with the polygon's inscribed radius makes it read negative
+    # and never over-states the distance of an obstacle outside the outline
+    inscribed = min(_point_segment_distance(np.zeros(2), a, b) for a, b in zip(verts, np.roll(verts, -1, axis=0),
+                                                                               strict=True))
+    return np.vstack([pts, [[0.0, 0.0, inscribed]]])
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Return the distance from point p to the segment a–b."""
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-18), 0.0, 1.0))
+    return float(np.hypot(*(a + t * ab - p)))
 
 
 def pack_band(poses: np.ndarray, dts: np.ndarray) -> np.ndarray:
@@ -462,6 +484,7 @@ class TEBPlanner:
         self.config = config
         self.robot = robot or RobotSpec()
         self._footprint = footprint_model_points(config.footprint_model, self.robot.footprint)
+        self._params = make_params(config)
         self._plan: GlobalPlan | None = None
         self._plan_s = np.zeros(0)
         self._plan_index = 0
@@ -520,7 +543,7 @@ class TEBPlanner:
         tried: list[tuple[TEBBand, float, float, str]] = []
         if self._band is not None and self._warm_startable(goal):
             tried.append(self._attempt(prune_band(self._band, robot, goal, cfg.min_samples), state, field, via,
-                                       goal_acc, local_costmap))
+                                       goal_acc, local_costmap, warm=True))
         self._cycle += 1
         self._stalled = self._stalled + 1 if abs(state.v) < STALL_SPEED else 0
         stalled = self._stalled >= STALL_CYCLES
@@ -554,9 +577,9 @@ class TEBPlanner:
         return VelocityCommand(Twist(v, w), PlannerStatus.OK)
 
     def _attempt(self, band: TEBBand, state: RobotState, field: DistanceField, via: np.ndarray, goal_acc: bool,
-                 costmap: Costmap2D) -> tuple[TEBBand, float, float, str]:
+                 costmap: Costmap2D, *, warm: bool = False) -> tuple[TEBBand, float, float, str]:
         """Optimise one initial band; return (band, cost, clearance along it, why infeasible or '')."""
-        band, cost = self._optimize(band, state, field, via, goal_acc=goal_acc)
+        band, cost = self._optimize(band, state, field, via, goal_acc=goal_acc, warm=warm)
         reason = self._infeasible(band, costmap)
         clearance = field.band_clearance(band, self._footprint) if not reason else -math.inf
         return band, cost, clearance, reason
@@ -631,8 +654,11 @@ class TEBPlanner:
         return np.asarray(kept, dtype=np.float64)
 
     def _optimize(self, band: TEBBand, state: RobotState, field: DistanceField, via: np.ndarray, *,
-                  goal_acc: bool) -> tuple[TEBBand, float]:
+                  goal_acc: bool, warm: bool = False) -> tuple[TEBBand, float]:
         """Run the outer loop: resize, LM inner iterations, then raise the obstacle weight (teb).
+
+        A ``warm`` (pruned, previous-cycle) band runs only the last ``WARM_OUTER_PASSES`` passes, at their
+        raised obstacle weights (the weight schedule carried across cycles, see the module docstring).
 
         In passages narrower than the footprint plus twice ``min_obstacle_dist`` teb's penalty cannot be
         met anywhere, and its gradient slides the poses back out of the passage along the band, so the
@@ -642,12 +668,17 @@ class TEBPlanner:
         passage but no longer pushed out of it (``teb_kernels.passage_bounds``).
         """
         cfg = self.config
-        params = make_params(cfg, start_v=state.v, start_w=state.w, goal_acc=goal_acc)
+        params = self._params.copy()
+        params[tk.P_START_V] = state.v
+        params[tk.P_START_W] = state.w
+        params[tk.P_GOAL_ACC] = 1.0 if goal_acc else 0.0
+        first = cfg.no_outer_iterations - WARM_OUTER_PASSES if warm else 0
         poses, dts, cost = tk.optimize_band(
             band.poses, band.dts, params, self._footprint, field.values, field.origin_x, field.origin_y,
             field.resolution, via, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples,
             cfg.no_outer_iterations, cfg.no_inner_iterations, cfg.weight_adapt_factor,
-            cfg.relax_min_obstacle_dist_in_passages, PASSAGE_MARGIN_M, PASSAGE_HALF_RANGE_M, PASSAGE_WINDOW_M)
+            cfg.relax_min_obstacle_dist_in_passages, PASSAGE_MARGIN_M, PASSAGE_HALF_RANGE_M, PASSAGE_WINDOW_M,
+            first)
         return TEBBand(poses, dts), float(cost)
 
     def _infeasible(self, band: TEBBand, costmap: Costmap2D) -> str:

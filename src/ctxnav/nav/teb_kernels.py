@@ -115,38 +115,34 @@ def squared_edt(seeds: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
-    """Return metres from each cell centre to the nearest lethal cell centre, negative inside obstacles.
+    """Return metres from each cell centre to the nearest lethal rim cell centre, negative inside obstacles.
 
-    A lethal cell on an obstacle's rim reads 0, deeper cells read minus their distance to the rim, so
-    the gradient points out of the obstacle everywhere (a band through an obstacle is pushed out).
+    The rim is the lethal cells with a free 4-neighbour. The nearest lethal cell of a free cell always lies
+    on the rim (a step towards the free cell from any other lethal cell reaches a closer lethal one), so
+    one transform seeded with the rim gives free cells their exact distance and lethal cells minus their
+    depth below the rim: a rim cell reads 0 and the gradient points out of the obstacle everywhere (a
+    band through an obstacle is pushed out).
     """
     rows, cols = lethal.shape
     out = np.full((rows, cols), FAR_M)
-    if not lethal.any():
+    rim = np.zeros((rows, cols), dtype=np.bool_)
+    any_rim = False
+    for r in range(rows):
+        for c in range(cols):
+            if lethal[r, c] and ((r > 0 and not lethal[r - 1, c]) or (r < rows - 1 and not lethal[r + 1, c])
+                                 or (c > 0 and not lethal[r, c - 1]) or (c < cols - 1 and not lethal[r, c + 1])):
+                rim[r, c] = True
+                any_rim = True
+    if not any_rim:
+        # no obstacle, or the whole grid is lethal (no free cell to measure depth from)
+        if lethal.any():
+            out[:, :] = -FAR_M
         return out
-    outside = squared_edt(lethal)
-    # lidar-marked obstacles are rims one or two cells thick: when every lethal cell has a free 4-neighbour
-    # its inside distance is one cell (field 0) and the second transform can be skipped
-    interior = False
+    dist = squared_edt(rim)
     for r in range(rows):
         for c in range(cols):
-            if lethal[r, c] and not ((r > 0 and not lethal[r - 1, c]) or (r < rows - 1 and not lethal[r + 1, c])
-                                     or (c > 0 and not lethal[r, c - 1]) or (c < cols - 1 and not lethal[r, c + 1])):
-                interior = True
-                break
-        if interior:
-            break
-    if interior:
-        free = ~lethal
-        inside = squared_edt(free) if free.any() else np.full((rows, cols), FAR_M * FAR_M)
-    else:
-        inside = np.ones((1, 1))
-    for r in range(rows):
-        for c in range(cols):
-            if lethal[r, c]:
-                out[r, c] = -(math.sqrt(inside[r, c]) - 1.0) * resolution if interior else 0.0
-            else:
-                out[r, c] = min(math.sqrt(outside[r, c]) * resolution, FAR_M)
+            d = min(math.sqrt(dist[r, c]) * resolution, FAR_M)
+            out[r, c] = -d if lethal[r, c] else d
     return out
 
 
@@ -782,6 +778,10 @@ def passage_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarra
     n = poses.shape[0]
     out = np.empty(n)
     k_max = int(half_range_m / step_m)
+    reach = footprint_reach(footprint)
+    inner = 1e30
+    for q in range(footprint.shape[0]):
+        inner = min(inner, math.hypot(footprint[q, 0], footprint[q, 1]) - footprint[q, 2])
     for i in range(n):
         c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
         best = _model_distance(footprint, field, ox, oy, res, poses[i, 0], poses[i, 1], c, s)
@@ -790,8 +790,15 @@ def passage_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarra
                 seen_free = best >= 0.0
                 for k in range(1, k_max + 1):
                     shift = side * k * step_m
-                    d = _model_distance(footprint, field, ox, oy, res, poses[i, 0] - s * shift,
-                                        poses[i, 1] + c * shift, c, s)
+                    px, py = poses[i, 0] - s * shift, poses[i, 1] + c * shift
+                    # the field is 1-Lipschitz (up to two cells of interpolation error, as in _pose_distance):
+                    # centre − reach ≤ d ≤ centre + inner, so a shift that surely touches nothing and cannot
+                    # beat the best so far needs no footprint samples
+                    centre = sample_field(field, ox, oy, res, px, py)[0]
+                    if centre - reach - 2.0 * res >= 0.0 and centre + inner + 2.0 * res <= best:
+                        seen_free = True
+                        continue
+                    d = _model_distance(footprint, field, ox, oy, res, px, py, c, s)
                     if d < 0.0 and seen_free:
                         break
                     seen_free = seen_free or d >= 0.0
@@ -859,12 +866,13 @@ def passage_bounds(poses: np.ndarray, footprint: np.ndarray, field: np.ndarray, 
 def optimize_band(poses: np.ndarray, dts: np.ndarray, p: np.ndarray, footprint: np.ndarray, field: np.ndarray,
                   fox: float, foy: float, fres: float, via: np.ndarray, dt_ref: float, dt_hysteresis: float,
                   min_samples: int, max_samples: int, outer: int, inner: int, adapt_factor: float, relax: bool,
-                  passage_margin: float, passage_half_range_m: float, passage_window_m: float
+                  passage_margin: float, passage_half_range_m: float, passage_window_m: float, first_pass: int = 0
                   ) -> tuple[np.ndarray, np.ndarray, float]:
     """Run teb's outer loop: resize, obstacle bounds, ``inner`` LM steps, raise the obstacle weight.
 
-    ``p`` is the parameter vector at obstacle multiplier 1 (not modified). Returns (poses, dts, ‖r‖² of the
-    last pass).
+    ``p`` is the parameter vector at obstacle multiplier 1 (not modified). Passes ``first_pass`` to
+    ``outer - 1`` run, pass ``it`` with the obstacle weight times ``adapt_factor ** it`` (teb: all passes
+    from 0; a warm-started band may start later, see teb.py). Returns (poses, dts, ‖r‖² of the last pass).
     """
     q = p.copy()
     w_obstacle = p[P_W_OBSTACLE]
@@ -872,10 +880,11 @@ def optimize_band(poses: np.ndarray, dts: np.ndarray, p: np.ndarray, footprint: 
     cost = math.nan
     ref = poses.copy()
     ref_bounds = np.full(ref.shape[0], full)
-    for it in range(outer):
+    start = min(max(first_pass, 0), outer - 1)
+    for it in range(start, outer):
         poses, dts = auto_resize(poses, dts, dt_ref, dt_hysteresis, min_samples, max_samples)
         n = poses.shape[0]
-        if relax and it == 0:
+        if relax and it == start:
             ref = poses.copy()
             ref_bounds = passage_bounds(poses, footprint, field, fox, foy, fres, full, passage_margin,
                                         passage_half_range_m, passage_window_m)

@@ -55,7 +55,7 @@ def draw_scenario(ax: Axes, scenario: Scenario, obstacles: list[Obstacle] | None
         xmin, ymin, xmax, ymax = area.area
         ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=True, alpha=0.15,
                                color="tab:orange", zorder=2, label="spawn area" if i == 0 else None))
-        ax.text(xmin, ymax + 0.1, f"Area{i + 1} ({area.count})", fontsize=7, color="tab:orange")
+        ax.text(xmin, ymax + 0.1, f"{area.name or f'area {i + 1}'} ({area.count})", fontsize=7, color="tab:orange")
     if obstacles:
         draw_obstacles(ax, obstacles)
     s, g = scenario.start, scenario.goal

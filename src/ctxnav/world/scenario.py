@@ -28,6 +28,7 @@ class SpawnArea(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     area: tuple[float, float, float, float] = Field(description="xmin, ymin, xmax, ymax in metres")
+    name: str | None = None
     count: int = Field(ge=0)
     shapes: list[Literal["cylinder", "box"]] = Field(default_factory=lambda: ["cylinder", "box"], min_length=1)
     size: tuple[float, float] = (0.3, 0.6)

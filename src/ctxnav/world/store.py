@@ -21,6 +21,7 @@ EXTENT = (-4.0, -12.0, 28.0, 12.0)  # xmin, ymin, xmax, ymax
 AREA1 = (4.0, -1.6, 9.0, 1.6)
 AREA2 = (13.0, -1.05, 18.0, 1.05)
 MISSION_AREAS = {1: (AREA1,), 2: (AREA2,), 3: (AREA1, AREA2)}
+AREA_NAMES = {AREA1: "Area1", AREA2: "Area2"}
 OBSTACLES_PER_AREA = {AREA1: 6, AREA2: 5}
 
 
@@ -66,7 +67,8 @@ def store_scenario(mission: int, *, map_name: str = "map.yaml", obstacles_per_ar
     """Describe store mission 1 (Area1 cluttered), 2 (Area2) or 3 (both)."""
     if mission not in MISSION_AREAS:
         raise ValueError(f"mission must be 1, 2 or 3, got {mission}")
-    areas = [SpawnArea(area=a, count=obstacles_per_area or OBSTACLES_PER_AREA[a], shapes=["cylinder", "box"],
+    areas = [SpawnArea(area=a, name=AREA_NAMES[a], count=obstacles_per_area or OBSTACLES_PER_AREA[a],
+                       shapes=["cylinder", "box"],
                        size=(0.3, 0.6), min_separation=1.4) for a in MISSION_AREAS[mission]]
     return ScenarioFile(version=1, name=f"store_mission_{mission}", map=map_name, start=(0.0, 0.0, 0.0),
                         goal=(21.0, 0.0, 0.0), goal_tolerance=1.0, timeout_s=180.0, obstacles=areas,
