@@ -159,25 +159,49 @@ def plan_is_blocked(plan: GlobalPlan, costmap: Costmap2D, lookahead_m: float, *,
         True when a lethal cell, or an inscribed cell past the stretch of inscribed cells the robot is
         leaving, lies ahead.
     """
-    xy = plan.xy
+    xy = np.ascontiguousarray(plan.xy, dtype=np.float64)
     if len(xy) == 0:
         return False
+    rx, ry = robot_xy if robot_xy is not None else (math.nan, math.nan)
+    return bool(_blocked_ahead(xy, costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
+                               float(rx), float(ry), float(lookahead_m)))
+
+
+@nb.njit(cache=True)
+def _blocked_ahead(xy, costs, res, ox, oy, rx, ry, lookahead):
+    """Walk the plan from the pose nearest (rx, ry) (or the first) for ``lookahead`` metres of arc."""
+    n = xy.shape[0]
+    rows, cols = costs.shape
     first = 0
-    if robot_xy is not None:
-        first = int(np.argmin(np.hypot(xy[:, 0] - robot_xy[0], xy[:, 1] - robot_xy[1])))
-    seg = np.hypot(*np.diff(xy[first:], axis=0).T) if len(xy) - first > 1 else np.zeros(0)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    ahead = xy[first:][arc <= lookahead_m]
-    cols, rows = costmap.world_to_cell(ahead[:, 0], ahead[:, 1])
-    inside = costmap.in_bounds(cols, rows)
-    cost = np.full(len(ahead), 0, dtype=np.int64)
-    cost[inside] = costmap.costs[rows[inside], cols[inside]]
-    cost[cost == NO_INFORMATION] = 0
-    if (cost == LETHAL).any():
-        return True
-    # the robot may start inside the inscribed band (replanned next to a wall): only a band met later blocks
-    leaving = np.cumprod(cost >= INSCRIBED).astype(bool)
-    return bool(((cost >= INSCRIBED) & ~leaving).any())
+    if not math.isnan(rx):
+        best = math.inf
+        for i in range(n):
+            d = (xy[i, 0] - rx) ** 2 + (xy[i, 1] - ry) ** 2
+            if d < best:
+                best = d
+                first = i
+    arc = 0.0
+    leaving = True  # still inside the inscribed stretch the robot starts in
+    for i in range(first, n):
+        if i > first:
+            arc += math.hypot(xy[i, 0] - xy[i - 1, 0], xy[i, 1] - xy[i - 1, 1])
+            if arc > lookahead:
+                break
+        col = int(math.floor((xy[i, 0] - ox) / res))
+        row = int(math.floor((xy[i, 1] - oy) / res))
+        cost = 0
+        if 0 <= col < cols and 0 <= row < rows:
+            cost = costs[row, col]
+            if cost == NO_INFORMATION:
+                cost = 0
+        if cost == LETHAL:
+            return True
+        if cost >= INSCRIBED:
+            if not leaving:
+                return True
+        else:
+            leaving = False
+    return False
 
 
 def _cell_of(costmap: Costmap2D, pose: Pose, what: str) -> tuple[int, int]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -128,6 +129,7 @@ class MissionRunner:
         self.sim = Simulator(scenario, sim_config)
         self.robot = self.sim.config.robot
         self._planners: dict[str, LocalPlanner] = {}
+        self._global_template: GlobalCostmap | None = None
 
     def planner_for(self, name: str) -> LocalPlanner:
         """Return the (cached) local planner of a configuration; planners are built once and reset on swap."""
@@ -151,9 +153,12 @@ class MissionRunner:
                                                    inflation_radius_m=s.local_inflation_radius_m,
                                                    use_static_layer=static),
                                 footprint=footprint, static_map=grid_map if static else None)
-        global_cm = GlobalCostmap(grid_map, GlobalCostmapConfig(inflation_radius_m=s.global_inflation_radius_m,
-                                                                cost_scaling_factor=s.global_cost_scaling_factor),
-                                  footprint=footprint)
+        if self._global_template is None:
+            # inflating the whole static map is the costliest part of a mission's set-up: do it once per runner
+            self._global_template = GlobalCostmap(
+                grid_map, GlobalCostmapConfig(inflation_radius_m=s.global_inflation_radius_m,
+                                              cost_scaling_factor=s.global_cost_scaling_factor), footprint=footprint)
+        global_cm = copy.deepcopy(self._global_template)
         # an obstacle spawned next to the goal must not make replanning fail
         global_planner = GlobalPlanner(GlobalPlannerConfig(goal_tolerance_m=min(0.5, scenario.spec.goal_tolerance)))
         current = config
