@@ -31,6 +31,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ctxnav.adapt.errors import AdaptError
+from ctxnav.validation import first_error
 
 KB_VERSION = 1
 SAFETY = "safety"
@@ -344,9 +345,8 @@ def load_knowledge(path: str | Path) -> KnowledgeBase:
     try:
         spec = KnowledgeBaseFile.model_validate(raw)
     except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "<root>"
-        raise AdaptError(f"{path}: field '{loc}': {first['msg']}") from err
+        loc, msg = first_error(err)
+        raise AdaptError(f"{path}: field '{loc}': {msg}") from err
     file_estimates: dict[str, dict[str, float]] = {}
     if spec.estimates is not None:
         try:

@@ -30,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ctxnav.data.errors import DatasetError
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
+from ctxnav.validation import first_error
 
 MANIFEST = "manifest.json"
 RUNS = "runs"
@@ -90,9 +91,8 @@ def load_spec(path: str | Path) -> CampaignSpec:
     try:
         return CampaignSpec.model_validate(raw or {})
     except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "<root>"
-        raise DatasetError(f"{path}: field '{loc}': {first['msg']}") from err
+        loc, msg = first_error(err)
+        raise DatasetError(f"{path}: field '{loc}': {msg}") from err
 
 
 @dataclass(frozen=True, slots=True)

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ctxnav.models.errors import ModelFileError
 from ctxnav.models.modelfile import ESTIMATES_FILE, read_json, write_json_atomic
+from ctxnav.validation import first_error
 
 ESTIMATES_FORMAT_VERSION = 1
 PERFORMANCE_DEFINITION = "min over configs of mean time to completion / this config's mean time to completion"
@@ -142,9 +143,8 @@ def load_estimates(models_dir: str | os.PathLike[str]) -> dict[str, QualityEstim
     try:
         document = _EstimatesFile.model_validate(raw)
     except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "<root>"
-        raise ModelFileError(f"{path}: field '{loc}': {first['msg']}") from err
+        loc, msg = first_error(err)
+        raise ModelFileError(f"{path}: field '{loc}': {msg}") from err
     return {
         name: QualityEstimate(config=name, **entry.model_dump()) for name, entry in sorted(document.configs.items())
     }

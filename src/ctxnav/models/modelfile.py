@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ctxnav.models.errors import ModelFileError
 from ctxnav.models.quality_model import QualityModel, forest_model, polynomial_model
+from ctxnav.validation import first_error
 
 FORMAT = "ctxnav-quality-model"
 FORMAT_VERSION = 1
@@ -152,9 +153,7 @@ class ModelFile(_Strict):
 
 def _error_line(path: Path, err: ValidationError) -> str:
     """Return one line naming the file and the first invalid field."""
-    first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"]) or "<root>"
-    msg = str(first["msg"]).removeprefix("Value error, ")
+    loc, msg = first_error(err)
     return f"{path}: field '{loc}': {msg}"
 
 

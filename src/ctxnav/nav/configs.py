@@ -26,6 +26,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from ctxnav.nav.errors import ConfigError
+from ctxnav.validation import first_error
 
 if TYPE_CHECKING:
     from ctxnav.nav.planner import LocalPlanner
@@ -68,11 +69,10 @@ def planner_config(configuration: PlannerConfiguration) -> BaseModel:
     try:
         return config_cls(**configuration.params)
     except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
+        where, msg = first_error(err)
         prefix = f"{configuration.source}: " if configuration.source else ""
-        field_part = f" field '{where}':" if where else ""
-        raise ConfigError(f"{prefix}configuration '{configuration.name}':{field_part} {first['msg']}") from err
+        field_part = f" field '{where}':" if where != "<root>" else ""
+        raise ConfigError(f"{prefix}configuration '{configuration.name}':{field_part} {msg}") from err
 
 
 def make_planner(configuration: PlannerConfiguration, robot: RobotSpec | None = None) -> LocalPlanner:

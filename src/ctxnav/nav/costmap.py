@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ctxnav.nav.errors import ConfigError
 from ctxnav.sim.lidar import Scan
+from ctxnav.validation import first_error
 from ctxnav.world.geometry import Footprint, Pose
 from ctxnav.world.occupancy import UNKNOWN, OccupancyMap
 
@@ -515,9 +516,8 @@ def _with_overrides(config: _ConfigT, **overrides: float | None) -> _ConfigT:
     try:
         return type(config).model_validate({**config.model_dump(), **changes})
     except ValidationError as err:
-        first = err.errors()[0]
-        field = ".".join(str(p) for p in first["loc"])
-        raise ConfigError(f"{type(config).__name__}: field '{field}': {first['msg']}") from err
+        field, msg = first_error(err)
+        raise ConfigError(f"{type(config).__name__}: field '{field}': {msg}") from err
 
 
 class LocalCostmap:

@@ -13,6 +13,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from scipy import ndimage
 
+from ctxnav.validation import first_error
 from ctxnav.world.errors import MapError, ScenarioError
 from ctxnav.world.geometry import Footprint, Pose
 from ctxnav.world.occupancy import OccupancyMap, load_map
@@ -258,9 +259,8 @@ def load_scenario(path: str | os.PathLike, *, check_reachable: bool = True) -> S
     try:
         spec = ScenarioFile.model_validate(raw)
     except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "<root>"
-        raise ScenarioError(f"{path}: field '{loc}': {first['msg']}") from err
+        loc, msg = first_error(err)
+        raise ScenarioError(f"{path}: field '{loc}': {msg}") from err
     map_path = Path(spec.map) if os.path.isabs(spec.map) else path.parent / spec.map
     try:
         grid_map = load_map(map_path)
