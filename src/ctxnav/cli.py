@@ -284,7 +284,7 @@ def reproduce(
 @app.command("bench")
 @user_errors
 def bench(
-    names: Annotated[list[str] | None, typer.Argument(help="sim, dwa, teb, costmap, reason, loop")] = None,
+    names: Annotated[list[str] | None, typer.Argument(help="sim dwa teb costmap observe models reason loop")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object per line per figure")] = False,
     quick: Annotated[bool, typer.Option("--quick", help="fewer repetitions")] = False,
 ) -> None:
