@@ -187,8 +187,10 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
     """Return (code, v, ω, cost) of one DWA cycle computed the straightforward way (ROS critic order).
 
     Total cost = ``occdist_scale·obstacle + (gdist·goal(nose) + pdist'·path(nose) + pdist·path(end) +
-    gdist·goal(end) + twirling_scale·|ω|)`` with ``pdist' = 0`` within ``forward_point_distance`` of the
-    local goal; the first sample with the strictly lowest total wins.
+    gdist·goal(end) + twirling_scale·|ω| + clearance)`` with ``pdist' = 0`` within ``forward_point_distance``
+    of the local goal (clearance: ``clearance_scale·(1 − d/clearance_distance)``, ``d`` the smallest distance of
+    the end footprint's corners and edge midpoints to a lethal cell centre, capped); the first sample with the
+    strictly lowest total wins.
     """
     robot = robot or RobotSpec()
     costs = costmap.costs
@@ -249,6 +251,20 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
     half_l = 0.5 * robot.footprint.length_m + config.footprint_padding
     half_w = 0.5 * robot.footprint.width_m + config.footprint_padding
     line_memo: dict[tuple[int, int, int, int], int] = {}
+    lethal_rows, lethal_cols = np.nonzero(costs == LETHAL)
+    lethal_x = ox + (lethal_cols + 0.5) * res
+    lethal_y = oy + (lethal_rows + 0.5) * res
+
+    def clearance_cost(x: float, y: float, yaw: float, scale: float) -> float:
+        cap = config.clearance_distance
+        lx, ly = half_l * scale, half_w * scale
+        c, s = math.cos(yaw), math.sin(yaw)
+        d = cap
+        for ax, ay in ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0)):
+            px, py = x + c * ax - s * ay, y + s * ax + c * ay
+            sq = (lethal_x - px) ** 2 + (lethal_y - py) ** 2
+            d = min(d, math.sqrt(min(float(sq.min()), cap * cap)) if sq.size else cap)
+        return config.clearance_scale * (1.0 - d / cap)
 
     def footprint_cost(x: float, y: float, yaw: float, scale: float) -> int:
         centre = _to_cell(costs, res, ox, oy, x, y)
@@ -311,8 +327,9 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
         p_nose = _interpolated(path_map, nose, nose_x, nose_y, res, ox, oy) if p_nose_scale > 0 else 0.0
         p_end = _interpolated(path_map, end, x, y, res, ox, oy) if pdist > 0 else 0.0
         g_end = _interpolated(goal_map, end, x, y, res, ox, oy) if gdist > 0 else 0.0
+        clear = clearance_cost(x, y, yaw_end, scale) if config.clearance_scale > 0 else 0.0
         total = config.occdist_scale * worst + (gdist * g_nose + p_nose_scale * p_nose + pdist * p_end
-                                                + gdist * g_end + config.twirling_scale * abs(w))
+                                                + gdist * g_end + config.twirling_scale * abs(w) + clear)
         if total < best[3]:
             best = (CODE_OK, v, w, total)
     return best

@@ -30,8 +30,9 @@ CORRIDOR_SEEDS = tuple(range(10))
 STORE_MISSIONS = (1, 2, 3)
 STORE_SEEDS = (0,)
 MIN_REACHED_PER_CELL = 9  # the 9 of 10 seeds per configuration and corridor type
-# measured 69.5 % over this matrix after the fixes (5.8 % before them, with 45 collisions)
-MIN_REACHED_OVERALL = 0.65
+# measured 72.4 % over this matrix with the clearance critic and the slow-sample retry (67.2 % without them,
+# 5.8 % before the first fixes, with 45 collisions)
+MIN_REACHED_OVERALL = 0.71
 
 
 def run_mission(job: tuple[str, str, str, int]) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from ctxnav.nav.dwa import (
     D_SAMPLES,
     DWAConfig,
     DWAPlanner,
+    _clearance_cost,
     _obstacle_scan,
     _prepare_grid,
     _read_distance,
@@ -204,8 +205,9 @@ def test_wall_straight_ahead_is_never_hit():
     planner = DWAPlanner(DWAConfig(max_vel_x=0.8))
     state, statuses = drive(planner, costmap, straight_plan(y=0.0125), RobotState(Pose(-0.4, 0.0125, 0.0), v=0.5),
                             200)
-    # it slows in the inflation, gives up before touching (the runner would recover), then only creeps and turns
-    assert PlannerStatus.NO_VALID_COMMAND in statuses
+    # it slows in the inflation and, once every 0.1 m/s sample hits, creeps on the slow ones to a stop short of
+    # the wall (the runner's oscillation watchdog then recovers)
+    assert PlannerStatus.GOAL_REACHED not in statuses
     assert state.pose.x + 0.2 < 1.1 and abs(state.v) < 0.05
 
 
@@ -336,6 +338,29 @@ def test_kernel_matches_reference(seed, sim_time, scaling_speed):
     assert (code == CODE_OK) == (ref[0] == 0)
     assert (v, w) == (ref[1], ref[2])
     assert cost == pytest.approx(ref[3])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_kernel_matches_reference_with_the_clearance_critic(seed):
+    scene = cluttered_scene(seed, inflation_radius=0.2)
+    cfg = DWAConfig(max_vel_x=0.8, sim_time=1.0, clearance_scale=3.0, clearance_distance=0.25)
+    code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
+    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
+    assert (code == CODE_OK) == (ref[0] == 0)
+    assert (v, w) == (ref[1], ref[2])
+    assert cost == pytest.approx(ref[3])
+
+
+def test_clearance_cost_of_a_footprint_beside_a_lethal_cell():
+    costs = np.zeros((20, 20), dtype=np.uint8)
+    costs[10, 15] = LETHAL  # centre (0.775, 0.525) on a 0.05 m grid at the origin
+    # footprint at (0.5, 0.5) heading +x, half sizes 0.2 × 0.1: front-edge midpoint (0.7, 0.5) is nearest
+    d = math.hypot(0.775 - 0.7, 0.525 - 0.5)
+    got = _clearance_cost(costs, 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25)
+    assert got == pytest.approx(1.0 - d / 0.25)
+    assert _clearance_cost(costs, 0.05, 0.0, 0.0, 0.3, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25) == 0.0  # 0.275 m: capped
+    assert _clearance_cost(np.zeros((20, 20), dtype=np.uint8), 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1,
+                           0.25) == 0.0
 
 
 def test_kernel_matches_reference_with_many_samples_and_hard_scenes():

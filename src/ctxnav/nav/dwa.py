@@ -36,8 +36,8 @@ _PRUNE_DIST_SQ = 1.0
 (P_SIM_TIME, P_SIM_GRAN, P_ANG_GRAN, P_PATH_BIAS, P_GOAL_BIAS, P_OCC, P_TWIRL, P_FPD, P_SCALING_SPEED,
  P_MAX_SCALING, P_MAX_VEL_TRANS, P_MIN_VEL_TRANS, P_MIN_VEL_THETA, P_HALF_L, P_HALF_W, P_MIN_VEL_X,
  P_MAX_VEL_X, P_MAX_VEL_THETA, P_ACC_X, P_ACC_TH, P_SIM_PERIOD, P_VX_SAMPLES, P_VTH_SAMPLES,
- P_TRANS_STOPPED) = range(24)
-N_PARAMS = 24
+ P_TRANS_STOPPED, P_CLEAR_SCALE, P_CLEAR_DIST) = range(26)
+N_PARAMS = 26
 
 # kernel result codes
 CODE_OK = 0
@@ -89,6 +89,12 @@ class DWAConfig(BaseModel):
     # measured over the 416-mission sweep, one cell of padding (0.05 m) cut the reach rate from 80 % to 49 %
     # (the padded outline sits on lethal cells next to every gap, so the escape rule fires far more often).
     footprint_padding: float = Field(0.0, ge=0.0)
+    # clearance critic (not in ROS): ``clearance_scale·(1 − d/clearance_distance)`` for the end pose's outline
+    # closer than ``clearance_distance`` to a lethal cell centre; 0 turns it off. Measured over the 416-mission
+    # sweep (reached/collisions; 298/4 without): 1.5 & 0.4 m 317/5 (2 in the CI matrix); 1.5 & 0.25 m 330/5 but 5
+    # in the CI matrix; 0.75: 309/4, 2: 307/3, 3: 316/6, 8: 267/22 (all at 0.25 m)
+    clearance_scale: float = Field(1.5, ge=0.0)
+    clearance_distance: float = Field(0.4, gt=0.0)
 
     @model_validator(mode="after")
     def _check_ordering(self) -> DWAConfig:
@@ -127,6 +133,8 @@ class DWAConfig(BaseModel):
         p[P_VX_SAMPLES] = self.vx_samples
         p[P_VTH_SAMPLES] = self.vth_samples
         p[P_TRANS_STOPPED] = self.trans_stopped_vel
+        p[P_CLEAR_SCALE] = self.clearance_scale
+        p[P_CLEAR_DIST] = self.clearance_distance
         return p
 
 
@@ -391,6 +399,35 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
 
 
 @numba.njit(cache=True)
+def _clearance_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float,
+                    s: float, lx: float, ly: float, cap: float) -> float:
+    """Return ``1 − d/cap`` for the smallest lethal distance ``d`` of the footprint's corners and edge midpoints."""
+    pts = np.empty((8, 2), dtype=np.float64)
+    corners = ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0))
+    for k, (ax, ay) in enumerate(corners):
+        pts[k, 0] = x + c * ax - s * ay
+        pts[k, 1] = y + s * ax + c * ay
+    # one pass over the cells near the footprint instead of a window per point
+    size_y, size_x = costs.shape
+    reach = int(math.ceil(cap / res)) + 1
+    c_lo = max(int(math.floor((pts[:, 0].min() - ox) / res)) - reach, 0)
+    c_hi = min(int(math.floor((pts[:, 0].max() - ox) / res)) + reach + 1, size_x)
+    r_lo = max(int(math.floor((pts[:, 1].min() - oy) / res)) - reach, 0)
+    r_hi = min(int(math.floor((pts[:, 1].max() - oy) / res)) + reach + 1, size_y)
+    best = cap * cap
+    for r in range(r_lo, r_hi):
+        cy = oy + (r + 0.5) * res
+        for col in range(c_lo, c_hi):
+            if costs[r, col] == 254:
+                cx = ox + (col + 0.5) * res
+                for k in range(8):
+                    d = (cx - pts[k, 0]) ** 2 + (cy - pts[k, 1]) ** 2
+                    if d < best:
+                        best = d
+    return 1.0 - math.sqrt(best) / cap
+
+
+@numba.njit(cache=True)
 def _prepare_grid(costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the padded BFS-blocked mask (flat) and the summed-area table of non-free cells."""
     size_y, size_x = costs.shape
@@ -593,9 +630,10 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     """Run one DWA cycle; return (code, v, ω, total cost, diagnostics).
 
     Total = ``occdist_scale·obstacle + (gdist·goal(nose) + pdist'·path(nose) + pdist·path(end) +
-    gdist·goal(end) + twirling_scale·|ω|)``, ``pdist = resolution·path_distance_bias``, ``gdist =
+    gdist·goal(end) + twirling_scale·|ω| + clearance)``, ``pdist = resolution·path_distance_bias``, ``gdist =
     resolution·goal_distance_bias``, ``pdist' = 0`` within ``forward_point_distance`` of the local goal;
-    path/goal distances in cells, read bilinearly (:func:`_read_distance`).
+    path/goal distances in cells, read bilinearly (:func:`_read_distance`); clearance of the end footprint
+    from :func:`_clearance_cost` times ``clearance_scale``.
 
     ``costs`` is the local costmap (uint8 [row, col]); ``plan_xy`` the global plan (N, 2) in the world
     frame, searched from index ``progress``. Diagnostics hold the counters ``D_*`` (``D_PROGRESS`` is the
@@ -670,6 +708,8 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     end_f = np.zeros((m, 2), dtype=np.float64)
     nose_f = np.zeros((m, 2), dtype=np.float64)
     steps = np.zeros(m, dtype=np.int64)
+    clear = np.zeros(m, dtype=np.float64)
+    clear_scale = params[P_CLEAR_SCALE]
     need = np.zeros((size_y + 2) * wp, dtype=np.uint8)
     need_path = 0
     need_goal = 0
@@ -698,6 +738,10 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
             nose_idx[k] = (row + 1) * wp + col + 1
         nose_f[k, 0] = (px + fpd * c - ox) / res - 0.5
         nose_f[k, 1] = (py + fpd * s - oy) / res - 0.5
+        if clear_scale > 0.0:
+            grow = footprint_scale(v, params[P_SCALING_SPEED], params[P_MAX_SCALING], max_trans)
+            clear[k] = clear_scale * _clearance_cost(costs, res, ox, oy, px, py, c, s, params[P_HALF_L] * grow,
+                                                     params[P_HALF_W] * grow, params[P_CLEAR_DIST])
         if (pdist > 0.0 or gdist > 0.0) and end_idx[k] < 0:
             alive[k] = False
             diag[D_PATH] += 1
@@ -766,7 +810,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
             p_nose = _read_distance(path_map, nose_idx[k], nose_f[k, 0], nose_f[k, 1], wp, size_x, size_y,
                                     obstacle)
         cheap[k] = (gdist * g_nose + p_nose_scale * p_nose + pdist * p_end + gdist * g_end
-                    + twirl * abs(sw[k]))
+                    + twirl * abs(sw[k]) + clear[k])
 
     # --- obstacle critic in order of increasing partial cost, stopping once nothing can win
     order = np.argsort(cheap, kind="mergesort")
@@ -821,6 +865,10 @@ class DWAPlanner:
     - Slow samples (below ``min_vel_trans`` and ``min_vel_theta`` at once) are dropped only if the
       window holds a faster one: ROS drops them always, so with ``acc_lim_x / controller_frequency <
       min_vel_trans`` (SPEC §5: 1.0 / 20 < 0.1) a robot at rest could never start.
+    - Slow samples that were dropped for faster ones are scored after all when every faster sample is
+      rejected (a second kernel run without the slow filter): ROS stops the robot instead, and near an
+      obstacle (the window holds 0.1 m/s, which hits it, beside slower samples that do not) the robot then
+      alternated stop and creep commands and timed out in front of gaps.
     - Path and goal distances are read bilinearly between the four cell centres around the trajectory end
       and the nose (the cell's own value, as ROS, when one of them is blocked, unreached or off the map).
       ROS reads the cell: with SPEC §5's ±0.05 rad/s window and 1 s rollouts, samples that turn more or less
@@ -834,6 +882,13 @@ class DWAPlanner:
       score inscribed cost, and only a later hit or a last point still on lethal cells rejects. ROS rejects
       every trajectory and leaves the robot to the recovery behaviours. A one-point rollout (a slow turn on
       the spot) is still rejected, and so is everything while the robot moves faster.
+    - A clearance critic (not in ROS) adds ``clearance_scale·(1 − d/clearance_distance)``, ``d`` the smallest
+      distance of the end footprint's corners and edge midpoints to a lethal cell centre (capped at
+      ``clearance_distance``). The local costmap's inflation radius equals the inscribed radius, so every
+      cell near an obstacle costs 253 and ROS's obstacle critic has no gradient: the robot cut corners of
+      boxes, ended with a corner on their inflation in front of gaps and stalled. Scored with the cheap
+      critics (end pose only), so the early termination of the obstacle scan is unchanged. Raising
+      ``occdist_scale`` instead (0.05) made it worse (252 of 416 reached, 31 collisions).
     - The footprint grows with speed as SPEC §4 says; ROS noetic computes the scale but never applies it.
     - The goal distance at the forward point is read from the same map as at the trajectory end (the
       local goal); ROS shifts the goal by ``forward_point_distance`` for that critic.
@@ -857,6 +912,10 @@ class DWAPlanner:
         self.config = config
         self.robot = robot or RobotSpec()
         self._params = config.kernel_params(self.robot)
+        # the same parameters without the slow-sample filter, for the retry when every faster sample fails
+        self._params_slow = self._params.copy()
+        self._params_slow[P_MIN_VEL_TRANS] = 0.0
+        self._params_slow[P_MIN_VEL_THETA] = 0.0
         self._sim_period = 1.0 / config.controller_frequency
         self._plan: GlobalPlan | None = None
         self._plan_xy = np.zeros((0, 2), dtype=np.float64)
@@ -903,10 +962,13 @@ class DWAPlanner:
         costs = local_costmap.costs
         if costs.dtype != np.uint8 or not costs.flags.c_contiguous:
             costs = np.ascontiguousarray(costs, dtype=np.uint8)
-        code, v, w, _, diag = dwa_cycle_kernel(
-            costs, local_costmap.resolution, local_costmap.origin_x, local_costmap.origin_y, self._plan_xy,
-            self._progress, pose.x, pose.y, pose.yaw, state.v, state.w, self._params, self._fwd_pos_only,
-            self._fwd_neg_only, self._rot_pos_only, self._rot_neg_only)
+        flags = (self._fwd_pos_only, self._fwd_neg_only, self._rot_pos_only, self._rot_neg_only)
+        args = (costs, local_costmap.resolution, local_costmap.origin_x, local_costmap.origin_y, self._plan_xy,
+                self._progress, pose.x, pose.y, pose.yaw, state.v, state.w)
+        code, v, w, _, diag = dwa_cycle_kernel(*args, self._params, *flags)
+        if code == CODE_ALL_REJECTED and diag[D_FILTERED] > 0:
+            # the slow samples were dropped for faster ones that all failed: score the slow ones too
+            code, v, w, _, diag = dwa_cycle_kernel(*args, self._params_slow, *flags)
         self.last_diagnostics = diag
         self._progress = int(diag[D_PROGRESS])
         if code != CODE_OK:
