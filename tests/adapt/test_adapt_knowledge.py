@@ -164,7 +164,7 @@ def test_load_yaml_with_estimates_file(tmp_path: Path) -> None:
     ("version: 1\nnfrs: [{qa: energy, min: 0.1}]\ndesigns: [{config: a, estimates: {safety: 1, performance: 1}}]\n",
      "field nfrs.0.qa: 'energy' is not a quality attribute"),
     ("version: 1\nestimates: nowhere\n", "field 'estimates': .*nowhere/estimates.json: estimates file does not exist"),
-    ("version: [1\n", "not valid YAML"),
+    ("version: [1\n", r"malformed YAML \(line \d+, column \d+"),
 ])
 def test_bad_yaml_names_file_and_field(tmp_path: Path, body: str, message: str) -> None:
     path = tmp_path / "kb.yaml"

@@ -27,11 +27,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.adapt.errors import AdaptError
-from ctxnav.validation import first_error
+from ctxnav.validation import load_yaml_model
 
 KB_VERSION = 1
 SAFETY = "safety"
@@ -334,19 +333,8 @@ def load_knowledge(path: str | Path) -> KnowledgeBase:
             names the file and the field.
     """
     path = Path(path)
-    try:
-        raw: Any = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise AdaptError(f"{path}: cannot read knowledge base ({err.strerror or err})") from err
-    except yaml.YAMLError as err:
-        raise AdaptError(f"{path}: not valid YAML ({err})") from err
-    if not isinstance(raw, dict):
-        raise AdaptError(f"{path}: expected a mapping with 'version: {KB_VERSION}'")
-    try:
-        spec = KnowledgeBaseFile.model_validate(raw)
-    except ValidationError as err:
-        loc, msg = first_error(err)
-        raise AdaptError(f"{path}: field '{loc}': {msg}") from err
+    spec = load_yaml_model(path, KnowledgeBaseFile, AdaptError, what="knowledge base",
+                           mapping_hint=f"with 'version: {KB_VERSION}'")
     file_estimates: dict[str, dict[str, float]] = {}
     if spec.estimates is not None:
         try:

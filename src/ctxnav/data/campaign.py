@@ -25,12 +25,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 import pyarrow.parquet as pq
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.data.errors import DatasetError
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
-from ctxnav.validation import first_error
+from ctxnav.validation import load_yaml_model
 
 MANIFEST = "manifest.json"
 RUNS = "runs"
@@ -81,18 +80,8 @@ def load_spec(path: str | Path) -> CampaignSpec:
     Raises:
         DatasetError: unreadable file or a bad field (named).
     """
-    path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise DatasetError(f"{path}: cannot read campaign spec ({err.strerror})") from err
-    except yaml.YAMLError as err:
-        raise DatasetError(f"{path}: malformed YAML") from err
-    try:
-        return CampaignSpec.model_validate(raw or {})
-    except ValidationError as err:
-        loc, msg = first_error(err)
-        raise DatasetError(f"{path}: field '{loc}': {msg}") from err
+    return load_yaml_model(path, CampaignSpec, DatasetError, what="campaign spec",
+                           mapping_hint="of campaign fields (configs, corridors, store, ...)", allow_empty=True)
 
 
 @dataclass(frozen=True, slots=True)

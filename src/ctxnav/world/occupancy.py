@@ -11,6 +11,7 @@ import numpy as np
 import yaml
 from PIL import Image, UnidentifiedImageError
 
+from ctxnav.validation import yaml_error_where
 from ctxnav.world.errors import MapError
 
 FREE = 0
@@ -143,7 +144,7 @@ def load_map(yaml_path: str | os.PathLike) -> OccupancyMap:
     try:
         meta = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise MapError(f"{path}: malformed YAML ({_yaml_where(err)})") from err
+        raise MapError(f"{path}: malformed YAML ({yaml_error_where(err)})") from err
     if not isinstance(meta, dict):
         raise MapError(f"{path}: expected a mapping with fields image, resolution, origin")
     image_name = _field(meta, "image", str, path)
@@ -180,15 +181,6 @@ def load_map(yaml_path: str | os.PathLike) -> OccupancyMap:
     return OccupancyMap(data=np.ascontiguousarray(grid[::-1]), resolution=resolution,
                         origin=(float(origin[0]), float(origin[1]), float(origin[2])),
                         occupied_thresh=occ_th, free_thresh=free_th, negate=negate, mode=mode)
-
-
-def _yaml_where(err: yaml.YAMLError) -> str:
-    """Describe where a YAML parse error happened."""
-    mark = getattr(err, "problem_mark", None)
-    problem = getattr(err, "problem", None) or "parse error"
-    if mark is not None:
-        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
-    return str(problem)
 
 
 def _pixels_to_grid(pixels: np.ndarray, alpha: np.ndarray | None, *, negate: bool, occ_th: float,

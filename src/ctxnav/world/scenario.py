@@ -10,10 +10,10 @@ from typing import Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from scipy import ndimage
 
-from ctxnav.validation import first_error
+from ctxnav.validation import load_yaml_model
 from ctxnav.world.errors import MapError, ScenarioError
 from ctxnav.world.geometry import Footprint, Pose
 from ctxnav.world.occupancy import OccupancyMap, load_map
@@ -246,21 +246,8 @@ def load_scenario(path: str | os.PathLike, *, check_reachable: bool = True) -> S
             or a goal that the footprint cannot reach in the static map.
     """
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ScenarioError(f"{path}: cannot read scenario file ({err.strerror})") from err
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "parse error"
-        raise ScenarioError(f"{path}: malformed YAML ({where})") from err
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{path}: expected a mapping of scenario fields (version, name, map, ...)")
-    try:
-        spec = ScenarioFile.model_validate(raw)
-    except ValidationError as err:
-        loc, msg = first_error(err)
-        raise ScenarioError(f"{path}: field '{loc}': {msg}") from err
+    spec = load_yaml_model(path, ScenarioFile, ScenarioError, what="scenario file",
+                           mapping_hint="of scenario fields (version, name, map, ...)")
     map_path = Path(spec.map) if os.path.isabs(spec.map) else path.parent / spec.map
     try:
         grid_map = load_map(map_path)
