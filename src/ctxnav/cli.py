@@ -131,7 +131,7 @@ def run(
     factory = None
     if system is not None:
         from ctxnav.adapt.systems import parse_system, start_config
-        from ctxnav.experiments.experiment import ExperimentJob, _supervisor_factory
+        from ctxnav.experiments.experiment import ExperimentJob, supervisor_factory
 
         parse_system(system)
         config = start_config(system)
@@ -139,7 +139,7 @@ def run(
             err_console.print(f"[bold red]error:[/] --system {system} needs --models DIR (estimates.json)")
             raise typer.Exit(2)
         job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
-        factory = _supervisor_factory(job)
+        factory = supervisor_factory(job)
     get_configuration(config, configurations)
     summary = execute_run_into(RunRequest(scenario=sc, config=config, seed=seed, system=system), out,
                           configurations=configurations, supervisor_factory=factory)

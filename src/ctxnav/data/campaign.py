@@ -157,7 +157,7 @@ def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
 
     root = Path(data_dir)
     try:
-        scenario = _cached_scenario(job.scenario_path)
+        scenario = cached_scenario(job.scenario_path)
         summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
                                    root / RUNS / job.run_id, configurations=_cached_configurations(root),
                                    figure=False)
@@ -177,7 +177,7 @@ def record_failure(root: Path, run_id: str, err: Exception, keys: dict[str, Any]
 
 
 @lru_cache(maxsize=32)
-def _cached_scenario(path: str) -> Any:
+def cached_scenario(path: str) -> Any:
     """Load a scenario once per worker process (workers run many jobs on the same few scenarios)."""
     from ctxnav.world.scenario import load_scenario
 

@@ -46,7 +46,7 @@ def experiment_seeds(runs: int, base: int = 100) -> list[int]:
     return [base + k for k in range(runs)]
 
 
-def _supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
+def supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
     """Return a factory of the job's supervisor (built inside the worker process)."""
     from ctxnav.adapt.knowledge import KnowledgeBase
     from ctxnav.adapt.mapek import MetacontrollerSettings
@@ -78,16 +78,15 @@ def _supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
 def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
     """Run one experiment job into ``runs/<run_id>``; never raises, returns a status record."""
     from ctxnav.adapt.systems import start_config, system_label
-    from ctxnav.data.campaign import record_failure
+    from ctxnav.data.campaign import cached_scenario, record_failure
     from ctxnav.data.rundir import RunRequest, execute_run_into
-    from ctxnav.world.scenario import load_scenario
 
     root = Path(job.out_dir)
     try:
-        scenario = load_scenario(job.scenario_path)
+        scenario = cached_scenario(job.scenario_path)
         request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
                              keys={"mission": job.mission, "system_label": system_label(job.system)})
-        summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=_supervisor_factory(job))
+        summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=supervisor_factory(job))
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
     except Exception as err:  # recorded; the experiment goes on
         return record_failure(root, job.run_id, err)

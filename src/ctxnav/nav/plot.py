@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import LineCollection
 
-from ctxnav.world.plot import draw_obstacles, draw_pose, draw_scenario
+from ctxnav.world.plot import draw_pose, draw_scenario
 from ctxnav.world.scenario import Obstacle, Scenario
 
 
@@ -58,4 +58,4 @@ def save_mission_figure(scenario: Scenario, xy: np.ndarray, out: str | Path, *, 
     return out
 
 
-__all__ = ["draw_obstacles", "save_mission_figure"]
+__all__ = ["save_mission_figure"]
