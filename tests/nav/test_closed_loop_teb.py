@@ -7,6 +7,11 @@ environments × seeds 0–9, 560 runs) is too long for CI; this module runs seed
 (168 runs, about 2 minutes on 2 cores through ``LocalBackend(2)``) and asks each cell to reach the goal in at
 least 90 % of its seeds, which with 3 seeds means all of them. The job function is top level so that it
 pickles.
+
+Clearance is compared as each mission's closest approach, the minimum ``d_obs`` over the mission: both
+parameters only shape penalties below inflation_dist (0.3 / 0.4 m) of an obstacle, so a mean over the whole
+mission is mostly corridor centre line, where they cannot act, and speed noise. Full-sweep figures of every
+metric tried are in the comments above the clearance tests.
 """
 
 from __future__ import annotations
@@ -44,7 +49,8 @@ def run_mission(job: tuple[str, str, str, int]) -> dict[str, Any]:
     d_obs = np.array([row["d_obs"] for row in res.rows], dtype=np.float64)
     d_obs = d_obs[np.isfinite(d_obs)]
     return {"env": env, "config": config, "seed": seed, "outcome": res.outcome, "collision": res.collision,
-            "mean_d_obs": float(d_obs.mean()) if d_obs.size else math.nan}
+            "mean_d_obs": float(d_obs.mean()) if d_obs.size else math.nan,
+            "min_d_obs": float(d_obs.min()) if d_obs.size else math.nan}
 
 
 @pytest.fixture(scope="module")
@@ -65,9 +71,9 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
     return out
 
 
-def paired_clearance_gain(results: list[dict[str, Any]], low: str, high: str) -> np.ndarray:
-    """Return mean d_obs(high) − mean d_obs(low) per (other parameters, environment, seed) pair, in m."""
-    by_key = {(r["config"], r["env"], r["seed"]): r["mean_d_obs"] for r in results}
+def paired_clearance_gain(results: list[dict[str, Any]], low: str, high: str, key: str = "min_d_obs") -> np.ndarray:
+    """Return ``key``(high) − ``key``(low) per (other parameters, environment, seed) pair, in m."""
+    by_key = {(r["config"], r["env"], r["seed"]): r[key] for r in results}
     return np.array([by_key[(c.replace(low, high), e, s)] - d for (c, e, s), d in by_key.items() if low in c])
 
 
@@ -89,27 +95,39 @@ def test_every_teb_configuration_reaches_the_goal_in_every_environment_type(resu
     assert not short, f"cells below {MIN_SUCCESS:.0%} reached: {short}"
 
 
-# Measured over the full 560-run sweep (seeds 0–9) after the round-2 fixes, paired over the same environment,
-# seed and other parameters: inflation_dist 0.4 vs 0.3 gains +2.8 ± 1.2 mm of mean d_obs (55 % of pairs
-# positive) and weight_obstacle 80 vs 50 gains −1.4 ± 1.3 mm (48 %). Both are millimetres: with
-# weight_inflation at teb's default 0.1 the inflation term is weak, and the obstacle hinge (min_obstacle_dist
-# 0.3 in every configuration) is rarely violated in the loop, so its weight has little to act on (the
-# open-loop mechanism is tested in tests/nav/test_teb.py).
-INFLATION_XFAIL = ("inflation_dist 0.4 vs 0.3: +2.8 ± 1.2 mm mean d_obs over 280 paired runs of the full sweep "
-                   "but -0.6 ± 1.5 mm on this module's seeds 0-2; weight_inflation 0.1 makes the term negligible")
-OBSTACLE_WEIGHT_XFAIL = ("weight_obstacle 80 vs 50: -1.4 ± 1.3 mm mean d_obs over 280 paired runs of the full "
-                         "sweep, -4.3 ± 1.8 mm on seeds 0-2; the hinge at min_obstacle_dist is rarely violated")
+# Measured over the full 560-run sweep (seeds 0–9), paired over the same environment, seed and other parameters
+# (mean ± s.e. of the gain, share of pairs positive, 280 pairs):
+#                                  inflation_dist 0.4 vs 0.3    weight_obstacle 80 vs 50
+#   mean d_obs, whole mission      +2.8 ± 1.2 mm  55 %          -1.4 ± 1.3 mm  48 %
+#   mean d_obs of steps < 0.4 m    +4.1 ± 0.9 mm  66 % (277)    +0.7 ± 0.8 mm  55 %
+#   mean d_obs of steps < 0.5 m    +3.8 ± 0.8 mm  64 %          +1.6 ± 0.8 mm  59 %
+#   mean d_obs of steps < 1.0 m    +4.7 ± 1.2 mm  64 %          -0.1 ± 1.3 mm  49 %
+#   mean of pass minima (< 0.75 m) +8.1 ± 2.2 mm  63 %          -2.7 ± 1.8 mm  54 %
+#   10th percentile of d_obs       +7.1 ± 1.6 mm  61 %          +1.9 ± 1.9 mm  58 %
+#   minimum d_obs (used here)      +8.8 ± 1.5 mm  71 %          -0.7 ± 1.6 mm  53 %
+# On this module's seeds 0-2 the minimum gives +7.4 ± 2.1 mm (67 %) and +1.3 ± 1.2 mm (62 %).
+# inflation_dist 0.4 adds the inflation hinge between 0.3 and 0.4 m at weight_inflation 0.1 (teb's default),
+# weak against the time-optimality pull: its effect is millimetres, and it shows in the closest approach.
+# weight_obstacle only sets how deep the hinge at min_obstacle_dist + penalty_epsilon (0.35 m in every
+# configuration) is violated: the band sits on that bound wherever it can, at a depth of (pull of the other
+# terms) / (2 · weight): open loop, a band past a 0.15 m post keeps 0.349 m with either weight (the weight
+# matters only where the bound is held violated, tests/nav/test_teb.py); where it cannot be met (narrow
+# passages) both sides push with the same weight and the bound is capped to the passage.
+OBSTACLE_WEIGHT_XFAIL = ("weight_obstacle 80 vs 50: -0.7 ± 1.6 mm minimum d_obs (53 % of pairs positive) over 280 "
+                         "paired runs of the full sweep, +1.3 ± 1.2 mm on seeds 0-2; the weight only sets the "
+                         "sub-millimetre depth of violation of the 0.35 m obstacle bound")
+MARGIN_SE = 2.0  # the mean gain must exceed this many standard errors
 
 
 def assert_more_clearance(results: list[dict[str, Any]], low: str, high: str) -> None:
-    """Assert that the ``high`` setting keeps a larger mean d_obs than ``low``, paired over the matrix."""
+    """Assert that ``high`` keeps a larger closest approach than ``low``, paired over the matrix, with a margin."""
     gain = paired_clearance_gain(results, low, high)
-    assert gain.mean() > 0.0, (f"mean d_obs gain {high} over {low}: {1e3 * gain.mean():+.1f} mm "
-                               f"± {1e3 * gain.std() / math.sqrt(gain.size):.1f} mm over {gain.size} pairs")
+    se = gain.std(ddof=1) / math.sqrt(gain.size)
+    assert gain.mean() > MARGIN_SE * se, (f"minimum d_obs gain {high} over {low}: {1e3 * gain.mean():+.1f} mm "
+                                          f"± {1e3 * se:.1f} mm over {gain.size} pairs")
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=INFLATION_XFAIL)
 def test_higher_inflation_dist_keeps_more_clearance(results: list[dict[str, Any]]) -> None:
     assert_more_clearance(results, "b0", "b1")
 
