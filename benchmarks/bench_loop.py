@@ -2,7 +2,7 @@
 
 A store mission (mission 3) with lidar, local + global costmap updates, replanning at 1 Hz, the local
 planner and all observers every control cycle. The baseline in the same run is the same loop without
-observers, which gives the observers' share of the loop.
+observers; the observers' share is their own wall time summed inside the loop.
 """
 
 from __future__ import annotations
@@ -11,20 +11,43 @@ import statistics
 import time
 
 from ctxnav.nav.configs import load_configurations
+from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.mission import MissionRunner
+from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe import ObserverSettings, ObserverSuite
+from ctxnav.sim.lidar import Scan
+from ctxnav.sim.robot import RobotState
 from ctxnav.world.scenario import Scenario
 from ctxnav.world.store import build_store_map, store_scenario
 
 from harness import result
 
 
-def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tuple[float, float, str]:
-    observer = ObserverSuite(ObserverSettings()) if observers else None
+class _TimedObserver:
+    """The observer suite with the wall time of its calls summed (the loop's own cost of observing)."""
+
+    def __init__(self) -> None:
+        """Build the default suite."""
+        self.suite = ObserverSuite(ObserverSettings())
+        self.seconds = 0.0
+
+    def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
+                local_costmap: Costmap2D) -> dict[str, float]:
+        """Observe and add the call's wall time."""
+        t0 = time.perf_counter()
+        out = self.suite.observe(t, state, scan, plan, local_costmap)
+        self.seconds += time.perf_counter() - t0
+        return out
+
+
+def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tuple[float, float, str, float]:
+    """Return (real-time factor, wall seconds per step, outcome, observer seconds per step) of one mission."""
+    observer = _TimedObserver() if observers else None
     t0 = time.perf_counter()
     res = runner.run(config, seed=seed, observer=observer)
     wall = time.perf_counter() - t0
-    return res.time_s / wall, wall / max(1, len(res.rows)), res.outcome
+    steps = max(1, len(res.rows))
+    return res.time_s / wall, wall / steps, res.outcome, (observer.seconds / steps if observer else 0.0)
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -38,14 +61,15 @@ def run(quick: bool = False) -> list[dict]:
         runner.run(config, seed=0, observer=ObserverSuite(ObserverSettings()))  # compile and warm caches
         full = [_rtf(runner, config, s, True) for s in seeds]
         bare = [_rtf(runner, config, s, False) for s in seeds]
-        rtf = statistics.median(r for r, _, _ in full)
-        step_us = statistics.median(s for _, s, _ in full) * 1e6
-        bare_step_us = statistics.median(s for _, s, _ in bare) * 1e6
+        rtf = statistics.median(r for r, _, _, _ in full)
+        bare_rtf = statistics.median(r for r, _, _, _ in bare)
+        step_us = statistics.median(s for _, s, _, _ in full) * 1e6
+        # timed inside the loop: the difference of two medians of whole missions is too noisy on a shared machine
+        observer_us = statistics.median(o for _, _, _, o in full) * 1e6
         figures.append(result(name, rtf, "x real time", config=config, target=target,
                               step_us=round(step_us, 1), baseline="same loop without observers",
-                              baseline_value=round(statistics.median(r for r, _, _ in bare), 1),
-                              ratio=round(rtf / statistics.median(r for r, _, _ in bare), 3),
-                              observer_us_per_step=round(step_us - bare_step_us, 1),
-                              observer_share=round(max(0.0, step_us - bare_step_us) / step_us, 3),
-                              outcomes=[o for _, _, o in full]))
+                              baseline_value=round(bare_rtf, 1), ratio=round(rtf / bare_rtf, 3),
+                              observer_us_per_step=round(observer_us, 1),
+                              observer_share=round(observer_us / step_us, 3),
+                              outcomes=[o for _, _, o, _ in full]))
     return figures

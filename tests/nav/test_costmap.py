@@ -361,6 +361,33 @@ def test_global_update_is_bounded_and_exact() -> None:
 
 # --- plumbing -----------------------------------------------------------------------------------------
 
+
+def test_sensing_several_scans_then_refreshing_equals_updating_after_each() -> None:
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    obstacles = pack_obstacles([Obstacle("box", 6.0, 0.5, 0.5, 0.3), Obstacle("cylinder", 5.0, -1.0, 0.4)])
+    # the robot drives past the obstacles, which then vanish: marks, clearings and their inflation all change
+    poses = [Pose(3.5 + 0.3 * k, -0.1 * k, 0.2 - 0.05 * k) for k in range(8)]
+    scans = [lidar.scan(p.x, p.y, p.yaw, obstacles if k < 5 else pack_obstacles([])) for k, p in enumerate(poses)]
+    eager, lazy = GlobalCostmap(grid_map), GlobalCostmap(grid_map)
+    windows = []
+    for k, (pose, scan) in enumerate(zip(poses, scans, strict=True)):
+        eager.update(pose, scan)
+        windows.append(eager.last_bounds)
+        lazy.sense(pose, scan)
+        if k % 3 == 2:
+            before = lazy.last_bounds
+            assert lazy.refresh() is lazy.costmap
+            assert np.array_equal(lazy.costmap.costs, eager.costmap.costs), k
+            union = windows[-3].union(windows[-2]).union(windows[-1])
+            assert lazy.last_bounds == union and lazy.last_bounds != before
+    assert not np.array_equal(lazy.costmap.costs, eager.costmap.costs)  # two scans sensed, not yet recomputed
+    lazy.refresh()
+    assert np.array_equal(lazy.costmap.costs, eager.costmap.costs)
+    lazy.refresh()  # nothing sensed since: nothing recomputed
+    assert lazy.last_bounds.empty and np.array_equal(lazy.costmap.costs, eager.costmap.costs)
+
+
 def test_layers_follow_the_protocol() -> None:
     grid_map = _map(10, 10)
     layers = [StaticLayer(grid_map), ObstacleLayer(), InflationLayer(inflation_radius_m=0.2, inscribed_radius_m=0.2)]

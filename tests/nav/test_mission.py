@@ -11,7 +11,7 @@ from ctxnav.nav.configs import load_configurations
 from ctxnav.nav.mission import MissionRunner, MissionSettings, SwitchRequest
 from ctxnav.nav.planner import PlannerStatus, VelocityCommand
 from ctxnav.sim.robot import Twist
-from ctxnav.world.scenario import Scenario, ScenarioFile
+from ctxnav.world.scenario import Scenario, ScenarioFile, SpawnArea
 from tests.helpers import box_room
 
 CONFIGS = load_configurations()
@@ -128,3 +128,15 @@ def test_same_seed_same_rows():
     assert a.rows == b.rows and a.outcome == b.outcome
     assert all(math.isfinite(r["x"]) for r in a.rows)
     assert np.all(np.diff([r["t"] for r in a.rows]) > 0)
+
+
+def test_a_reused_runner_repeats_a_fresh_runners_mission():
+    # the costmaps are copied from per-runner templates: a mission must not see what an earlier one sensed
+    spec = room().spec.model_copy(update={"obstacles": [
+        SpawnArea(area=(2.0, 1.0, 4.0, 3.0), count=2, shapes=["cylinder"], size=(0.3, 0.4), min_separation=1.2)]})
+    scenario = Scenario(spec=spec, grid_map=box_room(6.0, 4.0))
+    fresh = MissionRunner(scenario, CONFIGS).run("dwa_v1_a0_b0", seed=5)
+    reused = MissionRunner(scenario, CONFIGS)
+    reused.run("dwa_v2_a1_b0", seed=2)
+    again = reused.run("dwa_v1_a0_b0", seed=5)
+    assert again.rows == fresh.rows and again.replans == fresh.replans and again.outcome == fresh.outcome

@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.errors import ObserverError
-from ctxnav.observe.performance import PerformanceObserver, arc_lengths, project_onto_plan
+from ctxnav.observe.performance import (
+    PerformanceObserver,
+    PlanProgress,
+    ProgressWindow,
+    arc_lengths,
+    check_window,
+    project_onto_plan,
+)
 
 DT = 0.05
 
@@ -129,6 +136,33 @@ def test_bad_inputs_are_rejected() -> None:
         obs.update(0.5, 0.0, 0.0, straight_plan())
     with pytest.raises(ObserverError, match="finite"):
         obs.update(2.0, math.nan, 0.0, straight_plan())
+
+
+def test_one_progress_feeds_several_windows_exactly_like_separate_observers() -> None:
+    long_obs, short_obs = PerformanceObserver(window_s=2.0), PerformanceObserver(window_s=1.0)
+    progress, windows = PlanProgress(), (ProgressWindow(2.0, 1.0), ProgressWindow(1.0, 1.0))
+    rng = np.random.default_rng(3)
+    plan = None
+    for k in range(120):
+        x, y = 1.0 + 0.4 * k * DT + rng.normal(0.0, 0.01), rng.normal(0.0, 0.05)
+        if k % 20 == 5:
+            plan = straight_plan(x0=x - 0.3, y=0.02 * k)  # replans, each starting near the robot
+        elif k == 70:
+            plan = None
+        prev = progress.prev
+        advance = progress.step(k * DT, x, y, plan)
+        start = None if prev is None else prev[0]
+        shared = [w.record(k * DT, start, advance) for w in windows]
+        assert shared == [long_obs.update(k * DT, x, y, plan), short_obs.update(k * DT, x, y, plan)], k
+    assert windows[1].value() == short_obs.value() != 0.0
+
+
+def test_check_window_rejects_non_positive_or_infinite_values() -> None:
+    check_window(1.0, 0.5)
+    with pytest.raises(ObserverError, match="window must be > 0 s, got inf"):
+        check_window(math.inf, 1.0)
+    with pytest.raises(ObserverError, match=r"v_max must be > 0 m/s, got 0\.0"):
+        check_window(1.0, 0.0)
 
 
 def test_projection_extends_the_end_segments() -> None:

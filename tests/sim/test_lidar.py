@@ -128,6 +128,20 @@ def test_segment_and_grid_casters_agree(x, y, yaw, seed):
     assert np.mean(np.abs(a[finite] - b[finite]) < 1e-6) > 0.99
 
 
+_WRAP_BUG = pytest.mark.xfail(strict=True, reason="known, not fixed yet: when 2 pi / angle_increment is not a whole "
+                              "number, the segment caster wraps beam indices past a full turn onto the wrong beam")
+
+
+@pytest.mark.parametrize("beams", [3, 6, 9, 12, pytest.param(1, marks=_WRAP_BUG), pytest.param(4, marks=_WRAP_BUG)])
+def test_few_wide_beams_wrap_around_the_circle_in_the_segment_caster(beams):
+    # beams 90, 45, 30, 22.5 degrees apart: a wall's arc of beam indices runs past a full turn and must wrap
+    room = box_room(6.0, 4.0)
+    for yaw in np.linspace(-math.pi, math.pi, 13) + 0.1:
+        a = _lidar(room, "segments", beams=beams).scan(2.9, 1.7, float(yaw), NO_OBSTACLES).ranges
+        b = _lidar(room, "grid", beams=beams).scan(2.9, 1.7, float(yaw), NO_OBSTACLES).ranges
+        assert np.all(np.isfinite(a)) and np.allclose(a, b, atol=1e-6), (beams, yaw)
+
+
 def test_rotated_map_origin_is_honoured():
     m = box_room()
     rotated = OccupancyMap(data=m.data, resolution=m.resolution, origin=(0.0, 0.0, math.pi / 2))

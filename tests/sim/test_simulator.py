@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from ctxnav.sim import LidarSpec, SimConfig, Simulator, Twist
 from ctxnav.sim.collision import collides
@@ -26,6 +28,20 @@ def test_acceleration_and_velocity_limits():
     for _ in range(40):
         state = step_diff_drive(state, Twist(5.0, -5.0), spec, 0.05)
     assert (state.v, state.w) == pytest.approx((0.8, -1.0))
+
+
+_SPEEDS = st.one_of(st.floats(-3.0, 3.0), st.sampled_from([0.0, -0.0, math.nan, 0.05, -0.05, 1.0, -0.3]))
+
+
+@given(v_cmd=_SPEEDS, w_cmd=_SPEEDS, v=_SPEEDS, w=_SPEEDS)
+def test_velocity_clipping_is_min_of_max(v_cmd: float, w_cmd: float, v: float, w: float) -> None:
+    spec = RobotSpec()
+    got = step_diff_drive(RobotState(Pose(0.0, 0.0, 0.0), v, w), Twist(v_cmd, w_cmd), spec, 0.05)
+    dv, dw = spec.acc_lim_x * 0.05, spec.acc_lim_theta * 0.05
+    # the reference as first written: builtin min/max (their NaN and signed-zero behaviour included)
+    v_ref = min(max(min(max(v_cmd, spec.min_vel_x), spec.max_vel_x), v - dv), v + dv)
+    w_ref = min(max(min(max(w_cmd, -spec.max_vel_theta), spec.max_vel_theta), w - dw), w + dw)
+    assert repr((got.v, got.w)) == repr((v_ref, w_ref))
 
 
 def test_unicycle_arc_is_exact():

@@ -3,7 +3,8 @@
 Layers follow Nav2's two-phase contract: every layer first grows the window of cells that must be
 recomputed (``update_bounds``), then writes its costs into the master grid inside that window
 (``update_costs``). ``LocalCostmap`` is the rolling window the local planners read; ``GlobalCostmap``
-covers the whole static map and recomputes only the window the last scan touched.
+covers the whole static map and recomputes only the window the last scan touched; it can also take scans
+(``sense``) and recompute their windows together when the planner reads it (``refresh``).
 """
 
 from __future__ import annotations
@@ -102,12 +103,14 @@ class CellBounds(NamedTuple):
 
     def union(self, other: CellBounds) -> CellBounds:
         """Return the smallest window holding both windows."""
-        if self.empty:
+        # unpacked once: this runs several times per costmap update
+        c0, r0, c1, r1 = self
+        oc0, or0, oc1, or1 = other
+        if c0 >= c1 or r0 >= r1:
             return other
-        if other.empty:
+        if oc0 >= oc1 or or0 >= or1:
             return self
-        return CellBounds(min(self.col0, other.col0), min(self.row0, other.row0),
-                          max(self.col1, other.col1), max(self.row1, other.row1))
+        return CellBounds(min(c0, oc0), min(r0, or0), max(c1, oc1), max(r1, or1))
 
     def expanded(self, cells: int) -> CellBounds:
         """Return the window grown by ``cells`` on every side (an empty window stays empty)."""
@@ -333,7 +336,7 @@ class ObstacleLayer:
         _raytrace_scan(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, math.cos(yaw),
                        math.sin(yaw), self._cos, self._sin, ranges, scan.range_min_m, scan.range_max_m,
                        self.obstacle_range_m, self.raytrace_range_m, out)
-        return CellBounds(int(out[0]), int(out[1]), int(out[2]), int(out[3]))
+        return CellBounds(*out.tolist())
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
         """Sense the scan from the robot pose and grow ``bounds`` by the touched cells."""
@@ -377,8 +380,7 @@ class InflationLayer:
         self._static: StaticLayer | None = None
         self._static_raw = np.zeros((1, 1), dtype=np.uint8)  # map cells
         self._static_lethal = np.zeros((1, 1), dtype=np.uint8)  # map cells
-        self._raw_win = np.zeros((1, 1), dtype=np.uint8)  # the two above, master-aligned
-        self._lethal_win = np.zeros((1, 1), dtype=np.uint8)
+        self._lethal_win = np.zeros((1, 1), dtype=np.uint8)  # the mask, master-aligned
         self._offset = (0, 0)
 
     def set_static_sources(self, static: StaticLayer) -> None:
@@ -402,7 +404,6 @@ class InflationLayer:
         if self._static is not None:
             s = self._static
             self._offset = _grid_offset(master, s.origin_x, s.origin_y, s.resolution, self.name)
-            self._raw_win = np.zeros(master.costs.shape, dtype=np.uint8)
             self._lethal_win = np.zeros(master.costs.shape, dtype=np.uint8)
             self._refresh_static_window()
 
@@ -413,10 +414,9 @@ class InflationLayer:
             self._refresh_static_window()
 
     def _refresh_static_window(self) -> None:
-        """Copy the static inflation and mask under the master window."""
-        rows, cols = self._raw_win.shape
+        """Copy the static lethal mask under the master window (the static inflation is read in place)."""
+        rows, cols = self._lethal_win.shape
         dcol, drow = self._offset
-        _copy_window(self._raw_win, self._static_raw, 0, rows, 0, cols, drow, dcol, 0)
         _copy_window(self._lethal_win, self._static_lethal, 0, rows, 0, cols, drow, dcol, 0)
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
@@ -426,7 +426,8 @@ class InflationLayer:
     def update_costs(self, master: Costmap2D, bounds: CellBounds) -> None:
         """Inflate the master inside ``bounds`` from the lethal cells within one radius of it."""
         _inflate_window(master.costs, bounds.row0, bounds.row1, bounds.col0, bounds.col1, self.kernel,
-                        self.cell_radius, self._raw_win, self._lethal_win, self._static is not None,
+                        self.cell_radius, self._static_raw, self._offset[1], self._offset[0], self._lethal_win,
+                        self._static is not None,
                         self.inflate_unknown, self._scratch)
 
     def reset(self) -> None:
@@ -445,6 +446,7 @@ class LayeredCostmap:
         for layer in self.layers:
             layer.match_size(master)
         self._full_pending = True
+        self._pending = NO_BOUNDS
 
     def request_full_update(self) -> None:
         """Recompute every cell at the next update."""
@@ -457,21 +459,40 @@ class LayeredCostmap:
         for layer in self.layers:
             layer.update_origin(self.master, dcol, drow)
         self._full_pending = True
+        # a window sensed before the move is in the old cell coordinates: recompute everything instead
+        self._pending = CellBounds.full(self.master)
 
-    def update(self, robot: Pose, scan: Scan | None) -> CellBounds:
-        """Run the bounds pass then the costs pass; return the recomputed window."""
+    def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
+        """Run the bounds pass (the layers take the scan) and add its window to the pending one; return it."""
         master = self.master
         bounds = CellBounds.full(master) if self._full_pending else NO_BOUNDS
         self._full_pending = False
         for layer in self.layers:
             bounds = layer.update_bounds(robot, scan, bounds)
-        bounds = bounds.clipped(master.size_x, master.size_y)
+        self._pending = self._pending.union(bounds.clipped(master.size_x, master.size_y))
+        return self._pending
+
+    def update_costs(self) -> CellBounds:
+        """Run the costs pass over the pending window; return the recomputed window.
+
+        Every master cell is a function of the layers within the inflation radius (the inflation is exact),
+        so one costs pass over the union of several bounds passes gives the costs that one costs pass after
+        each of them would.
+        """
+        master = self.master
+        bounds = self._pending
+        self._pending = NO_BOUNDS
         if not bounds.empty:
             master.costs[bounds.row0:bounds.row1, bounds.col0:bounds.col1] = self.default_value
             for layer in self.layers:
                 layer.update_costs(master, bounds)
         self.last_bounds = bounds
         return bounds
+
+    def update(self, robot: Pose, scan: Scan | None) -> CellBounds:
+        """Run the bounds pass then the costs pass; return the recomputed window."""
+        self.update_bounds(robot, scan)
+        return self.update_costs()
 
 
 class LocalCostmapConfig(BaseModel):
@@ -687,6 +708,24 @@ class GlobalCostmap:
             The master costmap (updated in place).
         """
         self._layered.update(pose, scan)
+        return self._layered.master
+
+    def sense(self, pose: Pose, scan: Scan) -> None:
+        """Mark and clear a scan taken at ``pose`` without recomputing the costs yet.
+
+        The costs of ``costmap`` lag behind until the next ``refresh`` (or ``update``), which recomputes
+        the union of the windows sensed since: the result is the same as updating after every scan, for
+        one costs pass instead of one per scan (a planner reading the map at 1 Hz needs no 5 Hz passes).
+        """
+        self._layered.update_bounds(pose, scan)
+
+    def refresh(self) -> Costmap2D:
+        """Recompute the cells that the scans sensed since the last recomputation can have changed.
+
+        Returns:
+            The master costmap (updated in place).
+        """
+        self._layered.update_costs()
         return self._layered.master
 
     def clear(self) -> None:
@@ -969,18 +1008,18 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
 
 
 @nb.njit(cache=True)
-def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, static_lethal, use_static,
+def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, off_r, off_c, static_lethal, use_static,
                     inflate_unknown, scratch):
     """Inflate master[r0:r1, c0:c1] from the lethal cells within ``radius`` cells of that window.
 
-    ``static_raw``/``static_lethal`` are master-aligned: the precomputed inflation of the static cells
-    and their mask (used when ``use_static``).
+    ``static_raw`` is the precomputed inflation of the static cells in map cells (master cell + (off_r,
+    off_c); 0 off the map), ``static_lethal`` their mask, master-aligned (both used when ``use_static``).
     """
     rows, cols = master.shape
-    for r in range(r0, r1):
-        if use_static:
-            _copy(scratch[r, c0:c1], static_raw[r, c0:c1])
-        else:
+    if use_static:
+        _copy_window(scratch, static_raw, r0, r1, c0, c1, off_r, off_c, 0)
+    else:
+        for r in range(r0, r1):
             _fill(scratch[r, c0:c1], 0)
     _stamp_sources(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
                    min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, static_lethal, use_static, scratch)

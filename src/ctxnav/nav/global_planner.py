@@ -159,17 +159,18 @@ def plan_is_blocked(plan: GlobalPlan, costmap: Costmap2D, lookahead_m: float, *,
         True when a lethal cell, or an inscribed cell past the stretch of inscribed cells the robot is
         leaving, lies ahead.
     """
-    xy = np.ascontiguousarray(plan.xy, dtype=np.float64)
-    if len(xy) == 0:
+    # the kernel reads columns 0 and 1 of the (N, 3) poses: no copy of the positions every control cycle
+    poses = np.ascontiguousarray(plan.poses, dtype=np.float64)
+    if len(poses) == 0:
         return False
     rx, ry = robot_xy if robot_xy is not None else (math.nan, math.nan)
-    return bool(_blocked_ahead(xy, costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
+    return bool(_blocked_ahead(poses, costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
                                float(rx), float(ry), float(lookahead_m)))
 
 
 @nb.njit(cache=True)
 def _blocked_ahead(xy, costs, res, ox, oy, rx, ry, lookahead):
-    """Walk the plan from the pose nearest (rx, ry) (or the first) for ``lookahead`` metres of arc."""
+    """Walk the plan (x, y in columns 0, 1) from the pose nearest (rx, ry) (or the first) for ``lookahead`` m."""
     n = xy.shape[0]
     rows, cols = costs.shape
     first = 0
@@ -347,15 +348,21 @@ def _search(costs, lut, start_r, start_c, goal_r, goal_c, h_weight, escape_r2, e
     return -expanded
 
 
+@nb.njit(cache=True)
 def _trace_back(parent: np.ndarray, start: int, goal: int, cols: int) -> np.ndarray:
     """Return the (row, col) cells from start to goal following the search parents."""
-    path = [goal]
+    n = 1
     node = goal
     while node != start:
-        node = int(parent[node])
-        path.append(node)
-    flat = np.array(path[::-1], dtype=np.int64)
-    return np.column_stack([flat // cols, flat % cols])
+        node = parent[node]
+        n += 1
+    out = np.empty((n, 2), dtype=np.int64)
+    node = goal
+    for i in range(n - 1, -1, -1):
+        out[i, 0] = node // cols
+        out[i, 1] = node % cols
+        node = parent[node]
+    return out
 
 
 def _resample(pts: np.ndarray, spacing: float) -> np.ndarray:
@@ -377,20 +384,27 @@ def _smooth(pts, costs, origin_x, origin_y, res, iterations, w_smooth, w_data):
     rows, cols = costs.shape
     orig = pts.copy()
     n = pts.shape[0]
+    # the searched path chose its cells for their cost: smoothing may only make them cheaper. The cost of each
+    # point's original cell and the cell of its current position are kept, so that a move looks up one cell.
+    limit = np.empty(n, dtype=np.uint8)
+    cell = np.empty((n, 2), dtype=np.int64)
+    for i in range(n):
+        c = int(math.floor((pts[i, 0] - origin_x) / res))
+        r = int(math.floor((pts[i, 1] - origin_y) / res))
+        cell[i, 0] = c
+        cell[i, 1] = r
+        # the original point is inside the grid whenever it is checked: a point that left the grid never moves
+        limit[i] = costs[r, c] if 0 <= c < cols and 0 <= r < rows else 0
     for _ in range(iterations):
         for i in range(1, n - 1):
             for k in range(2):
                 new = pts[i, k] + w_data * (orig[i, k] - pts[i, k]) + w_smooth * (
                     pts[i - 1, k] + pts[i + 1, k] - 2.0 * pts[i, k])
-                old = pts[i, k]
-                pts[i, k] = new
-                c = int(math.floor((pts[i, 0] - origin_x) / res))
-                r = int(math.floor((pts[i, 1] - origin_y) / res))
-                if c < 0 or c >= cols or r < 0 or r >= rows:
-                    pts[i, k] = old
+                origin = origin_x if k == 0 else origin_y
+                moved = int(math.floor((new - origin) / res))
+                c = moved if k == 0 else cell[i, 0]
+                r = moved if k == 1 else cell[i, 1]
+                if c < 0 or c >= cols or r < 0 or r >= rows or costs[r, c] > limit[i]:
                     continue
-                oc = int(math.floor((orig[i, 0] - origin_x) / res))
-                orr = int(math.floor((orig[i, 1] - origin_y) / res))
-                # the searched path chose its cells for their cost: smoothing may only make them cheaper
-                if costs[r, c] > costs[orr, oc]:
-                    pts[i, k] = old
+                pts[i, k] = new
+                cell[i, k] = moved

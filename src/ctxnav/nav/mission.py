@@ -130,6 +130,7 @@ class MissionRunner:
         self.robot = self.sim.config.robot
         self._planners: dict[str, LocalPlanner] = {}
         self._global_template: GlobalCostmap | None = None
+        self._local_template: LocalCostmap | None = None
 
     def planner_for(self, name: str) -> LocalPlanner:
         """Return the (cached) local planner of a configuration; planners are built once and reset on swap."""
@@ -146,13 +147,16 @@ class MissionRunner:
         footprint = self.robot.footprint
         dt = self.sim.config.dt_s
         grid_map = scenario.grid_map
-        static = (s.local_static_layer and grid_map.origin[2] == 0.0
-                  and abs(grid_map.resolution - s.local_costmap_resolution_m) < 1e-12)
-        local_cm = LocalCostmap(LocalCostmapConfig(width_m=s.local_costmap_size_m, height_m=s.local_costmap_size_m,
-                                                   resolution=s.local_costmap_resolution_m,
-                                                   inflation_radius_m=s.local_inflation_radius_m,
-                                                   use_static_layer=static),
-                                footprint=footprint, static_map=grid_map if static else None)
+        if self._local_template is None:
+            static = (s.local_static_layer and grid_map.origin[2] == 0.0
+                      and abs(grid_map.resolution - s.local_costmap_resolution_m) < 1e-12)
+            # the local static layer translates and inflates the whole map: also once per runner
+            self._local_template = LocalCostmap(
+                LocalCostmapConfig(width_m=s.local_costmap_size_m, height_m=s.local_costmap_size_m,
+                                   resolution=s.local_costmap_resolution_m,
+                                   inflation_radius_m=s.local_inflation_radius_m, use_static_layer=static),
+                footprint=footprint, static_map=grid_map if static else None)
+        local_cm = copy.deepcopy(self._local_template)
         if self._global_template is None:
             # inflating the whole static map is the costliest part of a mission's set-up: do it once per runner
             self._global_template = GlobalCostmap(
@@ -197,7 +201,8 @@ class MissionRunner:
                 outcome = "timeout"
             local_cm.update(pose, obs.scan)
             if t - last_global_t >= s.global_costmap_period_s - 1e-9:
-                global_cm.update(pose, obs.scan)
+                # the scan marks the global costmap now; its costs are recomputed when the planner reads them
+                global_cm.sense(pose, obs.scan)
                 last_global_t = t
             metrics = observer.observe(t, state, obs.scan, plan, local_cm.costmap) if observer else {}
             if cycle % s.log_every_n_cycles == 0 or outcome is not None:
@@ -219,7 +224,7 @@ class MissionRunner:
             blocked = plan_is_blocked(plan, local_cm.costmap, s.plan_block_lookahead_m, robot_xy=(pose.x, pose.y))
             if t - last_plan_t >= s.replan_period_s - 1e-9 or blocked:
                 try:
-                    plan = global_planner.plan(pose, goal, global_cm.costmap)
+                    plan = global_planner.plan(pose, goal, global_cm.refresh())
                     planner.set_plan(plan)
                     replans += 1
                 except PlannerError:

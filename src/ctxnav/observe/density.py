@@ -213,6 +213,13 @@ class DensitySampler:
         if costs.ndim != 2:
             raise ObserverError(f"costmap costs must be 2-D [row, col], got shape {costs.shape}")
         unknown = _unknown_value(costs)
+        if len(self._lattices) == 1:
+            # the shared lattice holds the windows in order: its counts are the numerators as they are
+            la = self._lattices[0]
+            counts = self._counts[0]
+            lattice_counts(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
+                           la.step, la.nx, la.ny, la.boxes, self._cells[0], self._prefixes[0], counts)
+            return counts / self._totals
         out = np.empty(len(self.windows))
         for la, cells, prefix, counts in zip(self._lattices, self._cells, self._prefixes, self._counts,
                                              strict=True):

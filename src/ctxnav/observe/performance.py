@@ -14,6 +14,9 @@ Projection: the closest point of the plan polyline, with the first segment exten
 last one extended forwards (a position just behind a fresh plan's start gets a negative arc length
 instead of being clamped to 0). The search covers a window of segments around the previous projection
 and slides while the minimum lies on its border; a new plan is searched in full once.
+
+``PlanProgress`` does the projections and ``ProgressWindow`` sums a window, so that several windows over the
+same run (the suite's 2 s and 1 s) project each position once.
 """
 
 from __future__ import annotations
@@ -100,33 +103,21 @@ def project_onto_plan(xy: np.ndarray, cum: np.ndarray, px: float, py: float, hin
     return best_s, best_k
 
 
-class PerformanceObserver:
-    """Progress along the global plan over a sliding time window, normalised by ``v_max · window``."""
+class PlanProgress:
+    """Arc length advanced along the followed global plan between consecutive positions."""
 
-    def __init__(self, window_s: float = 2.0, v_max: float = 1.0) -> None:
-        """Store the window length in seconds and the maximum speed in m/s.
-
-        Raises:
-            ObserverError: if either is not positive.
-        """
-        if not (math.isfinite(window_s) and window_s > 0.0):
-            raise ObserverError(f"performance window must be > 0 s, got {window_s!r}")
-        if not (math.isfinite(v_max) and v_max > 0.0):
-            raise ObserverError(f"v_max must be > 0 m/s, got {v_max!r}")
-        self.window_s = float(window_s)
-        self.v_max = float(v_max)
+    def __init__(self) -> None:
+        """Start without history."""
         self.reset()
 
     def reset(self) -> None:
-        """Forget the history and the plan (start of a new run)."""
+        """Forget the plan and the last position (start of a new run)."""
         self._plan: GlobalPlan | None = None
         self._xy = np.zeros((0, 2))
         self._cum = np.zeros(0)
         self._hint = -1
         self._s = 0.0
-        self._prev: tuple[float, float, float] | None = None  # (t, x, y) of the last update
-        self._starts: deque[float] = deque()  # start time of each recorded step
-        self._advances: deque[float] = deque()  # arc length advanced in that step, metres
+        self.prev: tuple[float, float, float] | None = None  # (t, x, y) of the last update
 
     def _take_plan(self, plan: GlobalPlan) -> None:
         """Adopt a new plan: its vertices and cumulative arc lengths."""
@@ -139,6 +130,105 @@ class PerformanceObserver:
         """Return the arc length of (x, y) on the current plan and remember where it fell."""
         s, self._hint = project_onto_plan(self._xy, self._cum, x, y, self._hint, _SEARCH_HALF_WINDOW)
         return s
+
+    def step(self, t: float, x: float, y: float, plan: GlobalPlan | None) -> float:
+        """Record the position at time ``t``; return the advance since the last position (0.0 on the first call).
+
+        Both positions are projected onto ``plan`` (None or empty: no progress).
+
+        Raises:
+            ObserverError: if time goes backwards or a value is not finite.
+        """
+        if not (math.isfinite(t) and math.isfinite(x) and math.isfinite(y)):
+            raise ObserverError(f"performance update needs finite t, x, y; got {t!r}, {x!r}, {y!r}")
+        prev = self.prev
+        if prev is not None and t < prev[0]:
+            raise ObserverError(f"time went backwards: {t} s after {prev[0]} s")
+        if plan is None or len(plan) == 0:
+            self._plan = None
+            advance = 0.0
+        else:
+            same = self._plan is not None and (plan is self._plan or plan.poses is self._plan.poses)
+            if not same:
+                self._take_plan(plan)
+                if prev is not None:
+                    self._s = self._project(prev[1], prev[2])
+            s = self._project(x, y)
+            advance = s - self._s if prev is not None else 0.0
+            self._s = s
+        self.prev = (t, x, y)
+        return advance
+
+
+class ProgressWindow:
+    """The advances of the last ``window_s`` seconds, normalised by ``v_max · window``."""
+
+    def __init__(self, window_s: float, v_max: float) -> None:
+        """Store the window length in seconds and the maximum speed in m/s (both checked by the caller)."""
+        self.window_s = window_s
+        self.v_max = v_max
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history."""
+        self._t: float | None = None  # time of the last update
+        self._starts: deque[float] = deque()  # start time of each recorded step
+        self._advances: deque[float] = deque()  # arc length advanced in that step, metres
+
+    def record(self, t: float, start: float | None, advance: float) -> float:
+        """Record the step from ``start`` (None: first update, nothing recorded) to ``t``; return the value."""
+        if start is not None:
+            self._starts.append(start)
+            self._advances.append(advance)
+        self._t = t
+        horizon = t - self.window_s - _TIME_EPS_S
+        starts = self._starts
+        while starts and starts[0] < horizon:
+            starts.popleft()
+            self._advances.popleft()
+        return self.value()
+
+    def value(self) -> float:
+        """Return the performance of the last update (0.0 before two updates or over a zero-length window)."""
+        if not self._starts or self._t is None:
+            return 0.0
+        span = self._t - self._starts[0]
+        if span <= 0.0:
+            return 0.0
+        return sum(self._advances) / (self.v_max * min(span, self.window_s))
+
+
+def check_window(window_s: float, v_max: float) -> None:
+    """Validate a performance window and speed.
+
+    Raises:
+        ObserverError: if either is not positive.
+    """
+    if not (math.isfinite(window_s) and window_s > 0.0):
+        raise ObserverError(f"performance window must be > 0 s, got {window_s!r}")
+    if not (math.isfinite(v_max) and v_max > 0.0):
+        raise ObserverError(f"v_max must be > 0 m/s, got {v_max!r}")
+
+
+class PerformanceObserver:
+    """Progress along the global plan over a sliding time window, normalised by ``v_max · window``."""
+
+    def __init__(self, window_s: float = 2.0, v_max: float = 1.0) -> None:
+        """Store the window length in seconds and the maximum speed in m/s.
+
+        Raises:
+            ObserverError: if either is not positive.
+        """
+        check_window(window_s, v_max)
+        self.window_s = float(window_s)
+        self.v_max = float(v_max)
+        self._progress = PlanProgress()
+        self._window = ProgressWindow(self.window_s, self.v_max)
+
+    def reset(self) -> None:
+        """Forget the history and the plan (start of a new run)."""
+        self._progress.reset()
+        self._window.reset()
 
     def update(self, t: float, x: float, y: float, plan: GlobalPlan | None) -> float:
         """Record the robot position at time ``t`` and return the performance over the window.
@@ -155,38 +245,10 @@ class PerformanceObserver:
         Raises:
             ObserverError: if time goes backwards or a value is not finite.
         """
-        if not (math.isfinite(t) and math.isfinite(x) and math.isfinite(y)):
-            raise ObserverError(f"performance update needs finite t, x, y; got {t!r}, {x!r}, {y!r}")
-        prev = self._prev
-        if prev is not None and t < prev[0]:
-            raise ObserverError(f"time went backwards: {t} s after {prev[0]} s")
-        if plan is None or len(plan) == 0:
-            self._plan = None
-            advance = 0.0
-        else:
-            same = self._plan is not None and (plan is self._plan or plan.poses is self._plan.poses)
-            if not same:
-                self._take_plan(plan)
-                if prev is not None:
-                    self._s = self._project(prev[1], prev[2])
-            s = self._project(x, y)
-            advance = s - self._s if prev is not None else 0.0
-            self._s = s
-        if prev is not None:
-            self._starts.append(prev[0])
-            self._advances.append(advance)
-        self._prev = (t, x, y)
-        horizon = t - self.window_s - _TIME_EPS_S
-        while self._starts and self._starts[0] < horizon:
-            self._starts.popleft()
-            self._advances.popleft()
-        return self.value()
+        prev = self._progress.prev
+        advance = self._progress.step(t, x, y, plan)
+        return self._window.record(t, None if prev is None else prev[0], advance)
 
     def value(self) -> float:
         """Return the performance of the last update (0.0 before two updates or over a zero-length window)."""
-        if not self._starts or self._prev is None:
-            return 0.0
-        span = self._prev[0] - self._starts[0]
-        if span <= 0.0:
-            return 0.0
-        return sum(self._advances) / (self.v_max * min(span, self.window_s))
+        return self._window.value()

@@ -10,7 +10,7 @@ from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.density import DensitySampler, DensityWindow
 from ctxnav.observe.narrowness import beam_distance, perpendicular_beams
-from ctxnav.observe.performance import PerformanceObserver
+from ctxnav.observe.performance import PlanProgress, ProgressWindow, check_window
 from ctxnav.observe.safety import clearance_kernel, safety
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
@@ -83,11 +83,17 @@ class ObserverSuite:
         self._beam_key: tuple[float, float, int] | None = None
         self._beams = (0, 0)
         self._sampler: DensitySampler | None = None
-        self._perf = (PerformanceObserver(st.performance_window_s, st.v_max),
-                      PerformanceObserver(st.performance_short_window_s, st.v_max))
+        for window_s in (st.performance_window_s, st.performance_short_window_s):
+            check_window(window_s, st.v_max)
+        # one projection onto the plan per step feeds both performance windows
+        self._progress = PlanProgress()
+        self._perf = (ProgressWindow(float(st.performance_window_s), float(st.v_max)),
+                      ProgressWindow(float(st.performance_short_window_s), float(st.v_max)))
+        self._inv_width = 1.0 / st.r_width_m
 
     def reset(self) -> None:
         """Forget the performance history (start of a new run)."""
+        self._progress.reset()
         for p in self._perf:
             p.reset()
 
@@ -123,32 +129,31 @@ class ObserverSuite:
         Raises:
             ObserverError: on a scan without ±90° beams, a malformed costmap or time going backwards.
         """
-        st = self.settings
         pose = state.pose
+        x = pose.x
+        y = pose.y
         ranges = scan.ranges
         r_min = scan.range_min_m
         r_max = scan.range_max_m
-        out: dict[str, float] = {}
 
         d_obs = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
                                  self._half_l, self._half_w)
-        out["d_obs"] = d_obs
-        out["safety"] = safety(state.v, d_obs, st.a_max)
+        out: dict[str, float] = {"d_obs": d_obs, "safety": safety(state.v, d_obs, self.settings.a_max)}
 
-        out[self._perf_names[0]] = self._perf[0].update(t, pose.x, pose.y, plan)
-        out[self._perf_names[1]] = self._perf[1].update(t, pose.x, pose.y, plan)
+        prev = self._progress.prev
+        advance = self._progress.step(t, x, y, plan)
+        start = None if prev is None else prev[0]
+        out[self._perf_names[0]] = self._perf[0].record(t, start, advance)
+        out[self._perf_names[1]] = self._perf[1].record(t, start, advance)
 
         left, right = self._perpendicular(scan)
-        d_left = beam_distance(ranges[left], r_min, r_max)
-        d_right = beam_distance(ranges[right], r_min, r_max)
-        inv_width = 1.0 / st.r_width_m
+        d_left = beam_distance(float(ranges[left]), r_min, r_max)
+        d_right = beam_distance(float(ranges[right]), r_min, r_max)
+        inv_width = self._inv_width
         for name, r in zip(self._narrow_names, self._narrow_ranges, strict=True):
             out[name] = (min(d_left, r) + min(d_right, r)) * inv_width
 
         sampler = self._density_sampler(local_costmap.resolution)
-        od = sampler.densities(local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y,
-                               pose.x, pose.y, pose.yaw)
-        for name, value in zip(self._od_names, od.tolist(), strict=True):
-            out[name] = value
+        od = sampler.densities(local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y, x, y, pose.yaw)
+        out.update(zip(self._od_names, od.tolist(), strict=True))
         return out
-

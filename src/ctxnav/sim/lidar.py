@@ -176,6 +176,7 @@ def _cast_segments(segments, mx, my, heading, angle_min, angle_inc, beams, range
     """Cast all beams against front-facing boundary segments (map frame); ``out`` holds the minima."""
     two_pi = 2.0 * math.pi
     base = heading + angle_min
+    full = int(round(two_pi / angle_inc))
     for k in range(segments.shape[0]):
         axis = segments[k, 0]
         c = segments[k, 1]
@@ -218,9 +219,10 @@ def _cast_segments(segments, mx, my, heading, angle_min, angle_inc, beams, range
             span = two_pi - span
         j0 = int(math.ceil(a0 / angle_inc - 1e-9))
         j1 = int(math.floor((a0 + span) / angle_inc + 1e-9))
-        full = int(round(two_pi / angle_inc))
         for j in range(j0, j1 + 1):
-            i = j % full
+            # the arc starts in [0, 2 pi] and spans at most pi, so 0 <= j and j < 2 full unless the beams are
+            # very sparse: j % full without an integer division
+            i = j if j < full else (j - full if j < 2 * full else j % full)
             if i >= beams:
                 continue
             dx = dirs[i, 0]
@@ -365,6 +367,8 @@ class Lidar:
         self.grid = grid
         self.spec = spec or LidarSpec()
         self._use_segments = grid.use_segments if method == "auto" else method == "segments"
+        self._angle_min = self.spec.angle_min_rad
+        self._angle_inc = self.spec.angle_increment_rad
 
     def scan(self, x: float, y: float, yaw: float, obstacles: np.ndarray, *, stamp_s: float = 0.0,
              rng: np.random.Generator | None = None) -> Scan:
@@ -372,10 +376,10 @@ class Lidar:
         spec = self.spec
         out = np.empty(spec.beams)
         g = self.grid
-        cast_scan(g.occupied, g.clearance_m, g.segments, self._use_segments, g.resolution, g.origin[0], g.origin[1],
-                  g.origin[2],
-                  x, y, yaw, spec.angle_min_rad, spec.angle_increment_rad, spec.beams,
-                  spec.range_min_m, spec.range_max_m, obstacles, out)
+        origin = g.origin
+        cast_scan(g.occupied, g.clearance_m, g.segments, self._use_segments, g.resolution, origin[0], origin[1],
+                  origin[2], x, y, yaw, self._angle_min, self._angle_inc, spec.beams, spec.range_min_m,
+                  spec.range_max_m, obstacles, out)
         if rng is not None and (spec.noise_std_m > 0.0 or spec.dropout_prob > 0.0):
             finite = np.isfinite(out)
             if spec.noise_std_m > 0.0:
@@ -383,5 +387,4 @@ class Lidar:
                 np.clip(out, spec.range_min_m, None, out=out, where=finite)
             if spec.dropout_prob > 0.0:
                 out[rng.random(spec.beams) < spec.dropout_prob] = np.inf
-        return Scan(out, spec.angle_min_rad, spec.angle_increment_rad, spec.range_min_m, spec.range_max_m,
-                    stamp_s)
+        return Scan(out, self._angle_min, self._angle_inc, spec.range_min_m, spec.range_max_m, stamp_s)

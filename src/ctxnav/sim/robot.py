@@ -39,13 +39,20 @@ class RobotState:
 
 def step_diff_drive(state: RobotState, cmd: Twist, spec: RobotSpec, dt: float) -> RobotState:
     """Advance the robot by ``dt`` seconds: clip the command to the limits, ramp by the accelerations, move."""
-    v_cmd = min(max(cmd.v, spec.min_vel_x), spec.max_vel_x)
-    w_cmd = min(max(cmd.w, -spec.max_vel_theta), spec.max_vel_theta)
     dv = spec.acc_lim_x * dt
     dw = spec.acc_lim_theta * dt
-    v = min(max(v_cmd, state.v - dv), state.v + dv)
-    w = min(max(w_cmd, state.w - dw), state.w + dw)
-    return RobotState(pose=integrate_unicycle(state.pose, v, w, dt), v=v, w=w)
+    v = _clip(_clip(cmd.v, spec.min_vel_x, spec.max_vel_x), state.v - dv, state.v + dv)
+    w = _clip(_clip(cmd.w, -spec.max_vel_theta, spec.max_vel_theta), state.w - dw, state.w + dw)
+    return RobotState(integrate_unicycle(state.pose, v, w, dt), v, w)
+
+
+def _clip(value: float, lo: float, hi: float) -> float:
+    """Return ``min(max(value, lo), hi)`` (the same value, NaN and signed zero included, without two calls)."""
+    if lo > value:
+        value = lo
+    if hi < value:
+        value = hi
+    return value
 
 
 def integrate_unicycle(pose: Pose, v: float, w: float, dt: float) -> Pose:

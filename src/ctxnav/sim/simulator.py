@@ -58,6 +58,7 @@ class Simulator:
         self._obstacles: list[Obstacle] = []
         self._packed = pack_obstacles([])
         self._t = 0.0
+        self._goal = scenario.goal  # read once per episode: the property builds a new Pose every call
         self._collided = False
         self._half_l = 0.5 * self.config.robot.footprint.length_m
         self._half_w = 0.5 * self.config.robot.footprint.width_m
@@ -93,6 +94,7 @@ class Simulator:
             self._obstacles = self.scenario.spawn_obstacles(layout_rng, self.config.robot.footprint)
         self._packed = pack_obstacles(self._obstacles)
         self._state = RobotState(options.get("start", self.scenario.start))
+        self._goal = self.scenario.goal
         self._t = 0.0
         self._collided = self._collides(self._state.pose)
         obs = self._observe()
@@ -106,7 +108,7 @@ class Simulator:
             truncated (scenario timeout reached), info.
         """
         dt = self.config.dt_s
-        goal = self.scenario.goal
+        goal = self._goal
         before = self._state.pose.distance_to(goal)
         new_state = step_diff_drive(self._state, cmd, self.config.robot, dt)
         self._t += dt
