@@ -266,6 +266,16 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
             d = min(d, math.sqrt(min(float(sq.min()), cap * cap)) if sq.size else cap)
         return config.clearance_scale * (1.0 - d / cap)
 
+    def contact_distance(x: float, y: float, yaw: float, scale: float) -> float:
+        # signed distance of the nearest lethal cell centre to the footprint rectangle, capped at 0.15 m
+        lx, ly = half_l * scale, half_w * scale
+        c, s = math.cos(yaw), math.sin(yaw)
+        u = np.abs(c * (lethal_x - x) + s * (lethal_y - y))
+        v = np.abs(-s * (lethal_x - x) + c * (lethal_y - y))
+        inside = (u <= lx) & (v <= ly)
+        d = np.where(inside, -np.minimum(lx - u, ly - v), np.hypot(np.maximum(u - lx, 0.0), np.maximum(v - ly, 0.0)))
+        return min(float(d.min()), 0.15) if d.size else 0.15
+
     def footprint_cost(x: float, y: float, yaw: float, scale: float) -> int:
         centre = _to_cell(costs, res, ox, oy, x, y)
         if centre is None:
@@ -295,12 +305,18 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
         dt = config.sim_time / n
         scale = footprint_scale(v, config.scaling_speed, config.max_scaling_factor, config.max_vel_trans)
         x, y, worst, ok = x0, y0, 0, True
-        # nearly stopped, not turning, and every point so far on lethal cells
-        escaping = abs(state.v) <= config.trans_stopped_vel and w == 0.0
+        # nearly stopped and every point so far on lethal cells, no nearer to a lethal cell centre than at start
+        escaping = abs(state.v) <= config.trans_stopped_vel
+        contact = math.inf
         for k in range(n):
             yaw = yaw0 + k * w * dt
             f = footprint_cost(x, y, yaw, scale)
             if f < 0 and escaping and k < n - 1:
+                d = contact_distance(x, y, yaw, scale)
+                if d < contact - 1e-3 and k > 0:
+                    ok = False
+                    break
+                contact = d if k == 0 else max(contact, d)
                 f = INSCRIBED
             elif f < 0:
                 ok = False

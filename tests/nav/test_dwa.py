@@ -22,9 +22,12 @@ from ctxnav.nav.dwa import (
     DWAConfig,
     DWAPlanner,
     _clearance_cost,
+    _contact_distance,
+    _lethal_rows,
     _obstacle_scan,
     _prepare_grid,
     _read_distance,
+    _row_clearance_cost,
     dwa_cycle_kernel,
     dynamic_window,
     footprint_scale,
@@ -363,6 +366,17 @@ def test_clearance_cost_of_a_footprint_beside_a_lethal_cell():
                            0.25) == 0.0
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_row_wise_clearance_equals_the_window_scan(seed):
+    rng = np.random.default_rng(seed)
+    costs = np.where(rng.random((60, 70)) < 0.03, LETHAL, 0).astype(np.uint8)
+    start, cols = _lethal_rows(costs)
+    for _ in range(50):
+        x, y, yaw = rng.uniform(-0.2, 3.7), rng.uniform(-0.2, 3.2), rng.uniform(-math.pi, math.pi)
+        args = (0.05, 0.0, 0.0, x, y, math.cos(yaw), math.sin(yaw), 0.2, 0.275, 0.4)
+        assert _row_clearance_cost(start, cols, 70, 60, *args) == _clearance_cost(costs, *args)
+
+
 def test_kernel_matches_reference_with_many_samples_and_hard_scenes():
     for seed in (11, 12):
         scene = cluttered_scene(seed, crates=14, inflation_radius=0.55)
@@ -470,6 +484,35 @@ def test_a_footprint_on_lethal_cells_may_leave_them():
     assert cmd.status is PlannerStatus.OK and cmd.twist.v > 0.05
     moving = DWAPlanner(unpadded).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0), costmap)
     assert moving.status is PlannerStatus.NO_VALID_COMMAND   # moving: stop rather than drive on through it
+
+
+def test_contact_distance_is_signed_to_the_footprint_rectangle():
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[50, 56] = LETHAL  # centre (0.325, 0.025): 0.125 m in front of the front edge (half length 0.2)
+    assert _contact_distance(costs, RES, -2.5, -2.5, 0.0, 0.0, 1.0, 0.0, 0.2, 0.275) == pytest.approx(0.125)
+    costs[50, 53] = LETHAL  # centre (0.175, 0.025): 0.025 m inside the front edge
+    assert _contact_distance(costs, RES, -2.5, -2.5, 0.0, 0.0, 1.0, 0.0, 0.2, 0.275) == pytest.approx(-0.025)
+    far = np.zeros((100, 100), dtype=np.uint8)
+    far[50, 70] = LETHAL  # 0.825 m ahead of the centre: beyond the contact reach, reported as the cap
+    assert _contact_distance(far, RES, -2.5, -2.5, 0.0, 0.0, 1.0, 0.0, 0.2, 0.275) == pytest.approx(0.15)
+
+
+def test_an_escape_may_turn_only_away_from_the_contact():
+    # a lethal cell centred on the right edge near the front corner, robot at rest: turning left (ω > 0) swings
+    # the edge off the cell, turning right swings the footprint over it
+    costs = np.zeros((100, 100), dtype=np.uint8)
+    costs[44, 53] = LETHAL  # centre (0.175, -0.275)
+    _, sat = _prepare_grid(costs)
+    args = (costs, sat, RES, -2.5, -2.5, 0.0, 0.0, 0.0)
+    left = _obstacle_scan(*args, 0.0, 0.5, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)
+    right = _obstacle_scan(*args, 0.0, -0.5, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)
+    assert left[0] == 0 and right[0] == 1
+    cfg = DWAConfig(angular_sim_granularity=0.02)  # fine steps: turning right dips the outline over the cell
+    for w, ok in ((0.5, True), (-0.5, False)):
+        ref = reference_cycle(Costmap2D(costs, RES, -2.5, -2.5), straight_plan(0.0).xy,
+                              RobotState(Pose(0.0, 0.0, 0.0), v=0.0, w=w), cfg.model_copy(update={
+                                  "acc_lim_x": 1e-6, "acc_lim_theta": 1e-6, "min_vel_theta": 0.0}))
+        assert (ref[0] == 0) == ok
 
 
 def test_distance_reads_are_bilinear_between_cell_centres():

@@ -29,6 +29,10 @@ _EPS = 1e-4
 # obstacle score of the points of a trajectory that leaves lethal cells the robot's footprint is already on
 # (ROS rejects every trajectory then and leaves the robot stuck until a recovery moves it)
 _ESCAPE_COST = 253
+# an escaping trajectory may bring the outline no closer than this to a lethal cell centre than it started
+_ESCAPE_SLACK = 1e-3
+# lethal cells farther than this from the footprint cannot be in contact with it
+_CONTACT_REACH = 0.15
 # ROS prune_plan drops plan points until the first one within 1 m of the robot
 _PRUNE_DIST_SQ = 1.0
 
@@ -352,10 +356,12 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     worst = _footprint_cost(costs, sat, res, ox, oy, x, y, c0, s0, lx, ly)
     worst_k = 0
     escaping = worst < 0
+    contact = 0.0
     if escaping:
-        # only straight escapes: turning in contact swings a corner into the obstacle the cells cannot resolve
-        if n == 1 or not may_escape or w != 0.0:
+        if n == 1 or not may_escape:
             return 1, 0, 0
+        # the cells cannot tell how deep the outline is in the obstacle: an escape may only move it away
+        contact = _contact_distance(costs, res, ox, oy, x, y, c0, s0, lx, ly)
         worst = _ESCAPE_COST
         probe = -1  # the scan must run in order to find where the trajectory leaves the lethal cells
     bound = occ * worst + cheap
@@ -386,6 +392,10 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
         f = _footprint_cost(costs, sat, res, ox, oy, x, y, c, s, lx, ly)
         if f < 0:
             if escaping and k < n - 1:
+                d = _contact_distance(costs, res, ox, oy, x, y, c, s, lx, ly)
+                if d < contact - _ESCAPE_SLACK:
+                    return 1, worst, k
+                contact = max(contact, d)
                 continue
             return 1, worst, k
         escaping = False
@@ -396,6 +406,80 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
             if bound > best_cost or (bound == best_cost and index > best_index):
                 return 2, worst, worst_k
     return 0, worst, worst_k
+
+
+@numba.njit(cache=True)
+def _contact_distance(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float,
+                      s: float, lx: float, ly: float) -> float:
+    """Return the signed distance of the nearest lethal cell centre to the footprint rectangle (< 0 inside)."""
+    size_y, size_x = costs.shape
+    reach = math.hypot(lx, ly) + _CONTACT_REACH
+    c_lo = max(int(math.floor((x - reach - ox) / res)), 0)
+    c_hi = min(int(math.floor((x + reach - ox) / res)) + 1, size_x)
+    r_lo = max(int(math.floor((y - reach - oy) / res)), 0)
+    r_hi = min(int(math.floor((y + reach - oy) / res)) + 1, size_y)
+    best = _CONTACT_REACH
+    for r in range(r_lo, r_hi):
+        dy = oy + (r + 0.5) * res - y
+        for col in range(c_lo, c_hi):
+            if costs[r, col] != 254:
+                continue
+            dx = ox + (col + 0.5) * res - x
+            u = abs(c * dx + s * dy)
+            v = abs(-s * dx + c * dy)
+            inside = u <= lx and v <= ly
+            d = -min(lx - u, ly - v) if inside else math.hypot(max(u - lx, 0.0), max(v - ly, 0.0))
+            if d < best:
+                best = d
+    return best
+
+
+@numba.njit(cache=True)
+def _lethal_rows(costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the lethal cells row by row (CSR): row start offsets and column indices."""
+    size_y, size_x = costs.shape
+    start = np.zeros(size_y + 1, dtype=np.int64)
+    cols = np.empty(size_y * size_x, dtype=np.int64)
+    n = 0
+    for r in range(size_y):
+        for col in range(size_x):
+            if costs[r, col] == 254:
+                cols[n] = col
+                n += 1
+        start[r + 1] = n
+    return start, cols
+
+
+@numba.njit(cache=True)
+def _row_clearance_cost(start: np.ndarray, cols: np.ndarray, size_x: int, size_y: int, res: float, ox: float,
+                        oy: float, x: float, y: float, c: float, s: float, lx: float, ly: float,
+                        cap: float) -> float:
+    """Return :func:`_clearance_cost` from the row-wise lethal cells of :func:`_lethal_rows`."""
+    pts = np.empty((8, 2), dtype=np.float64)
+    corners = ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0))
+    for k, (ax, ay) in enumerate(corners):
+        pts[k, 0] = x + c * ax - s * ay
+        pts[k, 1] = y + s * ax + c * ay
+    reach = int(math.ceil(cap / res)) + 1
+    c_lo = max(int(math.floor((pts[:, 0].min() - ox) / res)) - reach, 0)
+    c_hi = min(int(math.floor((pts[:, 0].max() - ox) / res)) + reach + 1, size_x)
+    r_lo = max(int(math.floor((pts[:, 1].min() - oy) / res)) - reach, 0)
+    r_hi = min(int(math.floor((pts[:, 1].max() - oy) / res)) + reach + 1, size_y)
+    best = cap * cap
+    for r in range(r_lo, r_hi):
+        cy = oy + (r + 0.5) * res
+        for i in range(start[r], start[r + 1]):
+            col = cols[i]
+            if col < c_lo:
+                continue
+            if col >= c_hi:
+                break
+            cx = ox + (col + 0.5) * res
+            for k in range(8):
+                d = (cx - pts[k, 0]) ** 2 + (cy - pts[k, 1]) ** 2
+                if d < best:
+                    best = d
+    return 1.0 - math.sqrt(best) / cap
 
 
 @numba.njit(cache=True)
@@ -710,6 +794,11 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     steps = np.zeros(m, dtype=np.int64)
     clear = np.zeros(m, dtype=np.float64)
     clear_scale = params[P_CLEAR_SCALE]
+    if clear_scale > 0.0:
+        l_start, l_cols = _lethal_rows(costs)
+    else:
+        l_start = np.zeros(size_y + 1, dtype=np.int64)
+        l_cols = np.zeros(0, dtype=np.int64)
     need = np.zeros((size_y + 2) * wp, dtype=np.uint8)
     need_path = 0
     need_goal = 0
@@ -740,8 +829,9 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
         nose_f[k, 1] = (py + fpd * s - oy) / res - 0.5
         if clear_scale > 0.0:
             grow = footprint_scale(v, params[P_SCALING_SPEED], params[P_MAX_SCALING], max_trans)
-            clear[k] = clear_scale * _clearance_cost(costs, res, ox, oy, px, py, c, s, params[P_HALF_L] * grow,
-                                                     params[P_HALF_W] * grow, params[P_CLEAR_DIST])
+            clear[k] = clear_scale * _row_clearance_cost(
+                l_start, l_cols, size_x, size_y, res, ox, oy, px, py, c, s, params[P_HALF_L] * grow,
+                params[P_HALF_W] * grow, params[P_CLEAR_DIST])
         if (pdist > 0.0 or gdist > 0.0) and end_idx[k] < 0:
             alive[k] = False
             diag[D_PATH] += 1
