@@ -6,9 +6,8 @@ matrix) plus store missions 1–3 with seed 0: 344 missions, about 1.5–2 minut
 
 The criterion itself (≥ 9 of 10 seeds per configuration and corridor type, every store mission) is not met
 yet, see :func:`test_done_when_nine_of_ten_reach_the_goal` (strict xfail: it turns into a failure the day it
-passes, so that the marker is removed). What already holds is asserted for real: collisions in at most 1 % of
-the missions (zero collisions is a non-strict xfail), a floor on the reach rate that the pre-fix planner was far
-below, and v1 faster than v2.
+passes, so that the marker is removed). What already holds is asserted for real: no collisions, a floor on the
+reach rate that the pre-fix planner was far below, and v1 faster than v2.
 """
 
 from __future__ import annotations
@@ -30,9 +29,10 @@ CORRIDOR_SEEDS = tuple(range(10))
 STORE_MISSIONS = (1, 2, 3)
 STORE_SEEDS = (0,)
 MIN_REACHED_PER_CELL = 9  # the issue's 9 of 10 seeds per configuration and corridor type
-# measured 72.4 % over this matrix with the clearance critic and the slow-sample retry (67.2 % without them,
-# 5.8 % before the first fixes, with 45 collisions)
-MIN_REACHED_OVERALL = 0.71
+# measured 79.7 % over this matrix with the contact-monotone escapes and path/goal biases 48/16 (72.4 % before
+# them, with 2 collisions; 67.2 % without the clearance critic and the slow-sample retry; 5.8 % before the first
+# fixes, with 45 collisions)
+MIN_REACHED_OVERALL = 0.78
 
 
 def run_mission(job: tuple[str, str, str, int]) -> dict[str, Any]:
@@ -73,19 +73,7 @@ def _failures(results: list[dict[str, Any]]) -> dict[tuple[str, str], list[tuple
     return fails
 
 
-# measured 2 of 344 (dwa_v2_a1_b1, w3 seed 2: a box corner that falls between lethal cells grazes the footprint
-# side at 1 mm); padding the footprint by a cell removes it but halves the reach rate
-MAX_COLLISION_SHARE = 0.01
-
-
 @pytest.mark.slow
-def test_collisions_stay_rare(results: list[dict[str, Any]]) -> None:
-    collisions = [(r["config"], r["env"], r["seed"]) for r in results if r["collision"]]
-    assert len(collisions) <= MAX_COLLISION_SHARE * len(results), f"collisions: {collisions}"
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="issue 3 open: 2/344 missions graze a box corner below the cell size")
 def test_no_dwa_configuration_collides(results: list[dict[str, Any]]) -> None:
     collisions = [(r["config"], r["env"], r["seed"]) for r in results if r["collision"]]
     assert not collisions, f"collisions: {collisions}"
@@ -110,7 +98,7 @@ def test_v1_configurations_finish_faster_than_v2(results: list[dict[str, Any]]) 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 3 open: DWA still aborts in local minima in some corridor seeds")
+@pytest.mark.xfail(strict=True, reason="issue 3 open: 19 of 32 corridor cells below 9/10, mostly sim_time 1.7 timeouts")
 def test_done_when_nine_of_ten_reach_the_goal(results: list[dict[str, Any]]) -> None:
     fails = _failures(results)
     short = {key: f for key, f in fails.items()

@@ -1,32 +1,37 @@
 # The 16 local-planner configurations of SPEC §5 (names as in the paper's replication package).
 # Each entry: planner (dwa | teb) and params with ROS parameter names; unnamed parameters keep the
 # planner's defaults. Users add or override configurations with YAML files of this same format.
+# DWA path/goal biases: 48/16 instead of dwa_local_planner's 32/24. The goal critic pulls trajectory ends
+# across the inside of the plan's bends; with the 0.55 m wide footprint that corner cutting ends next to the
+# obstacle the plan bends round. Measured over 8 configurations x 4 corridor types x 10 seeds + 3 store missions
+# x 4 seeds (416 missions): 344 reached / 0 collisions against 336 / 1 (32/24), 342 / 1 (32/12),
+# 336 / 1 (32/16), 332 / 2 (64/16), 323 / 2 (48/12).
 version: 1
 configurations:
   dwa_v1_a0_b0:
     planner: dwa
-    params: {max_vel_x: 0.8, sim_time: 1.0, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.8, sim_time: 1.0, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v1_a0_b1:
     planner: dwa
-    params: {max_vel_x: 0.8, sim_time: 1.0, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.8, sim_time: 1.0, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v1_a1_b0:
     planner: dwa
-    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v1_a1_b1:
     planner: dwa
-    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a0_b0:
     planner: dwa
-    params: {max_vel_x: 0.6, sim_time: 1.0, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.6, sim_time: 1.0, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a0_b1:
     planner: dwa
-    params: {max_vel_x: 0.6, sim_time: 1.0, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.6, sim_time: 1.0, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a1_b0:
     planner: dwa
-    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a1_b1:
     planner: dwa
-    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   teb_v1_a0_b0:
     planner: teb
     params: {max_vel_x: 0.8, weight_obstacle: 50.0, inflation_dist: 0.3, min_obstacle_dist: 0.3, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
