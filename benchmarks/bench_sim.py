@@ -1,4 +1,5 @@
-"""Simulator steps per second on the reference scene: the store, 30 spawned obstacles, 720 beams."""
+"""Simulator speed: steps per second on the reference scene (the store, 30 spawned obstacles, 720 beams) and the
+time of one reset (obstacle spawning) in store mission 3."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 
 from ctxnav.sim import SimConfig, Simulator, Twist
 from ctxnav.sim.lidar import Lidar
+from ctxnav.world.errors import ScenarioError
 from ctxnav.world.scenario import Scenario, SpawnArea
 from ctxnav.world.store import build_store_map, store_scenario
 
@@ -34,8 +36,41 @@ def _steps_per_second(sim: Simulator, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def _reset_seconds(sim: Simulator, seeds: list[int], oracle: bool) -> float:
+    """Return the median wall time of one reset over ``seeds``; the oracle spawns with full-map transforms."""
+    samples = []
+    for seed in seeds:
+        t0 = time.perf_counter()
+        if oracle:
+            layout_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[0])
+            obstacles = sim.scenario.spawn_obstacles_numpy(layout_rng, sim.config.robot.footprint)
+            sim.reset(seed=seed, options={"obstacles": obstacles})
+        else:
+            sim.reset(seed=seed)
+        samples.append(time.perf_counter() - t0)
+    return float(np.median(samples))
+
+
+def _spawn_figure(quick: bool) -> dict:
+    """Time one reset of store mission 3 with the fast spawning and with the full-map oracle."""
+    sim = Simulator(Scenario(spec=store_scenario(3), grid_map=build_store_map()))
+    seeds = []
+    for seed in range(60):
+        try:
+            sim.reset(seed=seed)  # also compiles and fills the caches
+        except ScenarioError:
+            continue  # an area that cannot hold its obstacles for this seed: not a reset to time
+        seeds.append(seed)
+    seeds = seeds[:10] if quick else seeds[:40]
+    fast = float(np.median([_reset_seconds(sim, seeds, False) for _ in range(3)]))
+    base = _reset_seconds(sim, seeds[:10], True)
+    return result("spawn_ms", fast * 1e3, "ms", baseline="full-map distance transforms (spawn_obstacles_numpy)",
+                  baseline_value=round(base * 1e3, 3), ratio=round(base / fast, 2), scenario="store_mission_3",
+                  layouts=len(seeds))
+
+
 def run(quick: bool = False) -> list[dict]:
-    """Measure steps/s (lidar scan every step) with the segment caster and the grid-marching baseline."""
+    """Measure steps/s (lidar scan every step) against the grid-marching baseline and the reset time."""
     scenario = reference_scenario()
     config = SimConfig(stop_on_collision=False)
     sim = Simulator(scenario, config)
@@ -51,4 +86,4 @@ def run(quick: bool = False) -> list[dict]:
     base = float(np.median([_steps_per_second(baseline_sim, steps // 4) for _ in range(repeats)]))
     return [result("sim_steps_per_s", fast, "steps/s", baseline="grid-marching lidar", baseline_value=round(base, 1),
                    ratio=round(fast / base, 2), vs_irsim=round(fast / IRSIM_STEPS_PER_S, 1), obstacles=30,
-                   beams=720)]
+                   beams=720), _spawn_figure(quick)]

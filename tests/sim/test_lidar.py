@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ctxnav.sim.lidar import Lidar, LidarSpec, StaticRayGrid, boundary_segments, pack_obstacles
@@ -125,21 +125,53 @@ def test_segment_and_grid_casters_agree(x, y, yaw, seed):
     finite = np.isfinite(a) & np.isfinite(b)
     # rays exactly through a cell corner may pick either side; all others agree to 1e-6 m
     assert (np.isfinite(a) == np.isfinite(b)).mean() > 0.99
-    assert np.mean(np.abs(a[finite] - b[finite]) < 1e-6) > 0.99
+    # a sensor inside an obstacle reads -inf on every beam in both casters (REP 117): nothing finite to compare
+    assert not finite.any() or np.mean(np.abs(a[finite] - b[finite]) < 1e-6) > 0.99
 
 
-_WRAP_BUG = pytest.mark.xfail(strict=True, reason="known, not fixed yet: when 2 pi / angle_increment is not a whole "
-                              "number, the segment caster wraps beam indices past a full turn onto the wrong beam")
-
-
-@pytest.mark.parametrize("beams", [3, 6, 9, 12, pytest.param(1, marks=_WRAP_BUG), pytest.param(4, marks=_WRAP_BUG)])
+@pytest.mark.parametrize("beams", [1, 3, 4, 5, 6, 7, 9, 12])
 def test_few_wide_beams_wrap_around_the_circle_in_the_segment_caster(beams):
-    # beams 90, 45, 30, 22.5 degrees apart: a wall's arc of beam indices runs past a full turn and must wrap
+    # beams 270, 90, 67.5, 54, 45, ... degrees apart: a wall's arc of beam indices runs past a full turn and must
+    # wrap, also when 2 pi is not a whole number of beam spacings (1, 4, 5, 7 beams)
     room = box_room(6.0, 4.0)
     for yaw in np.linspace(-math.pi, math.pi, 13) + 0.1:
         a = _lidar(room, "segments", beams=beams).scan(2.9, 1.7, float(yaw), NO_OBSTACLES).ranges
         b = _lidar(room, "grid", beams=beams).scan(2.9, 1.7, float(yaw), NO_OBSTACLES).ranges
         assert np.all(np.isfinite(a)) and np.allclose(a, b, atol=1e-6), (beams, yaw)
+
+
+def _cylinder_ranges(x: float, y: float, spec: LidarSpec, yaw: float, cylinders: list[Obstacle]) -> np.ndarray:
+    """Return each beam's entry distance into the nearest cylinder by the quadratic formula, +inf for none."""
+    out = np.full(spec.beams, np.inf)
+    for i, a in enumerate(yaw + spec.beam_angles()):
+        dx, dy = math.cos(a), math.sin(a)
+        for ob in cylinders:
+            fx, fy, r = x - ob.x, y - ob.y, 0.5 * ob.size
+            b, c = fx * dx + fy * dy, fx * fx + fy * fy - r * r
+            if c <= 0.0:
+                out[i] = 0.0
+            elif b <= 0.0 and b * b >= c:
+                out[i] = min(out[i], -b - math.sqrt(b * b - c))
+    return out
+
+
+@settings(max_examples=80, deadline=None)
+@given(beams=st.integers(1, 13), fov=st.floats(math.pi, 2.0 * math.pi), yaw=st.floats(-math.pi, math.pi),
+       cylinders=st.lists(st.tuples(st.floats(0.0, 0.999), st.floats(-0.3, 0.3), st.floats(0.5, 5.0),
+                                    st.floats(0.1, 2.0)), min_size=1, max_size=4))
+@example(beams=4, fov=1.5 * math.pi, yaw=0.3, cylinders=[(0.0, -0.02, 3.0, 0.3)])
+@example(beams=1, fov=1.5 * math.pi, yaw=-1.0, cylinders=[(0.0, -0.02, 3.0, 0.3)])
+@example(beams=7, fov=1.95 * math.pi, yaw=0.0, cylinders=[(0.0, 0.05, 1.01, 2.0)])  # the arc reaches below beam 0
+def test_obstacles_are_seen_by_the_right_beam_for_any_beam_count(beams, fov, yaw, cylinders):
+    # cylinders near a beam (given as beam fraction, bearing offset, distance, diameter), also just clockwise of
+    # beam 0 or past the last beam, where a sparse scan's beam indices wrap around a full turn
+    open_map = OccupancyMap(data=np.full((240, 240), FREE, dtype=np.int8), resolution=0.1, origin=(-12.0, -12.0, 0.0))
+    lidar = _lidar(open_map, beams=beams, fov_rad=fov, range_min_m=0.0)
+    angles = yaw + lidar.spec.beam_angles()
+    bearings = [(angles[int(k * beams)] + off, d, size) for k, off, d, size in cylinders]
+    obstacles = [Obstacle("cylinder", d * math.cos(a), d * math.sin(a), size) for a, d, size in bearings]
+    ranges = lidar.scan(0.0, 0.0, yaw, pack_obstacles(obstacles)).ranges
+    np.testing.assert_allclose(ranges, _cylinder_ranges(0.0, 0.0, lidar.spec, yaw, obstacles), rtol=0.0, atol=1e-9)
 
 
 def test_rotated_map_origin_is_honoured():

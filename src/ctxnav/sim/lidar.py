@@ -176,7 +176,6 @@ def _cast_segments(segments, mx, my, heading, angle_min, angle_inc, beams, range
     """Cast all beams against front-facing boundary segments (map frame); ``out`` holds the minima."""
     two_pi = 2.0 * math.pi
     base = heading + angle_min
-    full = int(round(two_pi / angle_inc))
     for k in range(segments.shape[0]):
         axis = segments[k, 0]
         c = segments[k, 1]
@@ -217,28 +216,34 @@ def _cast_segments(segments, mx, my, heading, angle_min, angle_inc, beams, range
         if span > math.pi:
             a0 = a1
             span = two_pi - span
-        j0 = int(math.ceil(a0 / angle_inc - 1e-9))
-        j1 = int(math.floor((a0 + span) / angle_inc + 1e-9))
-        for j in range(j0, j1 + 1):
-            # the arc starts in [0, 2 pi] and spans at most pi, so 0 <= j and j < 2 full unless the beams are
-            # very sparse: j % full without an integer division
-            i = j if j < full else (j - full if j < 2 * full else j % full)
-            if i >= beams:
-                continue
-            dx = dirs[i, 0]
-            dy = dirs[i, 1]
-            if axis == 0.0:
-                if abs(dy) < 1e-12:
-                    continue
-                t = (c - my) / dy
-                u = mx + t * dx
-            else:
-                if abs(dx) < 1e-12:
-                    continue
-                t = (c - mx) / dx
-                u = my + t * dy
-            if t >= 0.0 and lo - 1e-9 <= u <= hi + 1e-9 and t < out[i]:
-                out[i] = t
+        # beam i points along i * angle_inc from the base; it lies on the arc either as is or one full turn
+        # later (the arc starts in [0, 2 pi] and spans at most pi). Beam j of the next turn is not beam j - n
+        # unless 2 pi is a whole number n of beam spacings, so each turn gets its own index range.
+        for turn in (0.0, two_pi):
+            j0 = max(int(math.ceil((a0 - turn) / angle_inc - 1e-9)), 0)
+            j1 = min(int(math.floor((a0 + span - turn) / angle_inc + 1e-9)), beams - 1)
+            for i in range(j0, j1 + 1):
+                t = _ray_segment(axis, c, lo, hi, mx, my, dirs[i, 0], dirs[i, 1])
+                if t < out[i]:
+                    out[i] = t
+
+
+@nb.njit(cache=True)
+def _ray_segment(axis, c, lo, hi, ox, oy, dx, dy):
+    """Return the distance along a unit ray to an axis-aligned segment (axis 0: y = c, 1: x = c), or inf."""
+    if axis == 0.0:
+        if abs(dy) < 1e-12:
+            return math.inf
+        t = (c - oy) / dy
+        u = ox + t * dx
+    else:
+        if abs(dx) < 1e-12:
+            return math.inf
+        t = (c - ox) / dx
+        u = oy + t * dy
+    if t >= 0.0 and lo - 1e-9 <= u <= hi + 1e-9:
+        return t
+    return math.inf
 
 
 @nb.njit(cache=True)
@@ -281,6 +286,20 @@ def _ray_box(ox, oy, dx, dy, cx, cy, half, yaw):
     if tmax < max(tmin, 0.0):
         return math.inf
     return max(tmin, 0.0)
+
+
+@nb.njit(cache=True)
+def _hit_obstacle(obstacles, k, x, y, dirs, lo, hi, out):
+    """Lower ``out[lo..hi]`` to the ranges of obstacle ``k`` along the world-frame beams ``dirs``."""
+    for i in range(lo, hi + 1):
+        dx = dirs[i, 0]
+        dy = dirs[i, 1]
+        if obstacles[k, 0] == 0.0:
+            t = _ray_circle(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3])
+        else:
+            t = _ray_box(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3], obstacles[k, 4])
+        if t < out[i]:
+            out[i] = t
 
 
 @nb.njit(cache=True)
@@ -329,28 +348,18 @@ def cast_scan(occ, clearance, segments, use_segments, res, map_ox, map_oy, map_y
         if dist - bound > range_max:
             continue
         if dist <= bound:
-            lo = 0
-            hi = beams - 1
-        else:
-            bearing = math.atan2(oy, ox) - yaw - angle_min
-            bearing = bearing - two_pi * math.floor(bearing / two_pi)
-            half_width = math.asin(bound / dist)
-            lo_f = (bearing - half_width) / angle_inc
-            hi_f = (bearing + half_width) / angle_inc
-            lo = int(math.ceil(lo_f))
-            hi = int(math.floor(hi_f))
-        for j in range(lo, hi + 1):
-            i = j % int(round(two_pi / angle_inc)) if (j < 0 or j >= beams) else j
-            if i < 0 or i >= beams:
-                continue
-            dx = dirs[i, 0]
-            dy = dirs[i, 1]
-            if obstacles[k, 0] == 0.0:
-                t = _ray_circle(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3])
-            else:
-                t = _ray_box(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3], obstacles[k, 4])
-            if t < out[i]:
-                out[i] = t
+            # the sensor is inside the bounding circle: every beam may hit
+            _hit_obstacle(obstacles, k, x, y, dirs, 0, beams - 1, out)
+            continue
+        bearing = math.atan2(oy, ox) - yaw - angle_min
+        bearing = bearing - two_pi * math.floor(bearing / two_pi)
+        half_width = math.asin(bound / dist)
+        # the arc [bearing - half_width, bearing + half_width] lies within (-pi / 2, 5 pi / 2): beams may see it a
+        # turn earlier, as is, or a turn later (each turn has its own index range, see _cast_segments)
+        for turn in (-two_pi, 0.0, two_pi):
+            lo = max(int(math.ceil((bearing - half_width - turn) / angle_inc)), 0)
+            hi = min(int(math.floor((bearing + half_width - turn) / angle_inc)), beams - 1)
+            _hit_obstacle(obstacles, k, x, y, dirs, lo, hi, out)
     for i in range(beams):
         if out[i] > range_max:
             out[i] = math.inf

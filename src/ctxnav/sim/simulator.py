@@ -91,7 +91,9 @@ class Simulator:
         if "obstacles" in options:
             self._obstacles = list(options["obstacles"])
         else:
-            self._obstacles = self.scenario.spawn_obstacles(layout_rng, self.config.robot.footprint)
+            # the ray grid's distance field is the static map's: spawning need not compute its own
+            self._obstacles = self.scenario.spawn_obstacles(layout_rng, self.config.robot.footprint,
+                                                            static_clearance_m=self.grid.clearance_m)
         self._packed = pack_obstacles(self._obstacles)
         self._state = RobotState(options.get("start", self.scenario.start))
         self._goal = self.scenario.goal

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -128,22 +130,56 @@ class Scenario:
         """Environment type used as a dataset key (defaults to the scenario name)."""
         return self.spec.env_type or self.spec.name
 
-    def spawn_obstacles(self, rng: np.random.Generator, footprint: Footprint | None = None) -> list[Obstacle]:
+    @cached_property
+    def static_clearance_m(self) -> np.ndarray:
+        """Distance in metres from each cell centre to the nearest occupied cell of the static map (cached)."""
+        return _static_clearance(self.grid_map)
+
+    def spawn_obstacles(self, rng: np.random.Generator, footprint: Footprint | None = None, *,
+                        static_clearance_m: np.ndarray | None = None) -> list[Obstacle]:
         """Draw the obstacles of every spawn area from ``rng`` (deterministic for a given generator state).
 
         A layout that leaves no footprint-wide path from start to goal is re-drawn, up to
         ``MAX_SPAWN_DRAWS`` times.
 
+        Args:
+            rng: generator the layout is drawn from.
+            footprint: robot footprint (default ``Footprint()``).
+            static_clearance_m: the static map's distance field if the caller already holds it (the
+                simulator's ray grid); defaults to the scenario's cached ``static_clearance_m``.
+
+        Returns:
+            The obstacles in drawing order.
+
         Raises:
             ScenarioError: no obstacle layout leaves a path, or an area cannot hold its obstacles.
         """
-        footprint = footprint or Footprint()
         if not self.spec.obstacles:
             return []
-        clearance = _static_clearance(self.grid_map)
+        footprint = footprint or Footprint()
+        clearance = self.static_clearance_m if static_clearance_m is None else static_clearance_m
+        return self._spawn(rng, footprint, clearance,
+                           lambda obs: path_exists(self.grid_map, self.start, self.goal, footprint, obs,
+                                                   static_clearance_m=clearance))
+
+    def spawn_obstacles_numpy(self, rng: np.random.Generator, footprint: Footprint | None = None
+                              ) -> list[Obstacle]:
+        """Draw obstacles as ``spawn_obstacles`` does with full-map distance transforms (test oracle, baseline).
+
+        Raises:
+            ScenarioError: as ``spawn_obstacles``.
+        """
+        if not self.spec.obstacles:
+            return []
+        footprint = footprint or Footprint()
+        return self._spawn(rng, footprint, _static_clearance(self.grid_map),
+                           lambda obs: path_exists_numpy(self.grid_map, self.start, self.goal, footprint, obs))
+
+    def _spawn(self, rng: np.random.Generator, footprint: Footprint, clearance: np.ndarray,
+               reachable: Callable[[list[Obstacle]], bool]) -> list[Obstacle]:
         for _ in range(MAX_SPAWN_DRAWS):
             obstacles = self._draw(rng, footprint, clearance)
-            if path_exists(self.grid_map, self.start, self.goal, footprint, obstacles):
+            if reachable(obstacles):
                 return obstacles
         raise ScenarioError(f"{self._where()}: field 'obstacles': no draw out of {MAX_SPAWN_DRAWS} leaves a "
                             "footprint-wide path from start to goal; lower 'count' or 'min_separation'")
@@ -194,36 +230,98 @@ def _static_clearance(grid_map: OccupancyMap) -> np.ndarray:
     return ndimage.distance_transform_edt(~occupied) * grid_map.resolution
 
 
+def _obstacle_cells(grid_map: OccupancyMap, ob: Obstacle) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return the (rows, cols) of the cells an obstacle covers (centre within half a cell), or None."""
+    res = grid_map.resolution
+    c0, r0 = grid_map.world_to_cell(ob.x - ob.radius, ob.y - ob.radius)
+    c1, r1 = grid_map.world_to_cell(ob.x + ob.radius, ob.y + ob.radius)
+    c0, r0 = max(int(c0) - 1, 0), max(int(r0) - 1, 0)
+    c1, r1 = min(int(c1) + 1, grid_map.width - 1), min(int(r1) + 1, grid_map.height - 1)
+    if c1 < c0 or r1 < r0:
+        return None
+    cols, rows = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
+    wx, wy = grid_map.cell_to_world(cols, rows)
+    dx, dy = wx - ob.x, wy - ob.y
+    if ob.shape == "cylinder":
+        inside = dx * dx + dy * dy <= (0.5 * ob.size + 0.5 * res) ** 2
+    else:
+        c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        half = 0.5 * ob.size + 0.5 * res
+        inside = (np.abs(lx) <= half) & (np.abs(ly) <= half)
+    return rows[inside], cols[inside]
+
+
 def rasterize_obstacles(grid_map: OccupancyMap, obstacles: list[Obstacle]) -> np.ndarray:
     """Return the static occupied mask with the spawned obstacles' cells added."""
     mask = grid_map.occupied_mask().copy()
-    if not obstacles:
-        return mask
-    res = grid_map.resolution
     for ob in obstacles:
-        c0, r0 = grid_map.world_to_cell(ob.x - ob.radius, ob.y - ob.radius)
-        c1, r1 = grid_map.world_to_cell(ob.x + ob.radius, ob.y + ob.radius)
-        c0, r0 = max(int(c0) - 1, 0), max(int(r0) - 1, 0)
-        c1, r1 = min(int(c1) + 1, grid_map.width - 1), min(int(r1) + 1, grid_map.height - 1)
-        if c1 < c0 or r1 < r0:
-            continue
-        cols, rows = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
-        wx, wy = grid_map.cell_to_world(cols, rows)
-        dx, dy = wx - ob.x, wy - ob.y
-        if ob.shape == "cylinder":
-            inside = dx * dx + dy * dy <= (0.5 * ob.size + 0.5 * res) ** 2
-        else:
-            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
-            lx, ly = c * dx + s * dy, -s * dx + c * dy
-            half = 0.5 * ob.size + 0.5 * res
-            inside = (np.abs(lx) <= half) & (np.abs(ly) <= half)
-        mask[rows[inside], cols[inside]] = True
+        cells = _obstacle_cells(grid_map, ob)
+        if cells is not None:
+            mask[cells] = True
     return mask
 
 
+def _blocked_by_obstacles(grid_map: OccupancyMap, obstacles: list[Obstacle], radius: float) -> np.ndarray:
+    """Return the cells closer than ``radius`` to a spawned obstacle's cell (distance between cell centres).
+
+    The distance field of the static map plus obstacles is the minimum of the static field and the
+    obstacles' fields, and an obstacle's field only matters within ``radius`` of its cells, so each
+    obstacle needs a distance transform of a small window only.
+    """
+    res = grid_map.resolution
+    blocked = np.zeros((grid_map.height, grid_map.width), dtype=bool)
+    pad = int(math.ceil(radius / res)) + 1
+    for ob in obstacles:
+        cells = _obstacle_cells(grid_map, ob)
+        if cells is None or cells[0].size == 0:
+            continue
+        rows, cols = cells
+        r0, c0 = max(int(rows.min()) - pad, 0), max(int(cols.min()) - pad, 0)
+        r1, c1 = min(int(rows.max()) + pad + 1, grid_map.height), min(int(cols.max()) + pad + 1, grid_map.width)
+        window = np.ones((r1 - r0, c1 - c0), dtype=bool)
+        window[rows - r0, cols - c0] = False
+        # the same expression as the full-map field (sqrt of an integer square, times the resolution)
+        blocked[r0:r1, c0:c1] |= ndimage.distance_transform_edt(window) * res < radius
+    return blocked
+
+
 def path_exists(grid_map: OccupancyMap, start: Pose, goal: Pose, footprint: Footprint,
-                obstacles: list[Obstacle] | None = None) -> bool:
-    """Return whether a disc as wide as the footprint can move from start to goal (8-connected grid)."""
+                obstacles: list[Obstacle] | None = None, *, static_clearance_m: np.ndarray | None = None) -> bool:
+    """Return whether a disc as wide as the footprint can move from start to goal (8-connected grid).
+
+    Equal to ``path_exists_numpy``; the static map's distance field is reused when given and each
+    obstacle adds a distance transform of a small window around it instead of one of the whole map.
+
+    Args:
+        grid_map: the static map.
+        start: start pose.
+        goal: goal pose.
+        footprint: robot footprint (the disc is as wide as the footprint).
+        obstacles: spawned obstacles.
+        static_clearance_m: ``grid_map``'s distance field (``Scenario.static_clearance_m``), computed if None.
+
+    Returns:
+        Whether start and goal are free and connected.
+    """
+    radius = 0.5 * footprint.width_m
+    sc, sr = (int(v) for v in grid_map.world_to_cell(start.x, start.y))
+    gc, gr = (int(v) for v in grid_map.world_to_cell(goal.x, goal.y))
+    if not (grid_map.in_bounds(sc, sr) and grid_map.in_bounds(gc, gr)):
+        return False
+    clearance = _static_clearance(grid_map) if static_clearance_m is None else static_clearance_m
+    free = clearance >= radius
+    if obstacles:
+        free &= ~_blocked_by_obstacles(grid_map, obstacles, radius)
+    if not (free[sr, sc] and free[gr, gc]):
+        return False
+    labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+    return bool(labels[sr, sc] == labels[gr, gc])
+
+
+def path_exists_numpy(grid_map: OccupancyMap, start: Pose, goal: Pose, footprint: Footprint,
+                      obstacles: list[Obstacle] | None = None) -> bool:
+    """Return ``path_exists`` by one distance transform of the whole rasterized map (test oracle, baseline)."""
     mask = rasterize_obstacles(grid_map, obstacles or [])
     clearance = ndimage.distance_transform_edt(~mask) * grid_map.resolution if mask.any() else None
     radius = 0.5 * footprint.width_m
@@ -268,7 +366,7 @@ def validate_mission(scenario: Scenario, *, footprint: Footprint | None = None,
     footprint = footprint or Footprint()
     grid_map = scenario.grid_map
     where = scenario._where()
-    clearance = _static_clearance(grid_map)
+    clearance = scenario.static_clearance_m
     for name, pose in (("start", scenario.start), ("goal", scenario.goal)):
         col, row = grid_map.world_to_cell(pose.x, pose.y)
         if not grid_map.in_bounds(col, row):
@@ -276,7 +374,8 @@ def validate_mission(scenario: Scenario, *, footprint: Footprint | None = None,
         if clearance[row, col] < footprint.inscribed_radius_m:
             raise ScenarioError(f"{where}: field '{name}': {list(getattr(scenario.spec, name))} is inside an "
                                 "obstacle of the map")
-    if check_reachable and not path_exists(grid_map, scenario.start, scenario.goal, footprint):
+    if check_reachable and not path_exists(grid_map, scenario.start, scenario.goal, footprint,
+                                           static_clearance_m=clearance):
         raise ScenarioError(f"{where}: field 'goal': unreachable from the start for a "
                             f"{footprint.width_m} m wide robot in the static map")
 
