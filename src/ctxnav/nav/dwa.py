@@ -346,8 +346,10 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     Status 0 valid, 1 rejected (a footprint on lethal/unknown cells or off the map), 2 cannot beat the best
     (``occ·max + cheap`` already above ``best_cost``, or equal with a later sample index). When the current
     pose's footprint is already on lethal cells and ``may_escape`` (the robot is nearly stopped), the
-    trajectory may still leave them if it does not turn: points up to the first free one score
-    :data:`_ESCAPE_COST`, any later hit and a last point still on lethal cells reject.
+    trajectory may still leave them: points up to the first free one score :data:`_ESCAPE_COST` as long as
+    no lethal cell centre comes nearer to the outline than at the start (:func:`_contact_distance`, so that a
+    turn cannot swing the footprint deeper into what the cells cannot resolve); a nearer contact, any later hit
+    and a last point still on lethal cells reject.
     Otherwise point ``probe`` (if in range) is scored right after the current pose: where the best trajectory
     so far had its maximum, a similar one usually has its own, so losers stop after two points.
     """
@@ -969,9 +971,12 @@ class DWAPlanner:
       trajectory is rejected until the next replan.
     - A nearly stopped robot (``|v| <= trans_stopped_vel``) whose current footprint is on lethal cells
       (marked after it got there, or grazed between cells) may leave them: points up to the first free one
-      score inscribed cost, and only a later hit or a last point still on lethal cells rejects. ROS rejects
-      every trajectory and leaves the robot to the recovery behaviours. A one-point rollout (a slow turn on
-      the spot) is still rejected, and so is everything while the robot moves faster.
+      score inscribed cost while the signed distance of the nearest lethal cell centre to the outline does not
+      shrink (so a turn may swing the footprint off the contact, never over it), and a later hit, a nearer
+      contact or a last point still on lethal cells rejects. ROS rejects every trajectory and leaves the robot
+      to the recovery behaviours. A one-point rollout is still rejected, and so is everything while the robot
+      moves faster. Measured over the 416-mission sweep: 336 reached and 1 collision, against 317 and 5 with
+      straight escapes only (turning escapes without the contact rule: 332 and 5 in the CI matrix).
     - A clearance critic (not in ROS) adds ``clearance_scale·(1 − d/clearance_distance)``, ``d`` the smallest
       distance of the end footprint's corners and edge midpoints to a lethal cell centre (capped at
       ``clearance_distance``). The local costmap's inflation radius equals the inscribed radius, so every
@@ -993,7 +998,9 @@ class DWAPlanner:
     Defaults follow dwa_local_planner's DWAPlanner.cfg (``path_distance_bias`` 32, ``goal_distance_bias``
     24, ``occdist_scale`` 0.01): 0.6/0.8 are base_local_planner's TrajectoryPlanner scales, which multiply
     distances in cells, not ``resolution ×`` them; with them the obstacle term (0.01 · 253) outweighed 80
-    cells of progress and the robot stopped short of every inflated cell.
+    cells of progress and the robot stopped short of every inflated cell. The packaged configurations use
+    48/16 instead (``configs/configurations.yaml`` gives the measurements): the goal critic cuts the plan's
+    bends, and with a 0.55 m wide footprint that ends beside the obstacle the plan bends round.
     """
 
     name = "dwa"
