@@ -266,15 +266,15 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
             d = min(d, math.sqrt(min(float(sq.min()), cap * cap)) if sq.size else cap)
         return config.clearance_scale * (1.0 - d / cap)
 
-    def contact_distance(x: float, y: float, yaw: float, scale: float) -> float:
-        # signed distance of the nearest lethal cell centre to the footprint rectangle, capped at 0.15 m
+    def contact_distance(x: float, y: float, yaw: float, scale: float, cap: float = 0.15) -> float:
+        # signed distance of the nearest lethal cell centre to the footprint rectangle, capped
         lx, ly = half_l * scale, half_w * scale
         c, s = math.cos(yaw), math.sin(yaw)
         u = np.abs(c * (lethal_x - x) + s * (lethal_y - y))
         v = np.abs(-s * (lethal_x - x) + c * (lethal_y - y))
         inside = (u <= lx) & (v <= ly)
         d = np.where(inside, -np.minimum(lx - u, ly - v), np.hypot(np.maximum(u - lx, 0.0), np.maximum(v - ly, 0.0)))
-        return min(float(d.min()), 0.15) if d.size else 0.15
+        return min(float(d.min()), cap) if d.size else cap
 
     def footprint_cost(x: float, y: float, yaw: float, scale: float) -> int:
         centre = _to_cell(costs, res, ox, oy, x, y)
@@ -323,6 +323,12 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
                 break
             else:
                 escaping = False
+                margin = config.contact_margin
+                if margin > 0 and f >= INSCRIBED and k > 0:
+                    d = contact_distance(x, y, yaw, scale, margin)
+                    if d < margin and d < contact_distance(x0, y0, yaw0, scale, margin) - 1e-3:
+                        ok = False
+                        break
             worst = max(worst, f)
             if k < n - 1:
                 x, y = x + v * math.cos(yaw) * dt, y + v * math.sin(yaw) * dt

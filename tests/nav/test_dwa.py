@@ -515,6 +515,37 @@ def test_an_escape_may_turn_only_away_from_the_contact():
         assert (ref[0] == 0) == ok
 
 
+def _one_lethal_cell(col: int, row: int) -> np.ndarray:
+    """Return a 5 × 5 m costmap (origin (-2.5, -2.5)) with one lethal cell and its 0.2 m inscribed ring."""
+    lethal = np.zeros((100, 100), dtype=bool)
+    lethal[row, col] = True
+    return inflate(lethal, RES, 0.2, 0.2)
+
+
+def test_contact_margin_keeps_lethal_cell_centres_off_the_outline():
+    # lethal cell centred at (0.275, 0.025), 0.075 m ahead of the front edge: 0.04 m forward leaves 0.035 m,
+    # which the outline test accepts (the edge stays in the next cell) and a 0.05 m margin does not
+    costs = _one_lethal_cell(55, 50)
+    _, sat = _prepare_grid(costs)
+    args = (costs, sat, RES, -2.5, -2.5, 0.0, 0.0, 0.0, 0.04, 0.0, 2, 1.0, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1,
+            True)
+    assert _obstacle_scan(*args, 0.0)[0] == 0
+    assert _obstacle_scan(*args, 0.05)[0] == 1
+    assert _obstacle_scan(*args, 0.03)[0] == 0
+
+
+def test_contact_margin_lets_a_robot_already_inside_it_move_but_not_closer():
+    # the same cell 0.03 m ahead of the front edge (robot at x = 0.045): backing off and standing still are
+    # allowed; another 0.01 m forward is not
+    costs = _one_lethal_cell(55, 50)
+    _, sat = _prepare_grid(costs)
+    tail = (0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True, 0.05)
+    at = (costs, sat, RES, -2.5, -2.5, 0.045, 0.0)
+    assert _obstacle_scan(*at, 0.0, -0.02, 0.0, 2, 1.0, *tail)[0] == 0      # backwards
+    assert _obstacle_scan(*at, 0.0, 0.0, 0.0, 2, 1.0, *tail)[0] == 0        # standing: the same distance
+    assert _obstacle_scan(*at, 0.0, 0.01, 0.0, 2, 1.0, *tail)[0] == 1       # closer
+
+
 def test_distance_reads_are_bilinear_between_cell_centres():
     dist = np.full(6 * 6, -1, dtype=np.int32)  # padded 4 x 4 map, wp = 6
     inner = np.array([[0, 1, 2, 3], [1, 2, 3, 4], [2, 3, 4, 5], [3, 4, 5, 16]], dtype=np.int32)

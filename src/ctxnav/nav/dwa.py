@@ -40,8 +40,8 @@ _PRUNE_DIST_SQ = 1.0
 (P_SIM_TIME, P_SIM_GRAN, P_ANG_GRAN, P_PATH_BIAS, P_GOAL_BIAS, P_OCC, P_TWIRL, P_FPD, P_SCALING_SPEED,
  P_MAX_SCALING, P_MAX_VEL_TRANS, P_MIN_VEL_TRANS, P_MIN_VEL_THETA, P_HALF_L, P_HALF_W, P_MIN_VEL_X,
  P_MAX_VEL_X, P_MAX_VEL_THETA, P_ACC_X, P_ACC_TH, P_SIM_PERIOD, P_VX_SAMPLES, P_VTH_SAMPLES,
- P_TRANS_STOPPED, P_CLEAR_SCALE, P_CLEAR_DIST) = range(26)
-N_PARAMS = 26
+ P_TRANS_STOPPED, P_CLEAR_SCALE, P_CLEAR_DIST, P_MARGIN) = range(27)
+N_PARAMS = 27
 
 # kernel result codes
 CODE_OK = 0
@@ -99,6 +99,13 @@ class DWAConfig(BaseModel):
     # in the CI matrix; 0.75: 309/4, 2: 307/3, 3: 316/6, 8: 267/22 (all at 0.25 m)
     clearance_scale: float = Field(1.5, ge=0.0)
     clearance_distance: float = Field(0.4, gt=0.0)
+    # ctxnav (not in ROS): a lethal cell only says that an obstacle surface lies somewhere in it, up to half a
+    # cell diagonal (0.035 m) nearer than its centre, so the outline test let the footprint graze obstacles.
+    # Trajectories may not bring a lethal cell centre nearer than this to the outline (nor, when one already is,
+    # nearer than at the start). Measured over the 416-mission sweep and 320 held-out corridor missions
+    # (reached, collisions): 0 → 369/1 and 293/4; 0.025 → 388/0, 304/0; 0.035 → 398/1, 308/0;
+    # 0.05 → 399/0, 316/0; 0.07 → 390/0, 311/0. Rasterised footprint_padding 0.05 instead halves the reach rate.
+    contact_margin: float = Field(0.05, ge=0.0)
 
     @model_validator(mode="after")
     def _check_ordering(self) -> DWAConfig:
@@ -139,6 +146,7 @@ class DWAConfig(BaseModel):
         p[P_TRANS_STOPPED] = self.trans_stopped_vel
         p[P_CLEAR_SCALE] = self.clearance_scale
         p[P_CLEAR_DIST] = self.clearance_distance
+        p[P_MARGIN] = self.contact_margin
         return p
 
 
@@ -340,7 +348,7 @@ def _footprint_cost(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, o
 def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy: float, x: float, y: float,
                    yaw: float, v: float, w: float, n: int, dt: float, lx: float, ly: float, occ: float,
                    cheap: float, best_cost: float, index: int, best_index: int,
-                   probe: int, may_escape: bool) -> tuple[int, int, int]:
+                   probe: int, may_escape: bool, margin: float = 0.0) -> tuple[int, int, int]:
     """Return (status, max cost, index of the max point) of a rollout's footprints.
 
     Status 0 valid, 1 rejected (a footprint on lethal/unknown cells or off the map), 2 cannot beat the best
@@ -352,9 +360,13 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     and a last point still on lethal cells reject.
     Otherwise point ``probe`` (if in range) is scored right after the current pose: where the best trajectory
     so far had its maximum, a similar one usually has its own, so losers stop after two points.
+    With ``margin`` > 0 a point whose outline is near lethal cells (cost ≥ 253) is also rejected when a lethal
+    cell centre lies closer than ``margin`` to the outline and closer than it is at the start.
     """
     c0, s0 = math.cos(yaw), math.sin(yaw)
     cw, sw = math.cos(w * dt), math.sin(w * dt)
+    x0, y0 = x, y
+    start_contact = math.inf  # computed when first needed
     worst = _footprint_cost(costs, sat, res, ox, oy, x, y, c0, s0, lx, ly)
     worst_k = 0
     escaping = worst < 0
@@ -378,6 +390,12 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
         f = _footprint_cost(costs, sat, res, ox, oy, px, py, c, s, lx, ly)
         if f < 0:
             return 1, worst, probe
+        if margin > 0.0 and f >= 253 and not escaping:
+            d = _contact_distance(costs, res, ox, oy, px, py, c, s, lx, ly, margin)
+            if d < margin:
+                start_contact = _contact_distance(costs, res, ox, oy, x, y, c0, s0, lx, ly, margin)
+                if d < start_contact - _ESCAPE_SLACK:
+                    return 1, worst, probe
         if f > worst:
             worst = f
             worst_k = probe
@@ -401,6 +419,15 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
                 continue
             return 1, worst, k
         escaping = False
+        if margin > 0.0 and f >= 253:
+            # a lethal cell only says the surface is somewhere in it: keep its centre ``margin`` off the outline,
+            # or, when the robot already is nearer, no nearer than at the start
+            d = _contact_distance(costs, res, ox, oy, x, y, c, s, lx, ly, margin)
+            if d < margin:
+                if start_contact == math.inf:
+                    start_contact = _contact_distance(costs, res, ox, oy, x0, y0, c0, s0, lx, ly, margin)
+                if d < start_contact - _ESCAPE_SLACK:
+                    return 1, worst, k
         if f > worst:
             worst = f
             worst_k = k
@@ -412,15 +439,19 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
 
 @numba.njit(cache=True)
 def _contact_distance(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float,
-                      s: float, lx: float, ly: float) -> float:
-    """Return the signed distance of the nearest lethal cell centre to the footprint rectangle (< 0 inside)."""
+                      s: float, lx: float, ly: float, cap: float = _CONTACT_REACH) -> float:
+    """Return the signed distance of the nearest lethal cell centre to the footprint rectangle (< 0 inside).
+
+    Distances beyond ``cap`` are reported as ``cap``.
+    """
     size_y, size_x = costs.shape
-    reach = math.hypot(lx, ly) + _CONTACT_REACH
-    c_lo = max(int(math.floor((x - reach - ox) / res)), 0)
-    c_hi = min(int(math.floor((x + reach - ox) / res)) + 1, size_x)
-    r_lo = max(int(math.floor((y - reach - oy) / res)), 0)
-    r_hi = min(int(math.floor((y + reach - oy) / res)) + 1, size_y)
-    best = _CONTACT_REACH
+    ex = abs(c) * lx + abs(s) * ly + cap  # half extents of the rotated rectangle's bounding box, plus the cap
+    ey = abs(s) * lx + abs(c) * ly + cap
+    c_lo = max(int(math.floor((x - ex - ox) / res)), 0)
+    c_hi = min(int(math.floor((x + ex - ox) / res)) + 1, size_x)
+    r_lo = max(int(math.floor((y - ey - oy) / res)), 0)
+    r_hi = min(int(math.floor((y + ey - oy) / res)) + 1, size_y)
+    best = cap
     for r in range(r_lo, r_hi):
         dy = oy + (r + 0.5) * res - y
         for col in range(c_lo, c_hi):
@@ -927,7 +958,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
         probe = int(round(probe_frac * (n - 1)))
         status, worst, worst_k = _obstacle_scan(costs, sat, res, ox, oy, x, y, yaw, sv[k], sw[k], n,
                                                 sim_time / n, lx_base * scale, ly_base * scale, occ, cheap[k],
-                                                best_cost, k, best, probe, may_escape)
+                                                best_cost, k, best, probe, may_escape, params[P_MARGIN])
         if status == 1:
             diag[D_OBSTACLE] += 1
             continue
@@ -977,6 +1008,10 @@ class DWAPlanner:
       to the recovery behaviours. A one-point rollout is still rejected, and so is everything while the robot
       moves faster. Measured over the 416-mission sweep: 336 reached and 1 collision, against 317 and 5 with
       straight escapes only (turning escapes without the contact rule: 332 and 5 in the CI matrix).
+    - A trajectory may not bring a lethal cell centre nearer than ``contact_margin`` (0.05 m) to the footprint
+      outline, nor, when one already is nearer, nearer than at the start: ROS's outline test only looks at
+      the cells the outline crosses, and an obstacle surface can lie up to half a cell diagonal nearer than
+      the centre of the lethal cell it marks, so the robot grazed box corners and cylinders.
     - A clearance critic (not in ROS) adds ``clearance_scale·(1 − d/clearance_distance)``, ``d`` the smallest
       distance of the end footprint's corners and edge midpoints to a lethal cell centre (capped at
       ``clearance_distance``). The local costmap's inflation radius equals the inscribed radius, so every
@@ -998,9 +1033,11 @@ class DWAPlanner:
     Defaults follow dwa_local_planner's DWAPlanner.cfg (``path_distance_bias`` 32, ``goal_distance_bias``
     24, ``occdist_scale`` 0.01): 0.6/0.8 are base_local_planner's TrajectoryPlanner scales, which multiply
     distances in cells, not ``resolution ×`` them; with them the obstacle term (0.01 · 253) outweighed 80
-    cells of progress and the robot stopped short of every inflated cell. The packaged configurations use
-    48/16 instead (``configs/configurations.yaml`` gives the measurements): the goal critic cuts the plan's
-    bends, and with a 0.55 m wide footprint that ends beside the obstacle the plan bends round.
+    cells of progress and the robot stopped short of every inflated cell. The packaged sim_time 1.0
+    configurations use 48/16 instead (``configs/configurations.yaml`` gives the measurements): the goal
+    critic cuts the plan's bends, and with a 0.55 m wide footprint that ends beside the obstacle the plan bends
+    round. The sim_time 1.7 ones keep 32/24: their rollout ends lie further ahead, and a stronger path
+    critic then penalises speed in every bend and leaves the robot crawling.
     """
 
     name = "dwa"
@@ -1134,7 +1171,7 @@ class DWAPlanner:
         status, _, _ = _obstacle_scan(costs, sat, costmap.resolution, costmap.origin_x, costmap.origin_y,
                                       state.pose.x, state.pose.y, state.pose.yaw, 0.0, w, max(n, 1),
                                       cfg.sim_time / max(n, 1), self._params[P_HALF_L], self._params[P_HALF_W],
-                                      1.0, 0.0, np.inf, 0, -1, -1, True)
+                                      1.0, 0.0, np.inf, 0, -1, -1, True, cfg.contact_margin)
         if status != 0:
             return VelocityCommand(Twist(), PlannerStatus.NO_VALID_COMMAND,
                                    "in-place rotation to the goal yaw collides")
