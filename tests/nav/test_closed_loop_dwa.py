@@ -29,10 +29,10 @@ CORRIDOR_SEEDS = tuple(range(10))
 STORE_MISSIONS = (1, 2, 3)
 STORE_SEEDS = (0,)
 MIN_REACHED_PER_CELL = 9  # the issue's 9 of 10 seeds per configuration and corridor type
-# measured 95.1 % (327/344) over this matrix with the 0.05 m contact margin and the per-sim_time biases; 79.7 %
+# measured 96.8 % (333/344) over this matrix with the 0.05 m contact margin and the per-sim_time biases; 79.7 %
 # before them, 72.4 % (with 2 collisions) before the contact-monotone escapes, 5.8 % before the first fixes
 # (45 collisions)
-MIN_REACHED_OVERALL = 0.94
+MIN_REACHED_OVERALL = 0.95
 
 
 def run_mission(job: tuple[str, str, str, int]) -> dict[str, Any]:
@@ -98,8 +98,8 @@ def test_v1_configurations_finish_faster_than_v2(results: list[dict[str, Any]]) 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 3 open: 3 of 32 corridor cells at 7-8/10 (dwa_v1_a1_b0, dwa_v2_a1_b0 in "
-                   "the w=4 corridors), all timeouts")
+@pytest.mark.xfail(strict=True, reason="issue 3 open: 1 of 32 corridor cells at 8/10 (dwa_v2_a1_b1 in w=4 C=4, "
+                   "two timeouts); on held-out seeds 10-19 every cell reaches 9/10")
 def test_done_when_nine_of_ten_reach_the_goal(results: list[dict[str, Any]]) -> None:
     fails = _failures(results)
     short = {key: f for key, f in fails.items()

@@ -2,14 +2,13 @@
 # Each entry: planner (dwa | teb) and params with ROS parameter names; unnamed parameters keep the
 # planner's defaults. Users add or override configurations with YAML files of this same format.
 # DWA path/goal biases: the sim_time 1.0 configurations use 48/16 instead of dwa_local_planner's 32/24, the
-# sim_time 1.7 ones keep 32/24. The goal critic pulls trajectory ends across the inside of the plan's bends,
-# and with the 0.55 m wide footprint that corner cutting ends next to the obstacle the plan bends round; but
-# the 1.7 s rollouts end further ahead, where a stronger path critic penalises speed in every bend and the
-# robot crawls. Measured per group over 4 corridor types x 10 held-out seeds (10-19), without the contact
-# margin, reached of 160:
-# sim_time 1.0: 153 at 48/16, 129 at 32/24; sim_time 1.7: 140 at 32/24, 134 at 40/20, 116 at 48/16.
-# With these and DWA's contact_margin 0.05: 399 of the 416 sweep missions (seeds 0-9 + store) and 316 of
-# 320 held-out ones reach the goal, none collides.
+# sim_time 1.7 ones 40/20. The goal critic pulls trajectory ends across the inside of the plan's bends, and
+# with the 0.55 m wide footprint that corner cutting ends next to the obstacle the plan bends round; but the
+# 1.7 s rollouts end further ahead, where a strong path critic penalises speed in every bend and the robot
+# crawls. Measured per group over 4 corridor types x 10 held-out seeds (10-19), without the contact margin,
+# reached of 160: sim_time 1.0: 153 at 48/16, 129 at 32/24; sim_time 1.7: 140 at 32/24, 134 at 40/20, 116 at
+# 48/16. With DWA's contact_margin 0.05 (reached of 416 sweep missions, seeds 0-9 + store / of 320 held-out):
+# sim_time 1.7 at 40/20: 405 / 315, at 32/24: 399 / 316; no collision in either.
 version: 1
 configurations:
   dwa_v1_a0_b0:
@@ -20,10 +19,10 @@ configurations:
     params: {max_vel_x: 0.8, sim_time: 1.0, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v1_a1_b0:
     planner: dwa
-    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 32.0, goal_distance_bias: 24.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 40.0, goal_distance_bias: 20.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v1_a1_b1:
     planner: dwa
-    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 32.0, goal_distance_bias: 24.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.8, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 40.0, goal_distance_bias: 20.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a0_b0:
     planner: dwa
     params: {max_vel_x: 0.6, sim_time: 1.0, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
@@ -32,10 +31,10 @@ configurations:
     params: {max_vel_x: 0.6, sim_time: 1.0, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 48.0, goal_distance_bias: 16.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a1_b0:
     planner: dwa
-    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 32.0, goal_distance_bias: 24.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 1.0, vx_samples: 5, vth_samples: 10, path_distance_bias: 40.0, goal_distance_bias: 20.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   dwa_v2_a1_b1:
     planner: dwa
-    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 32.0, goal_distance_bias: 24.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
+    params: {max_vel_x: 0.6, sim_time: 1.7, scaling_speed: 0.25, vx_samples: 5, vth_samples: 10, path_distance_bias: 40.0, goal_distance_bias: 20.0, max_vel_trans: 1.0, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}
   teb_v1_a0_b0:
     planner: teb
     params: {max_vel_x: 0.8, weight_obstacle: 50.0, inflation_dist: 0.3, min_obstacle_dist: 0.3, max_vel_theta: 1.0, acc_lim_x: 1.0, acc_lim_theta: 1.0}

@@ -1036,7 +1036,7 @@ class DWAPlanner:
     cells of progress and the robot stopped short of every inflated cell. The packaged sim_time 1.0
     configurations use 48/16 instead (``configs/configurations.yaml`` gives the measurements): the goal
     critic cuts the plan's bends, and with a 0.55 m wide footprint that ends beside the obstacle the plan bends
-    round. The sim_time 1.7 ones keep 32/24: their rollout ends lie further ahead, and a stronger path
+    round. The sim_time 1.7 ones use 40/20: their rollout ends lie further ahead, and a stronger path
     critic then penalises speed in every bend and leaves the robot crawling.
     """
 
