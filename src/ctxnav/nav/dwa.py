@@ -345,6 +345,24 @@ def _footprint_cost(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, o
 
 
 @numba.njit(cache=True)
+def _breaks_margin(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float, s: float,
+                   x0: float, y0: float, c0: float, s0: float, lx: float, ly: float, margin: float,
+                   start_contact: float) -> tuple[bool, float]:
+    """Return whether a pose brings a lethal cell centre within ``margin`` and nearer than the start pose does.
+
+    A lethal cell only says that the surface is somewhere in it, so its centre is kept ``margin`` off the
+    outline; a robot already nearer may not get nearer. ``start_contact`` is the start pose's distance if
+    known (``inf`` otherwise); the second value returned is it, computed when it was needed.
+    """
+    d = _contact_distance(costs, res, ox, oy, x, y, c, s, lx, ly, margin)
+    if d >= margin:
+        return False, start_contact
+    if start_contact == math.inf:
+        start_contact = _contact_distance(costs, res, ox, oy, x0, y0, c0, s0, lx, ly, margin)
+    return d < start_contact - _ESCAPE_SLACK, start_contact
+
+
+@numba.njit(cache=True)
 def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy: float, x: float, y: float,
                    yaw: float, v: float, w: float, n: int, dt: float, lx: float, ly: float, occ: float,
                    cheap: float, best_cost: float, index: int, best_index: int,
@@ -390,12 +408,11 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
         f = _footprint_cost(costs, sat, res, ox, oy, px, py, c, s, lx, ly)
         if f < 0:
             return 1, worst, probe
-        if margin > 0.0 and f >= 253 and not escaping:
-            d = _contact_distance(costs, res, ox, oy, px, py, c, s, lx, ly, margin)
-            if d < margin:
-                start_contact = _contact_distance(costs, res, ox, oy, x, y, c0, s0, lx, ly, margin)
-                if d < start_contact - _ESCAPE_SLACK:
-                    return 1, worst, probe
+        if margin > 0.0 and f >= 253:
+            near, start_contact = _breaks_margin(costs, res, ox, oy, px, py, c, s, x0, y0, c0, s0, lx, ly, margin,
+                                                 start_contact)
+            if near:
+                return 1, worst, probe
         if f > worst:
             worst = f
             worst_k = probe
@@ -420,14 +437,10 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
             return 1, worst, k
         escaping = False
         if margin > 0.0 and f >= 253:
-            # a lethal cell only says the surface is somewhere in it: keep its centre ``margin`` off the outline,
-            # or, when the robot already is nearer, no nearer than at the start
-            d = _contact_distance(costs, res, ox, oy, x, y, c, s, lx, ly, margin)
-            if d < margin:
-                if start_contact == math.inf:
-                    start_contact = _contact_distance(costs, res, ox, oy, x0, y0, c0, s0, lx, ly, margin)
-                if d < start_contact - _ESCAPE_SLACK:
-                    return 1, worst, k
+            near, start_contact = _breaks_margin(costs, res, ox, oy, x, y, c, s, x0, y0, c0, s0, lx, ly, margin,
+                                                 start_contact)
+            if near:
+                return 1, worst, k
         if f > worst:
             worst = f
             worst_k = k
