@@ -27,7 +27,6 @@ from ctxnav.nav.dwa import (
     _obstacle_scan,
     _prepare_grid,
     _read_distance,
-    _row_clearance_cost,
     dwa_cycle_kernel,
     dynamic_window,
     footprint_scale,
@@ -354,27 +353,38 @@ def test_kernel_matches_reference_with_the_clearance_critic(seed):
     assert cost == pytest.approx(ref[3])
 
 
+def clearance_cost(costs: np.ndarray, *args: float) -> float:
+    """Call the row-wise clearance critic on a plain costmap (res, ox, oy, x, y, c, s, lx, ly, cap)."""
+    start, cols = _lethal_rows(costs)
+    return _clearance_cost(start, cols, costs.shape[1], costs.shape[0], *args)
+
+
 def test_clearance_cost_of_a_footprint_beside_a_lethal_cell():
     costs = np.zeros((20, 20), dtype=np.uint8)
     costs[10, 15] = LETHAL  # centre (0.775, 0.525) on a 0.05 m grid at the origin
     # footprint at (0.5, 0.5) heading +x, half sizes 0.2 × 0.1: front-edge midpoint (0.7, 0.5) is nearest
     d = math.hypot(0.775 - 0.7, 0.525 - 0.5)
-    got = _clearance_cost(costs, 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25)
+    got = clearance_cost(costs, 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25)
     assert got == pytest.approx(1.0 - d / 0.25)
-    assert _clearance_cost(costs, 0.05, 0.0, 0.0, 0.3, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25) == 0.0  # 0.275 m: capped
-    assert _clearance_cost(np.zeros((20, 20), dtype=np.uint8), 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1,
-                           0.25) == 0.0
+    assert clearance_cost(costs, 0.05, 0.0, 0.0, 0.3, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25) == 0.0  # 0.275 m: capped
+    assert clearance_cost(np.zeros((20, 20), dtype=np.uint8), 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1,
+                          0.25) == 0.0
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_row_wise_clearance_equals_the_window_scan(seed):
+def test_row_wise_clearance_equals_a_scan_of_every_lethal_cell(seed):
     rng = np.random.default_rng(seed)
     costs = np.where(rng.random((60, 70)) < 0.03, LETHAL, 0).astype(np.uint8)
-    start, cols = _lethal_rows(costs)
+    rows, cols = np.nonzero(costs == LETHAL)
+    cx, cy = (cols + 0.5) * 0.05, (rows + 0.5) * 0.05
     for _ in range(50):
         x, y, yaw = rng.uniform(-0.2, 3.7), rng.uniform(-0.2, 3.2), rng.uniform(-math.pi, math.pi)
-        args = (0.05, 0.0, 0.0, x, y, math.cos(yaw), math.sin(yaw), 0.2, 0.275, 0.4)
-        assert _row_clearance_cost(start, cols, 70, 60, *args) == _clearance_cost(costs, *args)
+        c, s, lx, ly, cap = math.cos(yaw), math.sin(yaw), 0.2, 0.275, 0.4
+        best = cap * cap
+        for ax, ay in ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0)):
+            px, py = x + c * ax - s * ay, y + s * ax + c * ay
+            best = min(best, float(((cx - px) ** 2 + (cy - py) ** 2).min()))
+        assert clearance_cost(costs, 0.05, 0.0, 0.0, x, y, c, s, lx, ly, cap) == 1.0 - math.sqrt(best) / cap
 
 
 def test_kernel_matches_reference_with_many_samples_and_hard_scenes():

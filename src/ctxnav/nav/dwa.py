@@ -383,7 +383,6 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     """
     c0, s0 = math.cos(yaw), math.sin(yaw)
     cw, sw = math.cos(w * dt), math.sin(w * dt)
-    x0, y0 = x, y
     start_contact = math.inf  # computed when first needed
     worst = _footprint_cost(costs, sat, res, ox, oy, x, y, c0, s0, lx, ly)
     worst_k = 0
@@ -399,37 +398,29 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
     bound = occ * worst + cheap
     if bound > best_cost or (bound == best_cost and index > best_index):
         return 2, worst, worst_k
-    if 0 < probe < n:
-        px, py, c, s = x, y, c0, s0
-        for _ in range(probe):
-            px += v * c * dt
-            py += v * s * dt
-            c, s = c * cw - s * sw, s * cw + c * sw
-        f = _footprint_cost(costs, sat, res, ox, oy, px, py, c, s, lx, ly)
-        if f < 0:
-            return 1, worst, probe
-        if margin > 0.0 and f >= 253:
-            near, start_contact = _breaks_margin(costs, res, ox, oy, px, py, c, s, x0, y0, c0, s0, lx, ly, margin,
-                                                 start_contact)
-            if near:
-                return 1, worst, probe
-        if f > worst:
-            worst = f
-            worst_k = probe
-            bound = occ * worst + cheap
-            if bound > best_cost or (bound == best_cost and index > best_index):
-                return 2, worst, worst_k
-    c, s = c0, s0
+    # poses of the rollout, by the same recurrence the trajectory generator uses
+    xs = np.empty(n)
+    ys = np.empty(n)
+    cs = np.empty(n)
+    ss = np.empty(n)
+    xs[0], ys[0], cs[0], ss[0] = x, y, c0, s0
     for k in range(1, n):
-        x += v * c * dt
-        y += v * s * dt
-        c, s = c * cw - s * sw, s * cw + c * sw
-        if k == probe:
+        xs[k] = xs[k - 1] + v * cs[k - 1] * dt
+        ys[k] = ys[k - 1] + v * ss[k - 1] * dt
+        cs[k] = cs[k - 1] * cw - ss[k - 1] * sw
+        ss[k] = ss[k - 1] * cw + cs[k - 1] * sw
+    first = 0 if 0 < probe < n else 1  # step 0 visits the probe point, later steps the rest in order
+    for step in range(first, n):
+        if step == 0:
+            k = probe
+        elif step == probe:
             continue
-        f = _footprint_cost(costs, sat, res, ox, oy, x, y, c, s, lx, ly)
+        else:
+            k = step
+        f = _footprint_cost(costs, sat, res, ox, oy, xs[k], ys[k], cs[k], ss[k], lx, ly)
         if f < 0:
             if escaping and k < n - 1:
-                d = _contact_distance(costs, res, ox, oy, x, y, c, s, lx, ly)
+                d = _contact_distance(costs, res, ox, oy, xs[k], ys[k], cs[k], ss[k], lx, ly)
                 if d < contact - _ESCAPE_SLACK:
                     return 1, worst, k
                 contact = max(contact, d)
@@ -437,8 +428,8 @@ def _obstacle_scan(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, oy
             return 1, worst, k
         escaping = False
         if margin > 0.0 and f >= 253:
-            near, start_contact = _breaks_margin(costs, res, ox, oy, x, y, c, s, x0, y0, c0, s0, lx, ly, margin,
-                                                 start_contact)
+            near, start_contact = _breaks_margin(costs, res, ox, oy, xs[k], ys[k], cs[k], ss[k], x, y, c0, s0,
+                                                 lx, ly, margin, start_contact)
             if near:
                 return 1, worst, k
         if f > worst:
@@ -497,10 +488,13 @@ def _lethal_rows(costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True)
-def _row_clearance_cost(start: np.ndarray, cols: np.ndarray, size_x: int, size_y: int, res: float, ox: float,
-                        oy: float, x: float, y: float, c: float, s: float, lx: float, ly: float,
-                        cap: float) -> float:
-    """Return :func:`_clearance_cost` from the row-wise lethal cells of :func:`_lethal_rows`."""
+def _clearance_cost(start: np.ndarray, cols: np.ndarray, size_x: int, size_y: int, res: float, ox: float,
+                    oy: float, x: float, y: float, c: float, s: float, lx: float, ly: float, cap: float) -> float:
+    """Return ``1 − d/cap`` for the smallest lethal distance ``d`` of the footprint's corners and edge midpoints.
+
+    The lethal cells come row by row from :func:`_lethal_rows`; only those in the window of rows and columns
+    within ``cap`` of the eight points are visited.
+    """
     pts = np.empty((8, 2), dtype=np.float64)
     corners = ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0))
     for k, (ax, ay) in enumerate(corners):
@@ -525,35 +519,6 @@ def _row_clearance_cost(start: np.ndarray, cols: np.ndarray, size_x: int, size_y
                 d = (cx - pts[k, 0]) ** 2 + (cy - pts[k, 1]) ** 2
                 if d < best:
                     best = d
-    return 1.0 - math.sqrt(best) / cap
-
-
-@numba.njit(cache=True)
-def _clearance_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float,
-                    s: float, lx: float, ly: float, cap: float) -> float:
-    """Return ``1 − d/cap`` for the smallest lethal distance ``d`` of the footprint's corners and edge midpoints."""
-    pts = np.empty((8, 2), dtype=np.float64)
-    corners = ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0))
-    for k, (ax, ay) in enumerate(corners):
-        pts[k, 0] = x + c * ax - s * ay
-        pts[k, 1] = y + s * ax + c * ay
-    # one pass over the cells near the footprint instead of a window per point
-    size_y, size_x = costs.shape
-    reach = int(math.ceil(cap / res)) + 1
-    c_lo = max(int(math.floor((pts[:, 0].min() - ox) / res)) - reach, 0)
-    c_hi = min(int(math.floor((pts[:, 0].max() - ox) / res)) + reach + 1, size_x)
-    r_lo = max(int(math.floor((pts[:, 1].min() - oy) / res)) - reach, 0)
-    r_hi = min(int(math.floor((pts[:, 1].max() - oy) / res)) + reach + 1, size_y)
-    best = cap * cap
-    for r in range(r_lo, r_hi):
-        cy = oy + (r + 0.5) * res
-        for col in range(c_lo, c_hi):
-            if costs[r, col] == 254:
-                cx = ox + (col + 0.5) * res
-                for k in range(8):
-                    d = (cx - pts[k, 0]) ** 2 + (cy - pts[k, 1]) ** 2
-                    if d < best:
-                        best = d
     return 1.0 - math.sqrt(best) / cap
 
 
@@ -875,7 +840,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
         nose_f[k, 1] = (py + fpd * s - oy) / res - 0.5
         if clear_scale > 0.0:
             grow = footprint_scale(v, params[P_SCALING_SPEED], params[P_MAX_SCALING], max_trans)
-            clear[k] = clear_scale * _row_clearance_cost(
+            clear[k] = clear_scale * _clearance_cost(
                 l_start, l_cols, size_x, size_y, res, ox, oy, px, py, c, s, params[P_HALF_L] * grow,
                 params[P_HALF_W] * grow, params[P_CLEAR_DIST])
         if (pdist > 0.0 or gdist > 0.0) and end_idx[k] < 0:
