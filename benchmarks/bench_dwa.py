@@ -222,6 +222,12 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
             candidates.append((v, w, slow))
     if any(not slow for _, _, slow in candidates):
         candidates = [c for c in candidates if not c[2]]
+    elif candidates and config.min_vel_trans > 0.0 and config.min_vel_theta > 0.0:
+        # a window of slow samples only: keep those that bring the robot nearer the minimum speeds
+        def nearness(v: float, w: float) -> float:
+            return max(abs(v) / config.min_vel_trans, abs(w) / config.min_vel_theta)
+        now = nearness(state.v, state.w)
+        candidates = [c for c in candidates if nearness(c[0], c[1]) > now + 1e-3]
 
     # plan: prune to the first point within 1 m, crop to the map after resolution adjustment
     d2 = (plan_xy[progress:, 0] - x0) ** 2 + (plan_xy[progress:, 1] - y0) ** 2

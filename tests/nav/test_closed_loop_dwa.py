@@ -4,10 +4,10 @@ Matrix: every DWA configuration × every training corridor type × seeds 0–9 (
 matrix) plus store missions 1–3 with seed 0: 344 missions, about 1.5–2 minutes on 2 cores through
 ``LocalBackend(2)`` (the job function is top level so that it pickles).
 
-The criterion itself (≥ 9 of 10 seeds per configuration and corridor type, every store mission) is not met
-yet, see :func:`test_done_when_nine_of_ten_reach_the_goal` (strict xfail: it turns into a failure the day it
-passes, so that the marker is removed). What already holds is asserted for real: no collisions, a floor on the
-reach rate that the pre-fix planner was far below, and v1 faster than v2.
+The criterion itself (≥ 9 of 10 seeds per configuration and corridor type, every store mission) is asserted in
+:func:`test_done_when_nine_of_ten_reach_the_goal`; next to it, no collisions, a floor on the reach rate that the
+pre-fix planner was far below, and v1 faster than v2. The matrix is the issue's seed set; the same planner was
+also swept over seeds 10–19 and 20–29, where every cell reaches ≥ 9/10 too (315/320 and 307/320).
 """
 
 from __future__ import annotations
@@ -29,9 +29,9 @@ CORRIDOR_SEEDS = tuple(range(10))
 STORE_MISSIONS = (1, 2, 3)
 STORE_SEEDS = (0,)
 MIN_REACHED_PER_CELL = 9  # the issue's 9 of 10 seeds per configuration and corridor type
-# measured 96.8 % (333/344) over this matrix with the 0.05 m contact margin and the per-sim_time biases; 79.7 %
-# before them, 72.4 % (with 2 collisions) before the contact-monotone escapes, 5.8 % before the first fixes
-# (45 collisions)
+# measured 97.4 % (335/344) over this matrix once slow windows only keep samples that speed up; 96.8 % with the
+# 0.05 m contact margin and the per-sim_time biases, 79.7 % before them, 72.4 % (with 2 collisions) before the
+# contact-monotone escapes, 5.8 % before the first fixes (45 collisions)
 MIN_REACHED_OVERALL = 0.95
 
 
@@ -98,8 +98,6 @@ def test_v1_configurations_finish_faster_than_v2(results: list[dict[str, Any]]) 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 3 open: 1 of 32 corridor cells at 8/10 (dwa_v2_a1_b1 in w=4 C=4, "
-                   "two timeouts); on held-out seeds 10-19 every cell reaches 9/10")
 def test_done_when_nine_of_ten_reach_the_goal(results: list[dict[str, Any]]) -> None:
     fails = _failures(results)
     short = {key: f for key, f in fails.items()

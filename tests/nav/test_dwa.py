@@ -259,6 +259,18 @@ def test_slow_filter_is_lifted_only_when_the_whole_window_is_slow():
     assert moving[1] == pytest.approx(0.1)
 
 
+def test_a_slow_window_keeps_only_the_samples_that_speed_up():
+    plan, costmap = straight_plan(), free_costmap()
+    # creeping at 0.02 m/s: window v 0..0.07 (5 samples), ω ±0.05 (10 + 0); nearness to the minimum speeds
+    # 0.02 / 0.1 = 0.2, and every ω here is below 0.05 / 0.4 = 0.125, so v = 0 and v = 0.0175 are dropped
+    creeping = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), v=0.02), DWAConfig())
+    assert creeping[4][D_FILTERED] == 2 * 11
+    assert creeping[0] == CODE_OK and creeping[1] > 0.02
+    # turning at 0.1 rad/s: nearness 0.25; v 0, 0.0125, 0.025 with ω 0.05..0.0944 (5 of 10) do not speed up
+    turning = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), w=0.1), DWAConfig())
+    assert turning[4][D_FILTERED] == 3 * 5
+
+
 # --- goal handling
 
 

@@ -31,6 +31,8 @@ _EPS = 1e-4
 _ESCAPE_COST = 253
 # an escaping trajectory may bring the outline no closer than this to a lethal cell centre than it started
 _ESCAPE_SLACK = 1e-3
+# in a window of slow samples only, a kept one must be nearer the minimum speeds than this, in their units
+_SPEED_UP = 1e-3
 # lethal cells farther than this from the footprint cannot be in contact with it
 _CONTACT_REACH = 0.15
 # ROS prune_plan drops plan points until the first one within 1 m of the robot
@@ -775,9 +777,16 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
                 if not slow[k]:
                     any_fast_enough = True
             k += 1
+    # how near the robot is to the minimum speeds (≥ 1: not slow); only read when some sample is slow, and then
+    # both minimums are > 0
+    now = 0.0
+    if not any_fast_enough and min_trans > 0.0 and min_theta > 0.0:
+        now = max(abs(v0) / min_trans, abs(w0) / min_theta)
     for k in range(m):
-        # deliberate: ROS drops the slow samples even when the whole window is slow (robot at rest)
-        if alive[k] and slow[k] and any_fast_enough:
+        # deliberate: ROS drops the slow samples even when the whole window is slow (robot at rest); we keep
+        # those that bring the robot nearer the minimum speeds, so that it can start but not creep
+        if alive[k] and slow[k] and (any_fast_enough or max(abs(sv[k]) / min_trans, abs(sw[k]) / min_theta)
+                                     <= now + _SPEED_UP):
             alive[k] = False
         if not alive[k]:
             diag[D_FILTERED] += 1
@@ -963,9 +972,14 @@ class DWAPlanner:
 
     Where we deliberately differ from ROS:
 
-    - Slow samples (below ``min_vel_trans`` and ``min_vel_theta`` at once) are dropped only if the
-      window holds a faster one: ROS drops them always, so with ``acc_lim_x / controller_frequency <
-      min_vel_trans`` (SPEC §5: 1.0 / 20 < 0.1) a robot at rest could never start.
+    - Slow samples (below ``min_vel_trans`` and ``min_vel_theta`` at once) are dropped if the window holds
+      a faster one; when the whole window is slow, only those that bring the robot nearer the minimum speeds
+      (``max(|v|/min_vel_trans, |ω|/min_vel_theta)`` grows) are kept. ROS drops them always, so with
+      ``acc_lim_x / controller_frequency < min_vel_trans`` (SPEC §5: 1.0 / 20 < 0.1) a robot at rest could
+      never start. Keeping every slow sample let a robot beside an obstacle creep at 0.017 m/s, or turn at
+      0.05 rad/s, for 10–20 s; over three seed sets of the corridor sweep (1,056 missions) this rule reaches
+      the goal as often (1,029 against 1,028) and no configuration falls below 9 of 10 seeds in any corridor
+      type (two cells did before).
     - Slow samples that were dropped for faster ones are scored after all when every faster sample is
       rejected (a second kernel run without the slow filter): ROS stops the robot instead, and near an
       obstacle (the window holds 0.1 m/s, which hits it, beside slower samples that do not) the robot then
