@@ -8,7 +8,8 @@
 # crawls. Measured per group over 4 corridor types x 10 held-out seeds (10-19), without the contact margin,
 # reached of 160: sim_time 1.0: 153 at 48/16, 129 at 32/24; sim_time 1.7: 140 at 32/24, 134 at 40/20, 116 at
 # 48/16. With DWA's contact_margin 0.05 (reached of 416 sweep missions, seeds 0-9 + store / of 320 held-out):
-# sim_time 1.7 at 40/20: 405 / 315, at 32/24: 399 / 316; no collision in either.
+# sim_time 1.7 at 40/20: 405 / 315, at 32/24: 399 / 316; no collision in either (407 / 315 at 40/20 once
+# slow windows only keep samples that speed the robot up, see nav/dwa.py).
 version: 1
 configurations:
   dwa_v1_a0_b0:
