@@ -183,7 +183,7 @@ def _bfs_map(costs: np.ndarray, sources: list[tuple[int, int]]) -> np.ndarray:
 def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, config: DWAConfig,
                     robot: RobotSpec | None = None, progress: int = 0,
                     flags: tuple[bool, bool, bool, bool] = (False, False, False, False),
-                    ) -> tuple[int, float, float, float]:
+                    braking: bool = False) -> tuple[int, float, float, float]:
     """Return (code, v, ω, cost) of one DWA cycle computed the straightforward way (ROS critic order).
 
     Total cost = ``occdist_scale·obstacle + (gdist·goal(nose) + pdist'·path(nose) + pdist·path(end) +
@@ -220,14 +220,22 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
                 continue
             slow = abs(v) + 1e-4 < config.min_vel_trans and abs(w) + 1e-4 < config.min_vel_theta
             candidates.append((v, w, slow))
-    if any(not slow for _, _, slow in candidates):
-        candidates = [c for c in candidates if not c[2]]
-    elif candidates and config.min_vel_trans > 0.0 and config.min_vel_theta > 0.0:
-        # a window of slow samples only: keep those that bring the robot nearer the minimum speeds
-        def nearness(v: float, w: float) -> float:
-            return max(abs(v) / config.min_vel_trans, abs(w) / config.min_vel_theta)
+    def nearness(v: float, w: float) -> float:  # how near the minimum speeds; only called for slow samples
+        return max(abs(v) / config.min_vel_trans, abs(w) / config.min_vel_theta)
+
+    fast = [c for c in candidates if not c[2]]
+    if fast and any(abs(v) + 1e-4 >= config.min_vel_trans for v, _, _ in fast):
+        candidates = fast
+    elif fast and len(fast) < len(candidates):  # the only fast samples turn in place: slow ones that brake stay
         now = nearness(state.v, state.w)
-        candidates = [c for c in candidates if nearness(c[0], c[1]) > now + 1e-3]
+        candidates = [c for c in candidates if not c[2] or nearness(c[0], c[1]) < now - 1e-3]
+    elif candidates and config.min_vel_trans > 0.0 and config.min_vel_theta > 0.0:
+        # a window of slow samples only: keep those that speed the robot up, or, while it brakes, slow it down
+        now = nearness(state.v, state.w)
+        if braking and now > 1e-3:
+            candidates = [c for c in candidates if nearness(c[0], c[1]) < now - 1e-3]
+        else:
+            candidates = [c for c in candidates if nearness(c[0], c[1]) > now + 1e-3]
 
     # plan: prune to the first point within 1 m, crop to the map after resolution adjustment
     d2 = (plan_xy[progress:, 0] - x0) ** 2 + (plan_xy[progress:, 1] - y0) ** 2

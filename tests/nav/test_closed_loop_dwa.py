@@ -6,8 +6,10 @@ matrix) plus store missions 1–3 with seed 0: 344 missions, about 1.5–2 minut
 
 The criterion itself (≥ 9 of 10 seeds per configuration and corridor type, every store mission) is asserted in
 :func:`test_done_when_nine_of_ten_reach_the_goal`; next to it, no collisions, a floor on the reach rate that the
-pre-fix planner was far below, and v1 faster than v2. The matrix is the issue's seed set; the same planner was
-also swept over seeds 10–19 and 20–29, where every cell reaches ≥ 9/10 too (315/320 and 307/320).
+pre-fix planner was far below, and v1 faster than v2. The matrix is the issue's seed set. Over four more seed
+sets (10–19 … 40–49, 1,280 corridor missions) the same planner reaches the goal in 98.8 % of missions, and 2 of
+the 128 cells reach it in 8 of 10 seeds (every failure a timeout): the per-cell criterion is about as tight as a
+97–99 % reach rate allows.
 """
 
 from __future__ import annotations
@@ -29,9 +31,9 @@ CORRIDOR_SEEDS = tuple(range(10))
 STORE_MISSIONS = (1, 2, 3)
 STORE_SEEDS = (0,)
 MIN_REACHED_PER_CELL = 9  # the issue's 9 of 10 seeds per configuration and corridor type
-# measured 97.4 % (335/344) over this matrix once slow windows only keep samples that speed up; 96.8 % with the
-# 0.05 m contact margin and the per-sim_time biases, 79.7 % before them, 72.4 % (with 2 collisions) before the
-# contact-monotone escapes, 5.8 % before the first fixes (45 collisions)
+# measured 98.5 % (339/344) over this matrix with the slow-window rules and 64/28 biases for the v2 sim_time 1.0
+# pair; 96.8 % with the 0.05 m contact margin and the per-sim_time biases, 79.7 % before them, 72.4 % (with 2
+# collisions) before the contact-monotone escapes, 5.8 % before the first fixes (45 collisions)
 MIN_REACHED_OVERALL = 0.95
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from pathlib import Path
@@ -55,12 +56,12 @@ def straight_plan(y: float = 0.025, x0: float = -5.0, x1: float = 5.0) -> Global
 
 
 def run_kernel(costmap: Costmap2D, plan: GlobalPlan, state: RobotState, config: DWAConfig,
-               flags: tuple[bool, bool, bool, bool] = (False, False, False, False)):
+               flags: tuple[bool, bool, bool, bool] = (False, False, False, False), braking: bool = False):
     """Call the cycle kernel directly."""
     params = config.kernel_params(RobotSpec())
     return dwa_cycle_kernel(costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
                             np.ascontiguousarray(plan.xy), 0, state.pose.x, state.pose.y, state.pose.yaw,
-                            state.v, state.w, params, *flags)
+                            state.v, state.w, params, *flags, braking)
 
 
 def footprint_hits(costmap: Costmap2D, pose: Pose, threshold: int = LETHAL) -> bool:
@@ -269,6 +270,35 @@ def test_a_slow_window_keeps_only_the_samples_that_speed_up():
     # turning at 0.1 rad/s: nearness 0.25; v 0, 0.0125, 0.025 with ω 0.05..0.0944 (5 of 10) do not speed up
     turning = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), w=0.1), DWAConfig())
     assert turning[4][D_FILTERED] == 3 * 5
+
+
+def test_a_slow_window_keeps_the_braking_samples_while_the_robot_brakes():
+    plan, costmap = straight_plan(), free_costmap()
+    state = RobotState(Pose(0.0, 0.025, 0.0), w=0.2)  # nearness 0.2 / 0.4 = 0.5; ω 0.15..0.25, v 0..0.05
+    # braking keeps v < 0.05 with ω < 0.2 (4 × 5 of 50); speeding up keeps ω > 0.2 (5 × 5: v = 0.05 is only as
+    # near the minimum speeds as the robot is, 0.05 / 0.1 = 0.5)
+    braking = run_kernel(costmap, plan, state, DWAConfig(), braking=True)
+    assert braking[4][D_FILTERED] == 50 - 4 * 5 and braking[2] < 0.2
+    speeding = run_kernel(costmap, plan, state, DWAConfig())
+    assert speeding[4][D_FILTERED] == 50 - 5 * 5
+
+
+def test_a_robot_turning_in_place_can_brake_to_rest():
+    # at 0.4 rad/s (min_vel_theta) the only fast samples turn in place: ROS drops the slower turns, and with
+    # v ≤ 0.05 in the window nothing translates fast enough, so the robot could never stop turning
+    plan, costmap = straight_plan(), free_costmap()
+    window = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), w=0.4), DWAConfig())
+    assert window[4][D_FILTERED] == 0                      # the 5 × 5 slower turns are kept
+    planner = DWAPlanner(DWAConfig())
+    state = RobotState(Pose(0.0, 0.025, 0.0), w=0.4)    # facing along the plan: turning only costs
+    turn_rates = []
+    for _ in range(12):
+        cmd = planner.compute_velocity(state, plan, costmap)
+        assert cmd.status is PlannerStatus.OK
+        turn_rates.append(cmd.twist.w)
+        state = RobotState(state.pose, v=cmd.twist.v, w=cmd.twist.w)
+    assert turn_rates[0] < 0.4 and all(b <= a + 1e-9 for a, b in itertools.pairwise(turn_rates))
+    assert abs(turn_rates[-1]) < 0.05 or state.v >= 0.1  # at rest, or driving at the minimum speed
 
 
 # --- goal handling

@@ -60,3 +60,20 @@ def test_rotate_turns_a_full_circle_in_free_space_and_stops_before_a_corner_hits
     b = RecoveryBehaviour(RecoveryStage.ROTATE, settings, Pose(2.5, 2.5, 0.0), 0.05)
     assert footprint_cost(near, Pose(2.5, 2.5, 0.0), FP) == 0
     assert b.command(Pose(2.5, 2.5, 0.0), near, FP).w == 0.0 and b.done
+
+
+def test_rotate_stops_early_enough_to_brake_before_a_corner_hits():
+    # the robot only slows down at acc_lim_theta: at 1 rad/s and 1 rad/s² it turns 0.5 rad more after the stop
+    # command, so the behaviour must look that far ahead (it used to check 4 steps, 0.2 rad, and turned into it)
+    cm = grid_with([(47, 56)])  # centre (2.375, 2.825): the front-left corner reaches it after about 1 rad
+    settings = RecoverySettings(rotate_speed=1.0)
+    b = RecoveryBehaviour(RecoveryStage.ROTATE, settings, Pose(2.5, 2.5, 0.0), 0.05, acc_lim_theta=1.0)
+    yaw, w, dt = 0.0, 0.0, 0.05
+    for _ in range(400):
+        target = 0.0 if b.done else b.command(Pose(2.5, 2.5, yaw), cm, FP, w=w).w
+        w = min(max(target, w - dt), w + dt)  # the robot follows the command at 1 rad/s²
+        yaw += w * dt
+        assert footprint_cost(cm, Pose(2.5, 2.5, yaw), FP) < LETHAL, yaw
+        if b.done and w == 0.0:
+            break
+    assert b.done and w == 0.0 and 0.3 < yaw < 1.2

@@ -723,7 +723,7 @@ def _crop_plan(plan_xy: np.ndarray, start: int, costs: np.ndarray, res: float, o
 def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.ndarray, progress: int,
                      x: float, y: float, yaw: float, v0: float, w0: float, params: np.ndarray,
                      forward_pos_only: bool, forward_neg_only: bool, rot_pos_only: bool,
-                     rot_neg_only: bool) -> tuple[int, float, float, float, np.ndarray]:
+                     rot_neg_only: bool, braking: bool = False) -> tuple[int, float, float, float, np.ndarray]:
     """Run one DWA cycle; return (code, v, ω, total cost, diagnostics).
 
     Total = ``occdist_scale·obstacle + (gdist·goal(nose) + pdist'·path(nose) + pdist·path(end) +
@@ -733,8 +733,9 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     from :func:`_clearance_cost` times ``clearance_scale``.
 
     ``costs`` is the local costmap (uint8 [row, col]); ``plan_xy`` the global plan (N, 2) in the world
-    frame, searched from index ``progress``. Diagnostics hold the counters ``D_*`` (``D_PROGRESS`` is the
-    plan index used this cycle).
+    frame, searched from index ``progress``. ``braking`` says that the last command slowed a slow robot
+    towards rest (see :meth:`DWAPlanner.compute_velocity`). Diagnostics hold the counters ``D_*``
+    (``D_PROGRESS`` is the plan index used this cycle).
     """
     diag = np.zeros(N_DIAG, dtype=np.int64)
     size_y, size_x = costs.shape
@@ -764,6 +765,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     alive = np.zeros(m, dtype=np.bool_)
     slow = np.zeros(m, dtype=np.bool_)
     any_fast_enough = False
+    fast_translation = False
     k = 0
     for a in range(vs.shape[0]):
         for b in range(ws.shape[0]):
@@ -776,18 +778,30 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
                 slow[k] = vmag + _EPS < min_trans and abs(ws[b]) + _EPS < min_theta
                 if not slow[k]:
                     any_fast_enough = True
+                    if vmag + _EPS >= min_trans:
+                        fast_translation = True
             k += 1
-    # how near the robot is to the minimum speeds (≥ 1: not slow); only read when some sample is slow, and then
-    # both minimums are > 0
+    # how near the robot is to the minimum speeds (≥ 1: not slow); only read for slow samples, and then both
+    # minimums are > 0
     now = 0.0
-    if not any_fast_enough and min_trans > 0.0 and min_theta > 0.0:
+    if min_trans > 0.0 and min_theta > 0.0:
         now = max(abs(v0) / min_trans, abs(w0) / min_theta)
     for k in range(m):
-        # deliberate: ROS drops the slow samples even when the whole window is slow (robot at rest); we keep
-        # those that bring the robot nearer the minimum speeds, so that it can start but not creep
-        if alive[k] and slow[k] and (any_fast_enough or max(abs(sv[k]) / min_trans, abs(sw[k]) / min_theta)
-                                     <= now + _SPEED_UP):
-            alive[k] = False
+        # deliberate: ROS drops the slow samples whenever the window holds a faster one, and with SPEC's
+        # accelerations a robot at rest could then never start, nor one turning in place stop turning (no
+        # translation reaches min_vel_trans within the window). An all-slow window keeps the samples that bring
+        # the robot nearer the minimum speeds, or, while it brakes, nearer rest; a window whose only fast samples
+        # turn in place also keeps the slow ones that brake. So the robot starts and stops, and cannot creep.
+        if alive[k] and slow[k]:
+            nearness = max(abs(sv[k]) / min_trans, abs(sw[k]) / min_theta)
+            if any_fast_enough:
+                keep = not fast_translation and nearness < now - _SPEED_UP
+            elif braking and now > _SPEED_UP:
+                keep = nearness < now - _SPEED_UP
+            else:
+                keep = nearness > now + _SPEED_UP
+            if not keep:
+                alive[k] = False
         if not alive[k]:
             diag[D_FILTERED] += 1
             continue
@@ -973,13 +987,15 @@ class DWAPlanner:
     Where we deliberately differ from ROS:
 
     - Slow samples (below ``min_vel_trans`` and ``min_vel_theta`` at once) are dropped if the window holds
-      a faster one; when the whole window is slow, only those that bring the robot nearer the minimum speeds
-      (``max(|v|/min_vel_trans, |ω|/min_vel_theta)`` grows) are kept. ROS drops them always, so with
-      ``acc_lim_x / controller_frequency < min_vel_trans`` (SPEC §5: 1.0 / 20 < 0.1) a robot at rest could
-      never start. Keeping every slow sample let a robot beside an obstacle creep at 0.017 m/s, or turn at
-      0.05 rad/s, for 10–20 s; over three seed sets of the corridor sweep (1,056 missions) this rule reaches
-      the goal as often (1,029 against 1,028) and no configuration falls below 9 of 10 seeds in any corridor
-      type (two cells did before).
+      a faster one that translates. ROS drops them always, so with ``acc_lim_x / controller_frequency <
+      min_vel_trans`` (SPEC §5: 1.0 / 20 < 0.1) a robot at rest could never start, and one turning in place
+      at ``min_vel_theta`` could never stop turning. With ``nearness = max(|v|/min_vel_trans,
+      |ω|/min_vel_theta)`` (≥ 1: not slow) we keep, in a window of slow samples only, those that raise the
+      robot's nearness, or, once it has begun to brake, those that lower it; in a window whose only fast
+      samples turn in place, the slow ones that lower it. So the robot starts, and comes to rest, and cannot
+      creep: keeping every slow sample let it creep beside an obstacle at 0.017 m/s, or turn at 0.05 rad/s,
+      for 10–20 s, and forcing every slow window to speed up spun it in place for 25 s. Over 1,696 sweep
+      missions (seeds 0–49) the reach rate went from 97.4 % to 97.8 % (no collision either way).
     - Slow samples that were dropped for faster ones are scored after all when every faster sample is
       rejected (a second kernel run without the slow filter): ROS stops the robot instead, and near an
       obstacle (the window holds 0.1 m/s, which hits it, beside slower samples that do not) the robot then
@@ -1047,6 +1063,7 @@ class DWAPlanner:
         self._plan_xy = np.zeros((0, 2), dtype=np.float64)
         self._progress = 0
         self._rotating = False
+        self._braking = False
         self._reset_oscillation()
         self._prev_stationary: tuple[float, float, float] | None = None
         self.last_diagnostics: np.ndarray | None = None
@@ -1063,6 +1080,7 @@ class DWAPlanner:
         """Forget the plan progress, oscillation flags and goal-rotation latch."""
         self._progress = 0
         self._rotating = False
+        self._braking = False
         self._reset_oscillation()
 
     def compute_velocity(self, state: RobotState, plan: GlobalPlan, local_costmap: Costmap2D) -> VelocityCommand:
@@ -1091,7 +1109,7 @@ class DWAPlanner:
         flags = (self._fwd_pos_only, self._fwd_neg_only, self._rot_pos_only, self._rot_neg_only)
         args = (costs, local_costmap.resolution, local_costmap.origin_x, local_costmap.origin_y, self._plan_xy,
                 self._progress, pose.x, pose.y, pose.yaw, state.v, state.w)
-        code, v, w, _, diag = dwa_cycle_kernel(*args, self._params, *flags)
+        code, v, w, _, diag = dwa_cycle_kernel(*args, self._params, *flags, self._braking)
         if code == CODE_ALL_REJECTED and diag[D_FILTERED] > 0:
             # the slow samples were dropped for faster ones that all failed: score the slow ones too
             code, v, w, _, diag = dwa_cycle_kernel(*args, self._params_slow, *flags)
@@ -1099,6 +1117,7 @@ class DWAPlanner:
         self._progress = int(diag[D_PROGRESS])
         if code != CODE_OK:
             return VelocityCommand(Twist(), PlannerStatus.NO_VALID_COMMAND, _failure_reason(code, diag))
+        self._braking = self._brakes(state.v, state.w, v, w)
         self._update_oscillation(v, w, pose.x, pose.y, pose.yaw)
         return VelocityCommand(Twist(v, w), PlannerStatus.OK)
 
@@ -1107,6 +1126,17 @@ class DWAPlanner:
         """Return the sign restrictions currently in force (forward_pos_only, ..., rot_neg_only)."""
         return {"forward_pos_only": self._fwd_pos_only, "forward_neg_only": self._fwd_neg_only,
                 "rot_pos_only": self._rot_pos_only, "rot_neg_only": self._rot_neg_only}
+
+    def _brakes(self, v0: float, w0: float, v: float, w: float) -> bool:
+        """Return whether the next cycle brakes: a slow command nearer rest than the robot is, or a held brake."""
+        cfg = self.config
+        if abs(v) + _EPS >= cfg.min_vel_trans or abs(w) + _EPS >= cfg.min_vel_theta:
+            return False  # not slow (also when a minimum is 0)
+        nearness = max(abs(v) / cfg.min_vel_trans, abs(w) / cfg.min_vel_theta)
+        now = max(abs(v0) / cfg.min_vel_trans, abs(w0) / cfg.min_vel_theta)
+        if nearness < now - _SPEED_UP:
+            return True
+        return self._braking and nearness <= now + _SPEED_UP
 
     def _reset_oscillation(self) -> None:
         """Clear every oscillation flag (ROS resetOscillationFlags)."""

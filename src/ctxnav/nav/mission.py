@@ -239,7 +239,7 @@ class MissionRunner:
                 cmd = Twist()
                 anchor_t = t  # a reconfiguration pause is not a lack of progress
             elif behaviour is not None:
-                cmd = behaviour.command(pose, local_cm.costmap, footprint)
+                cmd = behaviour.command(pose, local_cm.costmap, footprint, w=state.w)
                 anchor_t = t  # recovering is not oscillating
                 if behaviour.done:
                     behaviour = None
@@ -271,7 +271,8 @@ class MissionRunner:
                 if stage is RecoveryStage.CLEAR_COSTMAP:
                     local_cm.clear()
                 else:
-                    behaviour = RecoveryBehaviour(stage, s.recovery, pose, dt)
+                    behaviour = RecoveryBehaviour(stage, s.recovery, pose, dt,
+                                                  acc_lim_theta=self.robot.acc_lim_theta)
             obs, _, _, truncated, _ = self.sim.step(cmd)
             state = obs.state
             cycle += 1

@@ -72,25 +72,32 @@ def rear_sweep_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, distan
 class RecoveryBehaviour:
     """Runs one recovery stage to completion, one velocity command per control cycle."""
 
-    def __init__(self, stage: RecoveryStage, settings: RecoverySettings, start_pose: Pose, dt: float) -> None:
+    def __init__(self, stage: RecoveryStage, settings: RecoverySettings, start_pose: Pose, dt: float, *,
+                 acc_lim_theta: float = 1.0) -> None:
         self.stage = stage
         self.settings = settings
         self.start_pose = start_pose
         self.dt = dt
+        self.acc_lim_theta = acc_lim_theta
         self._elapsed = 0.0
         self._turned = 0.0
         self.done = stage is RecoveryStage.CLEAR_COSTMAP
 
-    def command(self, pose: Pose, costmap: Costmap2D, footprint: Footprint) -> Twist:
-        """Return this cycle's command; sets ``done`` when the behaviour has finished or cannot go on."""
+    def command(self, pose: Pose, costmap: Costmap2D, footprint: Footprint, *, w: float = 0.0) -> Twist:
+        """Return this cycle's command (``w``: the robot's turn rate now); sets ``done`` when finished or blocked."""
         s = self.settings
         self._elapsed += self.dt
         if self.stage is RecoveryStage.ROTATE:
             step = s.rotate_speed * self.dt
             # like rotate_recovery, refuse only lethal cells: with a 0.2 m local inflation every cell near an
-            # obstacle is inscribed (253). The corners sweep arcs, so the next few headings are checked.
+            # obstacle is inscribed (253). The robot keeps turning while it brakes, so every heading it can
+            # reach before it stops after this command is checked (at 0.8 rad/s and 1 rad/s², 0.36 rad), not
+            # just the next few: stopping on the last free heading turned it into the obstacle.
+            w_next = min(max(w, 0.0) + self.acc_lim_theta * self.dt, s.rotate_speed)
+            reach = w_next * self.dt + w_next * w_next / (2.0 * self.acc_lim_theta)
+            n = max(4, int(math.ceil(reach / step)) + 1)
             blocked = any(footprint_cost(costmap, Pose(pose.x, pose.y, pose.yaw + k * step), footprint) >= LETHAL
-                          for k in (1, 2, 3, 4))
+                          for k in range(1, n + 1))
             if self._turned >= s.rotate_angle or blocked:
                 self.done = True
                 return Twist()
