@@ -149,9 +149,8 @@ def test_one_progress_feeds_several_windows_exactly_like_separate_observers() ->
             plan = straight_plan(x0=x - 0.3, y=0.02 * k)  # replans, each starting near the robot
         elif k == 70:
             plan = None
-        prev = progress.prev
-        advance = progress.step(k * DT, x, y, plan)
-        start = None if prev is None else prev[0]
+        start, advance = progress.step(k * DT, x, y, plan)
+        assert (start is None) == (k == 0) and (start is None or start == pytest.approx((k - 1) * DT))
         shared = [w.record(k * DT, start, advance) for w in windows]
         assert shared == [long_obs.update(k * DT, x, y, plan), short_obs.update(k * DT, x, y, plan)], k
     assert windows[1].value() == short_obs.value() != 0.0

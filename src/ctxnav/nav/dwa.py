@@ -347,6 +347,12 @@ def _footprint_cost(costs: np.ndarray, sat: np.ndarray, res: float, ox: float, o
 
 
 @numba.njit(cache=True)
+def _nearness(v: float, w: float, min_trans: float, min_theta: float) -> float:
+    """Return how near a velocity is to the minimum speeds (≥ 1: not slow); both minimums must be > 0."""
+    return max(abs(v) / min_trans, abs(w) / min_theta)
+
+
+@numba.njit(cache=True)
 def _breaks_margin(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float, s: float,
                    x0: float, y0: float, c0: float, s0: float, lx: float, ly: float, margin: float,
                    start_contact: float) -> tuple[bool, float]:
@@ -785,7 +791,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
     # minimums are > 0
     now = 0.0
     if min_trans > 0.0 and min_theta > 0.0:
-        now = max(abs(v0) / min_trans, abs(w0) / min_theta)
+        now = _nearness(v0, w0, min_trans, min_theta)
     for k in range(m):
         # deliberate: ROS drops the slow samples whenever the window holds a faster one, and with SPEC's
         # accelerations a robot at rest could then never start, nor one turning in place stop turning (no
@@ -793,7 +799,7 @@ def dwa_cycle_kernel(costs: np.ndarray, res: float, ox: float, oy: float, plan_x
         # the robot nearer the minimum speeds, or, while it brakes, nearer rest; a window whose only fast samples
         # turn in place also keeps the slow ones that brake. So the robot starts and stops, and cannot creep.
         if alive[k] and slow[k]:
-            nearness = max(abs(sv[k]) / min_trans, abs(sw[k]) / min_theta)
+            nearness = _nearness(sv[k], sw[k], min_trans, min_theta)
             if any_fast_enough:
                 keep = not fast_translation and nearness < now - _SPEED_UP
             elif braking and now > _SPEED_UP:
@@ -1132,8 +1138,8 @@ class DWAPlanner:
         cfg = self.config
         if abs(v) + _EPS >= cfg.min_vel_trans or abs(w) + _EPS >= cfg.min_vel_theta:
             return False  # not slow (also when a minimum is 0)
-        nearness = max(abs(v) / cfg.min_vel_trans, abs(w) / cfg.min_vel_theta)
-        now = max(abs(v0) / cfg.min_vel_trans, abs(w0) / cfg.min_vel_theta)
+        nearness = _nearness(v, w, cfg.min_vel_trans, cfg.min_vel_theta)
+        now = _nearness(v0, w0, cfg.min_vel_trans, cfg.min_vel_theta)
         if nearness < now - _SPEED_UP:
             return True
         return self._braking and nearness <= now + _SPEED_UP

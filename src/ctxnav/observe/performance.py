@@ -117,7 +117,7 @@ class PlanProgress:
         self._cum = np.zeros(0)
         self._hint = -1
         self._s = 0.0
-        self.prev: tuple[float, float, float] | None = None  # (t, x, y) of the last update
+        self._prev: tuple[float, float, float] | None = None  # (t, x, y) of the last update
 
     def _take_plan(self, plan: GlobalPlan) -> None:
         """Adopt a new plan: its vertices and cumulative arc lengths."""
@@ -131,17 +131,18 @@ class PlanProgress:
         s, self._hint = project_onto_plan(self._xy, self._cum, x, y, self._hint, _SEARCH_HALF_WINDOW)
         return s
 
-    def step(self, t: float, x: float, y: float, plan: GlobalPlan | None) -> float:
-        """Record the position at time ``t``; return the advance since the last position (0.0 on the first call).
+    def step(self, t: float, x: float, y: float, plan: GlobalPlan | None) -> tuple[float | None, float]:
+        """Record the position at time ``t``; return (time of the last position, advance since it).
 
-        Both positions are projected onto ``plan`` (None or empty: no progress).
+        Both positions are projected onto ``plan`` (None or empty: no progress); the first call returns
+        (None, 0.0).
 
         Raises:
             ObserverError: if time goes backwards or a value is not finite.
         """
         if not (math.isfinite(t) and math.isfinite(x) and math.isfinite(y)):
             raise ObserverError(f"performance update needs finite t, x, y; got {t!r}, {x!r}, {y!r}")
-        prev = self.prev
+        prev = self._prev
         if prev is not None and t < prev[0]:
             raise ObserverError(f"time went backwards: {t} s after {prev[0]} s")
         if plan is None or len(plan) == 0:
@@ -156,8 +157,8 @@ class PlanProgress:
             s = self._project(x, y)
             advance = s - self._s if prev is not None else 0.0
             self._s = s
-        self.prev = (t, x, y)
-        return advance
+        self._prev = (t, x, y)
+        return (None if prev is None else prev[0]), advance
 
 
 class ProgressWindow:
@@ -245,9 +246,7 @@ class PerformanceObserver:
         Raises:
             ObserverError: if time goes backwards or a value is not finite.
         """
-        prev = self._progress.prev
-        advance = self._progress.step(t, x, y, plan)
-        return self._window.record(t, None if prev is None else prev[0], advance)
+        return self._window.record(t, *self._progress.step(t, x, y, plan))
 
     def value(self) -> float:
         """Return the performance of the last update (0.0 before two updates or over a zero-length window)."""

@@ -140,9 +140,7 @@ class ObserverSuite:
                                  self._half_l, self._half_w)
         out: dict[str, float] = {"d_obs": d_obs, "safety": safety(state.v, d_obs, self.settings.a_max)}
 
-        prev = self._progress.prev
-        advance = self._progress.step(t, x, y, plan)
-        start = None if prev is None else prev[0]
+        start, advance = self._progress.step(t, x, y, plan)
         out[self._perf_names[0]] = self._perf[0].record(t, start, advance)
         out[self._perf_names[1]] = self._perf[1].record(t, start, advance)
 
