@@ -106,6 +106,28 @@ def configs(
     console.print(table)
 
 
+@app.command("robots")
+@user_errors
+def robots(
+    robot: Annotated[str | None, typer.Argument(help="a packaged robot's name or a robot YAML to show")] = None,
+) -> None:
+    """List the packaged robot descriptions, or show one (footprint, lidar, limits)."""
+    from ctxnav.world.robot import DEFAULT_ROBOT, packaged_robots, resolve_robot
+
+    if robot is not None:
+        console.print_json(resolve_robot(robot).model_dump_json())
+        return
+    table = Table("name", "footprint (m)", "lidar", "max_vel_x", "description")
+    for name in packaged_robots():
+        r = resolve_robot(name)
+        fp = r.polygon
+        lidar = f"{r.lidar.beams} beams at ({r.lidar.pose[0]:g}, {r.lidar.pose[1]:g})"
+        table.add_row(name + (" (default)" if name == DEFAULT_ROBOT else ""),
+                      f"{fp.length_m:.3f} × {fp.width_m:.3f}, x {fp.min_x:g}…{fp.max_x:g}", lidar,
+                      f"{r.limits.max_vel_x:g}", r.description)
+    console.print(table)
+
+
 @app.command("run")
 @user_errors
 def run(

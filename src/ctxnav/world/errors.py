@@ -13,3 +13,7 @@ class MapError(WorldError):
 
 class ScenarioError(WorldError):
     """A scenario file is missing, malformed, or describes an impossible mission."""
+
+
+class RobotError(WorldError):
+    """A robot description file is missing, malformed or physically impossible."""
