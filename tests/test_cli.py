@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 from typer.testing import CliRunner
 
 from ctxnav.cli import app
+from tests.helpers import ROOM_SCENARIO, write_room_scenario
 
 runner = CliRunner()
 
@@ -82,3 +86,80 @@ def test_configs_lists_the_sixteen():
     assert result.exit_code == 0
     names = [f"{p}_v{v}_a{a}_b{b}" for p in ("dwa", "teb") for v in (1, 2) for a in (0, 1) for b in (0, 1)]
     assert all(name in result.output for name in names)
+
+
+def room_scenario(tmp_path: Path) -> str:
+    """Write the small room scenario in its own directory and return its path."""
+    (tmp_path / "scen").mkdir()
+    return str(write_room_scenario(tmp_path / "scen", ROOM_SCENARIO))
+
+
+def one_error_line(result) -> str:
+    """Return the single error line of a command that failed with exit code 2."""
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.output
+    return lines[0]
+
+
+def test_run_refuses_a_directory_with_a_user_file(tmp_path):
+    scenario = room_scenario(tmp_path)
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "thesis.txt").write_text("four years\n")
+    result = runner.invoke(app, ["run", scenario, "--config", "teb_v1_a0_b0", "--out", str(d)])
+    line = one_error_line(result)
+    assert line.startswith(f"error: {d}: holds files ctxnav did not write: thesis.txt (")
+    assert line.endswith("nothing was deleted)")
+    assert [p.name for p in d.iterdir()] == ["thesis.txt"] and (d / "thesis.txt").read_text() == "four years\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "scen"]
+
+
+@pytest.mark.parametrize(("out", "why"), [
+    (".", "is the current directory"),
+    ("..", "contains the current directory"),
+    ("../..", "contains the current directory"),
+    ("~", "is the home directory"),
+    ("HOME", "is the home directory"),
+    ("f", "is a file, not a directory"),
+    ("f/sub", "/a/b/f is a file, so no directory can be made under it"),
+])
+def test_run_refuses_an_out_it_must_never_replace(tmp_path, monkeypatch, out, why):
+    scenario = room_scenario(tmp_path)
+    work, home = tmp_path / "a" / "b", tmp_path / "home"
+    for d in (work, home):
+        d.mkdir(parents=True)
+    for d in (work, work.parent, home):
+        (d / ".ctxnav").write_text('{"kind": "run", "version": 1}')  # a marker does not make them replaceable
+        (d / "keep.txt").write_text("keep")
+    (work / "f").write_text("a file")
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.chdir(work)
+    given = str(home) if out == "HOME" else out
+    result = runner.invoke(app, ["run", scenario, "--config", "teb_v1_a0_b0", "--out", given])
+    line = one_error_line(result)
+    assert line.startswith(f"error: {given}: ") and why in line
+    for d in (work, work.parent, home):
+        assert (d / "keep.txt").read_text() == "keep"
+    assert (work / "f").read_text() == "a file"
+    assert sorted(p.name for p in work.iterdir()) == [".ctxnav", "f", "keep.txt"]
+
+
+def test_run_refuses_another_kind_of_ctxnav_directory(tmp_path):
+    from ctxnav.data.outdir import prepare_output_dir
+
+    campaign = prepare_output_dir(tmp_path / "c", "campaign")
+    (campaign / "manifest.json").write_text("{}")
+    result = runner.invoke(app, ["run", room_scenario(tmp_path), "--config", "teb_v1_a0_b0", "--out", str(campaign)])
+    assert "is a ctxnav campaign directory, not a run directory" in one_error_line(result)
+    assert (campaign / "manifest.json").read_text() == "{}"
+
+
+def test_run_replaces_its_own_earlier_run(tmp_path):
+    scenario = room_scenario(tmp_path)
+    out = tmp_path / "r"
+    for seed in ("1", "2"):
+        result = runner.invoke(app, ["run", scenario, "--config", "teb_v1_a0_b0", "--seed", seed, "--out", str(out)])
+        assert result.exit_code == 0, result.output
+    assert json.loads((out / "summary.json").read_text())["seed"] == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r", "scen"]  # no .r.partial, no .r.old

@@ -119,6 +119,7 @@ def run(
     delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
 ) -> None:
     """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
+    from ctxnav.data.outdir import check_output_dir
     from ctxnav.data.rundir import RunRequest, execute_run_into
     from ctxnav.nav.configs import get_configuration, load_configurations
     from ctxnav.world.scenario import load_scenario
@@ -126,6 +127,7 @@ def run(
     if (config is None) == (system is None):
         err_console.print("[bold red]error:[/] give exactly one of --config NAME or --system SYSTEM")
         raise typer.Exit(2)
+    check_output_dir(out, "run")  # refuse a directory we may not replace before the mission, not after it
     sc = load_scenario(scenario)
     configurations = load_configurations(config_file or ())
     factory = None

@@ -28,7 +28,8 @@ def runs(tmp_path_factory):
 
 
 def test_run_directory_holds_the_three_files(runs):
-    assert sorted(p.name for p in (runs / "a").iterdir()) == ["summary.json", "timeseries.parquet", "trajectory.png"]
+    assert sorted(p.name for p in (runs / "a").iterdir()) == [".ctxnav", "summary.json", "timeseries.parquet",
+                                                              "trajectory.png"]
     frame = pd.read_parquet(runs / "a" / "timeseries.parquet")
     assert list(frame.columns) == list(COLUMNS)
     assert frame["t"].diff().dropna().max() <= 0.1 + 1e-9  # logged at >= 10 Hz

@@ -5,3 +5,7 @@ from __future__ import annotations
 
 class DatasetError(Exception):
     """A run directory, campaign or dataset is missing, corrupt or inconsistent; names the file."""
+
+
+class OutputDirError(DatasetError):
+    """An output directory cannot be used without destroying something ctxnav did not write; names it."""

@@ -17,6 +17,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.outdir import (
+    check_output_dir,
+    discard_own_dir,
+    prepare_output_dir,
+    remove_own_dir,
+    replace_dir_atomically,
+)
 from ctxnav.nav.configs import PlannerConfiguration, load_configurations
 from ctxnav.nav.mission import MissionResult, MissionRunner, MissionSettings, Supervisor
 from ctxnav.observe import ObserverSettings, ObserverSuite
@@ -95,9 +102,11 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     """Run one mission with observers and write its run directory; return the summary.
 
     The summary is written last: a run directory with a ``summary.json`` is complete.
+
+    Raises:
+        OutputDirError: ``out_dir`` exists and is not a ctxnav run directory (nothing is written).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(out_dir, "run")
     wall0 = time.perf_counter()
     configurations = configurations or load_configurations()
     runner = MissionRunner(request.scenario, configurations, settings=settings)
@@ -129,19 +138,22 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
 
 
 def execute_run_into(request: RunRequest, out_dir: str | Path, **kwargs: Any) -> dict[str, Any]:
-    """Run into a hidden partial directory and rename it to ``out_dir`` once complete (nothing half-written)."""
-    import shutil
+    """Run into a hidden ``.NAME.partial`` sibling and rename it to ``out_dir`` once complete.
 
-    final = Path(out_dir)
+    ``out_dir`` may be new, empty or an earlier ctxnav run, which stays whole until the new run is in place.
+
+    Raises:
+        OutputDirError: ``out_dir`` (or a leftover partial) is something ctxnav did not write; checked first.
+    """
+    final = check_output_dir(out_dir, "run")
     partial = final.with_name(f".{final.name}.partial")
-    shutil.rmtree(partial, ignore_errors=True)
+    remove_own_dir(partial, "run")  # left by an interrupted run
     try:
         summary = execute_run(request, partial, **kwargs)
+        replace_dir_atomically(partial, final, "run")
     except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
+        discard_own_dir(partial, "run")
         raise
-    shutil.rmtree(final, ignore_errors=True)
-    os.replace(partial, final)
     return summary
 
 
