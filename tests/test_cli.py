@@ -163,3 +163,56 @@ def test_run_replaces_its_own_earlier_run(tmp_path):
         assert result.exit_code == 0, result.output
     assert json.loads((out / "summary.json").read_text())["seed"] == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r", "scen"]  # no .r.partial, no .r.old
+
+
+class NoJobsBackend:
+    """A backend that fails the test if a command gets as far as running jobs."""
+
+    def run(self, fn, jobs, on_done):
+        raise AssertionError("the command ran jobs in a directory it should have refused")
+
+
+@pytest.mark.parametrize("args", [
+    ["collect", "--quick", "--out", "{out}"],
+    ["analyze", "{tmp}/nodata", "--out", "{out}"],
+    ["train", "{tmp}/nodata", "--out", "{out}"],
+    ["experiment", "--models", "{tmp}/models", "--out", "{out}"],
+    ["reproduce", "--quick", "--out", "{out}"],
+])
+def test_pipeline_commands_refuse_a_directory_with_a_user_file(tmp_path, monkeypatch, args):
+    from ctxnav.data import backends
+
+    monkeypatch.setattr(backends, "make_backend", lambda *a, **k: NoJobsBackend())
+    (tmp_path / "models").mkdir()
+    out = tmp_path / "d"
+    out.mkdir()
+    (out / "thesis.txt").write_text("four years\n")
+    result = runner.invoke(app, [a.format(tmp=tmp_path, out=out) for a in args])
+    line = one_error_line(result)
+    assert line.startswith(f"error: {out}: holds files ctxnav did not write: thesis.txt (")
+    assert [p.name for p in out.iterdir()] == ["thesis.txt"]
+
+
+def test_reproduce_refuses_a_stage_directory_before_collecting(tmp_path, monkeypatch):
+    from ctxnav.data import backends
+    from ctxnav.data.outdir import prepare_output_dir
+
+    monkeypatch.setattr(backends, "make_backend", lambda *a, **k: NoJobsBackend())
+    prepare_output_dir(tmp_path / "out", "reproduce")  # an earlier reproduction, then the user's notes in it
+    (tmp_path / "out" / "models").mkdir()
+    (tmp_path / "out" / "models" / "notes.md").write_text("mine")
+    result = runner.invoke(app, ["reproduce", "--quick", "--out", str(tmp_path / "out")])
+    line = one_error_line(result)
+    assert line.startswith(f"error: {tmp_path / 'out' / 'models'}: holds files ctxnav did not write: notes.md")
+    assert (tmp_path / "out" / "models" / "notes.md").read_text() == "mine"
+
+
+def test_collect_resumes_in_its_own_campaign_directory(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("configs: [dwa_v1_a0_b0]\ncorridors: {widths: [4.0], clutters: [8.0], instances: 0}\n"
+                    "store: {missions: [], seeds: 0}\n")
+    for _ in range(2):
+        result = runner.invoke(app, ["collect", "--spec", str(spec), "--out", str(tmp_path / "data"),
+                                     "--backend", "serial"])
+        assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "data" / ".ctxnav").read_text()) == {"kind": "campaign", "version": 1}

@@ -210,7 +210,9 @@ def analyze(
     from ctxnav.data import load
     from ctxnav.data.analysis import analyze as run_analysis
     from ctxnav.data.analysis import write_report
+    from ctxnav.data.outdir import check_output_dir
 
+    check_output_dir(out, "analysis")  # before the campaign is read
     result = run_analysis(load(data, env_prefix="corridor"))
     write_report(result, out)
     console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → {out}")
@@ -228,8 +230,10 @@ def train(
     """Train one safety model per configuration; score on held-out corridors and the store."""
     from ctxnav.data import load
     from ctxnav.data.analysis import read_picks
+    from ctxnav.data.outdir import check_output_dir
     from ctxnav.models import train_models
 
+    check_output_dir(out, "models")  # before the campaign is read
     chosen: tuple[str, str] = ("narrowness_1m", "od_front_1m")
     if analysis is not None:
         chosen = read_picks(analysis)

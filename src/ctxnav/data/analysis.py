@@ -15,6 +15,7 @@ import pandas as pd
 from scipy import stats
 
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.outdir import prepare_output_dir
 
 NARROWNESS = ("narrowness_1m", "narrowness_2m", "narrowness_3m", "narrowness_4m")
 DENSITY = ("od_1m", "od_2m", "od_3m", "od_4m", "od_front_1m", "od_front_2m")
@@ -66,9 +67,12 @@ def analyze(frame: pd.DataFrame) -> AnalysisResult:
 
 
 def write_report(result: AnalysisResult, out_dir: str | Path) -> Path:
-    """Write correlations.csv, correlations.md, heatmap PNGs and analysis.json (the picks) to ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write correlations.csv, correlations.md, heatmap PNGs and analysis.json (the picks) to ``out_dir``.
+
+    Raises:
+        OutputDirError: ``out_dir`` exists and is not a ctxnav analysis directory.
+    """
+    out = prepare_output_dir(out_dir, "analysis")
     result.table.to_csv(out / "correlations.csv", index=False, float_format="%.6f")
     lines = ["# Environment-metric analysis", "",
              f"Best narrowness range for safety: **{result.best_narrowness}**; best obstacle-density window for "

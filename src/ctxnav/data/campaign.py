@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
@@ -207,7 +206,10 @@ class CampaignReport:
 
 
 def pending_jobs(jobs: Iterable[Job], data_dir: Path, warn: Callable[[str], None]) -> tuple[list[Job], list[str]]:
-    """Return the jobs without a complete run (corrupt runs are reported, removed and re-run)."""
+    """Return the jobs without a complete run (corrupt runs are reported and re-run).
+
+    A corrupt run stays until its new run replaces it (``execute_run_into``), so nothing is deleted here.
+    """
     todo: list[Job] = []
     corrupt: list[str] = []
     for job in jobs:
@@ -217,7 +219,6 @@ def pending_jobs(jobs: Iterable[Job], data_dir: Path, warn: Callable[[str], None
         except DatasetError as err:
             warn(f"{err}; it will be run again")
             corrupt.append(job.run_id)
-            shutil.rmtree(run_dir, ignore_errors=True)
             done = False
         if not done:
             todo.append(job)

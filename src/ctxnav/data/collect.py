@@ -19,16 +19,20 @@ from ctxnav.data.campaign import (
     plan_jobs,
     write_manifest,
 )
+from ctxnav.data.outdir import prepare_output_dir
 
 
 def collect(data_dir: str | Path, spec: CampaignSpec, *, backend: Backend | None = None, progress: bool = True,
             warn: Callable[[str], None] = print) -> CampaignReport:
-    """Run (or resume) a campaign into ``data_dir``; finished runs are never run twice."""
+    """Run (or resume) a campaign into ``data_dir``; finished runs are never run twice.
+
+    Raises:
+        OutputDirError: ``data_dir`` exists and is not a ctxnav campaign directory.
+    """
     from ctxnav.nav.configs import load_configurations
 
     t0 = time.perf_counter()
-    root = Path(data_dir)
-    root.mkdir(parents=True, exist_ok=True)
+    root = prepare_output_dir(data_dir, "campaign")
     check_resumable(root, spec)
     configurations = load_configurations(spec.config_files)
     names = spec.configs or sorted(configurations)

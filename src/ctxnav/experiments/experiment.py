@@ -15,6 +15,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from ctxnav.data.backends import Backend, LocalBackend
 from ctxnav.data.campaign import run_is_complete
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.outdir import prepare_output_dir
 from ctxnav.data.rundir import SUMMARY
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
@@ -106,19 +107,23 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
                    missions: Sequence[int] = (1, 2, 3), systems: Sequence[str] = DEFAULT_SYSTEMS,
                    backend: Backend | None = None, progress: bool = True, reconfiguration_delay_s: float = 0.0,
                    warn: Callable[[str], None] = print) -> ExperimentResult:
-    """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png."""
+    """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png.
+
+    Raises:
+        OutputDirError: ``out_dir`` exists and is not a ctxnav experiment directory.
+    """
     from ctxnav.adapt.systems import parse_system
     from ctxnav.world.store import write_store
 
     t0 = time.perf_counter()
-    root = Path(out_dir)
-    (root / "runs").mkdir(parents=True, exist_ok=True)
     for system in systems:
         parse_system(system)
     if models_dir is not None and not Path(models_dir).is_dir():
         from ctxnav.experiments.errors import ExperimentError
 
         raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
+    root = prepare_output_dir(out_dir, "experiment")
+    (root / "runs").mkdir(exist_ok=True)
     jobs = []
     for m in missions:
         path = root / "scenarios" / f"store_m{m}" / "scenario.yaml"

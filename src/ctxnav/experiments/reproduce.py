@@ -35,10 +35,14 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
     from ctxnav.data import load
     from ctxnav.data.analysis import analyze, write_report
     from ctxnav.data.collect import collect
+    from ctxnav.data.outdir import check_output_dir, prepare_output_dir
     from ctxnav.experiments.experiment import run_experiment
     from ctxnav.models import train_models
 
-    root = Path(out_dir)
+    root = prepare_output_dir(out_dir, "reproduce")
+    for sub, kind in (("data", "campaign"), ("analysis", "analysis"), ("models", "models"),
+                      ("experiment", "experiment")):
+        check_output_dir(root / sub, kind)  # refuse a stage's directory now, not after the stages before it
     timings: dict[str, float] = {}
     t = time.perf_counter()
     say("1/4 collect: every configuration through the corridors and the store")

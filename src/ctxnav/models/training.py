@@ -21,6 +21,7 @@ import pandas as pd
 from sklearn.metrics import mean_squared_error, r2_score
 from threadpoolctl import threadpool_limits
 
+from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.models.errors import TrainingDataError
 from ctxnav.models.estimates import QualityEstimate, compute_estimates, write_estimates
 from ctxnav.models.estimators import FAMILIES, ForestRegressor, PolynomialDegreeCV, PolynomialRegressor, make_estimator
@@ -516,12 +517,14 @@ def write_outputs(result: TrainingResult, out_dir: str | os.PathLike[str]) -> Tr
 
     Returns:
         The result with ``out_dir`` set.
+
+    Raises:
+        OutputDirError: ``out_dir`` exists and is not a ctxnav models directory.
     """
     from ctxnav.models.plot import plot_validation
     from ctxnav.models.report import write_report
 
-    directory = Path(out_dir)
-    directory.mkdir(parents=True, exist_ok=True)
+    directory = prepare_output_dir(out_dir, "models")
     for config, outcome in result.outcomes.items():
         write_model_file(directory / f"{config}.json", outcome.document)
     write_text_atomic(directory / "scores.csv", result.scores.to_csv(index=False, lineterminator="\n"))
@@ -568,7 +571,9 @@ def train_models(
 
     Raises:
         TrainingDataError: If the data cannot be used for training.
+        OutputDirError: ``out_dir`` exists and is not a ctxnav models directory (checked before training).
     """
+    check_output_dir(out_dir, "models")
     result = fit_quality_models(
         df, features=features, seed=seed, families=families, n_splits=n_splits, n_test=n_test, progress=progress
     )
