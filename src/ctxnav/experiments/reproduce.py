@@ -31,7 +31,11 @@ class ReproduceSettings:
 
 def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Backend | None = None,
               progress: bool = True, say: Callable[[str], None] = print) -> Path:
-    """Run every stage into ``out_dir/{data,analysis,models,experiment}`` and write ``out_dir/report.md``."""
+    """Run every stage into ``out_dir/{data,analysis,models,experiment}`` and write ``out_dir/report.md``.
+
+    Raises:
+        OutputDirError: ``out_dir`` or a stage's directory is something ctxnav did not write (checked first).
+    """
     from ctxnav.data import load
     from ctxnav.data.analysis import analyze, write_report
     from ctxnav.data.collect import collect
