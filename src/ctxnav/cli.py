@@ -141,6 +141,7 @@ def run(
     delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
 ) -> None:
     """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
+    from ctxnav.data.outdir import check_output_dir
     from ctxnav.data.rundir import RunRequest, execute_run_into
     from ctxnav.nav.configs import get_configuration, load_configurations
     from ctxnav.world.scenario import load_scenario
@@ -148,6 +149,7 @@ def run(
     if (config is None) == (system is None):
         err_console.print("[bold red]error:[/] give exactly one of --config NAME or --system SYSTEM")
         raise typer.Exit(2)
+    check_output_dir(out, "run")  # refuse a directory we may not replace before the mission, not after it
     sc = load_scenario(scenario)
     configurations = load_configurations(config_file or ())
     factory = None
@@ -230,7 +232,9 @@ def analyze(
     from ctxnav.data import load
     from ctxnav.data.analysis import analyze as run_analysis
     from ctxnav.data.analysis import write_report
+    from ctxnav.data.outdir import check_output_dir
 
+    check_output_dir(out, "analysis")  # before the campaign is read
     result = run_analysis(load(data, env_prefix="corridor"))
     write_report(result, out)
     console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → {out}")
@@ -248,8 +252,10 @@ def train(
     """Train one safety model per configuration; score on held-out corridors and the store."""
     from ctxnav.data import load
     from ctxnav.data.analysis import read_picks
+    from ctxnav.data.outdir import check_output_dir
     from ctxnav.models import train_models
 
+    check_output_dir(out, "models")  # before the campaign is read
     chosen: tuple[str, str] = ("narrowness_1m", "od_front_1m")
     if analysis is not None:
         chosen = read_picks(analysis)
