@@ -104,28 +104,42 @@ class Job:
         return {"config": self.config, "env_type": self.env_type, "instance": self.instance, "seed": self.seed}
 
 
-def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -> list[Job]:
-    """Write the campaign's scenarios and return its jobs in a fixed order."""
+def ensure_corridor_scenario(data_dir: Path, width_m: float, clutter_m2: float) -> Path:
+    """Return ``scenarios/<env_type>/scenario.yaml`` of a training corridor, writing it (and its map) if missing."""
     from ctxnav.world.corridor import corridor_env_type, write_corridor
+
+    path = data_dir / SCENARIOS / corridor_env_type(width_m, clutter_m2) / "scenario.yaml"
+    if not path.exists():
+        write_corridor(path.parent, width_m, clutter_m2)
+    return path
+
+
+def ensure_store_scenario(data_dir: Path, mission: int) -> Path:
+    """Return ``scenarios/store_m<mission>/scenario.yaml``, writing it (and the store map) if missing."""
     from ctxnav.world.store import write_store
 
+    path = data_dir / SCENARIOS / f"store_m{mission}" / "scenario.yaml"
+    if not path.exists():
+        write_store(path.parent, mission)
+    return path
+
+
+def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -> list[Job]:
+    """Write the campaign's scenarios and return its jobs in a fixed order."""
+    from ctxnav.world.corridor import corridor_env_type
+
     jobs: list[Job] = []
-    scen_root = data_dir / SCENARIOS
     for w in spec.corridors.widths:
         for c in spec.corridors.clutters:
             env = corridor_env_type(w, c)
-            path = scen_root / env / "scenario.yaml"
-            if not path.exists():
-                write_corridor(path.parent, w, c)
+            path = ensure_corridor_scenario(data_dir, w, c)
             for i in range(spec.corridors.instances):
                 # every configuration meets the same obstacle layout of an instance
                 seed = spec.seed + 1000 * i + 1
                 jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
     for m in spec.store.missions:
         env = f"store_m{m}"
-        path = scen_root / env / "scenario.yaml"
-        if not path.exists():
-            write_store(path.parent, m)
+        path = ensure_store_scenario(data_dir, m)
         for i in range(spec.store.seeds):
             seed = spec.seed + 1000 * i + 7
             jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
