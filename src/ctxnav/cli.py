@@ -281,6 +281,60 @@ def reproduce(
     console.print(path.read_text())
 
 
+@app.command("evaluate")
+@user_errors
+def evaluate(
+    out: Annotated[Path, typer.Option("--out", help="evaluation directory (resumes if it exists)")],
+    configs: Annotated[str, typer.Option("--configs", help="all | dwa | teb | NAME,NAME,...")] = "all",
+    scenarios: Annotated[list[str] | None, typer.Option(
+        "--scenarios", help="store | store:N | corridor | corridor:wW_CC | scenario YAML (repeatable; default store)",
+    )] = None,
+    seeds: Annotated[str, typer.Option("--seeds", help="seeds as 0-4 or 0,3,7")] = "0-4",
+    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers (default: all cores)")] = None,
+    backend: Annotated[str, typer.Option("--backend", help="local | serial | ray")] = "local",
+    config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
+    figures: Annotated[bool, typer.Option("--figures", help="also draw every run's trajectory.png")] = False,
+) -> None:
+    """Run configurations × scenarios × seeds; write table.csv, table.md and evaluate.png (resumable)."""
+    from ctxnav.data.backends import make_backend
+    from ctxnav.data.errors import DatasetError
+    from ctxnav.evaluate import EvaluateError, EvaluateRequest, parse_configs, parse_scenarios, parse_seeds
+    from ctxnav.evaluate.batch import run_evaluation
+    from ctxnav.evaluate.spec import parse_workers
+    from ctxnav.nav.configs import load_configurations
+
+    files = tuple(str(p) for p in config_file or ())
+    scenario_specs = list(scenarios or ["store"])
+    request = EvaluateRequest(configs=parse_configs(configs, load_configurations(files)),
+                              scenarios=parse_scenarios(scenario_specs), seeds=parse_seeds(seeds),
+                              config_files=files, figures=figures)
+    try:
+        runner = make_backend(backend, workers=parse_workers(workers))
+    except DatasetError as err:
+        raise EvaluateError(f"--backend: {err}") from None
+    asked = {"configs": configs, "scenarios": scenario_specs, "seeds": seeds, "config_files": list(files),
+             "figures": figures, "backend": backend, "workers": workers}
+    report = run_evaluation(out, request, backend=runner, asked=asked,
+                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+    table = Table("config", "scenario", "runs", "reached", "contacts", "time (s)", "speed share", "< ½ speed",
+                  "safety < 0.6 (s)", "avg safety", "outcomes")
+    for r in report.table.itertuples(index=False):
+        def num(value: float, fmt: str) -> str:
+            return "—" if value != value else format(value, fmt)  # NaN: no run to average
+
+        table.add_row(r.config, r.scenario_type, str(r.runs), f"{r.reached} ({r.reach_rate:.0%})", str(r.contacts),
+                      num(r.time_to_completion_s, ".1f"), num(r.mean_speed_share, ".3f"),
+                      num(r.below_half_share, ".3f"), num(r.time_safety_below_0_6_s, ".2f"),
+                      num(r.avg_safety, ".3f"), r.outcomes)
+    # never squeeze the table into a narrow or unknown (piped) terminal: long names would wrap cell by cell
+    natural = console.measure(table, options=console.options.update_width(1000)).maximum
+    (Console(width=natural, soft_wrap=True) if natural > console.width else console).print(table)
+    console.print(f"{report.total} runs: {report.reused} reused, {report.ran} ran, {report.failed} failed in "
+                  f"{report.wall_time_s:.0f} s → {report.out_dir} (table.csv, table.md, evaluate.png)")
+    if report.failed:
+        raise typer.Exit(1)
+
+
 @app.command("bench")
 @user_errors
 def bench(

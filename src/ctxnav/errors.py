@@ -11,7 +11,8 @@ def user_error_types() -> tuple[type[BaseException], ...]:
     for module, name in (("ctxnav.nav.errors", "NavError"), ("ctxnav.observe.errors", "ObserverError"),
                          ("ctxnav.data.errors", "DatasetError"), ("ctxnav.models.errors", "ModelError"),
                          ("ctxnav.adapt.errors", "AdaptError"),
-                         ("ctxnav.experiments.errors", "ExperimentError")):
+                         ("ctxnav.experiments.errors", "ExperimentError"),
+                         ("ctxnav.evaluate.errors", "EvaluateError")):
         try:
             mod = __import__(module, fromlist=[name])
         except ImportError:
