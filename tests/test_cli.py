@@ -12,7 +12,8 @@ runner = CliRunner()
 
 @pytest.mark.parametrize("command", [[], ["scenario"], ["scenario", "corridor"], ["scenario", "store"],
                                      ["scenario", "show"], ["run"], ["configs"], ["observe-bag"], ["collect"],
-                                     ["analyze"], ["train"], ["experiment"], ["reproduce"], ["bench"]])
+                                     ["analyze"], ["train"], ["experiment"], ["reproduce"], ["evaluate"],
+                                     ["bench"]])
 def test_every_command_has_help(command):
     result = runner.invoke(app, [*command, "--help"])
     assert result.exit_code == 0, result.output

@@ -1,0 +1,93 @@
+"""``ctxnav evaluate``: one-line errors with exit code 2, and a small end-to-end run that resumes."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from ctxnav.cli import app
+from ctxnav.evaluate import TABLE_COLUMNS
+
+runner = CliRunner()
+
+
+@pytest.mark.parametrize(("args", "start"), [
+    (["--configs", "dwa_v9"], "error: --configs: unknown configuration 'dwa_v9'"),
+    (["--scenarios", "store:7"], "error: --scenarios: no store mission '7'"),
+    (["--scenarios", "mall"], "error: --scenarios: unknown scenario 'mall'"),
+    (["--scenarios", "{tmp}/missing.yaml"], "error: --scenarios: {tmp}/missing.yaml: no such scenario file"),
+    (["--seeds", "3-1"], "error: --seeds: range '3-1' runs backwards"),
+    (["--seeds", "x"], "error: --seeds: 'x' is not a seed"),
+    (["--seeds", "-1"], "error: --seeds: negative seed"),
+    (["--workers", "0"], "error: --workers: must be at least 1, got 0"),
+    (["--backend", "slurm"], "error: --backend: unknown backend 'slurm'"),
+    (["--config-file", "{tmp}/none.yaml"], "error: {tmp}/none.yaml: cannot read configuration file"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, start):
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["evaluate", "--out", str(out), *(a.format(tmp=tmp_path) for a in args)])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(start.format(tmp=tmp_path)), result.output
+    assert lines[0].endswith(")"), "the message says what to do"
+    assert not out.exists()
+
+
+def test_refuses_a_directory_of_another_command(tmp_path):
+    (tmp_path / "manifest.json").write_text(json.dumps({"format": "ctxnav-campaign/1"}))
+    result = runner.invoke(app, ["evaluate", "--out", str(tmp_path), "--configs", "dwa_v1_a0_b0", "--scenarios",
+                                 "store:1", "--seeds", "0"])
+    assert result.exit_code == 2
+    assert "holds ctxnav-campaign/1, not an evaluation (use a new --out)" in result.output
+    assert not (tmp_path / "runs").exists()
+
+
+def _summaries(out):
+    return {p: p.stat().st_mtime_ns for p in sorted((out / "runs").rglob("summary.json"))}
+
+
+@pytest.mark.slow
+def test_evaluate_end_to_end_resumes_without_rerunning(tmp_path):
+    out = tmp_path / "eval"
+    args = ["evaluate", "--configs", "dwa_v1_a0_b0,teb_v1_a0_b0", "--scenarios", "store:1", "--seeds", "0",
+            "--workers", "1", "--out", str(out)]
+    first = runner.invoke(app, args)
+    assert first.exit_code == 0, first.output
+    assert "2 runs: 0 reused, 2 ran, 0 failed" in first.output
+    for config in ("dwa_v1_a0_b0", "teb_v1_a0_b0"):
+        run = out / "runs" / config / "store_m1" / "seed_0"
+        assert sorted(p.name for p in run.iterdir()) == ["summary.json", "timeseries.parquet"]
+    assert (out / "scenarios" / "store_m1" / "scenario.yaml").is_file()
+    assert (out / "evaluate.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["format"] == "ctxnav-evaluate/1" and manifest["status"]["complete"]
+    assert manifest["resolved"]["scenarios"] == [{"scenario_type": "store_m1", "source": "store:1",
+                                                  "path": "scenarios/store_m1/scenario.yaml"}]
+    table = pd.read_csv(out / "table.csv")
+    assert list(table.columns) == list(TABLE_COLUMNS)
+    assert table[["config", "planner", "scenario_type", "runs"]].values.tolist() == [
+        ["dwa_v1_a0_b0", "dwa", "store_m1", 1], ["teb_v1_a0_b0", "teb", "store_m1", 1]]
+    assert table["mean_speed_share"].between(0.0, 1.0).all() and table["avg_safety"].between(0.0, 1.0).all()
+    assert "| dwa_v1_a0_b0 | dwa | store_m1 | 1 |" in (out / "table.md").read_text()
+    csv = (out / "table.csv").read_bytes()
+    mtimes = _summaries(out)
+
+    second = runner.invoke(app, args)
+    assert second.exit_code == 0, second.output
+    assert "2 runs: 2 reused, 0 ran, 0 failed" in second.output
+    assert _summaries(out) == mtimes
+    assert (out / "table.csv").read_bytes() == csv
+
+    # a run made with other parameters of its configuration is not reused; run again, it gives the same figures
+    stale = out / "runs" / "teb_v1_a0_b0" / "store_m1" / "seed_0" / "summary.json"
+    summary = json.loads(stale.read_text())
+    summary["config_params"]["max_vel_x"] = 0.5
+    stale.write_text(json.dumps(summary))
+    third = runner.invoke(app, args)
+    assert third.exit_code == 0, third.output
+    assert "it ran with other parameters of teb_v1_a0_b0; it will be run again" in third.output
+    assert "2 runs: 1 reused, 1 ran, 0 failed" in third.output
+    assert (out / "table.csv").read_bytes() == csv
