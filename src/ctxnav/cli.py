@@ -329,7 +329,8 @@ def evaluate(
     # never squeeze the table into a narrow or unknown (piped) terminal: long names would wrap cell by cell
     natural = console.measure(table, options=console.options.update_width(1000)).maximum
     (Console(width=natural, soft_wrap=True) if natural > console.width else console).print(table)
-    console.print(f"{report.total} runs: {report.reused} reused, {report.ran} ran, {report.failed} failed in "
+    runs = f"{report.total} run{'' if report.total == 1 else 's'}"
+    console.print(f"{runs}: {report.reused} reused, {report.ran} ran, {report.failed} failed in "
                   f"{report.wall_time_s:.0f} s → {report.out_dir} (table.csv, table.md, evaluate.png)")
     if report.failed:
         raise typer.Exit(1)

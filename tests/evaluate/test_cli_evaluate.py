@@ -91,3 +91,24 @@ def test_evaluate_end_to_end_resumes_without_rerunning(tmp_path):
     assert "it ran with other parameters of teb_v1_a0_b0; it will be run again" in third.output
     assert "2 runs: 1 reused, 1 ran, 0 failed" in third.output
     assert (out / "table.csv").read_bytes() == csv
+
+
+def test_failing_runs_are_recorded_and_exit_1(tmp_path, monkeypatch):
+    import ctxnav.data.rundir
+
+    def explode(*_args, **_kwargs):
+        raise RuntimeError("planner blew up")
+
+    monkeypatch.setattr(ctxnav.data.rundir, "execute_run_into", explode)
+    out = tmp_path / "eval"
+    result = runner.invoke(app, ["evaluate", "--configs", "dwa_v1_a0_b0", "--scenarios", "store:1", "--seeds", "0,1",
+                                 "--workers", "1", "--out", str(out)])
+    assert result.exit_code == 1, result.output
+    assert "run dwa_v1_a0_b0__store_m1__seed_0 failed: RuntimeError: planner blew up" in result.output
+    assert "2 runs: 0 reused, 0 ran, 2 failed" in result.output
+    failure = json.loads((out / "failures" / "dwa_v1_a0_b0__store_m1__seed_1.json").read_text())
+    assert failure["seed"] == 1 and failure["error"] == "RuntimeError: planner blew up"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"]["failed"] == 2 and not manifest["status"]["complete"]
+    assert (out / "table.csv").read_text().strip() == ",".join(TABLE_COLUMNS)
+    assert not (out / "evaluate.png").exists()

@@ -39,6 +39,7 @@ from ctxnav.data.campaign import (
     versions,
 )
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.rundir import FIGURE as RUN_FIGURE
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
 from ctxnav.evaluate.errors import EvaluateError
 from ctxnav.evaluate.metrics import run_metrics
@@ -120,6 +121,9 @@ def check_run(job: EvaluationJob, configuration: PlannerConfiguration) -> tuple[
             return False, f"its summary has {key}={summary.get(key)!r}, not {value!r}"
     if summary.get("config_params", dict(configuration.params)) != dict(configuration.params):
         return False, f"it ran with other parameters of {job.config}"
+    if job.figure and not (job.run_dir / RUN_FIGURE).exists():
+        # the figure needs the run's obstacle layout and path: cheaper to run the mission again than to rebuild them
+        return False, f"it has no {RUN_FIGURE} (asked for with --figures)"
     return True, None
 
 
@@ -279,6 +283,8 @@ def run_evaluation(out_dir: str | Path, request: EvaluateRequest, *, backend: Ba
         from ctxnav.evaluate.plot import save_evaluation_figure
 
         save_evaluation_figure(table, root / FIGURE)
+    else:  # every run failed: no figure rather than one of an earlier call
+        (root / FIGURE).unlink(missing_ok=True)
     write_manifest(root, request, asked, jobs, {"total": len(jobs), "done": len(jobs) - len(failures),
                                                 "failed": len(failures), "complete": not failures,
                                                 "failed_runs": sorted(f["run_id"] for f in failures)})
