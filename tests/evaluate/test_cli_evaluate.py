@@ -88,7 +88,7 @@ def test_evaluate_end_to_end_resumes_without_rerunning(tmp_path):
     stale.write_text(json.dumps(summary))
     third = runner.invoke(app, args)
     assert third.exit_code == 0, third.output
-    assert "it ran with other parameters of teb_v1_a0_b0; it will be run again" in third.output
+    assert "the run used other parameters of teb_v1_a0_b0; it will be run again" in third.output
     assert "2 runs: 1 reused, 1 ran, 0 failed" in third.output
     assert (out / "table.csv").read_bytes() == csv
 

@@ -108,22 +108,23 @@ def execute_evaluation_job(job: EvaluationJob) -> dict[str, Any]:
 
 def check_run(job: EvaluationJob, configuration: PlannerConfiguration) -> tuple[bool, str | None]:
     """Return whether the job's finished run can be reused, and why not when a run directory is in the way."""
-    if not job.run_dir.exists():
+    where = job.run_dir
+    if not where.exists():
         return False, None
     try:
-        if not run_is_complete(job.run_dir):
-            return False, "it has no summary"
-    except DatasetError as err:
+        if not run_is_complete(where):
+            return False, f"{where}: the run has no {SUMMARY}"
+    except DatasetError as err:  # names the directory already
         return False, str(err)
-    summary = json.loads((job.run_dir / SUMMARY).read_text())
+    summary = json.loads((where / SUMMARY).read_text())
     for key, value in job.keys().items():
         if summary.get(key) != value:
-            return False, f"its summary has {key}={summary.get(key)!r}, not {value!r}"
+            return False, f"{where}: the run's summary has {key}={summary.get(key)!r}, not {value!r}"
     if summary.get("config_params", dict(configuration.params)) != dict(configuration.params):
-        return False, f"it ran with other parameters of {job.config}"
-    if job.figure and not (job.run_dir / RUN_FIGURE).exists():
-        # the figure needs the run's obstacle layout and path: cheaper to run the mission again than to rebuild them
-        return False, f"it has no {RUN_FIGURE} (asked for with --figures)"
+        return False, f"{where}: the run used other parameters of {job.config}"
+    if job.figure and not (where / RUN_FIGURE).exists():
+        # the figure is drawn from the mission's own result (its obstacles), so the mission runs again
+        return False, f"{where}: the run has no {RUN_FIGURE} (asked for with --figures)"
     return True, None
 
 
@@ -254,7 +255,7 @@ def run_evaluation(out_dir: str | Path, request: EvaluateRequest, *, backend: Ba
     for job in jobs:
         reuse, reason = check_run(job, configurations[job.config])
         if reason is not None:
-            warn(f"{job.run_dir}: {reason}; it will be run again")
+            warn(f"{reason}; it will be run again")
             shutil.rmtree(job.run_dir, ignore_errors=True)
         if not reuse:
             todo.append(job)
