@@ -59,7 +59,9 @@ def test_evaluate_end_to_end_resumes_without_rerunning(tmp_path):
     assert "2 runs: 0 reused, 2 ran, 0 failed" in first.output
     for config in ("dwa_v1_a0_b0", "teb_v1_a0_b0"):
         run = out / "runs" / config / "store_m1" / "seed_0"
-        assert sorted(p.name for p in run.iterdir()) == ["summary.json", "timeseries.parquet"]
+        # hidden entries (markers of the output-directory checks) are not run files
+        assert sorted(p.name for p in run.iterdir() if not p.name.startswith(".")) == ["summary.json",
+                                                                                        "timeseries.parquet"]
     assert (out / "scenarios" / "store_m1" / "scenario.yaml").is_file()
     assert (out / "evaluate.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     manifest = json.loads((out / "manifest.json").read_text())
