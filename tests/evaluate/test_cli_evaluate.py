@@ -45,6 +45,15 @@ def test_refuses_a_directory_of_another_command(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
+def test_refuses_a_directory_holding_user_files(tmp_path):
+    (tmp_path / "thesis.txt").write_text("x")
+    result = runner.invoke(app, ["evaluate", "--out", str(tmp_path), "--configs", "dwa_v1_a0_b0", "--scenarios",
+                                 "store:1", "--seeds", "0"])
+    assert result.exit_code == 2
+    assert "thesis.txt" in result.output and "nothing was deleted" in result.output
+    assert (tmp_path / "thesis.txt").read_text() == "x" and not (tmp_path / "runs").exists()
+
+
 def _summaries(out):
     return {p: p.stat().st_mtime_ns for p in sorted((out / "runs").rglob("summary.json"))}
 

@@ -28,6 +28,8 @@ LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {
                                           "results.md", "figure.png")),
     "models": ("estimates.json", ("*.json", "scores.csv", "report.md", "validation_*.png")),
     "analysis": ("analysis.json", ("analysis.json", "correlations.csv", "correlations.md", "heatmap_*.png")),
+    "evaluate": ("table.csv", ("manifest.json", "runs", "failures", "scenarios", "table.csv", "table.md",
+                               "evaluate.png")),
     "reproduce": ("data/manifest.json", ("data", "analysis", "models", "experiment", "report.md")),
 }
 # directories of these kinds are replaced as a whole, so they may hold nothing but what ctxnav writes there

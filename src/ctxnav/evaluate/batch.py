@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -39,6 +38,7 @@ from ctxnav.data.campaign import (
     versions,
 )
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.outdir import check_output_dir, prepare_output_dir, remove_own_dir
 from ctxnav.data.rundir import FIGURE as RUN_FIGURE
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
 from ctxnav.evaluate.errors import EvaluateError
@@ -248,15 +248,16 @@ def run_evaluation(out_dir: str | Path, request: EvaluateRequest, *, backend: Ba
     t0 = time.perf_counter()
     root = Path(out_dir).absolute()
     check_out_dir(root)
+    check_output_dir(root, "evaluate")
     configurations = load_configurations(request.config_files)
-    root.mkdir(parents=True, exist_ok=True)
+    root = prepare_output_dir(root, "evaluate")
     jobs = plan_jobs(root, request)
     todo: list[EvaluationJob] = []
     for job in jobs:
         reuse, reason = check_run(job, configurations[job.config])
         if reason is not None:
             warn(f"{reason}; it will be run again")
-            shutil.rmtree(job.run_dir, ignore_errors=True)
+            remove_own_dir(job.run_dir, "run")
         if not reuse:
             todo.append(job)
     asked = dict(asked or {})
