@@ -28,7 +28,8 @@ from ctxnav.nav.costmap import (
 )
 from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig
 from ctxnav.sim.lidar import Lidar, Scan, StaticRayGrid, pack_obstacles
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.geometry import Pose
+from ctxnav.world.robot import default_robot
 from ctxnav.world.scenario import Obstacle
 from ctxnav.world.store import build_store_map
 
@@ -62,7 +63,7 @@ class _ReferenceCostmap:
         self.layered = layered
         self.rolling = rolling
         self.inflation_radius_m = inflation_radius_m
-        self.inscribed_m = Footprint().inscribed_radius_m
+        self.inscribed_m = default_robot().polygon.inscribed_radius_m
 
     def update(self, pose: Pose, scan: Scan) -> np.ndarray:
         """Sense the scan and recompute every cell."""

@@ -18,8 +18,9 @@ from scipy import ndimage
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, Costmap2D
 from ctxnav.nav.dwa import DWAConfig, DWAPlanner, footprint_scale
 from ctxnav.nav.planner import GlobalPlan
-from ctxnav.sim.robot import RobotSpec, RobotState
+from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
+from ctxnav.world.robot import RobotDescription, default_robot
 
 CODE_OK = 0
 CODE_NO_VALID = 1
@@ -181,7 +182,7 @@ def _bfs_map(costs: np.ndarray, sources: list[tuple[int, int]]) -> np.ndarray:
 
 
 def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, config: DWAConfig,
-                    robot: RobotSpec | None = None, progress: int = 0,
+                    robot: RobotDescription | None = None, progress: int = 0,
                     flags: tuple[bool, bool, bool, bool] = (False, False, False, False),
                     braking: bool = False) -> tuple[int, float, float, float]:
     """Return (code, v, ω, cost) of one DWA cycle computed the straightforward way (ROS critic order).
@@ -192,7 +193,7 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
     the end footprint's corners and edge midpoints to a lethal cell centre, capped); the first sample with the
     strictly lowest total wins.
     """
-    robot = robot or RobotSpec()
+    robot = robot or default_robot()
     costs = costmap.costs
     res, ox, oy = costmap.resolution, costmap.origin_x, costmap.origin_y
     rows, cols = costs.shape
@@ -262,8 +263,8 @@ def reference_cycle(costmap: Costmap2D, plan_xy: np.ndarray, state: RobotState, 
     gdist = res * config.goal_distance_bias
     near_goal = (goal_point[0] - x0) ** 2 + (goal_point[1] - y0) ** 2 <= config.forward_point_distance ** 2
     p_nose_scale = 0.0 if near_goal else pdist
-    half_l = 0.5 * robot.footprint.length_m + config.footprint_padding
-    half_w = 0.5 * robot.footprint.width_m + config.footprint_padding
+    half_l = 0.5 * robot.polygon.length_m + config.footprint_padding
+    half_w = 0.5 * robot.polygon.width_m + config.footprint_padding
     line_memo: dict[tuple[int, int, int, int], int] = {}
     lethal_rows, lethal_cols = np.nonzero(costs == LETHAL)
     lethal_x = ox + (lethal_cols + 0.5) * res

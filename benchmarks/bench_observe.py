@@ -54,13 +54,13 @@ def reference_observe(settings: ObserverSettings, perf: tuple[PerformanceObserve
                       t: float, s: Scene) -> dict[str, float]:
     """Return the observer columns computed the straightforward way."""
     p = s.state.pose
-    d_obs = footprint_clearance_numpy(s.scan, settings.footprint)
+    d_obs = footprint_clearance_numpy(s.scan, settings.robot)
     out = {"d_obs": d_obs, "safety": safety(s.state.v, d_obs, settings.a_max),
            "performance": perf[0].update(t, p.x, p.y, s.plan),
            "performance_1s": perf[1].update(t, p.x, p.y, s.plan)}
     d_left, d_right = perpendicular_distances(s.scan)
     for r in settings.narrowness_ranges_m:
-        out[f"narrowness_{r:g}m"] = (min(d_left, r) + min(d_right, r)) / settings.r_width_m
+        out[f"narrowness_{r:g}m"] = (min(d_left, r) + min(d_right, r)) / settings.narrowness_width_m
     for w in settings.density_windows():
         out[w.name] = obstacle_density_numpy(s.costmap, p.x, p.y, p.yaw, w.size_m, forward=w.forward)
     return out

@@ -1,5 +1,6 @@
-"""Simulator speed: steps per second on the reference scene (the store, 30 spawned obstacles, 720 beams) and the
-time of one reset (obstacle spawning) in store mission 3."""
+"""Simulator speed: steps per second on the reference scene (the store, 30 spawned obstacles, the Boxer's footprint
+polygon and 720 beams cast from its lidar pose, contacts swept along every step) and the time of one reset (obstacle
+spawning) in store mission 3."""
 
 from __future__ import annotations
 
@@ -43,7 +44,7 @@ def _reset_seconds(sim: Simulator, seeds: list[int], oracle: bool) -> float:
         t0 = time.perf_counter()
         if oracle:
             layout_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[0])
-            obstacles = sim.scenario.spawn_obstacles_numpy(layout_rng, sim.config.robot.footprint)
+            obstacles = sim.scenario.spawn_obstacles_numpy(layout_rng, sim.robot.polygon)
             sim.reset(seed=seed, options={"obstacles": obstacles})
         else:
             sim.reset(seed=seed)
@@ -72,7 +73,7 @@ def _spawn_figure(quick: bool) -> dict:
 def run(quick: bool = False) -> list[dict]:
     """Measure steps/s (lidar scan every step) against the grid-marching baseline and the reset time."""
     scenario = reference_scenario()
-    config = SimConfig(stop_on_collision=False)
+    config = SimConfig()
     sim = Simulator(scenario, config)
     sim.reset(seed=7)
     assert len(sim.obstacles) == 30
@@ -86,4 +87,5 @@ def run(quick: bool = False) -> list[dict]:
     base = float(np.median([_steps_per_second(baseline_sim, steps // 4) for _ in range(repeats)]))
     return [result("sim_steps_per_s", fast, "steps/s", baseline="grid-marching lidar", baseline_value=round(base, 1),
                    ratio=round(fast / base, 2), vs_irsim=round(fast / IRSIM_STEPS_PER_S, 1), obstacles=30,
-                   beams=720), _spawn_figure(quick)]
+                   beams=config.robot.lidar.beams, robot=config.robot.name,
+                   footprint_vertices=len(config.robot.polygon)), _spawn_figure(quick)]

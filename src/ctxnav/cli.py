@@ -180,17 +180,17 @@ def observe_bag(
     costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
         "/move_base/local_costmap/costmap",
     plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/move_base/NavfnROS/plan",
-    robot_length: Annotated[float, typer.Option(help="footprint length along x, m")] = 0.40,
-    robot_width: Annotated[float, typer.Option(help="footprint width along y (also r_width), m")] = 0.55,
+    robot: Annotated[str | None, typer.Option(help="packaged robot name or robot YAML (footprint, lidar mount; "
+                                                   "its width is r_width)")] = None,
     a_max: Annotated[float, typer.Option(help="braking deceleration for safety, m/s²")] = 0.5,
     v_max: Annotated[float, typer.Option(help="maximum speed for performance, m/s")] = 1.0,
 ) -> None:
     """Compute the observer columns from a recorded ROS bag (no ROS installation needed)."""
     from ctxnav.observe import ObserverSettings
     from ctxnav.observe.bag import observe_bag as run_bag
+    from ctxnav.world.robot import resolve_robot
 
-    settings = ObserverSettings(footprint_length_m=robot_length, footprint_width_m=robot_width,
-                                r_width_m=robot_width, a_max=a_max, v_max=v_max)
+    settings = ObserverSettings(robot=resolve_robot(robot), a_max=a_max, v_max=v_max)
     frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                     plan_topic=plan_topic, settings=settings)
     console.print(f"wrote [bold]{out}[/] ({len(frame)} rows)")

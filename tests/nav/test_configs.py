@@ -17,7 +17,7 @@ from ctxnav.nav.configs import (
 from ctxnav.nav.dwa import DWAConfig, DWAPlanner
 from ctxnav.nav.errors import ConfigError
 from ctxnav.nav.planner import LocalPlanner
-from ctxnav.sim.robot import RobotSpec
+from ctxnav.world.robot import default_robot
 
 NAMES = [f"{p}_{v}_{a}_{b}" for p, v, a, b in itertools.product(("dwa", "teb"), ("v1", "v2"), ("a0", "a1"),
                                                                   ("b0", "b1"))]
@@ -45,7 +45,7 @@ def test_the_sixteen_configurations_follow_spec_section_5():
 
 @pytest.mark.parametrize("name", ["dwa_v1_a0_b0", "teb_v2_a1_b1"])
 def test_make_planner_builds_each_kind(name):
-    planner = make_planner(load_configurations()[name], RobotSpec())
+    planner = make_planner(load_configurations()[name], default_robot())
     assert isinstance(planner, LocalPlanner) and planner.name == name.split("_")[0]
     if name.startswith("dwa"):
         assert isinstance(planner, DWAPlanner) and planner.config.sim_time == 1.0

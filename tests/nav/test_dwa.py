@@ -36,8 +36,14 @@ from ctxnav.nav.dwa import (
     velocity_samples,
 )
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
-from ctxnav.sim.robot import RobotSpec, RobotState, Twist, step_diff_drive
+from ctxnav.sim.robot import RobotState, Twist, step_diff_drive
 from ctxnav.world.geometry import Pose
+from ctxnav.world.robot import RobotDescription, RobotLimits
+
+# the former default robot (0.40 x 0.55 m centred on base_link, min_vel_x -0.3) these tests were written for
+LEGACY_ROBOT = RobotDescription(name="legacy", footprint=((-0.2, -0.275), (0.2, -0.275), (0.2, 0.275), (-0.2, 0.275)),
+                                limits=RobotLimits(min_vel_x=-0.3))
+
 
 RES = 0.05
 DATA = Path(__file__).parent / "data"
@@ -58,7 +64,7 @@ def straight_plan(y: float = 0.025, x0: float = -5.0, x1: float = 5.0) -> Global
 def run_kernel(costmap: Costmap2D, plan: GlobalPlan, state: RobotState, config: DWAConfig,
                flags: tuple[bool, bool, bool, bool] = (False, False, False, False), braking: bool = False):
     """Call the cycle kernel directly."""
-    params = config.kernel_params(RobotSpec())
+    params = config.kernel_params(LEGACY_ROBOT)
     return dwa_cycle_kernel(costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
                             np.ascontiguousarray(plan.xy), 0, state.pose.x, state.pose.y, state.pose.yaw,
                             state.v, state.w, params, *flags, braking)
@@ -119,11 +125,11 @@ def test_footprint_scale(v, ss, expected):
 
 
 def test_dynamic_window_bounds():
-    params = DWAConfig(max_vel_x=0.8).kernel_params(RobotSpec())
+    params = DWAConfig(max_vel_x=0.8).kernel_params(LEGACY_ROBOT)
     assert dynamic_window(0.5, 0.0, params) == pytest.approx((0.45, 0.55, -0.05, 0.05))
     assert dynamic_window(0.0, 0.0, params) == pytest.approx((0.0, 0.05, -0.05, 0.05))   # min_vel_x 0
     assert dynamic_window(0.78, 0.98, params) == pytest.approx((0.73, 0.8, 0.93, 1.0))   # clipped to limits
-    slower = DWAConfig(max_vel_x=0.6).kernel_params(RobotSpec())
+    slower = DWAConfig(max_vel_x=0.6).kernel_params(LEGACY_ROBOT)
     assert dynamic_window(0.8, -1.3, slower) == pytest.approx((0.6, 0.6, -1.0, -1.0))    # after a hot swap
 
 
@@ -191,7 +197,7 @@ def wall_costmap(gap: tuple[float, float] | None = None, wall_x: float = 1.2) ->
 def drive(planner: DWAPlanner, costmap: Costmap2D, plan: GlobalPlan, state: RobotState,
           cycles: int) -> tuple[RobotState, list[PlannerStatus]]:
     """Run the planner against the diff-drive kinematics; fail on any footprint overlap with lethal cells."""
-    spec = RobotSpec(max_vel_x=1.0, acc_lim_x=1.0, acc_lim_theta=1.0)
+    spec = RobotLimits(max_vel_x=1.0, min_vel_x=-0.3, acc_lim_x=1.0, acc_lim_theta=1.0)
     statuses = []
     for _ in range(cycles):
         cmd = planner.compute_velocity(state, plan, costmap)
@@ -378,7 +384,7 @@ def test_kernel_matches_reference(seed, sim_time, scaling_speed):
     scene = cluttered_scene(seed, inflation_radius=0.5 if seed % 2 else 0.2)
     cfg = DWAConfig(max_vel_x=0.8, sim_time=sim_time, scaling_speed=scaling_speed)
     code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
-    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
+    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg, LEGACY_ROBOT)
     assert (code == CODE_OK) == (ref[0] == 0)
     assert (v, w) == (ref[1], ref[2])
     assert cost == pytest.approx(ref[3])
@@ -389,7 +395,7 @@ def test_kernel_matches_reference_with_the_clearance_critic(seed):
     scene = cluttered_scene(seed, inflation_radius=0.2)
     cfg = DWAConfig(max_vel_x=0.8, sim_time=1.0, clearance_scale=3.0, clearance_distance=0.25)
     code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
-    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
+    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg, LEGACY_ROBOT)
     assert (code == CODE_OK) == (ref[0] == 0)
     assert (v, w) == (ref[1], ref[2])
     assert cost == pytest.approx(ref[3])
@@ -434,7 +440,7 @@ def test_kernel_matches_reference_with_many_samples_and_hard_scenes():
         scene = cluttered_scene(seed, crates=14, inflation_radius=0.55)
         cfg = DWAConfig(max_vel_x=0.8, vx_samples=12, vth_samples=15, path_distance_bias=32, goal_distance_bias=24)
         code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
-        ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
+        ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg, LEGACY_ROBOT)
         assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
 
 
@@ -503,7 +509,7 @@ def test_mismatch_scene_kernel_matches_reference():
     costmap, plan, state = mismatch_scene()
     cfg = planner_config(load_configurations()["dwa_v1_a0_b0"]).model_copy(update={"footprint_padding": 0.0})
     code, v, w, cost, _ = run_kernel(costmap, plan, state, cfg)
-    ref = reference_cycle(costmap, plan.xy, state, cfg)
+    ref = reference_cycle(costmap, plan.xy, state, cfg, LEGACY_ROBOT)
     assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
     assert v > 0.0  # creeping on beats turning on the spot once both pay the same obstacle cost
 
@@ -563,7 +569,8 @@ def test_an_escape_may_turn_only_away_from_the_contact():
     for w, ok in ((0.5, True), (-0.5, False)):
         ref = reference_cycle(Costmap2D(costs, RES, -2.5, -2.5), straight_plan(0.0).xy,
                               RobotState(Pose(0.0, 0.0, 0.0), v=0.0, w=w), cfg.model_copy(update={
-                                  "acc_lim_x": 1e-6, "acc_lim_theta": 1e-6, "min_vel_theta": 0.0}))
+                                  "acc_lim_x": 1e-6, "acc_lim_theta": 1e-6, "min_vel_theta": 0.0}),
+                              LEGACY_ROBOT)
         assert (ref[0] == 0) == ok
 
 

@@ -12,9 +12,10 @@ from ctxnav.nav.recovery import (
     footprint_cost,
     rear_sweep_cost,
 )
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose
 
-FP = Footprint()
+FP = Footprint.rectangle(0.40, 0.55)  # centred on base_link
 
 
 def grid_with(cells: list[tuple[int, int]]) -> Costmap2D:

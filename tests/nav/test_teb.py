@@ -30,10 +30,13 @@ from ctxnav.nav.teb import (
     unpack_band,
 )
 from ctxnav.sim.robot import RobotState
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose
 
 PAPER = {"max_vel_x": 0.8, "max_vel_theta": 1.0, "acc_lim_x": 1.0, "acc_lim_theta": 1.0,
          "min_obstacle_dist": 0.3, "inflation_dist": 0.4, "weight_obstacle": 50.0}
+
+RECT = Footprint.rectangle(0.40, 0.55)  # a 0.40 x 0.55 m rectangle centred on base_link
 
 
 def empty_costmap(size_m: float = 5.0, res: float = 0.05, origin: tuple[float, float] = (-2.5, -2.5)) -> Costmap2D:
@@ -124,7 +127,7 @@ def test_config_rejects_bad_values(fields: dict, match: str) -> None:
 
 
 def test_footprint_models() -> None:
-    fp = Footprint(0.40, 0.55)
+    fp = RECT
     model = footprint_model_points(TEBFootprintModel(), fp)
     # the last row is the centre circle with the rectangle's inscribed radius (half the length)
     assert model[-1].tolist() == [0.0, 0.0, pytest.approx(0.2)]
@@ -192,7 +195,7 @@ def test_signed_field_of_solid_obstacles_matches_scipy(seed: int, rows: int, col
 def test_footprint_distance_shortcut_is_safe(seed: int, px: float, py: float, th: float) -> None:
     mask = np.random.default_rng(seed).random((60, 60)) < 0.01
     field = DistanceField(tk.signed_distance_field(mask, 0.05), -1.5, -1.5, 0.05)
-    fp = footprint_model_points(TEBFootprintModel(), Footprint())
+    fp = footprint_model_points(TEBFootprintModel(), RECT)
     reach = tk.footprint_reach(fp)
     far = 0.45
     d, *_ = tk._pose_distance(fp, reach, far, field.values, -1.5, -1.5, 0.05, px, py, th)
@@ -204,7 +207,7 @@ def test_footprint_distance_shortcut_is_safe(seed: int, px: float, py: float, th
 def test_obstacle_inside_the_outline_reads_negative() -> None:
     # a 0.2 m post under the base centre is missed by every boundary sample (they read about +0.1 m)
     field = DistanceField.from_costmap(add_disc(empty_costmap(), 0.0, 0.0, 0.1))
-    fp = footprint_model_points(TEBFootprintModel(), Footprint())
+    fp = footprint_model_points(TEBFootprintModel(), RECT)
     boundary, *_ = tk._pose_distance(fp[:-1], tk.footprint_reach(fp), 1e9, field.values, field.origin_x,
                                      field.origin_y, field.resolution, 0.0, 0.0, 0.0)
     full, *_ = tk._pose_distance(fp, tk.footprint_reach(fp), 1e9, field.values, field.origin_x, field.origin_y,
@@ -229,7 +232,7 @@ def test_penalty_jacobian_matches_finite_differences(term: str, seed: int) -> No
     cfg = TEBConfig(**{**PAPER, **ZERO, **ONLY[term]})
     field = linear_field(0.3, -0.2, 0.25)
     problem = BandProblem(make_params(cfg, start_v=0.2, start_w=-0.3, goal_acc=True), footprint_model_points(
-        cfg.footprint_model, Footprint()), field, np.zeros((0, 2)))
+        cfg.footprint_model, RECT), field, np.zeros((0, 2)))
     x = random_band(np.random.default_rng(seed))
     r, jac = problem.rows(x)
     assert np.abs(r).max() > 0.0, "the chosen band must activate the penalty"
@@ -240,7 +243,7 @@ def test_penalty_jacobian_matches_finite_differences(term: str, seed: int) -> No
 def test_viapoint_penalty_is_the_squared_distance() -> None:
     cfg = TEBConfig(**{**PAPER, **ZERO, "weight_viapoint": 2.0})
     via = np.array([[0.5, 0.3]])
-    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, Footprint()),
+    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, RECT),
                           linear_field(), via)
     poses = np.array([[0.0, 0.0, 0.0], [0.4, 0.1, 0.0], [1.0, 0.0, 0.0]])
     x = pack_band(poses, np.array([0.3, 0.3]))
@@ -279,7 +282,7 @@ def test_banded_cholesky_matches_dense_solve() -> None:
 
 def test_normal_equations_match_dense_jacobian() -> None:
     cfg = TEBConfig(**PAPER)
-    problem = BandProblem(make_params(cfg, start_v=0.3), footprint_model_points(cfg.footprint_model, Footprint()),
+    problem = BandProblem(make_params(cfg, start_v=0.3), footprint_model_points(cfg.footprint_model, RECT),
                           linear_field(0.3, -0.2, 0.25), np.zeros((0, 2)))
     x = random_band(np.random.default_rng(5), n=8)
     r, jac = problem.rows(x)
@@ -305,7 +308,7 @@ def test_lm_reaches_the_scipy_least_squares_optimum() -> None:
     # an obstacle beside the path: active penalties, but no choice of side that could split the optima
     costmap = add_disc(empty_costmap(), 1.0, 0.75, 0.2)
     field = DistanceField.from_costmap(costmap)
-    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, Footprint()), field,
+    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, RECT), field,
                           np.zeros((0, 2)))
     band = init_band(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 10), np.zeros(10)]),
                      np.array([2.0, 0.0, 0.0]), cfg)
@@ -332,7 +335,7 @@ def test_optimizer_pulls_the_band_out_of_an_obstacle() -> None:
     out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), costmap)
     assert out.status is PlannerStatus.OK
     field = DistanceField.from_costmap(costmap)
-    fp = footprint_model_points(cfg.footprint_model, Footprint())
+    fp = footprint_model_points(cfg.footprint_model, RECT)
     assert field.band_clearance(planner.band, fp) > 0.1
     # the band went round one side: it left the straight line by more than the obstacle radius
     assert np.abs(planner.band.poses[:, 1]).max() > 0.4
@@ -340,7 +343,7 @@ def test_optimizer_pulls_the_band_out_of_an_obstacle() -> None:
 
 def test_optimized_band_respects_velocity_limits() -> None:
     cfg = TEBConfig(**PAPER)
-    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, Footprint()),
+    problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, RECT),
                           DistanceField.from_costmap(empty_costmap()), np.zeros((0, 2)))
     poses = np.column_stack([np.linspace(0, 2, 8), np.zeros(8), np.zeros(8)])
     x = pack_band(poses, np.full(7, 0.1))  # 0.29 m in 0.1 s: 2.9 m/s, far above max_vel_x
@@ -369,7 +372,7 @@ def band_clearance_after(config: TEBConfig, costmap: Costmap2D, cycles: int = 10
     planner = TEBPlanner(config)
     for _ in range(cycles):
         planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.5), straight_plan(0.0, 6.0), costmap)
-    fp = footprint_model_points(config.footprint_model, Footprint())
+    fp = footprint_model_points(config.footprint_model, RECT)
     return DistanceField.from_costmap(costmap).band_clearance(planner.band, fp)
 
 
@@ -394,7 +397,7 @@ def test_higher_obstacle_weight_keeps_more_clearance_where_the_bound_is_violated
     # band ends 0.25 m from the wall (inside the 0.35 m bound): the inner poses are pushed out, against the
     # kinematics of the fixed ends; a stiffer penalty leaves less violation (one pass, converged LM)
     field = DistanceField.from_costmap(corridor_2m())
-    fp = footprint_model_points(TEBFootprintModel(), Footprint())
+    fp = footprint_model_points(TEBFootprintModel(), RECT)
     inner_mean = {}
     for weight in (50.0, 80.0):
         cfg = TEBConfig(**{**PAPER, "weight_obstacle": weight, "inflation_dist": 0.3})
@@ -439,7 +442,7 @@ def test_resize_splits_and_merges_by_hand() -> None:
 def test_a_late_first_pass_is_that_pass_alone() -> None:
     cfg = TEBConfig(**PAPER)
     field = DistanceField.from_costmap(add_disc(empty_costmap(), 1.2, 0.1, 0.25))
-    fp = footprint_model_points(cfg.footprint_model, Footprint())
+    fp = footprint_model_points(cfg.footprint_model, RECT)
     band = init_band(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 19), np.zeros(19)]),
                      np.array([2.0, 0.0, 0.0]), cfg)
     p = make_params(cfg)

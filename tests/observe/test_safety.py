@@ -12,11 +12,12 @@ from hypothesis import strategies as st
 from ctxnav.observe.errors import ObserverError
 from ctxnav.observe.safety import braking_distance, footprint_clearance, footprint_clearance_numpy, safety
 from ctxnav.sim.lidar import LidarSpec, Scan
-from ctxnav.world.geometry import Footprint
+from ctxnav.world.robot import LidarDescription, RobotDescription, default_robot
 
 SPEC = LidarSpec()
-FOOTPRINT = Footprint()  # 0.40 long, 0.55 wide: half sizes 0.20 / 0.275
-AHEAD, LEFT, DIAG_LEFT = 360, 600, 480  # beams at 0°, +90°, +45°
+# the Boxer: nose 0.525 m ahead of base_link, tail 0.22 m behind, 0.275 m to each side; lidar 0.44 m ahead
+FOOTPRINT = default_robot()
+AHEAD, LEFT, DIAG_LEFT, BACK_RIGHT = 360, 600, 480, 0  # beams at 0°, +90°, +45°, -135°
 
 
 def scan_with(beams: dict[int, float]) -> Scan:
@@ -38,9 +39,9 @@ def test_backing_up_brakes_like_driving_forward() -> None:
     assert safety(-1.0, 0.5) == pytest.approx(0.5)
 
 
-def test_safety_at_rest_is_one_even_on_contact() -> None:
-    assert safety(0.0, 0.0) == 1.0
+def test_safety_at_rest_is_one_unless_in_contact() -> None:
     assert safety(0.0, 0.3) == 1.0
+    assert safety(0.0, 0.0) == 0.0
 
 
 def test_safety_is_one_outside_the_braking_distance() -> None:
@@ -69,29 +70,44 @@ def test_safety_rejects_bad_inputs() -> None:
         safety(1.0, -0.1)
 
 
-def test_clearance_ahead_is_range_minus_half_length() -> None:
-    assert footprint_clearance(scan_with({AHEAD: 1.0}), FOOTPRINT) == pytest.approx(0.8)
+def test_clearance_ahead_is_measured_from_the_nose_and_the_lidar_mount() -> None:
+    # the return lies 0.44 + 1 m ahead of base_link, the nose 0.525 m: 0.915 m
+    assert footprint_clearance(scan_with({AHEAD: 1.0}), FOOTPRINT) == pytest.approx(0.915, abs=1e-12)
 
 
 def test_clearance_left_is_range_minus_half_width() -> None:
-    assert footprint_clearance(scan_with({LEFT: 1.0}), FOOTPRINT) == pytest.approx(0.725)
+    # the return at (0.44, 1.0) about base_link, beside the 0.275 m side
+    assert footprint_clearance(scan_with({LEFT: 1.0}), FOOTPRINT) == pytest.approx(0.725, abs=1e-12)
 
 
 def test_clearance_diagonal_is_distance_to_the_corner() -> None:
-    # point (0.70711, 0.70711) against the corner (0.2, 0.275)
-    expected = math.hypot(math.sqrt(0.5) - 0.2, math.sqrt(0.5) - 0.275)
+    # the return at (0.44 + 0.70711, 0.70711) against the front left corner (0.525, 0.275)
+    expected = math.hypot(0.44 + math.sqrt(0.5) - 0.525, math.sqrt(0.5) - 0.275)
     assert footprint_clearance(scan_with({DIAG_LEFT: 1.0}), FOOTPRINT) == pytest.approx(expected, abs=1e-12)
+
+
+def test_clearance_behind_the_lidar_reaches_the_tail_corner() -> None:
+    # beam 0 points at -135°: the return at (0.44 - 0.70711, -0.70711) against the rear right corner (-0.22, -0.275)
+    expected = math.hypot(0.44 - math.sqrt(0.5) + 0.22, -math.sqrt(0.5) + 0.275)
+    assert footprint_clearance(scan_with({BACK_RIGHT: 1.0}), FOOTPRINT) == pytest.approx(expected, abs=1e-12)
+
+
+def test_a_turned_lidar_places_its_returns_by_its_yaw() -> None:
+    robot = RobotDescription(name="side", footprint=FOOTPRINT.footprint,
+                             lidar=LidarDescription(pose=(0.44, 0.0, math.pi / 2)))
+    # the lidar looks left: its beam straight ahead returns at (0.44, 1.0) about base_link
+    assert footprint_clearance(scan_with({AHEAD: 1.0}), robot) == pytest.approx(0.725, abs=1e-12)
 
 
 def test_clearance_takes_the_nearest_return() -> None:
     scan = scan_with({AHEAD: 3.0, LEFT: 0.5, 100: 2.0})
-    assert footprint_clearance(scan, FOOTPRINT) == pytest.approx(0.225)
+    assert footprint_clearance(scan, FOOTPRINT) == pytest.approx(0.225, abs=1e-12)
 
 
 def test_clearance_is_zero_for_a_return_inside_or_on_the_footprint() -> None:
-    assert footprint_clearance(scan_with({AHEAD: 0.1}), FOOTPRINT) == 0.0
-    # on the edge: zero up to the rounding of the beam angle
-    assert footprint_clearance(scan_with({AHEAD: 0.2}), FOOTPRINT) == pytest.approx(0.0, abs=1e-12)
+    assert footprint_clearance(scan_with({AHEAD: 0.06}), FOOTPRINT) == 0.0
+    # on the nose: zero up to the rounding of the beam angle
+    assert footprint_clearance(scan_with({AHEAD: 0.085}), FOOTPRINT) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_clearance_counts_minus_inf_as_contact() -> None:
@@ -104,7 +120,7 @@ def test_clearance_is_inf_without_returns() -> None:
 
 def test_clearance_ignores_nan_and_out_of_range_readings() -> None:
     scan = scan_with({AHEAD: math.nan, 100: 0.0, 200: 0.01, 300: 30.0, LEFT: 2.0})
-    assert footprint_clearance(scan, FOOTPRINT) == pytest.approx(2.0 - 0.275)
+    assert footprint_clearance(scan, FOOTPRINT) == pytest.approx(2.0 - 0.275, abs=1e-12)
 
 
 def test_clearance_rejects_two_dimensional_ranges() -> None:
@@ -118,16 +134,19 @@ special = st.one_of(st.floats(0.0, 30.0), st.sampled_from([math.inf, -math.inf, 
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.dictionaries(st.integers(0, 719), special, max_size=40),
-       st.floats(0.1, 1.0), st.floats(0.1, 1.0))
-def test_clearance_matches_the_numpy_oracle(seed: int, overrides: dict[int, float], length: float,
-                                            width: float) -> None:
+       st.floats(0.1, 1.0), st.floats(0.1, 1.0), st.floats(0.0, 1.0), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
+       st.floats(-math.pi, math.pi))
+def test_clearance_matches_the_numpy_oracle(seed: int, overrides: dict[int, float], length: float, width: float,
+                                            rear_share: float, lx: float, ly: float, lyaw: float) -> None:
     rng = np.random.default_rng(seed)
     ranges = rng.uniform(0.0, 8.0, 720)
     ranges[rng.random(720) < 0.5] = np.inf
     for i, r in overrides.items():
         ranges[i] = r
     scan = Scan(ranges, SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.range_min_m, SPEC.range_max_m)
-    fp = Footprint(length, width)
-    expected = footprint_clearance_numpy(scan, fp)
-    got = footprint_clearance(scan, fp)
+    rear = rear_share * length
+    footprint = ((-rear, -width / 2), (length - rear, -width / 2), (length - rear, width / 2), (-rear, width / 2))
+    robot = RobotDescription(name="r", footprint=footprint, lidar=LidarDescription(pose=(lx, ly, lyaw)))
+    expected = footprint_clearance_numpy(scan, robot)
+    got = footprint_clearance(scan, robot)
     assert got == pytest.approx(expected, abs=1e-9) or (math.isinf(got) and math.isinf(expected))

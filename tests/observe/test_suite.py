@@ -49,11 +49,14 @@ def test_settings_are_validated() -> None:
     with pytest.raises(ValidationError, match="must differ"):
         ObserverSettings(performance_short_window_s=2.0)
     assert ObserverSettings().footprint.width_m == 0.55
+    # narrowness divides by the footprint polygon's width unless r_width_m is given
+    assert ObserverSettings().narrowness_width_m == pytest.approx(0.55)
+    assert ObserverSettings(r_width_m=0.5).narrowness_width_m == 0.5
 
 
 def test_one_step_by_hand() -> None:
     ranges = np.full(LIDAR.beams, np.inf)
-    ranges[360] = 0.7  # ahead: d_obs = 0.7 - 0.2 = 0.5
+    ranges[360] = 0.7  # ahead of the lidar at 0.44 m: d_obs = 0.44 + 0.7 - 0.525 (the Boxer's nose) = 0.615
     ranges[600] = 1.2  # left
     ranges[120] = 2.5  # right
     scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
@@ -63,8 +66,8 @@ def test_one_step_by_hand() -> None:
     suite = ObserverSuite()
     m = suite.observe(0.0, RobotState(Pose(5.0, 0.0, 0.0), v=1.0), scan, plan_along_x(), costmap)
     assert list(m) == SPEC_COLUMNS
-    assert m["d_obs"] == pytest.approx(0.5)
-    assert m["safety"] == pytest.approx(0.5)  # d_brake = 1 m
+    assert m["d_obs"] == pytest.approx(0.615)
+    assert m["safety"] == pytest.approx(0.615)  # d_brake = 1 m
     assert m["performance"] == 0.0 and m["performance_1s"] == 0.0
     assert m["narrowness_1m"] == pytest.approx(2.0 / 0.55)
     assert m["narrowness_2m"] == pytest.approx(3.2 / 0.55)
@@ -73,7 +76,7 @@ def test_one_step_by_hand() -> None:
     assert m["od_front_1m"] == 1.0 and m["od_front_2m"] == 1.0
     m2 = suite.observe(0.05, RobotState(Pose(5.02, 0.0, 0.0), v=0.4), scan, plan_along_x(), costmap)
     assert m2["performance"] == pytest.approx(0.02 / 0.05)
-    assert m2["safety"] == 1.0  # d_brake = 0.16 m < 0.5 m
+    assert m2["safety"] == 1.0  # d_brake = 0.16 m < 0.615 m
 
 
 def test_reset_clears_performance() -> None:
@@ -136,9 +139,20 @@ def test_suite_matches_the_numpy_oracles() -> None:
         costs = np.where(rng.random((100, 100)) < 0.2, LETHAL, 0).astype(np.uint8)
         costmap = Costmap2D(costs, 0.05, x - 2.5 + 0.011, y - 2.5 - 0.017)
         m = suite.observe(0.05 * k, RobotState(Pose(x, y, yaw), v=0.7), scan, plan_along_x(), costmap)
-        d_obs = footprint_clearance_numpy(scan, settings.footprint)
+        d_obs = footprint_clearance_numpy(scan, settings.robot)
         assert m["d_obs"] == pytest.approx(d_obs, abs=1e-12)
         assert m["safety"] == pytest.approx(min(1.0, d_obs / (0.49 / 1.0)), abs=1e-12)
         for w in settings.density_windows():
             oracle = obstacle_density_numpy(costmap, x, y, yaw, w.size_m, forward=w.forward)
             assert abs(m[w.name] - oracle) <= 1.0 / round(w.size_m / 0.05) ** 2
+
+
+def test_safety_is_zero_while_in_contact() -> None:
+    suite = ObserverSuite()
+    ranges = np.full(LIDAR.beams, np.inf)
+    ranges[360] = 3.0
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, 0.05, 25.0)
+    costmap = Costmap2D(np.zeros((20, 20), dtype=np.uint8), 0.05, -0.5, -0.5)
+    state = RobotState(Pose(0.0, 0.0, 0.0), v=0.0)
+    assert suite.observe(0.0, state, scan, None, costmap)["safety"] == 1.0
+    assert suite.observe(0.05, state, scan, None, costmap, contact=True)["safety"] == 0.0

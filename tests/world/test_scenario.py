@@ -9,11 +9,13 @@ import pytest
 
 from ctxnav.world.corridor import corridor_obstacle_count, write_corridor
 from ctxnav.world.errors import ScenarioError
-from ctxnav.world.geometry import Footprint
 from ctxnav.world.occupancy import OCCUPIED
+from ctxnav.world.robot import default_robot
 from ctxnav.world.scenario import load_scenario, path_exists
 from ctxnav.world.store import AREA1, AREA2, write_store
 from tests.helpers import ROOM_SCENARIO, box_room, write_room_scenario
+
+BOXER = default_robot().polygon
 
 
 def test_room_scenario_loads(tmp_path):
@@ -54,9 +56,9 @@ def test_gap_narrower_than_the_robot_is_unreachable(tmp_path):
     m = box_room()
     m.data[:, 60] = OCCUPIED
     m.data[35:45, 60] = 0  # a 0.5 m gap: narrower than the 0.55 m footprint
-    assert not path_exists(m, *_poses(), Footprint())
+    assert not path_exists(m, *_poses(), BOXER)
     m.data[30:50, 60] = 0  # a 1.0 m gap
-    assert path_exists(m, *_poses(), Footprint())
+    assert path_exists(m, *_poses(), BOXER)
 
 
 def _poses():
@@ -85,8 +87,9 @@ def test_corridor_counts_spacing_and_keep_out(tmp_path, width, clutter):
             for b in obs[i + 1:]:
                 assert math.hypot(a.x - b.x, a.y - b.y) >= 1.4
             for p in (sc.start, sc.goal):
-                assert math.hypot(a.x - p.x, a.y - p.y) > Footprint().circumscribed_radius_m + a.radius
-        assert path_exists(sc.grid_map, sc.start, sc.goal, Footprint(), obs)
+                # never on the footprint at the start or the goal, nor within 0.1 m of it
+                assert not a.overlaps(BOXER.padded(0.1).transformed(p.x, p.y, p.yaw))
+        assert path_exists(sc.grid_map, sc.start, sc.goal, BOXER, obs)
 
 
 def test_spawning_is_reproducible(tmp_path):
@@ -143,3 +146,17 @@ def test_blocking_layouts_are_redrawn_then_rejected(tmp_path):
     sc = load_scenario(write_room_scenario(tmp_path, body, m))
     with pytest.raises(ScenarioError, match="no draw out of 50 leaves a footprint-wide path"):
         sc.spawn_obstacles(np.random.default_rng(0))
+
+
+def test_keep_out_uses_the_polygon_at_the_start_and_goal_pose():
+    from ctxnav.world.scenario import Obstacle
+
+    start = BOXER.padded(0.1).transformed(1.0, 2.0, 0.0)  # nose + 0.1 at x = 1.625, tail - 0.1 at 0.68
+    assert Obstacle("cylinder", 1.82, 2.0, 0.4).overlaps(start)  # its face at 1.62
+    assert not Obstacle("cylinder", 1.83, 2.0, 0.4).overlaps(start)  # its face at 1.63
+    # behind, the tail is nearer base_link: a cylinder 0.5 m behind touches, one 0.5 m ahead does not
+    assert Obstacle("cylinder", 0.5, 2.0, 0.4).overlaps(start)
+    assert not Obstacle("cylinder", 1.5 + 0.525, 2.0, 0.4).overlaps(start)
+    # a box whose corner points at the nose
+    assert Obstacle("box", 1.625 + 0.2 * math.sqrt(2.0) - 0.01, 2.0, 0.4, math.pi / 4).overlaps(start)
+    assert not Obstacle("box", 1.625 + 0.2 * math.sqrt(2.0) + 0.01, 2.0, 0.4, math.pi / 4).overlaps(start)

@@ -12,8 +12,10 @@ from scipy import ndimage
 
 from ctxnav.world.corridor import write_corridor
 from ctxnav.world.errors import ScenarioError
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import OCCUPIED, OccupancyMap
+from ctxnav.world.robot import default_robot
 from ctxnav.world.scenario import (
     Obstacle,
     _blocked_by_obstacles,
@@ -24,6 +26,8 @@ from ctxnav.world.scenario import (
 )
 from ctxnav.world.store import write_store
 from tests.helpers import ROOM_SCENARIO, box_room, write_room_scenario
+
+BOXER = default_robot().polygon
 
 obstacles_st = st.lists(st.builds(
     Obstacle, shape=st.sampled_from(["cylinder", "box"]), x=st.floats(-0.5, 4.5), y=st.floats(-0.5, 2.5),
@@ -49,7 +53,7 @@ def test_windowed_check_equals_the_full_map_distance_transform(obstacles, width,
     m = _walled_room(wall_x, (gap_lo, gap_lo + gap_len), origin)
     shifted = [Obstacle(o.shape, o.x + origin[0], o.y + origin[1], o.size, o.yaw) for o in obstacles]
     start, goal = Pose(origin[0] + 0.5, origin[1] + start_y), Pose(origin[0] + 3.5, origin[1] + goal_y)
-    footprint = Footprint(length_m=0.3, width_m=width)
+    footprint = Footprint.rectangle(0.3, width)
     radius = 0.5 * width
     # the free grids agree cell for cell, not only the yes/no answer
     static = ndimage.distance_transform_edt(~m.occupied_mask()) * m.resolution
@@ -62,7 +66,7 @@ def test_windowed_check_equals_the_full_map_distance_transform(obstacles, width,
 
 def test_obstacle_beside_a_gap_blocks_it_and_away_from_it_does_not():
     m = _walled_room(2.0, (0.8, 1.3), (0.0, 0.0, 0.0))
-    start, goal, footprint = Pose(0.5, 1.0), Pose(3.5, 1.0), Footprint()
+    start, goal, footprint = Pose(0.5, 1.0), Pose(3.5, 1.0), BOXER
     assert path_exists(m, start, goal, footprint)
     # a 0.55 m disc needs the 0.55 m gap whole; a cylinder in its mouth closes it, one 1 m away does not
     assert not path_exists(m, start, goal, footprint, [Obstacle("cylinder", 2.0, 1.05, 0.2)])
@@ -73,8 +77,8 @@ def test_obstacle_beside_a_gap_blocks_it_and_away_from_it_does_not():
 
 def test_start_or_goal_outside_the_map_has_no_path():
     m = box_room()
-    assert not path_exists(m, Pose(-1.0, 2.0), Pose(5.0, 2.0), Footprint())
-    assert not path_exists(m, Pose(1.0, 2.0), Pose(5.0, 9.0), Footprint(), [Obstacle("cylinder", 3.0, 2.0, 0.3)])
+    assert not path_exists(m, Pose(-1.0, 2.0), Pose(5.0, 2.0), BOXER)
+    assert not path_exists(m, Pose(1.0, 2.0), Pose(5.0, 9.0), BOXER, [Obstacle("cylinder", 3.0, 2.0, 0.3)])
 
 
 def test_static_clearance_is_cached_and_in_metres(tmp_path):

@@ -101,8 +101,7 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     wall0 = time.perf_counter()
     configurations = configurations or load_configurations()
     runner = MissionRunner(request.scenario, configurations, settings=settings)
-    fp = runner.robot.footprint
-    observer = ObserverSuite(ObserverSettings(footprint_length_m=fp.length_m, footprint_width_m=fp.width_m))
+    observer = ObserverSuite(ObserverSettings(robot=runner.robot))
     supervisor = supervisor_factory() if supervisor_factory else None
     result = runner.run(request.config, seed=request.seed, observer=observer, supervisor=supervisor)
     frame = pd.DataFrame(result.rows)

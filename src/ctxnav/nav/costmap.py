@@ -20,13 +20,16 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ctxnav.nav.errors import ConfigError
 from ctxnav.sim.lidar import Scan
 from ctxnav.validation import first_error
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import UNKNOWN, OccupancyMap
 
 FREE_SPACE = 0
 INSCRIBED = 253
 LETHAL = 254
 NO_INFORMATION = 255
+# the former default footprint (0.40 x 0.55 m, centred) until callers pass the robot description's polygon
+_FORMER_DEFAULT_FOOTPRINT = Footprint.rectangle(0.40, 0.55)
 
 
 class Costmap2D:
@@ -578,7 +581,7 @@ class LocalCostmap:
                               f"must hold at least one cell of 'resolution' {res}")
         if cfg.use_static_layer and static_map is None:
             raise ConfigError("local costmap: field 'use_static_layer' is true but no static_map was given")
-        footprint = footprint or Footprint()
+        footprint = footprint or _FORMER_DEFAULT_FOOTPRINT
         self._anchor = (float(static_map.origin[0]), float(static_map.origin[1])) if static_map is not None \
             else (float(grid_origin[0]), float(grid_origin[1]))
         self._origin_cell = (-(cols // 2), -(rows // 2))
@@ -665,7 +668,7 @@ class GlobalCostmap:
         """
         cfg = _with_overrides(config or GlobalCostmapConfig(), inflation_radius_m=inflation_radius)
         self.config = cfg
-        footprint = footprint or Footprint()
+        footprint = footprint or _FORMER_DEFAULT_FOOTPRINT
         # both layers track unknown space alike, or the obstacle layer's free default would erase the map's
         # unknown cells (the ROS navigation tuning guide gives the same advice)
         static = StaticLayer(static_map, track_unknown_space=cfg.track_unknown_space)

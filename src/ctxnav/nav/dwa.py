@@ -18,8 +18,9 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.planner import GlobalPlan, PlannerStatus, VelocityCommand
-from ctxnav.sim.robot import RobotSpec, RobotState, Twist
+from ctxnav.sim.robot import RobotState, Twist
 from ctxnav.world.geometry import wrap_angle
+from ctxnav.world.robot import RobotDescription, default_robot
 
 __all__ = ["DWAConfig", "DWAPlanner", "dwa_cycle_kernel", "dynamic_window", "footprint_scale",
            "rollout", "rollout_steps", "velocity_samples"]
@@ -119,7 +120,7 @@ class DWAConfig(BaseModel):
                 raise ValueError(f"{low} ({getattr(self, low)}) must not exceed {high} ({getattr(self, high)})")
         return self
 
-    def kernel_params(self, robot: RobotSpec) -> np.ndarray:
+    def kernel_params(self, robot: RobotDescription) -> np.ndarray:
         """Return the float64 parameter vector of :func:`dwa_cycle_kernel` for a robot footprint."""
         p = np.zeros(N_PARAMS, dtype=np.float64)
         p[P_SIM_TIME] = self.sim_time
@@ -135,8 +136,8 @@ class DWAConfig(BaseModel):
         p[P_MAX_VEL_TRANS] = self.max_vel_trans
         p[P_MIN_VEL_TRANS] = self.min_vel_trans
         p[P_MIN_VEL_THETA] = self.min_vel_theta
-        p[P_HALF_L] = 0.5 * robot.footprint.length_m + self.footprint_padding
-        p[P_HALF_W] = 0.5 * robot.footprint.width_m + self.footprint_padding
+        p[P_HALF_L] = 0.5 * robot.polygon.length_m + self.footprint_padding
+        p[P_HALF_W] = 0.5 * robot.polygon.width_m + self.footprint_padding
         p[P_MIN_VEL_X] = self.min_vel_x
         p[P_MAX_VEL_X] = self.max_vel_x
         p[P_MAX_VEL_THETA] = self.max_vel_theta
@@ -1056,9 +1057,9 @@ class DWAPlanner:
 
     name = "dwa"
 
-    def __init__(self, config: DWAConfig, robot: RobotSpec | None = None) -> None:
+    def __init__(self, config: DWAConfig, robot: RobotDescription | None = None) -> None:
         self.config = config
-        self.robot = robot or RobotSpec()
+        self.robot = robot or default_robot()
         self._params = config.kernel_params(self.robot)
         # the same parameters without the slow-sample filter, for the retry when every faster sample fails
         self._params_slow = self._params.copy()

@@ -144,7 +144,7 @@ class MissionRunner:
         s = self.settings
         scenario = self.scenario
         goal = scenario.goal
-        footprint = self.robot.footprint
+        footprint = self.robot.polygon
         dt = self.sim.config.dt_s
         grid_map = scenario.grid_map
         if self._local_template is None:
@@ -272,7 +272,7 @@ class MissionRunner:
                     local_cm.clear()
                 else:
                     behaviour = RecoveryBehaviour(stage, s.recovery, pose, dt,
-                                                  acc_lim_theta=self.robot.acc_lim_theta)
+                                                  acc_lim_theta=self.robot.limits.acc_lim_theta)
             obs, _, _, truncated, _ = self.sim.step(cmd)
             state = obs.state
             cycle += 1

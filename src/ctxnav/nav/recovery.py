@@ -10,7 +10,8 @@ import numpy as np
 
 from ctxnav.nav.costmap import LETHAL, Costmap2D
 from ctxnav.sim.robot import Twist
-from ctxnav.world.geometry import Footprint, Pose, footprint_corners
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose
 
 
 class RecoveryStage(Enum):
@@ -40,12 +41,13 @@ def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, samples
 
     The outline is sampled at most half a cell apart, so no cell it crosses is skipped.
     """
-    corners = footprint_corners(pose.x, pose.y, pose.yaw, 0.5 * footprint.length_m, 0.5 * footprint.width_m)
+    corners = footprint.transformed(pose.x, pose.y, pose.yaw)
+    n = len(corners)
     if samples_per_edge is None:
         longest = max(footprint.length_m, footprint.width_m)
         samples_per_edge = int(np.ceil(longest / (0.5 * costmap.resolution))) + 1
     f = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)[:, None]
-    pts = np.concatenate([corners[i] + f * (corners[(i + 1) % 4] - corners[i]) for i in range(4)])
+    pts = np.concatenate([corners[i] + f * (corners[(i + 1) % n] - corners[i]) for i in range(n)])
     col, row = costmap.world_to_cell(pts[:, 0], pts[:, 1])
     inside = costmap.in_bounds(col, row)
     if not inside.all():
@@ -58,9 +60,9 @@ def rear_sweep_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, distan
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     res = costmap.resolution
     back = np.arange(res, distance_m + 1e-9, 0.5 * res)[:, None]
-    across = np.linspace(-0.5 * footprint.width_m, 0.5 * footprint.width_m,
+    across = np.linspace(footprint.min_y, footprint.max_y,
                          max(2, int(footprint.width_m / (0.5 * res)) + 1))[None, :]
-    lx = -0.5 * footprint.length_m - back + 0.0 * across
+    lx = footprint.min_x - back + 0.0 * across
     ly = across + 0.0 * back
     col, row = costmap.world_to_cell(pose.x + c * lx - s * ly, pose.y + s * lx + c * ly)
     inside = costmap.in_bounds(col, row)

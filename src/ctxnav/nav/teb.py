@@ -46,8 +46,10 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from ctxnav.nav import teb_kernels as tk
 from ctxnav.nav.costmap import LETHAL, Costmap2D
 from ctxnav.nav.planner import GlobalPlan, PlannerStatus, VelocityCommand
-from ctxnav.sim.robot import RobotSpec, RobotState, Twist
-from ctxnav.world.geometry import Footprint, wrap_angle
+from ctxnav.sim.robot import RobotState, Twist
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import wrap_angle
+from ctxnav.world.robot import RobotDescription, default_robot
 
 LOCAL_GOAL_CUTOFF = 0.85  # share of the local costmap's half size the band's goal may lie at (as teb)
 PRUNE_LOOKAHEAD = 10  # poses searched for the one nearest the robot when pruning (as teb)
@@ -479,11 +481,11 @@ class TEBPlanner:
             footprint model and the feasibility check.
     """
 
-    def __init__(self, config: TEBConfig, robot: RobotSpec | None = None) -> None:
+    def __init__(self, config: TEBConfig, robot: RobotDescription | None = None) -> None:
         self.name = "teb"
         self.config = config
-        self.robot = robot or RobotSpec()
-        self._footprint = footprint_model_points(config.footprint_model, self.robot.footprint)
+        self.robot = robot or default_robot()
+        self._footprint = footprint_model_points(config.footprint_model, self.robot.polygon)
         self._params = make_params(config)
         self._plan: GlobalPlan | None = None
         self._plan_s = np.zeros(0)
@@ -555,9 +557,9 @@ class TEBPlanner:
             # side (a stand-in for teb's homotopy classes)
             tried.append(self._attempt(init_band(robot, path_xy, goal, cfg), state, field, via, goal_acc,
                                        local_costmap))
-            need = 0.5 * self.robot.footprint.width_m + cfg.min_obstacle_dist
+            need = 0.5 * self.robot.polygon.width_m + cfg.min_obstacle_dist
             for bent in deflected_paths(robot, path_xy, goal, field, need,
-                                        pass_m=0.5 * self.robot.footprint.width_m):
+                                        pass_m=0.5 * self.robot.polygon.width_m):
                 tried.append(self._attempt(init_band(robot, bent, goal, cfg), state, field, via, goal_acc,
                                            local_costmap))
         feasible = [t for t in tried if not t[3]]
@@ -620,7 +622,7 @@ class TEBPlanner:
         bad = np.flatnonzero(~ok[1:])
         last = int(bad[0] if bad.size else ok.size - 1) if ok.size else 0
         # a goal inside an obstacle cannot be reached: pull it back along the plan to free space
-        clear = field.values_at(cand[1:last + 1]) >= 0.5 * self.robot.footprint.width_m
+        clear = field.values_at(cand[1:last + 1]) >= 0.5 * self.robot.polygon.width_m
         free = np.flatnonzero(clear)
         if free.size and not clear[-1]:
             last = int(free[-1]) + 1
@@ -685,7 +687,7 @@ class TEBPlanner:
         """Return why the band cannot be followed ('' when it can)."""
         if not (np.isfinite(band.poses).all() and np.isfinite(band.dts).all()):
             return "the band is not finite"
-        fp = self.robot.footprint
+        fp = self.robot.polygon
         step = max(fp.inscribed_radius_m, costmap.resolution)
         if tk.band_collides(band.poses, self.config.feasibility_check_no_poses, costmap.costs, costmap.origin_x,
                             costmap.origin_y, costmap.resolution, 0.5 * fp.length_m, 0.5 * fp.width_m, step,

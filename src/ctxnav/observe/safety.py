@@ -1,8 +1,9 @@
-"""The safety observer (SPEC §6): braking distance against the clearance of the footprint.
+"""The safety observer: braking distance against the clearance of the footprint.
 
-``d_brake = v² / (2·a_max)``; ``d_obs`` is the distance from the edge of the rectangular footprint to the
-nearest valid lidar return; safety is 1 when ``d_obs ≥ d_brake`` (and when the robot is at rest), else
-``d_obs / d_brake``.
+``d_brake = v² / (2·a_max)``; ``d_obs`` is the distance from the outline of the footprint polygon (about
+``base_link``) to the nearest valid lidar return, the returns placed by the lidar's mount pose about
+``base_link``; safety is 0 when ``d_obs`` is 0 (a return on or inside the footprint: contact), 1 when
+``d_obs ≥ d_brake`` (and when the robot is at rest), else ``d_obs / d_brake``.
 
 Speed: the SPEC writes ``v_x``; this module uses ``|v_x|`` because a robot backing up needs the same
 distance to stop, and the clearance is measured all around the footprint anyway (the lidar's blind
@@ -11,7 +12,7 @@ sector behind the robot simply contributes no returns).
 Lidar returns follow REP 117: ``+inf`` (no return), NaN (invalid measurement) and finite ranges outside
 ``[range_min, range_max]`` (how pre-REP-117 drivers flag invalid readings; costmap_2d drops them too) are
 not returns; ``-inf`` (an object closer than ``range_min``) is a return at ``range_min``, which for a
-lidar at the base centre lies inside the footprint, so it reads as contact (``d_obs = 0``).
+lidar inside the body lies inside the footprint, so it reads as contact (``d_obs = 0``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ import numpy as np
 
 from ctxnav.observe.errors import ObserverError
 from ctxnav.sim.lidar import Scan
-from ctxnav.world.geometry import Footprint
+from ctxnav.world.footprint import point_polygon_distance
+from ctxnav.world.robot import RobotDescription
 
 _REANCHOR_BEAMS = 32  # re-evaluate cos/sin exactly this often; the rotation recurrence drifts ~1 ulp per beam
 
@@ -47,7 +49,7 @@ def braking_distance(v: float, a_max: float = 0.5) -> float:
 
 
 def safety(v: float, d_obs: float, a_max: float = 0.5) -> float:
-    """Return the step safety in [0, 1]: 1 if the robot stops before the nearest return, else d_obs/d_brake.
+    """Return the step safety in [0, 1]: 0 in contact, 1 if the robot stops in time, else d_obs / d_brake.
 
     Args:
         v: linear speed in m/s (magnitude used).
@@ -55,7 +57,8 @@ def safety(v: float, d_obs: float, a_max: float = 0.5) -> float:
         a_max: braking deceleration in m/s².
 
     Returns:
-        1.0 at rest or when ``d_obs ≥ d_brake``, otherwise ``d_obs / d_brake``.
+        0.0 when ``d_obs`` is 0 (contact, moving or not), 1.0 at rest or when ``d_obs ≥ d_brake``,
+        otherwise ``d_obs / d_brake``.
 
     Raises:
         ObserverError: if ``a_max`` is not positive or ``d_obs`` is NaN or negative.
@@ -63,6 +66,8 @@ def safety(v: float, d_obs: float, a_max: float = 0.5) -> float:
     if not d_obs >= 0.0:
         raise ObserverError(f"d_obs must be >= 0 m (inf for no return), got {d_obs!r}")
     d_brake = braking_distance(v, a_max)
+    if d_obs == 0.0:
+        return 0.0
     if d_brake == 0.0 or d_obs >= d_brake:
         return 1.0
     return d_obs / d_brake
@@ -70,10 +75,21 @@ def safety(v: float, d_obs: float, a_max: float = 0.5) -> float:
 
 @nb.njit(cache=True)
 def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, range_min: float,
-                     range_max: float, half_length: float, half_width: float) -> float:
-    """Return the distance from a centred rectangle to the nearest valid return (0 inside, inf if none)."""
+                     range_max: float, polygon: np.ndarray, lidar_x: float, lidar_y: float,
+                     lidar_yaw: float) -> float:
+    """Return the distance from a footprint polygon to the nearest valid return (0 inside, inf if none).
+
+    ``polygon`` is about ``base_link``; the returns are in the lidar frame, mounted at
+    (``lidar_x``, ``lidar_y``, ``lidar_yaw``) about ``base_link``.
+    """
     best = math.inf
-    circumscribed = math.sqrt(half_length * half_length + half_width * half_width)
+    # every point of the polygon is within this distance of the lidar: a return farther than best + reach
+    # cannot be nearer than best
+    reach = 0.0
+    for k in range(polygon.shape[0]):
+        reach = max(reach, math.hypot(polygon[k, 0] - lidar_x, polygon[k, 1] - lidar_y))
+    cm = math.cos(lidar_yaw)
+    sm = math.sin(lidar_yaw)
     ci = math.cos(angle_inc)
     si = math.sin(angle_inc)
     c = 1.0
@@ -90,33 +106,28 @@ def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, ran
             r = range_min
         elif not (range_min <= r <= range_max):
             continue
-        # every point of the rectangle is within the circumscribed radius of the centre
-        if r - circumscribed >= best:
+        if r - reach >= best:
             continue
-        dx = abs(r * c) - half_length
-        dy = abs(r * s) - half_width
-        if dx <= 0.0 and dy <= 0.0:
+        qx = r * c
+        qy = r * s
+        d = point_polygon_distance(polygon, lidar_x + cm * qx - sm * qy, lidar_y + sm * qx + cm * qy)
+        if d <= 0.0:
             return 0.0
-        if dx <= 0.0:
-            d = dy
-        elif dy <= 0.0:
-            d = dx
-        else:
-            d = math.sqrt(dx * dx + dy * dy)
         if d < best:
             best = d
     return best
 
 
-def footprint_clearance(scan: Scan, footprint: Footprint) -> float:
-    """Return ``d_obs``: the distance from the footprint edge to the nearest valid lidar return.
+def footprint_clearance(scan: Scan, robot: RobotDescription) -> float:
+    """Return ``d_obs``: the distance from the footprint outline to the nearest valid lidar return.
 
-    The lidar sits at the base centre and the footprint is the rectangle of ``footprint`` centred there,
-    both in the robot frame.
+    The returns are in the lidar frame, which sits at ``robot.lidar.pose`` about ``base_link`` (the scan
+    is the robot's own lidar, so its mount comes from the description); the footprint is
+    ``robot.polygon`` about ``base_link``.
 
     Args:
         scan: the laser scan (REP 117 ranges).
-        footprint: the rectangular robot footprint.
+        robot: the robot description (footprint polygon and lidar pose).
 
     Returns:
         Distance in metres; 0.0 if a return lies inside or on the footprint; inf if there is no return.
@@ -127,12 +138,13 @@ def footprint_clearance(scan: Scan, footprint: Footprint) -> float:
     ranges = scan.ranges
     if ranges.ndim != 1:
         raise ObserverError(f"scan ranges must be 1-D, got shape {ranges.shape}")
+    lx, ly, lyaw = robot.lidar.pose
     return clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, scan.range_min_m,
-                            scan.range_max_m, 0.5 * footprint.length_m, 0.5 * footprint.width_m)
+                            scan.range_max_m, robot.polygon.vertices, lx, ly, lyaw)
 
 
-def footprint_clearance_numpy(scan: Scan, footprint: Footprint) -> float:
-    """Return ``d_obs`` by the straightforward numpy computation (test oracle and benchmark baseline)."""
+def footprint_clearance_numpy(scan: Scan, robot: RobotDescription) -> float:
+    """Return ``d_obs`` by the straightforward per-return polygon distance (test oracle and benchmark baseline)."""
     r = np.asarray(scan.ranges, dtype=np.float64)
     r = np.where(r == -np.inf, scan.range_min_m, r)
     valid = (r >= scan.range_min_m) & (r <= scan.range_max_m)
@@ -140,6 +152,8 @@ def footprint_clearance_numpy(scan: Scan, footprint: Footprint) -> float:
         return math.inf
     a = scan.angles()[valid]
     rv = r[valid]
-    dx = np.maximum(np.abs(rv * np.cos(a)) - 0.5 * footprint.length_m, 0.0)
-    dy = np.maximum(np.abs(rv * np.sin(a)) - 0.5 * footprint.width_m, 0.0)
-    return float(np.min(np.hypot(dx, dy)))
+    lx, ly, lyaw = robot.lidar.pose
+    px = lx + rv * np.cos(a + lyaw)
+    py = ly + rv * np.sin(a + lyaw)
+    d = min(robot.polygon.distance_to(float(x), float(y)) for x, y in zip(px, py, strict=True))
+    return max(d, 0.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ctxnav.nav.costmap import Costmap2D
@@ -14,7 +15,8 @@ from ctxnav.observe.performance import PlanProgress, ProgressWindow, check_windo
 from ctxnav.observe.safety import clearance_kernel, safety
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
-from ctxnav.world.geometry import Footprint
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.robot import RobotDescription, default_robot
 
 _PositiveTuple = tuple[float, ...]
 
@@ -24,9 +26,9 @@ class ObserverSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    footprint_length_m: float = Field(0.40, gt=0.0)
-    footprint_width_m: float = Field(0.55, gt=0.0)
-    r_width_m: float = Field(0.55, gt=0.0)
+    robot: RobotDescription = Field(default_factory=default_robot,
+                                    description="footprint polygon and lidar mount (safety, narrowness)")
+    r_width_m: float | None = Field(None, gt=0.0, description="narrowness divisor, m; None: the footprint width")
     a_max: float = Field(0.5, gt=0.0, description="braking deceleration, m/s²")
     v_max: float = Field(1.0, gt=0.0, description="speed that normalises performance, m/s")
     performance_window_s: float = Field(2.0, gt=0.0, description="window of column 'performance'")
@@ -50,8 +52,13 @@ class ObserverSettings(BaseModel):
 
     @property
     def footprint(self) -> Footprint:
-        """The rectangular footprint."""
-        return Footprint(self.footprint_length_m, self.footprint_width_m)
+        """The robot's footprint polygon."""
+        return self.robot.polygon
+
+    @property
+    def narrowness_width_m(self) -> float:
+        """The width that normalises narrowness: ``r_width_m``, else the footprint's width."""
+        return self.r_width_m if self.r_width_m is not None else self.robot.polygon.width_m
 
     def density_windows(self) -> tuple[DensityWindow, ...]:
         """Return the obstacle-density windows: centred ones, then forward ones."""
@@ -73,8 +80,8 @@ class ObserverSuite:
         self.settings = settings or ObserverSettings()
         st = self.settings
         self.columns = st.columns()
-        self._half_l = 0.5 * st.footprint_length_m
-        self._half_w = 0.5 * st.footprint_width_m
+        self._polygon = np.ascontiguousarray(st.robot.polygon.vertices)
+        self._lidar_pose = st.robot.lidar.pose
         self._windows = st.density_windows()
         self._narrow_ranges = st.narrowness_ranges_m
         self._narrow_names = tuple(f"narrowness_{r:g}m" for r in st.narrowness_ranges_m)
@@ -89,7 +96,7 @@ class ObserverSuite:
         self._progress = PlanProgress()
         self._perf = (ProgressWindow(float(st.performance_window_s), float(st.v_max)),
                       ProgressWindow(float(st.performance_short_window_s), float(st.v_max)))
-        self._inv_width = 1.0 / st.r_width_m
+        self._inv_width = 1.0 / st.narrowness_width_m
 
     def reset(self) -> None:
         """Forget the performance history (start of a new run)."""
@@ -113,15 +120,16 @@ class ObserverSuite:
         return sampler
 
     def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
-                local_costmap: Costmap2D) -> dict[str, float]:
+                local_costmap: Costmap2D, *, contact: bool = False) -> dict[str, float]:
         """Return every metric of this step, keyed by the column names of SPEC §11.
 
         Args:
             t: time in seconds since the start of the run.
             state: robot pose (world frame) and measured velocity (``v`` forward m/s).
-            scan: the lidar scan of this step (REP 117 ranges, lidar at the base centre).
+            scan: the lidar scan of this step (REP 117 ranges, lidar at the robot's lidar mount pose).
             plan: the global plan being followed, or None before the first plan.
             local_costmap: the local costmap (uint8 costmap_2d costs or int8 OccupancyGrid values).
+            contact: the footprint touches an obstacle this step (safety is then 0).
 
         Returns:
             ``{column: value}`` with exactly ``settings.columns()``.
@@ -136,9 +144,11 @@ class ObserverSuite:
         r_min = scan.range_min_m
         r_max = scan.range_max_m
 
+        lx, ly, lyaw = self._lidar_pose
         d_obs = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
-                                 self._half_l, self._half_w)
-        out: dict[str, float] = {"d_obs": d_obs, "safety": safety(state.v, d_obs, self.settings.a_max)}
+                                 self._polygon, lx, ly, lyaw)
+        step_safety = 0.0 if contact else safety(state.v, d_obs, self.settings.a_max)
+        out: dict[str, float] = {"d_obs": d_obs, "safety": step_safety}
 
         start, advance = self._progress.step(t, x, y, plan)
         out[self._perf_names[0]] = self._perf[0].record(t, start, advance)

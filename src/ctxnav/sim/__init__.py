@@ -1,8 +1,7 @@
-"""The fast 2D simulator: diff-drive robot, lidar ray-casting and collisions."""
+"""The fast 2D simulator: diff-drive robot, lidar ray-casting from the lidar's pose, and contacts."""
 
 from ctxnav.sim.lidar import Lidar, LidarSpec, Scan
-from ctxnav.sim.robot import RobotSpec, RobotState, Twist
+from ctxnav.sim.robot import RobotState, Twist
 from ctxnav.sim.simulator import DT_S, Observation, SimConfig, Simulator
 
-__all__ = ["DT_S", "Lidar", "LidarSpec", "Observation", "RobotSpec", "RobotState", "Scan", "SimConfig",
-           "Simulator", "Twist"]
+__all__ = ["DT_S", "Lidar", "LidarSpec", "Observation", "RobotState", "Scan", "SimConfig", "Simulator", "Twist"]

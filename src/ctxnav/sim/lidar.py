@@ -9,7 +9,9 @@ import numba as nb
 import numpy as np
 from scipy import ndimage
 
+from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import OccupancyMap
+from ctxnav.world.robot import LidarDescription
 from ctxnav.world.scenario import Obstacle
 
 SHAPE_CYLINDER = 0
@@ -18,7 +20,10 @@ SHAPE_BOX = 1
 
 @dataclass(frozen=True, slots=True)
 class LidarSpec:
-    """Lidar geometry and noise (SPEC §2 defaults: 720 beams over 270 degrees, 0.05-25 m)."""
+    """Simulated lidar: the robot description's beams and ranges plus the simulator's noise settings.
+
+    Noise and dropout are properties of the simulation, not of the robot, so they are not in the robot file.
+    """
 
     beams: int = 720
     fov_rad: float = 1.5 * math.pi
@@ -26,6 +31,12 @@ class LidarSpec:
     range_max_m: float = 25.0
     noise_std_m: float = 0.0
     dropout_prob: float = 0.0
+
+    @classmethod
+    def from_description(cls, lidar: LidarDescription, *, noise_std_m: float = 0.0,
+                         dropout_prob: float = 0.0) -> LidarSpec:
+        """Return the simulated lidar of a robot description's lidar with the given noise."""
+        return cls(lidar.beams, lidar.fov_rad, lidar.range_min_m, lidar.range_max_m, noise_std_m, dropout_prob)
 
     @property
     def angle_min_rad(self) -> float:
@@ -44,7 +55,11 @@ class LidarSpec:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Scan:
-    """One laser scan, as sensor_msgs/LaserScan: ranges in metres, +inf for no return (REP 117)."""
+    """One laser scan, as sensor_msgs/LaserScan: ranges in metres, +inf for no return (REP 117).
+
+    Bearings are relative to the lidar frame; ``origin`` is that frame's world pose when the scan was taken
+    (None: the robot's base pose, e.g. a bag without tf).
+    """
 
     ranges: np.ndarray
     angle_min_rad: float
@@ -52,6 +67,7 @@ class Scan:
     range_min_m: float
     range_max_m: float
     stamp_s: float = 0.0
+    origin: Pose | None = None
 
     def angles(self) -> np.ndarray:
         """Return the bearing of every beam relative to the heading."""
@@ -381,7 +397,7 @@ class Lidar:
 
     def scan(self, x: float, y: float, yaw: float, obstacles: np.ndarray, *, stamp_s: float = 0.0,
              rng: np.random.Generator | None = None) -> Scan:
-        """Return one scan from the sensor pose; noise and dropout are drawn from ``rng``."""
+        """Return one scan from the sensor's world pose (x, y, yaw); noise and dropout are drawn from ``rng``."""
         spec = self.spec
         out = np.empty(spec.beams)
         g = self.grid
@@ -396,4 +412,5 @@ class Lidar:
                 np.clip(out, spec.range_min_m, None, out=out, where=finite)
             if spec.dropout_prob > 0.0:
                 out[rng.random(spec.beams) < spec.dropout_prob] = np.inf
-        return Scan(out, self._angle_min, self._angle_inc, spec.range_min_m, spec.range_max_m, stamp_s)
+        return Scan(out, self._angle_min, self._angle_inc, spec.range_min_m, spec.range_max_m, stamp_s,
+                    Pose(x, y, yaw))

@@ -1,11 +1,12 @@
-"""Differential-drive robot: limits, state and the kinematic step."""
+"""Differential-drive robot: state and the kinematic step under a robot description's limits."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from ctxnav.world.geometry import Footprint, Pose, wrap_angle
+from ctxnav.world.geometry import Pose, wrap_angle
+from ctxnav.world.robot import RobotLimits
 
 
 @dataclass(frozen=True, slots=True)
@@ -17,18 +18,6 @@ class Twist:
 
 
 @dataclass(frozen=True, slots=True)
-class RobotSpec:
-    """Physical limits of the robot (SPEC §2 defaults)."""
-
-    footprint: Footprint = field(default_factory=Footprint)
-    max_vel_x: float = 1.0
-    min_vel_x: float = -0.3
-    max_vel_theta: float = 1.0
-    acc_lim_x: float = 1.0
-    acc_lim_theta: float = 1.0
-
-
-@dataclass(frozen=True, slots=True)
 class RobotState:
     """Pose and measured velocity of the robot at one instant."""
 
@@ -37,7 +26,7 @@ class RobotState:
     w: float = 0.0
 
 
-def step_diff_drive(state: RobotState, cmd: Twist, spec: RobotSpec, dt: float) -> RobotState:
+def step_diff_drive(state: RobotState, cmd: Twist, spec: RobotLimits, dt: float) -> RobotState:
     """Advance the robot by ``dt`` seconds: clip the command to the limits, ramp by the accelerations, move."""
     dv = spec.acc_lim_x * dt
     dw = spec.acc_lim_theta * dt

@@ -2,66 +2,113 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba as nb
 import numpy as np
 
-from ctxnav.sim.collision import collides
+from ctxnav.sim.collision import collides, footprint_contact
 from ctxnav.sim.lidar import Lidar, LidarSpec, Scan, StaticRayGrid, pack_obstacles
-from ctxnav.sim.robot import RobotSpec, RobotState, Twist, step_diff_drive
-from ctxnav.world.geometry import Pose
+from ctxnav.sim.robot import RobotState, Twist, integrate_unicycle, step_diff_drive
+from ctxnav.world.geometry import Pose, wrap_angle
+from ctxnav.world.robot import RobotDescription, default_robot
 from ctxnav.world.scenario import Obstacle, Scenario
 
 DT_S = 0.05
+# default spacing of the poses checked along one step's motion: a few cm, so that the robot stops within
+# that distance of what it touches (halved further for finer maps and thinner obstacles)
+SWEEP_STEP_M = 0.025
 
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Observation:
-    """What the robot senses after a step: time, odometry (ground truth), scan, collision flag."""
+    """What the robot senses after a step: time, odometry (ground truth), scan, contact flag.
+
+    ``contact``: this step's motion was blocked by an obstacle, or the footprint touches one.
+    """
 
     t: float
     state: RobotState
     scan: Scan
-    collision: bool
+    contact: bool
 
     @property
     def pose(self) -> Pose:
         """Robot pose."""
         return self.state.pose
 
+    @property
+    def collision(self) -> bool:
+        """The contact flag under its former name (kept until every caller reads ``contact``)."""
+        return self.contact
+
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator settings."""
+    """Simulator settings: the robot (footprint, lidar, limits), the step, and the lidar's noise."""
 
+    robot: RobotDescription = field(default_factory=default_robot)
     dt_s: float = DT_S
-    robot: RobotSpec = field(default_factory=RobotSpec)
-    lidar: LidarSpec = field(default_factory=LidarSpec)
-    stop_on_collision: bool = True
+    lidar_noise_std_m: float = 0.0
+    lidar_dropout_prob: float = 0.0
+    sweep_step_m: float = SWEEP_STEP_M
+
+    @property
+    def lidar(self) -> LidarSpec:
+        """The simulated lidar: the robot's beams and ranges with this configuration's noise."""
+        return LidarSpec.from_description(self.robot.lidar, noise_std_m=self.lidar_noise_std_m,
+                                          dropout_prob=self.lidar_dropout_prob)
+
+
+@nb.njit(cache=True)
+def _first_contact(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, v, w, dt, n, vertices,
+                   circumscribed, obstacles):
+    """Return the index 1..n of the first of ``n`` evenly spaced poses along the arc that touches, or 0."""
+    for k in range(1, n + 1):
+        t = dt * k / n
+        if abs(w) < 1e-9:
+            px = x + v * t * math.cos(yaw)
+            py = y + v * t * math.sin(yaw)
+            pyaw = yaw
+        else:
+            pyaw = yaw + w * t
+            r = v / w
+            px = x + r * (math.sin(pyaw) - math.sin(yaw))
+            py = y - r * (math.cos(pyaw) - math.cos(yaw))
+        if footprint_contact(occ, clearance, res, map_ox, map_oy, map_yaw, px, py, pyaw, vertices,
+                             circumscribed, obstacles):
+            return k
+    return 0
 
 
 class Simulator:
     """Simulate one scenario; obstacles are spawned from the seed at every ``reset``.
 
-    Spawned obstacles appear in the lidar and in collision checks, never in the static map that the
-    navigation stack loads.
+    Spawned obstacles appear in the lidar and in contact checks, never in the static map that the
+    navigation stack loads. A step whose motion would put the footprint into an obstacle is blocked: the
+    robot stays at the last free pose along the motion with its velocity zeroed, and the episode goes on.
     """
 
     def __init__(self, scenario: Scenario, config: SimConfig | None = None) -> None:
         self.scenario = scenario
         self.config = config or SimConfig()
+        robot = self.config.robot
+        self.robot = robot
         self.grid = StaticRayGrid.from_map(scenario.grid_map)
         self.lidar = Lidar(self.grid, self.config.lidar)
+        self._vertices = np.ascontiguousarray(robot.polygon.vertices)
+        self._circumscribed = robot.polygon.circumscribed_radius_m
+        self._lidar_pose = robot.lidar.pose
         self._rng = np.random.default_rng()
         self._state = RobotState(scenario.start)
         self._obstacles: list[Obstacle] = []
         self._packed = pack_obstacles([])
+        self._sweep_m = self.config.sweep_step_m
         self._t = 0.0
         self._goal = scenario.goal  # read once per episode: the property builds a new Pose every call
-        self._collided = False
-        self._half_l = 0.5 * self.config.robot.footprint.length_m
-        self._half_w = 0.5 * self.config.robot.footprint.width_m
+        self._contact = False
 
     @property
     def obstacles(self) -> list[Obstacle]:
@@ -92,13 +139,16 @@ class Simulator:
             self._obstacles = list(options["obstacles"])
         else:
             # the ray grid's distance field is the static map's: spawning need not compute its own
-            self._obstacles = self.scenario.spawn_obstacles(layout_rng, self.config.robot.footprint,
+            self._obstacles = self.scenario.spawn_obstacles(layout_rng, self.robot.polygon,
                                                             static_clearance_m=self.grid.clearance_m)
         self._packed = pack_obstacles(self._obstacles)
+        # thin obstacles need closer checks along a step so the footprint cannot pass over one
+        thinnest = min((ob.size for ob in self._obstacles), default=math.inf)
+        self._sweep_m = min(self.config.sweep_step_m, 0.5 * self.grid.resolution, 0.5 * thinnest)
         self._state = RobotState(options.get("start", self.scenario.start))
         self._goal = self.scenario.goal
         self._t = 0.0
-        self._collided = self._collides(self._state.pose)
+        self._contact = self._collides(self._state.pose)
         obs = self._observe()
         return obs, {"obstacles": self.obstacles}
 
@@ -106,38 +156,64 @@ class Simulator:
         """Apply a velocity command for one time step.
 
         Returns:
-            observation, reward (metres of progress towards the goal), terminated (collision),
-            truncated (scenario timeout reached), info.
+            observation, reward (metres of progress towards the goal), terminated (always False: a contact
+            blocks the motion, it does not end the episode), truncated (scenario timeout reached), info.
         """
         dt = self.config.dt_s
         goal = self._goal
-        before = self._state.pose.distance_to(goal)
-        new_state = step_diff_drive(self._state, cmd, self.config.robot, dt)
+        start = self._state.pose
+        before = start.distance_to(goal)
+        new_state = step_diff_drive(self._state, cmd, self.robot.limits, dt)
         self._t += dt
-        self._collided = self._collides(new_state.pose)
-        if self._collided and self.config.stop_on_collision:
-            # the robot stops at contact instead of passing through the obstacle
-            new_state = RobotState(self._state.pose, 0.0, 0.0)
+        blocked = self._blocked_motion(start, new_state, dt)
+        if blocked is not None:
+            new_state = RobotState(blocked, 0.0, 0.0)
+            self._contact = True
+        else:
+            self._contact = False
         self._state = new_state
         obs = self._observe()
         reward = before - new_state.pose.distance_to(goal)
         truncated = self._t >= self.scenario.spec.timeout_s - 1e-9
-        return obs, reward, self._collided, truncated, {}
+        return obs, reward, False, truncated, {}
+
+    def _blocked_motion(self, start: Pose, new_state: RobotState, dt: float) -> Pose | None:
+        """Return the last free pose if the step's motion touches an obstacle, else None."""
+        v, w = new_state.v, new_state.w
+        if v == 0.0 and w == 0.0:
+            return start if self._contact and self._collides(start) else None
+        sweep = max(abs(v) * dt, self._circumscribed * abs(w) * dt)
+        n = max(1, math.ceil(sweep / self._sweep_m))
+        g = self.grid
+        k = _first_contact(g.occupied, g.clearance_m, g.resolution, g.origin[0], g.origin[1], g.origin[2],
+                           start.x, start.y, start.yaw, v, w, dt, n, self._vertices, self._circumscribed,
+                           self._packed)
+        if k == 0:
+            return None
+        if k == 1 and self._collides(start):
+            # already touching (placed there at reset): a motion that ends free may leave the contact
+            return None if not self._collides(new_state.pose) else start
+        return start if k == 1 else integrate_unicycle(start, v, w, dt * (k - 1) / n)
+
+    def lidar_pose(self, pose: Pose) -> Pose:
+        """Return the lidar frame's world pose for the robot's base at ``pose``."""
+        lx, ly, lyaw = self._lidar_pose
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        return Pose(pose.x + c * lx - s * ly, pose.y + s * lx + c * ly, wrap_angle(pose.yaw + lyaw))
 
     def scan_at(self, pose: Pose) -> Scan:
-        """Cast a noise-free scan from any pose against the current obstacles."""
-        return self.lidar.scan(pose.x, pose.y, pose.yaw, self._packed, stamp_s=self._t)
+        """Cast a noise-free scan for the robot's base at ``pose`` against the current obstacles."""
+        lp = self.lidar_pose(pose)
+        return self.lidar.scan(lp.x, lp.y, lp.yaw, self._packed, stamp_s=self._t)
 
     def collides_at(self, pose: Pose) -> bool:
-        """Return whether the footprint at ``pose`` collides with the map or current obstacles."""
+        """Return whether the footprint at ``pose`` touches the map or current obstacles."""
         return self._collides(pose)
 
     def _collides(self, pose: Pose) -> bool:
-        return collides(self.grid, pose.x, pose.y, pose.yaw, self._half_l, self._half_w, self._packed)
+        return collides(self.grid, pose.x, pose.y, pose.yaw, self._vertices, self._circumscribed, self._packed)
 
     def _observe(self) -> Observation:
-        p = self._state.pose
-        scan = self.lidar.scan(p.x, p.y, p.yaw, self._packed, stamp_s=self._t, rng=self._noise_rng)
-        return Observation(self._t, self._state, scan, self._collided)
-
-
+        lp = self.lidar_pose(self._state.pose)
+        scan = self.lidar.scan(lp.x, lp.y, lp.yaw, self._packed, stamp_s=self._t, rng=self._noise_rng)
+        return Observation(self._t, self._state, scan, self._contact)

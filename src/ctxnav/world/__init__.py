@@ -1,7 +1,8 @@
 """World model: ROS maps, scenarios with spawned obstacles, and scenario generators."""
 
 from ctxnav.world.errors import MapError, ScenarioError, WorldError
-from ctxnav.world.geometry import Footprint, Pose, wrap_angle
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose, wrap_angle
 from ctxnav.world.occupancy import OccupancyMap, load_map, save_map
 from ctxnav.world.scenario import Obstacle, Scenario, ScenarioFile, SpawnArea, load_scenario, save_scenario
 

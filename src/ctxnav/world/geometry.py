@@ -1,4 +1,4 @@
-"""Planar geometry: poses, angles and the rectangular robot footprint."""
+"""Planar geometry: poses, angles and rotated rectangles (the robot footprint is ``ctxnav.world.footprint``)."""
 
 from __future__ import annotations
 
@@ -28,29 +28,6 @@ class Pose:
     def distance_to(self, other: Pose) -> float:
         """Return the Euclidean distance to another pose in metres."""
         return math.hypot(other.x - self.x, other.y - self.y)
-
-
-@dataclass(frozen=True, slots=True)
-class Footprint:
-    """A rectangular footprint centred on the base: length along x, width along y, metres."""
-
-    length_m: float = 0.40
-    width_m: float = 0.55
-
-    @property
-    def inscribed_radius_m(self) -> float:
-        """Radius of the largest circle inside the footprint."""
-        return 0.5 * min(self.length_m, self.width_m)
-
-    @property
-    def circumscribed_radius_m(self) -> float:
-        """Radius of the smallest circle around the footprint."""
-        return 0.5 * math.hypot(self.length_m, self.width_m)
-
-    def corners(self, pose: Pose, scale: float = 1.0) -> np.ndarray:
-        """Return the four corners (4, 2) in the world frame, counter-clockwise from front-left."""
-        return footprint_corners(pose.x, pose.y, pose.yaw, 0.5 * self.length_m * scale,
-                                 0.5 * self.width_m * scale)
 
 
 def footprint_corners(x: float, y: float, yaw: float, half_length: float, half_width: float) -> np.ndarray:

@@ -12,8 +12,10 @@ import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from ctxnav.world.geometry import Footprint, footprint_corners
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import footprint_corners
 from ctxnav.world.occupancy import OCCUPIED, UNKNOWN, OccupancyMap
+from ctxnav.world.robot import default_robot
 from ctxnav.world.scenario import Obstacle, Scenario
 
 
@@ -42,8 +44,7 @@ def draw_obstacles(ax: Axes, obstacles: list[Obstacle]) -> None:
 def draw_pose(ax: Axes, x: float, y: float, yaw: float, color: str, label: str,
               footprint: Footprint | None = None) -> None:
     """Draw a pose as the footprint outline with a heading arrow."""
-    fp = footprint or Footprint()
-    corners = footprint_corners(x, y, yaw, 0.5 * fp.length_m, 0.5 * fp.width_m)
+    corners = (footprint or default_robot().polygon).transformed(x, y, yaw)
     ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor=color, lw=1.5, zorder=4, label=label))
     ax.arrow(x, y, 0.5 * math.cos(yaw), 0.5 * math.sin(yaw), width=0.04, color=color, zorder=4)
 

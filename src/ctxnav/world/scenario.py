@@ -17,12 +17,15 @@ from scipy import ndimage
 
 from ctxnav.validation import load_yaml_model
 from ctxnav.world.errors import MapError, ScenarioError
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.footprint import Footprint, polygon_overlaps_circle, polygon_overlaps_polygon
+from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import OccupancyMap, load_map
+from ctxnav.world.robot import default_robot
 
 SCENARIO_VERSION = 1
 MAX_SPAWN_DRAWS = 50  # whole-layout re-draws when a draw blocks every path
 MAX_PLACEMENT_TRIES = 400  # tries to place one obstacle inside its area
+KEEP_OUT_M = 0.1  # spawned obstacles stay this far from the footprint at the start and at the goal
 
 
 class SpawnArea(BaseModel):
@@ -101,6 +104,19 @@ class Obstacle:
         """Radius of the circle that bounds the obstacle."""
         return 0.5 * self.size if self.shape == "cylinder" else 0.5 * self.size * math.sqrt(2.0)
 
+    def corners(self) -> np.ndarray:
+        """Return a box's corners (4, 2), counter-clockwise (a cylinder's bounding square, unrotated)."""
+        h = 0.5 * self.size
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        local = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+        return local @ np.array([[c, s], [-s, c]]) + np.array([self.x, self.y])
+
+    def overlaps(self, world_polygon: np.ndarray) -> bool:
+        """Return whether the obstacle touches a polygon given in the world frame."""
+        if self.shape == "cylinder":
+            return bool(polygon_overlaps_circle(world_polygon, self.x, self.y, 0.5 * self.size))
+        return bool(polygon_overlaps_polygon(world_polygon, self.corners()))
+
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
@@ -144,7 +160,7 @@ class Scenario:
 
         Args:
             rng: generator the layout is drawn from.
-            footprint: robot footprint (default ``Footprint()``).
+            footprint: robot footprint polygon (default: the default robot's).
             static_clearance_m: the static map's distance field if the caller already holds it (the
                 simulator's ray grid); defaults to the scenario's cached ``static_clearance_m``.
 
@@ -156,7 +172,7 @@ class Scenario:
         """
         if not self.spec.obstacles:
             return []
-        footprint = footprint or Footprint()
+        footprint = footprint or default_robot().polygon
         clearance = self.static_clearance_m if static_clearance_m is None else static_clearance_m
         return self._spawn(rng, footprint, clearance,
                            lambda obs: path_exists(self.grid_map, self.start, self.goal, footprint, obs,
@@ -171,7 +187,7 @@ class Scenario:
         """
         if not self.spec.obstacles:
             return []
-        footprint = footprint or Footprint()
+        footprint = footprint or default_robot().polygon
         return self._spawn(rng, footprint, _static_clearance(self.grid_map),
                            lambda obs: path_exists_numpy(self.grid_map, self.start, self.goal, footprint, obs))
 
@@ -186,7 +202,7 @@ class Scenario:
 
     def _draw(self, rng: np.random.Generator, footprint: Footprint, clearance: np.ndarray) -> list[Obstacle]:
         placed: list[Obstacle] = []
-        keep_out = [self.start, self.goal]
+        keep_out = [footprint.padded(KEEP_OUT_M).transformed(p.x, p.y, p.yaw) for p in (self.start, self.goal)]
         for index, area in enumerate(self.spec.obstacles):
             xmin, ymin, xmax, ymax = area.area
             for k in range(area.count):
@@ -206,12 +222,11 @@ class Scenario:
                         f"{area.min_separation} m apart in area {list(area.area)}")
         return placed
 
-    def _placeable(self, ob: Obstacle, placed: list[Obstacle], keep_out: list[Pose], separation: float,
+    def _placeable(self, ob: Obstacle, placed: list[Obstacle], keep_out: list[np.ndarray], separation: float,
                    footprint: Footprint, clearance: np.ndarray) -> bool:
-        margin = footprint.circumscribed_radius_m + ob.radius + 0.1
-        if any(math.hypot(ob.x - p.x, ob.y - p.y) < margin for p in keep_out):
-            return False
         if any(math.hypot(ob.x - o.x, ob.y - o.y) < separation for o in placed):
+            return False
+        if any(ob.overlaps(poly) for poly in keep_out):
             return False
         col, row = self.grid_map.world_to_cell(ob.x, ob.y)
         if not self.grid_map.in_bounds(col, row):
@@ -363,7 +378,7 @@ def validate_mission(scenario: Scenario, *, footprint: Footprint | None = None,
     Raises:
         ScenarioError: naming the offending field.
     """
-    footprint = footprint or Footprint()
+    footprint = footprint or default_robot().polygon
     grid_map = scenario.grid_map
     where = scenario._where()
     clearance = scenario.static_clearance_m
