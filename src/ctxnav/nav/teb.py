@@ -1,4 +1,4 @@
-"""Timed Elastic Band local planner with the behaviour of ROS teb_local_planner (SPEC §4, ALGORITHMS "TEB").
+"""Timed Elastic Band local planner with the behaviour of ROS teb_local_planner (melodic; docs/teb.md).
 
 The band is a sequence of poses (x, y, θ) with one Δt per pair; the first pose is the robot, the last
 the local goal taken from the global plan. Every cycle the previous band is pruned to the robot pose
@@ -12,12 +12,14 @@ Deliberate differences from teb_local_planner, for speed at the same meaning:
   row (min distance of the footprint model) and one inflation row;
 - each segment's midpoint gets an obstacle row too: the local costmap holds only the lidar-lit rims of
   obstacles, and without it two poses could sit on either side of a thin rim;
-- no homotopy-class graph; instead, when the warm band is infeasible or runs through an obstacle, and
-  every ``EXPLORE_EVERY`` cycles while obstacles are closer than ``min_obstacle_dist`` or the robot has
-  not moved for ``STALL_CYCLES``, a band from the plan is optimised too, and bands from the plan bent
-  round the obstacles closer to it than ``min_obstacle_dist`` on the left and on the right; the cheapest
-  clear band is kept, with a selection hysteresis that a stalled robot drops
-  (:meth:`TEBPlanner.compute_velocity`);
+- no homotopy-class graph (``enable_homotopy_class_planning`` must be false, as the Boxer's configurations
+  set it): one band is optimised, warm-started from the last cycle; an infeasible band is dropped and the
+  next cycle starts from the plan. The named option ``explore_alternative_bands`` (off by default) adds,
+  when the warm band is infeasible or runs through an obstacle, and every ``EXPLORE_EVERY`` cycles while
+  obstacles are closer than ``min_obstacle_dist`` or the robot has not moved for ``STALL_CYCLES``, a band
+  from the plan and bands from the plan bent round the obstacles closer to it than ``min_obstacle_dist``
+  on the left and on the right; the cheapest clear band is kept, with a selection hysteresis that a
+  stalled robot drops (:meth:`TEBPlanner.compute_velocity`);
 - a pruned band's second pose lying on the robot is merged away (its zero segment has no speed gradient);
 - LM stops early once a step gains less than ``teb_kernels.CONVERGED_REL`` of the cost, and the passage
   bounds are searched in the first outer pass only (later passes take the nearest pose's bound);
@@ -25,11 +27,15 @@ Deliberate differences from teb_local_planner, for speed at the same meaning:
   ``WARM_OUTER_PASSES`` outer passes, at their raised obstacle weights (teb restarts every cycle at
   weight_obstacle and runs all ``no_outer_iterations``); the band is already near that optimum, so this
   keeps teb's final weighting at a quarter of the work. Bands started from the plan run all passes;
-- the polygon footprint model has a circle at the base centre with the inscribed radius besides the
-  boundary samples, so an obstacle inside the outline is not read as clear (teb's point-to-polygon
-  distance has the same blind spot; in the store it let bands fold through gaps between small obstacles);
-- in passages narrower than the footprint plus twice ``min_obstacle_dist`` the obstacle bound is capped
-  at what the passage allows (``relax_min_obstacle_dist_in_passages``, see ``TEBPlanner._optimize``);
+- the line and polygon footprint models are sampled every ``vertex_spacing`` metres (teb measures the
+  exact point-to-segment / point-to-polygon distance); the polygon model has a circle at ``base_link``
+  with the inscribed radius besides the boundary samples, so an obstacle inside the outline is not read
+  as clear;
+- the feasibility check tests lethal cell centres inside the (padded) footprint polygon along the first
+  ``feasibility_check_no_poses`` poses (teb: costmap_2d's footprint outline cost);
+- with the named option ``relax_min_obstacle_dist_in_passages`` (off by default), in passages narrower
+  than the footprint plus twice ``min_obstacle_dist`` the obstacle bound is capped at what the passage
+  allows (see ``TEBPlanner._optimize``);
 - the acceleration-to-standstill penalty at the band's end is only used when the band ends at the final
   plan pose (teb applies it at every local goal unless ``free_goal_vel``).
 """
@@ -65,29 +71,32 @@ MERGE_RAD = 0.05
 PASS_CHECK_FROM_M = 0.3  # a bent path must keep pass_m from obstacles from this far along it (robot may be close)
 WARM_OUTER_PASSES = 1  # outer passes of a warm-started band, at the last passes' obstacle weights
 SWITCH_HYSTERESIS = 0.8  # an alternative band must cost less than this share of the running one
+FOOTPRINT_PADDING_M = 0.01  # costmap_2d's default footprint_padding
 
 
 class TEBFootprintModel(BaseModel):
     """The robot shape the obstacle penalties measure distances from (teb's ``footprint_model``).
 
-    ``polygon`` (default) samples the robot rectangle's boundary every ``vertex_spacing`` metres, so
-    ``min_obstacle_dist`` is measured from the real 0.40 × 0.55 m outline (error below 5 mm at 0.3 m);
-    a single circle would over-state the front by 0.14 m and two circles along x cannot cover a robot
-    that is wider than long without over-stating its sides. A polygon model also gets a circle at the base
-    centre with the polygon's inscribed radius (the base centre must lie inside the polygon), so that an
-    obstacle inside the outline reads as a negative distance.
+    ``line`` (default: the segment from ``line_start`` to ``line_end``, ``[-0.1, 0]`` to ``[0.4, 0]``, as
+    the Boxer's TEB configurations used it) is sampled every ``vertex_spacing`` metres, so
+    ``min_obstacle_dist`` is kept from that segment, not from the body outline (sampling error below
+    5 mm at 0.3 m). ``polygon`` samples the robot description's footprint polygon (or ``vertices``) the
+    same way and adds a circle at ``base_link`` with the polygon's inscribed radius, so that an obstacle
+    inside the outline reads as a negative distance. ``circular`` and ``two_circles`` are teb's circles.
     """
 
     model_config = ConfigDict(extra="forbid")
 
-    type: Literal["point", "circular", "two_circles", "polygon"] = "polygon"
+    type: Literal["point", "circular", "two_circles", "line", "polygon"] = "line"
     radius: float | None = Field(default=None, gt=0, description="circular: m; None = circumscribed radius")
     front_offset: float = Field(default=0.2, ge=0, description="two_circles: m ahead of the base")
     front_radius: float = Field(default=0.2, gt=0)
     rear_offset: float = Field(default=0.2, ge=0, description="two_circles: m behind the base")
     rear_radius: float = Field(default=0.2, gt=0)
+    line_start: tuple[float, float] = Field(default=(-0.1, 0.0), description="line: robot-frame start, m")
+    line_end: tuple[float, float] = Field(default=(0.4, 0.0), description="line: robot-frame end, m")
     vertices: list[tuple[float, float]] | None = Field(
-        default=None, description="polygon: robot-frame vertices in m; None = the robot rectangle")
+        default=None, description="polygon: robot-frame vertices in m; None = the robot's footprint polygon")
     vertex_spacing: float = Field(default=0.1, gt=0, le=0.5, description="polygon: boundary sample step, m")
 
     @model_validator(mode="after")
@@ -98,7 +107,13 @@ class TEBFootprintModel(BaseModel):
 
 
 class TEBConfig(BaseModel):
-    """TEB parameters: teb_local_planner names and defaults (ALGORITHMS.md); SPEC §5 values come from files."""
+    """TEB parameters with teb_local_planner's names.
+
+    Defaults are teb_local_planner melodic's (``cfg/TebLocalPlannerReconfigure.cfg``) except where the
+    Boxer's configurations set a value for every configuration: the line footprint model, ``max_vel_theta``,
+    ``acc_lim_x`` and ``acc_lim_theta`` 1, ``min_obstacle_dist`` 0.3 and no homotopy-class planning.
+    ``max_vel_x``, ``weight_obstacle`` and ``inflation_dist`` come from the configuration files.
+    """
 
     model_config = ConfigDict(extra="forbid")
 
@@ -116,20 +131,20 @@ class TEBConfig(BaseModel):
     # robot
     max_vel_x: float = Field(default=0.4, gt=0, description="m/s")
     max_vel_x_backwards: float = Field(default=0.2, ge=0, description="m/s")
-    max_vel_theta: float = Field(default=0.3, gt=0, description="rad/s")
-    acc_lim_x: float = Field(default=0.5, gt=0, description="m/s²")
-    acc_lim_theta: float = Field(default=0.5, gt=0, description="rad/s²")
+    max_vel_theta: float = Field(default=1.0, gt=0, description="rad/s (teb: 0.3)")
+    acc_lim_x: float = Field(default=1.0, gt=0, description="m/s² (teb: 0.5)")
+    acc_lim_theta: float = Field(default=1.0, gt=0, description="rad/s² (teb: 0.5)")
     footprint_model: TEBFootprintModel = Field(default_factory=TEBFootprintModel)
     # goal tolerance
     xy_goal_tolerance: float = Field(default=0.2, gt=0, description="m")
     yaw_goal_tolerance: float = Field(default=0.1, gt=0, description="rad")
     # obstacles
-    min_obstacle_dist: float = Field(default=0.5, ge=0, description="m from the footprint model")
+    min_obstacle_dist: float = Field(default=0.3, ge=0, description="m from the footprint model (teb: 0.5)")
     inflation_dist: float = Field(default=0.6, ge=0, description="m; only used above min_obstacle_dist")
     # optimisation
     no_inner_iterations: int = Field(default=5, ge=1)
     no_outer_iterations: int = Field(default=4, ge=1)
-    penalty_epsilon: float = Field(default=0.05, ge=0)
+    penalty_epsilon: float = Field(default=0.1, ge=0)
     weight_max_vel_x: float = Field(default=2.0, ge=0)
     weight_max_vel_theta: float = Field(default=1.0, ge=0)
     weight_acc_lim_x: float = Field(default=1.0, ge=0)
@@ -141,11 +156,21 @@ class TEBConfig(BaseModel):
     weight_inflation: float = Field(default=0.1, ge=0)
     weight_viapoint: float = Field(default=1.0, ge=0)
     weight_adapt_factor: float = Field(default=2.0, ge=1.0)
+    # homotopy classes
+    enable_homotopy_class_planning: bool = Field(
+        default=False, description="teb's parallel bands in distinct homotopy classes: not supported (false)")
+    # ctxnav deviations from teb_local_planner, off by default (docs/ros-deviations.md)
     relax_min_obstacle_dist_in_passages: bool = Field(
-        default=True, description="ctxnav: cap the obstacle bound at what a narrow passage allows (teb: no)")
+        default=False, description="ctxnav: cap the obstacle bound at what a narrow passage allows (teb: no)")
+    explore_alternative_bands: bool = Field(
+        default=False, description="ctxnav: also optimise bands from the plan and bent round obstacles when the "
+                                   "warm band is blocked, keep the cheapest clear one (teb: one band)")
 
     @model_validator(mode="after")
     def _consistent(self) -> TEBConfig:
+        if self.enable_homotopy_class_planning:
+            raise ValueError("enable_homotopy_class_planning: true is not supported (ctxnav's TEB optimises one "
+                             "band, as teb_local_planner does with false)")
         if self.dt_hysteresis >= self.dt_ref:
             raise ValueError(f"dt_hysteresis ({self.dt_hysteresis}) must be smaller than dt_ref ({self.dt_ref})")
         if self.max_samples < self.min_samples:
@@ -182,11 +207,12 @@ def footprint_model_points(model: TEBFootprintModel, footprint: Footprint) -> np
     if model.type == "two_circles":
         return np.array([[model.front_offset, 0.0, model.front_radius],
                          [-model.rear_offset, 0.0, model.rear_radius]])
-    if model.vertices is not None:
-        verts = np.asarray(model.vertices, dtype=np.float64)
-    else:
-        hl, hw = 0.5 * footprint.length_m, 0.5 * footprint.width_m
-        verts = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
+    if model.type == "line":
+        a, b = np.asarray(model.line_start, dtype=np.float64), np.asarray(model.line_end, dtype=np.float64)
+        k = max(1, math.ceil(float(np.hypot(*(b - a))) / model.vertex_spacing))
+        return np.column_stack([a + np.outer(np.arange(k + 1) / k, b - a), np.zeros(k + 1)])
+    verts = (np.asarray(model.vertices, dtype=np.float64) if model.vertices is not None
+             else np.asarray(footprint.vertices, dtype=np.float64))
     points = []
     for a, b in zip(verts, np.roll(verts, -1, axis=0), strict=True):
         k = max(1, math.ceil(float(np.hypot(*(b - a))) / model.vertex_spacing))
@@ -477,8 +503,8 @@ class TEBPlanner:
 
     Args:
         config: the TEB parameters.
-        robot: robot limits and footprint (SPEC §2 defaults when None); the footprint is used for the
-            footprint model and the feasibility check.
+        robot: the robot description (the default robot when None); its footprint polygon is used for the
+            polygon footprint model, the feasibility check and the pass widths of the alternative bands.
     """
 
     def __init__(self, config: TEBConfig, robot: RobotDescription | None = None) -> None:
@@ -486,6 +512,8 @@ class TEBPlanner:
         self.config = config
         self.robot = robot or default_robot()
         self._footprint = footprint_model_points(config.footprint_model, self.robot.polygon)
+        # teb checks feasibility with the costmap's footprint: costmap_2d pads it by footprint_padding
+        self._feasibility_polygon = self.robot.polygon.padded(FOOTPRINT_PADDING_M)
         self._params = make_params(config)
         self._plan: GlobalPlan | None = None
         self._plan_s = np.zeros(0)
@@ -551,7 +579,13 @@ class TEBPlanner:
         stalled = self._stalled >= STALL_CYCLES
         warm = tried[0] if tried else None
         due = self._cycle % EXPLORE_EVERY == 0 and warm is not None and (warm[2] < cfg.min_obstacle_dist or stalled)
-        if warm is None or warm[3] or warm[2] < 0.0 or due:
+        if not cfg.explore_alternative_bands:
+            # teb without homotopy classes: the warm band, or a band from the plan when there is none (an
+            # infeasible band is dropped below, so the next cycle starts from the plan, as teb's clearPlanner)
+            if warm is None:
+                tried.append(self._attempt(init_band(robot, path_xy, goal, cfg), state, field, via, goal_acc,
+                                           local_costmap))
+        elif warm is None or warm[3] or warm[2] < 0.0 or due:
             # no usable warm band, or obstacles press on it, or the robot is stuck: start from the plan and
             # from the plan bent round the obstacles that are closer to it than min_obstacle_dist on either
             # side (a stand-in for teb's homotopy classes)
@@ -687,10 +721,10 @@ class TEBPlanner:
         """Return why the band cannot be followed ('' when it can)."""
         if not (np.isfinite(band.poses).all() and np.isfinite(band.dts).all()):
             return "the band is not finite"
-        fp = self.robot.polygon
+        fp = self._feasibility_polygon
         step = max(fp.inscribed_radius_m, costmap.resolution)
         if tk.band_collides(band.poses, self.config.feasibility_check_no_poses, costmap.costs, costmap.origin_x,
-                            costmap.origin_y, costmap.resolution, 0.5 * fp.length_m, 0.5 * fp.width_m, step,
+                            costmap.origin_y, costmap.resolution, fp.vertices, fp.circumscribed_radius_m, step,
                             LETHAL):
             return "the band's first poses collide with lethal cells"
         v, w = band_command(band)

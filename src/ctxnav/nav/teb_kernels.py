@@ -16,6 +16,8 @@ import math
 import numba as nb
 import numpy as np
 
+from ctxnav.world.footprint import point_polygon_distance
+
 WINDOW = 11  # pose, Δt, pose, Δt, pose: the widest penalty (acceleration)
 BANDWIDTH = WINDOW - 1
 FAR_M = 100.0  # distance reported where the field has no obstacle at all
@@ -681,11 +683,14 @@ def auto_resize(poses: np.ndarray, dts: np.ndarray, dt_ref: float, dt_hysteresis
 
 
 @nb.njit(cache=True)
-def rectangle_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
-                          half_length: float, half_width: float, lethal: int) -> bool:
-    """Return whether a lethal cell centre lies inside the rectangle footprint at (x, y, yaw)."""
+def polygon_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
+                        polygon: np.ndarray, reach: float, lethal: int) -> bool:
+    """Return whether a lethal cell centre lies inside or on the footprint polygon at (x, y, yaw).
+
+    ``polygon`` is about ``base_link``; ``reach`` its circumscribed radius.
+    """
     rows, cols = costs.shape
-    reach = math.hypot(half_length, half_width) + res
+    reach += res
     c0 = max(int(math.floor((x - reach - ox) / res)), 0)
     c1 = min(int(math.floor((x + reach - ox) / res)), cols - 1)
     r0 = max(int(math.floor((y - reach - oy) / res)), 0)
@@ -698,15 +703,16 @@ def rectangle_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x
             if costs[r, col] != lethal:
                 continue
             wx = ox + (col + 0.5) * res - x
-            if abs(c * wx + s * wy) <= half_length and abs(-s * wx + c * wy) <= half_width:
+            # the cell centre in the robot frame
+            if point_polygon_distance(polygon, c * wx + s * wy, -s * wx + c * wy) <= 0.0:
                 return True
     return False
 
 
 @nb.njit(cache=True)
 def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy: float, res: float,
-                  half_length: float, half_width: float, step_m: float, lethal: int) -> bool:
-    """Return whether the rectangle hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
+                  polygon: np.ndarray, reach: float, step_m: float, lethal: int) -> bool:
+    """Return whether the footprint polygon hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
     last = min(upto, poses.shape[0] - 1)
     for i in range(1, last + 1):
         x0, y0, t0 = poses[i - 1, 0], poses[i - 1, 1], poses[i - 1, 2]
@@ -717,8 +723,8 @@ def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy
         # pose 0 is the robot itself: only points after it are checked
         for j in range(1, k + 1):
             f = j / k
-            if rectangle_hits_lethal(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth,
-                                     half_length, half_width, lethal):
+            if polygon_hits_lethal(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth, polygon, reach,
+                                   lethal):
                 return True
     return False
 

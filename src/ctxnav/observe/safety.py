@@ -5,7 +5,7 @@
 ``base_link``; safety is 0 when ``d_obs`` is 0 (a return on or inside the footprint: contact), 1 when
 ``d_obs ≥ d_brake`` (and when the robot is at rest), else ``d_obs / d_brake``.
 
-Speed: the SPEC writes ``v_x``; this module uses ``|v_x|`` because a robot backing up needs the same
+Speed: the paper writes ``v_x``; this module uses ``|v_x|`` because a robot backing up needs the same
 distance to stop, and the clearance is measured all around the footprint anyway (the lidar's blind
 sector behind the robot simply contributes no returns).
 

@@ -1,4 +1,4 @@
-"""Scenario files (SPEC §3): a map, a mission, and obstacle spawn areas drawn from a seed."""
+"""Scenario files: a map, a mission, and obstacle spawn areas drawn from a seed."""
 
 from __future__ import annotations
 
