@@ -1,4 +1,5 @@
-"""TEB planning-cycle benchmark: one cycle in a cluttered corridor, against a dense scipy optimisation."""
+"""TEB planning-cycle benchmark: one cycle in a cluttered corridor (local costmap at 0.05 m and at 0.01 m, the Boxer
+with the line footprint model), against a dense scipy optimisation and scipy's distance transforms."""
 
 from __future__ import annotations
 
@@ -78,9 +79,9 @@ def scipy_signed_field(costmap: Costmap2D) -> np.ndarray:
     return (ndimage.distance_transform_edt(~lethal) - ndimage.distance_transform_edt(lethal)) * costmap.resolution
 
 
-def cycle_seconds(config: dict, size_m: float, repeats: int) -> tuple[float, int, TEBPlanner]:
+def cycle_seconds(config: dict, size_m: float, repeats: int, res: float = 0.05) -> tuple[float, int, TEBPlanner]:
     """Return the median cycle time, the band size and the planner after warm-started cycles."""
-    costmap = corridor_costmap(size_m)
+    costmap = corridor_costmap(size_m, res)
     plan = GlobalPlan(np.column_stack([np.linspace(0.0, 10.0, 201), np.zeros(201), np.zeros(201)]))
     state = RobotState(Pose(0.0, 0.0, 0.0), v=0.4)
     planner = TEBPlanner(TEBConfig(**config))
@@ -93,6 +94,7 @@ def run(quick: bool = False) -> list[dict]:
     repeats = 20 if quick else 200
     long_s, long_n, planner = cycle_seconds(LONG_BAND, 8.0, repeats)
     paper_s, paper_n, _ = cycle_seconds(PAPER, 5.0, repeats)
+    fine_s, fine_n, _ = cycle_seconds(PAPER, 5.0, max(10, repeats // 4), res=0.01)
     costmap = corridor_costmap(8.0)
     field = DistanceField.from_costmap(costmap)
     state = RobotState(Pose(0.0, 0.0, 0.0), v=0.4)
@@ -101,6 +103,9 @@ def run(quick: bool = False) -> list[dict]:
     paper_map = corridor_costmap(5.0)
     field_s = median_seconds(lambda: DistanceField.from_costmap(paper_map), repeats=repeats)
     field_base_s = median_seconds(lambda: scipy_signed_field(paper_map), repeats=repeats)
+    fine_map = corridor_costmap(5.0, 0.01)
+    fine_field_s = median_seconds(lambda: DistanceField.from_costmap(fine_map), repeats=max(10, repeats // 4))
+    fine_field_base_s = median_seconds(lambda: scipy_signed_field(fine_map), repeats=max(10, repeats // 4))
     ours_s = median_seconds(lambda: planner._optimize(start, state, field, np.zeros((0, 2)), goal_acc=False),
                             repeats=repeats)
     base_s = median_seconds(lambda: scipy_optimize(planner, start, field, state), repeats=max(5, repeats // 20),
@@ -109,11 +114,16 @@ def run(quick: bool = False) -> list[dict]:
         result("teb_cycle_ms", 1e3 * long_s, "ms", band_poses=long_n, obstacles=len(OBSTACLES), window_m=8.0,
                note="full cycle: distance field, warm start (1 outer pass x 5 LM at the last pass's obstacle weight), "
                     "feasibility; max_vel_x 0.4"),
-        result("teb_cycle_paper_ms", 1e3 * paper_s, "ms", band_poses=paper_n, window_m=5.0,
-               note="teb_v1_a0_b0 on the 5 m local costmap"),
-        result("teb_distance_field_ms", 1e3 * field_s, "ms", cells=paper_map.costs.size,
+        result("teb_cycle_paper_ms", 1e3 * paper_s, "ms", band_poses=paper_n, window_m=5.0, resolution_m=0.05,
+               note="teb_v1_a0_b0 on the 5 m local costmap at 0.05 m (100 x 100)"),
+        result("teb_cycle_paper_fine_ms", 1e3 * fine_s, "ms", band_poses=fine_n, window_m=5.0, resolution_m=0.01,
+               note="teb_v1_a0_b0 on the 5 m local costmap at 0.01 m (500 x 500)"),
+        result("teb_distance_field_ms", 1e3 * field_s, "ms", cells=paper_map.costs.size, resolution_m=0.05,
                baseline="scipy.ndimage distance_transform_edt outside and inside",
                baseline_ms=round(1e3 * field_base_s, 3), speedup=round(field_base_s / field_s, 1)),
+        result("teb_distance_field_fine_ms", 1e3 * fine_field_s, "ms", cells=fine_map.costs.size, resolution_m=0.01,
+               baseline="scipy.ndimage distance_transform_edt outside and inside",
+               baseline_ms=round(1e3 * fine_field_base_s, 3), speedup=round(fine_field_base_s / fine_field_s, 1)),
         result("teb_optimize_ms", 1e3 * ours_s, "ms", band_poses=len(start),
                baseline="scipy least_squares trf, dense analytic Jacobian, same 4x5 loop",
                baseline_ms=round(1e3 * base_s, 3), speedup=round(base_s / ours_s, 1)),

@@ -93,19 +93,25 @@ def squared_edt(seeds: np.ndarray) -> np.ndarray:
     d = np.empty(m)
     v = np.empty(m, dtype=np.int64)
     z = np.empty(m + 1)
-    # along columns the distance to the nearest seed is two running sweeps (a binary input needs no parabolas)
-    for c in range(cols):
-        last = -1
-        for r in range(rows):
+    # along columns the distance to the nearest seed is two running sweeps (a binary input needs no parabolas);
+    # all columns sweep together, row by row, so memory is read in order
+    last = np.full(cols, -1, dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
             if seeds[r, c]:
-                last = r
-            out[r, c] = (r - last) * (r - last) if last >= 0 else big
-        last = -1
-        for r in range(rows - 1, -1, -1):
+                last[c] = r
+            k = last[c]
+            out[r, c] = (r - k) * (r - k) if k >= 0 else big
+    last[:] = -1
+    for r in range(rows - 1, -1, -1):
+        for c in range(cols):
             if seeds[r, c]:
-                last = r
-            if last >= 0:
-                out[r, c] = min(out[r, c], (last - r) * (last - r))
+                last[c] = r
+            k = last[c]
+            if k >= 0:
+                e = (k - r) * (k - r)
+                if e < out[r, c]:
+                    out[r, c] = e
     for r in range(rows):
         for c in range(cols):
             f[c] = out[r, c]
@@ -126,24 +132,33 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     band through an obstacle is pushed out).
     """
     rows, cols = lethal.shape
-    out = np.full((rows, cols), FAR_M)
     rim = np.zeros((rows, cols), dtype=np.bool_)
     any_rim = False
+    any_lethal = False
     for r in range(rows):
+        up = r - 1 if r > 0 else r
+        down = r + 1 if r < rows - 1 else r
         for c in range(cols):
-            if lethal[r, c] and ((r > 0 and not lethal[r - 1, c]) or (r < rows - 1 and not lethal[r + 1, c])
-                                 or (c > 0 and not lethal[r, c - 1]) or (c < cols - 1 and not lethal[r, c + 1])):
+            if not lethal[r, c]:
+                continue
+            any_lethal = True
+            # a grid border is not a free neighbour (as before: only cells inside the grid count)
+            left = c - 1 if c > 0 else c
+            right = c + 1 if c < cols - 1 else c
+            if not (lethal[up, c] and lethal[down, c] and lethal[r, left] and lethal[r, right]):
                 rim[r, c] = True
                 any_rim = True
+    out = np.empty((rows, cols))
     if not any_rim:
         # no obstacle, or the whole grid is lethal (no free cell to measure depth from)
-        if lethal.any():
-            out[:, :] = -FAR_M
+        out[:, :] = -FAR_M if any_lethal else FAR_M
         return out
     dist = squared_edt(rim)
+    far_sq = (FAR_M / resolution) ** 2
     for r in range(rows):
         for c in range(cols):
-            d = min(math.sqrt(dist[r, c]) * resolution, FAR_M)
+            q = dist[r, c]
+            d = FAR_M if q >= far_sq else math.sqrt(q) * resolution
             out[r, c] = -d if lethal[r, c] else d
     return out
 
