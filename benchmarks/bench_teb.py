@@ -112,7 +112,7 @@ def run(quick: bool = False) -> list[dict]:
                             warmup=1)
     return [
         result("teb_cycle_ms", 1e3 * long_s, "ms", band_poses=long_n, obstacles=len(OBSTACLES), window_m=8.0,
-               note="full cycle: distance field, warm start (1 outer pass x 5 LM at the last pass's obstacle weight), "
+               note="full cycle: distance field, warm start (4 outer passes x 5 LM from weight_obstacle, as teb), "
                     "feasibility; max_vel_x 0.4"),
         result("teb_cycle_paper_ms", 1e3 * paper_s, "ms", band_poses=paper_n, window_m=5.0, resolution_m=0.05,
                note="teb_v1_a0_b0 on the 5 m local costmap at 0.05 m (100 x 100)"),

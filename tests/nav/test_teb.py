@@ -116,7 +116,7 @@ def test_config_defaults_are_teb_defaults() -> None:
     assert (cfg.footprint_model.line_start, cfg.footprint_model.line_end) == ((-0.1, 0.0), (0.4, 0.0))
     assert not cfg.enable_homotopy_class_planning
     # ctxnav's deviations are off
-    assert not cfg.relax_min_obstacle_dist_in_passages and not cfg.explore_alternative_bands
+    assert not (cfg.relax_min_obstacle_dist_in_passages or cfg.explore_alternative_bands or cfg.carry_obstacle_weights)
 
 
 def test_homotopy_class_planning_is_accepted_off_and_refused_on() -> None:

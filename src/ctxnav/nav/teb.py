@@ -23,10 +23,10 @@ Deliberate differences from teb_local_planner, for speed at the same meaning:
 - a pruned band's second pose lying on the robot is merged away (its zero segment has no speed gradient);
 - LM stops early once a step gains less than ``teb_kernels.CONVERGED_REL`` of the cost, and the passage
   bounds are searched in the first outer pass only (later passes take the nearest pose's bound);
-- the obstacle-weight schedule is carried across cycles: a warm-started band runs only the last
-  ``WARM_OUTER_PASSES`` outer passes, at their raised obstacle weights (teb restarts every cycle at
-  weight_obstacle and runs all ``no_outer_iterations``); the band is already near that optimum, so this
-  keeps teb's final weighting at a quarter of the work. Bands started from the plan run all passes;
+- with the named option ``carry_obstacle_weights`` (off by default: every cycle runs all
+  ``no_outer_iterations`` from weight_obstacle, as teb) a warm-started band runs only the last
+  ``WARM_OUTER_PASSES`` outer passes, at their raised obstacle weights; the band is already near that
+  optimum, so this keeps teb's final weighting at a quarter of the work;
 - the line and polygon footprint models are sampled every ``vertex_spacing`` metres (teb measures the
   exact point-to-segment / point-to-polygon distance); the polygon model has a circle at ``base_link``
   with the inscribed radius besides the boundary samples, so an obstacle inside the outline is not read
@@ -162,6 +162,9 @@ class TEBConfig(BaseModel):
     # ctxnav deviations from teb_local_planner, off by default (docs/ros-deviations.md)
     relax_min_obstacle_dist_in_passages: bool = Field(
         default=False, description="ctxnav: cap the obstacle bound at what a narrow passage allows (teb: no)")
+    carry_obstacle_weights: bool = Field(
+        default=False, description="ctxnav: a warm band runs only the last outer pass at its raised obstacle "
+                                   "weight (teb: all passes from weight_obstacle every cycle)")
     explore_alternative_bands: bool = Field(
         default=False, description="ctxnav: also optimise bands from the plan and bent round obstacles when the "
                                    "warm band is blocked, keep the cheapest clear one (teb: one band)")
@@ -693,8 +696,8 @@ class TEBPlanner:
                   goal_acc: bool, warm: bool = False) -> tuple[TEBBand, float]:
         """Run the outer loop: resize, LM inner iterations, then raise the obstacle weight (teb).
 
-        A ``warm`` (pruned, previous-cycle) band runs only the last ``WARM_OUTER_PASSES`` passes, at their
-        raised obstacle weights (the weight schedule carried across cycles, see the module docstring).
+        With ``carry_obstacle_weights`` a ``warm`` (pruned, previous-cycle) band runs only the last
+        ``WARM_OUTER_PASSES`` passes, at their raised obstacle weights (see the module docstring).
 
         In passages narrower than the footprint plus twice ``min_obstacle_dist`` teb's penalty cannot be
         met anywhere, and its gradient slides the poses back out of the passage along the band, so the
@@ -708,7 +711,7 @@ class TEBPlanner:
         params[tk.P_START_V] = state.v
         params[tk.P_START_W] = state.w
         params[tk.P_GOAL_ACC] = 1.0 if goal_acc else 0.0
-        first = cfg.no_outer_iterations - WARM_OUTER_PASSES if warm else 0
+        first = cfg.no_outer_iterations - WARM_OUTER_PASSES if warm and cfg.carry_obstacle_weights else 0
         poses, dts, cost = tk.optimize_band(
             band.poses, band.dts, params, self._footprint, field.values, field.origin_x, field.origin_y,
             field.resolution, via, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples,
