@@ -132,35 +132,71 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     band through an obstacle is pushed out).
     """
     rows, cols = lethal.shape
-    rim = np.zeros((rows, cols), dtype=np.bool_)
-    any_rim = False
-    any_lethal = False
-    for r in range(rows):
-        up = r - 1 if r > 0 else r
-        down = r + 1 if r < rows - 1 else r
-        for c in range(cols):
-            if not lethal[r, c]:
-                continue
-            any_lethal = True
-            # a grid border is not a free neighbour (as before: only cells inside the grid count)
-            left = c - 1 if c > 0 else c
-            right = c + 1 if c < cols - 1 else c
-            if not (lethal[up, c] and lethal[down, c] and lethal[r, left] and lethal[r, right]):
-                rim[r, c] = True
-                any_rim = True
     out = np.empty((rows, cols))
-    if not any_rim:
+    if not _rim_column_sweeps(lethal, out):
         # no obstacle, or the whole grid is lethal (no free cell to measure depth from)
-        out[:, :] = -FAR_M if any_lethal else FAR_M
+        out[:, :] = -FAR_M if lethal.any() else FAR_M
         return out
-    dist = squared_edt(rim)
+    # rows: the lower envelope of parabolas, in place
+    f = np.empty(cols)
+    d = np.empty(cols)
+    v = np.empty(cols, dtype=np.int64)
+    z = np.empty(cols + 1)
     far_sq = (FAR_M / resolution) ** 2
     for r in range(rows):
         for c in range(cols):
-            q = dist[r, c]
-            d = FAR_M if q >= far_sq else math.sqrt(q) * resolution
-            out[r, c] = -d if lethal[r, c] else d
+            f[c] = out[r, c]
+        _edt_1d(f, cols, d, v, z)
+        for c in range(cols):
+            q = d[c]
+            dist = FAR_M if q >= far_sq else math.sqrt(q) * resolution
+            out[r, c] = -dist if lethal[r, c] else dist
     return out
+
+
+@nb.njit(cache=True)
+def _is_rim(lethal: np.ndarray, r: int, c: int, rows: int, cols: int) -> bool:
+    """Return whether cell (r, c) is lethal with a free 4-neighbour inside the grid."""
+    if not lethal[r, c]:
+        return False
+    return not (lethal[r - 1 if r > 0 else r, c] and lethal[r + 1 if r < rows - 1 else r, c]
+                and lethal[r, c - 1 if c > 0 else c] and lethal[r, c + 1 if c < cols - 1 else c])
+
+
+@nb.njit(cache=True)
+def _rim_column_sweeps(lethal: np.ndarray, out: np.ndarray) -> bool:
+    """Write the squared distance in cells along each column to the nearest rim cell; return whether one exists.
+
+    One array is swept row by row (memory order) in both directions, the rim found on the way down and
+    remembered for the way up (a binary input needs no parabolas along the first axis).
+    """
+    rows, cols = lethal.shape
+    big = 1e20
+    last = np.full(cols, -1, dtype=np.int64)
+    any_rim = False
+    for r in range(rows):
+        for c in range(cols):
+            if _is_rim(lethal, r, c, rows, cols):
+                last[c] = r
+                any_rim = True
+                out[r, c] = 0.0
+            else:
+                k = last[c]
+                out[r, c] = (r - k) * (r - k) if k >= 0 else big
+    if not any_rim:
+        return False
+    last[:] = -1
+    for r in range(rows - 1, -1, -1):
+        for c in range(cols):
+            if out[r, c] == 0.0:
+                last[c] = r
+            else:
+                k = last[c]
+                if k >= 0:
+                    e = (k - r) * (k - r)
+                    if e < out[r, c]:
+                        out[r, c] = e
+    return True
 
 
 @nb.njit(cache=True)
