@@ -4,6 +4,7 @@ spawning) in store mission 3."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -30,10 +31,21 @@ def reference_scenario() -> Scenario:
 
 
 def _steps_per_second(sim: Simulator, steps: int) -> float:
+    """Drive a weaving course; after a contact, back off, turn either way or creep on for 1 s (in turn)."""
     sim.reset(seed=7)
+    escapes = (Twist(-0.5, 0.0), Twist(0.0, 1.0), Twist(-0.5, 0.0), Twist(0.0, -1.0))
+    escape = 0
+    left = 0
     t0 = time.perf_counter()
     for k in range(steps):
-        sim.step(Twist(0.8, 0.6 * np.sin(0.01 * k)))
+        if left:
+            cmd = escapes[escape % len(escapes)]
+            left -= 1
+        else:
+            cmd = Twist(0.8, 0.6 * math.sin(0.01 * k))
+        if sim.step(cmd)[0].contact:
+            escape += 1
+            left = 20
     return steps / (time.perf_counter() - t0)
 
 
