@@ -342,10 +342,11 @@ class ObstacleLayer:
         return CellBounds(*out.tolist())
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
-        """Sense the scan from the robot pose and grow ``bounds`` by the touched cells."""
+        """Sense the scan from its lidar pose (the robot pose when the scan has none); grow ``bounds``."""
         if scan is None:
             return bounds
-        return bounds.union(self.mark_and_clear(scan, robot.x, robot.y, robot.yaw))
+        sensor = scan.origin or robot
+        return bounds.union(self.mark_and_clear(scan, sensor.x, sensor.y, sensor.yaw))
 
     def update_costs(self, master: Costmap2D, bounds: CellBounds) -> None:
         """Combine the sensed cells into the master by maximum (unknown cells never overwrite)."""
