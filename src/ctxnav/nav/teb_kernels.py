@@ -16,6 +16,8 @@ import math
 import numba as nb
 import numpy as np
 
+from ctxnav.world.footprint import point_polygon_distance
+
 WINDOW = 11  # pose, Δt, pose, Δt, pose: the widest penalty (acceleration)
 BANDWIDTH = WINDOW - 1
 FAR_M = 100.0  # distance reported where the field has no obstacle at all
@@ -91,19 +93,25 @@ def squared_edt(seeds: np.ndarray) -> np.ndarray:
     d = np.empty(m)
     v = np.empty(m, dtype=np.int64)
     z = np.empty(m + 1)
-    # along columns the distance to the nearest seed is two running sweeps (a binary input needs no parabolas)
-    for c in range(cols):
-        last = -1
-        for r in range(rows):
+    # along columns the distance to the nearest seed is two running sweeps (a binary input needs no parabolas);
+    # all columns sweep together, row by row, so memory is read in order
+    last = np.full(cols, -1, dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
             if seeds[r, c]:
-                last = r
-            out[r, c] = (r - last) * (r - last) if last >= 0 else big
-        last = -1
-        for r in range(rows - 1, -1, -1):
+                last[c] = r
+            k = last[c]
+            out[r, c] = (r - k) * (r - k) if k >= 0 else big
+    last[:] = -1
+    for r in range(rows - 1, -1, -1):
+        for c in range(cols):
             if seeds[r, c]:
-                last = r
-            if last >= 0:
-                out[r, c] = min(out[r, c], (last - r) * (last - r))
+                last[c] = r
+            k = last[c]
+            if k >= 0:
+                e = (k - r) * (k - r)
+                if e < out[r, c]:
+                    out[r, c] = e
     for r in range(rows):
         for c in range(cols):
             f[c] = out[r, c]
@@ -124,26 +132,71 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     band through an obstacle is pushed out).
     """
     rows, cols = lethal.shape
-    out = np.full((rows, cols), FAR_M)
-    rim = np.zeros((rows, cols), dtype=np.bool_)
+    out = np.empty((rows, cols))
+    if not _rim_column_sweeps(lethal, out):
+        # no obstacle, or the whole grid is lethal (no free cell to measure depth from)
+        out[:, :] = -FAR_M if lethal.any() else FAR_M
+        return out
+    # rows: the lower envelope of parabolas, in place
+    f = np.empty(cols)
+    d = np.empty(cols)
+    v = np.empty(cols, dtype=np.int64)
+    z = np.empty(cols + 1)
+    far_sq = (FAR_M / resolution) ** 2
+    for r in range(rows):
+        for c in range(cols):
+            f[c] = out[r, c]
+        _edt_1d(f, cols, d, v, z)
+        for c in range(cols):
+            q = d[c]
+            dist = FAR_M if q >= far_sq else math.sqrt(q) * resolution
+            out[r, c] = -dist if lethal[r, c] else dist
+    return out
+
+
+@nb.njit(cache=True)
+def _is_rim(lethal: np.ndarray, r: int, c: int, rows: int, cols: int) -> bool:
+    """Return whether cell (r, c) is lethal with a free 4-neighbour inside the grid."""
+    if not lethal[r, c]:
+        return False
+    return not (lethal[r - 1 if r > 0 else r, c] and lethal[r + 1 if r < rows - 1 else r, c]
+                and lethal[r, c - 1 if c > 0 else c] and lethal[r, c + 1 if c < cols - 1 else c])
+
+
+@nb.njit(cache=True)
+def _rim_column_sweeps(lethal: np.ndarray, out: np.ndarray) -> bool:
+    """Write the squared distance in cells along each column to the nearest rim cell; return whether one exists.
+
+    One array is swept row by row (memory order) in both directions, the rim found on the way down and
+    remembered for the way up (a binary input needs no parabolas along the first axis).
+    """
+    rows, cols = lethal.shape
+    big = 1e20
+    last = np.full(cols, -1, dtype=np.int64)
     any_rim = False
     for r in range(rows):
         for c in range(cols):
-            if lethal[r, c] and ((r > 0 and not lethal[r - 1, c]) or (r < rows - 1 and not lethal[r + 1, c])
-                                 or (c > 0 and not lethal[r, c - 1]) or (c < cols - 1 and not lethal[r, c + 1])):
-                rim[r, c] = True
+            if _is_rim(lethal, r, c, rows, cols):
+                last[c] = r
                 any_rim = True
+                out[r, c] = 0.0
+            else:
+                k = last[c]
+                out[r, c] = (r - k) * (r - k) if k >= 0 else big
     if not any_rim:
-        # no obstacle, or the whole grid is lethal (no free cell to measure depth from)
-        if lethal.any():
-            out[:, :] = -FAR_M
-        return out
-    dist = squared_edt(rim)
-    for r in range(rows):
+        return False
+    last[:] = -1
+    for r in range(rows - 1, -1, -1):
         for c in range(cols):
-            d = min(math.sqrt(dist[r, c]) * resolution, FAR_M)
-            out[r, c] = -d if lethal[r, c] else d
-    return out
+            if out[r, c] == 0.0:
+                last[c] = r
+            else:
+                k = last[c]
+                if k >= 0:
+                    e = (k - r) * (k - r)
+                    if e < out[r, c]:
+                        out[r, c] = e
+    return True
 
 
 @nb.njit(cache=True)
@@ -681,11 +734,14 @@ def auto_resize(poses: np.ndarray, dts: np.ndarray, dt_ref: float, dt_hysteresis
 
 
 @nb.njit(cache=True)
-def rectangle_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
-                          half_length: float, half_width: float, lethal: int) -> bool:
-    """Return whether a lethal cell centre lies inside the rectangle footprint at (x, y, yaw)."""
+def polygon_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
+                        polygon: np.ndarray, reach: float, lethal: int) -> bool:
+    """Return whether a lethal cell centre lies inside or on the footprint polygon at (x, y, yaw).
+
+    ``polygon`` is about ``base_link``; ``reach`` its circumscribed radius.
+    """
     rows, cols = costs.shape
-    reach = math.hypot(half_length, half_width) + res
+    reach += res
     c0 = max(int(math.floor((x - reach - ox) / res)), 0)
     c1 = min(int(math.floor((x + reach - ox) / res)), cols - 1)
     r0 = max(int(math.floor((y - reach - oy) / res)), 0)
@@ -698,15 +754,16 @@ def rectangle_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x
             if costs[r, col] != lethal:
                 continue
             wx = ox + (col + 0.5) * res - x
-            if abs(c * wx + s * wy) <= half_length and abs(-s * wx + c * wy) <= half_width:
+            # the cell centre in the robot frame
+            if point_polygon_distance(polygon, c * wx + s * wy, -s * wx + c * wy) <= 0.0:
                 return True
     return False
 
 
 @nb.njit(cache=True)
 def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy: float, res: float,
-                  half_length: float, half_width: float, step_m: float, lethal: int) -> bool:
-    """Return whether the rectangle hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
+                  polygon: np.ndarray, reach: float, step_m: float, lethal: int) -> bool:
+    """Return whether the footprint polygon hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
     last = min(upto, poses.shape[0] - 1)
     for i in range(1, last + 1):
         x0, y0, t0 = poses[i - 1, 0], poses[i - 1, 1], poses[i - 1, 2]
@@ -717,8 +774,8 @@ def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy
         # pose 0 is the robot itself: only points after it are checked
         for j in range(1, k + 1):
             f = j / k
-            if rectangle_hits_lethal(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth,
-                                     half_length, half_width, lethal):
+            if polygon_hits_lethal(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth, polygon, reach,
+                                   lethal):
                 return True
     return False
 
