@@ -30,7 +30,7 @@ from ctxnav.validation import first_error
 
 if TYPE_CHECKING:
     from ctxnav.nav.planner import LocalPlanner
-    from ctxnav.sim.robot import RobotSpec
+    from ctxnav.world.robot import RobotDescription
 
 __all__ = ["PACKAGE_FILE", "PLANNER_KINDS", "PlannerConfiguration", "get_configuration", "load_configurations",
            "make_planner", "planner_config"]
@@ -75,8 +75,8 @@ def planner_config(configuration: PlannerConfiguration) -> BaseModel:
         raise ConfigError(f"{prefix}configuration '{configuration.name}':{field_part} {msg}") from err
 
 
-def make_planner(configuration: PlannerConfiguration, robot: RobotSpec | None = None) -> LocalPlanner:
-    """Return a ready local planner for a configuration.
+def make_planner(configuration: PlannerConfiguration, robot: RobotDescription | None = None) -> LocalPlanner:
+    """Return a ready local planner for a configuration and robot (None: the planner's default robot).
 
     Raises:
         ConfigError: as :func:`planner_config`.

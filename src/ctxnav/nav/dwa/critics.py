@@ -1,0 +1,399 @@
+"""The critics of dwa_local_planner 1.16.7 (``dwa_local_planner/src/dwa_planner.cpp``) and their maps.
+
+Critics in ROS's order, each with its ROS scale: oscillation (1, rejects a flagged sign), obstacle
+(``occdist_scale``), goal_front (``gdist``), alignment (``pdist``, 0 within ``forward_point_distance`` of the
+local goal), path (``pdist``), goal (``gdist``), twirling (``twirling_scale``), where ``pdist =
+resolution·path_distance_bias`` and ``gdist = resolution·goal_distance_bias``.
+
+Path and goal distances are base_local_planner's ``MapGrid`` (``map_grid.cpp``): a 4-connected BFS (+1 per
+cell) from the plan cells (up to the plan's first exit from the local costmap, unknown cells skipped) or from
+the local goal (the last such cell); lethal, inscribed and unknown cells take the value ``obstacle`` (cells
+× rows) when the wave touches them and are not expanded; cells never reached keep ``unreachable`` (obstacle
++ 1). The path and goal critics (``stop_on_failure``) reject a trajectory with any point on an obstacle or
+unreachable cell, and every map critic rejects a point off the map; each scores its last point.
+
+The BFS maps are computed lazily: the wave grows only until the cell asked for is known (cells are settled
+in order of distance, so a value read early is final), and a point is known reachable without any wave when a
+free 4-connected step links it to a point already known reachable. The obstacle critic is
+``costmap_model.cpp``'s: every footprint edge rasterised with ``LineIterator`` (Bresenham), a lethal or
+unknown cell on the outline or a vertex off the map rejects, the cost is the max of the outline's cells and
+the centre cell's, and the trajectory's cost the max over its points.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+__all__ = ["CriticParams", "adjusted_plan", "footprint_cost", "line_cost", "map_value", "new_map", "seed_local_goal",
+           "seed_plan", "settle"]
+
+INSCRIBED = 253
+LETHAL = 254
+NO_INFORMATION = 255
+UNSET = -1  # a map cell the wave has not touched yet
+
+
+class CriticParams(NamedTuple):
+    """Critic scales and shapes (ROS names; the distance scales already times the resolution)."""
+
+    pdist: float  # resolution · path_distance_bias: path critic (and alignment away from the goal)
+    gdist: float  # resolution · goal_distance_bias: goal and goal_front critics
+    occdist_scale: float
+    twirling_scale: float
+    forward_point_distance: float
+    scaling_speed: float
+    max_scaling_factor: float
+    max_vel_trans: float
+    apply_footprint_scaling: bool
+
+
+class OscillationFlags(NamedTuple):
+    """The sign restrictions of base_local_planner's OscillationCostFunction."""
+
+    forward_pos_only: bool
+    forward_neg_only: bool
+    rot_pos_only: bool
+    rot_neg_only: bool
+
+
+@numba.njit(cache=True)
+def oscillation_rejects(v: float, w: float, flags: OscillationFlags) -> bool:
+    """Return whether the oscillation critic rejects a sample (a sign the flags forbid)."""
+    return ((flags.forward_pos_only and v < 0.0) or (flags.forward_neg_only and v > 0.0)
+            or (flags.rot_pos_only and w < 0.0) or (flags.rot_neg_only and w > 0.0))
+
+
+@numba.njit(cache=True)
+def footprint_scale(v: float, p: CriticParams) -> float:
+    """Return ObstacleCostFunction::getScalingFactor: ``1 + max_scaling_factor·(|v| − s)/(max_vel_trans − s)``."""
+    vmag = abs(v)
+    if vmag > p.scaling_speed:
+        return p.max_scaling_factor * (vmag - p.scaling_speed) / (p.max_vel_trans - p.scaling_speed) + 1.0
+    return 1.0
+
+
+@numba.njit(cache=True)
+def world_to_map(wx: float, wy: float, ox: float, oy: float, res: float, nx: int, ny: int) -> tuple[int, int]:
+    """Return (col, row) of a world point, (-1, -1) off the map (Costmap2D::worldToMap)."""
+    if wx < ox or wy < oy:
+        return -1, -1
+    col = int((wx - ox) / res)
+    row = int((wy - oy) / res)
+    if col < nx and row < ny:
+        return col, row
+    return -1, -1
+
+
+# ---------------------------------------------------------------------------------------------------------
+# obstacle critic
+
+
+@numba.njit(cache=True)
+def line_cost(costs: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> int:
+    """Return the max cost along costmap_2d's LineIterator from (x0, y0) to (x1, y1); -1 lethal, -2 unknown."""
+    dx = abs(x1 - x0)
+    dy = abs(y1 - y0)
+    sx = 1 if x1 >= x0 else -1
+    sy = 1 if y1 >= y0 else -1
+    if dx >= dy:
+        xinc1, xinc2, yinc1, yinc2 = 0, sx, sy, 0
+        den, num, numadd, numpixels = dx, dx // 2, dy, dx
+    else:
+        xinc1, xinc2, yinc1, yinc2 = sx, 0, 0, sy
+        den, num, numadd, numpixels = dy, dy // 2, dx, dy
+    x, y = x0, y0
+    best = 0
+    for _ in range(numpixels + 1):
+        c = costs[y, x]
+        if c == NO_INFORMATION:
+            return -2
+        if c == LETHAL:
+            return -1
+        if c > best:
+            best = c
+        num += numadd
+        if num >= den:
+            num -= den
+            x += xinc1
+            y += yinc1
+        x += xinc2
+        y += yinc2
+    return best
+
+
+@numba.njit(cache=True)
+def footprint_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, th: float,
+                   verts: np.ndarray) -> int:
+    """Return ObstacleCostFunction::footprintCost at a pose: max(outline, centre) cost, negative = reject."""
+    ny, nx = costs.shape
+    cc, cr = world_to_map(x, y, ox, oy, res, nx, ny)
+    if cc < 0:
+        return -3
+    c = np.cos(th)
+    s = np.sin(th)
+    n = verts.shape[0]
+    best = 0
+    # edges i -> i+1, then the closing edge last -> first, as CostmapModel::footprintCost
+    lx = x + verts[n - 1, 0] * c - verts[n - 1, 1] * s
+    ly = y + verts[n - 1, 0] * s + verts[n - 1, 1] * c
+    lc, lr = world_to_map(lx, ly, ox, oy, res, nx, ny)
+    if lc < 0:
+        return -3
+    px = x + verts[0, 0] * c - verts[0, 1] * s
+    py = y + verts[0, 0] * s + verts[0, 1] * c
+    pc, pr = world_to_map(px, py, ox, oy, res, nx, ny)
+    if pc < 0:
+        return -3
+    fc, fr = pc, pr
+    for i in range(n - 1):
+        qx = x + verts[i + 1, 0] * c - verts[i + 1, 1] * s
+        qy = y + verts[i + 1, 0] * s + verts[i + 1, 1] * c
+        qc, qr = world_to_map(qx, qy, ox, oy, res, nx, ny)
+        if qc < 0:
+            return -3
+        line = line_cost(costs, pc, pr, qc, qr)
+        if line < 0:
+            return line
+        if line > best:
+            best = line
+        pc, pr = qc, qr
+    line = line_cost(costs, lc, lr, fc, fr)
+    if line < 0:
+        return line
+    if line > best:
+        best = line
+    centre = costs[cr, cc]
+    return best if best > centre else centre
+
+
+# ---------------------------------------------------------------------------------------------------------
+# map grids (lazy BFS)
+
+
+@numba.njit(cache=True)
+def adjusted_plan(plan_xy: np.ndarray, res: float) -> np.ndarray:
+    """Return MapGrid::adjustPlanResolution: points added so that consecutive ones are at most a cell apart."""
+    n = plan_xy.shape[0]
+    if n == 0:
+        return np.zeros((0, 2), dtype=np.float64)
+    total = 1
+    for i in range(1, n):
+        sq = (plan_xy[i, 0] - plan_xy[i - 1, 0]) ** 2 + (plan_xy[i, 1] - plan_xy[i - 1, 1]) ** 2
+        total += (int(np.ceil(np.sqrt(sq) / res)) if sq > res * res else 1)
+    out = np.empty((total, 2), dtype=np.float64)
+    out[0, 0] = plan_xy[0, 0]
+    out[0, 1] = plan_xy[0, 1]
+    k = 1
+    last_x = plan_xy[0, 0]
+    last_y = plan_xy[0, 1]
+    for i in range(1, n):
+        lx = plan_xy[i, 0]
+        ly = plan_xy[i, 1]
+        sq = (lx - last_x) ** 2 + (ly - last_y) ** 2
+        if sq > res * res:
+            steps = int(np.ceil(np.sqrt(sq) / res))
+            dx = (lx - last_x) / steps
+            dy = (ly - last_y) / steps
+            for j in range(1, steps):
+                out[k, 0] = last_x + j * dx
+                out[k, 1] = last_y + j * dy
+                k += 1
+        out[k, 0] = lx
+        out[k, 1] = ly
+        k += 1
+        last_x = lx
+        last_y = ly
+    return out[:k]
+
+
+@numba.njit(cache=True)
+def new_map(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return an empty lazy map: distances (all unset), BFS queue, [head, tail]."""
+    return np.full(size, UNSET, dtype=np.int32), np.empty(size, dtype=np.int32), np.zeros(2, dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def clear_map(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, nx: int, ny: int) -> None:
+    """Reset a lazy map to unset, touching only the cells its wave touched."""
+    size = nx * ny
+    for i in range(ht[0]):
+        idx = queue[i]
+        if idx % nx > 0:
+            dist[idx - 1] = UNSET
+        if idx % nx < nx - 1:
+            dist[idx + 1] = UNSET
+        if idx >= nx:
+            dist[idx - nx] = UNSET
+        if idx + nx < size:
+            dist[idx + nx] = UNSET
+    for i in range(ht[1]):
+        dist[queue[i]] = UNSET
+    ht[0] = 0
+    ht[1] = 0
+
+
+@numba.njit(cache=True)
+def _push_seed(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, idx: int) -> None:
+    """Queue a target cell with distance 0 (a repeated cell is queued again, as ROS does; harmless)."""
+    dist[idx] = 0
+    queue[ht[1]] = idx
+    ht[1] += 1
+
+
+@numba.njit(cache=True)
+def seed_plan(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, costs: np.ndarray, res: float, ox: float,
+              oy: float, plan: np.ndarray) -> int:
+    """Seed the plan cells (MapGrid::setTargetCells) of an adjusted plan; return the number of seeds."""
+    ny, nx = costs.shape
+    started = False
+    count = 0
+    for i in range(plan.shape[0]):
+        col, row = world_to_map(plan[i, 0], plan[i, 1], ox, oy, res, nx, ny)
+        if col >= 0 and costs[row, col] != NO_INFORMATION:
+            idx = row * nx + col
+            if ht[1] < queue.shape[0]:
+                _push_seed(dist, queue, ht, idx)
+            count += 1
+            started = True
+        elif started:
+            break
+    return count
+
+
+@numba.njit(cache=True)
+def local_goal_cell(costs: np.ndarray, res: float, ox: float, oy: float, plan: np.ndarray) -> int:
+    """Return the flat index of MapGrid::setLocalGoal's cell (last plan cell before the first exit), -1 if none."""
+    ny, nx = costs.shape
+    goal = -1
+    for i in range(plan.shape[0]):
+        col, row = world_to_map(plan[i, 0], plan[i, 1], ox, oy, res, nx, ny)
+        if col >= 0 and costs[row, col] != NO_INFORMATION:
+            goal = row * nx + col
+        elif goal >= 0:
+            break
+    return goal
+
+
+@numba.njit(cache=True)
+def seed_local_goal(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, goal: int) -> None:
+    """Seed the local goal cell (nothing when there is none: every cell stays unreachable)."""
+    if goal >= 0:
+        _push_seed(dist, queue, ht, goal)
+
+
+@numba.njit(cache=True)
+def _blocked(c: int) -> bool:
+    """Return whether a cost blocks the wave (lethal, inscribed, unknown)."""
+    return c == LETHAL or c == INSCRIBED or c == NO_INFORMATION
+
+
+@numba.njit(cache=True)
+def settle(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+           idx: int) -> int:
+    """Grow the wave until cell ``idx`` is touched or the wave ends; return its map value.
+
+    The wave is MapGrid::computeTargetDistance: left, right, down, up; a blocked neighbour takes the obstacle
+    value and stops there, a free one the current distance + 1.
+    """
+    size = nx * ny
+    obstacle = size
+    head = ht[0]
+    tail = ht[1]
+    while dist[idx] == UNSET and head < tail:
+        cur = queue[head]
+        head += 1
+        d = dist[cur] + 1
+        col = cur % nx
+        for k in range(4):
+            if k == 0:
+                if col == 0:
+                    continue
+                nb = cur - 1
+            elif k == 1:
+                if col == nx - 1:
+                    continue
+                nb = cur + 1
+            elif k == 2:
+                if cur < nx:
+                    continue
+                nb = cur - nx
+            else:
+                if cur + nx >= size:
+                    continue
+                nb = cur + nx
+            if dist[nb] != UNSET:
+                continue
+            if _blocked(flat[nb]):
+                dist[nb] = obstacle
+            else:
+                dist[nb] = d
+                queue[tail] = nb
+                tail += 1
+    ht[0] = head
+    ht[1] = tail
+    if dist[idx] == UNSET:
+        return size + 1
+    return dist[idx]
+
+
+@numba.njit(cache=True)
+def map_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+              idx: int) -> int:
+    """Return the map value of a cell; a blocked cell no wave can touch is unreachable without growing the wave."""
+    v = dist[idx]
+    if v != UNSET:
+        return v
+    if _blocked(flat[idx]):
+        # only a queued neighbour (free, or a target cell) can touch it
+        size = nx * ny
+        col = idx % nx
+        touchable = False
+        if col > 0 and (not _blocked(flat[idx - 1]) or dist[idx - 1] == 0):
+            touchable = True
+        elif col < nx - 1 and (not _blocked(flat[idx + 1]) or dist[idx + 1] == 0):
+            touchable = True
+        elif idx >= nx and (not _blocked(flat[idx - nx]) or dist[idx - nx] == 0):
+            touchable = True
+        elif idx + nx < size and (not _blocked(flat[idx + nx]) or dist[idx + nx] == 0):
+            touchable = True
+        if not touchable:
+            return size + 1
+    return settle(dist, queue, ht, flat, nx, ny, idx)
+
+
+@numba.njit(cache=True)
+def free_link(flat: np.ndarray, nx: int, a: int, b: int) -> bool:
+    """Return whether an L-shaped 4-connected walk of free cells joins cells a and b (either corner)."""
+    ac = a % nx
+    ar = a // nx
+    bc = b % nx
+    br = b // nx
+    for corner in range(2):
+        ok = True
+        # corner 0: along the row of a, then the column of b; corner 1: the other way round
+        c = ac
+        r = ar
+        for leg in range(2):
+            horizontal = (leg == 0) == (corner == 0)
+            if horizontal:
+                step = 1 if bc > c else -1
+                while c != bc:
+                    c += step
+                    if _blocked(flat[r * nx + c]):
+                        ok = False
+                        break
+            else:
+                step = 1 if br > r else -1
+                while r != br:
+                    r += step
+                    if _blocked(flat[r * nx + c]):
+                        ok = False
+                        break
+            if not ok:
+                break
+        if ok:
+            return True
+    return False

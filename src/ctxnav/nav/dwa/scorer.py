@@ -1,0 +1,297 @@
+"""One DWA cycle: generate the samples, score them with the critics, keep the cheapest (SimpleScoredSamplingPlanner).
+
+ROS scores the samples in order (v outer, ω inner) with the critics in order, skips critics of scale 0,
+rejects on a negative critic, stops a sample once its partial sum exceeds the best so far, and keeps the
+first of the lowest totals. :func:`dwa_cycle` picks exactly that sample with less work: it computes a lower
+bound of every sample's total first (the obstacle critic's centre cells, the Manhattan distance to the BFS
+targets, which no 4-connected distance can beat) and scores the samples exactly in order of increasing bound,
+stopping once no bound can beat the best total; each exact total is summed in ROS's critic order, so ties
+and rounding are ROS's. The distance maps grow only as far as the scored samples need (``critics.settle``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ctxnav.nav.dwa.critics import (
+    CriticParams,
+    OscillationFlags,
+    _blocked,
+    adjusted_plan,
+    clear_map,
+    footprint_cost,
+    footprint_scale,
+    free_link,
+    local_goal_cell,
+    map_value,
+    oscillation_rejects,
+    seed_local_goal,
+    seed_plan,
+    world_to_map,
+)
+from ctxnav.nav.dwa.generator import GeneratorParams, rollout_steps, sample_passes_filters, samples
+
+__all__ = ["CODE_ALL_REJECTED", "CODE_NO_SAMPLES", "CODE_OK", "D_FILTERED", "D_OSCILLATION", "D_REJECTED",
+           "D_SAMPLES", "D_SCORED", "N_DIAG", "dwa_cycle"]
+
+CODE_OK = 0
+CODE_NO_SAMPLES = 1  # the generator or the oscillation critic dropped every sample
+CODE_ALL_REJECTED = 2  # a critic rejected every generated sample
+
+D_SAMPLES, D_FILTERED, D_OSCILLATION, D_REJECTED, D_SCORED = range(5)
+N_DIAG = 5
+# relative slack of the lower-bound pruning, so that a bound summed in another order than the total never prunes
+# a sample whose total ties the best
+_SLACK = 1e-9
+
+
+@numba.njit(cache=True)
+def _manhattan_min(col: int, row: int, seed_cols: np.ndarray, seed_rows: np.ndarray) -> float:
+    """Return the smallest Manhattan distance (cells) from a cell to the seeds: a lower bound of the BFS value."""
+    best = 1 << 60
+    for i in range(seed_cols.shape[0]):
+        d = abs(seed_cols[i] - col) + abs(seed_rows[i] - row)
+        if d < best:
+            best = d
+    return float(best)
+
+
+@numba.njit(cache=True)
+def _points_reachable(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+                      cells: np.ndarray, n: int) -> bool:
+    """Return whether no point of a trajectory is an obstacle or unreachable in a map (its end known reachable).
+
+    Walks back from the end: a free point one free L-step away from a point known reachable is reachable too;
+    any other point is read from the map.
+    """
+    obstacle = nx * ny
+    known = cells[n - 1]
+    for k in range(n - 2, -1, -1):
+        c = cells[k]
+        if c == known:
+            continue
+        if not _blocked(flat[c]) and not _blocked(flat[known]) and free_link(flat, nx, c, known):
+            known = c
+            continue
+        if map_value(dist, queue, ht, flat, nx, ny, c) >= obstacle:
+            return False
+        known = c
+    return True
+
+
+@numba.njit(cache=True)
+def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.ndarray, x: float, y: float,
+              yaw: float, v0: float, w0: float, gp: GeneratorParams, cp: CriticParams, flags: OscillationFlags,
+              verts: np.ndarray, path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
+              goal_q: np.ndarray, goal_ht: np.ndarray, front_d: np.ndarray, front_q: np.ndarray,
+              front_ht: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
+    """Run one cycle of DWAPlanner::findBestPath; return (code, v, ω, total cost, diagnostics).
+
+    ``costs`` is the local costmap (uint8 [row, col]); ``plan_xy`` the transformed, pruned plan (N ≥ 1, 2) in
+    the costmap's frame; ``verts`` the footprint (K, 2) about base_link; the three map workspaces (distances,
+    queue, [head, tail], each of cells × rows) are cleared here and left grown for the caller to reuse.
+    """
+    diag = np.zeros(N_DIAG, dtype=np.int64)
+    ny, nx = costs.shape
+    size = nx * ny
+    obstacle = size
+    flat = costs.ravel()
+    fpd = cp.forward_point_distance
+    occ = cp.occdist_scale
+    pdist = cp.pdist
+    gdist = cp.gdist
+    twirl = cp.twirling_scale
+
+    # --- maps (DWAPlanner::updatePlanAndLocalCosts, then the critics' prepare())
+    gx = plan_xy[-1, 0]
+    gy = plan_xy[-1, 1]
+    align = pdist if (x - gx) ** 2 + (y - gy) ** 2 > fpd * fpd else 0.0
+    front = plan_xy.copy()
+    angle_to_goal = math.atan2(gy - y, gx - x)
+    front[-1, 0] = gx + fpd * math.cos(angle_to_goal)
+    front[-1, 1] = gy + fpd * math.sin(angle_to_goal)
+    adjusted = adjusted_plan(plan_xy, res)
+    clear_map(path_d, path_q, path_ht, nx, ny)
+    clear_map(goal_d, goal_q, goal_ht, nx, ny)
+    clear_map(front_d, front_q, front_ht, nx, ny)
+    n_seeds = seed_plan(path_d, path_q, path_ht, costs, res, ox, oy, adjusted)
+    seed_cols = np.empty(n_seeds, dtype=np.int64)
+    seed_rows = np.empty(n_seeds, dtype=np.int64)
+    for i in range(n_seeds):
+        seed_cols[i] = path_q[i] % nx
+        seed_rows[i] = path_q[i] // nx
+    goal_cell = local_goal_cell(costs, res, ox, oy, adjusted)
+    seed_local_goal(goal_d, goal_q, goal_ht, goal_cell)
+    front_cell = local_goal_cell(costs, res, ox, oy, adjusted_plan(front, res))
+    seed_local_goal(front_d, front_q, front_ht, front_cell)
+
+    # --- samples and rollouts (SimpleTrajectoryGenerator)
+    sv, sw = samples(v0, w0, gp)
+    m = sv.shape[0]
+    diag[D_SAMPLES] = m
+    steps = np.zeros(m, dtype=np.int64)
+    alive = np.zeros(m, dtype=np.bool_)
+    n_max = 1
+    for k in range(m):
+        if not sample_passes_filters(sv[k], sw[k], gp):
+            diag[D_FILTERED] += 1
+            continue
+        if oscillation_rejects(sv[k], sw[k], flags):
+            diag[D_OSCILLATION] += 1
+            continue
+        alive[k] = True
+        steps[k] = rollout_steps(sv[k], sw[k], gp)
+        n_max = max(n_max, steps[k])
+    if not alive.any():
+        return CODE_NO_SAMPLES, 0.0, 0.0, -1.0, diag
+    px = np.empty((m, n_max))
+    py = np.empty((m, n_max))
+    pth = np.empty((m, n_max))
+    cells = np.full((m, n_max), -1, dtype=np.int64)
+    nose_cell = np.full(m, -1, dtype=np.int64)
+    bound = np.full(m, np.inf)
+    obs_lb = np.zeros(m)
+    check_map = occ != 0.0 or pdist != 0.0 or gdist != 0.0
+    check_nose = gdist != 0.0 or align != 0.0
+    for k in range(m):
+        if not alive[k]:
+            continue
+        n = steps[k]
+        dt = gp.sim_time / n
+        v = sv[k]
+        w = sw[k]
+        cx, cy, ct = x, y, yaw
+        ok = True
+        centre_max = 0
+        for i in range(n):
+            px[k, i] = cx
+            py[k, i] = cy
+            pth[k, i] = ct
+            col, row = world_to_map(cx, cy, ox, oy, res, nx, ny)
+            if col < 0:
+                if check_map:
+                    ok = False
+                    break
+            else:
+                idx = row * nx + col
+                cells[k, i] = idx
+                c = flat[idx]
+                if c > centre_max:
+                    centre_max = c
+                # path/goal (stop_on_failure): a blocked cell other than a target is an obstacle or unreachable
+                if _blocked(c) and ((pdist != 0.0 and path_d[idx] != 0) or (gdist != 0.0 and goal_d[idx] != 0)):
+                    ok = False
+                    break
+            if check_nose:
+                ncol, _ = world_to_map(cx + fpd * math.cos(ct), cy + fpd * math.sin(ct), ox, oy, res, nx, ny)
+                if ncol < 0:
+                    ok = False
+                    break
+            cx += v * math.cos(ct) * dt
+            cy += v * math.sin(ct) * dt
+            ct += w * dt
+        if not ok:
+            alive[k] = False
+            diag[D_REJECTED] += 1
+            continue
+        # lower bound of the total
+        obs_lb[k] = centre_max
+        lb = occ * centre_max + twirl * abs(w)
+        e = cells[k, n - 1]
+        if e >= 0:
+            ecol = e % nx
+            erow = e // nx
+            if pdist != 0.0:
+                lb += pdist * _manhattan_min(ecol, erow, seed_cols, seed_rows)
+            if gdist != 0.0 and goal_cell >= 0:
+                lb += gdist * float(abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow))
+        if check_nose:
+            ncol, nrow = world_to_map(px[k, n - 1] + fpd * math.cos(pth[k, n - 1]),
+                                      py[k, n - 1] + fpd * math.sin(pth[k, n - 1]), ox, oy, res, nx, ny)
+            nose_cell[k] = nrow * nx + ncol
+            if align != 0.0:
+                lb += align * _manhattan_min(ncol, nrow, seed_cols, seed_rows)
+            if gdist != 0.0 and front_cell >= 0:
+                lb += gdist * float(abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow))
+        bound[k] = lb
+
+    # --- exact scores in order of increasing bound
+    order = np.argsort(bound, kind="mergesort")
+    best = -1
+    best_cost = np.inf
+    for oi in range(m):
+        k = order[oi]
+        if not alive[k]:
+            break  # dead samples sort last (bound inf)
+        if best >= 0 and bound[k] > best_cost + _SLACK * (1.0 + best_cost):
+            break
+        diag[D_SCORED] += 1
+        n = steps[k]
+        e = cells[k, n - 1]
+        gf = 0.0
+        al = 0.0
+        pa = 0.0
+        go = 0.0
+        if gdist != 0.0:
+            gf = float(map_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k]))
+        if align != 0.0:
+            al = float(map_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k]))
+        if pdist != 0.0:
+            pa = float(map_value(path_d, path_q, path_ht, flat, nx, ny, e))
+            if pa >= obstacle:
+                diag[D_REJECTED] += 1
+                continue
+        if gdist != 0.0:
+            go = float(map_value(goal_d, goal_q, goal_ht, flat, nx, ny, e))
+            if go >= obstacle:
+                diag[D_REJECTED] += 1
+                continue
+        cheap = gdist * gf + align * al + pdist * pa + gdist * go + twirl * abs(sw[k])
+        if best >= 0 and cheap + occ * obs_lb[k] > best_cost + _SLACK * (1.0 + best_cost):
+            continue
+        if pdist != 0.0 and not _points_reachable(path_d, path_q, path_ht, flat, nx, ny, cells[k], n):
+            diag[D_REJECTED] += 1
+            continue
+        if gdist != 0.0 and not _points_reachable(goal_d, goal_q, goal_ht, flat, nx, ny, cells[k], n):
+            diag[D_REJECTED] += 1
+            continue
+        obs = 0.0
+        if occ != 0.0:
+            scale = footprint_scale(sv[k], cp) if cp.apply_footprint_scaling else 1.0
+            fverts = verts * scale if scale != 1.0 else verts
+            worst = 0
+            rejected = False
+            loses = False
+            for i in range(n):
+                f = footprint_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts)
+                if f < 0:
+                    rejected = True
+                    break
+                if f > worst:
+                    worst = f
+                    if best >= 0 and occ * worst + cheap > best_cost + _SLACK * (1.0 + best_cost):
+                        loses = True
+                        break
+            if rejected:
+                diag[D_REJECTED] += 1
+                continue
+            if loses:
+                continue
+            obs = float(worst)
+        # the total in ROS's critic order (obstacle, goal_front, alignment, path, goal, twirling)
+        total = 0.0
+        total += obs * occ
+        total += gf * gdist
+        total += al * align
+        total += pa * pdist
+        total += go * gdist
+        total += abs(sw[k]) * twirl
+        if best < 0 or total < best_cost or (total == best_cost and k < best):
+            best = k
+            best_cost = total
+    if best < 0:
+        return CODE_ALL_REJECTED, 0.0, 0.0, -1.0, diag
+    return CODE_OK, sv[best], sw[best], best_cost, diag
