@@ -1,0 +1,1 @@
+"""Plain-Python references (oracles) of the compiled planners."""
