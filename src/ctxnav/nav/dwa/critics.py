@@ -397,3 +397,64 @@ def free_link(flat: np.ndarray, nx: int, a: int, b: int) -> bool:
         if ok:
             return True
     return False
+
+
+@numba.njit(cache=True)
+def _monotone_path(flat: np.ndarray, nx: int, sc: int, sr: int, ec: int, er: int) -> bool:
+    """Return whether a staircase of free cells leads from seed (sc, sr) to (ec, er), each step towards the end.
+
+    Such a path has exactly the Manhattan length, so the wave's distance is the Manhattan distance. The seed
+    itself may be blocked (target cells are expanded whatever their cost).
+    """
+    width = abs(ec - sc) + 1
+    height = abs(er - sr) + 1
+    dc = 1 if ec >= sc else -1
+    dr = 1 if er >= sr else -1
+    reach = np.zeros(width, dtype=np.bool_)
+    for j in range(height):
+        r = sr + j * dr
+        base = r * nx
+        any_row = False
+        for i in range(width):
+            if j == 0 and i == 0:
+                reach[0] = True
+                any_row = True
+                continue
+            c = sc + i * dc
+            ok = (reach[i] or (i > 0 and reach[i - 1])) and not _blocked(flat[base + c])
+            reach[i] = ok
+            any_row = any_row or ok
+        if not any_row:
+            return False
+    return reach[width - 1]
+
+
+@numba.njit(cache=True)
+def exact_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int, idx: int,
+                seed_cols: np.ndarray, seed_rows: np.ndarray) -> int:
+    """Return a map value without the wave when a staircase of free cells joins the cell to a nearest target.
+
+    The Manhattan distance to the nearest target bounds every 4-connected distance from below, and such a
+    staircase attains it; otherwise (or for blocked cells) the value comes from the wave.
+    """
+    v = dist[idx]
+    if v != UNSET:
+        return v
+    if _blocked(flat[idx]) or seed_cols.shape[0] == 0:
+        return map_value(dist, queue, ht, flat, nx, ny, idx)
+    col = idx % nx
+    row = idx // nx
+    best = 1 << 60
+    for i in range(seed_cols.shape[0]):
+        d = abs(seed_cols[i] - col) + abs(seed_rows[i] - row)
+        if d < best:
+            best = d
+    tried = 0
+    for i in range(seed_cols.shape[0]):
+        if abs(seed_cols[i] - col) + abs(seed_rows[i] - row) == best:
+            if _monotone_path(flat, nx, seed_cols[i], seed_rows[i], col, row):
+                return best
+            tried += 1
+            if tried == 4:
+                break
+    return settle(dist, queue, ht, flat, nx, ny, idx)

@@ -22,6 +22,7 @@ from ctxnav.nav.dwa.critics import (
     _blocked,
     adjusted_plan,
     clear_map,
+    exact_value,
     footprint_cost,
     footprint_scale,
     free_link,
@@ -127,6 +128,12 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     seed_local_goal(goal_d, goal_q, goal_ht, goal_cell)
     front_cell = local_goal_cell(costs, res, ox, oy, adjusted_plan(front, res))
     seed_local_goal(front_d, front_q, front_ht, front_cell)
+    n_goal = 1 if goal_cell >= 0 else 0
+    goal_cols = np.full(n_goal, goal_cell % nx, dtype=np.int64)
+    goal_rows = np.full(n_goal, goal_cell // nx, dtype=np.int64)
+    n_front = 1 if front_cell >= 0 else 0
+    front_cols = np.full(n_front, front_cell % nx, dtype=np.int64)
+    front_rows = np.full(n_front, front_cell // nx, dtype=np.int64)
 
     # --- samples and rollouts (SimpleTrajectoryGenerator)
     sv, sw = samples(v0, w0, gp)
@@ -236,16 +243,16 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         pa = 0.0
         go = 0.0
         if gdist != 0.0:
-            gf = float(map_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k]))
+            gf = float(exact_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols, front_rows))
         if align != 0.0:
-            al = float(map_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k]))
+            al = float(exact_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k], seed_cols, seed_rows))
         if pdist != 0.0:
-            pa = float(map_value(path_d, path_q, path_ht, flat, nx, ny, e))
+            pa = float(exact_value(path_d, path_q, path_ht, flat, nx, ny, e, seed_cols, seed_rows))
             if pa >= obstacle:
                 diag[D_REJECTED] += 1
                 continue
         if gdist != 0.0:
-            go = float(map_value(goal_d, goal_q, goal_ht, flat, nx, ny, e))
+            go = float(exact_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows))
             if go >= obstacle:
                 diag[D_REJECTED] += 1
                 continue
