@@ -1,624 +1,356 @@
-"""DWA: config validation, window and samples, rollouts, critics, goal handling, oscillation, oracle."""
+"""DWA (dwa_local_planner 1.16.7): config, window and samples, rollouts, critics, rejection, goal handling."""
 
 from __future__ import annotations
 
-import itertools
 import math
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
-from benchmarks.bench_dwa import cluttered_scene, inflate, reference_cycle
 from pydantic import ValidationError
 
 from ctxnav.nav.configs import load_configurations, planner_config
-from ctxnav.nav.costmap import LETHAL, NO_INFORMATION, Costmap2D
-from ctxnav.nav.dwa import (
-    CODE_OK,
-    D_FILTERED,
-    D_GOAL,
-    D_OSCILLATION,
-    D_SAMPLES,
-    DWAConfig,
-    DWAPlanner,
-    _clearance_cost,
-    _contact_distance,
-    _lethal_rows,
-    _obstacle_scan,
-    _prepare_grid,
-    _read_distance,
-    dwa_cycle_kernel,
-    dynamic_window,
-    footprint_scale,
-    rollout,
-    rollout_steps,
-    velocity_samples,
-)
+from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
+from ctxnav.nav.dwa import DWAConfig, DWAPlanner
+from ctxnav.nav.dwa.critics import CriticParams, footprint_cost, footprint_scale, line_cost
+from ctxnav.nav.dwa.generator import dynamic_window, rollout, rollout_steps, sample_passes_filters, samples, velocity_samples
+from ctxnav.nav.dwa.scorer import CODE_ALL_REJECTED, CODE_OK
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
-from ctxnav.sim.robot import RobotSpec, RobotState, Twist, step_diff_drive
+from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
-
-RES = 0.05
-DATA = Path(__file__).parent / "data"
+from ctxnav.world.robot import default_robot
 
 
-def free_costmap(size_m: float = 5.0, origin: tuple[float, float] = (-2.5, -2.5)) -> Costmap2D:
-    """Return an all-free costmap."""
-    n = int(round(size_m / RES))
-    return Costmap2D(np.zeros((n, n), dtype=np.uint8), RES, *origin)
+def replication(name: str = "dwa_v1_a1_b0", **changes) -> DWAConfig:
+    """Return a packaged DWA configuration's typed config, with changes."""
+    cfg = planner_config(load_configurations()[name])
+    return cfg.model_copy(update=changes) if changes else cfg
 
 
-def straight_plan(y: float = 0.025, x0: float = -5.0, x1: float = 5.0) -> GlobalPlan:
-    """Return a plan along +x at height y, 5 cm spacing, points off the cell borders."""
-    xs = np.arange(x0, x1 + 1e-9, 0.05) + 0.0123
+def free_costmap(res: float = 0.01, size_m: float = 5.0, cx: float = 0.0, cy: float = 0.0) -> Costmap2D:
+    """Return an all-free costmap centred on (cx, cy)."""
+    n = int(round(size_m / res))
+    return Costmap2D(np.zeros((n, n), dtype=np.uint8), res, cx - 0.5 * n * res, cy - 0.5 * n * res)
+
+
+def straight_plan(y: float = 0.005, x0: float = -1.0, x1: float = 30.0) -> GlobalPlan:
+    """Return a plan along +x at height y, 5 cm spacing."""
+    xs = np.arange(x0, x1 + 1e-9, 0.05)
     return GlobalPlan(np.column_stack([xs, np.full_like(xs, y), np.zeros_like(xs)]))
 
 
-def run_kernel(costmap: Costmap2D, plan: GlobalPlan, state: RobotState, config: DWAConfig,
-               flags: tuple[bool, bool, bool, bool] = (False, False, False, False), braking: bool = False):
-    """Call the cycle kernel directly."""
-    params = config.kernel_params(RobotSpec())
-    return dwa_cycle_kernel(costmap.costs, costmap.resolution, costmap.origin_x, costmap.origin_y,
-                            np.ascontiguousarray(plan.xy), 0, state.pose.x, state.pose.y, state.pose.yaw,
-                            state.v, state.w, params, *flags, braking)
-
-
-def footprint_hits(costmap: Costmap2D, pose: Pose, threshold: int = LETHAL) -> bool:
-    """Return whether any cell under the (filled) footprint has at least ``threshold`` cost."""
-    xs = np.linspace(-0.2, 0.2, 17)
-    ys = np.linspace(-0.275, 0.275, 23)
-    lx, ly = np.meshgrid(xs, ys)
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    col, row = costmap.world_to_cell(pose.x + c * lx - s * ly, pose.y + s * lx + c * ly)
-    inside = costmap.in_bounds(col, row)
-    return bool(np.any(costmap.costs[row[inside], col[inside]] >= threshold)) or not inside.all()
+def kernel(planner: DWAPlanner, costmap: Costmap2D, plan: GlobalPlan, state: RobotState):
+    """Run one cycle kernel on the planner's transformed plan; return (code, v, w, cost, diag)."""
+    planner.set_plan(plan)
+    local = planner._local_plan(state.pose.x, state.pose.y, costmap)
+    return planner._run(costmap, local, state.pose.x, state.pose.y, state.pose.yaw, state.v, state.w,
+                        planner._gp, planner._flags())
 
 
 # --- configuration
 
 
-def test_config_defaults_follow_ros_and_spec():
+def test_config_defaults_are_dwaplanner_cfg():
     cfg = DWAConfig()
     assert (cfg.sim_time, cfg.sim_granularity, cfg.angular_sim_granularity) == (1.7, 0.025, 0.1)
-    assert (cfg.path_distance_bias, cfg.goal_distance_bias, cfg.occdist_scale) == (32.0, 24.0, 0.01)  # DWAPlanner.cfg
-    assert (cfg.vx_samples, cfg.vth_samples, cfg.max_vel_trans, cfg.acc_lim_x) == (5, 10, 1.0, 1.0)
-    assert (cfg.max_vel_theta, cfg.acc_lim_theta, cfg.controller_frequency) == (1.0, 1.0, 20.0)
+    assert (cfg.path_distance_bias, cfg.goal_distance_bias, cfg.occdist_scale, cfg.twirling_scale) == (32, 24, 0.01, 0)
+    assert (cfg.vx_samples, cfg.vth_samples) == (3, 20)
+    assert (cfg.max_vel_trans, cfg.min_vel_trans, cfg.max_vel_x, cfg.min_vel_x) == (0.55, 0.1, 0.55, 0.0)
+    assert (cfg.max_vel_theta, cfg.min_vel_theta, cfg.acc_lim_x, cfg.acc_lim_theta) == (1.0, 0.4, 2.5, 3.2)
     assert (cfg.scaling_speed, cfg.max_scaling_factor, cfg.forward_point_distance) == (0.25, 0.2, 0.325)
+    assert (cfg.oscillation_reset_dist, cfg.oscillation_reset_angle) == (0.05, 0.2)
+    assert not cfg.apply_footprint_scaling
+
+
+def test_packaged_dwa_configurations_are_the_replications():
+    configs = load_configurations()
+    for v, vx in ((1, 0.8), (2, 0.6)):
+        for a, sim_time in ((0, 1.0), (1, 1.7)):
+            for b, scaling_speed in ((0, 1.0), (1, 0.25)):
+                cfg = planner_config(configs[f"dwa_v{v}_a{a}_b{b}"])
+                assert (cfg.max_vel_x, cfg.sim_time, cfg.scaling_speed) == (vx, sim_time, scaling_speed)
+                assert (cfg.path_distance_bias, cfg.goal_distance_bias) == (32.0, 24.0)
+                assert (cfg.vx_samples, cfg.vth_samples, cfg.min_vel_trans, cfg.min_vel_x) == (5, 10, 0.0, -1.0)
+                assert (cfg.max_vel_trans, cfg.acc_lim_x, cfg.acc_lim_theta, cfg.max_vel_theta) == (1, 1, 1, 1)
+                rest = {k: val for k, val in cfg.model_dump().items() if k not in configs[f"dwa_v{v}_a{a}_b{b}"].params}
+                assert rest == {k: val for k, val in DWAConfig().model_dump().items() if k in rest}
 
 
 @pytest.mark.parametrize(("fields", "match"), [
-    ({"min_vel_x": 0.9, "max_vel_x": 0.8}, r"min_vel_x \(0.9\) must not exceed max_vel_x \(0.8\)"),
-    ({"min_vel_trans": 1.5}, r"min_vel_trans \(1.5\) must not exceed max_vel_trans"),
-    ({"min_vel_theta": 1.2}, r"min_vel_theta \(1.2\) must not exceed max_vel_theta"),
     ({"vx_samples": 0}, r"vx_samples\n.*greater than or equal to 1"),
-    ({"vth_samples": -3}, r"vth_samples\n.*greater than or equal to 1"),
+    ({"acc_lim_x": 25.0}, r"acc_lim_x\n.*less than or equal to 20"),
+    ({"occdist_scale": -0.1}, r"occdist_scale\n.*greater than or equal to 0"),
     ({"sim_time": 0.0}, r"sim_time\n.*greater than 0"),
     ({"sim_granularity": float("nan")}, r"sim_granularity\n.*finite"),
-    ({"controller_frequency": -1}, r"controller_frequency\n.*greater than 0"),
-    ({"max_vel_y": 0.1}, r"max_vel_y\n.*Extra inputs are not permitted"),
+    ({"use_dwa": False}, r"use_dwa: false"),
+    ({"contact_margin": 0.05}, r"contact_margin\n.*Extra inputs are not permitted"),
+    ({"clearance_scale": 1.5}, r"clearance_scale\n.*Extra inputs are not permitted"),
 ])
-def test_config_rejects_bad_values(fields, match):
+def test_config_rejects_what_ros_rejects_and_removed_rules(fields, match):
     with pytest.raises(ValidationError, match=match):
         DWAConfig(**fields)
 
 
-# --- pure functions
+def test_planner_satisfies_the_protocol_and_uses_the_padded_robot_polygon():
+    planner = DWAPlanner(replication())
+    assert isinstance(planner, LocalPlanner)
+    np.testing.assert_allclose(planner.footprint, [[-0.23, -0.285], [-0.23, 0.285], [0.535, 0.285], [0.535, -0.285]])
+    unpadded = DWAPlanner(replication(), default_robot(), footprint_padding=0.0)
+    np.testing.assert_allclose(np.abs(unpadded.footprint).max(axis=0), [0.525, 0.275])
+
+
+# --- generator (hand-computed)
+
+
+def test_dynamic_window_is_v_plus_minus_acc_times_period_clipped():
+    gp = replication().generator_params()
+    assert dynamic_window(0.5, 0.0, gp) == pytest.approx((0.45, 0.55, -0.05, 0.05))
+    assert dynamic_window(0.0, 0.0, gp) == pytest.approx((-0.05, 0.05, -0.05, 0.05))      # min_vel_x -1
+    assert dynamic_window(0.78, 0.98, gp) == pytest.approx((0.73, 0.8, 0.93, 1.0))        # clipped to the limits
+
+
+def test_samples_evenly_spaced_with_both_ends_and_zero():
+    np.testing.assert_allclose(velocity_samples(0.45, 0.55, 5), [0.45, 0.475, 0.5, 0.525, 0.55])
+    w = velocity_samples(-0.05, 0.05, 10)
+    assert len(w) == 11 and w[0] == -0.05 and w[-1] == 0.05 and 0.0 in w           # 0 inserted
+    np.testing.assert_allclose(velocity_samples(0.3, 0.3, 5), [0.3])
+    np.testing.assert_allclose(velocity_samples(0.0, 0.2, 1), [0.0, 0.2])           # at least both ends
+    sv, sw = samples(0.5, 0.0, replication().generator_params())
+    assert len(sv) == 5 * 11
+    assert sv[0] == sv[10] == 0.45 and sw[0] == -0.05 and sw[10] == 0.05 and sv[11] == pytest.approx(0.475)
+
+
+@pytest.mark.parametrize(("v", "w", "sim_time", "steps"), [
+    (0.8, 0.0, 1.7, 55),     # ceil(0.8·1.7/0.025) = ceil(54.4)
+    (0.8, 0.0, 1.0, 32),     # 0.8/0.025
+    (0.0, 1.0, 1.7, 17),     # 1.7/0.1
+    (0.45, 0.05, 1.7, 31),   # ceil(max(30.6, 0.85))
+    (-0.3, 0.5, 1.0, 12),    # 0.3/0.025
+    (0.0, 0.0, 1.7, 0),
+])
+def test_rollout_steps(v, w, sim_time, steps):
+    gp = replication(sim_time=sim_time).generator_params()
+    assert rollout_steps(v, w, gp) == steps
+    pts = rollout(1.0, 2.0, 0.3, v, w, gp)
+    assert pts.shape == (steps, 3)
+    if steps:
+        np.testing.assert_allclose(pts[0], [1.0, 2.0, 0.3])
+        dt = sim_time / steps
+        np.testing.assert_allclose(pts[1], [1.0 + v * math.cos(0.3) * dt, 2.0 + v * math.sin(0.3) * dt, 0.3 + w * dt])
+
+
+def test_slow_sample_filter_never_fires_with_min_vel_trans_zero():
+    ros0 = replication().generator_params()
+    assert sample_passes_filters(0.0, 0.01, ros0)
+    assert sample_passes_filters(0.01, 0.0, ros0)
+    assert not sample_passes_filters(0.0, 0.0, ros0)                      # no step to take
+    slow = replication(min_vel_trans=0.1).generator_params()
+    assert not sample_passes_filters(0.05, 0.3, slow)                     # below both minimums
+    assert sample_passes_filters(0.05, 0.5, slow) and sample_passes_filters(0.2, 0.0, slow)
+    assert not sample_passes_filters(-1.0, 0.0, replication(max_vel_trans=0.55).generator_params())
+
+
+# --- critics
+
+
+def test_critic_scalings_are_resolution_times_bias():
+    cp = replication().critic_params(0.01)
+    assert cp.pdist == pytest.approx(0.01 * 32) and cp.gdist == pytest.approx(0.01 * 24)
+    cp5 = replication().critic_params(0.05)
+    assert cp5.pdist == pytest.approx(1.6) and cp5.gdist == pytest.approx(1.2)
+    assert cp.occdist_scale == 0.01 and cp.twirling_scale == 0.0
 
 
 @pytest.mark.parametrize(("v", "ss", "expected"), [
-    (0.625, 0.25, 1.1),    # 1 + 0.2·0.375/0.75
-    (1.0, 0.25, 1.2),      # at max_vel_trans: 1 + max_scaling_factor
-    (-0.625, 0.25, 1.1),   # speed magnitude
-    (0.25, 0.25, 1.0),     # not above scaling_speed
-    (0.8, 1.0, 1.0),       # SPEC b0: scaling_speed == max_vel_trans
-    (1.0, 1.0, 1.0),       # ... no division by zero there
-])
-def test_footprint_scale(v, ss, expected):
-    assert footprint_scale(v, ss, 0.2, 1.0) == pytest.approx(expected)
+    (0.625, 0.25, 1.1), (1.0, 0.25, 1.2), (-0.625, 0.25, 1.1), (0.25, 0.25, 1.0), (0.8, 1.0, 1.0)])
+def test_footprint_scale_is_computed(v, ss, expected):
+    cp = CriticParams(0.32, 0.24, 0.01, 0.0, 0.325, ss, 0.2, 1.0, False)
+    assert footprint_scale(v, cp) == pytest.approx(expected)
 
 
-def test_dynamic_window_bounds():
-    params = DWAConfig(max_vel_x=0.8).kernel_params(RobotSpec())
-    assert dynamic_window(0.5, 0.0, params) == pytest.approx((0.45, 0.55, -0.05, 0.05))
-    assert dynamic_window(0.0, 0.0, params) == pytest.approx((0.0, 0.05, -0.05, 0.05))   # min_vel_x 0
-    assert dynamic_window(0.78, 0.98, params) == pytest.approx((0.73, 0.8, 0.93, 1.0))   # clipped to limits
-    slower = DWAConfig(max_vel_x=0.6).kernel_params(RobotSpec())
-    assert dynamic_window(0.8, -1.3, slower) == pytest.approx((0.6, 0.6, -1.0, -1.0))    # after a hot swap
+def test_line_cost_is_line_iterator():
+    costs = np.zeros((5, 5), dtype=np.uint8)
+    costs[1, 2] = 100
+    assert line_cost(costs, 0, 0, 4, 2) == 100        # cells (0,0) (1,1) (2,1) (3,2) (4,2)
+    costs[1, 2] = 0
+    costs[2, 1] = 100
+    assert line_cost(costs, 0, 0, 4, 2) == 0
+    costs[1, 1] = LETHAL
+    assert line_cost(costs, 0, 0, 4, 2) == -1
+    costs[1, 1] = NO_INFORMATION
+    assert line_cost(costs, 0, 0, 4, 2) == -2
 
 
-def test_velocity_samples_include_both_ends_and_zero():
-    np.testing.assert_allclose(velocity_samples(0.45, 0.55, 5), [0.45, 0.475, 0.5, 0.525, 0.55])
-    w = velocity_samples(-0.05, 0.05, 10)
-    assert len(w) == 11 and w[5] == 0.0 and w[0] == -0.05 and w[-1] == 0.05
-    np.testing.assert_allclose(w[:5], -0.05 + np.arange(5) * 0.1 / 9)
-    np.testing.assert_allclose(velocity_samples(-0.1, 0.1, 5), [-0.1, -0.05, 0.0, 0.05, 0.1], atol=1e-15)
-    np.testing.assert_allclose(velocity_samples(0.3, 0.3, 5), [0.3])
-    np.testing.assert_allclose(velocity_samples(0.0, 0.2, 1), [0.0, 0.2])   # at least both ends
+def test_footprint_cost_outline_centre_and_off_map():
+    cm = free_costmap(res=0.01, size_m=2.0)
+    verts = DWAPlanner(replication()).footprint
+    costs = cm.costs.copy()
+    args = (cm.resolution, cm.origin_x, cm.origin_y, 0.0, 0.0, 0.0, verts)
+    assert footprint_cost(costs, *args) == 0
+    col, row = cm.world_to_cell(0.1, 0.1)          # inside the body, neither outline nor centre
+    costs[row, col] = LETHAL
+    assert footprint_cost(costs, *args) == 0       # ROS only looks at the outline
+    col, row = cm.world_to_cell(0.3, 0.285)        # on the padded left edge
+    costs[row, col] = LETHAL
+    assert footprint_cost(costs, *args) == -1
+    costs[row, col] = 200
+    assert footprint_cost(costs, *args) == 200
+    c0, r0 = cm.world_to_cell(0.0, 0.0)
+    costs[r0, c0] = INSCRIBED
+    assert footprint_cost(costs, *args) == INSCRIBED
+    assert footprint_cost(costs, cm.resolution, cm.origin_x, cm.origin_y, 0.9, 0.0, 0.0, verts) == -3
 
 
-def test_rollout_point_count_and_euler_steps():
-    assert rollout_steps(0.4, 0.0, 1.0, 0.025, 0.1) == 16        # 0.4 m / 0.025 m
-    assert rollout_steps(0.0, 0.5, 1.0, 0.025, 0.1) == 5         # 0.5 rad / 0.1 rad
-    assert rollout_steps(0.1, 0.5, 1.0, 0.025, 0.1) == 5         # the larger of the two counts
-    assert rollout_steps(0.0, 0.0, 1.7, 0.025, 0.1) == 0
-    pts = rollout(1.0, 2.0, 0.0, 0.4, 0.0, 1.0, 0.025, 0.1)
-    assert pts.shape == (16, 3)
-    np.testing.assert_allclose(pts[0], [1.0, 2.0, 0.0])          # the current pose comes first
-    np.testing.assert_allclose(pts[-1], [1.0 + 15 * 0.4 / 16, 2.0, 0.0])
-    turn = rollout(0.0, 0.0, 0.0, 0.2, 0.5, 1.0, 0.025, 0.1)     # n = 8, dt = 0.125
-    assert turn.shape == (8, 3)
-    np.testing.assert_allclose(turn[2], [0.2 * 0.125 * (1 + math.cos(0.0625)), 0.2 * 0.125 * math.sin(0.0625),
-                                         0.125])
+def test_outline_on_lethal_rejects_every_sample():
+    cfg = replication()
+    planner = DWAPlanner(cfg)
+    cm = free_costmap()
+    col, row = cm.world_to_cell(-0.23, 0.1)        # the padded rear edge at the current pose
+    cm.costs[row, col] = LETHAL
+    code, *_ = kernel(planner, cm, straight_plan(), RobotState(Pose(0.0, 0.005, 0.0), v=0.5))
+    assert code == CODE_ALL_REJECTED
 
 
-# --- one cycle
+def test_centre_on_inscribed_rejects_through_the_path_map_only():
+    cm = free_costmap()
+    col, row = cm.world_to_cell(0.0, 0.005)
+    cm.costs[row, col] = INSCRIBED                  # the robot's own cell, the plan 10 cm beside it
+    state = RobotState(Pose(0.0, 0.005, 0.0), v=0.5)
+    plan = straight_plan(y=0.105)
+    code, *_ = kernel(DWAPlanner(replication()), cm, plan, state)
+    assert code == CODE_ALL_REJECTED
+    code, v, _, cost, _ = kernel(DWAPlanner(replication(path_distance_bias=0.0, goal_distance_bias=0.0)), cm, plan,
+                                 state)
+    assert code == CODE_OK and cost == pytest.approx(0.01 * INSCRIBED)   # the obstacle critic only costs it
+    # a plan cell is a path-map target (distance 0, never an obstacle), but the goal map still rejects it
+    plan_through = straight_plan(y=0.005)
+    assert kernel(DWAPlanner(replication()), cm, plan_through, state)[0] == CODE_ALL_REJECTED
+    assert kernel(DWAPlanner(replication(goal_distance_bias=0.0)), cm, plan_through, state)[0] == CODE_OK
 
 
-def test_cost_of_a_known_trajectory_in_free_space():
-    # plan along row 50 (y = 0.025); local goal = last plan cell inside the map: col 99
-    # best: v = 0.55 (n = 38, end x = 37·0.55·1.7/38 = 0.9103 → col 68; nose x 1.2353 → col 74), on the plan row
-    state = RobotState(Pose(0.0, 0.025, 0.0), v=0.5, w=0.0)
-    code, v, w, cost, diag = run_kernel(free_costmap(), straight_plan(), state, DWAConfig())
-    assert code == CODE_OK and diag[D_SAMPLES] == 55
-    assert v == pytest.approx(0.55)
-    assert abs(w) < 0.02                       # ties (same cells) go to the first sample in ROS order
-    # distances are read bilinearly between cell centres: 99 - (x + 2.5)/0.05 + 0.5 along the plan row
-    end_x = 37 * 0.55 * 1.7 / 38
-    assert cost == pytest.approx(RES * 24.0 * ((99.5 - (end_x + 2.5) / RES) + (99.5 - (end_x + 0.325 + 2.5) / RES)))
-
-
-def test_path_distance_pulls_back_to_the_plan():
-    # robot 0.3 m left of the plan heading along it: a right turn (w < 0) reduces the path distance
-    state = RobotState(Pose(0.0, 0.325, 0.0), v=0.5, w=0.0)
-    code, _, w, _, _ = run_kernel(free_costmap(), straight_plan(), state, DWAConfig(path_distance_bias=32.0))
-    assert code == CODE_OK and w == pytest.approx(-0.05)
-
-
-def wall_costmap(gap: tuple[float, float] | None = None, wall_x: float = 1.2) -> Costmap2D:
-    """Return a 6 × 4 m inflated costmap (origin (-1, -2)) with a wall across x = wall_x, optionally a gap in y."""
-    cols, rows = 120, 80
-    xs = -1.0 + (np.arange(cols) + 0.5) * RES
-    ys = -2.0 + (np.arange(rows) + 0.5) * RES
-    gx, gy = np.meshgrid(xs, ys)
-    lethal = np.abs(gx - wall_x) < 0.1
-    if gap is not None:
-        lethal &= ~((gy > gap[0]) & (gy < gap[1]))
-    lethal |= np.abs(gy) > 1.9
-    return Costmap2D(inflate(lethal, RES, 0.2, 0.5), RES, -1.0, -2.0)
-
-
-def drive(planner: DWAPlanner, costmap: Costmap2D, plan: GlobalPlan, state: RobotState,
-          cycles: int) -> tuple[RobotState, list[PlannerStatus]]:
-    """Run the planner against the diff-drive kinematics; fail on any footprint overlap with lethal cells."""
-    spec = RobotSpec(max_vel_x=1.0, acc_lim_x=1.0, acc_lim_theta=1.0)
-    statuses = []
-    for _ in range(cycles):
-        cmd = planner.compute_velocity(state, plan, costmap)
-        statuses.append(cmd.status)
-        state = step_diff_drive(state, cmd.twist, spec, 0.05)
-        assert not footprint_hits(costmap, state.pose), f"collision at {state.pose}"
-        if cmd.status is PlannerStatus.GOAL_REACHED:
-            break
-    return state, statuses
-
-
-def test_wall_straight_ahead_is_never_hit():
-    costmap = wall_costmap(gap=(1.0, 1.8))  # the goal stays reachable round the side; the plan is stale
-    planner = DWAPlanner(DWAConfig(max_vel_x=0.8))
-    state, statuses = drive(planner, costmap, straight_plan(y=0.0125), RobotState(Pose(-0.4, 0.0125, 0.0), v=0.5),
-                            200)
-    # it slows in the inflation and, once every 0.1 m/s sample hits, creeps on the slow ones to a stop short of
-    # the wall (the runner's oscillation watchdog then recovers)
-    assert PlannerStatus.GOAL_REACHED not in statuses
-    assert state.pose.x + 0.2 < 1.1 and abs(state.v) < 0.05
-
-
-def test_a_gap_is_used():
-    costmap = wall_costmap(gap=(0.2, 1.1))
-    xs = np.arange(-1.0, 4.0, 0.05)
-    ys = np.interp(xs, [-1.0, -0.6, 0.6, 4.0], [0.0125, 0.0125, 0.65, 0.65])
-    plan = GlobalPlan(np.column_stack([xs, ys, np.zeros_like(xs)]))
-    planner = DWAPlanner(DWAConfig(max_vel_x=0.6, path_distance_bias=32.0, goal_distance_bias=24.0))
-    state, statuses = drive(planner, costmap, plan, RobotState(Pose(-0.6, 0.0125, 0.0), v=0.3), 200)
-    assert state.pose.x > 2.0, f"stuck at {state.pose}, last status {statuses[-1]}"
-
-
-def test_boxed_in_returns_no_valid_command():
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[40:61, 40:61] = LETHAL
-    costs[47:54, 48:53] = 0  # a pocket smaller than the footprint: its outline lies on lethal cells
-    costmap = Costmap2D(costs, RES, -2.5, -2.5)
-    cmd = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0), costmap)
-    assert cmd.status is PlannerStatus.NO_VALID_COMMAND
-    assert cmd.twist == Twist(0.0, 0.0)
-    assert re.search(r"all \d+ samples rejected .*obstacle \d+", cmd.reason)
-
-
-def test_unknown_cells_reject_like_lethal():
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[:, 62:66] = NO_INFORMATION  # band 0.6–0.8 m ahead of the robot
-    costmap = Costmap2D(costs, RES, -2.5, -2.5)
-    state = RobotState(Pose(0.0, 0.025, 0.0), v=0.5)
-    code, *_ = run_kernel(costmap, straight_plan(x1=0.5), state, DWAConfig())
-    assert code != CODE_OK
-
-
-def test_plan_outside_the_costmap():
-    cmd = DWAPlanner(DWAConfig()).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.2), straight_plan(y=10.0),
-                                                  free_costmap())
-    assert cmd.status is PlannerStatus.NO_VALID_COMMAND and "no global plan point" in cmd.reason
-
-
-def test_slow_filter_is_lifted_only_when_the_whole_window_is_slow():
-    plan, costmap = straight_plan(), free_costmap()
-    at_rest = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0)), DWAConfig())
-    assert at_rest[0] == CODE_OK and at_rest[1] == pytest.approx(0.05)
-    assert at_rest[4][D_FILTERED] == 1                                  # only (0, 0): no trajectory
-    moving = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), v=0.05), DWAConfig())
-    assert moving[4][D_FILTERED] == 4 * 11                              # v < 0.1 dropped, v = 0.1 kept
-    assert moving[1] == pytest.approx(0.1)
-
-
-def test_a_slow_window_keeps_only_the_samples_that_speed_up():
-    plan, costmap = straight_plan(), free_costmap()
-    # creeping at 0.02 m/s: window v 0..0.07 (5 samples), ω ±0.05 (10 + 0); nearness to the minimum speeds
-    # 0.02 / 0.1 = 0.2, and every ω here is below 0.05 / 0.4 = 0.125, so v = 0 and v = 0.0175 are dropped
-    creeping = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), v=0.02), DWAConfig())
-    assert creeping[4][D_FILTERED] == 2 * 11
-    assert creeping[0] == CODE_OK and creeping[1] > 0.02
-    # turning at 0.1 rad/s: nearness 0.25; v 0, 0.0125, 0.025 with ω 0.05..0.0944 (5 of 10) do not speed up
-    turning = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), w=0.1), DWAConfig())
-    assert turning[4][D_FILTERED] == 3 * 5
-
-
-def test_a_slow_window_keeps_the_braking_samples_while_the_robot_brakes():
-    plan, costmap = straight_plan(), free_costmap()
-    state = RobotState(Pose(0.0, 0.025, 0.0), w=0.2)  # nearness 0.2 / 0.4 = 0.5; ω 0.15..0.25, v 0..0.05
-    # braking keeps v < 0.05 with ω < 0.2 (4 × 5 of 50); speeding up keeps ω > 0.2 (5 × 5: v = 0.05 is only as
-    # near the minimum speeds as the robot is, 0.05 / 0.1 = 0.5)
-    braking = run_kernel(costmap, plan, state, DWAConfig(), braking=True)
-    assert braking[4][D_FILTERED] == 50 - 4 * 5 and braking[2] < 0.2
-    speeding = run_kernel(costmap, plan, state, DWAConfig())
-    assert speeding[4][D_FILTERED] == 50 - 5 * 5
-
-
-def test_a_robot_turning_in_place_can_brake_to_rest():
-    # at 0.4 rad/s (min_vel_theta) the only fast samples turn in place: ROS drops the slower turns, and with
-    # v ≤ 0.05 in the window nothing translates fast enough, so the robot could never stop turning
-    plan, costmap = straight_plan(), free_costmap()
-    window = run_kernel(costmap, plan, RobotState(Pose(0.0, 0.025, 0.0), w=0.4), DWAConfig())
-    assert window[4][D_FILTERED] == 0                      # the 5 × 5 slower turns are kept
-    planner = DWAPlanner(DWAConfig())
-    state = RobotState(Pose(0.0, 0.025, 0.0), w=0.4)    # facing along the plan: turning only costs
-    turn_rates = []
-    for _ in range(12):
-        cmd = planner.compute_velocity(state, plan, costmap)
-        assert cmd.status is PlannerStatus.OK
-        turn_rates.append(cmd.twist.w)
-        state = RobotState(state.pose, v=cmd.twist.v, w=cmd.twist.w)
-    assert turn_rates[0] < 0.4 and all(b <= a + 1e-9 for a, b in itertools.pairwise(turn_rates))
-    assert abs(turn_rates[-1]) < 0.05 or state.v >= 0.1  # at rest, or driving at the minimum speed
-
-
-# --- goal handling
-
-
-def test_stop_then_rotate_inside_the_xy_tolerance():
-    plan = straight_plan(x1=1.0)  # final pose (1.0, 0.025, yaw 0)
-    planner = DWAPlanner(DWAConfig())
-    costmap = free_costmap()
-    moving = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 1.0), v=0.3, w=0.2), plan, costmap)
-    assert moving.status is PlannerStatus.OK and "stopping" in moving.reason
-    assert (moving.twist.v, moving.twist.w) == pytest.approx((0.25, 0.15))
-    turning = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 1.0)), plan, costmap)
-    assert turning.twist.v == 0.0 and turning.twist.w == pytest.approx(-0.4)   # min_vel_theta, towards yaw 0
-    still_turning = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 0.5), w=-0.4), plan, costmap)
-    assert still_turning.twist.w == pytest.approx(-0.45) and "rotating" in still_turning.reason
-    done = planner.compute_velocity(RobotState(Pose(0.95, 0.025, 0.05)), plan, costmap)
-    assert done.status is PlannerStatus.GOAL_REACHED and done.twist == Twist()
-    outside = planner.compute_velocity(RobotState(Pose(0.85, 0.025, 0.0), v=0.3), plan, costmap)
-    assert outside.status is PlannerStatus.OK and outside.twist.v > 0.2   # 0.15 m away: normal DWA
-
-
-def test_rotation_near_an_obstacle_is_refused():
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[47:50, 55] = LETHAL  # in front of the right half: turning left swings the front-right corner into it
-    costmap = Costmap2D(costs, RES, -2.5, -2.5)
-    left = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
-                                                    GlobalPlan(np.array([[0.0, 0.0, 1.5]])), costmap)
-    assert left.status is PlannerStatus.NO_VALID_COMMAND and "collides" in left.reason
-    right = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)),
-                                                     GlobalPlan(np.array([[0.0, 0.0, -1.5]])), costmap)
-    assert right.status is PlannerStatus.OK and right.twist.w == pytest.approx(-0.4)
-
-
-# --- oscillation
-
-
-def test_oscillation_flags_set_restrict_and_reset():
-    planner = DWAPlanner(DWAConfig(min_vel_x=-0.3))
-    planner._update_oscillation(0.2, 0.0, 0.0, 0.0, 0.0)
-    assert not any(planner.oscillation_flags.values())
-    planner._update_oscillation(-0.1, 0.0, 0.01, 0.0, 0.0)        # sign flip forward → backward
+def test_oscillation_flags_as_ros():
+    planner = DWAPlanner(replication())
+    planner._update_oscillation(0.3, 0.1, 0.0, 0.0, 0.0)
+    planner._update_oscillation(-0.1, 0.1, 0.01, 0.0, 0.0)
+    assert planner.oscillation_flags == {"forward_pos_only": False, "forward_neg_only": True,
+                                         "rot_pos_only": False, "rot_neg_only": False}
+    planner._update_oscillation(-0.1, 0.1, 0.03, 0.0, 0.0)       # 0.02 m from the flip: kept
     assert planner.oscillation_flags["forward_neg_only"]
-    planner._update_oscillation(-0.1, 0.0, 0.03, 0.0, 0.0)        # 2 cm: not enough to clear
-    assert planner.oscillation_flags["forward_neg_only"]
-    planner._update_oscillation(-0.1, 0.0, 0.07, 0.0, 0.0)        # 6 cm > oscillation_reset_dist 0.05
+    planner._update_oscillation(-0.1, 0.1, 0.07, 0.0, 0.0)       # 0.06 m > oscillation_reset_dist
     assert not any(planner.oscillation_flags.values())
-    planner._update_oscillation(0.0, 0.3, 0.07, 0.0, 0.0)         # rotation flips count when nearly stopped
-    planner._update_oscillation(0.05, -0.3, 0.07, 0.0, 0.1)
+    # rotation flags only while |v| <= min_vel_trans (0 here: only for v == 0)
+    planner._update_oscillation(0.0, 0.4, 0.0, 0.0, 0.0)
+    planner._update_oscillation(0.0, -0.4, 0.0, 0.0, 0.1)
     assert planner.oscillation_flags["rot_neg_only"]
-    planner._update_oscillation(0.05, -0.3, 0.07, 0.0, 0.35)      # 0.25 rad > 0.2
+    planner._update_oscillation(0.0, -0.4, 0.0, 0.0, 0.35)       # 0.25 rad > oscillation_reset_angle
     assert not any(planner.oscillation_flags.values())
-    planner._update_oscillation(0.5, 0.3, 0.0, 0.0, 0.0)
-    planner._update_oscillation(0.5, -0.3, 0.0, 0.0, 0.0)         # moving: rotation flips ignored
-    assert not any(planner.oscillation_flags.values())
-    planner._update_oscillation(-0.1, 0.0, 0.0, 0.0, 0.0)
-    assert planner.oscillation_flags["forward_neg_only"]
-    planner.set_plan(straight_plan())                             # a new plan clears the flags
-    assert not any(planner.oscillation_flags.values())
+    planner._update_oscillation(0.05, 0.4, 0.0, 0.0, 0.0)
+    planner._update_oscillation(0.05, -0.4, 0.0, 0.0, 0.0)
+    assert not planner.oscillation_flags["rot_neg_only"]
 
 
-def test_flagged_direction_is_rejected_by_the_kernel():
-    # from rest with min_vel_x -0.3: v ∈ {-0.05, -0.025, 0, 0.025, 0.05} × 11 ω; 22 samples go backwards
-    state = RobotState(Pose(0.0, 0.025, 0.0))
-    cfg = DWAConfig(min_vel_x=-0.3)
-    _, v, _, _, diag = run_kernel(free_costmap(), straight_plan(), state, cfg, flags=(False, True, False, False))
-    assert diag[D_OSCILLATION] == 2 * 11   # forward_neg_only: every v > 0 sample
-    assert v <= 0.0
+def test_oscillation_flag_rejects_the_forbidden_sign():
+    planner = DWAPlanner(replication())
+    planner._fwd_pos_only = True
+    cm = free_costmap()
+    state = RobotState(Pose(0.0, 0.005, math.pi), v=0.0)      # facing away from the plan: reversing is cheapest
+    code, v, *_ = kernel(planner, cm, straight_plan(), state)
+    assert code == CODE_OK and v < 0.0
+    planner.set_plan(straight_plan())
+    planner._fwd_pos_only = True
+    local = planner._local_plan(0.0, 0.005, cm)
+    code, v, *_ = planner._run(cm, local, 0.0, 0.005, math.pi, 0.0, 0.0, planner._gp, planner._flags())
+    assert code == CODE_OK and v >= 0.0
 
 
-# --- oracle and contract
+# --- scaling on/off, b0 ≡ b1
 
 
-@pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize(("sim_time", "scaling_speed"), [(1.7, 0.25), (1.0, 1.0)])
-def test_kernel_matches_reference(seed, sim_time, scaling_speed):
-    scene = cluttered_scene(seed, inflation_radius=0.5 if seed % 2 else 0.2)
-    cfg = DWAConfig(max_vel_x=0.8, sim_time=sim_time, scaling_speed=scaling_speed)
-    code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
-    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
-    assert (code == CODE_OK) == (ref[0] == 0)
-    assert (v, w) == (ref[1], ref[2])
-    assert cost == pytest.approx(ref[3])
+def narrow_corridor() -> Costmap2D:
+    """Return a 0.01 m costmap with lethal walls at |y| >= 0.31 m (the padded footprint is 0.57 m wide)."""
+    cm = free_costmap()
+    ys = cm.origin_y + (np.arange(cm.size_y) + 0.5) * cm.resolution
+    cm.costs[np.abs(ys) >= 0.31, :] = LETHAL
+    return cm
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_kernel_matches_reference_with_the_clearance_critic(seed):
-    scene = cluttered_scene(seed, inflation_radius=0.2)
-    cfg = DWAConfig(max_vel_x=0.8, sim_time=1.0, clearance_scale=3.0, clearance_distance=0.25)
-    code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
-    ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
-    assert (code == CODE_OK) == (ref[0] == 0)
-    assert (v, w) == (ref[1], ref[2])
-    assert cost == pytest.approx(ref[3])
+def test_footprint_scaling_not_applied_by_default_applied_on_request():
+    cm = narrow_corridor()
+    state = RobotState(Pose(0.0, 0.005, 0.0), v=0.75)
+    code, v, *_ = kernel(DWAPlanner(replication("dwa_v1_a1_b1")), cm, straight_plan(), state)
+    assert code == CODE_OK and v >= 0.7
+    # scaled by 1 + 0.2·(v − 0.25)/0.75 ≥ 1.12 the 0.285 m half width reaches the walls at every sample
+    code, *_ = kernel(DWAPlanner(replication("dwa_v1_a1_b1", apply_footprint_scaling=True)), cm, straight_plan(),
+                      state)
+    assert code == CODE_ALL_REJECTED
 
 
-def clearance_cost(costs: np.ndarray, *args: float) -> float:
-    """Call the row-wise clearance critic on a plain costmap (res, ox, oy, x, y, c, s, lx, ly, cap)."""
-    start, cols = _lethal_rows(costs)
-    return _clearance_cost(start, cols, costs.shape[1], costs.shape[0], *args)
+@pytest.mark.parametrize("a", [0, 1])
+@pytest.mark.parametrize("v", [1, 2])
+def test_b0_and_b1_command_identically(v, a):
+    from benchmarks.bench_dwa import cluttered_scene
+
+    b0 = DWAPlanner(replication(f"dwa_v{v}_a{a}_b0"))
+    b1 = DWAPlanner(replication(f"dwa_v{v}_a{a}_b1"))
+    for seed in range(6):
+        for res in (0.01, 0.05):
+            scene = cluttered_scene(seed, res=res)
+            c0 = b0.compute_velocity(scene.state, scene.plan, scene.costmap)
+            c1 = b1.compute_velocity(scene.state, scene.plan, scene.costmap)
+            assert c0 == c1
 
 
-def test_clearance_cost_of_a_footprint_beside_a_lethal_cell():
-    costs = np.zeros((20, 20), dtype=np.uint8)
-    costs[10, 15] = LETHAL  # centre (0.775, 0.525) on a 0.05 m grid at the origin
-    # footprint at (0.5, 0.5) heading +x, half sizes 0.2 × 0.1: front-edge midpoint (0.7, 0.5) is nearest
-    d = math.hypot(0.775 - 0.7, 0.525 - 0.5)
-    got = clearance_cost(costs, 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25)
-    assert got == pytest.approx(1.0 - d / 0.25)
-    assert clearance_cost(costs, 0.05, 0.0, 0.0, 0.3, 0.5, 1.0, 0.0, 0.2, 0.1, 0.25) == 0.0  # 0.275 m: capped
-    assert clearance_cost(np.zeros((20, 20), dtype=np.uint8), 0.05, 0.0, 0.0, 0.5, 0.5, 1.0, 0.0, 0.2, 0.1,
-                          0.25) == 0.0
+# --- behaviour
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_row_wise_clearance_equals_a_scan_of_every_lethal_cell(seed):
-    rng = np.random.default_rng(seed)
-    costs = np.where(rng.random((60, 70)) < 0.03, LETHAL, 0).astype(np.uint8)
-    rows, cols = np.nonzero(costs == LETHAL)
-    cx, cy = (cols + 0.5) * 0.05, (rows + 0.5) * 0.05
-    for _ in range(50):
-        x, y, yaw = rng.uniform(-0.2, 3.7), rng.uniform(-0.2, 3.2), rng.uniform(-math.pi, math.pi)
-        c, s, lx, ly, cap = math.cos(yaw), math.sin(yaw), 0.2, 0.275, 0.4
-        best = cap * cap
-        for ax, ay in ((lx, ly), (0.0, ly), (-lx, ly), (-lx, 0.0), (-lx, -ly), (0.0, -ly), (lx, -ly), (lx, 0.0)):
-            px, py = x + c * ax - s * ay, y + s * ax + c * ay
-            best = min(best, float(((cx - px) ** 2 + (cy - py) ** 2).min()))
-        assert clearance_cost(costs, 0.05, 0.0, 0.0, x, y, c, s, lx, ly, cap) == 1.0 - math.sqrt(best) / cap
+def drive(planner: DWAPlanner, plan: GlobalPlan, state: RobotState, seconds: float, costmap_of) -> list:
+    """Close the loop with ideal kinematics (the command is reached; the window keeps it feasible)."""
+    dt = 0.05
+    log = []
+    for _ in range(int(round(seconds / dt))):
+        cmd = planner.compute_velocity(state, plan, costmap_of(state))
+        log.append((state, cmd))
+        p = state.pose
+        yaw = p.yaw + cmd.twist.w * dt
+        state = RobotState(Pose(p.x + cmd.twist.v * math.cos(p.yaw) * dt, p.y + cmd.twist.v * math.sin(p.yaw) * dt,
+                                yaw), cmd.twist.v, cmd.twist.w)
+    return log
 
 
-def test_kernel_matches_reference_with_many_samples_and_hard_scenes():
-    for seed in (11, 12):
-        scene = cluttered_scene(seed, crates=14, inflation_radius=0.55)
-        cfg = DWAConfig(max_vel_x=0.8, vx_samples=12, vth_samples=15, path_distance_bias=32, goal_distance_bias=24)
-        code, v, w, cost, _ = run_kernel(scene.costmap, scene.plan, scene.state, cfg)
-        ref = reference_cycle(scene.costmap, scene.plan.xy, scene.state, cfg)
-        assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
+@pytest.mark.parametrize("name", ["dwa_v1_a1_b0", "dwa_v2_a0_b1"])
+def test_open_straight_reaches_and_holds_max_vel_x(name):
+    cfg = replication(name)
+    planner = DWAPlanner(cfg)
+    log = drive(planner, straight_plan(), RobotState(Pose(0.0, 0.005, 0.0)), 12.0,
+                lambda s: free_costmap(cx=round(s.pose.x, 2), cy=round(s.pose.y, 2)))
+    speeds = [cmd.twist.v for _, cmd in log]
+    assert all(cmd.status is PlannerStatus.OK for _, cmd in log)
+    first = next(i for i, v in enumerate(speeds) if v >= cfg.max_vel_x - 1e-9)
+    assert first * 0.05 <= cfg.max_vel_x / cfg.acc_lim_x + 0.1          # accelerates as fast as the window allows
+    assert min(speeds[first:]) == pytest.approx(cfg.max_vel_x)           # and never slows down again
 
 
-def test_planner_implements_the_contract():
-    planner = DWAPlanner(DWAConfig())
-    assert isinstance(planner, LocalPlanner) and planner.name == "dwa"
+def test_stop_then_rotate_at_the_goal_then_goal_reached():
+    planner = DWAPlanner(replication())
+    plan = straight_plan(x1=1.0)
+    goal = plan.poses[-1]
+    cm = free_costmap(cx=1.0)
+    moving = RobotState(Pose(goal[0] - 0.05, goal[1], 1.0), v=0.3, w=0.0)
+    cmd = planner.compute_velocity(moving, plan, cm)
+    assert cmd.status is PlannerStatus.OK and cmd.twist.v == pytest.approx(0.25) and cmd.twist.w == 0.0
+    stopped = RobotState(Pose(goal[0] - 0.05, goal[1], 1.0), v=0.0, w=0.0)
+    cmd = planner.compute_velocity(stopped, plan, cm)
+    # min(1, max(0.4, 1.0)) = 1 → within |ω| ± 0.05 → 0.05 → re-raised to min_vel_theta, turning towards yaw 0
+    assert cmd.status is PlannerStatus.OK and cmd.twist == type(cmd.twist)(0.0, -0.4)
+    done = RobotState(Pose(goal[0] - 0.05, goal[1], 0.05), v=0.0, w=0.05)
+    assert planner.compute_velocity(done, plan, cm).status is PlannerStatus.GOAL_REACHED
 
 
-@pytest.mark.slow
-def test_closed_loop_reaches_the_goal_in_the_simulator(tmp_path):
-    from ctxnav.sim import SimConfig, Simulator
-    from ctxnav.world.occupancy import OCCUPIED
-    from ctxnav.world.scenario import load_scenario
-    from tests.helpers import ROOM_SCENARIO, write_room_scenario
-
-    scenario = load_scenario(write_room_scenario(tmp_path, ROOM_SCENARIO.replace("goal: [5.0, 2.0, 0.0]",
-                                                                                "goal: [4.5, 1.6, 1.0]")))
-    grid = scenario.grid_map
-    costmap = Costmap2D(inflate(grid.data == OCCUPIED, grid.resolution, 0.2, 0.5), grid.resolution,
-                        grid.origin[0], grid.origin[1])
-    xs = np.linspace(1.0, 4.5, 71)
-    plan = GlobalPlan(np.column_stack([xs, np.linspace(2.0, 1.6, 71), np.full(71, 1.0)]))
-    sim = Simulator(scenario, SimConfig())
-    sim.reset(seed=3)
-    planner = DWAPlanner(DWAConfig(max_vel_x=0.8, xy_goal_tolerance=0.1, yaw_goal_tolerance=0.1))
-    status = None
-    for _ in range(600):
-        cmd = planner.compute_velocity(sim.state, plan, costmap)
-        status = cmd.status
-        if status is PlannerStatus.GOAL_REACHED:
-            break
-        _, _, collided, _, _ = sim.step(cmd.twist)
-        assert not collided
-    assert status is PlannerStatus.GOAL_REACHED
-    pose = sim.state.pose
-    assert math.hypot(pose.x - 4.5, pose.y - 1.6) <= 0.1 and abs(pose.yaw - 1.0) <= 0.1
-    assert 4.0 < sim.t < 20.0  # 3.5 m at up to 0.8 m/s, then the turn on the spot
-
-
-# --- regressions from closed-loop runs
-
-
-def mismatch_scene():
-    """Return (costmap, plan, state) of the store scene where the kernel once disagreed with the reference."""
-    scene = np.load(DATA / "dwa_mismatch_scene.npz")
-    ox, oy, res = (float(v) for v in scene["origin"])
-    x, y, yaw, v, w = (float(q) for q in scene["state"])
-    return (Costmap2D(np.ascontiguousarray(scene["costs"]), res, ox, oy), GlobalPlan(scene["plan"]),
-            RobotState(Pose(x, y, yaw), v=v, w=w))
-
-
-def test_one_point_rollout_scores_the_current_pose():
-    # the bug: with no earlier best, the probe index came out as 0 and the main loop skipped point 0, so a
-    # slow in-place rotation (n = 1) scored obstacle cost 0 next to a cylinder and always won
-    costmap, _, state = mismatch_scene()
-    _, sat = _prepare_grid(costmap.costs)
-    p = state.pose
-    for probe in (0, -1):
-        status, worst, _ = _obstacle_scan(costmap.costs, sat, costmap.resolution, costmap.origin_x,
-                                          costmap.origin_y, p.x, p.y, p.yaw, 0.0, -0.094, 1, 1.0, 0.2, 0.275, 0.01,
-                                          0.0, np.inf, 0, -1, probe, True)
-        assert (status, worst) == (0, 253)  # the footprint outline touches inscribed cells
-
-
-def test_mismatch_scene_kernel_matches_reference():
-    costmap, plan, state = mismatch_scene()
-    cfg = planner_config(load_configurations()["dwa_v1_a0_b0"]).model_copy(update={"footprint_padding": 0.0})
-    code, v, w, cost, _ = run_kernel(costmap, plan, state, cfg)
-    ref = reference_cycle(costmap, plan.xy, state, cfg)
-    assert (code, v, w) == (ref[0], ref[1], ref[2]) and cost == pytest.approx(ref[3])
-    assert v > 0.0  # creeping on beats turning on the spot once both pay the same obstacle cost
-
-
-def test_local_goal_skips_a_plan_end_inside_an_obstacle():
-    # a stale plan runs into an obstacle at the costmap edge: ROS seeds the goal BFS inside it and rejects
-    # every trajectory; we take the last plan cell the BFS can enter
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[40:60, 90:100] = LETHAL
-    costmap = Costmap2D(costs, RES, -2.5, -2.5)
-    code, v, _, _, diag = run_kernel(costmap, straight_plan(), RobotState(Pose(0.0, 0.025, 0.0), v=0.5),
-                                     DWAConfig())
-    assert code == CODE_OK and diag[D_GOAL] == 0 and v > 0.4
-
-
-def test_a_footprint_on_lethal_cells_may_leave_them():
-    # a lethal cell under the rear-left corner (e.g. marked after the robot got there): ROS rejects everything
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[55, 46] = LETHAL  # world (-0.2..-0.15, 0.25..0.3): on the left edge near the rear corner
-    costmap = Costmap2D(costs, RES, -2.5, -2.5)
-    _, sat = _prepare_grid(costs)
-    args = (costs, sat, RES, -2.5, -2.5, 0.0, 0.0, 0.0)
-    forward = _obstacle_scan(*args, 0.3, 0.0, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)
-    assert forward[:2] == (0, 253)                                   # drives off the cell: valid, inscribed cost
-    assert _obstacle_scan(*args, 0.0, 0.05, 1, 1.0, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1
-    assert _obstacle_scan(*args, 0.03, 0.0, 2, 0.5, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)[0] == 1  # ends on
-    assert _obstacle_scan(*args, 0.3, 0.0, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, False)[0] == 1
-    unpadded = DWAConfig(footprint_padding=0.0)
-    cmd = DWAPlanner(unpadded).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.1), straight_plan(0.0), costmap)
-    assert cmd.status is PlannerStatus.OK and cmd.twist.v > 0.05
-    moving = DWAPlanner(unpadded).compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0), costmap)
-    assert moving.status is PlannerStatus.NO_VALID_COMMAND   # moving: stop rather than drive on through it
-
-
-def test_contact_distance_is_signed_to_the_footprint_rectangle():
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[50, 56] = LETHAL  # centre (0.325, 0.025): 0.125 m in front of the front edge (half length 0.2)
-    assert _contact_distance(costs, RES, -2.5, -2.5, 0.0, 0.0, 1.0, 0.0, 0.2, 0.275) == pytest.approx(0.125)
-    costs[50, 53] = LETHAL  # centre (0.175, 0.025): 0.025 m inside the front edge
-    assert _contact_distance(costs, RES, -2.5, -2.5, 0.0, 0.0, 1.0, 0.0, 0.2, 0.275) == pytest.approx(-0.025)
-    far = np.zeros((100, 100), dtype=np.uint8)
-    far[50, 70] = LETHAL  # 0.825 m ahead of the centre: beyond the contact reach, reported as the cap
-    assert _contact_distance(far, RES, -2.5, -2.5, 0.0, 0.0, 1.0, 0.0, 0.2, 0.275) == pytest.approx(0.15)
-
-
-def test_an_escape_may_turn_only_away_from_the_contact():
-    # a lethal cell centred on the right edge near the front corner, robot at rest: turning left (ω > 0) swings
-    # the edge off the cell, turning right swings the footprint over it
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    costs[44, 53] = LETHAL  # centre (0.175, -0.275)
-    _, sat = _prepare_grid(costs)
-    args = (costs, sat, RES, -2.5, -2.5, 0.0, 0.0, 0.0)
-    left = _obstacle_scan(*args, 0.0, 0.5, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)
-    right = _obstacle_scan(*args, 0.0, -0.5, 20, 0.05, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True)
-    assert left[0] == 0 and right[0] == 1
-    cfg = DWAConfig(angular_sim_granularity=0.02)  # fine steps: turning right dips the outline over the cell
-    for w, ok in ((0.5, True), (-0.5, False)):
-        ref = reference_cycle(Costmap2D(costs, RES, -2.5, -2.5), straight_plan(0.0).xy,
-                              RobotState(Pose(0.0, 0.0, 0.0), v=0.0, w=w), cfg.model_copy(update={
-                                  "acc_lim_x": 1e-6, "acc_lim_theta": 1e-6, "min_vel_theta": 0.0}))
-        assert (ref[0] == 0) == ok
-
-
-def _one_lethal_cell(col: int, row: int) -> np.ndarray:
-    """Return a 5 × 5 m costmap (origin (-2.5, -2.5)) with one lethal cell and its 0.2 m inscribed ring."""
-    lethal = np.zeros((100, 100), dtype=bool)
-    lethal[row, col] = True
-    return inflate(lethal, RES, 0.2, 0.2)
-
-
-def test_contact_margin_keeps_lethal_cell_centres_off_the_outline():
-    # lethal cell centred at (0.275, 0.025), 0.075 m ahead of the front edge: 0.04 m forward leaves 0.035 m,
-    # which the outline test accepts (the edge stays in the next cell) and a 0.05 m margin does not
-    costs = _one_lethal_cell(55, 50)
-    _, sat = _prepare_grid(costs)
-    args = (costs, sat, RES, -2.5, -2.5, 0.0, 0.0, 0.0, 0.04, 0.0, 2, 1.0, 0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1,
-            True)
-    assert _obstacle_scan(*args, 0.0)[0] == 0
-    assert _obstacle_scan(*args, 0.05)[0] == 1
-    assert _obstacle_scan(*args, 0.03)[0] == 0
-
-
-def test_contact_margin_lets_a_robot_already_inside_it_move_but_not_closer():
-    # the same cell 0.03 m ahead of the front edge (robot at x = 0.045): backing off and standing still are
-    # allowed; another 0.01 m forward is not
-    costs = _one_lethal_cell(55, 50)
-    _, sat = _prepare_grid(costs)
-    tail = (0.2, 0.275, 0.01, 0.0, np.inf, 0, -1, -1, True, 0.05)
-    at = (costs, sat, RES, -2.5, -2.5, 0.045, 0.0)
-    assert _obstacle_scan(*at, 0.0, -0.02, 0.0, 2, 1.0, *tail)[0] == 0      # backwards
-    assert _obstacle_scan(*at, 0.0, 0.0, 0.0, 2, 1.0, *tail)[0] == 0        # standing: the same distance
-    assert _obstacle_scan(*at, 0.0, 0.01, 0.0, 2, 1.0, *tail)[0] == 1       # closer
-
-
-def test_distance_reads_are_bilinear_between_cell_centres():
-    dist = np.full(6 * 6, -1, dtype=np.int32)  # padded 4 x 4 map, wp = 6
-    inner = np.array([[0, 1, 2, 3], [1, 2, 3, 4], [2, 3, 4, 5], [3, 4, 5, 16]], dtype=np.int32)
-    for r in range(4):
-        dist[(r + 1) * 6 + 1:(r + 1) * 6 + 5] = inner[r]
-    # point a quarter cell right and half a cell up of the centre of cell (1, 1): 2 + 0.25 + 0.5
-    assert _read_distance(dist, 2 * 6 + 2, 1.25, 1.5, 6, 4, 4, 16) == pytest.approx(2.75)
-    # a blocked neighbour (16 = obstacle) falls back to the containing cell's value (ROS)
-    assert _read_distance(dist, 3 * 6 + 3, 2.5, 2.5, 6, 4, 4, 16) == 4.0
-    assert _read_distance(dist, 1 * 6 + 1, -0.2, 0.3, 6, 4, 4, 16) == 0.0   # at the map edge
-
-
-def test_footprint_padding_keeps_a_cell_of_distance() -> None:
-    # a wall in the cells y in [0.30, 0.35): the unpadded side (0.275 m) clears it, the padded (0.325 m) does not
-    costs = np.zeros((100, 100), np.uint8)
-    costmap = Costmap2D(costs, 0.05, -2.5, -2.5)
-    row = int(np.floor((0.31 - costmap.origin_y) / 0.05))
-    costs[row, :] = LETHAL
-    state = RobotState(Pose(0.0, 0.0, 0.0), v=0.3)
-    plan = straight_plan(0.0)
-    ok = DWAPlanner(DWAConfig(footprint_padding=0.0)).compute_velocity(state, plan, costmap)
-    padded = DWAPlanner(DWAConfig(footprint_padding=0.05)).compute_velocity(state, plan, costmap)
-    assert ok.status is PlannerStatus.OK and ok.twist.v > 0.0
-    assert padded.status is PlannerStatus.NO_VALID_COMMAND
+def test_plan_is_cut_to_half_the_window_and_pruned():
+    planner = DWAPlanner(replication())
+    plan = straight_plan(x0=-10.0, x1=10.0)
+    planner.set_plan(plan)
+    local = planner._local_plan(0.0, 0.0, free_costmap())
+    assert local[0, 0] == pytest.approx(-0.95, abs=1e-9)                # the first point within 1 m
+    assert local[-1, 0] > 2.5 >= local[-2, 0]                           # the first point beyond 2.5 m is kept
+    # prunePlan erases as many points from the front of the stored plan as from the local one (30: -2.5 .. -1.05)
+    assert planner._start == 30
