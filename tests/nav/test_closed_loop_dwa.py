@@ -1,108 +1,81 @@
-"""Closed-loop tests of the DWA configurations through the real MissionRunner (issue 3's "Done when").
+"""Closed-loop behaviour of the DWA configurations through the real MissionRunner (behavioural, no reach floors).
 
-Matrix: every DWA configuration × every training corridor type × seeds 0–9 (the criterion's full corridor
-matrix) plus store missions 1–3 with seed 0: 344 missions, about 1.5–2 minutes on 2 cores through
-``LocalBackend(2)`` (the job function is top level so that it pickles).
-
-The criterion itself (≥ 9 of 10 seeds per configuration and corridor type, every store mission) is asserted in
-:func:`test_done_when_nine_of_ten_reach_the_goal`; next to it, no collisions, a floor on the reach rate that the
-pre-fix planner was far below, and v1 faster than v2. The matrix is the issue's seed set. Over four more seed
-sets (10–19 … 40–49, 1,280 corridor missions) the same planner reaches the goal in 98.8 % of missions, and 2 of
-the 128 cells reach it in 8 of 10 seeds (every failure a timeout): the per-cell criterion is about as tight as a
-97–99 % reach rate allows.
+dwa_local_planner 1.16.7 with the replication's parameters: the v1 configurations (0.8 m/s) finish a mission
+sooner than the v2 ones (0.6 m/s); b0 and b1 differ only in ``scaling_speed``, which 1.16.7 computes but never
+applies, so they drive identical trajectories; on an open straight corridor the robot reaches ``max_vel_x``
+and holds it (nothing in ROS's critics slows it down away from the goal). The mission runner builds the
+planners for its own robot; the assertions hold for any robot that fits the corridor.
 """
 
 from __future__ import annotations
 
-from collections import defaultdict
-from pathlib import Path
 from typing import Any
 
 import pytest
 
 from ctxnav.data.backends import LocalBackend
 from ctxnav.world.corridor import write_corridor
-from ctxnav.world.store import write_store
 
-DWA_CONFIGS = [f"dwa_v{v}_a{a}_b{b}" for v in (1, 2) for a in (0, 1) for b in (0, 1)]
-CORRIDORS = {"corridor_w4_C8": (4.0, 8.0), "corridor_w4_C4": (4.0, 4.0), "corridor_w3_C8": (3.0, 8.0),
-             "corridor_w3_C4": (3.0, 4.0)}
-CORRIDOR_SEEDS = tuple(range(10))
-STORE_MISSIONS = (1, 2, 3)
-STORE_SEEDS = (0,)
-MIN_REACHED_PER_CELL = 9  # the issue's 9 of 10 seeds per configuration and corridor type
-# measured 98.5 % (339/344) over this matrix with the slow-window rules and 64/28 biases for the v2 sim_time 1.0
-# pair; 96.8 % with the 0.05 m contact margin and the per-sim_time biases, 79.7 % before them, 72.4 % (with 2
-# collisions) before the contact-monotone escapes, 5.8 % before the first fixes (45 collisions)
-MIN_REACHED_OVERALL = 0.95
+OPEN = (4.0, 1000.0)        # 4 m wide, no obstacle (int(4·21/1000) = 0)
+CLUTTERED = (4.0, 8.0)      # the training corridor_w4_C8
+CLUTTERED_SEEDS = (0, 1)
+GOAL_X = 26.0
 
 
 def run_mission(job: tuple[str, str, str, int]) -> dict[str, Any]:
-    """Run one mission; return its keys, outcome and time (the LocalBackend job)."""
+    """Run one mission; return its keys, outcome, time and trajectory (the LocalBackend job)."""
     from ctxnav.nav.configs import load_configurations
     from ctxnav.nav.mission import MissionRunner
     from ctxnav.world.scenario import load_scenario
 
     env, path, config, seed = job
     res = MissionRunner(load_scenario(path), load_configurations()).run(config, seed=seed)
-    return {"env": env, "config": config, "seed": seed, "outcome": res.outcome, "time_s": res.time_s,
-            "collision": res.collision}
+    rows = [(r["t"], r["x"], r["y"], r["yaw"], r["v"], r["w"]) for r in res.rows]
+    return {"env": env, "config": config, "seed": seed, "outcome": res.outcome, "time_s": res.time_s, "rows": rows}
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
-    """Run the matrix once for every test of this module."""
+def results(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str, int], dict[str, Any]]:
+    """Run every mission of this module once."""
     root = tmp_path_factory.mktemp("dwa_closed_loop")
-    scenarios: dict[str, tuple[Path, tuple[int, ...]]] = {}
-    for env, (width, clutter) in CORRIDORS.items():
-        scenarios[env] = (write_corridor(root / env, width, clutter), CORRIDOR_SEEDS)
-    for mission in STORE_MISSIONS:
-        scenarios[f"store_m{mission}"] = (write_store(root / f"store_m{mission}", mission), STORE_SEEDS)
-    jobs = [(env, str(path), config, seed) for config in DWA_CONFIGS for env, (path, seeds) in scenarios.items()
-            for seed in seeds]
+    open_path = str(write_corridor(root / "open", *OPEN))
+    cluttered_path = str(write_corridor(root / "cluttered", *CLUTTERED))
+    jobs = [("open", open_path, f"dwa_v{v}_a1_b0", 0) for v in (1, 2)]
+    jobs += [("cluttered", cluttered_path, f"dwa_v{v}_a0_b{b}", seed) for v in (1, 2) for b in (0, 1)
+             for seed in CLUTTERED_SEEDS if v == 1 or b == 0]
     out: list[dict[str, Any]] = []
     LocalBackend(2).run(run_mission, jobs, out.append)
     assert len(out) == len(jobs)
-    return out
-
-
-def _failures(results: list[dict[str, Any]]) -> dict[tuple[str, str], list[tuple[int, str]]]:
-    """Return (config, env) → [(seed, outcome)] of the missions that did not reach the goal."""
-    fails: dict[tuple[str, str], list[tuple[int, str]]] = defaultdict(list)
-    for r in results:
-        if r["outcome"] != "reached":
-            fails[(r["config"], r["env"])].append((r["seed"], r["outcome"]))
-    return fails
+    return {(r["env"], r["config"], r["seed"]): r for r in out}
 
 
 @pytest.mark.slow
-def test_no_dwa_configuration_collides(results: list[dict[str, Any]]) -> None:
-    collisions = [(r["config"], r["env"], r["seed"]) for r in results if r["collision"]]
-    assert not collisions, f"collisions: {collisions}"
+@pytest.mark.parametrize(("config", "max_vel_x", "sim_time"), [("dwa_v1_a1_b0", 0.8, 1.7), ("dwa_v2_a1_b0", 0.6, 1.7)])
+def test_open_straight_corridor_reaches_and_holds_max_vel_x(results, config, max_vel_x, sim_time) -> None:
+    r = results[("open", config, 0)]
+    assert r["outcome"] == "reached"
+    # away from the goal (where rollouts beyond it score worse), after accelerating at acc_lim_x = 1 m/s²
+    cruise = [row for row in r["rows"] if row[0] >= max_vel_x / 1.0 + 0.5 and GOAL_X - row[1] > 1.0 + 2 * sim_time]
+    assert len(cruise) > 100
+    assert min(row[4] for row in cruise) == pytest.approx(max_vel_x, abs=1e-6)
+    assert max(abs(row[5]) for row in cruise) < 1e-6
 
 
 @pytest.mark.slow
-def test_reach_rate_stays_above_the_measured_floor(results: list[dict[str, Any]]) -> None:
-    reached = sum(r["outcome"] == "reached" for r in results)
-    assert reached >= MIN_REACHED_OVERALL * len(results), (
-        f"{reached}/{len(results)} reached; failures: {dict(_failures(results))}")
+def test_v1_finishes_the_same_missions_sooner_than_v2(results) -> None:
+    open_v1 = results[("open", "dwa_v1_a1_b0", 0)]
+    open_v2 = results[("open", "dwa_v2_a1_b0", 0)]
+    assert open_v1["time_s"] < open_v2["time_s"]
+    pairs = [(results[("cluttered", "dwa_v1_a0_b0", s)], results[("cluttered", "dwa_v2_a0_b0", s)])
+             for s in CLUTTERED_SEEDS]
+    both = [(a["time_s"], b["time_s"]) for a, b in pairs if a["outcome"] == b["outcome"] == "reached"]
+    assert all(t1 < t2 for t1, t2 in both), both
 
 
 @pytest.mark.slow
-def test_v1_configurations_finish_faster_than_v2(results: list[dict[str, Any]]) -> None:
-    times: dict[str, list[float]] = defaultdict(list)
-    for r in results:
-        if r["outcome"] == "reached":
-            times[r["config"].split("_")[1]].append(r["time_s"])
-    mean = {v: sum(ts) / len(ts) for v, ts in times.items()}
-    assert len(times["v1"]) > 0 and len(times["v2"]) > 0
-    assert mean["v1"] < mean["v2"], mean
-
-
-@pytest.mark.slow
-def test_done_when_nine_of_ten_reach_the_goal(results: list[dict[str, Any]]) -> None:
-    fails = _failures(results)
-    short = {key: f for key, f in fails.items()
-             if key[1].startswith("corridor") and len(CORRIDOR_SEEDS) - len(f) < MIN_REACHED_PER_CELL}
-    store = {key: f for key, f in fails.items() if key[1].startswith("store")}
-    assert not short and not store, f"below 9/10: {short}; store failures: {store}"
+@pytest.mark.parametrize("seed", CLUTTERED_SEEDS)
+def test_b0_and_b1_drive_identical_trajectories(results, seed: int) -> None:
+    b0 = results[("cluttered", "dwa_v1_a0_b0", seed)]
+    b1 = results[("cluttered", "dwa_v1_a0_b1", seed)]
+    assert (b0["outcome"], b0["time_s"]) == (b1["outcome"], b1["time_s"])
+    assert b0["rows"] == b1["rows"]

@@ -17,13 +17,13 @@ from ctxnav.nav.configs import (
 from ctxnav.nav.dwa import DWAConfig, DWAPlanner
 from ctxnav.nav.errors import ConfigError
 from ctxnav.nav.planner import LocalPlanner
-from ctxnav.sim.robot import RobotSpec
+from ctxnav.world.robot import default_robot
 
 NAMES = [f"{p}_{v}_{a}_{b}" for p, v, a, b in itertools.product(("dwa", "teb"), ("v1", "v2"), ("a0", "a1"),
                                                                   ("b0", "b1"))]
 
 
-def test_the_sixteen_configurations_follow_spec_section_5():
+def test_the_sixteen_configurations_follow_the_replication():
     configs = load_configurations()
     assert sorted(configs) == sorted(NAMES)
     for name in NAMES:
@@ -37,6 +37,8 @@ def test_the_sixteen_configurations_follow_spec_section_5():
             assert cfg.sim_time == {"a0": 1.0, "a1": 1.7}[a]
             assert cfg.scaling_speed == {"b0": 1.0, "b1": 0.25}[b]
             assert (cfg.vx_samples, cfg.vth_samples, cfg.max_vel_trans) == (5, 10, 1.0)
+            assert (cfg.path_distance_bias, cfg.goal_distance_bias) == (32.0, 24.0)
+            assert (cfg.min_vel_trans, cfg.min_vel_x) == (0.0, -1.0)
         else:
             assert cfg.weight_obstacle == {"a0": 50.0, "a1": 80.0}[a]
             assert cfg.inflation_dist == {"b0": 0.3, "b1": 0.4}[b]
@@ -45,7 +47,9 @@ def test_the_sixteen_configurations_follow_spec_section_5():
 
 @pytest.mark.parametrize("name", ["dwa_v1_a0_b0", "teb_v2_a1_b1"])
 def test_make_planner_builds_each_kind(name):
-    planner = make_planner(load_configurations()[name], RobotSpec())
+    # the DWA planner takes the robot description; each planner also builds its own default robot
+    robot = default_robot() if name.startswith("dwa") else None
+    planner = make_planner(load_configurations()[name], robot)
     assert isinstance(planner, LocalPlanner) and planner.name == name.split("_")[0]
     if name.startswith("dwa"):
         assert isinstance(planner, DWAPlanner) and planner.config.sim_time == 1.0
@@ -86,8 +90,8 @@ def test_unknown_configuration_lists_known_names():
      r"bad\.yaml: configuration 'c1': field 'max_vel_x': Input should be a valid number"),
     ("version: 1\nconfigurations:\n  c1: {planner: dwa, params: {vx_samples: 0}}\n",
      r"bad\.yaml: configuration 'c1': field 'vx_samples': .*greater than or equal to 1"),
-    ("version: 1\nconfigurations:\n  c1: {planner: dwa, params: {min_vel_x: 0.9, max_vel_x: 0.5}}\n",
-     r"bad\.yaml: configuration 'c1': .*min_vel_x \(0\.9\) must not exceed max_vel_x \(0\.5\)"),
+    ("version: 1\nconfigurations:\n  c1: {planner: dwa, params: {acc_lim_theta: 21}}\n",
+     r"bad\.yaml: configuration 'c1': field 'acc_lim_theta': .*less than or equal to 20"),
     ("version: 1\nconfigurations:\n  c1: {planner: dwa, params: {max_speed: 1}}\n",
      r"bad\.yaml: configuration 'c1': field 'max_speed': Extra inputs are not permitted"),
     ("version: 1\nconfigurations:\n  c1: {planner: teb, params: {weight_obstacle: -1}}\n",
