@@ -21,7 +21,6 @@ from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
 
 
-
 class Scene(NamedTuple):
     """A local costmap around the robot, the whole-route plan and the robot state."""
 

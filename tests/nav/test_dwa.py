@@ -12,7 +12,14 @@ from ctxnav.nav.configs import load_configurations, planner_config
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.nav.dwa import DWAConfig, DWAPlanner
 from ctxnav.nav.dwa.critics import CriticParams, footprint_cost, footprint_scale, line_cost
-from ctxnav.nav.dwa.generator import dynamic_window, rollout, rollout_steps, sample_passes_filters, samples, velocity_samples
+from ctxnav.nav.dwa.generator import (
+    dynamic_window,
+    rollout,
+    rollout_steps,
+    sample_passes_filters,
+    samples,
+    velocity_samples,
+)
 from ctxnav.nav.dwa.scorer import CODE_ALL_REJECTED, CODE_OK
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
@@ -58,7 +65,7 @@ def test_config_defaults_are_dwaplanner_cfg():
     assert (cfg.max_vel_theta, cfg.min_vel_theta, cfg.acc_lim_x, cfg.acc_lim_theta) == (1.0, 0.4, 2.5, 3.2)
     assert (cfg.scaling_speed, cfg.max_scaling_factor, cfg.forward_point_distance) == (0.25, 0.2, 0.325)
     assert (cfg.oscillation_reset_dist, cfg.oscillation_reset_angle) == (0.05, 0.2)
-    assert not cfg.apply_footprint_scaling
+    assert not cfg.apply_footprint_scaling and not cfg.prune_plan
 
 
 def test_packaged_dwa_configurations_are_the_replications():
@@ -218,7 +225,7 @@ def test_centre_on_inscribed_rejects_through_the_path_map_only():
     plan = straight_plan(y=0.105)
     code, *_ = kernel(DWAPlanner(replication()), cm, plan, state)
     assert code == CODE_ALL_REJECTED
-    code, v, _, cost, _ = kernel(DWAPlanner(replication(path_distance_bias=0.0, goal_distance_bias=0.0)), cm, plan,
+    code, _v, _, cost, _ = kernel(DWAPlanner(replication(path_distance_bias=0.0, goal_distance_bias=0.0)), cm, plan,
                                  state)
     assert code == CODE_OK and cost == pytest.approx(0.01 * INSCRIBED)   # the obstacle critic only costs it
     # a plan cell is a path-map target (distance 0, never an obstacle), but the goal map still rejects it
@@ -346,8 +353,12 @@ def test_stop_then_rotate_at_the_goal_then_goal_reached():
 
 
 def test_plan_is_cut_to_half_the_window_and_pruned():
-    planner = DWAPlanner(replication())
     plan = straight_plan(x0=-10.0, x1=10.0)
+    unpruned = DWAPlanner(replication())
+    unpruned.set_plan(plan)
+    local = unpruned._local_plan(0.0, 0.0, free_costmap())
+    assert -2.5 - 1e-6 < local[0, 0] < -2.4 and unpruned._start == 0          # from the first point within 2.5 m
+    planner = DWAPlanner(replication(prune_plan=True))
     planner.set_plan(plan)
     local = planner._local_plan(0.0, 0.0, free_costmap())
     assert local[0, 0] == pytest.approx(-0.95, abs=1e-9)                # the first point within 1 m

@@ -165,7 +165,7 @@ def reference_cycle(costs: np.ndarray, res: float, ox: float, oy: float, local_p
     gx, gy = plan[-1]
     align_scale = pdist if (x - gx) ** 2 + (y - gy) ** 2 > fpd * fpd else 0.0
     angle = math.atan2(gy - y, gx - x)
-    front = plan[:-1] + [(gx + fpd * math.cos(angle), gy + fpd * math.sin(angle))]
+    front = [*plan[:-1], (gx + fpd * math.cos(angle), gy + fpd * math.sin(angle))]
     adjusted = adjust_plan(plan, res)
     path_map = bfs_map(costs, _plan_seeds(costs, res, ox, oy, adjusted))
     goal_map = bfs_map(costs, _local_goal(costs, res, ox, oy, adjusted))

@@ -287,7 +287,7 @@ def seed_local_goal(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, goal: i
 @numba.njit(cache=True)
 def _blocked(c: int) -> bool:
     """Return whether a cost blocks the wave (lethal, inscribed, unknown)."""
-    return c == LETHAL or c == INSCRIBED or c == NO_INFORMATION
+    return c in (LETHAL, INSCRIBED, NO_INFORMATION)
 
 
 @numba.njit(cache=True)
@@ -350,15 +350,10 @@ def map_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndar
         # only a queued neighbour (free, or a target cell) can touch it
         size = nx * ny
         col = idx % nx
-        touchable = False
-        if col > 0 and (not _blocked(flat[idx - 1]) or dist[idx - 1] == 0):
-            touchable = True
-        elif col < nx - 1 and (not _blocked(flat[idx + 1]) or dist[idx + 1] == 0):
-            touchable = True
-        elif idx >= nx and (not _blocked(flat[idx - nx]) or dist[idx - nx] == 0):
-            touchable = True
-        elif idx + nx < size and (not _blocked(flat[idx + nx]) or dist[idx + nx] == 0):
-            touchable = True
+        touchable = ((col > 0 and (not _blocked(flat[idx - 1]) or dist[idx - 1] == 0))
+                     or (col < nx - 1 and (not _blocked(flat[idx + 1]) or dist[idx + 1] == 0))
+                     or (idx >= nx and (not _blocked(flat[idx - nx]) or dist[idx - nx] == 0))
+                     or (idx + nx < size and (not _blocked(flat[idx + nx]) or dist[idx + nx] == 0)))
         if not touchable:
             return size + 1
     return settle(dist, queue, ht, flat, nx, ny, idx)

@@ -1,9 +1,10 @@
 """DWAPlanner: ROS dwa_local_planner 1.16.7 behind the ``LocalPlanner`` protocol.
 
 Per cycle, as ``dwa_planner_ros.cpp``: the global plan is cut to the points within half the local costmap's
-size of the robot (``transformGlobalPlan``) and pruned up to the first point within 1 m (``prunePlan``, which
-also drops them from the stored plan); the goal check needs both tolerances and a stopped robot; inside the
-xy tolerance ``latched_stop_rotate_controller.cpp`` brakes, then turns in place; otherwise one
+size of the robot (``transformGlobalPlan``) and, with ``prune_plan``, pruned up to the first point within 1 m
+(``prunePlan``, which also drops them from the stored plan); the goal check needs both tolerances and a
+stopped robot; inside the xy tolerance ``latched_stop_rotate_controller.cpp`` brakes, then turns in place;
+otherwise one
 :func:`ctxnav.nav.dwa.scorer.dwa_cycle` and the oscillation flags are updated from its command.
 """
 
@@ -50,7 +51,7 @@ class DWAConfig(BaseModel):
     acc_lim_x: float = Field(2.5, ge=0.0, le=20.0)
     acc_lim_theta: float = Field(3.2, ge=0.0, le=20.0)
     acc_lim_trans: float = Field(0.1, ge=0.0)  # read by ROS, unused by the 1.16.7 generator
-    prune_plan: bool = True
+    prune_plan: bool = False  # local_planner_limits' default (TrajectoryPlannerROS defaults to true)
     xy_goal_tolerance: float = 0.1
     yaw_goal_tolerance: float = 0.1
     trans_stopped_vel: float = 0.1
