@@ -237,7 +237,7 @@ def clear_map(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, nx: int, ny: 
 
 @numba.njit(cache=True)
 def _push_seed(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, idx: int) -> None:
-    """Queue a target cell with distance 0 (a repeated cell is queued again, as ROS does; harmless)."""
+    """Queue a target cell with distance 0."""
     dist[idx] = 0
     queue[ht[1]] = idx
     ht[1] += 1
@@ -246,7 +246,7 @@ def _push_seed(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, idx: int) ->
 @numba.njit(cache=True)
 def seed_plan(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, costs: np.ndarray, res: float, ox: float,
               oy: float, plan: np.ndarray) -> int:
-    """Seed the plan cells (MapGrid::setTargetCells) of an adjusted plan; return the number of seeds."""
+    """Seed the plan cells (MapGrid::setTargetCells) of an adjusted plan; return the number of distinct seeds."""
     ny, nx = costs.shape
     started = False
     count = 0
@@ -254,9 +254,11 @@ def seed_plan(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, costs: np.nda
         col, row = world_to_map(plan[i, 0], plan[i, 1], ox, oy, res, nx, ny)
         if col >= 0 and costs[row, col] != NO_INFORMATION:
             idx = row * nx + col
-            if ht[1] < queue.shape[0]:
+            # ROS queues a repeated cell again; popping it twice changes nothing, and queueing it once keeps
+            # the queue within one slot per cell
+            if dist[idx] != 0:
                 _push_seed(dist, queue, ht, idx)
-            count += 1
+                count += 1
             started = True
         elif started:
             break
