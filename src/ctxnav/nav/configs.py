@@ -1,4 +1,4 @@
-"""Named local-planner configurations (SPEC §5): loaded from YAML, validated, turned into planners.
+"""Named local-planner configurations (the paper's 16): loaded from YAML, validated, turned into planners.
 
 File format (the package ships ``ctxnav/configs/configurations.yaml``; user files look the same)::
 

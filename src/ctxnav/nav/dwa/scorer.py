@@ -227,6 +227,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
 
     # --- exact scores in order of increasing bound
     order = np.argsort(bound, kind="mergesort")
+    start_cost = -100  # the current pose's footprint cost, once needed
     best = -1
     best_cost = np.inf
     for oi in range(m):
@@ -272,8 +273,17 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             worst = 0
             rejected = False
             loses = False
-            for i in range(n):
-                f = footprint_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts)
+            # every rollout starts at the current pose: its footprint is costed once, first; the other points
+            # are scanned from the end, where a trajectory usually meets what rejects it (the max and any
+            # rejection do not depend on the order)
+            for j in range(n):
+                i = 0 if j == 0 else n - j
+                if i == 0 and scale == 1.0:
+                    if start_cost == -100:
+                        start_cost = footprint_cost(costs, res, ox, oy, x, y, yaw, verts)
+                    f = start_cost
+                else:
+                    f = footprint_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts)
                 if f < 0:
                     rejected = True
                     break
