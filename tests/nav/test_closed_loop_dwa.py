@@ -19,6 +19,7 @@ from ctxnav.world.corridor import write_corridor
 OPEN = (4.0, 1000.0)        # 4 m wide, no obstacle (int(4·21/1000) = 0)
 CLUTTERED = (4.0, 8.0)      # the training corridor_w4_C8
 CLUTTERED_SEEDS = (0, 1)
+NARROW = (3.0, 4.0)         # the training corridor_w3_C4
 GOAL_X = 26.0
 
 
@@ -40,7 +41,9 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str, in
     root = tmp_path_factory.mktemp("dwa_closed_loop")
     open_path = str(write_corridor(root / "open", *OPEN))
     cluttered_path = str(write_corridor(root / "cluttered", *CLUTTERED))
-    jobs = [("open", open_path, f"dwa_v{v}_a1_b0", 0) for v in (1, 2)]
+    narrow_path = str(write_corridor(root / "narrow", *NARROW))
+    jobs = [(env, path, f"dwa_v{v}_a1_b0", 0) for v in (1, 2) for env, path in (("open", open_path),
+                                                                                 ("narrow", narrow_path))]
     jobs += [("cluttered", cluttered_path, f"dwa_v{v}_a0_b{b}", seed) for v in (1, 2) for b in (0, 1)
              for seed in CLUTTERED_SEEDS if v == 1 or b == 0]
     out: list[dict[str, Any]] = []
@@ -71,6 +74,7 @@ def test_v1_finishes_the_same_missions_sooner_than_v2(results) -> None:
     assert open_v1["time_s"] < open_v2["time_s"]
     pairs = [(results[("cluttered", "dwa_v1_a0_b0", s)], results[("cluttered", "dwa_v2_a0_b0", s)])
              for s in CLUTTERED_SEEDS]
+    pairs.append((results[("narrow", "dwa_v1_a1_b0", 0)], results[("narrow", "dwa_v2_a1_b0", 0)]))
     both = [(a["time_s"], b["time_s"]) for a, b in pairs if a["outcome"] == b["outcome"] == "reached"]
     assert all(t1 < t2 for t1, t2 in both), both
 
