@@ -53,6 +53,8 @@ def test_make_planner_builds_each_kind(name):
     assert isinstance(planner, LocalPlanner) and planner.name == name.split("_")[0]
     if name.startswith("dwa"):
         assert isinstance(planner, DWAPlanner) and planner.config.sim_time == 1.0
+        unpadded = make_planner(load_configurations()[name], robot, footprint_padding=0.0)
+        assert abs(unpadded.footprint).max() == 0.525
 
 
 def test_configuration_is_frozen():

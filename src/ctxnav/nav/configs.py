@@ -75,14 +75,18 @@ def planner_config(configuration: PlannerConfiguration) -> BaseModel:
         raise ConfigError(f"{prefix}configuration '{configuration.name}':{field_part} {msg}") from err
 
 
-def make_planner(configuration: PlannerConfiguration, robot: RobotDescription | None = None) -> LocalPlanner:
+def make_planner(configuration: PlannerConfiguration, robot: RobotDescription | None = None,
+                 **options: Any) -> LocalPlanner:
     """Return a ready local planner for a configuration and robot (None: the planner's default robot).
+
+    ``options`` go to the planner's constructor as keywords (e.g. DWA's ``footprint_padding``, the local
+    costmap's setting).
 
     Raises:
         ConfigError: as :func:`planner_config`.
     """
     _, planner_cls = _planner_classes(configuration)
-    return planner_cls(planner_config(configuration), robot)
+    return planner_cls(planner_config(configuration), robot, **options)
 
 
 def load_configurations(extra_files: Iterable[str | Path] = ()) -> dict[str, PlannerConfiguration]:
