@@ -106,3 +106,11 @@ def test_kernel_picks_the_oracles_sample_on_cluttered_corridors():
             local = planner._local_plan(st_.pose.x, st_.pose.y, scene.costmap)
             assert_same_choice(planner, scene.costmap, local, st_.pose.x, st_.pose.y, st_.pose.yaw, st_.v, st_.w,
                                OscillationFlags(False, False, False, False))
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(st.integers(0, 10**6), st.sampled_from(NAMES))
+def test_kernel_picks_the_oracles_sample_with_20x20_samples(seed, name):
+    cfg = planner_config(load_configurations()[name]).model_copy(update={"vx_samples": 20, "vth_samples": 20})
+    costmap, plan, x, y, yaw, v, w = random_scene(seed, 0.05, 5.0)
+    assert_same_choice(DWAPlanner(cfg), costmap, plan, x, y, yaw, v, w, OscillationFlags(False, False, False, False))
