@@ -1,4 +1,4 @@
-"""Named local-planner configurations (SPEC §5): loaded from YAML, validated, turned into planners.
+"""Named local-planner configurations (the paper's 16): loaded from YAML, validated, turned into planners.
 
 File format (the package ships ``ctxnav/configs/configurations.yaml``; user files look the same)::
 
@@ -75,14 +75,18 @@ def planner_config(configuration: PlannerConfiguration) -> BaseModel:
         raise ConfigError(f"{prefix}configuration '{configuration.name}':{field_part} {msg}") from err
 
 
-def make_planner(configuration: PlannerConfiguration, robot: RobotDescription | None = None) -> LocalPlanner:
-    """Return a ready local planner for a configuration.
+def make_planner(configuration: PlannerConfiguration, robot: RobotDescription | None = None,
+                 **options: Any) -> LocalPlanner:
+    """Return a ready local planner for a configuration and robot (None: the planner's default robot).
+
+    ``options`` go to the planner's constructor as keywords (e.g. DWA's ``footprint_padding``, the local
+    costmap's setting).
 
     Raises:
         ConfigError: as :func:`planner_config`.
     """
     _, planner_cls = _planner_classes(configuration)
-    return planner_cls(planner_config(configuration), robot)
+    return planner_cls(planner_config(configuration), robot, **options)
 
 
 def load_configurations(extra_files: Iterable[str | Path] = ()) -> dict[str, PlannerConfiguration]:
