@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
+from ctxnav.nav import costmap
 from ctxnav.nav.costmap import (
     FREE_SPACE,
     INSCRIBED,
@@ -18,13 +19,9 @@ from ctxnav.nav.costmap import (
     NO_INFORMATION,
     CellBounds,
     Costmap2D,
-    GlobalCostmap,
-    GlobalCostmapConfig,
     InflationLayer,
     Layer,
     LayeredCostmap,
-    LocalCostmap,
-    LocalCostmapConfig,
     ObstacleLayer,
     StaticLayer,
     _clear_line,
@@ -34,12 +31,41 @@ from ctxnav.nav.costmap import (
 )
 from ctxnav.nav.errors import ConfigError
 from ctxnav.sim.lidar import Lidar, Scan, StaticRayGrid, pack_obstacles
+from ctxnav.world.footprint import Footprint
 from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyMap
 from ctxnav.world.scenario import Obstacle
 from ctxnav.world.store import build_store_map
 
 RES = 0.05
+# the hand-computed expectations below are for a robot of inscribed radius 0.2 m, unpadded, at 0.05 m
+_ROBOT = Footprint.rectangle(0.6, 0.4)
+
+
+def LocalCostmapConfig(**fields) -> costmap.LocalCostmapConfig:
+    """Return a local costmap config at 0.05 m without footprint padding unless the test says otherwise."""
+    fields.setdefault("resolution", RES)
+    fields.setdefault("footprint_padding_m", 0.0)
+    return costmap.LocalCostmapConfig(**fields)
+
+
+def GlobalCostmapConfig(**fields) -> costmap.GlobalCostmapConfig:
+    """Return a global costmap config without footprint padding unless the test says otherwise."""
+    fields.setdefault("footprint_padding_m", 0.0)
+    return costmap.GlobalCostmapConfig(**fields)
+
+
+def LocalCostmap(config=None, **kw) -> costmap.LocalCostmap:
+    """Return a local costmap for the 0.2 m robot."""
+    kw.setdefault("footprint", _ROBOT)
+    return costmap.LocalCostmap(config or LocalCostmapConfig(), **kw)
+
+
+def GlobalCostmap(grid_map, config=None, **kw) -> costmap.GlobalCostmap:
+    """Return a global costmap for the 0.2 m robot."""
+    kw.setdefault("footprint", _ROBOT)
+    return costmap.GlobalCostmap(grid_map, config or GlobalCostmapConfig(), **kw)
+
 
 
 def _map(rows: int, cols: int, occupied: list[tuple[int, int]] = (), unknown: list[tuple[int, int]] = (),
@@ -133,15 +159,16 @@ def test_beam_beyond_obstacle_range_is_not_marked_but_clears() -> None:
     assert int((local.costmap.costs == LETHAL).sum()) == 0
 
 
-def test_inf_beam_clears_up_to_raytrace_range_only() -> None:
-    local = _obstacle_only()
+def test_inf_beam_clears_up_to_raytrace_range_only_when_inf_is_not_invalid() -> None:
+    local = LocalCostmap(LocalCostmapConfig(width_m=8.0, height_m=8.0, use_inflation_layer=False,
+                                            inf_is_invalid=False))
     pose = Pose(0.01, 0.01, 0.0)
     local.update(pose, _scan([2.0]))
     assert local.costmap.cost_at(2.01, 0.01) == LETHAL
     local.update(pose, _scan([math.inf]))
     assert local.costmap.cost_at(2.01, 0.01) == FREE_SPACE
     # a mark past the raytrace range (3 m) survives a no-return beam
-    far = ObstacleLayer(obstacle_range_m=5.0)
+    far = ObstacleLayer(obstacle_range_m=5.0, inf_is_invalid=False)
     far_map = LayeredCostmap(Costmap2D(np.zeros((20, 100), np.uint8), RES, -0.5, -0.5), [far])
     far_map.update(pose, _scan([3.5]))
     assert far_map.master.cost_at(3.51, 0.01) == LETHAL
@@ -199,26 +226,27 @@ def test_bresenham_matches_costmap_2d_error_term() -> None:
     rng = np.random.default_rng(3)
     for _ in range(300):
         x0, y0 = (int(v) for v in rng.integers(0, 40, 2))
-        x1, y1 = (int(v) for v in rng.integers(-30, 70, 2))
+        x1, y1 = (int(v) for v in rng.integers(0, 40, 2))
         fast = np.full((40, 40), 254, np.uint8)
         slow = fast.copy()
-        # with an unbounded keep distance every visited cell is cleared, exactly as costmap_2d does
-        _clear_line(fast.reshape(-1), 40, 40, x0, y0, x1, y1, x0 + 0.5, y0 + 0.5, 1.0, 0.0, 1e9)
+        # without the keep distance every visited cell is cleared, exactly as costmap_2d does
+        _clear_line(fast.reshape(-1), 40, x0, y0, x1, y1, 1e9, x0 + 0.5, y0 + 0.5, 1.0, 0.0, -1.0,
+                    np.zeros(2 + 40 * 40, np.int64) + 1)
         reference(slow, x0, y0, x1, y1)
         assert np.array_equal(fast, slow), (x0, y0, x1, y1)
 
 
-def test_grazing_beam_keeps_an_obstacle_corner_a_central_beam_clears_it() -> None:
+def test_keep_grazed_obstacles_keeps_a_corner_a_central_beam_clears() -> None:
     # a beam from the centre of cell (0, 0) at a shallow angle visits cell (10, 1) near its corner only
     angle = math.atan2(1.0, 20.0)
     ux, uy = math.cos(angle), math.sin(angle)
     grid = np.zeros((5, 40), np.uint8)
     grid[1, 10] = 254
-    _clear_line(grid.reshape(-1), 5, 40, 0, 0, 20, 1, 0.5, 0.5, ux, uy, 0.35)
+    _clear_line(grid.reshape(-1), 40, 0, 0, 20, 1, 1e9, 0.5, 0.5, ux, uy, 0.35, np.array([1, 40] + [0] * 200))
     # the beam passes (10.5, 1.0): 0.5 cells from the centre (10.5, 1.5) -> the mark survives
     assert grid[1, 10] == 254
     grid[0, 5] = 254  # the beam passes 0.25 cells from this centre (5.5, 0.5 + 0.25)
-    _clear_line(grid.reshape(-1), 5, 40, 0, 0, 20, 1, 0.5, 0.5, ux, uy, 0.35)
+    _clear_line(grid.reshape(-1), 40, 0, 0, 20, 1, 1e9, 0.5, 0.5, ux, uy, 0.35, np.array([1, 40] + [0] * 200))
     assert grid[0, 5] == 0
 
 
@@ -324,7 +352,7 @@ def test_inflation_keeps_unknown_unless_inscribed() -> None:
 
 
 def test_scan_clears_unknown_space_when_tracked() -> None:
-    config = LocalCostmapConfig(track_unknown_space=True, use_inflation_layer=False)
+    config = LocalCostmapConfig(track_unknown_space=True, use_inflation_layer=False, footprint_clearing_enabled=False)
     local = LocalCostmap(config)
     costs = local.update(Pose(0.01, 0.01, 0.0), _scan([1.0])).costs
     assert local.costmap.cost_at(0.5, 0.01) == FREE_SPACE

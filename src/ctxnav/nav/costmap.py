@@ -9,6 +9,7 @@ covers the whole static map and recomputes only the window the last scan touched
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import NamedTuple, Protocol, TypeVar, runtime_checkable
@@ -20,7 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ctxnav.nav.errors import ConfigError
 from ctxnav.sim.lidar import Scan
 from ctxnav.validation import first_error
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.footprint import Footprint, convex_fill_cells, transform_polygon
+from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import UNKNOWN, OccupancyMap
 
 FREE_SPACE = 0
@@ -101,6 +103,11 @@ class CellBounds(NamedTuple):
         """Whether the window holds no cell."""
         return self.col0 >= self.col1 or self.row0 >= self.row1
 
+    @property
+    def area(self) -> int:
+        """Number of cells in the window."""
+        return 0 if self.empty else (self.col1 - self.col0) * (self.row1 - self.row0)
+
     def union(self, other: CellBounds) -> CellBounds:
         """Return the smallest window holding both windows."""
         # unpacked once: this runs several times per costmap update
@@ -117,6 +124,12 @@ class CellBounds(NamedTuple):
         if self.empty:
             return self
         return CellBounds(self.col0 - cells, self.row0 - cells, self.col1 + cells, self.row1 + cells)
+
+    def shifted(self, dcol: int, drow: int) -> CellBounds:
+        """Return the window moved by (dcol, drow) cells (an empty window stays empty)."""
+        if self.empty:
+            return self
+        return CellBounds(self.col0 + dcol, self.row0 + drow, self.col1 + dcol, self.row1 + drow)
 
     def clipped(self, size_x: int, size_y: int) -> CellBounds:
         """Return the window restricted to a grid of ``size_x`` columns and ``size_y`` rows."""
@@ -264,9 +277,8 @@ class StaticLayer:
         self._needs_full = True
 
     def update_origin(self, master: Costmap2D, dcol: int, drow: int) -> None:
-        """Follow the moved window; the whole window is copied again at the next update."""
+        """Follow the moved window (the layered costmap recomputes the cells that entered it)."""
         self._offset = (self._offset[0] + dcol, self._offset[1] + drow)
-        self._needs_full = True
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
         """Return ``bounds``, or the whole window when the window moved or was reset."""
@@ -286,44 +298,100 @@ class StaticLayer:
 
 
 class ObstacleLayer:
-    """Lidar obstacles (costmap_2d ``ObstacleLayer``): clear along every beam, then mark the returns.
+    """Lidar obstacles (costmap_2d ``ObstacleLayer``): clear along every beam, mark the returns, clear the footprint.
 
-    Each beam clears the cells on its Bresenham line from the sensor cell to the return cell (both
-    included), or to ``raytrace_range_m`` for +inf beams and longer returns; then every finite return
-    closer than ``obstacle_range_m`` marks its cell LETHAL. NaN, −inf and returns below ``range_min``
-    are ignored; returns beyond ``range_max`` count as no return. The sensor sits at the robot centre.
-    Deliberate difference: ROS scales the clearing length in whole cells along the major axis; here the
-    end point is placed at ``raytrace_range_m`` in metres first (at most one cell apart).
+    Each update, in costmap_2d's order: every valid beam (``range_min <= r < range_max``; ``inf_is_invalid``
+    False turns +inf into a return at ``range_max``) clears the cells of its Bresenham line from the sensor
+    cell to the return, at most ``raytrace_range_m`` long; then every valid return closer than
+    ``obstacle_range_m`` marks its cell LETHAL; then, with ``footprint_clearing_enabled``, the cells under
+    the (padded) footprint at the robot pose are set FREE. A no-return beam therefore neither marks nor
+    clears: a wall seen once stays until a beam through it returns from farther away. Beams start at
+    ``scan.origin`` (the lidar's world pose), or the robot pose when the scan has none.
+    ``update_bounds`` returns the window of cells whose value changed, so unchanged scans cost no recompute.
     """
 
     def __init__(self, *, obstacle_range_m: float = 2.5, raytrace_range_m: float = 3.0,
-                 track_unknown_space: bool = False, name: str = "obstacle") -> None:
-        """Store the ranges; the grid is allocated by ``match_size``."""
+                 track_unknown_space: bool = False, inf_is_invalid: bool = True,
+                 footprint_clearing_enabled: bool = True, footprint: Footprint | None = None,
+                 keep_grazed_obstacles: bool = False, name: str = "obstacles_layer") -> None:
+        """Store the parameters; the grid is allocated by ``match_size``.
+
+        Args:
+            footprint: the padded footprint cleared under the robot (none: no footprint clearing).
+            keep_grazed_obstacles: deviation from costmap_2d (off by default, see docs/ros-deviations.md):
+                a beam clears a lethal cell only when it passes within 0.35 cells of the cell centre.
+        """
         self.name = name
         self.obstacle_range_m = float(obstacle_range_m)
         self.raytrace_range_m = float(raytrace_range_m)
         self.track_unknown_space = track_unknown_space
+        self.inf_is_invalid = inf_is_invalid
+        self.footprint_clearing_enabled = footprint_clearing_enabled
+        self.footprint = footprint
+        self.keep_grazed_obstacles = keep_grazed_obstacles
         self.default_value = NO_INFORMATION if track_unknown_space else FREE_SPACE
         self.grid = np.zeros((0, 0), dtype=np.uint8)
-        self._shift_scratch = self.grid
         self._master: Costmap2D | None = None
         self._trig_key: tuple[int, float, float] | None = None
         self._cos = np.zeros(0)
         self._sin = np.zeros(0)
-        self._touched = np.zeros(4, dtype=np.int64)
+        self._changed = np.zeros(2, dtype=np.int64)
+        self._pending = NO_BOUNDS
+        # changes are tracked per square tile of this many cells, so that scattered changes stay small windows
+        self.tile_cells = 32
+        self.changed_windows: list[CellBounds] = []
+        # True: trace every beam cell by cell as costmap_2d does (the exactness reference of the fast path)
+        self.reference = False
+        self._lines = np.zeros((0, 4), dtype=np.int64)
+        self._scratch = np.zeros(0, dtype=np.uint8)
+        self._log = np.zeros(0, dtype=np.int64)
 
     def match_size(self, master: Costmap2D) -> None:
         """Allocate an empty grid of the master's size."""
         self._master = master
         self.grid = np.full(master.costs.shape, self.default_value, dtype=np.uint8)
-        self._shift_scratch = np.empty_like(self.grid)
 
     def update_origin(self, master: Costmap2D, dcol: int, drow: int) -> None:
         """Shift the sensed cells so that they stay at their world positions; new cells start empty."""
-        _shift_grid(self.grid, dcol, drow, self.default_value, self._shift_scratch)
+        shift_grid(self.grid, dcol, drow, self.default_value)
+        self._pending = NO_BOUNDS
+
+    def _start_changes(self) -> np.ndarray:
+        rows, cols = self.grid.shape
+        t = self.tile_cells
+        tx = -(-cols // t)
+        ty = -(-rows // t)
+        changed = self._changed
+        if changed.size != 2 + tx * ty or changed[0] != t:
+            changed = self._changed = np.zeros(2 + tx * ty, dtype=np.int64)
+            changed[0], changed[1] = t, tx
+        else:
+            changed[2:] = 0
+        return changed
+
+    def _changes(self) -> CellBounds:
+        """Return the union of the changed tiles and add their windows (runs of tiles) to ``changed_windows``."""
+        changed = self._changed
+        t, tx = int(changed[0]), int(changed[1])
+        flags = np.flatnonzero(changed[2:])
+        if flags.size == 0:
+            return NO_BOUNDS
+        rows, cols = self.grid.shape
+        union = NO_BOUNDS
+        start = prev = int(flags[0])
+        for f in [*flags[1:].tolist(), -2]:
+            if f == prev + 1 and f % tx != 0:
+                prev = f
+                continue
+            r, c0 = divmod(start, tx)
+            box = CellBounds(c0 * t, r * t, min((prev % tx + 1) * t, cols), min((r + 1) * t, rows))
+            self.changed_windows.append(box)
+            union = union.union(box)
+            start = prev = f
+        return union
 
     def mark_and_clear(self, scan: Scan, x: float, y: float, yaw: float) -> CellBounds:
-        """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the touched cells."""
+        """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the changed cells."""
         master = self._master
         if master is None:
             raise ConfigError(f"{self.name}: layer used before match_size")
@@ -332,17 +400,75 @@ class ObstacleLayer:
         if key != self._trig_key:
             angles = scan.angles()
             self._cos, self._sin, self._trig_key = np.cos(angles), np.sin(angles), key
-        out = self._touched
-        _raytrace_scan(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, math.cos(yaw),
-                       math.sin(yaw), self._cos, self._sin, ranges, scan.range_min_m, scan.range_max_m,
-                       self.obstacle_range_m, self.raytrace_range_m, out)
-        return CellBounds(*out.tolist())
+        changed = self._start_changes()
+        keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
+        ranges = np.asarray(ranges, dtype=np.float64)
+        if self.reference:
+            _raytrace_scan(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, math.cos(yaw),
+                           math.sin(yaw), self._cos, self._sin, ranges, float(scan.range_min_m),
+                           float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
+                           self.inf_is_invalid, keep, changed)
+            return self._changes()
+        if self._lines.shape[0] != ranges.size:
+            self._lines = np.zeros((ranges.size, 4), dtype=np.int64)
+        if self._scratch.size != self.grid.size:
+            self._scratch = np.zeros(self.grid.size, dtype=np.uint8)
+            self._log = np.zeros(self.grid.size, dtype=np.int64)
+        flat = self.grid.reshape(-1)
+        words = flat[:flat.size - flat.size % 8].view(np.uint64)
+        _raytrace_scan_fast(self.grid, words, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
+                            math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
+                            float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
+                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
+                            self.inf_is_invalid, keep, self._lines, self._scratch, self._log, changed)
+        return self._changes()
+
+    def clear_footprint(self, robot: Pose) -> CellBounds:
+        """Set FREE the cells under the footprint at the robot pose (costmap_2d ``setConvexPolygonCost``).
+
+        As costmap_2d, nothing is cleared when a footprint vertex lies off the grid.
+        """
+        master = self._master
+        if master is None or self.footprint is None:
+            return NO_BOUNDS
+        changed = self._start_changes()
+        _clear_polygon(self.grid, self.footprint.vertices, robot.x, robot.y, robot.yaw, master.origin_x,
+                       master.origin_y, master.resolution, changed)
+        return self._changes()
+
+    def clear_outside(self, robot: Pose, reset_distance_m: float) -> CellBounds:
+        """Reset every cell outside the square of side ``reset_distance_m`` centred on the robot to unknown.
+
+        As ``clear_costmap_recovery``'s ``clearMap`` and costmap_2d's ``CostmapLayer::clearArea``: cells
+        strictly inside the square are kept, the others become NO_INFORMATION (which the maximum
+        combination ignores, so they read as free when unknown space is not tracked).
+        """
+        master = self._master
+        if master is None:
+            return NO_BOUNDS
+        res = master.resolution
+        half = 0.5 * reset_distance_m
+        sx = int(math.floor((robot.x - half - master.origin_x) / res))
+        sy = int(math.floor((robot.y - half - master.origin_y) / res))
+        ex = int(math.floor((robot.x - half + reset_distance_m - master.origin_x) / res))
+        ey = int(math.floor((robot.y - half + reset_distance_m - master.origin_y) / res))
+        changed = self._start_changes()
+        _clear_outside_square(self.grid, sx, sy, ex, ey, NO_INFORMATION, changed)
+        bounds = self._changes()
+        self._pending = self._pending.union(bounds)
+        return bounds
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
-        """Sense the scan from the robot pose and grow ``bounds`` by the touched cells."""
-        if scan is None:
-            return bounds
-        return bounds.union(self.mark_and_clear(scan, robot.x, robot.y, robot.yaw))
+        """Sense the scan from its origin (or the robot pose), clear the footprint, grow ``bounds`` by the changes."""
+        out = bounds.union(self._pending)
+        self.changed_windows = [] if self._pending.empty else [self._pending]
+        self._pending = NO_BOUNDS
+        if scan is not None:
+            origin = getattr(scan, "origin", None) or robot
+            out = out.union(self.mark_and_clear(scan, origin.x, origin.y, origin.yaw))
+        if self.footprint_clearing_enabled:
+            out = out.union(self.clear_footprint(robot))
+        return out
 
     def update_costs(self, master: Costmap2D, bounds: CellBounds) -> None:
         """Combine the sensed cells into the master by maximum (unknown cells never overwrite)."""
@@ -411,13 +537,17 @@ class InflationLayer:
         """Follow the moved window."""
         self._offset = (self._offset[0] + dcol, self._offset[1] + drow)
         if self._static is not None:
-            self._refresh_static_window()
+            # shift the mask and copy only the strips that entered the window
+            shift_grid(self._lethal_win, dcol, drow, 0)
+            for box in entered_strips(self._lethal_win.shape, dcol, drow):
+                self._refresh_static_window(box)
 
-    def _refresh_static_window(self) -> None:
-        """Copy the static lethal mask under the master window (the static inflation is read in place)."""
+    def _refresh_static_window(self, box: CellBounds | None = None) -> None:
+        """Copy the static lethal mask under (part of) the master window (the static inflation is read in place)."""
         rows, cols = self._lethal_win.shape
+        b = box or CellBounds(0, 0, cols, rows)
         dcol, drow = self._offset
-        _copy_window(self._lethal_win, self._static_lethal, 0, rows, 0, cols, drow, dcol, 0)
+        _copy_window(self._lethal_win, self._static_lethal, b.row0, b.row1, b.col0, b.col1, drow, dcol, 0)
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
         """Grow ``bounds`` by the inflation radius: costs change that far from any changed cell."""
@@ -434,8 +564,96 @@ class InflationLayer:
         """Nothing sensed to forget."""
 
 
+_DUMMY = np.zeros((1, 1), dtype=np.uint8)
+
+
+@nb.njit(cache=True)
+def _merge_windows(boxes, size_x, size_y):
+    """Clip windows (col0, row0, col1, row1) to the grid and merge those whose union costs no more than both."""
+    n = boxes.shape[0]
+    out = np.empty((n, 4), dtype=np.int64)
+    k = 0
+    for i in range(n):
+        c0 = max(boxes[i, 0], 0)
+        r0 = max(boxes[i, 1], 0)
+        c1 = min(boxes[i, 2], size_x)
+        r1 = min(boxes[i, 3], size_y)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        merged = True
+        while merged:
+            merged = False
+            for j in range(k):
+                u0 = min(c0, out[j, 0])
+                v0 = min(r0, out[j, 1])
+                u1 = max(c1, out[j, 2])
+                v1 = max(r1, out[j, 3])
+                # crossing strips are kept apart: their union would be most of the grid
+                if (u1 - u0) * (v1 - v0) <= (c1 - c0) * (r1 - r0) + (out[j, 2] - out[j, 0]) * (out[j, 3] - out[j, 1]):
+                    c0, r0, c1, r1 = u0, v0, u1, v1
+                    out[j] = out[k - 1]
+                    k -= 1
+                    merged = True
+                    break
+        out[k, 0] = c0
+        out[k, 1] = r0
+        out[k, 2] = c1
+        out[k, 3] = r1
+        k += 1
+    return out[:k].copy()
+
+
+@nb.njit(cache=True)
+def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
+                obstacle, has_inflation, kernel, radius, static_raw, i_off_r, i_off_c, lethal_win, use_static,
+                inflate_unknown, scratch):
+    """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass)."""
+    for w in range(windows.shape[0]):
+        c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
+        if has_static:
+            _copy_window(master, static_costs, r0, r1, c0, c1, s_off_r, s_off_c, s_outside)
+        else:
+            for r in range(r0, r1):
+                _fill(master[r, c0:c1], default)
+        if has_obstacle:
+            _combine_max(master, obstacle, r0, r1, c0, c1)
+    if has_inflation:
+        for w in range(windows.shape[0]):
+            c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
+            _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, i_off_r, i_off_c, lethal_win,
+                            use_static, inflate_unknown, scratch)
+
+
+def _merged(boxes: list[CellBounds]) -> list[CellBounds]:
+    """Return windows covering the same cells, overlapping ones merged (recomputing a cell twice is wasted work)."""
+    out: list[CellBounds] = []
+    for box in boxes:
+        if box.empty:
+            continue
+        merged = True
+        while merged:
+            merged = False
+            for i, other in enumerate(out):
+                union = box.union(other)
+                # crossing strips are kept apart: their union would be most of the grid
+                if union.area <= box.area + other.area:
+                    box = union
+                    del out[i]
+                    merged = True
+                    break
+        out.append(box)
+    return out
+
+
 class LayeredCostmap:
-    """A master costmap and its ordered layers (after costmap_2d's ``LayeredCostmap``)."""
+    """A master costmap and its ordered layers (after costmap_2d's ``LayeredCostmap``).
+
+    Deliberate difference in method, not in result: costmap_2d recomputes one window per update (for a
+    rolling local costmap, its whole window: the raytrace bounds span it). Here the master is shifted
+    with the window, and only the cells within the inflation radius of a cell that changed in some layer
+    (or entered or left the window) are recomputed, in as many windows as needed. Every master cell is a
+    function of the layers within the inflation radius, so the costs equal a full recomputation.
+    """
 
     def __init__(self, master: Costmap2D, layers: Sequence[Layer], *, track_unknown_space: bool = False) -> None:
         """Bind the layers to the master grid; the first ``update`` recomputes every cell."""
@@ -443,87 +661,220 @@ class LayeredCostmap:
         self.layers = tuple(layers)
         self.default_value = NO_INFORMATION if track_unknown_space else FREE_SPACE
         self.last_bounds = NO_BOUNDS
+        self.last_windows: list[CellBounds] = []
         for layer in self.layers:
             layer.match_size(master)
+        self._inflation = tuple(layer for layer in self.layers if isinstance(layer, InflationLayer))
+        self._grow = max((layer.cell_radius for layer in self._inflation), default=0)
+        for layer in self.layers:
+            if isinstance(layer, ObstacleLayer):
+                layer.tile_cells = max(8, self._grow)
         self._full_pending = True
-        self._pending = NO_BOUNDS
+        self._extra: list[CellBounds] = []  # changed cells: recomputed with their inflation radius around
+        self._exact: list[CellBounds] = []  # cells to compute, their neighbours unchanged
+        self._pending: list[CellBounds] = []
 
     def request_full_update(self) -> None:
         """Recompute every cell at the next update."""
         self._full_pending = True
 
+    def add_changed(self, bounds: CellBounds) -> None:
+        """Recompute the cells around ``bounds`` at the next update (a layer changed outside a bounds pass)."""
+        if not bounds.empty:
+            self._extra.append(bounds)
+
     def move_origin(self, origin_x: float, origin_y: float, dcol: int, drow: int) -> None:
-        """Move the master origin by (dcol, drow) cells to (origin_x, origin_y) and tell the layers."""
-        self.master.origin_x = origin_x
-        self.master.origin_y = origin_y
-        for layer in self.layers:
-            layer.update_origin(self.master, dcol, drow)
-        self._full_pending = True
-        # a window sensed before the move is in the old cell coordinates: recompute everything instead
-        self._pending = CellBounds.full(self.master)
+        """Move the master origin by (dcol, drow) cells to (origin_x, origin_y) and tell the layers.
 
-    def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
-        """Run the bounds pass (the layers take the scan) and add its window to the pending one; return it."""
-        master = self.master
-        bounds = CellBounds.full(master) if self._full_pending else NO_BOUNDS
-        self._full_pending = False
-        for layer in self.layers:
-            bounds = layer.update_bounds(robot, scan, bounds)
-        self._pending = self._pending.union(bounds.clipped(master.size_x, master.size_y))
-        return self._pending
-
-    def update_costs(self) -> CellBounds:
-        """Run the costs pass over the pending window; return the recomputed window.
-
-        Every master cell is a function of the layers within the inflation radius (the inflation is exact),
-        so one costs pass over the union of several bounds passes gives the costs that one costs pass after
-        each of them would.
+        The master's costs move with it. The cells that entered the window are computed; their neighbours
+        keep their costs (new obstacle-layer cells are empty, and the static inflation is precomputed
+        over the whole map). The cells within the inflation radius of an edge are recomputed only when
+        obstacle-layer lethal cells left the window across it.
         """
         master = self.master
-        bounds = self._pending
-        self._pending = NO_BOUNDS
-        if not bounds.empty:
-            master.costs[bounds.row0:bounds.row1, bounds.col0:bounds.col1] = self.default_value
+        rows, cols = master.costs.shape
+        left: list[CellBounds] = []
+        for layer in self.layers:
+            if isinstance(layer, ObstacleLayer):
+                for strip in entered_strips((rows, cols), -dcol, -drow):
+                    if (layer.grid[strip.row0:strip.row1, strip.col0:strip.col1] == LETHAL).any():
+                        left.append(strip)
+        master.origin_x = origin_x
+        master.origin_y = origin_y
+        pending = self._pending
+        self._pending = []
+        shift_grid(master.costs, dcol, drow, self.default_value)
+        for layer in self.layers:
+            layer.update_origin(master, dcol, drow)
+        # windows from before the move, in the new cell coordinates (clipped later)
+        self._extra = [b.shifted(-dcol, -drow) for b in self._extra + pending]
+        self._exact = [b.shifted(-dcol, -drow) for b in self._exact]
+        self._exact += entered_strips((rows, cols), dcol, drow)
+        for strip in left:
+            # the edge line the strip left across, grown by the inflation radius later
+            edge = strip.shifted(-dcol, -drow).clipped(cols, rows)
+            if edge.empty:
+                edge = CellBounds(max(0, min(strip.col0 - dcol, cols - 1)), max(0, min(strip.row0 - drow, rows - 1)),
+                                  max(1, min(strip.col1 - dcol, cols)), max(1, min(strip.row1 - drow, rows)))
+            self._extra.append(edge)
+
+    def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
+        """Run the bounds pass (the layers take the scan), add its windows to the pending ones; return their union."""
+        master = self.master
+        boxes = self._extra
+        self._extra = []
+        if self._full_pending:
+            boxes.append(CellBounds.full(master))
+            self._full_pending = False
+        for layer in self.layers:
+            if isinstance(layer, InflationLayer):
+                continue
+            changed = layer.update_bounds(robot, scan, NO_BOUNDS)
+            windows = getattr(layer, "changed_windows", None)
+            if windows is not None:
+                boxes.extend(windows)
+            elif not changed.empty:
+                boxes.append(changed)
+        boxes = [b.expanded(self._grow) for b in boxes] + self._exact + self._pending
+        self._exact = []
+        arr = _merge_windows(np.array(boxes, dtype=np.int64).reshape(-1, 4), master.size_x, master.size_y)
+        self._pending = [CellBounds(*row) for row in arr.tolist()]
+        union = NO_BOUNDS
+        for b in self._pending:
+            union = union.union(b)
+        return union
+
+    def update_costs(self) -> CellBounds:
+        """Run the costs pass over the pending windows; return their union.
+
+        The non-inflation layers write every window first, so that the inflation of one window reads the
+        final lethal cells of the windows next to it.
+        """
+        windows = self._pending
+        self._pending = []
+        if not (windows and self._fast_pass(windows)):
+            self._generic_pass(windows)
+        union = NO_BOUNDS
+        for b in windows:
+            union = union.union(b)
+        self.last_bounds = union
+        self.last_windows = windows
+        return union
+
+    def _fast_pass(self, windows: list[CellBounds]) -> bool:
+        """Recompute the windows in one compiled call when the layers are static?, obstacle?, inflation?."""
+        kinds = [type(layer) for layer in self.layers]
+        pattern = [k for k in (StaticLayer, ObstacleLayer, InflationLayer) if k in kinds]
+        if kinds != pattern:
+            return False
+        static = next((x for x in self.layers if isinstance(x, StaticLayer)), None)
+        obstacle = next((x for x in self.layers if isinstance(x, ObstacleLayer)), None)
+        inflation = next((x for x in self.layers if isinstance(x, InflationLayer)), None)
+        dummy = _DUMMY
+        arr = np.array(windows, dtype=np.int64).reshape(-1, 4)
+        _costs_pass(self.master.costs, arr, self.default_value,
+                    static is not None, static.costs if static else dummy,
+                    static._offset[1] if static else 0, static._offset[0] if static else 0,
+                    static._outside if static else 0,
+                    obstacle is not None, obstacle.grid if obstacle else dummy,
+                    inflation is not None, inflation.kernel if inflation else dummy,
+                    inflation.cell_radius if inflation else 0,
+                    inflation._static_raw if inflation else dummy,
+                    inflation._offset[1] if inflation else 0, inflation._offset[0] if inflation else 0,
+                    inflation._lethal_win if inflation else dummy,
+                    bool(inflation is not None and inflation._static is not None),
+                    bool(inflation.inflate_unknown) if inflation else False,
+                    inflation._scratch if inflation else dummy)
+        return True
+
+    def _generic_pass(self, windows: list[CellBounds]) -> None:
+        """Recompute the windows layer by layer."""
+        master = self.master
+        for b in windows:
+            master.costs[b.row0:b.row1, b.col0:b.col1] = self.default_value
             for layer in self.layers:
-                layer.update_costs(master, bounds)
-        self.last_bounds = bounds
-        return bounds
+                if not isinstance(layer, InflationLayer):
+                    layer.update_costs(master, b)
+        for b in windows:
+            for layer in self._inflation:
+                layer.update_costs(master, b)
 
     def update(self, robot: Pose, scan: Scan | None) -> CellBounds:
-        """Run the bounds pass then the costs pass; return the recomputed window."""
+        """Run the bounds pass then the costs pass; return the union of the recomputed windows."""
         self.update_bounds(robot, scan)
         return self.update_costs()
 
 
-class LocalCostmapConfig(BaseModel):
-    """Rolling-window local costmap settings (SPEC §2: 5 × 5 m, inflation 0.2 m, 0.05 m cells)."""
+class _ObstacleSettings(BaseModel):
+    """Obstacle-layer and footprint settings shared by both costmaps (costmap_2d defaults / the paper's)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    width_m: float = Field(5.0, gt=0.0)
-    height_m: float = Field(5.0, gt=0.0)
-    resolution: float = Field(0.05, gt=0.0, description="cell side, metres")
-    inflation_radius_m: float = Field(0.2, ge=0.0)
-    cost_scaling_factor: float = Field(10.0, ge=0.0)
     obstacle_range_m: float = Field(2.5, ge=0.0)
     raytrace_range_m: float = Field(3.0, ge=0.0)
+    inf_is_invalid: bool = True
+    footprint_clearing_enabled: bool = True
+    footprint_padding_m: float = Field(0.01, ge=0.0)
+    obstacle_layer_name: str = "obstacles_layer"
+    keep_grazed_obstacles: bool = False  # deviation from costmap_2d, see docs/ros-deviations.md
     track_unknown_space: bool = False
+
+
+class LocalCostmapConfig(_ObstacleSettings):
+    """Rolling-window local costmap settings: 5 × 5 m at 0.01 m, inflation 0.2 m (docs/ros-deviations.md)."""
+
+    width_m: float = Field(5.0, gt=0.0)
+    height_m: float = Field(5.0, gt=0.0)
+    resolution: float = Field(0.01, gt=0.0, description="cell side, metres")
+    inflation_radius_m: float = Field(0.2, ge=0.0)
+    cost_scaling_factor: float = Field(10.0, ge=0.0)
     use_static_layer: bool = False
     use_obstacle_layer: bool = True
     use_inflation_layer: bool = True
 
 
-class GlobalCostmapConfig(BaseModel):
-    """Global costmap settings: the whole static map, lidar obstacles, inflation 0.4 m (SPEC §2)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class GlobalCostmapConfig(_ObstacleSettings):
+    """Global costmap settings: the whole static map, lidar obstacles, inflation 0.4 m, cost_scaling_factor 10."""
 
     inflation_radius_m: float = Field(0.4, ge=0.0)
     cost_scaling_factor: float = Field(10.0, ge=0.0)
-    obstacle_range_m: float = Field(2.5, ge=0.0)
-    raytrace_range_m: float = Field(3.0, ge=0.0)
-    track_unknown_space: bool = False
     use_obstacle_layer: bool = True
+
+
+def costmap_footprint(footprint: Footprint | None, padding_m: float) -> Footprint:
+    """Return the padded footprint a costmap uses (default: the Boxer's), as costmap_2d's ``padFootprint``."""
+    if footprint is None:
+        from ctxnav.world.robot import default_robot
+
+        footprint = default_robot().polygon
+    return footprint.padded(padding_m)
+
+
+def _obstacle_layer(cfg: _ObstacleSettings, footprint: Footprint) -> ObstacleLayer:
+    return ObstacleLayer(obstacle_range_m=cfg.obstacle_range_m, raytrace_range_m=cfg.raytrace_range_m,
+                         track_unknown_space=cfg.track_unknown_space, inf_is_invalid=cfg.inf_is_invalid,
+                         footprint_clearing_enabled=cfg.footprint_clearing_enabled, footprint=footprint,
+                         keep_grazed_obstacles=cfg.keep_grazed_obstacles, name=cfg.obstacle_layer_name)
+
+
+def resampled_map(grid_map: OccupancyMap, resolution: float) -> OccupancyMap:
+    """Return the map on a finer grid of ``resolution`` (a whole divisor of its own), each cell split in place.
+
+    This is what costmap_2d's static layer does in a rolling window of another resolution: every master
+    cell takes the map cell under its centre.
+
+    Raises:
+        ConfigError: the map resolution is not a whole multiple of ``resolution``.
+    """
+    ratio = grid_map.resolution / resolution
+    factor = int(round(ratio))
+    if factor < 1 or abs(ratio - factor) > 1e-6:
+        raise ConfigError(f"static layer: the map resolution {grid_map.resolution} must be a whole multiple of "
+                          f"the costmap field 'resolution' ({resolution})")
+    if factor == 1:
+        return grid_map
+    data = np.repeat(np.repeat(grid_map.data, factor, axis=0), factor, axis=1)
+    return dataclasses.replace(grid_map, data=data, resolution=resolution)
 
 
 _ConfigT = TypeVar("_ConfigT", LocalCostmapConfig, GlobalCostmapConfig)
@@ -559,7 +910,9 @@ class LocalCostmap:
             config: window size, resolution, layers and ranges.
             size_m, resolution, inflation_radius: shortcuts overriding the config's square window side
                 (metres), cell side (metres) and inflation radius (metres).
-            footprint: robot footprint; its inscribed radius sets the 253 band (default SPEC footprint).
+            footprint: the robot's footprint polygon about ``base_link`` (default: the Boxer's); padded by
+                ``footprint_padding_m`` as costmap_2d does, its inscribed radius sets the 253 band and the
+                obstacle layer clears the cells under it.
             static_map: the map of the static layer (needed when ``use_static_layer``); its origin then
                 anchors the cell grid.
             grid_origin: anchor of the cell grid when there is no static map (world metres).
@@ -578,7 +931,10 @@ class LocalCostmap:
                               f"must hold at least one cell of 'resolution' {res}")
         if cfg.use_static_layer and static_map is None:
             raise ConfigError("local costmap: field 'use_static_layer' is true but no static_map was given")
-        footprint = footprint or Footprint()
+        if static_map is not None and cfg.use_static_layer:
+            static_map = resampled_map(static_map, res)
+        footprint = costmap_footprint(footprint, cfg.footprint_padding_m)
+        self.footprint = footprint
         self._anchor = (float(static_map.origin[0]), float(static_map.origin[1])) if static_map is not None \
             else (float(grid_origin[0]), float(grid_origin[1]))
         self._origin_cell = (-(cols // 2), -(rows // 2))
@@ -592,9 +948,7 @@ class LocalCostmap:
             layers.append(static)
         self.obstacle_layer: ObstacleLayer | None = None
         if cfg.use_obstacle_layer:
-            self.obstacle_layer = ObstacleLayer(obstacle_range_m=cfg.obstacle_range_m,
-                                                raytrace_range_m=cfg.raytrace_range_m,
-                                                track_unknown_space=cfg.track_unknown_space)
+            self.obstacle_layer = _obstacle_layer(cfg, footprint)
             layers.append(self.obstacle_layer)
         if cfg.use_inflation_layer:
             inflation = InflationLayer(inflation_radius_m=cfg.inflation_radius_m,
@@ -636,12 +990,30 @@ class LocalCostmap:
         return master
 
     def clear(self) -> None:
-        """Forget every sensed obstacle (recovery "clear costmaps") and recompute the window now."""
+        """Forget every sensed obstacle and recompute the window now."""
         for layer in self._layered.layers:
             if isinstance(layer, ObstacleLayer):
                 layer.reset()
         self._layered.request_full_update()
         self._layered.update(self._last_pose or Pose(0.0, 0.0, 0.0), None)
+
+    def reset_layers(self, robot: Pose, reset_distance_m: float, layer_names: Sequence[str]) -> bool:
+        """Clear the named obstacle layers outside the square around the robot (clear_costmap_recovery).
+
+        Returns:
+            Whether a layer of this costmap has one of the names (costmap_2d matches the name after the last '/').
+        """
+        return _reset_layers(self._layered, robot, reset_distance_m, layer_names)
+
+
+def _reset_layers(layered: LayeredCostmap, robot: Pose, reset_distance_m: float, layer_names: Sequence[str]) -> bool:
+    names = set(layer_names)
+    hit = False
+    for layer in layered.layers:
+        if isinstance(layer, ObstacleLayer) and layer.name.rsplit("/", 1)[-1] in names:
+            hit = True
+            layer.clear_outside(robot, reset_distance_m)
+    return hit
 
 
 class GlobalCostmap:
@@ -657,7 +1029,9 @@ class GlobalCostmap:
         Args:
             static_map: the map (axis-aligned: origin yaw 0).
             config: inflation, ranges, unknown-space handling.
-            footprint: robot footprint; its inscribed radius sets the 253 band (default SPEC footprint).
+            footprint: the robot's footprint polygon about ``base_link`` (default: the Boxer's); padded by
+                ``footprint_padding_m`` as costmap_2d does, its inscribed radius sets the 253 band and the
+                obstacle layer clears the cells under it.
             inflation_radius: shortcut overriding the config's inflation radius (metres).
 
         Raises:
@@ -665,7 +1039,8 @@ class GlobalCostmap:
         """
         cfg = _with_overrides(config or GlobalCostmapConfig(), inflation_radius_m=inflation_radius)
         self.config = cfg
-        footprint = footprint or Footprint()
+        footprint = costmap_footprint(footprint, cfg.footprint_padding_m)
+        self.footprint = footprint
         # both layers track unknown space alike, or the obstacle layer's free default would erase the map's
         # unknown cells (the ROS navigation tuning guide gives the same advice)
         static = StaticLayer(static_map, track_unknown_space=cfg.track_unknown_space)
@@ -674,9 +1049,7 @@ class GlobalCostmap:
         layers: list[Layer] = [static]
         self.obstacle_layer: ObstacleLayer | None = None
         if cfg.use_obstacle_layer:
-            self.obstacle_layer = ObstacleLayer(obstacle_range_m=cfg.obstacle_range_m,
-                                                raytrace_range_m=cfg.raytrace_range_m,
-                                                track_unknown_space=cfg.track_unknown_space)
+            self.obstacle_layer = _obstacle_layer(cfg, footprint)
             layers.append(self.obstacle_layer)
         inflation = InflationLayer(inflation_radius_m=cfg.inflation_radius_m,
                                    inscribed_radius_m=footprint.inscribed_radius_m,
@@ -735,6 +1108,10 @@ class GlobalCostmap:
         self._layered.request_full_update()
         self._layered.update(Pose(0.0, 0.0, 0.0), None)
 
+    def reset_layers(self, robot: Pose, reset_distance_m: float, layer_names: Sequence[str]) -> bool:
+        """Clear the named obstacle layers outside the square around the robot (see ``LocalCostmap``)."""
+        return _reset_layers(self._layered, robot, reset_distance_m, layer_names)
+
 
 def _occupancy_translation_table() -> np.ndarray:
     """Return costmap_2d_publisher's cost → OccupancyGrid value table."""
@@ -760,114 +1137,377 @@ def to_occupancy_grid_values(costs: np.ndarray) -> np.ndarray:
     return _occupancy_translation_table()[np.asarray(costs, dtype=np.uint8)]
 
 
-# a lethal cell survives a clearing beam that passes farther than this from its centre (in cells)
+# with ``keep_grazed_obstacles`` a lethal cell survives a clearing beam passing farther than this from its centre
 GRAZE_KEEP_CELLS = 0.35
+_NO_RETURN_EPS = 1e-4  # costmap_2d's laserScanValidInfCallback puts +inf returns this far inside range_max
+
+
+@nb.njit(cache=True, inline="always")
+def _note(changed, idx, cols):
+    """Flag the tile of the cell at flat index ``idx`` as changed (``changed``: tile side, tiles per row, flags)."""
+    r = idx // cols
+    c = idx - r * cols
+    t = changed[0]
+    changed[2 + (r // t) * changed[1] + c // t] = 1
 
 
 @nb.njit(cache=True)
-def _clear_line(flat, rows, cols, x0, y0, x1, y1, px, py, ux, uy, keep_dist):
-    """Set FREE the Bresenham cells from (x0, y0) (inside the grid) to (x1, y1), stopping at the grid edge.
+def _clear_line(flat, cols, x0, y0, x1, y1, max_cells, px, py, ux, uy, keep_dist, changed):
+    """Set FREE the cells of costmap_2d's ``raytraceLine`` from (x0, y0) to (x1, y1), both inside the grid.
 
-    The cells are costmap_2d's (minor offset after i major steps = (major//2 + i·minor) // major), found
-    with exact fixed-point arithmetic instead of the error-term branch, which keeps the loop free of
-    data-dependent branches.
-
-    Deliberate difference from costmap_2d: a LETHAL cell is cleared only when the beam itself (from the
-    sensor at (px, py) in cell units along the unit direction (ux, uy)) passes within ``keep_dist`` cells of
-    the cell centre. A Bresenham line also visits cells the beam only grazes; ROS clears those, which
-    erases the corners of obstacles seen earlier (robots then drive into them). Beams through a cell's core
-    still clear it, so obstacles that moved away are still removed.
+    As ``costmap_2d.h``: Bresenham along the major axis with the error starting at half the major length,
+    the major length scaled down to ``max_cells`` (the raytrace range in cells) when the line is longer,
+    the last cell included. ``keep_dist`` >= 0 keeps lethal cells whose centre the beam (from (px, py) in
+    cell units along (ux, uy)) misses by more than that many cells (the ``keep_grazed_obstacles`` option).
     """
     dx = x1 - x0
     dy = y1 - y0
     adx = abs(dx)
     ady = abs(dy)
-    sx = 1 if dx >= 0 else -1
-    sy = 1 if dy >= 0 else -1
+    step_x = 1 if dx > 0 else -1
+    step_y = cols if dy > 0 else -cols
     if adx >= ady:
-        major, minor = adx, ady
-        major_room = cols - 1 - x0 if sx > 0 else x0
-        minor_room = rows - 1 - y0 if sy > 0 else y0
-        major_step, minor_step = sx, sy * cols
+        da, db, off_a, off_b = adx, ady, step_x, step_y
     else:
-        major, minor = ady, adx
-        major_room = rows - 1 - y0 if sy > 0 else y0
-        minor_room = cols - 1 - x0 if sx > 0 else x0
-        major_step, minor_step = sy * cols, sx
-    start = y0 * cols + x0
-    if major == 0:
-        flat[start] = 0
-        return
-    half = major // 2
-    n = min(major, major_room)
-    slope = 0
-    if minor > 0:
-        n = min(n, ((minor_room + 1) * major - half - 1) // minor)
-        # rounded up, so that floor((frac + i·slope) / 2^32) equals the exact integer quotient
-        slope = ((minor << 32) + major - 1) // major
-    frac = ((half << 32) + major - 1) // major
-    for i in range(n + 1):
-        idx = start + i * major_step + ((frac + i * slope) >> 32) * minor_step
-        if flat[idx] == 254:
-            cy = idx // cols
-            cx = idx - cy * cols
-            if abs((cx + 0.5 - px) * uy - (cy + 0.5 - py) * ux) > keep_dist:
-                continue
-        flat[idx] = 0
+        da, db, off_a, off_b = ady, adx, step_y, step_x
+    dist = math.hypot(dx, dy)
+    scale = 1.0 if dist == 0.0 else min(1.0, max_cells / dist)
+    end = min(int(scale * da), da)
+    offset = y0 * cols + x0
+    err = da // 2
+    for i in range(end + 1):
+        v = flat[offset]
+        if v != 0:
+            keep = False
+            if keep_dist >= 0.0 and v == 254:
+                cy = offset // cols
+                cx = offset - cy * cols
+                keep = abs((cx + 0.5 - px) * uy - (cy + 0.5 - py) * ux) > keep_dist
+            if not keep:
+                _note(changed, offset, cols)
+                flat[offset] = 0
+        if i == end:
+            break
+        offset += off_a
+        err += db
+        if err >= da:
+            offset += off_b
+            err -= da
 
 
 @nb.njit(cache=True)
 def _raytrace_scan(grid, origin_x, origin_y, res, sx, sy, cos_yaw, sin_yaw, cos_a, sin_a, ranges, range_min,
-                   range_max, obstacle_range, raytrace_range, touched):
-    """Clear every beam's cells, then mark the returns; write the touched window into ``touched``."""
+                   range_max, obstacle_range, raytrace_range, inf_is_invalid, keep_dist, changed):
+    """Clear along every valid beam, then mark the valid returns closer than ``obstacle_range`` (ObstacleLayer).
+
+    A beam is valid when ``range_min <= r < range_max`` (laser_geometry's projection); with ``inf_is_invalid``
+    False, +inf beams first become returns just inside ``range_max`` (costmap_2d's laserScanValidInfCallback).
+    Clearing (``raytraceFreespace``): the end point is clipped to the grid in world coordinates, the sensor
+    cell must be inside the grid. Cells whose value changes grow ``changed`` (cmin, rmin, cmax, rmax).
+    """
     rows, cols = grid.shape
     flat = grid.reshape(-1)
-    x0 = int(math.floor((sx - origin_x) / res))
-    y0 = int(math.floor((sy - origin_y) / res))
-    inside = x0 >= 0 and y0 >= 0 and x0 < cols and y0 < rows
-    cmin = x0
-    cmax = x0
-    rmin = y0
-    rmax = y0
+    end_x = origin_x + cols * res
+    end_y = origin_y + rows * res
+    inside = sx >= origin_x and sy >= origin_y and sx < end_x and sy < end_y
+    x0 = int((sx - origin_x) / res) if inside else 0
+    y0 = int((sy - origin_y) / res) if inside else 0
+    max_cells = max(0.0, math.ceil(raytrace_range / res))
+    px = (sx - origin_x) / res
+    py = (sy - origin_y) / res
     n = ranges.size
-    last_x = -(1 << 62)
-    last_y = -(1 << 62)
-    # clearing first for every beam, then marking, so that a later beam never erases an earlier return
     for i in range(n):
         r = ranges[i]
-        if math.isnan(r) or r < range_min:
+        if not inf_is_invalid and math.isinf(r) and r > 0.0:
+            r = range_max - 1e-4
+        if not (r >= range_min and r < range_max):
             continue
-        d = raytrace_range if (r > range_max or r > raytrace_range) else r
+        if not inside:
+            break
         cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
         sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
-        x1 = int(math.floor((sx + d * cb - origin_x) / res))
-        y1 = int(math.floor((sy + d * sb - origin_y) / res))
-        if x1 == last_x and y1 == last_y:
-            # same end cell as the previous beam: the same Bresenham line, already cleared
+        a = r * cb
+        b = r * sb
+        wx = sx + a
+        wy = sy + b
+        # costmap_2d clips the end point to the grid along the beam before tracing
+        if wx < origin_x:
+            t = (origin_x - sx) / a
+            wx = origin_x
+            wy = sy + b * t
+        if wy < origin_y:
+            t = (origin_y - sy) / b
+            wx = sx + a * t
+            wy = origin_y
+        if wx > end_x:
+            t = (end_x - sx) / a
+            wx = end_x - 0.001
+            wy = sy + b * t
+        if wy > end_y:
+            t = (end_y - sy) / b
+            wx = sx + a * t
+            wy = end_y - 0.001
+        if wx < origin_x or wy < origin_y:
             continue
-        last_x = x1
-        last_y = y1
-        cmin = min(cmin, x1)
-        cmax = max(cmax, x1)
-        rmin = min(rmin, y1)
-        rmax = max(rmax, y1)
-        if inside:
-            _clear_line(flat, rows, cols, x0, y0, x1, y1, (sx - origin_x) / res, (sy - origin_y) / res, cb, sb,
-                        GRAZE_KEEP_CELLS)
+        x1 = int((wx - origin_x) / res)
+        y1 = int((wy - origin_y) / res)
+        if x1 >= cols or y1 >= rows:
+            continue
+        _clear_line(flat, cols, x0, y0, x1, y1, max_cells, px, py, cb, sb, keep_dist, changed)
     for i in range(n):
         r = ranges[i]
-        if not (r >= range_min and r <= range_max and r < obstacle_range):
+        if not inf_is_invalid and math.isinf(r) and r > 0.0:
+            r = range_max - 1e-4
+        if not (r >= range_min and r < range_max and r < obstacle_range):
             continue
         cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
         sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
-        x1 = int(math.floor((sx + r * cb - origin_x) / res))
-        y1 = int(math.floor((sy + r * sb - origin_y) / res))
-        if x1 >= 0 and y1 >= 0 and x1 < cols and y1 < rows:
+        wx = sx + r * cb
+        wy = sy + r * sb
+        if wx < origin_x or wy < origin_y:
+            continue
+        x1 = int((wx - origin_x) / res)
+        y1 = int((wy - origin_y) / res)
+        if x1 < cols and y1 < rows and grid[y1, x1] != 254:
+            _note(changed, y1 * cols + x1, cols)
             grid[y1, x1] = 254
-    touched[0] = max(cmin, 0)
-    touched[1] = max(rmin, 0)
-    touched[2] = min(cmax + 1, cols)
-    touched[3] = min(rmax + 1, rows)
+
+
+@nb.njit(cache=True)
+def _beam_lines(origin_x, origin_y, res, rows, cols, sx, sy, cos_yaw, sin_yaw, cos_a, sin_a, ranges, range_min,
+                range_max, raytrace_range, inf_is_invalid, lines):
+    """Write each beam's clearing line (x1, y1, end, valid) into ``lines`` as ``_raytrace_scan`` traces it."""
+    end_x = origin_x + cols * res
+    end_y = origin_y + rows * res
+    x0 = int((sx - origin_x) / res)
+    y0 = int((sy - origin_y) / res)
+    max_cells = max(0.0, math.ceil(raytrace_range / res))
+    for i in range(ranges.size):
+        lines[i, 3] = 0
+        r = ranges[i]
+        if not inf_is_invalid and math.isinf(r) and r > 0.0:
+            r = range_max - 1e-4
+        if not (r >= range_min and r < range_max):
+            continue
+        cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
+        sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
+        a = r * cb
+        b = r * sb
+        wx = sx + a
+        wy = sy + b
+        if wx < origin_x:
+            t = (origin_x - sx) / a
+            wx = origin_x
+            wy = sy + b * t
+        if wy < origin_y:
+            t = (origin_y - sy) / b
+            wx = sx + a * t
+            wy = origin_y
+        if wx > end_x:
+            t = (end_x - sx) / a
+            wx = end_x - 0.001
+            wy = sy + b * t
+        if wy > end_y:
+            t = (end_y - sy) / b
+            wx = sx + a * t
+            wy = end_y - 0.001
+        if wx < origin_x or wy < origin_y:
+            continue
+        x1 = int((wx - origin_x) / res)
+        y1 = int((wy - origin_y) / res)
+        if x1 >= cols or y1 >= rows:
+            continue
+        dx = x1 - x0
+        dy = y1 - y0
+        da = max(abs(dx), abs(dy))
+        dist = math.hypot(dx, dy)
+        scale = 1.0 if dist == 0.0 else min(1.0, max_cells / dist)
+        lines[i, 0] = x1
+        lines[i, 1] = y1
+        lines[i, 2] = min(int(scale * da), da)
+        lines[i, 3] = 1
+
+
+@nb.njit(cache=True, inline="always")
+def _on_line(cx, cy, x0, y0, x1, y1, end):
+    """Return whether cell (cx, cy) is one of the first ``end`` + 1 cells of costmap_2d's line (x0, y0)→(x1, y1)."""
+    dx = x1 - x0
+    dy = y1 - y0
+    adx = abs(dx)
+    ady = abs(dy)
+    ox = cx - x0
+    oy = cy - y0
+    if adx >= ady:
+        i = ox if dx > 0 else -ox
+        m = oy if dy > 0 else -oy
+        da = adx
+        db = ady
+    else:
+        i = oy if dy > 0 else -oy
+        m = ox if dx > 0 else -ox
+        da = ady
+        db = adx
+    if i < 0 or i > end:
+        return False
+    if da == 0:
+        return m == 0
+    return m == (da // 2 + i * db) // da
+
+
+@nb.njit(cache=True)
+def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
+                        angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
+                        keep_dist, lines, scratch, log, changed):
+    """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
+
+    A cell is cleared when it is on some valid beam's line (clearing only sets cells free and precedes all
+    marking, so the order of beams does not matter). A cell on a beam's line lies within 1.21 cells of the
+    beam (half a cell of Bresenham rounding, 0.71 for the cell centres at both ends), so only the beams
+    within that angle of the cell's bearing are tested, each in O(1). ``changed`` grows only by cells
+    whose final value differs from the value before the scan.
+    """
+    rows, cols = grid.shape
+    n = ranges.size
+    inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
+    flat = grid.reshape(-1)
+    count = 0
+    if inside:
+        _beam_lines(origin_x, origin_y, res, rows, cols, sx, sy, cos_yaw, sin_yaw, cos_a, sin_a, ranges, range_min,
+                    range_max, raytrace_range, inf_is_invalid, lines)
+        x0 = int((sx - origin_x) / res)
+        y0 = int((sy - origin_y) / res)
+        px = (sx - origin_x) / res
+        py = (sy - origin_y) / res
+        reach = math.ceil(raytrace_range / res) + 2
+        r_lo = max(0, y0 - reach)
+        r_hi = min(rows, y0 + reach + 1)
+        c_lo = max(0, x0 - reach)
+        c_hi = min(cols, x0 + reach + 1)
+        two_pi = 2.0 * math.pi
+        mid_angle = angle_min + 0.5 * (n - 1) * angle_inc
+        # occupied cells are few: find them eight bytes at a time
+        w_lo = (r_lo * cols) // 8
+        w_hi = min((r_hi * cols + 7) // 8, words.size)
+        tail_lo = words.size * 8
+        for w in range(w_lo, w_hi + 1):
+            if w < w_hi:
+                if words[w] == 0:
+                    continue
+                b_lo = w * 8
+                b_hi = b_lo + 8
+            elif tail_lo < flat.size:
+                b_lo = tail_lo
+                b_hi = flat.size
+            else:
+                continue
+            for idx in range(b_lo, b_hi):
+                v = flat[idx]
+                if v == 0:
+                    continue
+                r = idx // cols
+                c = idx - r * cols
+                if r < r_lo or r >= r_hi or c < c_lo or c >= c_hi:
+                    continue
+                ex = c + 0.5 - px
+                ey = r + 0.5 - py
+                d = math.hypot(ex, ey)
+                if d <= 3.0:
+                    k0 = 0
+                    k1 = n - 1
+                else:
+                    # bearing relative to the middle beam, in [-pi, pi)
+                    rel = math.atan2(ey, ex) - yaw - mid_angle
+                    rel -= two_pi * math.floor((rel + math.pi) / two_pi)
+                    half = math.asin(min(1.0, 1.5 / d)) / angle_inc + 1.0
+                    centre = rel / angle_inc + 0.5 * (n - 1)
+                    k0 = int(math.floor(centre - half))
+                    k1 = int(math.ceil(centre + half))
+                hit = False
+                for kk in range(k0, k1 + 1):
+                    k = kk
+                    if k < 0 or k >= n:
+                        # a full-circle scan wraps around
+                        k = kk % n
+                        if abs(angle_inc * n - two_pi) > 1e-6:
+                            continue
+                    if lines[k, 3] == 0:
+                        continue
+                    if _on_line(c, r, x0, y0, lines[k, 0], lines[k, 1], lines[k, 2]):
+                        if keep_dist >= 0.0 and v == 254:
+                            ux = cos_yaw * cos_a[k] - sin_yaw * sin_a[k]
+                            uy = sin_yaw * cos_a[k] + cos_yaw * sin_a[k]
+                            if abs(ex * uy - ey * ux) > keep_dist:
+                                continue
+                        hit = True
+                        break
+                if hit:
+                    idx = r * cols + c
+                    scratch[idx] = v
+                    log[count] = idx
+                    count += 1
+                    flat[idx] = 0
+    for i in range(n):
+        r = ranges[i]
+        if not inf_is_invalid and math.isinf(r) and r > 0.0:
+            r = range_max - 1e-4
+        if not (r >= range_min and r < range_max and r < obstacle_range):
+            continue
+        cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
+        sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
+        wx = sx + r * cb
+        wy = sy + r * sb
+        if wx < origin_x or wy < origin_y:
+            continue
+        x1 = int((wx - origin_x) / res)
+        y1 = int((wy - origin_y) / res)
+        if x1 < cols and y1 < rows and grid[y1, x1] != 254:
+            idx = y1 * cols + x1
+            grid[y1, x1] = 254
+            if scratch[idx] != 254:
+                _note(changed, idx, cols)
+    for j in range(count):
+        idx = log[j]
+        if flat[idx] != scratch[idx]:
+            _note(changed, idx, cols)
+        scratch[idx] = 0
+
+
+@nb.njit(cache=True)
+def _clear_polygon(grid, vertices, x, y, yaw, origin_x, origin_y, res, changed):
+    """Set FREE the cells of a convex robot-frame polygon at pose (x, y, yaw); nothing if a vertex is off the grid."""
+    rows, cols = grid.shape
+    poly = transform_polygon(vertices, x, y, yaw)
+    for i in range(poly.shape[0]):
+        if poly[i, 0] < origin_x or poly[i, 1] < origin_y:
+            return
+        if int((poly[i, 0] - origin_x) / res) >= cols or int((poly[i, 1] - origin_y) / res) >= rows:
+            return
+    _set_cells(grid, convex_fill_cells(poly, origin_x, origin_y, res), 0, changed)
+
+
+@nb.njit(cache=True)
+def _set_cells(grid, cells, value, changed):
+    """Set the (col, row) cells to ``value`` (cells off the grid skipped), growing ``changed``."""
+    rows, cols = grid.shape
+    for k in range(cells.shape[0]):
+        c = cells[k, 0]
+        r = cells[k, 1]
+        if c >= 0 and r >= 0 and c < cols and r < rows and grid[r, c] != value:
+            _note(changed, r * cols + c, cols)
+            grid[r, c] = value
+
+
+@nb.njit(cache=True)
+def _clear_outside_square(grid, start_x, start_y, end_x, end_y, value, changed):
+    """Set every cell not strictly inside the square (start, end) to ``value`` (CostmapLayer::clearArea)."""
+    rows, cols = grid.shape
+    for y in range(rows):
+        for x in range(cols):
+            if start_x < x < end_x and start_y < y < end_y:
+                continue
+            if grid[y, x] != value:
+                _note(changed, y * cols + x, cols)
+                grid[y, x] = value
 
 
 @nb.njit(cache=True)
@@ -884,32 +1524,39 @@ def _copy(dst, src):
         dst[j] = src[j]
 
 
-@nb.njit(cache=True)
-def _shift_grid(grid, dcol, drow, fill, scratch):
-    """Move contents so that new[r, c] = old[r + drow, c + dcol]; uncovered cells get ``fill``."""
+def shift_grid(grid: np.ndarray, dcol: int, drow: int, fill: int) -> None:
+    """Move contents in place so that new[r, c] = old[r + drow, c + dcol]; uncovered cells get ``fill``."""
     rows, cols = grid.shape
-    flat = grid.reshape(-1)
     if abs(dcol) >= cols or abs(drow) >= rows:
-        _fill(flat, fill)
+        grid.fill(fill)
         return
-    old = scratch.reshape(-1)
-    _copy(old, flat)
-    # one flat copy moves every row; the cells that wrapped across a row end are refilled below
+    flat = grid.reshape(-1)
+    # one flat (overlapping, memmove) copy moves every row; the cells that wrapped across a row end are refilled
     k = drow * cols + dcol
-    lo = max(0, -k)
-    hi = min(flat.size, flat.size - k)
-    _copy(flat[lo:hi], old[lo + k:hi + k])
-    _fill(flat[:lo], fill)
-    _fill(flat[hi:], fill)
+    n = flat.size
+    if k > 0:
+        flat[:n - k] = flat[k:]
+        flat[n - k:] = fill
+    elif k < 0:
+        flat[-k:] = flat[:n + k]
+        flat[:-k] = fill
+    for box in entered_strips(grid.shape, dcol, drow):
+        grid[box.row0:box.row1, box.col0:box.col1] = fill
+
+
+def entered_strips(shape: tuple[int, int], dcol: int, drow: int) -> list[CellBounds]:
+    """Return the windows of the cells that entered a grid of ``shape`` moved by (dcol, drow) cells."""
+    rows, cols = shape
+    out = []
     if drow > 0:
-        _fill(flat[(rows - drow) * cols:], fill)
+        out.append(CellBounds(0, max(rows - drow, 0), cols, rows))
     elif drow < 0:
-        _fill(flat[:-drow * cols], fill)
-    if dcol != 0:
-        c0 = cols - dcol if dcol > 0 else 0
-        c1 = cols if dcol > 0 else -dcol
-        for r in range(rows):
-            _fill(grid[r, c0:c1], fill)
+        out.append(CellBounds(0, 0, cols, min(-drow, rows)))
+    if dcol > 0:
+        out.append(CellBounds(max(cols - dcol, 0), 0, cols, rows))
+    elif dcol < 0:
+        out.append(CellBounds(0, 0, min(-dcol, cols), rows))
+    return out
 
 
 @nb.njit(cache=True)

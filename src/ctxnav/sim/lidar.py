@@ -9,6 +9,7 @@ import numba as nb
 import numpy as np
 from scipy import ndimage
 
+from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import OccupancyMap
 from ctxnav.world.scenario import Obstacle
 
@@ -52,6 +53,7 @@ class Scan:
     range_min_m: float
     range_max_m: float
     stamp_s: float = 0.0
+    origin: Pose | None = None  # the lidar frame's world pose when the scan was taken (None: the robot pose)
 
     def angles(self) -> np.ndarray:
         """Return the bearing of every beam relative to the heading."""
