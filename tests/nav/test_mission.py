@@ -9,6 +9,7 @@ import pytest
 
 from ctxnav.nav.configs import load_configurations
 from ctxnav.nav.mission import MissionRunner, MissionSettings, SwitchRequest
+from ctxnav.nav.move_base import MoveBaseParams
 from ctxnav.nav.planner import PlannerStatus, VelocityCommand
 from ctxnav.sim.robot import Twist
 from ctxnav.world.scenario import Scenario, ScenarioFile, SpawnArea
@@ -56,29 +57,39 @@ def test_dwa_reaches_the_goal_in_a_room():
     assert result.configs_used == ["dwa_v1_a0_b0"]
 
 
-def test_driving_into_a_wall_is_a_collision():
+def test_driving_into_a_wall_is_a_contact_and_the_mission_goes_on():
     result = runner_with(ScriptedPlanner(Twist(0.0, 0.0)), room()).run("dwa_v1_a0_b0", seed=0)
-    assert result.outcome == "timeout"  # standing still until the timeout
+    assert result.outcome == "timeout" and not result.contacts  # standing still until the timeout
     wall = ScriptedPlanner(Twist(1.0, 0.0))
     result = runner_with(wall, room(goal=(5.0, 3.5, 0.0))).run("dwa_v1_a0_b0", seed=0)
-    assert result.outcome == "collision" and result.collision and result.rows[-1]["collision"]
+    # pressed against the wall until the timeout: contact events from the first touch on, their time summed
+    assert result.outcome == "timeout" and result.contact
+    first = next(r["t"] for r in result.rows if r["contact"])
+    assert result.contacts[0].t == pytest.approx(first)
+    in_contact = sum(1 for r in result.rows[1:] if r["contact"])
+    assert result.contact_time_s == pytest.approx(0.05 * in_contact)
+    assert sum(e.duration_s for e in result.contacts) == pytest.approx(result.contact_time_s, abs=1e-6)
+    strict = runner_with(ScriptedPlanner(Twist(1.0, 0.0)), room(goal=(5.0, 3.5, 0.0)),
+                         settings=MissionSettings(stop_on_contact=True)).run("dwa_v1_a0_b0", seed=0)
+    assert strict.outcome == "contact" and strict.time_s == pytest.approx(first)
 
 
 def test_no_valid_command_runs_the_recoveries_then_aborts():
     stuck = ScriptedPlanner(Twist(), PlannerStatus.NO_VALID_COMMAND)
     result = runner_with(stuck).run("dwa_v1_a0_b0", seed=0)
     assert result.outcome == "aborted"
-    assert [b for _, b in result.recoveries] == ["clear_costmap", "rotate", "back_up"]
-    # each behaviour starts after 2 s without a valid command
-    assert result.recoveries[0][0] == pytest.approx(2.0, abs=0.06)
+    assert [b for _, b in result.recoveries] == ["conservative_reset", "rotate_recovery", "aggressive_reset",
+                                                 "rotate_recovery"]
+    # the first behaviour starts once the 15 s controller patience has passed (CLEARING at 15.05 s)
+    assert result.recoveries[0][0] == pytest.approx(15.1, abs=1e-6)
 
 
 def test_standing_still_with_valid_commands_trips_the_oscillation_watchdog():
     idle = ScriptedPlanner(Twist(0.0, 0.0))
-    settings = MissionSettings(oscillation_timeout_s=3.0)
+    settings = MissionSettings(move_base=MoveBaseParams(oscillation_timeout_s=3.0))
     result = runner_with(idle, settings=settings).run("dwa_v1_a0_b0", seed=0)
     assert result.outcome == "aborted"
-    assert result.recoveries[0][0] == pytest.approx(3.0, abs=0.06)
+    assert result.recoveries[0][0] == pytest.approx(3.1, abs=1e-6)
 
 
 class SwitchAt:

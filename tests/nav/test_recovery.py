@@ -1,79 +1,117 @@
-"""Recovery behaviours: rotate and back up refuse lethal cells, a robot grazing a wall can still back away."""
+"""Recovery behaviours: clears act on named obstacle layers only; rotate_recovery turns a full circle or gives up."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
 
-from ctxnav.nav.costmap import LETHAL, Costmap2D
+from ctxnav.nav.costmap import FREE_SPACE, LETHAL, Costmap2D, LocalCostmap, LocalCostmapConfig
 from ctxnav.nav.recovery import (
-    RecoveryBehaviour,
-    RecoverySettings,
-    RecoveryStage,
+    CLEAR_TYPE,
+    ROTATE_TYPE,
+    ClearCostmapSettings,
+    RecoveryRun,
+    RecoverySpec,
     footprint_cost,
-    rear_sweep_cost,
 )
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.sim.lidar import Scan
+from ctxnav.world.footprint import Footprint
+from ctxnav.world.geometry import Pose
 
-FP = Footprint()
-
-
-def grid_with(cells: list[tuple[int, int]]) -> Costmap2D:
-    costs = np.zeros((100, 100), dtype=np.uint8)
-    for col, row in cells:
-        costs[row, col] = LETHAL
-    return Costmap2D(costs, 0.05, 0.0, 0.0)
+FP = Footprint.rectangle(0.6, 0.4)
 
 
-def test_footprint_cost_sees_a_lethal_cell_under_the_outline():
-    # robot at (2.5, 2.5) facing +x: its left edge is the line y = 2.775
-    cm = grid_with([(50, 55)])  # the cell spanning y in [2.75, 2.80]
-    assert footprint_cost(cm, Pose(2.5, 2.5, 0.0), FP) == LETHAL
-    assert footprint_cost(cm, Pose(2.5, 2.4, 0.0), FP) == 0
+def _two_returns() -> Scan:
+    """Returns at 0.5 m (inside any reset square) and 2.0 m (outside a 3 m one) straight ahead and behind."""
+    return Scan(np.array([0.5, 2.0]), 0.0, math.pi, 0.05, 25.0)
 
 
-def test_back_up_sweeps_only_the_rear_edge():
-    side = grid_with([(50, 55)])  # grazing the left side
-    assert rear_sweep_cost(side, Pose(2.5, 2.5, 0.0), FP, 0.35) == 0
-    behind = grid_with([(col, row) for col in (42, 43) for row in range(45, 56)])  # a wall 0.2 m behind the rear
-    assert rear_sweep_cost(behind, Pose(2.5, 2.5, 0.0), FP, 0.35) == LETHAL
-    b = RecoveryBehaviour(RecoveryStage.BACK_UP, RecoverySettings(), Pose(2.5, 2.5, 0.0), 0.05)
-    assert b.command(Pose(2.5, 2.5, 0.0), behind, FP).v == 0.0 and b.done
-    b = RecoveryBehaviour(RecoveryStage.BACK_UP, RecoverySettings(), Pose(2.5, 2.5, 0.0), 0.05)
-    cmd = b.command(Pose(2.5, 2.5, 0.0), side, FP)
-    assert cmd.v < 0.0 and not b.done
-    # done after backing up the set distance
-    assert b.command(Pose(2.19, 2.5, 0.0), side, FP).v == 0.0 and b.done
+def _sensed(name: str = "obstacles_layer") -> LocalCostmap:
+    local = LocalCostmap(LocalCostmapConfig(obstacle_layer_name=name, obstacle_range_m=2.5), footprint=FP)
+    local.update(Pose(0.0, 0.0, 0.0), _two_returns())
+    return local
 
 
-def test_rotate_turns_a_full_circle_in_free_space_and_stops_before_a_corner_hits():
-    free = grid_with([])
-    settings = RecoverySettings(rotate_speed=1.0)
-    b = RecoveryBehaviour(RecoveryStage.ROTATE, settings, Pose(2.5, 2.5, 0.0), 0.05)
-    yaw, cycles = 0.0, 0
-    while not b.done and cycles < 1000:
-        cmd = b.command(Pose(2.5, 2.5, yaw), free, FP)
-        yaw += cmd.w * 0.05
-        cycles += 1
-    assert abs(yaw - 2 * np.pi) < 0.06
-    # a cell just outside the front-left corner: turning left swings the corner into it
-    near = grid_with([(53, 56)])  # the corner passes (2.657, 2.802) after 0.15 rad
-    b = RecoveryBehaviour(RecoveryStage.ROTATE, settings, Pose(2.5, 2.5, 0.0), 0.05)
-    assert footprint_cost(near, Pose(2.5, 2.5, 0.0), FP) == 0
-    assert b.command(Pose(2.5, 2.5, 0.0), near, FP).w == 0.0 and b.done
+def _lethal_at(local: LocalCostmap, x: float, y: float) -> bool:
+    col, row = local.costmap.world_to_cell(x, y)
+    return bool((local.costmap.costs[row - 1:row + 2, col - 1:col + 2] == LETHAL).any())
 
 
-def test_rotate_stops_early_enough_to_brake_before_a_corner_hits():
-    # the robot only slows down at acc_lim_theta: at 1 rad/s and 1 rad/s² it turns 0.5 rad more after the stop
-    # command, so the behaviour must look that far ahead (it used to check 4 steps, 0.2 rad, and turned into it)
-    cm = grid_with([(47, 56)])  # centre (2.375, 2.825): the front-left corner reaches it after about 1 rad
-    settings = RecoverySettings(rotate_speed=1.0)
-    b = RecoveryBehaviour(RecoveryStage.ROTATE, settings, Pose(2.5, 2.5, 0.0), 0.05, acc_lim_theta=1.0)
-    yaw, w, dt = 0.0, 0.0, 0.05
+def _clear(local: LocalCostmap, reset_distance: float, names: tuple[str, ...]) -> RecoveryRun:
+    spec = RecoverySpec("conservative_reset", CLEAR_TYPE, ClearCostmapSettings(reset_distance, names))
+    run = RecoveryRun(spec, lambda: Pose(0.0, 0.0, 0.0), local_costmap=local, global_costmap=None, footprint=FP)
+    local.update(Pose(0.0, 0.0, 0.0), None)
+    return run
+
+
+def test_the_default_clear_matches_no_layer_of_the_paper_s_costmaps() -> None:
+    local = _sensed()
+    before = local.costmap.costs.copy()
+    run = _clear(local, 3.0, ("obstacles",))
+    assert run.done and run.outcome == "no_matching_layer"
+    np.testing.assert_array_equal(local.costmap.costs, before)
+
+
+def test_conservative_reset_clears_outside_the_square_on_a_named_layer() -> None:
+    local = _sensed()
+    assert _lethal_at(local, 0.5, 0.0) and _lethal_at(local, -2.0, 0.0)
+    run = _clear(local, 3.0, ("obstacles_layer",))
+    assert run.outcome == "cleared"
+    assert _lethal_at(local, 0.5, 0.0)  # inside the 3 × 3 m square: kept
+    assert not _lethal_at(local, -2.0, 0.0)  # outside: reset (to unknown, which reads as free)
+    col, row = local.costmap.world_to_cell(-2.0, 0.0)
+    assert local.costmap.costs[row, col] == FREE_SPACE
+
+
+def test_aggressive_reset_keeps_only_the_small_square() -> None:
+    local = _sensed("obstacles")
+    _clear(local, 4 * 0.1, ("obstacles",))  # a 0.4 m square: the return at 0.5 m lies outside
+    assert not _lethal_at(local, 0.5, 0.0) and not _lethal_at(local, -2.0, 0.0)
+
+
+def _rotate(costmap: Costmap2D, yaw0: float = 0.0) -> tuple[RecoveryRun, list[float]]:
+    """Run rotate_recovery on a fixed costmap, integrating its commands at 20 Hz; return the run and the rates."""
+    state = {"pose": Pose(2.5, 2.5, yaw0)}
+
+    class _Local:
+        def __init__(self, cm: Costmap2D) -> None:
+            self.costmap = cm
+
+    run = RecoveryRun(RecoverySpec("rotate_recovery", ROTATE_TYPE), lambda: state["pose"],
+                      local_costmap=_Local(costmap), global_costmap=None, footprint=FP)
+    rates = []
     for _ in range(400):
-        target = 0.0 if b.done else b.command(Pose(2.5, 2.5, yaw), cm, FP, w=w).w
-        w = min(max(target, w - dt), w + dt)  # the robot follows the command at 1 rad/s²
-        yaw += w * dt
-        assert footprint_cost(cm, Pose(2.5, 2.5, yaw), FP) < LETHAL, yaw
-        if b.done and w == 0.0:
+        cmd = run.step()
+        if run.done:
             break
-    assert b.done and w == 0.0 and 0.3 < yaw < 1.2
+        rates.append(cmd.w)
+        p = state["pose"]
+        state["pose"] = Pose(p.x, p.y, p.yaw + cmd.w * 0.05)
+    return run, rates
+
+
+def test_rotate_recovery_turns_a_full_circle_in_free_space() -> None:
+    run, rates = _rotate(Costmap2D(np.zeros((100, 100), np.uint8), 0.05, 0.0, 0.0))
+    assert run.outcome == "rotated"
+    turned = sum(rates) * 0.05
+    assert 2 * math.pi - 0.1 - 0.06 <= turned <= 2 * math.pi + 0.06
+    assert max(rates) == pytest.approx(1.0) and min(rates) >= 0.4  # max_rotational_vel, min_in_place
+
+
+def test_rotate_recovery_gives_up_when_any_remaining_heading_collides() -> None:
+    costs = np.zeros((100, 100), np.uint8)
+    costs[50, 57] = LETHAL  # 0.35 m ahead: clear of the front edge (0.3 m), inside the corners' 0.36 m sweep
+    run, rates = _rotate(Costmap2D(costs, 0.05, 0.0, 0.0))
+    assert run.outcome == "blocked" and rates == []
+
+
+def test_footprint_cost_is_negative_on_lethal_unknown_or_off_grid() -> None:
+    cm = Costmap2D(np.zeros((100, 100), np.uint8), 0.05, 0.0, 0.0)
+    assert footprint_cost(cm, Pose(2.5, 2.5, 0.0), FP) == 0
+    cm.costs[54, 50] = LETHAL  # the cell of y = 2.7 (the left edge), x = 2.5
+    assert footprint_cost(cm, Pose(2.5, 2.5, 0.0), FP) == -1
+    cm.costs[54, 50] = 255
+    assert footprint_cost(cm, Pose(2.5, 2.5, 0.0), FP) == -1
+    assert footprint_cost(cm, Pose(0.1, 2.5, 0.0), FP) == -1

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -11,11 +13,13 @@ from ctxnav.nav.configs import PlannerConfiguration, get_configuration, make_pla
 from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, GlobalCostmapConfig, LocalCostmap, LocalCostmapConfig
 from ctxnav.nav.errors import PlannerError
 from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig, plan_is_blocked
+from ctxnav.nav.move_base import MoveBase, MoveBaseParams, NavState
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
-from ctxnav.nav.recovery import RECOVERY_ORDER, RecoveryBehaviour, RecoverySettings, RecoveryStage
+from ctxnav.nav.recovery import RecoveryRun, RecoverySpec, default_recoveries
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState, Twist
 from ctxnav.sim.simulator import SimConfig, Simulator
+from ctxnav.world.robot import RobotDescription, default_robot
 from ctxnav.world.scenario import Scenario
 
 
@@ -46,8 +50,8 @@ class Supervisor(Protocol):
         ...
 
 
-Outcome = str  # "reached" | "collision" | "timeout" | "aborted"
-OUTCOMES = ("reached", "collision", "timeout", "aborted")
+Outcome = str  # "reached" | "timeout" | "aborted" | "contact" (only with stop_on_contact)
+OUTCOMES = ("reached", "timeout", "aborted", "contact")
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,32 +79,61 @@ def _plain(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class MissionSettings:
-    """Navigation-stack settings of a mission (SPEC §2, §4 defaults)."""
+    """Navigation-stack settings of a mission: move_base, both costmaps, the global planner, recoveries.
 
-    controller_frequency_hz: float = 20.0
-    replan_period_s: float = 1.0
-    plan_block_lookahead_m: float = 2.0
-    local_costmap_size_m: float = 5.0
-    local_costmap_resolution_m: float = 0.05
-    local_inflation_radius_m: float = 0.2
-    global_inflation_radius_m: float = 0.4
-    # Nav2's value: a gentler decay than ROS's 10 keeps global plans out of gaps barely wider than the robot
-    global_cost_scaling_factor: float = 3.0
-    # the local costmap also carries the static map (shelf interiors, walls beyond the lidar's marking range)
-    # when the map is axis-aligned at the local resolution; otherwise it is lidar-only
-    local_static_layer: bool = True
-    global_costmap_period_s: float = 0.2
+    The defaults are the paper's ROS set-up (``configs/nav/paper.yaml``; ``ctxnav.nav.settings`` builds
+    this from a nav-stack YAML in ROS's namespaces).
+    """
+
+    move_base: MoveBaseParams = field(default_factory=MoveBaseParams)
+    # the local costmap carries the static map as in the paper (resampled to its resolution when the map's
+    # cells are a whole multiple of it; otherwise it is lidar-only)
+    local_costmap: LocalCostmapConfig = field(default_factory=lambda: LocalCostmapConfig(use_static_layer=True))
+    global_costmap: GlobalCostmapConfig = field(default_factory=GlobalCostmapConfig)
+    global_planner: GlobalPlannerConfig = field(default_factory=GlobalPlannerConfig)
+    global_costmap_period_s: float = 0.2  # global costmap update_frequency 5 Hz
+    # None: move_base's default list (conservative reset, rotate, aggressive reset, rotate)
+    recovery_behaviors: tuple[RecoverySpec, ...] | None = None
+    conservative_reset_dist_m: float = 3.0
+    clearing_rotation_allowed: bool = True
+    clearable_layers: tuple[str, ...] = ("obstacles",)  # clear_costmap_recovery's layer_names
+    # planner kind ("dwa", "teb") -> parameters overriding every configuration's of that kind
+    # (the DWAPlannerROS / TebLocalPlannerROS sections of a nav-stack YAML)
+    planner_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     log_every_n_cycles: int = 1  # 20 Hz control -> 20 Hz time series
-    # move_base's oscillation watchdog: not moving this far within the timeout starts a recovery
-    # (ROS default timeout 0 = off; 10 s as in common move_base configurations)
-    oscillation_timeout_s: float = 10.0
-    oscillation_distance_m: float = 0.5
-    recovery: RecoverySettings = field(default_factory=RecoverySettings)
+    stop_on_contact: bool = False  # end the mission at the first contact (outcome "contact")
+    # deviation from move_base (off): replan at once when the plan ahead crosses an inscribed cell
+    replan_when_plan_blocked: bool = False
+    plan_block_lookahead_m: float = 2.0
+
+    def recovery_list(self, circumscribed_radius_m: float) -> tuple[RecoverySpec, ...]:
+        """Return the recovery behaviours to run, in order."""
+        if self.recovery_behaviors is not None:
+            return self.recovery_behaviors
+        return default_recoveries(conservative_reset_dist_m=self.conservative_reset_dist_m,
+                                  circumscribed_radius_m=circumscribed_radius_m,
+                                  clearing_rotation_allowed=self.clearing_rotation_allowed,
+                                  layer_names=self.clearable_layers)
+
+
+@dataclass(frozen=True, slots=True)
+class ContactEvent:
+    """One contact: the time of the first observation in contact, how long it lasted (steps in contact × dt), where."""
+
+    t: float
+    duration_s: float
+    x: float
+    y: float
+
+    def to_dict(self) -> dict[str, float]:
+        """Return the event as plain data for summary.json."""
+        return {"t": round(self.t, 3), "duration_s": round(self.duration_s, 3), "x": round(self.x, 3),
+                "y": round(self.y, 3)}
 
 
 @dataclass(frozen=True, eq=False)
 class MissionResult:
-    """What a mission produced: outcome, time series rows, swaps and recoveries."""
+    """What a mission produced: outcome, time series rows, swaps, recoveries and contacts."""
 
     outcome: Outcome
     time_s: float
@@ -110,23 +143,45 @@ class MissionResult:
     configs_used: list[str]
     obstacles: list[Any]
     replans: int
-    collision: bool
+    contacts: list[ContactEvent] = field(default_factory=list)
+    contact_time_s: float = 0.0
+
+    @property
+    def contact(self) -> bool:
+        """Whether the robot touched an obstacle at any time."""
+        return bool(self.contacts)
+
+    @property
+    def collision(self) -> bool:
+        """Alias of ``contact`` for callers written before contacts replaced collisions."""
+        return self.contact
+
+
+def observation_contact(obs: Any) -> bool:
+    """Return whether the simulator reported a contact this step (``Observation.contact``; older: ``collision``)."""
+    contact = getattr(obs, "contact", None)
+    return bool(obs.collision if contact is None else contact)
 
 
 class MissionRunner:
     """Drive a robot from start to goal through a scenario with the ROS-style stack.
 
-    Every control cycle: lidar scan (from the simulator step), costmap updates, replanning at
-    ``replan_period_s`` or when the plan is blocked, observers, supervisor (which may hot-swap the local
-    planner between two cycles), local planner, simulator step.
+    Every control cycle: lidar scan (from the simulator step), local costmap update, global costmap
+    sensing at its update rate, observers, supervisor (which may hot-swap the local planner between two
+    cycles), one cycle of the move_base machine (``ctxnav.nav.move_base``), simulator step. A contact
+    does not end the mission (unless ``stop_on_contact``): it is logged and the mission goes on until
+    the goal, the timeout or an abort.
     """
 
     def __init__(self, scenario: Scenario, configurations: Mapping[str, PlannerConfiguration], *,
-                 settings: MissionSettings | None = None, sim_config: SimConfig | None = None) -> None:
+                 robot: RobotDescription | None = None, settings: MissionSettings | None = None,
+                 sim_config: SimConfig | None = None) -> None:
         self.scenario = scenario
         self.configurations = configurations
         self.settings = settings or MissionSettings()
+        self.description = robot or default_robot()
         self.sim = Simulator(scenario, sim_config)
+        # the planners and the simulator take the simulator's robot until they read RobotDescription
         self.robot = self.sim.config.robot
         self._planners: dict[str, LocalPlanner] = {}
         self._global_template: GlobalCostmap | None = None
@@ -135,8 +190,27 @@ class MissionRunner:
     def planner_for(self, name: str) -> LocalPlanner:
         """Return the (cached) local planner of a configuration; planners are built once and reset on swap."""
         if name not in self._planners:
-            self._planners[name] = make_planner(get_configuration(name, self.configurations), self.robot)
+            configuration = get_configuration(name, self.configurations)
+            overrides = self.settings.planner_overrides.get(configuration.planner, {})
+            if overrides:
+                configuration = dataclasses.replace(configuration, params={**configuration.params, **overrides})
+            self._planners[name] = make_planner(configuration, self.robot)
         return self._planners[name]
+
+    def _costmaps(self) -> tuple[LocalCostmap, GlobalCostmap]:
+        """Return fresh copies of the mission's costmaps (built once per runner: inflating the map is costly)."""
+        s = self.settings
+        grid_map = self.scenario.grid_map
+        polygon = self.description.polygon
+        if self._local_template is None:
+            cfg = s.local_costmap
+            if cfg.use_static_layer and not _static_fits(grid_map, cfg.resolution):
+                cfg = cfg.model_copy(update={"use_static_layer": False})
+            self._local_template = LocalCostmap(cfg, footprint=polygon, static_map=grid_map if cfg.use_static_layer
+                                                else None)
+        if self._global_template is None:
+            self._global_template = GlobalCostmap(grid_map, s.global_costmap, footprint=polygon)
+        return copy.deepcopy(self._local_template), copy.deepcopy(self._global_template)
 
     def run(self, config: str, *, seed: int, observer: StepObserver | None = None,
             supervisor: Supervisor | None = None) -> MissionResult:
@@ -144,57 +218,69 @@ class MissionRunner:
         s = self.settings
         scenario = self.scenario
         goal = scenario.goal
-        footprint = self.robot.footprint
         dt = self.sim.config.dt_s
-        grid_map = scenario.grid_map
-        if self._local_template is None:
-            static = (s.local_static_layer and grid_map.origin[2] == 0.0
-                      and abs(grid_map.resolution - s.local_costmap_resolution_m) < 1e-12)
-            # the local static layer translates and inflates the whole map: also once per runner
-            self._local_template = LocalCostmap(
-                LocalCostmapConfig(width_m=s.local_costmap_size_m, height_m=s.local_costmap_size_m,
-                                   resolution=s.local_costmap_resolution_m,
-                                   inflation_radius_m=s.local_inflation_radius_m, use_static_layer=static),
-                footprint=footprint, static_map=grid_map if static else None)
-        local_cm = copy.deepcopy(self._local_template)
-        if self._global_template is None:
-            # inflating the whole static map is the costliest part of a mission's set-up: do it once per runner
-            self._global_template = GlobalCostmap(
-                grid_map, GlobalCostmapConfig(inflation_radius_m=s.global_inflation_radius_m,
-                                              cost_scaling_factor=s.global_cost_scaling_factor), footprint=footprint)
-        global_cm = copy.deepcopy(self._global_template)
+        local_cm, global_cm = self._costmaps()
         # an obstacle spawned next to the goal must not make replanning fail
-        global_planner = GlobalPlanner(GlobalPlannerConfig(goal_tolerance_m=min(0.5, scenario.spec.goal_tolerance)))
+        global_planner = GlobalPlanner(s.global_planner.model_copy(
+            update={"goal_tolerance_m": min(0.5, scenario.spec.goal_tolerance)}))
         current = config
         planner = self.planner_for(current)
         planner.reset()
         obs, info = self.sim.reset(seed=seed)
         state = obs.state
-        local_cm.update(state.pose, obs.scan)
-        global_cm.update(state.pose, obs.scan)
-        plan = global_planner.plan(state.pose, goal, global_cm.costmap)
-        planner.set_plan(plan)
-        last_plan_t = 0.0
-        last_global_t = 0.0
-        replans = 1
+        now = {"t": 0.0, "state": state, "plan": None}
+
+        def make_plan() -> bool:
+            try:
+                plan = global_planner.plan(now["state"].pose, goal, global_cm.refresh(), stamp_s=now["t"])
+            except PlannerError:
+                return False
+            now["plan"] = plan
+            now["planner"].set_plan(plan)
+            return True
+
+        def compute_velocity() -> Twist | None:
+            plan = now["plan"]
+            if plan is None:
+                return None
+            answer = now["planner"].compute_velocity(now["state"], plan, local_cm.costmap)
+            if answer.status is PlannerStatus.NO_VALID_COMMAND:
+                return None
+            return answer.twist
+
+        def start_recovery(spec: RecoverySpec) -> RecoveryRun:
+            now["planner"].reset()
+            return RecoveryRun(spec, lambda: now["state"].pose, local_costmap=local_cm, global_costmap=global_cm,
+                               footprint=local_cm.footprint)
+
+        now["planner"] = planner
+        machine = MoveBase(s.move_base, s.recovery_list(local_cm.footprint.circumscribed_radius_m),
+                           make_plan=make_plan, compute_velocity=compute_velocity, start_recovery=start_recovery)
+        machine.start(0.0, state.pose)
+        last_global_t = -math.inf
         rows: list[dict[str, Any]] = []
         adaptations: list[Adaptation] = []
-        recoveries: list[tuple[float, str]] = []
         used = [current]
         hold_until = -1.0
-        failing_since: float | None = None
-        recovery_index = 0
-        trigger = ""  # what started the current recovery sequence: "controlling" or "oscillation"
-        anchor_pose, anchor_t = state.pose, 0.0
-        behaviour: RecoveryBehaviour | None = None
+        contacts: list[ContactEvent] = []
+        contact_start: tuple[float, float, float] | None = None
         outcome: Outcome | None = None
         cycle = 0
         truncated = False
         while outcome is None:
             t = obs.t
             pose = state.pose
-            if obs.collision:
-                outcome = "collision"
+            now["t"], now["state"] = t, state
+            touching = observation_contact(obs)
+            if touching:
+                if contact_start is None:
+                    contact_start = (t, pose.x, pose.y)
+            elif contact_start is not None:
+                contacts.append(ContactEvent(contact_start[0], t - contact_start[0], contact_start[1],
+                                             contact_start[2]))
+                contact_start = None
+            if touching and s.stop_on_contact:
+                outcome = "contact"
             elif pose.distance_to(goal) <= scenario.spec.goal_tolerance:
                 outcome = "reached"
             elif truncated:
@@ -204,10 +290,11 @@ class MissionRunner:
                 # the scan marks the global costmap now; its costs are recomputed when the planner reads them
                 global_cm.sense(pose, obs.scan)
                 last_global_t = t
-            metrics = observer.observe(t, state, obs.scan, plan, local_cm.costmap) if observer else {}
+            metrics = observer.observe(t, state, obs.scan, now["plan"], local_cm.costmap) if observer else {}
             if cycle % s.log_every_n_cycles == 0 or outcome is not None:
                 rows.append({"t": round(t, 4), "x": pose.x, "y": pose.y, "yaw": pose.yaw, "v": state.v,
-                             "w": state.w, "config": current, **metrics, "collision": bool(obs.collision)})
+                             "w": state.w, "config": current, **metrics, "contact": touching,
+                             "nav_state": machine.state.value})
             if outcome is not None:
                 break
             if supervisor is not None:
@@ -215,67 +302,44 @@ class MissionRunner:
                 if request is not None and request.to_config != current:
                     new_planner = self.planner_for(request.to_config)
                     new_planner.reset()
-                    new_planner.set_plan(plan)
+                    if now["plan"] is not None:
+                        new_planner.set_plan(now["plan"])
                     adaptations.append(Adaptation(t, current, request.to_config, request.reason, request.details))
                     current, planner = request.to_config, new_planner
+                    now["planner"] = planner
                     if current not in used:
                         used.append(current)
                     hold_until = t + request.delay_s
-            blocked = plan_is_blocked(plan, local_cm.costmap, s.plan_block_lookahead_m, robot_xy=(pose.x, pose.y))
-            if t - last_plan_t >= s.replan_period_s - 1e-9 or blocked:
-                try:
-                    plan = global_planner.plan(pose, goal, global_cm.refresh())
-                    planner.set_plan(plan)
-                    replans += 1
-                except PlannerError:
-                    pass  # keep following the last plan; recovery handles a robot that stays stuck
-                last_plan_t = t
-            if pose.distance_to(anchor_pose) >= s.oscillation_distance_m:
-                anchor_pose, anchor_t = pose, t
-                if trigger == "oscillation":
-                    recovery_index = 0
-            start_recovery = False
-            if t < hold_until:
+                    if request.delay_s > 0.0:
+                        # a relaunched move_base takes the goal afresh when it is back
+                        machine.start(hold_until, pose)
+            if t < hold_until - 1e-9:
                 cmd = Twist()
-                anchor_t = t  # a reconfiguration pause is not a lack of progress
-            elif behaviour is not None:
-                cmd = behaviour.command(pose, local_cm.costmap, footprint, w=state.w)
-                anchor_t = t  # recovering is not oscillating
-                if behaviour.done:
-                    behaviour = None
-                    failing_since = None
-                    planner.reset()
             else:
-                answer = planner.compute_velocity(state, plan, local_cm.costmap)
-                cmd = answer.twist
-                if answer.status is PlannerStatus.NO_VALID_COMMAND:
-                    failing_since = t if failing_since is None else failing_since
-                    if t - failing_since >= s.recovery.patience_s - 1e-9:
-                        start_recovery, trigger = True, "controlling"
-                else:
-                    failing_since = None
-                    if trigger == "controlling":
-                        recovery_index = 0
-                if not start_recovery and t - anchor_t >= s.oscillation_timeout_s - 1e-9:
-                    start_recovery, trigger = True, "oscillation"
-            if start_recovery:
-                if recovery_index >= len(RECOVERY_ORDER):
+                if (s.replan_when_plan_blocked and machine.state is NavState.CONTROLLING and now["plan"] is not None
+                        and plan_is_blocked(now["plan"], local_cm.costmap, s.plan_block_lookahead_m,
+                                            robot_xy=(pose.x, pose.y))):
+                    make_plan()
+                result = machine.cycle(t, pose)
+                if result.aborted:
                     outcome = "aborted"
                     break
-                stage = RECOVERY_ORDER[recovery_index]
-                recovery_index += 1
-                recoveries.append((t, stage.value))
-                failing_since = None
-                anchor_pose, anchor_t = pose, t
-                cmd = Twist()
-                if stage is RecoveryStage.CLEAR_COSTMAP:
-                    local_cm.clear()
-                else:
-                    behaviour = RecoveryBehaviour(stage, s.recovery, pose, dt,
-                                                  acc_lim_theta=self.robot.acc_lim_theta)
+                cmd = result.cmd
             obs, _, _, truncated, _ = self.sim.step(cmd)
             state = obs.state
             cycle += 1
+        if contact_start is not None:
+            # an event still open at the end lasts through the last observed step
+            contacts.append(ContactEvent(contact_start[0], obs.t + dt - contact_start[0], contact_start[1],
+                                         contact_start[2]))
+        contact_time = sum(e.duration_s for e in contacts)
         return MissionResult(outcome=outcome, time_s=obs.t, rows=rows, adaptations=adaptations,
-                             recoveries=recoveries, configs_used=used, obstacles=info["obstacles"],
-                             replans=replans, collision=outcome == "collision")
+                             recoveries=list(machine.recoveries_run), configs_used=used,
+                             obstacles=info["obstacles"], replans=machine.plans, contacts=contacts,
+                             contact_time_s=round(contact_time, 6))
+
+
+def _static_fits(grid_map: Any, resolution: float) -> bool:
+    """Return whether the local costmap can carry the map: axis-aligned, cells a whole multiple of its own."""
+    ratio = grid_map.resolution / resolution
+    return grid_map.origin[2] == 0.0 and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6

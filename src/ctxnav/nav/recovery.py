@@ -1,118 +1,172 @@
-"""Recovery behaviours of the mission runner, after move_base: clear costmap, rotate, back up."""
+"""move_base's recovery behaviours: clear the costmaps (conservative, aggressive) and rotate in place.
+
+As ``clear_costmap_recovery/src/clear_costmap_recovery.cpp`` and ``rotate_recovery/src/rotate_recovery.cpp``
+(navigation 1.16). There is no back-up behaviour: move_base's default list is conservative reset, rotate
+recovery, aggressive reset, rotate recovery (the rotations only with ``clearing_rotation_allowed``).
+
+The clears act only on obstacle layers whose name (after the last '/') is in ``layer_names``
+(ROS default ``["obstacles"]``). The paper's costmaps name their obstacle layer ``obstacles_layer``, so
+with the defaults both clears change nothing, as in the paper's runs.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from enum import Enum
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
-import numpy as np
+import numba as nb
 
-from ctxnav.nav.costmap import LETHAL, Costmap2D
+from ctxnav.nav.costmap import Costmap2D
 from ctxnav.sim.robot import Twist
-from ctxnav.world.geometry import Footprint, Pose, footprint_corners
+from ctxnav.world.footprint import Footprint, outline_cells, transform_polygon
+from ctxnav.world.geometry import Pose, wrap_angle
 
 
-class RecoveryStage(Enum):
-    """The recovery behaviours, tried in this order before a mission is aborted."""
+@nb.njit(cache=True)
+def _outline_cost(costs, origin_x, origin_y, res, vertices, x, y, yaw):
+    """Return the highest cost under the footprint outline at (x, y, yaw), or -1 when a cell is lethal,
+    unknown or off the grid (base_local_planner ``CostmapModel::footprintCost``)."""
+    rows, cols = costs.shape
+    cx = int(math.floor((x - origin_x) / res))
+    cy = int(math.floor((y - origin_y) / res))
+    if cx < 0 or cy < 0 or cx >= cols or cy >= rows:
+        return -1
+    cells = outline_cells(transform_polygon(vertices, x, y, yaw), origin_x, origin_y, res)
+    worst = 0
+    for k in range(cells.shape[0]):
+        c = cells[k, 0]
+        r = cells[k, 1]
+        if c < 0 or r < 0 or c >= cols or r >= rows:
+            return -1
+        v = costs[r, c]
+        if v >= 254:
+            return -1
+        worst = max(worst, int(v))
+    return worst
 
-    CLEAR_COSTMAP = "clear_costmap"
-    ROTATE = "rotate"
-    BACK_UP = "back_up"
+
+@nb.njit(cache=True)
+def _rotation_blocked(costs, origin_x, origin_y, res, vertices, x, y, yaw, dist_left, granularity):
+    """Return whether some heading yaw + k·granularity < yaw + dist_left puts the footprint on a lethal cell."""
+    sim = 0.0
+    while sim < dist_left:
+        if _outline_cost(costs, origin_x, origin_y, res, vertices, x, y, yaw + sim) < 0:
+            return True
+        sim += granularity
+    return False
 
 
-RECOVERY_ORDER = (RecoveryStage.CLEAR_COSTMAP, RecoveryStage.ROTATE, RecoveryStage.BACK_UP)
+def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint) -> int:
+    """Return the highest cost under the footprint outline, or -1 on a lethal, unknown or off-grid cell."""
+    return int(_outline_cost(costmap.costs, costmap.origin_x, costmap.origin_y, costmap.resolution,
+                             footprint.vertices, pose.x, pose.y, pose.yaw))
 
 
 @dataclass(frozen=True, slots=True)
-class RecoverySettings:
-    """Recovery parameters (move_base-like defaults)."""
+class ClearCostmapSettings:
+    """``clear_costmap_recovery`` parameters of one behaviour."""
 
-    patience_s: float = 2.0  # no valid command for this long starts the next behaviour
-    rotate_speed: float = 0.8  # rad/s
-    rotate_angle: float = 2.0 * math.pi
-    back_up_speed: float = 0.15  # m/s
-    back_up_distance: float = 0.3  # m
+    reset_distance_m: float = 3.0
+    layer_names: tuple[str, ...] = ("obstacles",)
 
 
-def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, samples_per_edge: int | None = None) -> int:
-    """Return the highest cost under the footprint outline (NO_INFORMATION cells and off-map count as 255).
+@dataclass(frozen=True, slots=True)
+class RotateSettings:
+    """``rotate_recovery`` parameters (its defaults: it reads ``TrajectoryPlannerROS/acc_lim_th``, 3.2)."""
 
-    The outline is sampled at most half a cell apart, so no cell it crosses is skipped.
+    sim_granularity_rad: float = 0.017
+    acc_lim_theta: float = 3.2
+    max_rotational_vel: float = 1.0
+    min_in_place_rotational_vel: float = 0.4
+    yaw_goal_tolerance_rad: float = 0.10
+
+
+@dataclass(frozen=True, slots=True)
+class RecoverySpec:
+    """One entry of move_base's ``recovery_behaviors`` list: a name and a type with its parameters."""
+
+    name: str
+    type: str  # "clear_costmap_recovery/ClearCostmapRecovery" | "rotate_recovery/RotateRecovery"
+    clear: ClearCostmapSettings = field(default_factory=ClearCostmapSettings)
+    rotate: RotateSettings = field(default_factory=RotateSettings)
+
+
+CLEAR_TYPE = "clear_costmap_recovery/ClearCostmapRecovery"
+ROTATE_TYPE = "rotate_recovery/RotateRecovery"
+RECOVERY_TYPES = (CLEAR_TYPE, ROTATE_TYPE)
+
+
+def default_recoveries(*, conservative_reset_dist_m: float = 3.0, circumscribed_radius_m: float,
+                       clearing_rotation_allowed: bool = True,
+                       layer_names: tuple[str, ...] = ("obstacles",)) -> tuple[RecoverySpec, ...]:
+    """Return move_base's default list (``MoveBase::loadDefaultRecoveryBehaviors``).
+
+    The aggressive reset keeps the square of side 4 × the circumscribed radius around the robot.
     """
-    corners = footprint_corners(pose.x, pose.y, pose.yaw, 0.5 * footprint.length_m, 0.5 * footprint.width_m)
-    if samples_per_edge is None:
-        longest = max(footprint.length_m, footprint.width_m)
-        samples_per_edge = int(np.ceil(longest / (0.5 * costmap.resolution))) + 1
-    f = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)[:, None]
-    pts = np.concatenate([corners[i] + f * (corners[(i + 1) % 4] - corners[i]) for i in range(4)])
-    col, row = costmap.world_to_cell(pts[:, 0], pts[:, 1])
-    inside = costmap.in_bounds(col, row)
-    if not inside.all():
-        return 255
-    return int(costmap.costs[row, col].max())
+    cons = RecoverySpec("conservative_reset", CLEAR_TYPE, ClearCostmapSettings(conservative_reset_dist_m, layer_names))
+    aggr = RecoverySpec("aggressive_reset", CLEAR_TYPE,
+                        ClearCostmapSettings(4.0 * circumscribed_radius_m, layer_names))
+    rotate = RecoverySpec("rotate_recovery", ROTATE_TYPE)
+    if clearing_rotation_allowed:
+        return (cons, rotate, aggr, rotate)
+    return (cons, aggr)
 
 
-def rear_sweep_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint, distance_m: float) -> int:
-    """Return the highest cost swept by the footprint's rear edge when backing up ``distance_m``."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    res = costmap.resolution
-    back = np.arange(res, distance_m + 1e-9, 0.5 * res)[:, None]
-    across = np.linspace(-0.5 * footprint.width_m, 0.5 * footprint.width_m,
-                         max(2, int(footprint.width_m / (0.5 * res)) + 1))[None, :]
-    lx = -0.5 * footprint.length_m - back + 0.0 * across
-    ly = across + 0.0 * back
-    col, row = costmap.world_to_cell(pose.x + c * lx - s * ly, pose.y + s * lx + c * ly)
-    inside = costmap.in_bounds(col, row)
-    if not inside.all():
-        return 255
-    return int(costmap.costs[row, col].max()) if back.size else 0
+class RecoveryRun:
+    """One behaviour running to completion, one velocity command per control cycle."""
 
+    def __init__(self, spec: RecoverySpec, pose_now: Callable[[], Pose], *, local_costmap: Any,
+                 global_costmap: Any | None, footprint: Footprint) -> None:
+        """Start the behaviour where ``pose_now()`` puts the robot; a clear acts at once (``done`` is then True).
 
-class RecoveryBehaviour:
-    """Runs one recovery stage to completion, one velocity command per control cycle."""
+        Args:
+            local_costmap, global_costmap: ``LocalCostmap`` / ``GlobalCostmap`` (anything with
+                ``reset_layers`` and, for the local one, ``costmap``).
+            footprint: the padded footprint the rotation checks.
+        """
+        self.spec = spec
+        self.pose_now = pose_now
+        self.local_costmap = local_costmap
+        self.footprint = footprint
+        pose = pose_now()
+        self.done = False
+        self.outcome = ""
+        self._start_yaw = pose.yaw
+        self._got_180 = False
+        if spec.type == CLEAR_TYPE:
+            hit = False
+            for costmap in (local_costmap, global_costmap):
+                if costmap is not None:
+                    hit |= bool(costmap.reset_layers(pose, spec.clear.reset_distance_m, spec.clear.layer_names))
+            self.outcome = "cleared" if hit else "no_matching_layer"
+            self.done = True
 
-    def __init__(self, stage: RecoveryStage, settings: RecoverySettings, start_pose: Pose, dt: float, *,
-                 acc_lim_theta: float = 1.0) -> None:
-        self.stage = stage
-        self.settings = settings
-        self.start_pose = start_pose
-        self.dt = dt
-        self.acc_lim_theta = acc_lim_theta
-        self._elapsed = 0.0
-        self._turned = 0.0
-        self.done = stage is RecoveryStage.CLEAR_COSTMAP
-
-    def command(self, pose: Pose, costmap: Costmap2D, footprint: Footprint, *, w: float = 0.0) -> Twist:
-        """Return this cycle's command (``w``: the robot's turn rate now); sets ``done`` when finished or blocked."""
-        s = self.settings
-        self._elapsed += self.dt
-        if self.stage is RecoveryStage.ROTATE:
-            step = s.rotate_speed * self.dt
-            # like rotate_recovery, refuse only lethal cells: with a 0.2 m local inflation every cell near an
-            # obstacle is inscribed (253). The robot keeps turning while it brakes, so every heading it can
-            # reach before it stops after this command is checked (at 0.8 rad/s and 1 rad/s², 0.36 rad), not
-            # just the next few: stopping on the last free heading turned it into the obstacle.
-            w_next = min(max(w, 0.0) + self.acc_lim_theta * self.dt, s.rotate_speed)
-            reach = w_next * self.dt + w_next * w_next / (2.0 * self.acc_lim_theta)
-            n = max(4, int(math.ceil(reach / step)) + 1)
-            blocked = any(footprint_cost(costmap, Pose(pose.x, pose.y, pose.yaw + k * step), footprint) >= LETHAL
-                          for k in range(1, n + 1))
-            if self._turned >= s.rotate_angle or blocked:
-                self.done = True
+    def step(self) -> Twist:
+        """Return this cycle's command; sets ``done`` when the behaviour has finished or gave up."""
+        if self.done:
+            return Twist()
+        pose = self.pose_now()
+        local_costmap: Costmap2D = self.local_costmap.costmap
+        s = self.spec.rotate
+        yaw = pose.yaw
+        if not self._got_180:
+            to_180 = abs(wrap_angle(self._start_yaw + math.pi - yaw))
+            dist_left = math.pi + to_180
+            if to_180 < s.yaw_goal_tolerance_rad:
+                self._got_180 = True
+        if self._got_180:
+            dist_left = abs(wrap_angle(self._start_yaw - yaw))
+            if dist_left <= s.yaw_goal_tolerance_rad:
+                self.done, self.outcome = True, "rotated"
                 return Twist()
-            self._turned += step
-            return Twist(0.0, s.rotate_speed)
-        if self.stage is RecoveryStage.BACK_UP:
-            moved = self.start_pose.distance_to(pose)
-            remaining = max(0.0, s.back_up_distance - moved)
-            # backing up straight, only the rear edge sweeps new ground: the side edges slide along
-            # themselves. So a robot already grazing an obstacle at its side can still back away.
-            blocked = rear_sweep_cost(costmap, pose, footprint, remaining + 0.05) >= LETHAL
-            too_long = self._elapsed > 3.0 * s.back_up_distance / s.back_up_speed
-            if moved >= s.back_up_distance or too_long or blocked:
-                self.done = True
-                return Twist()
-            return Twist(-s.back_up_speed, 0.0)
-        self.done = True
-        return Twist()
+        cm = local_costmap
+        if _rotation_blocked(cm.costs, cm.origin_x, cm.origin_y, cm.resolution, self.footprint.vertices, pose.x,
+                             pose.y, yaw, dist_left, s.sim_granularity_rad):
+            # rotate_recovery gives up as soon as any heading it still has to turn through is in collision
+            self.done, self.outcome = True, "blocked"
+            return Twist()
+        vel = math.sqrt(2.0 * s.acc_lim_theta * dist_left)
+        vel = min(max(vel, s.min_in_place_rotational_vel), s.max_rotational_vel)
+        return Twist(0.0, vel)
