@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from ctxnav.data.rundir import COLUMNS, RunRequest, execute_run_into, summarize
-from ctxnav.nav.mission import MissionResult
+from ctxnav.nav.mission import ContactEvent, MissionResult
 from ctxnav.world.scenario import Scenario, ScenarioFile
 from tests.helpers import box_room
 
@@ -34,7 +34,8 @@ def test_run_directory_holds_the_three_files(runs):
     assert frame["t"].diff().dropna().max() <= 0.1 + 1e-9  # logged at >= 10 Hz
     summary = json.loads((runs / "a" / "summary.json").read_text())
     for key in ("outcome", "time_to_completion_s", "avg_safety", "min_safety", "time_below_threshold_s",
-                "path_length_m", "collisions", "adaptations", "configs_used", "seed", "scenario", "wall_time_s"):
+                "path_length_m", "contacts", "contact_time_s", "contact_events", "adaptations", "configs_used", "seed",
+                "scenario", "wall_time_s"):
         assert key in summary
     assert summary["outcome"] == "reached" and summary["rows"] == len(frame)
     assert summary["path_length_m"] == pytest.approx(3.5, abs=0.6)
@@ -52,8 +53,12 @@ def test_summary_figures_from_a_hand_made_series():
     frame = pd.DataFrame({"t": [0.0, 0.05, 0.10, 0.15], "x": [0.0, 0.3, 0.3, 0.3], "y": [0.0, 0.0, 0.4, 0.4],
                           "safety": [1.0, 0.5, 0.7, 0.2]})
     result = MissionResult(outcome="reached", time_s=0.15, rows=[], adaptations=[], recoveries=[],
-                           configs_used=["c"], obstacles=[], replans=1, collision=False)
+                           configs_used=["c"], obstacles=[], replans=1,
+                           contacts=[ContactEvent(0.05, 0.1, 0.3, 0.0), ContactEvent(0.15, 0.05, 0.3, 0.4)],
+                           contact_time_s=0.15)
     s = summarize(result, frame, threshold=0.6)
+    assert s["contacts"] == 2 and s["contact_time_s"] == pytest.approx(0.15)
+    assert s["contact_events"][0] == {"t": 0.05, "duration_s": 0.1, "x": 0.3, "y": 0.0}
     assert s["avg_safety"] == pytest.approx(0.6) and s["min_safety"] == 0.2
     assert s["time_below_threshold_s"] == pytest.approx(0.1)  # two samples below 0.6, 0.05 s each
     assert s["path_length_m"] == pytest.approx(0.7)

@@ -20,6 +20,7 @@ from ctxnav.data.errors import DatasetError
 from ctxnav.nav.configs import PlannerConfiguration, load_configurations
 from ctxnav.nav.mission import MissionResult, MissionRunner, MissionSettings, Supervisor
 from ctxnav.observe import ObserverSettings, ObserverSuite
+from ctxnav.world.robot import RobotDescription
 from ctxnav.world.scenario import Scenario
 
 TIMESERIES = "timeseries.parquet"
@@ -28,7 +29,7 @@ FIGURE = "trajectory.png"
 SAFETY_THRESHOLD = 0.6
 COLUMNS = ("t", "x", "y", "yaw", "v", "w", "config", "d_obs", "safety", "performance", "performance_1s",
            "narrowness_1m", "narrowness_2m", "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m",
-           "od_front_1m", "od_front_2m", "collision")
+           "od_front_1m", "od_front_2m", "contact", "nav_state")
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,8 @@ class RunRequest:
     keys: Mapping[str, Any] = field(default_factory=dict)
     system: str | None = None
     safety_threshold: float = SAFETY_THRESHOLD
+    robot: RobotDescription | None = None  # None: the default robot (the Boxer)
+    nav_settings: MissionSettings | None = None  # None: the packaged paper settings
 
 
 def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = SAFETY_THRESHOLD) -> dict[str, Any]:
@@ -58,7 +61,9 @@ def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = 
         "time_below_threshold_s": round(float(np.sum(safety < threshold)) * dt, 3) if safety.size else math.nan,
         "safety_threshold": threshold,
         "path_length_m": round(path_length, 4),
-        "collisions": int(result.collision),
+        "contacts": len(result.contacts),
+        "contact_time_s": round(float(result.contact_time_s), 3),
+        "contact_events": [e.to_dict() for e in result.contacts],
         "adaptations": [_with_position(a.to_dict(), frame) for a in result.adaptations],
         "recoveries": [{"t": round(t_, 3), "behaviour": b} for t_, b in result.recoveries],
         "configs_used": list(result.configs_used),
@@ -100,7 +105,8 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
     configurations = configurations or load_configurations()
-    runner = MissionRunner(request.scenario, configurations, settings=settings)
+    runner = MissionRunner(request.scenario, configurations, robot=request.robot,
+                           settings=settings or request.nav_settings)
     fp = runner.robot.footprint
     observer = ObserverSuite(ObserverSettings(footprint_length_m=fp.length_m, footprint_width_m=fp.width_m))
     supervisor = supervisor_factory() if supervisor_factory else None

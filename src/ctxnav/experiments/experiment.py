@@ -19,7 +19,7 @@ from ctxnav.data.rundir import SUMMARY
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
 RESULT_COLUMNS = ("mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety", "min_safety",
-                  "time_below_threshold_s", "adaptations")
+                  "time_below_threshold_s", "adaptations", "contacts")
 METRICS = ("time_to_completion_s", "avg_safety", "min_safety", "time_below_threshold_s", "adaptations")
 
 
@@ -172,7 +172,8 @@ def collect_results(root: Path, jobs: Sequence[ExperimentJob]) -> pd.DataFrame:
         rows.append({"mission": job.mission, "system": system_label(job.system), "seed": job.seed,
                      "outcome": s["outcome"], "time_to_completion_s": s["time_to_completion_s"],
                      "avg_safety": s["avg_safety"], "min_safety": s["min_safety"],
-                     "time_below_threshold_s": s["time_below_threshold_s"], "adaptations": len(s["adaptations"])})
+                     "time_below_threshold_s": s["time_below_threshold_s"], "adaptations": len(s["adaptations"]),
+                     "contacts": int(s.get("contacts", s.get("collisions", 0)))})
     return pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
 
 
@@ -184,7 +185,8 @@ def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
     summary.columns = [f"{m}_{stat}" for m, stat in summary.columns]
     summary["runs"] = grouped.size()
     summary["reached"] = grouped["outcome"].apply(lambda o: int((o == "reached").sum()))
-    summary["collisions"] = grouped["outcome"].apply(lambda o: int((o == "collision").sum()))
+    # runs with at least one contact (a contact no longer ends a run)
+    summary["contacts"] = grouped["contacts"].apply(lambda c: int((c > 0).sum())) if "contacts" in results else 0
     summary = summary.reset_index()
     summary["_order"] = summary["system"].map(lambda s: order.get(s, len(order)))
     return summary.sort_values(["mission", "_order", "system"]).drop(columns="_order").reset_index(drop=True)
@@ -195,14 +197,14 @@ def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> No
     results.sort_values(["mission", "system", "seed"]).to_csv(root / "results.csv", index=False, float_format="%.4f")
     summary.to_csv(root / "summary.csv", index=False, float_format="%.4f")
     lines = ["# Experiment results (mean ± std per mission and system)", "",
-             "| mission | system | runs | reached | collisions | time to completion [s] | avg safety | "
+             "| mission | system | runs | reached | runs with contact | time to completion [s] | avg safety | "
              "min safety | time < 0.6 [s] | adaptations |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary.itertuples():
         def ms(name: str, fmt: str = ".2f", row=r) -> str:
             mean, std = getattr(row, f"{name}_mean"), getattr(row, f"{name}_std")
             return f"{mean:{fmt}} ± {0.0 if pd.isna(std) else std:{fmt}}"
 
-        lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.collisions} | "
+        lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.contacts} | "
                      f"{ms('time_to_completion_s', '.1f')} | {ms('avg_safety', '.3f')} | {ms('min_safety', '.3f')} | "
                      f"{ms('time_below_threshold_s', '.2f')} | {ms('adaptations', '.1f')} |")
     (root / "results.md").write_text("\n".join(lines) + "\n")

@@ -81,7 +81,7 @@ def compute_estimates(runs: pd.DataFrame) -> dict[str, QualityEstimate]:
             "ttc": grouped["t"].max() - grouped["t"].min(),
             "completed": (grouped["outcome"].last() == "reached")
             if "outcome" in ordered.columns
-            else ~grouped["collision"].last().astype(bool),
+            else ~grouped["contact" if "contact" in ordered.columns else "collision"].last().astype(bool),
         }
     )
     mean_ttc: dict[str, float | None] = {}

@@ -95,7 +95,7 @@ def synthetic_campaign(
                         **{f"od_{r}m": np.clip(od * (1 - 0.1 * (r - 1)), 0, 1) for r in range(1, 5)},
                         "od_front_1m": od,
                         "od_front_2m": np.clip(od * 0.9, 0, 1),
-                        "collision": np.r_[np.zeros(steps - 1, bool), [collided]],
+                        "contact": np.r_[np.zeros(steps - 1, bool), [collided]],
                     }
                 )
             )

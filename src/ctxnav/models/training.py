@@ -112,8 +112,8 @@ def _check_frame(df: pd.DataFrame, features: tuple[str, str]) -> pd.DataFrame:
         raise TrainingDataError(f"training data must be a pandas DataFrame, got {type(df).__name__}")
     if len(features) != 2 or not (features[0].startswith("narrowness_") and features[1].startswith("od_")):
         raise TrainingDataError(f"features must be (narrowness_*, od_*), got {tuple(features)}")
-    needed = [*RUN_KEYS, "t", "collision", TARGET, *features]
-    optional = [c for c in ("outcome",) if c in df.columns]
+    needed = [*RUN_KEYS, "t", TARGET, *features]
+    optional = [c for c in ("outcome", "contact", "collision") if c in df.columns]
     for column in needed:
         if column not in df.columns:
             raise TrainingDataError(f"training data: column '{column}' is missing")
