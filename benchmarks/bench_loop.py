@@ -1,8 +1,9 @@
 """Closed-loop real-time factor: simulated seconds per wall second, everything every 50 ms step.
 
 A store mission (mission 3) with lidar, local + global costmap updates, replanning at 1 Hz, the local
-planner and all observers every control cycle. The baseline in the same run is the same loop without
-observers; the observers' share is their own wall time summed inside the loop.
+planner and all observers every control cycle, with the local costmap at the paper's 0.01 m
+(``loop_rtf_dwa``, ``loop_rtf_teb``) and at 0.05 m (``..._005``). The baseline in the same run is the
+same loop without observers; the observers' share is their own wall time summed inside the loop.
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import time
 
 from ctxnav.nav.configs import load_configurations
 from ctxnav.nav.costmap import Costmap2D
-from ctxnav.nav.mission import MissionRunner
+from ctxnav.nav.costmap import LocalCostmapConfig
+from ctxnav.nav.mission import MissionRunner, MissionSettings
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe import ObserverSettings, ObserverSuite
 from ctxnav.sim.lidar import Scan
@@ -56,8 +58,12 @@ def run(quick: bool = False) -> list[dict]:
     configurations = load_configurations()
     seeds = [1, 2] if quick else [1, 2, 3]
     figures = []
-    for name, config, target in (("loop_rtf_dwa", "dwa_v1_a0_b0", 200.0), ("loop_rtf_teb", "teb_v1_a0_b0", 50.0)):
-        runner = MissionRunner(scenario, configurations)
+    cases = [(f"loop_rtf_{kind}{suffix}", config, target, res)
+             for res, suffix in ((0.01, ""), (0.05, "_005"))
+             for kind, config, target in (("dwa", "dwa_v1_a0_b0", 100.0), ("teb", "teb_v1_a0_b0", 40.0))]
+    for name, config, target, res in cases:
+        settings = MissionSettings(local_costmap=LocalCostmapConfig(resolution=res, use_static_layer=True))
+        runner = MissionRunner(scenario, configurations, settings=settings)
         runner.run(config, seed=0, observer=ObserverSuite(ObserverSettings()))  # compile and warm caches
         full = [_rtf(runner, config, s, True) for s in seeds]
         bare = [_rtf(runner, config, s, False) for s in seeds]
@@ -66,7 +72,7 @@ def run(quick: bool = False) -> list[dict]:
         step_us = statistics.median(s for _, s, _, _ in full) * 1e6
         # timed inside the loop: the difference of two medians of whole missions is too noisy on a shared machine
         observer_us = statistics.median(o for _, _, _, o in full) * 1e6
-        figures.append(result(name, rtf, "x real time", config=config, target=target,
+        figures.append(result(name, rtf, "x real time", config=config, target=target, local_resolution_m=res,
                               step_us=round(step_us, 1), baseline="same loop without observers",
                               baseline_value=round(bare_rtf, 1), ratio=round(rtf / bare_rtf, 3),
                               observer_us_per_step=round(observer_us, 1),

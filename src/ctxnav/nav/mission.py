@@ -19,6 +19,7 @@ from ctxnav.nav.recovery import RecoveryRun, RecoverySpec, default_recoveries
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState, Twist
 from ctxnav.sim.simulator import SimConfig, Simulator
+from ctxnav.world.footprint import Footprint
 from ctxnav.world.robot import RobotDescription, default_robot
 from ctxnav.world.scenario import Scenario
 
@@ -100,6 +101,8 @@ class MissionSettings:
     # planner kind ("dwa", "teb") -> parameters overriding every configuration's of that kind
     # (the DWAPlannerROS / TebLocalPlannerROS sections of a nav-stack YAML)
     planner_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    # the costmaps' own footprint parameter (None: the robot description's polygon)
+    costmap_footprint: tuple[tuple[float, float], ...] | None = None
     log_every_n_cycles: int = 1  # 20 Hz control -> 20 Hz time series
     stop_on_contact: bool = False  # end the mission at the first contact (outcome "contact")
     # deviation from move_base (off): replan at once when the plan ahead crosses an inscribed cell
@@ -109,7 +112,10 @@ class MissionSettings:
     def recovery_list(self, circumscribed_radius_m: float) -> tuple[RecoverySpec, ...]:
         """Return the recovery behaviours to run, in order."""
         if self.recovery_behaviors is not None:
-            return self.recovery_behaviors
+            # a clear without its own reset_distance other than the conservative one: move_base's 4 × circumscribed
+            return tuple(dataclasses.replace(r, clear=dataclasses.replace(
+                r.clear, reset_distance_m=4.0 * circumscribed_radius_m)) if r.clear.reset_distance_m < 0 else r
+                for r in self.recovery_behaviors)
         return default_recoveries(conservative_reset_dist_m=self.conservative_reset_dist_m,
                                   circumscribed_radius_m=circumscribed_radius_m,
                                   clearing_rotation_allowed=self.clearing_rotation_allowed,
@@ -201,7 +207,8 @@ class MissionRunner:
         """Return fresh copies of the mission's costmaps (built once per runner: inflating the map is costly)."""
         s = self.settings
         grid_map = self.scenario.grid_map
-        polygon = self.description.polygon
+        polygon = (Footprint.from_points(s.costmap_footprint) if s.costmap_footprint is not None
+                   else self.description.polygon)
         if self._local_template is None:
             cfg = s.local_costmap
             if cfg.use_static_layer and not _static_fits(grid_map, cfg.resolution):

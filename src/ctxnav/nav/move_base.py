@@ -49,7 +49,7 @@ class RecoveryTrigger(Enum):
 
 @dataclass(frozen=True, slots=True)
 class MoveBaseParams:
-    """move_base parameters (ROS defaults; the paper's runs used them, oscillation watchdog off)."""
+    """move_base parameters: the paper's (ROS defaults, but ``planner_frequency`` 1 Hz; watchdog off)."""
 
     controller_frequency_hz: float = 20.0
     planner_frequency_hz: float = 1.0
