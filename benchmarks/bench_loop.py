@@ -12,8 +12,7 @@ import statistics
 import time
 
 from ctxnav.nav.configs import load_configurations
-from ctxnav.nav.costmap import Costmap2D
-from ctxnav.nav.costmap import LocalCostmapConfig
+from ctxnav.nav.costmap import Costmap2D, LocalCostmapConfig
 from ctxnav.nav.mission import MissionRunner, MissionSettings
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe import ObserverSettings, ObserverSuite

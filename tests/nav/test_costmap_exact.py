@@ -26,6 +26,7 @@ from ctxnav.nav.costmap import (
 from ctxnav.sim.lidar import Scan
 from ctxnav.world.footprint import Footprint, convex_fill_cells
 from ctxnav.world.geometry import Pose
+from ctxnav.world.occupancy import OCCUPIED, OccupancyMap
 from ctxnav.world.robot import default_robot
 
 RES = 0.01
@@ -35,8 +36,10 @@ SIDE = 1.2  # metres: 120 × 120 cells keeps the plain-Python reference quick
 class _Reference:
     """Full-grid costmap: plain-Python raytrace and marking, footprint clearing, scipy inflation."""
 
-    def __init__(self, cfg: LocalCostmapConfig, footprint: Footprint) -> None:
+    def __init__(self, cfg: LocalCostmapConfig, footprint: Footprint, static: OccupancyMap | None = None) -> None:
         self.cfg = cfg
+        self.static = static
+        self.anchor = (static.origin[0], static.origin[1]) if static is not None else (0.0, 0.0)
         self.footprint = footprint.padded(cfg.footprint_padding_m)
         self.n = int(round(cfg.width_m / cfg.resolution))
         self.grid = np.zeros((self.n, self.n), dtype=np.uint8)
@@ -44,8 +47,8 @@ class _Reference:
 
     def _follow(self, pose: Pose) -> tuple[float, float]:
         res = self.cfg.resolution
-        col = math.floor(pose.x / res) - self.n // 2
-        row = math.floor(pose.y / res) - self.n // 2
+        col = math.floor((pose.x - self.anchor[0]) / res) - self.n // 2
+        row = math.floor((pose.y - self.anchor[1]) / res) - self.n // 2
         if self.cell is not None and (col, row) != self.cell:
             dcol, drow = col - self.cell[0], row - self.cell[1]
             moved = np.zeros_like(self.grid)
@@ -56,7 +59,7 @@ class _Reference:
                         moved[r, c] = self.grid[rr, cc]
             self.grid = moved
         self.cell = (col, row)
-        return col * res, row * res
+        return self.anchor[0] + col * res, self.anchor[1] + row * res
 
     def _trace(self, x0: int, y0: int, x1: int, y1: int, max_cells: int) -> None:
         dx, dy = x1 - x0, y1 - y0
@@ -122,15 +125,31 @@ class _Reference:
             if ((poly >= [ox, oy]).all() and (((poly - [ox, oy]) / res).astype(int) < n).all()):
                 for c, r in convex_fill_cells(poly, ox, oy, res):
                     self.grid[r, c] = FREE_SPACE
-        lethal = self.grid == LETHAL
-        if not lethal.any():
-            return self.grid.copy()
-        dist = ndimage.distance_transform_edt(~lethal) * res
+        # static lethal cells count within one inflation radius around the window (their inflation is the map's)
+        margin = int(math.floor(cfg.inflation_radius_m / res + 1e-9)) + 1
+        big = np.zeros((n + 2 * margin, n + 2 * margin), dtype=bool)
+        big[margin:margin + n, margin:margin + n] = self.grid == LETHAL
+        static_window = np.zeros_like(self.grid)
+        if self.static is not None:
+            f = int(round(self.static.resolution / res))
+            occ = self.static.occupied_mask()
+            for r in range(big.shape[0]):
+                for c in range(big.shape[1]):
+                    mr = (self.cell[1] - margin + r) // f
+                    mc = (self.cell[0] - margin + c) // f
+                    if 0 <= mr < occ.shape[0] and 0 <= mc < occ.shape[1] and occ[mr, mc]:
+                        big[r, c] = True
+                        if margin <= r < margin + n and margin <= c < margin + n:
+                            static_window[r - margin, c - margin] = LETHAL
+        base = np.maximum(self.grid, static_window)
+        if not big.any():
+            return base
+        dist = ndimage.distance_transform_edt(~big)[margin:margin + n, margin:margin + n] * res
         inscribed = self.footprint.inscribed_radius_m
         out = np.zeros_like(self.grid)
         for idx in zip(*np.nonzero(dist <= cfg.inflation_radius_m + 1e-9), strict=True):
             out[idx] = inflation_cost(float(dist[idx]), inscribed, cfg.cost_scaling_factor)
-        return np.maximum(out, self.grid)
+        return np.maximum(out, base)
 
 
 _FOOTPRINT = Footprint.rectangle(0.3, 0.2, rear_m=0.08)
@@ -167,14 +186,25 @@ def _drive(draw):
     return steps
 
 
-@pytest.mark.parametrize("inf_is_invalid", [True, False])
+def _static_map(seed: int) -> OccupancyMap:
+    """A 3 × 3 m map of 0.05 m cells with a few random wall blocks, origin off the cell grid of 0.01 m multiples."""
+    rng = np.random.default_rng(seed)
+    data = np.zeros((60, 60), dtype=np.int8)
+    for _ in range(6):
+        r, c = rng.integers(0, 56, 2)
+        data[r:r + rng.integers(1, 5), c:c + rng.integers(1, 5)] = OCCUPIED
+    return OccupancyMap(data=data, resolution=0.05, origin=(-1.5, -1.5, 0.0))
+
+
+@pytest.mark.parametrize(("inf_is_invalid", "with_map"), [(True, False), (False, False), (True, True)])
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(drive=_drive())
-def test_local_costmap_equals_full_grid_reference(drive, inf_is_invalid) -> None:
+@given(drive=_drive(), map_seed=st.integers(0, 5))
+def test_local_costmap_equals_full_grid_reference(drive, map_seed, inf_is_invalid, with_map) -> None:
+    static = _static_map(map_seed) if with_map else None
     cfg = LocalCostmapConfig(width_m=SIDE, height_m=SIDE, resolution=RES, obstacle_range_m=1.0,
-                             raytrace_range_m=1.2, inf_is_invalid=inf_is_invalid)
-    fast = LocalCostmap(cfg, footprint=_FOOTPRINT)
-    ref = _Reference(cfg, _FOOTPRINT)
+                             raytrace_range_m=1.2, inf_is_invalid=inf_is_invalid, use_static_layer=with_map)
+    fast = LocalCostmap(cfg, footprint=_FOOTPRINT, static_map=static)
+    ref = _Reference(cfg, _FOOTPRINT, static)
     for pose, scan in drive:
         got = fast.update(pose, scan).costs
         want = ref.update(pose, scan)

@@ -329,6 +329,7 @@ class ObstacleLayer:
         self.footprint_clearing_enabled = footprint_clearing_enabled
         self.footprint = footprint
         self.keep_grazed_obstacles = keep_grazed_obstacles
+        self.combination_is_max = True  # combined by maximum (costmap_2d's combination_method 1)
         self.default_value = NO_INFORMATION if track_unknown_space else FREE_SPACE
         self.grid = np.zeros((0, 0), dtype=np.uint8)
         self._master: Costmap2D | None = None
@@ -342,6 +343,8 @@ class ObstacleLayer:
         self.changed_windows: list[CellBounds] = []
         # True: trace every beam cell by cell as costmap_2d does (the exactness reference of the fast path)
         self.reference = False
+        # master-aligned flags of cells whose master cost this layer cannot change (static lethal cells)
+        self.hidden = np.zeros((1, 1), dtype=np.uint8)
         self._lines = np.zeros((0, 4), dtype=np.int64)
         self._scratch = np.zeros(0, dtype=np.uint8)
         self._log = np.zeros(0, dtype=np.int64)
@@ -420,7 +423,8 @@ class ObstacleLayer:
                             math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
-                            self.inf_is_invalid, keep, self._lines, self._scratch, self._log, changed)
+                            self.inf_is_invalid, keep, self._lines, self._scratch, self._log, changed,
+                            self.hidden.reshape(-1), self.hidden.size == self.grid.size)
         return self._changes()
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
@@ -567,6 +571,16 @@ class InflationLayer:
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
 
 
+def _runs(indices: np.ndarray, gap: int) -> list[tuple[int, int]]:
+    """Return (first, last) of the runs of sorted indices, joining runs less than ``gap`` apart."""
+    if indices.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(indices) >= gap)
+    starts = np.r_[indices[0], indices[breaks + 1]]
+    ends = np.r_[indices[breaks], indices[-1]]
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
 @nb.njit(cache=True)
 def _merge_windows(boxes, size_x, size_y):
     """Clip windows (col0, row0, col1, row1) to the grid and merge those whose union costs no more than both."""
@@ -666,9 +680,13 @@ class LayeredCostmap:
             layer.match_size(master)
         self._inflation = tuple(layer for layer in self.layers if isinstance(layer, InflationLayer))
         self._grow = max((layer.cell_radius for layer in self._inflation), default=0)
+        static_inflation = next((x for x in self._inflation if x._static is not None), None)
         for layer in self.layers:
             if isinstance(layer, ObstacleLayer):
                 layer.tile_cells = max(8, self._grow)
+                if static_inflation is not None and layer.combination_is_max:
+                    # the inflation layer keeps this mask aligned with the window (shifted in place)
+                    layer.hidden = static_inflation._lethal_win
         self._full_pending = True
         self._extra: list[CellBounds] = []  # changed cells: recomputed with their inflation radius around
         self._exact: list[CellBounds] = []  # cells to compute, their neighbours unchanged
@@ -693,12 +711,19 @@ class LayeredCostmap:
         """
         master = self.master
         rows, cols = master.costs.shape
+        # the lethal obstacle cells about to leave, as runs along the edge they leave across (old cell coordinates)
         left: list[CellBounds] = []
         for layer in self.layers:
             if isinstance(layer, ObstacleLayer):
                 for strip in entered_strips((rows, cols), -dcol, -drow):
-                    if (layer.grid[strip.row0:strip.row1, strip.col0:strip.col1] == LETHAL).any():
-                        left.append(strip)
+                    block = layer.grid[strip.row0:strip.row1, strip.col0:strip.col1] == LETHAL
+                    along_rows = strip.col1 - strip.col0 < cols  # a column strip: runs of rows
+                    hits = np.flatnonzero(block.any(axis=1 if along_rows else 0))
+                    for lo, hi in _runs(hits, 2 * self._grow + 1):
+                        if along_rows:
+                            left.append(CellBounds(strip.col0, strip.row0 + lo, strip.col1, strip.row0 + hi + 1))
+                        else:
+                            left.append(CellBounds(strip.col0 + lo, strip.row0, strip.col0 + hi + 1, strip.row1))
         master.origin_x = origin_x
         master.origin_y = origin_y
         pending = self._pending
@@ -711,12 +736,13 @@ class LayeredCostmap:
         self._exact = [b.shifted(-dcol, -drow) for b in self._exact]
         self._exact += entered_strips((rows, cols), dcol, drow)
         for strip in left:
-            # the edge line the strip left across, grown by the inflation radius later
-            edge = strip.shifted(-dcol, -drow).clipped(cols, rows)
-            if edge.empty:
-                edge = CellBounds(max(0, min(strip.col0 - dcol, cols - 1)), max(0, min(strip.row0 - drow, rows - 1)),
-                                  max(1, min(strip.col1 - dcol, cols)), max(1, min(strip.row1 - drow, rows)))
-            self._extra.append(edge)
+            # the cells next to where the obstacles left; grown by the inflation radius in the bounds pass
+            moved = strip.shifted(-dcol, -drow)
+            c0 = min(max(moved.col0, 0), cols - 1)
+            r0 = min(max(moved.row0, 0), rows - 1)
+            c1 = max(min(moved.col1, cols), c0 + 1)
+            r1 = max(min(moved.row1, rows), r0 + 1)
+            self._extra.append(CellBounds(c0, r0, c1, r1))
 
     def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
         """Run the bounds pass (the layers take the scan), add its windows to the pending ones; return their union."""
@@ -1357,14 +1383,15 @@ def _on_line(cx, cy, x0, y0, x1, y1, end):
 @nb.njit(cache=True)
 def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
-                        keep_dist, lines, scratch, log, changed):
+                        keep_dist, lines, scratch, log, changed, hidden, use_hidden):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
 
     A cell is cleared when it is on some valid beam's line (clearing only sets cells free and precedes all
     marking, so the order of beams does not matter). A cell on a beam's line lies within 1.21 cells of the
     beam (half a cell of Bresenham rounding, 0.71 for the cell centres at both ends), so only the beams
     within that angle of the cell's bearing are tested, each in O(1). ``changed`` grows only by cells
-    whose final value differs from the value before the scan.
+    whose final value differs from the value before the scan and, with ``use_hidden``, whose flat
+    ``hidden`` flag is 0 (cells under a static lethal cell: the master reads 254 there whatever this layer holds).
     """
     rows, cols = grid.shape
     n = ranges.size
@@ -1463,11 +1490,11 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
         if x1 < cols and y1 < rows and grid[y1, x1] != 254:
             idx = y1 * cols + x1
             grid[y1, x1] = 254
-            if scratch[idx] != 254:
+            if scratch[idx] != 254 and not (use_hidden and hidden[idx] != 0):
                 _note(changed, idx, cols)
     for j in range(count):
         idx = log[j]
-        if flat[idx] != scratch[idx]:
+        if flat[idx] != scratch[idx] and not (use_hidden and hidden[idx] != 0):
             _note(changed, idx, cols)
         scratch[idx] = 0
 
