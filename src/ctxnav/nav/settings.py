@@ -471,7 +471,8 @@ def _footprint(cm: CostmapParams, where: str, origin: Mapping[str, Path],
 def _costmap_config(cls: type, cm: CostmapParams, where: str, origin: Mapping[str, Path], fallback: Path, *,
                     local: bool) -> Any:
     """Translate costmap_2d parameters into our costmap config."""
-    fields: dict[str, Any] = {"footprint_padding_m": cm.footprint_padding, "track_unknown_space": cm.track_unknown_space}
+    fields: dict[str, Any] = {"footprint_padding_m": cm.footprint_padding,
+                              "track_unknown_space": cm.track_unknown_space}
     if local:
         fields.update(width_m=cm.width, height_m=cm.height, resolution=cm.resolution, use_static_layer=False)
     plugins = cm.layers()
