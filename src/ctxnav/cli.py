@@ -22,6 +22,12 @@ console = Console(soft_wrap=True)
 err_console = Console(stderr=True, soft_wrap=True)
 F = TypeVar("F", bound=Callable[..., Any])
 
+RobotOption = Annotated[str | None, typer.Option(
+    "--robot", help="a packaged robot's name or a robot YAML (default: the Boxer; see ctxnav robots)")]
+NavSettingsOption = Annotated[list[str] | None, typer.Option(
+    "--nav-settings", help="nav-stack YAML in ROS namespaces, FILE or FILE@NAMESPACE; repeatable, merged in order "
+                           "(default: the packaged paper.yaml)")]
+
 
 def user_errors(fn: F) -> F:
     """Turn a subsystem error into one red line on stderr and exit code 2 (no traceback)."""
@@ -139,9 +145,14 @@ def run(
     seed: Annotated[int, typer.Option("--seed", help="seed of obstacles and sensor noise")] = 0,
     config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
     delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
+    stop_on_contact: Annotated[bool, typer.Option("--stop-on-contact",
+                                                  help="end the mission at the first contact (outcome contact)")]
+        = False,
 ) -> None:
     """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
-    from ctxnav.data.rundir import RunRequest, execute_run_into
+    from ctxnav.data.rundir import RunRequest, execute_run_into, resolve_stack
     from ctxnav.nav.configs import get_configuration, load_configurations
     from ctxnav.world.scenario import load_scenario
 
@@ -149,6 +160,7 @@ def run(
         err_console.print("[bold red]error:[/] give exactly one of --config NAME or --system SYSTEM")
         raise typer.Exit(2)
     sc = load_scenario(scenario)
+    description, settings = resolve_stack(robot, tuple(nav_settings or ()), stop_on_contact)
     configurations = load_configurations(config_file or ())
     factory = None
     if system is not None:
@@ -163,8 +175,9 @@ def run(
         job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
         factory = supervisor_factory(job)
     get_configuration(config, configurations)
-    summary = execute_run_into(RunRequest(scenario=sc, config=config, seed=seed, system=system), out,
-                          configurations=configurations, supervisor_factory=factory)
+    summary = execute_run_into(RunRequest(scenario=sc, config=config, seed=seed, system=system, robot=description,
+                                          nav_settings=settings), out,
+                               configurations=configurations, supervisor_factory=factory)
     console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · avg safety "
                   f"{summary['avg_safety']:.3f} · min {summary['min_safety']:.3f} · below 0.6 for "
                   f"{summary['time_below_threshold_s']:.1f} s · {len(summary['adaptations'])} adaptations → {out}")
@@ -205,13 +218,20 @@ def collect(
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
     workers: Annotated[int | None, typer.Option("--workers", help="parallel workers (default: all cores)")] = None,
     address: Annotated[str | None, typer.Option("--address", help="Ray cluster address")] = None,
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
 ) -> None:
     """Run every configuration through the training corridors and the store (resumable)."""
     from ctxnav.data.backends import make_backend
     from ctxnav.data.campaign import CampaignSpec, load_spec, quick_spec
     from ctxnav.data.collect import collect as run_collect
+    from ctxnav.data.rundir import resolve_stack
 
     campaign = load_spec(spec) if spec else (quick_spec() if quick else CampaignSpec())
+    if robot is not None or nav_settings:
+        campaign = campaign.model_copy(update={"robot": robot if robot is not None else campaign.robot,
+                                               "nav_settings": list(nav_settings or campaign.nav_settings)})
+    resolve_stack(campaign.robot, tuple(campaign.nav_settings))  # fail here, not in every worker
     report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address),
                          warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
     console.print(f"{report.total} runs: {report.skipped} already done, {report.ran} ran, {report.failed} failed "
@@ -273,14 +293,19 @@ def experiment(
     workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
     delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
 ) -> None:
     """Compare S0, S1, MROS and MROS_qm on store missions 1-3."""
     from ctxnav.data.backends import make_backend
+    from ctxnav.data.rundir import resolve_stack
     from ctxnav.experiments.experiment import run_experiment
 
+    resolve_stack(robot, tuple(nav_settings or ()))
     result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
                             backend=make_backend(backend, workers=workers), reconfiguration_delay_s=delay,
-                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False),
+                            robot=robot, nav_settings=tuple(nav_settings or ()))
     console.print((out / "results.md").read_text())
     console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}")
 
@@ -292,13 +317,18 @@ def reproduce(
     quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (≤ 10 min on 2 cores)")] = False,
     workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
 ) -> None:
     """The whole paper: collect → analyze → train → experiment → report.md."""
     from ctxnav.data.backends import make_backend
+    from ctxnav.data.rundir import resolve_stack
     from ctxnav.experiments.reproduce import ReproduceSettings
     from ctxnav.experiments.reproduce import reproduce as run_reproduce
 
-    path = run_reproduce(out, ReproduceSettings.make(quick), backend=make_backend(backend, workers=workers),
+    resolve_stack(robot, tuple(nav_settings or ()))
+    settings = ReproduceSettings.make(quick, robot=robot, nav_settings=tuple(nav_settings or ()))
+    path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers),
                          say=lambda m: console.print(m, highlight=False))
     console.print(path.read_text())
 

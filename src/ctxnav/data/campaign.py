@@ -28,7 +28,7 @@ import pyarrow.parquet as pq
 from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.data.errors import DatasetError
-from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
+from ctxnav.data.rundir import SUMMARY, TIMESERIES, resolve_stack, write_json_atomic
 from ctxnav.validation import load_yaml_model
 
 MANIFEST = "manifest.json"
@@ -67,6 +67,8 @@ class CampaignSpec(BaseModel):
     store: StoreMatrix = Field(default_factory=StoreMatrix)
     seed: int = 0
     config_files: list[str] = Field(default_factory=list)
+    robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
+    nav_settings: list[str] = Field(default_factory=list)  # nav-stack YAMLs merged in order (none: paper.yaml)
 
 
 def quick_spec() -> CampaignSpec:
@@ -93,6 +95,8 @@ class Job:
     instance: int
     seed: int
     scenario_path: str
+    robot: str | None = None
+    nav_settings: tuple[str, ...] = ()
 
     @property
     def run_id(self) -> str:
@@ -110,6 +114,7 @@ def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -
     from ctxnav.world.store import write_store
 
     jobs: list[Job] = []
+    stack = (spec.robot, tuple(spec.nav_settings))
     scen_root = data_dir / SCENARIOS
     for w in spec.corridors.widths:
         for c in spec.corridors.clutters:
@@ -120,7 +125,7 @@ def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -
             for i in range(spec.corridors.instances):
                 # every configuration meets the same obstacle layout of an instance
                 seed = spec.seed + 1000 * i + 1
-                jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
+                jobs += [Job(name, env, i, seed, str(path), *stack) for name in config_names]
     for m in spec.store.missions:
         env = f"store_m{m}"
         path = scen_root / env / "scenario.yaml"
@@ -128,7 +133,7 @@ def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -
             write_store(path.parent, m)
         for i in range(spec.store.seeds):
             seed = spec.seed + 1000 * i + 7
-            jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
+            jobs += [Job(name, env, i, seed, str(path), *stack) for name in config_names]
     return jobs
 
 
@@ -158,7 +163,9 @@ def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
     root = Path(data_dir)
     try:
         scenario = cached_scenario(job.scenario_path)
-        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
+        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys(),
+                                              robot=robot, nav_settings=nav),
                                    root / RUNS / job.run_id, configurations=_cached_configurations(root),
                                    figure=False)
         (root / FAILURES / f"{job.run_id}.json").unlink(missing_ok=True)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +46,19 @@ class RunRequest:
     safety_threshold: float = SAFETY_THRESHOLD
     robot: RobotDescription | None = None  # None: the default robot (the Boxer)
     nav_settings: MissionSettings | None = None  # None: the packaged paper settings
+
+
+@lru_cache(maxsize=8)
+def resolve_stack(robot: str | None, nav_settings: tuple[str, ...] = (), stop_on_contact: bool = False
+                  ) -> tuple[RobotDescription, MissionSettings]:
+    """Return the robot (name or file; None: the Boxer) and the nav-stack settings (files; none: paper.yaml)."""
+    from ctxnav.nav.settings import load_nav_settings
+    from ctxnav.world.robot import resolve_robot
+
+    settings = load_nav_settings(list(nav_settings))
+    if stop_on_contact:
+        settings = dataclasses.replace(settings, stop_on_contact=True)
+    return resolve_robot(robot), settings
 
 
 def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = SAFETY_THRESHOLD) -> dict[str, Any]:

@@ -34,6 +34,8 @@ class ExperimentJob:
     models_dir: str | None
     out_dir: str
     reconfiguration_delay_s: float = 0.0
+    robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
+    nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
 
     @property
     def run_id(self) -> str:
@@ -79,13 +81,15 @@ def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
     """Run one experiment job into ``runs/<run_id>``; never raises, returns a status record."""
     from ctxnav.adapt.systems import start_config, system_label
     from ctxnav.data.campaign import cached_scenario, record_failure
-    from ctxnav.data.rundir import RunRequest, execute_run_into
+    from ctxnav.data.rundir import RunRequest, execute_run_into, resolve_stack
 
     root = Path(job.out_dir)
     try:
         scenario = cached_scenario(job.scenario_path)
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
         request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
-                             keys={"mission": job.mission, "system_label": system_label(job.system)})
+                             keys={"mission": job.mission, "system_label": system_label(job.system)},
+                             robot=robot, nav_settings=nav)
         summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=supervisor_factory(job))
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
     except Exception as err:  # recorded; the experiment goes on
@@ -105,7 +109,8 @@ class ExperimentResult:
 def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: int = 4,
                    missions: Sequence[int] = (1, 2, 3), systems: Sequence[str] = DEFAULT_SYSTEMS,
                    backend: Backend | None = None, progress: bool = True, reconfiguration_delay_s: float = 0.0,
-                   warn: Callable[[str], None] = print) -> ExperimentResult:
+                   warn: Callable[[str], None] = print, robot: str | None = None,
+                   nav_settings: Sequence[str] = ()) -> ExperimentResult:
     """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png."""
     from ctxnav.adapt.systems import parse_system
     from ctxnav.world.store import write_store
@@ -126,7 +131,8 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
             write_store(path.parent, m)
         for seed in experiment_seeds(runs):
             jobs += [ExperimentJob(m, system, seed, str(path), str(models_dir) if models_dir else None, str(root),
-                                   reconfiguration_delay_s) for system in systems]
+                                   reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings))
+                     for system in systems]
     todo = []
     for job in jobs:
         try:

@@ -22,11 +22,16 @@ class ReproduceSettings:
     experiment_runs: int
     quick: bool
     missions: tuple[int, ...] = (1, 2, 3)
+    robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
+    nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
 
     @classmethod
-    def make(cls, quick: bool) -> ReproduceSettings:
+    def make(cls, quick: bool, *, robot: str | None = None, nav_settings: tuple[str, ...] = ()) -> ReproduceSettings:
         """Return the full paper-size settings or the quick ones."""
-        return cls(campaign=quick_spec() if quick else CampaignSpec(), experiment_runs=2 if quick else 4, quick=quick)
+        campaign = (quick_spec() if quick else CampaignSpec()).model_copy(
+            update={"robot": robot, "nav_settings": list(nav_settings)})
+        return cls(campaign=campaign, experiment_runs=2 if quick else 4, quick=quick, robot=robot,
+                   nav_settings=tuple(nav_settings))
 
 
 def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Backend | None = None,
@@ -59,7 +64,8 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
     t = time.perf_counter()
     say("4/4 experiment: store missions × S0, S1, MROS, MROS_qm")
     exp = run_experiment(root / "experiment", models_dir=root / "models", runs=settings.experiment_runs,
-                         missions=settings.missions, backend=backend, progress=progress, warn=say)
+                         missions=settings.missions, backend=backend, progress=progress, warn=say,
+                         robot=settings.robot, nav_settings=settings.nav_settings)
     timings["experiment"] = time.perf_counter() - t
     scores = pd.read_csv(root / "models" / "scores.csv")
     path = write_reproduce_report(root, settings, analysis.best_narrowness, analysis.best_density, scores,
