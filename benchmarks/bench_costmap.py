@@ -1,8 +1,11 @@
 """Speed of the costmaps and the global planner against a numpy/scipy full-recompute reference.
 
-Figures: ``local_costmap_update_us`` (5 × 5 m rolling window at 0.05 m, 720 beams),
+Figures: ``local_costmap_update_us`` (5 × 5 m rolling window at the paper's 0.01 m with the store map
+as static layer, 720 beams) and ``local_costmap_update_005_us`` (the same at 0.05 m),
 ``global_costmap_update_us`` (store map, scan-bounded update), ``global_plan_ms`` (A* on the store
-from (0, 0) to (21, 0)). Each carries the median of a same-run baseline and the speed-up.
+from (0, 0) to (21, 0)). Each carries the median of a same-run baseline and the speed-up. The local
+baseline is the full-grid update costmap_2d does every cycle: every beam traced cell by cell, the whole
+window inflated (scipy's exact distance transform).
 """
 
 from __future__ import annotations
@@ -24,11 +27,12 @@ from ctxnav.nav.costmap import (
     LocalCostmapConfig,
     ObstacleLayer,
     StaticLayer,
+    costmap_footprint,
     inflation_cost,
 )
 from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig
 from ctxnav.sim.lidar import Lidar, Scan, StaticRayGrid, pack_obstacles
-from ctxnav.world.geometry import Footprint, Pose
+from ctxnav.world.geometry import Pose
 from ctxnav.world.scenario import Obstacle
 from ctxnav.world.store import build_store_map
 
@@ -62,10 +66,14 @@ class _ReferenceCostmap:
         self.layered = layered
         self.rolling = rolling
         self.inflation_radius_m = inflation_radius_m
-        self.inscribed_m = Footprint().inscribed_radius_m
+        self.inscribed_m = costmap_footprint(None, 0.01).inscribed_radius_m
+        if rolling is not None and rolling.obstacle_layer is not None:
+            rolling.obstacle_layer.reference = True  # costmap_2d's cell-by-cell raytrace
 
     def update(self, pose: Pose, scan: Scan) -> np.ndarray:
         """Sense the scan and recompute every cell."""
+        if self.rolling is not None:
+            self.rolling._layered.request_full_update()
         master = self.rolling.update(pose, scan) if self.rolling is not None else self.layered.master
         if self.rolling is None:
             self.layered.update(pose, scan)
@@ -104,12 +112,19 @@ def run(quick: bool = False) -> list[dict]:
     poses, scans = _drive(quick)
     repeats = 1 if quick else 3
     grid_map = build_store_map()
-
-    local = LocalCostmap()
-    local_s = _per_step(local.update, poses, scans, repeats=repeats)
-    no_inflation = LocalCostmap(LocalCostmapConfig(use_inflation_layer=False))
-    ref_local = _ReferenceCostmap(no_inflation._layered, 0.2, rolling=no_inflation)
-    ref_local_s = _per_step(ref_local.update, poses, scans, repeats=1)
+    local_figures = []
+    for res, name in ((0.01, "local_costmap_update_us"), (0.05, "local_costmap_update_005_us")):
+        local = LocalCostmap(LocalCostmapConfig(resolution=res, use_static_layer=True), static_map=grid_map)
+        local_s = _per_step(local.update, poses, scans, repeats=repeats)
+        no_inflation = LocalCostmap(LocalCostmapConfig(resolution=res, use_static_layer=True,
+                                                       use_inflation_layer=False), static_map=grid_map)
+        ref_local = _ReferenceCostmap(no_inflation._layered, 0.2, rolling=no_inflation)
+        ref_poses, ref_scans = (poses[::4], scans[::4]) if res < 0.05 else (poses, scans)
+        ref_local_s = _per_step(ref_local.update, ref_poses, ref_scans, repeats=1)
+        local_figures.append(result(
+            name, local_s * 1e6, "us", baseline_us=round(ref_local_s * 1e6, 3),
+            baseline="full-grid update: every beam traced cell by cell + scipy distance_transform_edt of the window",
+            speedup=round(ref_local_s / local_s, 2), window_m=5.0, resolution_m=res, beams=720))
 
     glob = GlobalCostmap(grid_map)
     global_s = _per_step(glob.update, poses, scans, repeats=repeats)
@@ -128,9 +143,7 @@ def run(quick: bool = False) -> list[dict]:
     dijkstra_s = median_seconds(lambda: dijkstra.plan(start, goal, costmap), repeats=3 if quick else 5, warmup=1)
 
     return [
-        result("local_costmap_update_us", local_s * 1e6, "us", baseline_us=round(ref_local_s * 1e6, 3),
-               baseline="same obstacle layer + scipy distance_transform_edt of the whole window",
-               speedup=round(ref_local_s / local_s, 2), window_m=5.0, resolution_m=0.05, beams=720),
+        *local_figures,
         result("global_costmap_update_us", global_s * 1e6, "us", baseline_us=round(ref_global_s * 1e6, 3),
                baseline="same obstacle layer + scipy distance_transform_edt of the whole map",
                speedup=round(ref_global_s / global_s, 2), cells=int(costmap.costs.size)),

@@ -341,8 +341,9 @@ class ObstacleLayer:
         # changes are tracked per square tile of this many cells, so that scattered changes stay small windows
         self.tile_cells = 32
         self.changed_windows: list[CellBounds] = []
-        # True: trace every beam cell by cell as costmap_2d does (the exactness reference of the fast path)
-        self.reference = False
+        # True: trace every beam cell by cell as costmap_2d does (the exactness reference of the fast path, and
+        # the method when unknown space is tracked: every unknown cell is then one a beam may clear)
+        self.reference = track_unknown_space
         # master-aligned flags of cells whose master cost this layer cannot change (static lethal cells)
         self.hidden = np.zeros((1, 1), dtype=np.uint8)
         self._lines = np.zeros((0, 4), dtype=np.int64)
@@ -365,33 +366,25 @@ class ObstacleLayer:
         tx = -(-cols // t)
         ty = -(-rows // t)
         changed = self._changed
-        if changed.size != 2 + tx * ty or changed[0] != t:
-            changed = self._changed = np.zeros(2 + tx * ty, dtype=np.int64)
+        if changed.size != 2 + 4 * tx * ty or changed[0] != t:
+            changed = self._changed = np.zeros(2 + 4 * tx * ty, dtype=np.int64)
             changed[0], changed[1] = t, tx
-        else:
-            changed[2:] = 0
+        tiles = changed[2:].reshape(-1, 4)
+        tiles[:, :2] = 1 << 62
+        tiles[:, 2:] = -1
         return changed
 
     def _changes(self) -> CellBounds:
-        """Return the union of the changed tiles and add their windows (runs of tiles) to ``changed_windows``."""
-        changed = self._changed
-        t, tx = int(changed[0]), int(changed[1])
-        flags = np.flatnonzero(changed[2:])
-        if flags.size == 0:
+        """Return the union of the changed cells and add each tile's changed window to ``changed_windows``."""
+        tiles = self._changed[2:].reshape(-1, 4)
+        hit = tiles[tiles[:, 2] >= 0]
+        if hit.shape[0] == 0:
             return NO_BOUNDS
-        rows, cols = self.grid.shape
-        union = NO_BOUNDS
-        start = prev = int(flags[0])
-        for f in [*flags[1:].tolist(), -2]:
-            if f == prev + 1 and f % tx != 0:
-                prev = f
-                continue
-            r, c0 = divmod(start, tx)
-            box = CellBounds(c0 * t, r * t, min((prev % tx + 1) * t, cols), min((r + 1) * t, rows))
-            self.changed_windows.append(box)
-            union = union.union(box)
-            start = prev = f
-        return union
+        hit = hit.copy()
+        hit[:, 2:] += 1
+        boxes = [CellBounds(*row) for row in hit.tolist()]
+        self.changed_windows.extend(boxes)
+        return CellBounds(int(hit[:, 0].min()), int(hit[:, 1].min()), int(hit[:, 2].max()), int(hit[:, 3].max()))
 
     def mark_and_clear(self, scan: Scan, x: float, y: float, yaw: float) -> CellBounds:
         """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the changed cells."""
@@ -444,8 +437,9 @@ class ObstacleLayer:
         """Reset every cell outside the square of side ``reset_distance_m`` centred on the robot to unknown.
 
         As ``clear_costmap_recovery``'s ``clearMap`` and costmap_2d's ``CostmapLayer::clearArea``: cells
-        strictly inside the square are kept, the others become NO_INFORMATION (which the maximum
-        combination ignores, so they read as free when unknown space is not tracked).
+        strictly inside the square are kept, the others become NO_INFORMATION. Without unknown-space
+        tracking they become FREE instead, which gives the same master costs (the maximum combination
+        ignores unknown layer cells) and keeps them out of the occupied cells the raytrace tests.
         """
         master = self._master
         if master is None:
@@ -457,7 +451,7 @@ class ObstacleLayer:
         ex = int(math.floor((robot.x - half + reset_distance_m - master.origin_x) / res))
         ey = int(math.floor((robot.y - half + reset_distance_m - master.origin_y) / res))
         changed = self._start_changes()
-        _clear_outside_square(self.grid, sx, sy, ex, ey, NO_INFORMATION, changed)
+        _clear_outside_square(self.grid, sx, sy, ex, ey, self.default_value, changed)
         bounds = self._changes()
         self._pending = self._pending.union(bounds)
         return bounds
@@ -1170,11 +1164,18 @@ _NO_RETURN_EPS = 1e-4  # costmap_2d's laserScanValidInfCallback puts +inf return
 
 @nb.njit(cache=True, inline="always")
 def _note(changed, idx, cols):
-    """Flag the tile of the cell at flat index ``idx`` as changed (``changed``: tile side, tiles per row, flags)."""
+    """Grow the changed window of the cell's tile by the cell at flat index ``idx``.
+
+    ``changed``: tile side, tiles per row, then (cmin, rmin, cmax, rmax) per tile (cmax < 0: unchanged).
+    """
     r = idx // cols
     c = idx - r * cols
     t = changed[0]
-    changed[2 + (r // t) * changed[1] + c // t] = 1
+    k = 2 + 4 * ((r // t) * changed[1] + c // t)
+    changed[k] = min(changed[k], c)
+    changed[k + 1] = min(changed[k + 1], r)
+    changed[k + 2] = max(changed[k + 2], c)
+    changed[k + 3] = max(changed[k + 3], r)
 
 
 @nb.njit(cache=True)
