@@ -151,3 +151,14 @@ def test_a_reused_runner_repeats_a_fresh_runners_mission():
     reused.run("dwa_v2_a1_b0", seed=2)
     again = reused.run("dwa_v1_a0_b0", seed=5)
     assert again.rows == fresh.rows and again.replans == fresh.replans and again.outcome == fresh.outcome
+
+
+def test_the_robot_description_shapes_the_costmaps():
+    from ctxnav.world.robot import resolve_robot
+
+    compact = resolve_robot("compact")
+    local, global_ = MissionRunner(room(), CONFIGS, robot=compact)._costmaps()
+    padded = compact.polygon.padded(0.01)
+    assert local.footprint == padded and global_.footprint == padded
+    boxer_local, _ = MissionRunner(room(), CONFIGS)._costmaps()
+    assert boxer_local.footprint.inscribed_radius_m == pytest.approx(0.23)

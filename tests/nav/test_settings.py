@@ -146,3 +146,13 @@ def test_unreadable_and_malformed_files(tmp_path) -> None:
     bad = _write(tmp_path, "bad.yaml", "local_costmap: [1, 2\n")
     with pytest.raises(NavSettingsError, match="malformed YAML"):
         load_nav_settings([bad])
+
+
+def test_an_aggressive_reset_without_distance_keeps_four_circumscribed_radii(tmp_path) -> None:
+    f = _write(tmp_path, "mb.yaml", """\
+        recovery_behaviors:
+          - {name: aggressive_reset, type: clear_costmap_recovery/ClearCostmapRecovery}
+        """)
+    s = load_nav_settings(["paper", f])
+    [spec] = s.recovery_list(circumscribed_radius_m=0.6)
+    assert spec.name == "aggressive_reset" and spec.clear.reset_distance_m == pytest.approx(2.4)
