@@ -26,7 +26,8 @@ RobotOption = Annotated[str | None, typer.Option(
     "--robot", help="a packaged robot's name or a robot YAML (default: the Boxer; see ctxnav robots)")]
 NavSettingsOption = Annotated[list[str] | None, typer.Option(
     "--nav-settings", help="nav-stack YAML in ROS namespaces, FILE or FILE@NAMESPACE; repeatable, merged in order "
-                           "(default: the packaged paper.yaml)")]
+                           "over ROS's defaults (default: the packaged 'paper'; name it first to change only a few "
+                           "values)")]
 
 
 def user_errors(fn: F) -> F:

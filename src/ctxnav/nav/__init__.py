@@ -6,6 +6,7 @@ from ctxnav.nav.errors import ConfigError, NavError, PlannerError
 from ctxnav.nav.global_planner import GlobalPlanner, plan_is_blocked
 from ctxnav.nav.mission import (
     Adaptation,
+    ContactEvent,
     MissionResult,
     MissionRunner,
     MissionSettings,
@@ -13,11 +14,13 @@ from ctxnav.nav.mission import (
     Supervisor,
     SwitchRequest,
 )
+from ctxnav.nav.move_base import MoveBase, MoveBaseParams, NavState
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus, VelocityCommand
 
 __all__ = [
     "Adaptation",
     "ConfigError",
+    "ContactEvent",
     "Costmap2D",
     "GlobalCostmap",
     "GlobalPlan",
@@ -27,7 +30,10 @@ __all__ = [
     "MissionResult",
     "MissionRunner",
     "MissionSettings",
+    "MoveBase",
+    "MoveBaseParams",
     "NavError",
+    "NavState",
     "PlannerConfiguration",
     "PlannerError",
     "PlannerStatus",
