@@ -576,8 +576,11 @@ def _runs(indices: np.ndarray, gap: int) -> list[tuple[int, int]]:
 
 
 @nb.njit(cache=True)
-def _merge_windows(boxes, size_x, size_y):
-    """Clip windows (col0, row0, col1, row1) to the grid and merge those whose union costs no more than both."""
+def _merge_windows(boxes, size_x, size_y, margin):
+    """Clip windows (col0, row0, col1, row1) to the grid and merge those whose union costs no more than both.
+
+    A window costs its area grown by ``margin`` (the inflation radius: its sources are looked for that far).
+    """
     n = boxes.shape[0]
     out = np.empty((n, 4), dtype=np.int64)
     k = 0
@@ -597,7 +600,9 @@ def _merge_windows(boxes, size_x, size_y):
                 u1 = max(c1, out[j, 2])
                 v1 = max(r1, out[j, 3])
                 # crossing strips are kept apart: their union would be most of the grid
-                if (u1 - u0) * (v1 - v0) <= (c1 - c0) * (r1 - r0) + (out[j, 2] - out[j, 0]) * (out[j, 3] - out[j, 1]):
+                m2 = 2 * margin
+                if ((u1 - u0 + m2) * (v1 - v0 + m2) <= (c1 - c0 + m2) * (r1 - r0 + m2)
+                        + (out[j, 2] - out[j, 0] + m2) * (out[j, 3] - out[j, 1] + m2)):
                     c0, r0, c1, r1 = u0, v0, u1, v1
                     out[j] = out[k - 1]
                     k -= 1
@@ -757,7 +762,8 @@ class LayeredCostmap:
                 boxes.append(changed)
         boxes = [b.expanded(self._grow) for b in boxes] + self._exact + self._pending
         self._exact = []
-        arr = _merge_windows(np.array(boxes, dtype=np.int64).reshape(-1, 4), master.size_x, master.size_y)
+        arr = _merge_windows(np.array(boxes, dtype=np.int64).reshape(-1, 4), master.size_x, master.size_y,
+                             self._grow)
         self._pending = [CellBounds(*row) for row in arr.tolist()]
         union = NO_BOUNDS
         for b in self._pending:
@@ -1617,29 +1623,49 @@ def _combine_max(master, layer, r0, r1, c0, c1):
 
 
 @nb.njit(cache=True, inline="always")
-def _stamp_run(out, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius):
+def _stamp_run(out, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius, half):
     """Max into out[W] the union of the stamps of the sources in row r, columns ca..cb.
 
     The nearest source of column j is column clamp(j, ca, cb) and kernel rows fall with the column
-    distance, so the run needs one pass per kernel row: left tail, constant middle, right tail.
+    distance, so the run needs one pass per kernel row: left tail, constant middle, right tail, each
+    limited to the row's nonzero half-width ``half``.
     """
     i0 = max(r - radius, wr0)
     i1 = min(r + radius + 1, wr1)
-    j0 = max(ca - radius, wc0)
-    j1 = min(cb + radius + 1, wc1)
-    m0 = max(ca, j0)
-    m1 = min(cb + 1, j1)
     for i in range(i0, i1):
-        krow = kernel[i - r + radius]
+        k = i - r + radius
+        hw = half[k]
+        if hw < 0:
+            continue
+        krow = kernel[k]
         orow = out[i]
-        for j in range(j0, min(ca, j1)):
+        j0 = max(ca - hw, wc0)
+        j1 = min(ca, wc1)
+        for j in range(j0, j1):
             orow[j] = max(orow[j], krow[radius + j - ca])
         centre = krow[radius]
-        mid = out[i, m0:m1]
-        for j in range(mid.size):
-            mid[j] = max(mid[j], centre)
-        for j in range(max(cb + 1, j0), j1):
+        m0 = max(ca, wc0)
+        m1 = min(cb + 1, wc1)
+        if m1 > m0:
+            mid = out[i, m0:m1]
+            for j in range(mid.size):
+                mid[j] = max(mid[j], centre)
+        j0 = max(cb + 1, wc0)
+        j1 = min(cb + hw + 1, wc1)
+        for j in range(j0, j1):
             orow[j] = max(orow[j], krow[radius + j - cb])
+
+
+@nb.njit(cache=True)
+def _kernel_half_widths(kernel, radius):
+    """Return, per kernel row, the largest column offset with a nonzero entry (-1: the row is all zero)."""
+    half = np.full(kernel.shape[0], -1, dtype=np.int64)
+    for k in range(kernel.shape[0]):
+        for d in range(radius, -1, -1):
+            if kernel[k, radius + d] != 0 or kernel[k, radius - d] != 0:
+                half[k] = d
+                break
+    return half
 
 
 @nb.njit(cache=True)
@@ -1651,6 +1677,7 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
     as horizontal runs (walls along rows cost one stamp per run, not per cell).
     """
     rows, cols = master.shape
+    half = _kernel_half_widths(kernel, radius)
     for r in range(sr0, sr1):
         mrow = master[r, sc0:sc1]
         # a vectorised maximum first: most rows of a window hold no source at all
@@ -1676,10 +1703,10 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
                 if start < 0:
                     start = c
             elif start >= 0:
-                _stamp_run(out, r, start, c - 1, wr0, wr1, wc0, wc1, kernel, radius)
+                _stamp_run(out, r, start, c - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
                 start = -1
         if start >= 0:
-            _stamp_run(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, kernel, radius)
+            _stamp_run(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
 
 
 @nb.njit(cache=True)
