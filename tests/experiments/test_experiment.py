@@ -35,7 +35,7 @@ def test_same_seeds_give_the_same_table(models_dir, tmp_path):
     assert tables[0] == tables[1]
     lines = tables[0].splitlines()
     assert lines[0] == ("mission,system,seed,outcome,time_to_completion_s,avg_safety,min_safety,"
-                        "time_below_threshold_s,adaptations")
+                        "time_below_threshold_s,adaptations,contacts")
     assert sorted(line.split(",")[1] for line in lines[1:]) == ["MROS", "MROS_qm", "S0", "S1"]
     assert len({line.split(",")[2] for line in lines[1:]}) == 1  # one seed shared by every system
     assert (tmp_path / "a" / "figure.png").read_bytes()[:4] == b"\x89PNG"
