@@ -27,7 +27,7 @@ import pyarrow.parquet as pq
 from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.data.errors import DatasetError
-from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
+from ctxnav.data.rundir import SUMMARY, TIMESERIES, resolve_stack, write_json_atomic
 from ctxnav.validation import load_yaml_model
 
 MANIFEST = "manifest.json"
@@ -66,6 +66,8 @@ class CampaignSpec(BaseModel):
     store: StoreMatrix = Field(default_factory=StoreMatrix)
     seed: int = 0
     config_files: list[str] = Field(default_factory=list)
+    robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
+    nav_settings: list[str] = Field(default_factory=list)  # nav-stack YAMLs merged in order (none: paper.yaml)
 
 
 def quick_spec() -> CampaignSpec:
@@ -92,6 +94,8 @@ class Job:
     instance: int
     seed: int
     scenario_path: str
+    robot: str | None = None
+    nav_settings: tuple[str, ...] = ()
 
     @property
     def run_id(self) -> str:
@@ -128,6 +132,7 @@ def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -
     from ctxnav.world.corridor import corridor_env_type
 
     jobs: list[Job] = []
+    stack = (spec.robot, tuple(spec.nav_settings))
     for w in spec.corridors.widths:
         for c in spec.corridors.clutters:
             env = corridor_env_type(w, c)
@@ -135,13 +140,13 @@ def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -
             for i in range(spec.corridors.instances):
                 # every configuration meets the same obstacle layout of an instance
                 seed = spec.seed + 1000 * i + 1
-                jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
+                jobs += [Job(name, env, i, seed, str(path), *stack) for name in config_names]
     for m in spec.store.missions:
         env = f"store_m{m}"
         path = ensure_store_scenario(data_dir, m)
         for i in range(spec.store.seeds):
             seed = spec.seed + 1000 * i + 7
-            jobs += [Job(name, env, i, seed, str(path)) for name in config_names]
+            jobs += [Job(name, env, i, seed, str(path), *stack) for name in config_names]
     return jobs
 
 
@@ -171,7 +176,9 @@ def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
     root = Path(data_dir)
     try:
         scenario = cached_scenario(job.scenario_path)
-        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys()),
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
+        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys(),
+                                              robot=robot, nav_settings=nav),
                                    root / RUNS / job.run_id, configurations=_cached_configurations(root),
                                    figure=False)
         (root / FAILURES / f"{job.run_id}.json").unlink(missing_ok=True)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +29,7 @@ from ctxnav.data.outdir import (
 from ctxnav.nav.configs import PlannerConfiguration, load_configurations
 from ctxnav.nav.mission import MissionResult, MissionRunner, MissionSettings, Supervisor
 from ctxnav.observe import ObserverSettings, ObserverSuite
+from ctxnav.world.robot import RobotDescription
 from ctxnav.world.scenario import Scenario
 
 TIMESERIES = "timeseries.parquet"
@@ -35,7 +38,7 @@ FIGURE = "trajectory.png"
 SAFETY_THRESHOLD = 0.6
 COLUMNS = ("t", "x", "y", "yaw", "v", "w", "config", "d_obs", "safety", "performance", "performance_1s",
            "narrowness_1m", "narrowness_2m", "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m",
-           "od_front_1m", "od_front_2m", "collision")
+           "od_front_1m", "od_front_2m", "contact", "nav_state")
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,21 @@ class RunRequest:
     keys: Mapping[str, Any] = field(default_factory=dict)
     system: str | None = None
     safety_threshold: float = SAFETY_THRESHOLD
+    robot: RobotDescription | None = None  # None: the default robot (the Boxer)
+    nav_settings: MissionSettings | None = None  # None: the packaged paper settings
+
+
+@lru_cache(maxsize=8)
+def resolve_stack(robot: str | None, nav_settings: tuple[str, ...] = (), stop_on_contact: bool = False
+                  ) -> tuple[RobotDescription, MissionSettings]:
+    """Return the robot (name or file; None: the Boxer) and the nav-stack settings (files; none: paper.yaml)."""
+    from ctxnav.nav.settings import load_nav_settings
+    from ctxnav.world.robot import resolve_robot
+
+    settings = load_nav_settings(list(nav_settings))
+    if stop_on_contact:
+        settings = dataclasses.replace(settings, stop_on_contact=True)
+    return resolve_robot(robot), settings
 
 
 def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = SAFETY_THRESHOLD) -> dict[str, Any]:
@@ -65,7 +83,9 @@ def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = 
         "time_below_threshold_s": round(float(np.sum(safety < threshold)) * dt, 3) if safety.size else math.nan,
         "safety_threshold": threshold,
         "path_length_m": round(path_length, 4),
-        "collisions": int(result.collision),
+        "contacts": len(result.contacts),
+        "contact_time_s": round(float(result.contact_time_s), 3),
+        "contact_events": [e.to_dict() for e in result.contacts],
         "adaptations": [_with_position(a.to_dict(), frame) for a in result.adaptations],
         "recoveries": [{"t": round(t_, 3), "behaviour": b} for t_, b in result.recoveries],
         "configs_used": list(result.configs_used),
@@ -109,7 +129,8 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     out = prepare_output_dir(out_dir, "run")
     wall0 = time.perf_counter()
     configurations = configurations or load_configurations()
-    runner = MissionRunner(request.scenario, configurations, settings=settings)
+    runner = MissionRunner(request.scenario, configurations, robot=request.robot,
+                           settings=settings or request.nav_settings)
     observer = ObserverSuite(ObserverSettings(robot=runner.robot))
     supervisor = supervisor_factory() if supervisor_factory else None
     result = runner.run(request.config, seed=request.seed, observer=observer, supervisor=supervisor)

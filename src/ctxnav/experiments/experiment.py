@@ -20,7 +20,7 @@ from ctxnav.data.rundir import SUMMARY
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
 RESULT_COLUMNS = ("mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety", "min_safety",
-                  "time_below_threshold_s", "adaptations")
+                  "time_below_threshold_s", "adaptations", "contacts")
 METRICS = ("time_to_completion_s", "avg_safety", "min_safety", "time_below_threshold_s", "adaptations")
 
 
@@ -35,6 +35,8 @@ class ExperimentJob:
     models_dir: str | None
     out_dir: str
     reconfiguration_delay_s: float = 0.0
+    robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
+    nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
 
     @property
     def run_id(self) -> str:
@@ -80,13 +82,15 @@ def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
     """Run one experiment job into ``runs/<run_id>``; never raises, returns a status record."""
     from ctxnav.adapt.systems import start_config, system_label
     from ctxnav.data.campaign import cached_scenario, record_failure
-    from ctxnav.data.rundir import RunRequest, execute_run_into
+    from ctxnav.data.rundir import RunRequest, execute_run_into, resolve_stack
 
     root = Path(job.out_dir)
     try:
         scenario = cached_scenario(job.scenario_path)
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
         request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
-                             keys={"mission": job.mission, "system_label": system_label(job.system)})
+                             keys={"mission": job.mission, "system_label": system_label(job.system)},
+                             robot=robot, nav_settings=nav)
         summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=supervisor_factory(job))
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
     except Exception as err:  # recorded; the experiment goes on
@@ -106,7 +110,8 @@ class ExperimentResult:
 def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: int = 4,
                    missions: Sequence[int] = (1, 2, 3), systems: Sequence[str] = DEFAULT_SYSTEMS,
                    backend: Backend | None = None, progress: bool = True, reconfiguration_delay_s: float = 0.0,
-                   warn: Callable[[str], None] = print) -> ExperimentResult:
+                   warn: Callable[[str], None] = print, robot: str | None = None,
+                   nav_settings: Sequence[str] = ()) -> ExperimentResult:
     """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png.
 
     Raises:
@@ -131,7 +136,8 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
             write_store(path.parent, m)
         for seed in experiment_seeds(runs):
             jobs += [ExperimentJob(m, system, seed, str(path), str(models_dir) if models_dir else None, str(root),
-                                   reconfiguration_delay_s) for system in systems]
+                                   reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings))
+                     for system in systems]
     todo = []
     for job in jobs:
         try:
@@ -177,7 +183,8 @@ def collect_results(root: Path, jobs: Sequence[ExperimentJob]) -> pd.DataFrame:
         rows.append({"mission": job.mission, "system": system_label(job.system), "seed": job.seed,
                      "outcome": s["outcome"], "time_to_completion_s": s["time_to_completion_s"],
                      "avg_safety": s["avg_safety"], "min_safety": s["min_safety"],
-                     "time_below_threshold_s": s["time_below_threshold_s"], "adaptations": len(s["adaptations"])})
+                     "time_below_threshold_s": s["time_below_threshold_s"], "adaptations": len(s["adaptations"]),
+                     "contacts": int(s.get("contacts", s.get("collisions", 0)))})
     return pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
 
 
@@ -189,7 +196,8 @@ def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
     summary.columns = [f"{m}_{stat}" for m, stat in summary.columns]
     summary["runs"] = grouped.size()
     summary["reached"] = grouped["outcome"].apply(lambda o: int((o == "reached").sum()))
-    summary["collisions"] = grouped["outcome"].apply(lambda o: int((o == "collision").sum()))
+    # runs with at least one contact (a contact no longer ends a run)
+    summary["contacts"] = grouped["contacts"].apply(lambda c: int((c > 0).sum())) if "contacts" in results else 0
     summary = summary.reset_index()
     summary["_order"] = summary["system"].map(lambda s: order.get(s, len(order)))
     return summary.sort_values(["mission", "_order", "system"]).drop(columns="_order").reset_index(drop=True)
@@ -200,14 +208,14 @@ def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> No
     results.sort_values(["mission", "system", "seed"]).to_csv(root / "results.csv", index=False, float_format="%.4f")
     summary.to_csv(root / "summary.csv", index=False, float_format="%.4f")
     lines = ["# Experiment results (mean ± std per mission and system)", "",
-             "| mission | system | runs | reached | collisions | time to completion [s] | avg safety | "
+             "| mission | system | runs | reached | runs with contact | time to completion [s] | avg safety | "
              "min safety | time < 0.6 [s] | adaptations |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary.itertuples():
         def ms(name: str, fmt: str = ".2f", row=r) -> str:
             mean, std = getattr(row, f"{name}_mean"), getattr(row, f"{name}_std")
             return f"{mean:{fmt}} ± {0.0 if pd.isna(std) else std:{fmt}}"
 
-        lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.collisions} | "
+        lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.contacts} | "
                      f"{ms('time_to_completion_s', '.1f')} | {ms('avg_safety', '.3f')} | {ms('min_safety', '.3f')} | "
                      f"{ms('time_below_threshold_s', '.2f')} | {ms('adaptations', '.1f')} |")
     (root / "results.md").write_text("\n".join(lines) + "\n")

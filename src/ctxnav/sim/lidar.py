@@ -67,7 +67,7 @@ class Scan:
     range_min_m: float
     range_max_m: float
     stamp_s: float = 0.0
-    origin: Pose | None = None
+    origin: Pose | None = None  # the lidar frame's world pose when the scan was taken (None: the robot pose)
 
     def angles(self) -> np.ndarray:
         """Return the bearing of every beam relative to the heading."""
