@@ -48,7 +48,7 @@ def run_mission(job: tuple[str, str, str, int]) -> dict[str, Any]:
     res = runner.run(config, seed=seed, observer=ObserverSuite(ObserverSettings()))
     d_obs = np.array([row["d_obs"] for row in res.rows], dtype=np.float64)
     d_obs = d_obs[np.isfinite(d_obs)]
-    return {"env": env, "config": config, "seed": seed, "outcome": res.outcome, "collision": res.collision,
+    return {"env": env, "config": config, "seed": seed, "outcome": res.outcome, "contact": res.contact,
             "time_s": res.time_s,
             "mean_d_obs": float(d_obs.mean()) if d_obs.size else math.nan,
             "min_d_obs": float(d_obs.min()) if d_obs.size else math.nan}
@@ -79,9 +79,9 @@ def paired_clearance_gain(results: list[dict[str, Any]], low: str, high: str, ke
 
 
 @pytest.mark.slow
-def test_no_teb_configuration_collides(results: list[dict[str, Any]]) -> None:
-    collisions = [(r["config"], r["env"], r["seed"]) for r in results if r["collision"] or r["outcome"] == "collision"]
-    assert not collisions, f"collisions: {collisions}"
+def test_no_teb_configuration_touches_an_obstacle(results: list[dict[str, Any]]) -> None:
+    touched = [(r["config"], r["env"], r["seed"]) for r in results if r["contact"]]
+    assert not touched, f"contacts: {touched}"
 
 
 @pytest.mark.slow

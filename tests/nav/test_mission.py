@@ -51,7 +51,7 @@ def runner_with(planner, scenario=None, settings=None) -> MissionRunner:
 
 def test_dwa_reaches_the_goal_in_a_room():
     result = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0)
-    assert result.outcome == "reached" and not result.collision
+    assert result.outcome == "reached" and not result.contact
     assert result.rows[-1]["x"] > 4.4
     assert 4.0 < result.time_s < 15.0
     assert result.configs_used == ["dwa_v1_a0_b0"]

@@ -73,7 +73,7 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> list[Step]:
     sim = Simulator(scenario)
     # start inside the corridor, 0.6 m from the left shelves, so the clearance matters at 0.6 m/s
     obs, info = sim.reset(seed=3, options={"start": Pose(3.0, 0.9, 0.0)})
-    assert not obs.collision
+    assert not obs.contact
     mask = rasterize_obstacles(scenario.grid_map, info["obstacles"])
     steps = []
     for k in range(STEPS):

@@ -28,8 +28,8 @@ class StepObserver(Protocol):
     """Computes metrics (safety, narrowness, ...) every control cycle; implemented by ``ctxnav.observe``."""
 
     def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
-                local_costmap: Costmap2D) -> Mapping[str, float]:
-        """Return the metric values of this cycle (column name -> value)."""
+                local_costmap: Costmap2D, *, contact: bool = False) -> Mapping[str, float]:
+        """Return the metric values of this cycle (column name -> value); ``contact``: the robot touches an obstacle."""
         ...
 
 
@@ -157,17 +157,6 @@ class MissionResult:
         """Whether the robot touched an obstacle at any time."""
         return bool(self.contacts)
 
-    @property
-    def collision(self) -> bool:
-        """Alias of ``contact`` for callers written before contacts replaced collisions."""
-        return self.contact
-
-
-def observation_contact(obs: Any) -> bool:
-    """Return whether the simulator reported a contact this step (``Observation.contact``; older: ``collision``)."""
-    contact = getattr(obs, "contact", None)
-    return bool(obs.collision if contact is None else contact)
-
 
 class MissionRunner:
     """Drive a robot from start to goal through a scenario with the ROS-style stack.
@@ -185,10 +174,8 @@ class MissionRunner:
         self.scenario = scenario
         self.configurations = configurations
         self.settings = settings or MissionSettings()
-        self.description = robot or default_robot()
-        self.sim = Simulator(scenario, sim_config)
-        # the planners and the simulator take the simulator's robot until they read RobotDescription
-        self.robot = self.sim.config.robot
+        self.robot = robot or (sim_config.robot if sim_config is not None else default_robot())
+        self.sim = Simulator(scenario, dataclasses.replace(sim_config or SimConfig(), robot=self.robot))
         self._planners: dict[str, LocalPlanner] = {}
         self._global_template: GlobalCostmap | None = None
         self._local_template: LocalCostmap | None = None
@@ -200,7 +187,9 @@ class MissionRunner:
             overrides = self.settings.planner_overrides.get(configuration.planner, {})
             if overrides:
                 configuration = dataclasses.replace(configuration, params={**configuration.params, **overrides})
-            self._planners[name] = make_planner(configuration, self.robot)
+            # ROS planners use the costmap's footprint, which costmap_2d pads by footprint_padding
+            self._planners[name] = make_planner(configuration, self.robot,
+                                                footprint_padding=self.settings.local_costmap.footprint_padding_m)
         return self._planners[name]
 
     def _costmaps(self) -> tuple[LocalCostmap, GlobalCostmap]:
@@ -208,7 +197,7 @@ class MissionRunner:
         s = self.settings
         grid_map = self.scenario.grid_map
         polygon = (Footprint.from_points(s.costmap_footprint) if s.costmap_footprint is not None
-                   else self.description.polygon)
+                   else self.robot.polygon)
         if self._local_template is None:
             cfg = s.local_costmap
             if cfg.use_static_layer and not _static_fits(grid_map, cfg.resolution):
@@ -278,7 +267,7 @@ class MissionRunner:
             t = obs.t
             pose = state.pose
             now["t"], now["state"] = t, state
-            touching = observation_contact(obs)
+            touching = obs.contact
             if touching:
                 if contact_start is None:
                     contact_start = (t, pose.x, pose.y)
@@ -297,7 +286,8 @@ class MissionRunner:
                 # the scan marks the global costmap now; its costs are recomputed when the planner reads them
                 global_cm.sense(pose, obs.scan)
                 last_global_t = t
-            metrics = observer.observe(t, state, obs.scan, now["plan"], local_cm.costmap) if observer else {}
+            metrics = (observer.observe(t, state, obs.scan, now["plan"], local_cm.costmap, contact=touching)
+                       if observer else {})
             if cycle % s.log_every_n_cycles == 0 or outcome is not None:
                 rows.append({"t": round(t, 4), "x": pose.x, "y": pose.y, "yaw": pose.yaw, "v": state.v,
                              "w": state.w, "config": current, **metrics, "contact": touching,

@@ -510,13 +510,16 @@ class TEBPlanner:
             polygon footprint model, the feasibility check and the pass widths of the alternative bands.
     """
 
-    def __init__(self, config: TEBConfig, robot: RobotDescription | None = None) -> None:
+    def __init__(self, config: TEBConfig, robot: RobotDescription | None = None, *,
+                 footprint_padding: float = FOOTPRINT_PADDING_M) -> None:
+        if footprint_padding < 0.0:
+            raise ValueError(f"footprint_padding must be ≥ 0, got {footprint_padding}")
         self.name = "teb"
         self.config = config
         self.robot = robot or default_robot()
         self._footprint = footprint_model_points(config.footprint_model, self.robot.polygon)
-        # teb checks feasibility with the costmap's footprint: costmap_2d pads it by footprint_padding
-        self._feasibility_polygon = self.robot.polygon.padded(FOOTPRINT_PADDING_M)
+        # teb checks feasibility with the costmap's footprint, which costmap_2d pads by footprint_padding
+        self._feasibility_polygon = self.robot.polygon.padded(footprint_padding)
         self._params = make_params(config)
         self._plan: GlobalPlan | None = None
         self._plan_s = np.zeros(0)

@@ -39,11 +39,6 @@ class Observation:
         """Robot pose."""
         return self.state.pose
 
-    @property
-    def collision(self) -> bool:
-        """The contact flag under its former name (kept until every caller reads ``contact``)."""
-        return self.contact
-
 
 @dataclass(frozen=True)
 class SimConfig:

@@ -146,9 +146,7 @@ class DWAPlanner:
         if footprint_padding < 0.0:
             raise ValueError(f"footprint_padding must be ≥ 0, got {footprint_padding}")
         self.config = config
-        # the mission runner hands its simulator's robot; until that is a RobotDescription everywhere, any other
-        # object (the old RobotSpec) means the default robot
-        self.robot = robot if isinstance(robot, RobotDescription) else default_robot()
+        self.robot = robot or default_robot()
         self.footprint = footprint_vertices(self.robot, footprint_padding)
         self._gp = config.generator_params()
         self._sim_period = 1.0 / config.controller_frequency
