@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -170,12 +170,15 @@ class MissionRunner:
 
     def __init__(self, scenario: Scenario, configurations: Mapping[str, PlannerConfiguration], *,
                  robot: RobotDescription | None = None, settings: MissionSettings | None = None,
-                 sim_config: SimConfig | None = None) -> None:
+                 sim_config: SimConfig | None = None,
+                 sim_wrapper: Callable[[Simulator], Simulator] | None = None) -> None:
+        """Build the simulator for ``robot``; ``sim_wrapper`` wraps it (e.g. ``ctxnav.sim.wrappers.ScanFault``)."""
         self.scenario = scenario
         self.configurations = configurations
         self.settings = settings or MissionSettings()
         self.robot = robot or (sim_config.robot if sim_config is not None else default_robot())
-        self.sim = Simulator(scenario, dataclasses.replace(sim_config or SimConfig(), robot=self.robot))
+        sim = Simulator(scenario, dataclasses.replace(sim_config or SimConfig(), robot=self.robot))
+        self.sim = sim_wrapper(sim) if sim_wrapper is not None else sim
         self._planners: dict[str, LocalPlanner] = {}
         self._global_template: GlobalCostmap | None = None
         self._local_template: LocalCostmap | None = None
