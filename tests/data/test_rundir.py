@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pandas as pd
 import pytest
@@ -63,6 +64,22 @@ def test_summary_figures_from_a_hand_made_series():
     assert s["avg_safety"] == pytest.approx(0.6) and s["min_safety"] == 0.2
     assert s["time_below_threshold_s"] == pytest.approx(0.1)  # two samples below 0.6, 0.05 s each
     assert s["path_length_m"] == pytest.approx(0.7)
+    assert s["invalid_scan_rows"] == 0
+
+
+def test_summary_leaves_rows_without_a_scan_return_out_of_the_safety_figures():
+    frame = pd.DataFrame({"t": [0.0, 0.05, 0.10, 0.15, 0.20], "x": [0.0] * 5, "y": [0.0] * 5,
+                          "safety": [1.0, math.nan, 0.5, math.nan, 0.3],
+                          "scan_valid": [1.0, 0.0, 1.0, 0.0, 1.0]})
+    result = MissionResult(outcome="timeout", time_s=0.2, rows=[], adaptations=[], recoveries=[],
+                           configs_used=["c"], obstacles=[], replans=0)
+    s = summarize(result, frame, threshold=0.6)
+    assert s["invalid_scan_rows"] == 2
+    assert s["avg_safety"] == pytest.approx(0.6)  # (1.0 + 0.5 + 0.3) / 3, not NaN
+    assert s["min_safety"] == 0.3
+    assert s["time_below_threshold_s"] == pytest.approx(0.1)  # 0.5 and 0.3: two valid rows, 0.05 s each
+    blind = summarize(result, frame.assign(safety=math.nan, scan_valid=0.0), threshold=0.6)
+    assert blind["invalid_scan_rows"] == 5 and math.isnan(blind["avg_safety"]) and math.isnan(blind["min_safety"])
 
 
 def test_failed_run_leaves_nothing(tmp_path, monkeypatch):

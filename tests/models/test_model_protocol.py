@@ -117,3 +117,19 @@ def test_bad_training_data_fails_with_a_clear_message(
     frame = mutate(campaign)  # type: ignore[operator]
     with pytest.raises(TrainingDataError, match=message):
         fit_quality_models(frame, **options)  # type: ignore[arg-type]
+
+
+def test_rows_flagged_without_a_scan_return_are_left_out_of_training(campaign: pd.DataFrame) -> None:
+    flagged = campaign.assign(scan_valid=1.0)
+    blind = flagged.index % 10 == 3
+    flagged.loc[blind, "safety"] = np.nan
+    flagged.loc[blind, "scan_valid"] = 0.0
+    kept = flagged[~blind].drop(columns=["scan_valid"])
+    a = fit_quality_models(flagged, families=("linear",))
+    b = fit_quality_models(kept, families=("linear",))
+    # the same models as on the valid rows alone, where an unflagged NaN would be refused
+    grid_n, grid_od = np.meshgrid(np.linspace(0.5, 6.0, 5), np.linspace(0.0, 0.5, 5))
+    assert a.models.keys() == b.models.keys()
+    for name in a.models:
+        np.testing.assert_array_equal(a.models[name].predict_many(grid_n.ravel(), grid_od.ravel()),
+                                      b.models[name].predict_many(grid_n.ravel(), grid_od.ravel()))

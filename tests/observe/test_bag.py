@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -336,3 +337,18 @@ def test_unwritable_output(tmp_path: Path, scene: list[Step]) -> None:
     with pytest.raises(BagError, match=r"ok\.bag: cannot write .*taken"):
         observe_bag(bag, target)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.bag", "taken"]
+
+
+def test_bag_flags_scans_without_a_return(tmp_path: Path, scene: list[Step]) -> None:
+    # the last two scans come back blind: all +inf, then range_max below range_min (a broken driver)
+    blind_inf = Scan(np.full_like(scene[-2].scan.ranges, np.inf), scene[-2].scan.angle_min_rad,
+                     scene[-2].scan.angle_increment_rad, scene[-2].scan.range_min_m, scene[-2].scan.range_max_m)
+    blind_max = Scan(scene[-1].scan.ranges, scene[-1].scan.angle_min_rad, scene[-1].scan.angle_increment_rad,
+                     1.0, 0.5)
+    steps = [*scene[:-2], dataclasses.replace(scene[-2], scan=blind_inf),
+             dataclasses.replace(scene[-1], scan=blind_max)]
+    msgs = Messages(Stores.ROS1_NOETIC)
+    df = observe_bag(write_bag(tmp_path / "blind.bag", 1, scene_records(steps, msgs), msgs), tmp_path / "o.parquet")
+    assert df["scan_valid"].tolist() == [1.0] * (len(df) - 2) + [0.0, 0.0]
+    assert df["safety"].iloc[-2:].isna().all() and df["d_obs"].iloc[-2:].isna().all()
+    assert df["safety"].iloc[:-2].notna().all()

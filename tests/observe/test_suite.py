@@ -21,7 +21,7 @@ from ctxnav.world.corridor import write_corridor
 from ctxnav.world.geometry import Pose
 from ctxnav.world.scenario import load_scenario
 
-SPEC_COLUMNS = ["d_obs", "safety", "performance", "performance_1s", "narrowness_1m", "narrowness_2m",
+SPEC_COLUMNS = ["d_obs", "safety", "scan_valid", "performance", "performance_1s", "narrowness_1m", "narrowness_2m",
                 "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m", "od_front_1m",
                 "od_front_2m"]
 LIDAR = LidarSpec()
@@ -68,6 +68,7 @@ def test_one_step_by_hand() -> None:
     assert list(m) == SPEC_COLUMNS
     assert m["d_obs"] == pytest.approx(0.615)
     assert m["safety"] == pytest.approx(0.615)  # d_brake = 1 m
+    assert m["scan_valid"] == 1.0
     assert m["performance"] == 0.0 and m["performance_1s"] == 0.0
     assert m["narrowness_1m"] == pytest.approx(2.0 / 0.55)
     assert m["narrowness_2m"] == pytest.approx(3.2 / 0.55)
@@ -89,9 +90,9 @@ def test_reset_clears_performance() -> None:
     assert moved["performance"] == pytest.approx(1.0)
     suite.reset()
     assert suite.observe(0.0, RobotState(Pose(1.5, 0.0)), scan, plan, costmap)["performance"] == 0.0
-    # no return at all: nothing in the way, the corridor reads as wide as the cap allows
+    # no return at all: no clearance and no safety (flagged), the corridor reads as wide as the cap allows
     m = suite.observe(0.05, RobotState(Pose(1.5, 0.0), v=1.0), scan, plan, costmap)
-    assert m["d_obs"] == math.inf and m["safety"] == 1.0
+    assert math.isnan(m["d_obs"]) and math.isnan(m["safety"]) and m["scan_valid"] == 0.0
     assert m["narrowness_3m"] == pytest.approx(6.0 / 0.55)
 
 
@@ -156,3 +157,43 @@ def test_safety_is_zero_while_in_contact() -> None:
     state = RobotState(Pose(0.0, 0.0, 0.0), v=0.0)
     assert suite.observe(0.0, state, scan, None, costmap)["safety"] == 1.0
     assert suite.observe(0.05, state, scan, None, costmap, contact=True)["safety"] == 0.0
+
+
+def _blind_step(ranges: np.ndarray, range_min: float = 0.05, range_max: float = 25.0, *, v: float = 1.0,
+                contact: bool = False) -> dict[str, float]:
+    """Return one step's metrics of a fresh suite on a scan with the given ranges and interval."""
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, range_min, range_max)
+    costmap = Costmap2D(np.zeros((10, 10), np.uint8), 0.05, 0.0, 0.0)
+    return ObserverSuite().observe(0.0, RobotState(Pose(0.2, 0.2), v=v), scan, plan_along_x(), costmap,
+                                   contact=contact)
+
+
+@pytest.mark.parametrize(("ranges", "range_min", "range_max"), [
+    (np.full(720, np.inf), 0.05, 25.0),      # no return on any beam (REP 117)
+    (np.zeros(720), 0.05, 25.0),             # every range below range_min: pre-REP-117 "invalid"
+    (np.full(720, 1.0), 2.0, 1.0),           # range_max < range_min: no range can be valid
+    (np.full(720, np.nan), 0.05, 25.0),      # invalid measurements
+    (np.full(720, 25.0), 0.05, 25.0),        # all at range_max: the costmaps' interval excludes it
+    (np.full(720, 3.0), 0.05, 0.0),          # range_max 0 (a broken driver)
+], ids=["all_inf", "all_zero", "max_below_min", "all_nan", "all_at_max", "range_max_zero"])
+def test_scan_without_a_return_gives_nan_safety_not_one(ranges: np.ndarray, range_min: float,
+                                                          range_max: float) -> None:
+    m = _blind_step(ranges, range_min, range_max)
+    assert m["scan_valid"] == 0.0
+    assert math.isnan(m["d_obs"]) and math.isnan(m["safety"])
+    # at rest too: "stopped, so safe" would still be a claim about a world the lidar did not see
+    assert math.isnan(_blind_step(ranges, range_min, range_max, v=0.0)["safety"])
+    # a contact is known without the lidar
+    assert _blind_step(ranges, range_min, range_max, contact=True)["safety"] == 0.0
+
+
+def test_one_return_makes_the_scan_valid() -> None:
+    ranges = np.full(720, np.nan)
+    ranges[360] = 1.0  # ahead: d_obs = 0.44 + 1.0 - 0.525 = 0.915 m; d_brake at 1 m/s = 1 m
+    m = _blind_step(ranges)
+    assert m["scan_valid"] == 1.0
+    assert m["d_obs"] == pytest.approx(0.915) and m["safety"] == pytest.approx(0.915)
+    # -inf is a detection closer than range_min (REP 117), inside the footprint here: contact, not blindness
+    ranges[360] = -np.inf
+    m = _blind_step(ranges)
+    assert m["scan_valid"] == 1.0 and m["d_obs"] == 0.0 and m["safety"] == 0.0

@@ -36,7 +36,7 @@ TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
 FIGURE = "trajectory.png"
 SAFETY_THRESHOLD = 0.6
-COLUMNS = ("t", "x", "y", "yaw", "v", "w", "config", "d_obs", "safety", "performance", "performance_1s",
+COLUMNS = ("t", "x", "y", "yaw", "v", "w", "config", "d_obs", "safety", "scan_valid", "performance", "performance_1s",
            "narrowness_1m", "narrowness_2m", "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m",
            "od_front_1m", "od_front_2m", "contact", "nav_state")
 
@@ -69,10 +69,17 @@ def resolve_stack(robot: str | None, nav_settings: tuple[str, ...] = (), stop_on
 
 
 def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = SAFETY_THRESHOLD) -> dict[str, Any]:
-    """Return the SPEC §11 summary figures of a mission from its time series."""
+    """Return the summary figures of a mission from its time series.
+
+    Rows whose safety is NaN (a scan without a return, ``scan_valid`` 0) are left out of the safety
+    figures and counted as ``invalid_scan_rows``; the time below the threshold counts the valid rows only.
+    """
     t = frame["t"].to_numpy()
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    safety = frame["safety"].to_numpy(dtype=float) if "safety" in frame else np.array([])
+    all_safety = frame["safety"].to_numpy(dtype=float) if "safety" in frame else np.array([])
+    safety = all_safety[~np.isnan(all_safety)]
+    invalid = (int(np.sum(frame["scan_valid"].to_numpy(dtype=float) == 0.0)) if "scan_valid" in frame
+               else int(all_safety.size - safety.size))
     xy = frame[["x", "y"]].to_numpy()
     path_length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
     return {
@@ -82,6 +89,7 @@ def summarize(result: MissionResult, frame: pd.DataFrame, *, threshold: float = 
         "min_safety": round(float(np.min(safety)), 6) if safety.size else math.nan,
         "time_below_threshold_s": round(float(np.sum(safety < threshold)) * dt, 3) if safety.size else math.nan,
         "safety_threshold": threshold,
+        "invalid_scan_rows": invalid,
         "path_length_m": round(path_length, 4),
         "contacts": len(result.contacts),
         "contact_time_s": round(float(result.contact_time_s), 3),

@@ -118,6 +118,9 @@ def _check_frame(df: pd.DataFrame, features: tuple[str, str]) -> pd.DataFrame:
     for column in needed:
         if column not in df.columns:
             raise TrainingDataError(f"training data: column '{column}' is missing")
+    if "scan_valid" in df.columns:
+        # rows flagged as a scan without a return carry NaN safety by design: they measured nothing
+        df = df[pd.to_numeric(df["scan_valid"], errors="coerce") != 0.0]
     frame = df[needed + optional].copy()
     for column in ("run_id", "config", "env_type", "instance", "seed"):
         frame[column] = frame[column].astype(str)

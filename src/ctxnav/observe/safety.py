@@ -13,6 +13,10 @@ Lidar returns follow REP 117: ``+inf`` (no return), NaN (invalid measurement) an
 ``[range_min, range_max]`` (how pre-REP-117 drivers flag invalid readings; costmap_2d drops them too) are
 not returns; ``-inf`` (an object closer than ``range_min``) is a return at ``range_min``, which for a
 lidar inside the body lies inside the footprint, so it reads as contact (``d_obs = 0``).
+
+A scan without a single return (all ``+inf`` or NaN, every range outside its interval, or
+``range_max < range_min``) says nothing about the clearance: :func:`scan_has_return` flags it, and the
+observer suite then reports NaN for ``d_obs`` and ``safety`` instead of the 1.0 an empty world would give.
 """
 
 from __future__ import annotations
@@ -71,6 +75,19 @@ def safety(v: float, d_obs: float, a_max: float = 0.5) -> float:
     if d_brake == 0.0 or d_obs >= d_brake:
         return 1.0
     return d_obs / d_brake
+
+
+@nb.njit(cache=True)
+def scan_has_return(ranges: np.ndarray, range_min: float, range_max: float) -> bool:
+    """Return whether a scan has a return: a finite ``range_min <= r < range_max`` or a -inf (closer than range_min).
+
+    The interval is laser_geometry's (and the costmaps'): a range at ``range_max`` is no return.
+    """
+    for i in range(ranges.shape[0]):
+        r = ranges[i]
+        if r == -math.inf or (range_min <= r < range_max):
+            return True
+    return False
 
 
 @nb.njit(cache=True)

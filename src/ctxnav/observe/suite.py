@@ -12,7 +12,7 @@ from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.density import DensitySampler, DensityWindow
 from ctxnav.observe.narrowness import beam_distance, perpendicular_beams
 from ctxnav.observe.performance import PlanProgress, ProgressWindow, check_window
-from ctxnav.observe.safety import clearance_kernel, safety
+from ctxnav.observe.safety import clearance_kernel, safety, scan_has_return
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
@@ -67,7 +67,7 @@ class ObserverSettings(BaseModel):
 
     def columns(self) -> tuple[str, ...]:
         """Return the metric column names, in the order ``ObserverSuite.observe`` returns them."""
-        return ("d_obs", "safety", "performance", f"performance_{self.performance_short_window_s:g}s",
+        return ("d_obs", "safety", "scan_valid", "performance", f"performance_{self.performance_short_window_s:g}s",
                 *(f"narrowness_{r:g}m" for r in self.narrowness_ranges_m),
                 *(w.name for w in self.density_windows()))
 
@@ -132,7 +132,10 @@ class ObserverSuite:
             contact: the footprint touches an obstacle this step (safety is then 0).
 
         Returns:
-            ``{column: value}`` with exactly ``settings.columns()``.
+            ``{column: value}`` with exactly ``settings.columns()``. ``scan_valid`` is 1.0 when the scan
+            has at least one return (``scan_has_return``), else 0.0; on such a scan ``d_obs`` and
+            ``safety`` are NaN, not the 1.0 of an empty world (in contact safety stays 0: the contact is
+            known without the lidar). Narrowness then reads the missing beams as open space, as ever.
 
         Raises:
             ObserverError: on a scan without ±90° beams, a malformed costmap or time going backwards.
@@ -145,10 +148,17 @@ class ObserverSuite:
         r_max = scan.range_max_m
 
         lx, ly, lyaw = self._lidar_pose
-        d_obs = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
-                                 self._polygon, lx, ly, lyaw)
-        step_safety = 0.0 if contact else safety(state.v, d_obs, self.settings.a_max)
-        out: dict[str, float] = {"d_obs": d_obs, "safety": step_safety}
+        if scan_has_return(ranges, r_min, r_max):
+            d_obs = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
+                                     self._polygon, lx, ly, lyaw)
+            step_safety = 0.0 if contact else safety(state.v, d_obs, self.settings.a_max)
+            valid = 1.0
+        else:
+            # a blind lidar is not an empty world: no clearance, no safety from this scan
+            d_obs = math.nan
+            step_safety = 0.0 if contact else math.nan
+            valid = 0.0
+        out: dict[str, float] = {"d_obs": d_obs, "safety": step_safety, "scan_valid": valid}
 
         start, advance = self._progress.step(t, x, y, plan)
         out[self._perf_names[0]] = self._perf[0].record(t, start, advance)
