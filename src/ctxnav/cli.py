@@ -1,4 +1,4 @@
-"""The ``ctxnav`` command line: every pipeline stage is one command (SPEC §11)."""
+"""The ``ctxnav`` command line: every pipeline stage is one command."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Knowledge base after TOMASys (SPEC §8): the function, its designs with quality estimates, the objective.
+"""Knowledge base after TOMASys: the function, its designs with quality estimates, the objective.
 
 A YAML description (``version: 1``) lets users add designs, quality attributes and NFRs::
 

@@ -1,4 +1,4 @@
-"""The MAPE-K metacontroller after MROS (SPEC §8): monitor, analyze, plan and execute configuration switches.
+"""The MAPE-K metacontroller after MROS: monitor, analyze, plan and execute configuration switches.
 
 Semantics, cycle by cycle (``on_cycle`` is called every 50 ms control cycle):
 
@@ -149,7 +149,7 @@ class Metacontroller:
             models: configuration -> safety model; None runs on static estimates (plain MROS). A mapping
                 that lacks a design's model, or holds a broken one, falls back to static estimates with
                 one warning.
-            settings: timing and smoothing; defaults as in SPEC §8.
+            settings: timing and smoothing; defaults as in the paper's MROS set-up.
             start_config: if given, checked to be a design of the knowledge base.
 
         Raises:

@@ -1,4 +1,4 @@
-"""The compared systems (SPEC §8): ``fixed:<config>``, ``mros`` (no models) and ``mros_qm`` (with models)."""
+"""The compared systems: ``fixed:<config>``, ``mros`` (no models) and ``mros_qm`` (with models)."""
 
 from __future__ import annotations
 

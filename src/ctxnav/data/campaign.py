@@ -1,6 +1,6 @@
 """Data-collection campaigns: every configuration through a matrix of environments, resumable and parallel.
 
-Layout of a campaign directory (SPEC §11)::
+Layout of a campaign directory::
 
     DATA_DIR/manifest.json                       what was asked, versions, seeds, what is done
     DATA_DIR/scenarios/<env_type>/scenario.yaml  the generated scenarios (+ map)

@@ -1,4 +1,4 @@
-"""The paper's claims (SPEC §9, §7 and §III-B), checked against our results with the numbers."""
+"""The paper's claims (its experiment, its models and §III-B), checked against our results with the numbers."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The paper's experiment (SPEC §9): store missions × systems × seeded runs, table and bar plots."""
+"""The paper's experiment: store missions × systems × seeded runs, table and bar plots."""
 
 from __future__ import annotations
 
@@ -171,7 +171,7 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
 
 
 def collect_results(root: Path, jobs: Sequence[ExperimentJob]) -> pd.DataFrame:
-    """Return one row per finished run with the SPEC §11 result columns."""
+    """Return one row per finished run with the result columns."""
     from ctxnav.adapt.systems import system_label
 
     rows = []

@@ -1,4 +1,4 @@
-"""Safety quality models per configuration (paper §IV-B, SPEC §7): training, files, run-time prediction."""
+"""Safety quality models per configuration (paper §IV-B): training, files, run-time prediction."""
 
 from ctxnav.models.errors import ModelError, ModelFileError, TrainingDataError
 from ctxnav.models.estimates import QualityEstimate, load_estimates

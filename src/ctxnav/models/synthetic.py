@@ -1,4 +1,4 @@
-"""Synthetic campaign DataFrames with the SPEC §11 schema, for tests, benchmarks and demos.
+"""Synthetic campaign DataFrames with the runs' time-series schema, for tests, benchmarks and demos.
 
 Safety is a known noisy function of ``narrowness_1m`` and ``od_front_1m`` so a model's fit can be
 checked against the truth; every other §11 column is present with plausible values.
@@ -55,7 +55,7 @@ def synthetic_campaign(
         safety: Noise-free safety as a function of (config index, narrowness_1m, od_front_1m).
 
     Returns:
-        The campaign frame with run keys and SPEC §11 columns.
+        The campaign frame with run keys and time-series columns.
     """
     rng = np.random.default_rng(seed)
     envs = [(e, i) for e in env_types for i in range(n_instances)] + [(f"store_m{m}", 0) for m in store_missions]

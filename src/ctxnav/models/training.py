@@ -1,4 +1,4 @@
-"""Training protocol of the safety models (paper §IV-B, SPEC §7) and the outputs of ``ctxnav train``.
+"""Training protocol of the safety models (paper §IV-B) and the outputs of ``ctxnav train``.
 
 Per configuration: rows of corridor runs, split by environment dataset (env_type, instance) into
 train/test ``n_splits`` times; each family is fitted on every split's training part and the split with
@@ -432,7 +432,7 @@ def fit_quality_models(
     """Train one safety model per configuration in memory (no files written).
 
     Args:
-        df: All time steps of all runs (SPEC §11 columns plus run keys).
+        df: All time steps of all runs (time-series columns plus run keys).
         features: (narrowness column, OD column).
         seed: Seed of the splits and the random forests.
         families: Families to fit; the best on grouped CV is used per configuration.
@@ -559,7 +559,7 @@ def train_models(
     """Train one safety model per configuration and write everything to ``out_dir``.
 
     Args:
-        df: All time steps of all runs (SPEC §11 columns plus run keys ``run_id, config, env_type,
+        df: All time steps of all runs (time-series columns plus run keys ``run_id, config, env_type,
             instance, seed``); corridor runs train, store runs validate.
         out_dir: The models directory.
         features: (narrowness column, OD column), default ``("narrowness_1m", "od_front_1m")``.

@@ -1,4 +1,4 @@
-"""Observers of SPEC §6: safety, performance, narrowness and obstacle density, live and from ROS bags."""
+"""The observers: safety, performance, narrowness and obstacle density, live and from ROS bags."""
 
 from ctxnav.observe.bag import observe_bag
 from ctxnav.observe.density import DensitySampler, DensityWindow, obstacle_density

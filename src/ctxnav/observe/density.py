@@ -1,4 +1,4 @@
-"""The obstacle-density observer (SPEC §6): occupied share of square windows of the local costmap.
+"""The obstacle-density observer: occupied share of square windows of the local costmap.
 
 A window is a square of side ``size_m`` aligned with the robot heading, either centred on the robot or
 shifted forward so that its rear edge passes through the robot centre. It is sampled on a lattice of

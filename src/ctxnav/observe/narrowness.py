@@ -1,4 +1,4 @@
-"""The narrowness observer (SPEC §6): free width across the heading from the two perpendicular beams.
+"""The narrowness observer: free width across the heading from the two perpendicular beams.
 
 ``N_r = (min(d_left, r) + min(d_right, r)) / r_width`` where ``d_left`` / ``d_right`` are the ranges of
 the beams nearest to +90° / -90° (REP 103: left is counter-clockwise) and ``r`` caps the range.

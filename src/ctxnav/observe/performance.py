@@ -1,4 +1,4 @@
-"""The performance observer (SPEC §6): progress along the global plan over the last T seconds.
+"""The performance observer: progress along the global plan over the last T seconds.
 
 performance = (arc length advanced along the plan during the window) / (v_max · window), where the
 window is the last ``window_s`` seconds (the elapsed time while less history exists). Driving backwards

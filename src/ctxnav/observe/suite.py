@@ -1,4 +1,4 @@
-"""All observers of SPEC §6 behind the mission's ``StepObserver`` protocol: one call per control step."""
+"""All observers behind the mission's ``StepObserver`` protocol: one call per control step."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ _PositiveTuple = tuple[float, ...]
 
 
 class ObserverSettings(BaseModel):
-    """Observer parameters (SPEC §2/§6 defaults); column names follow from the ranges and windows."""
+    """Observer parameters (the paper's defaults); column names follow from the ranges and windows."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -73,10 +73,10 @@ class ObserverSettings(BaseModel):
 
 
 class ObserverSuite:
-    """Compute every SPEC §6 metric once per control step (implements ``ctxnav.nav.mission.StepObserver``)."""
+    """Compute every metric once per control step (implements ``ctxnav.nav.mission.StepObserver``)."""
 
     def __init__(self, settings: ObserverSettings | None = None) -> None:
-        """Prepare the observers for ``settings`` (defaults: SPEC §2)."""
+        """Prepare the observers for ``settings`` (defaults: the paper's)."""
         self.settings = settings or ObserverSettings()
         st = self.settings
         self.columns = st.columns()
@@ -121,7 +121,7 @@ class ObserverSuite:
 
     def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
                 local_costmap: Costmap2D, *, contact: bool = False) -> dict[str, float]:
-        """Return every metric of this step, keyed by the column names of SPEC §11.
+        """Return every metric of this step, keyed by column name.
 
         Args:
             t: time in seconds since the start of the run.

@@ -1,4 +1,4 @@
-"""The paper's training corridor: 21 m of shelves on both sides, obstacles spawned inside (SPEC §3)."""
+"""The paper's training corridor: 21 m of shelves on both sides, obstacles spawned inside."""
 
 from __future__ import annotations
 
