@@ -353,10 +353,13 @@ def evaluate(
     backend: Annotated[str, typer.Option("--backend", help="local | serial | ray")] = "local",
     config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
     figures: Annotated[bool, typer.Option("--figures", help="also draw every run's trajectory.png")] = False,
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
 ) -> None:
     """Run configurations × scenarios × seeds; write table.csv, table.md and evaluate.png (resumable)."""
     from ctxnav.data.backends import make_backend
     from ctxnav.data.errors import DatasetError
+    from ctxnav.data.rundir import resolve_stack
     from ctxnav.evaluate import EvaluateError, EvaluateRequest, parse_configs, parse_scenarios, parse_seeds
     from ctxnav.evaluate.batch import run_evaluation
     from ctxnav.evaluate.spec import parse_workers
@@ -364,15 +367,17 @@ def evaluate(
 
     files = tuple(str(p) for p in config_file or ())
     scenario_specs = list(scenarios or ["store"])
+    stack = tuple(nav_settings or ())
+    resolve_stack(robot, stack)  # a bad robot or settings file fails here, before any run
     request = EvaluateRequest(configs=parse_configs(configs, load_configurations(files)),
                               scenarios=parse_scenarios(scenario_specs), seeds=parse_seeds(seeds),
-                              config_files=files, figures=figures)
+                              config_files=files, figures=figures, robot=robot, nav_settings=stack)
     try:
         runner = make_backend(backend, workers=parse_workers(workers))
     except DatasetError as err:
         raise EvaluateError(f"--backend: {err}") from None
     asked = {"configs": configs, "scenarios": scenario_specs, "seeds": seeds, "config_files": list(files),
-             "figures": figures, "backend": backend, "workers": workers}
+             "figures": figures, "backend": backend, "workers": workers, "robot": robot, "nav_settings": list(stack)}
     report = run_evaluation(out, request, backend=runner, asked=asked,
                             warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
     table = Table("config", "scenario", "runs", "reached", "contacts", "time (s)", "speed share", "< ½ speed",

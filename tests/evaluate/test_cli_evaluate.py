@@ -123,3 +123,70 @@ def test_failing_runs_are_recorded_and_exit_1(tmp_path, monkeypatch):
     assert manifest["status"]["failed"] == 2 and not manifest["status"]["complete"]
     assert (out / "table.csv").read_text().strip() == ",".join(TABLE_COLUMNS)
     assert not (out / "evaluate.png").exists()
+
+
+@pytest.mark.slow
+def test_robot_and_nav_settings_are_recorded_and_part_of_the_reuse_check(tmp_path):
+    from ctxnav.data.rundir import resolve_stack
+    from ctxnav.evaluate.batch import stack_digest
+    from tests.helpers import ROOM_SCENARIO, write_room_scenario
+
+    scenario = write_room_scenario(tmp_path, ROOM_SCENARIO)
+    params = tmp_path / "dwa_local_planner_params.yaml"
+    params.write_text("DWAPlannerROS:\n  max_vel_x: 1.2\n  max_vel_trans: 1.2\n")
+    out = tmp_path / "eval"
+    base = ["evaluate", "--configs", "dwa_v1_a0_b0", "--scenarios", str(scenario), "--seeds", "0", "--workers", "1",
+            "--backend", "serial", "--out", str(out)]
+    compact = [*base, "--robot", "compact", "--nav-settings", "paper", "--nav-settings", str(params)]
+    first = runner.invoke(app, compact)
+    assert first.exit_code == 0, first.output
+    assert "1 run: 0 reused, 1 ran, 0 failed" in first.output
+    run = out / "runs" / "dwa_v1_a0_b0" / "room" / "seed_0"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["robot"] == "compact" and summary["nav_settings"] == ["paper", str(params)]
+    assert len(summary["stack_digest"]) == 16
+    speeds = pd.read_parquet(run / "timeseries.parquet")["v"]
+    assert 0.8 + 0.1 < speeds.max() <= 1.2 + 1e-9  # the file's max_vel_x, not the configuration's 0.8
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["asked"]["robot"] == "compact" and manifest["asked"]["nav_settings"] == ["paper", str(params)]
+    resolved = manifest["resolved"]
+    assert (resolved["robot"], resolved["nav_settings"], resolved["stack_digest"]) == (
+        "compact", ["paper", str(params)], summary["stack_digest"])
+    # the speed share is of the file's 1.2 m/s: the robot cannot exceed it, so the share stays ≤ 1
+    assert pd.read_csv(out / "table.csv")["mean_speed_share"].between(0.0, 1.0).all()
+
+    again = runner.invoke(app, compact)
+    assert again.exit_code == 0, again.output
+    assert "1 run: 1 reused, 0 ran, 0 failed" in again.output
+
+    # the same file with another value: same names, other digest, so the run is not reused
+    params.write_text("DWAPlannerROS:\n  max_vel_x: 1.0\n  max_vel_trans: 1.0\n")
+    # each ctxnav call is a new process; in this one the settings files are cached by name
+    resolve_stack.cache_clear()
+    stack_digest.cache_clear()
+    changed = runner.invoke(app, compact)
+    assert changed.exit_code == 0, changed.output
+    assert "the run used another robot or nav-stack settings (stack_digest=" in changed.output
+    assert "1 run: 0 reused, 1 ran, 0 failed" in changed.output
+
+    # the default robot and settings: not the compact run either
+    default = runner.invoke(app, base)
+    assert default.exit_code == 0, default.output
+    assert "(robot='compact', not 'boxer')" in default.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["robot"] == "boxer" and summary["nav_settings"] == []
+
+
+def test_evaluate_refuses_a_bad_robot_or_settings_file_before_running(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("DWAPlannerROS:\n  max_vel_xx: 1.0\n")
+    out = tmp_path / "eval"
+    cases = ((["--robot", "no-such-robot"], "no such robot file"),
+             (["--nav-settings", "paper", "--nav-settings", str(bad)], "'DWAPlannerROS.max_vel_xx'"))
+    for extra, needle in cases:
+        result = runner.invoke(app, ["evaluate", "--configs", "dwa_v1_a0_b0", "--scenarios", "store:1", "--seeds",
+                                     "0", "--out", str(out), *extra])
+        assert result.exit_code == 2, result.output
+        lines = [line for line in result.output.splitlines() if line.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], lines
+        assert not out.exists()

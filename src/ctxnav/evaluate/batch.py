@@ -12,6 +12,8 @@ Layout of an evaluation directory::
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -40,7 +42,7 @@ from ctxnav.data.campaign import (
 from ctxnav.data.errors import DatasetError
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir, remove_own_dir
 from ctxnav.data.rundir import FIGURE as RUN_FIGURE
-from ctxnav.data.rundir import SUMMARY, TIMESERIES, write_json_atomic
+from ctxnav.data.rundir import SUMMARY, TIMESERIES, resolve_stack, write_json_atomic
 from ctxnav.evaluate.errors import EvaluateError
 from ctxnav.evaluate.metrics import run_metrics
 from ctxnav.evaluate.spec import EvaluateRequest, ScenarioSpec
@@ -64,6 +66,8 @@ class EvaluationJob:
     out_dir: str
     config_files: tuple[str, ...] = ()
     figure: bool = False
+    robot: str | None = None
+    nav_settings: tuple[str, ...] = ()
 
     @property
     def run_dir(self) -> Path:
@@ -79,6 +83,21 @@ class EvaluationJob:
         """Return the keys a finished run's summary must hold to be reused."""
         return {"config": self.config, "scenario": self.scenario_name, "env_type": self.scenario_type,
                 "seed": self.seed}
+
+    def stack_keys(self) -> dict[str, Any]:
+        """Return the robot and nav-stack keys of the run (the digest changes with the files' contents)."""
+        description, _ = resolve_stack(self.robot, self.nav_settings)
+        return {"robot": description.name, "nav_settings": list(self.nav_settings),
+                "stack_digest": stack_digest(self.robot, self.nav_settings)}
+
+
+@lru_cache(maxsize=8)
+def stack_digest(robot: str | None, nav_settings: tuple[str, ...]) -> str:
+    """Return a short digest of the resolved robot description and nav-stack settings."""
+    description, settings = resolve_stack(robot, nav_settings)
+    # repr of the frozen settings is deterministic: dataclasses, pydantic models, tuples and YAML-ordered dicts
+    text = description.model_dump_json() + "\n" + repr(settings)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @lru_cache(maxsize=4)
@@ -96,9 +115,11 @@ def execute_evaluation_job(job: EvaluationJob) -> dict[str, Any]:
         configurations = cached_configurations(job.config_files)
         configuration = configurations[job.config]
         scenario = cached_scenario(job.scenario_path)
-        # the parameters go into the summary so that a run is only reused with the configuration it ran with
-        keys = {"planner": configuration.planner, "config_params": dict(configuration.params)}
-        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=keys),
+        # the parameters and the stack go into the summary so that a run is only reused with what it ran with
+        keys = {"planner": configuration.planner, "config_params": dict(configuration.params), **job.stack_keys()}
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
+        summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=keys,
+                                              robot=robot, nav_settings=nav),
                                    job.run_dir, configurations=configurations, figure=job.figure)
         (root / FAILURES / f"{job.run_id}.json").unlink(missing_ok=True)
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
@@ -122,10 +143,22 @@ def check_run(job: EvaluationJob, configuration: PlannerConfiguration) -> tuple[
             return False, f"{where}: the run's summary has {key}={summary.get(key)!r}, not {value!r}"
     if summary.get("config_params", dict(configuration.params)) != dict(configuration.params):
         return False, f"{where}: the run used other parameters of {job.config}"
+    stack = job.stack_keys()
+    # runs written before the stack was recorded ran the default robot and settings
+    default = EvaluationJob(**{**_fields(job), "robot": None, "nav_settings": ()}).stack_keys()
+    for key, value in stack.items():
+        if summary.get(key, default[key]) != value:
+            return False, (f"{where}: the run used another robot or nav-stack settings ({key}="
+                           f"{summary.get(key, default[key])!r}, not {value!r})")
     if job.figure and not (where / RUN_FIGURE).exists():
         # the figure is drawn from the mission's own result (its obstacles), so the mission runs again
         return False, f"{where}: the run has no {RUN_FIGURE} (asked for with --figures)"
     return True, None
+
+
+def _fields(job: EvaluationJob) -> dict[str, Any]:
+    """Return the job's fields as a dict (slots dataclasses have no ``__dict__``)."""
+    return {name: getattr(job, name) for name in job.__dataclass_fields__}
 
 
 def _scenario_paths(root: Path, scenarios: Sequence[ScenarioSpec]) -> dict[str, Path]:
@@ -154,7 +187,8 @@ def plan_jobs(root: Path, request: EvaluateRequest) -> list[EvaluationJob]:
     paths = _scenario_paths(root, request.scenarios)
     names = {t: cached_scenario(str(p)).name for t, p in paths.items()}
     return [EvaluationJob(config, spec.scenario_type, names[spec.scenario_type], spec.family,
-                          str(paths[spec.scenario_type]), seed, str(root), request.config_files, request.figures)
+                          str(paths[spec.scenario_type]), seed, str(root), request.config_files, request.figures,
+                          request.robot, request.nav_settings)
             for config in request.configs for spec in request.scenarios for seed in request.seeds]
 
 
@@ -185,7 +219,10 @@ def write_manifest(root: Path, request: EvaluateRequest, asked: Mapping[str, Any
                   "path": _relative(paths[spec.scenario_type], root)} for spec in request.scenarios]
     manifest = {"format": FORMAT, "asked": dict(asked),
                 "resolved": {"configs": list(request.configs), "scenarios": scenarios, "seeds": list(request.seeds),
-                             "config_files": list(request.config_files), "figures": request.figures},
+                             "config_files": list(request.config_files), "figures": request.figures,
+                             "robot": resolve_stack(request.robot, request.nav_settings)[0].name,
+                             "nav_settings": list(request.nav_settings),
+                             "stack_digest": stack_digest(request.robot, request.nav_settings)},
                 "versions": versions(), "status": dict(status)}
     write_json_atomic(manifest, root / MANIFEST)
 
@@ -206,9 +243,12 @@ def read_records(jobs: Sequence[EvaluationJob], configurations: Mapping[str, Pla
         summary = json.loads(summary_path.read_text())
         frame = pd.read_parquet(job.run_dir / TIMESERIES)
         configuration = configurations[job.config]
+        # the speed share is of the speed the run was allowed: a settings file's planner section overrides
+        overrides = resolve_stack(job.robot, job.nav_settings)[1].planner_overrides.get(configuration.planner, {})
+        effective = dataclasses.replace(configuration, params={**configuration.params, **overrides})
         records.append(RunRecord(config=job.config, planner=configuration.planner, scenario_type=job.scenario_type,
                                  family=job.family, seed=job.seed,
-                                 metrics=run_metrics(frame, summary, max_vel_x(configuration))))
+                                 metrics=run_metrics(frame, summary, max_vel_x(effective))))
     return records
 
 

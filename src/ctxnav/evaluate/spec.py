@@ -52,6 +52,8 @@ class EvaluateRequest:
     seeds: tuple[int, ...]
     config_files: tuple[str, ...] = ()
     figures: bool = False
+    robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
+    nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: the packaged paper settings)
 
 
 def parse_configs(text: str, configurations: Mapping[str, PlannerConfiguration]) -> tuple[str, ...]:
