@@ -176,3 +176,34 @@ def test_sampler_matches_the_numpy_oracle(seed: int, x: float, y: float, yaw: fl
         # the two evaluate the sample positions in a different order: a sample on a cell edge may differ
         oracle = obstacle_density_numpy(cm, x, y, yaw, w.size_m, forward=w.forward)
         assert abs(value - oracle) <= 1.0 / samples
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int8])
+@pytest.mark.parametrize("seed", range(6))
+def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) -> None:
+    """The block-skipping kernel (large lattices) counts exactly the samples the plain kernel counts."""
+    from ctxnav.observe.density import _BS, lattice_counts, lattice_counts_blocks
+
+    rng = np.random.default_rng(seed)
+    rows, cols = 237, 301  # not multiples of the block side
+    costs = np.zeros((rows, cols), dtype=dtype)
+    hi = 100 if dtype == np.int8 else 254
+    for _ in range(12):  # uniform rectangles (full blocks) with a noisy border (mixed blocks)
+        r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+        costs[r0:r0 + rng.integers(5, 80), c0:c0 + rng.integers(5, 80)] = rng.integers(1, hi)
+    noise = rng.random((rows, cols)) < 0.02
+    costs[noise] = -1 if dtype == np.int8 else NO_INFORMATION
+    unknown = -1 if dtype == np.int8 else NO_INFORMATION
+    sampler = DensitySampler([DensityWindow(s) for s in (0.5, 1.0, 2.0)] + [DensityWindow(1.0, forward=True)],
+                             0.01)
+    la = sampler._lattices[0]
+    blocks = np.zeros(((rows + 15) >> _BS, (cols + 15) >> _BS), dtype=np.uint8)
+    for yaw in [0.0, math.pi / 2, -math.pi, *rng.uniform(-math.pi, math.pi, 8)]:
+        x, y = rng.uniform(-0.5, 3.5), rng.uniform(-0.5, 2.9)  # windows crossing the grid's edges too
+        a = np.zeros(la.boxes.shape[0], dtype=np.int64)
+        b = a.copy()
+        lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
+                       np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
+        lattice_counts_blocks(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
+                              la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks)
+        assert np.array_equal(a, b)

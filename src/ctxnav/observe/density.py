@@ -14,7 +14,8 @@ same number of samples, so OD is comparable between steps.
 
 When the windows share one lattice (every edge at a multiple of the resolution from the others, the
 default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled once and each window is
-read from per-row prefix sums.
+read from per-row prefix sums. On large lattices (0.01 m) runs of samples inside 16 x 16-cell blocks that
+are all free or all occupied are counted without looking each sample up (same samples, same answer).
 """
 
 from __future__ import annotations
@@ -144,6 +145,121 @@ def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x:
                 out[k] += prefix[boxes[k, 1]] - prefix[boxes[k, 0]]
 
 
+_BS = 4  # log2 of the side, in cells, of the blocks of ``lattice_counts_blocks``
+_BLOCKS_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
+
+
+@nb.njit(cache=True)
+def block_classes(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
+    """Class of each block of cells: 0 all free, 1 all occupied, 2 mixed (edge blocks clipped)."""
+    rows, cols = costs.shape
+    nbr = out.shape[0]
+    nbc = out.shape[1]
+    b = 1 << _BS
+    colsum = np.zeros(cols, dtype=np.uint8)
+    for br in range(nbr):
+        colsum[:] = 0
+        r0 = br * b
+        r1 = min(rows, r0 + b)
+        for r in range(r0, r1):
+            row = costs[r]
+            for c in range(cols):
+                v = row[c]
+                colsum[c] += np.uint8((v > 0) & (v != unknown))
+        for bc in range(nbc):
+            c0 = bc * b
+            c1 = min(cols, c0 + b)
+            acc = 0
+            for c in range(c0, c1):
+                acc += colsum[c]
+            n = (r1 - r0) * (c1 - c0)
+            out[br, bc] = 0 if acc == 0 else (1 if acc == n else 2)
+
+
+@nb.njit(cache=True)
+def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
+                          x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
+                          boxes: np.ndarray, prefix: np.ndarray, out: np.ndarray, blocks: np.ndarray) -> None:
+    """``lattice_counts`` with the same samples and answer, skipping runs of samples in uniform blocks.
+
+    ``blocks`` (uint8, ceil(rows / 16) x ceil(cols / 16)) receives the block classes. A sample's grid
+    coordinates are monotone in its index along a lattice row, so when the first and the last sample of a
+    run lie in one all-free or all-occupied block, every sample between does too: the run is counted
+    without looking its cells up. Samples in mixed blocks are looked up one by one, as in ``lattice_counts``.
+    """
+    rows, cols = costs.shape
+    flat = costs.ravel()
+    block_classes(costs, unknown, blocks)
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    inv = 1.0 / resolution
+    di_x = c * step * inv
+    di_y = s * step * inv
+    f_cols = float(cols)
+    f_rows = float(rows)
+    n_boxes = boxes.shape[0]
+    bsz = 1 << _BS
+    for k in range(n_boxes):
+        out[k] = 0
+    prefix[0] = 0
+    for j in range(ny):
+        v = y0 + (j + 0.5) * step
+        u = x0 + 0.5 * step
+        gx0 = (x + c * u - s * v - origin_x) * inv
+        gy0 = (y + s * u + c * v - origin_y) * inv
+        acc = 0
+        i = 0
+        while i < nx:
+            gx = gx0 + i * di_x
+            gy = gy0 + i * di_y
+            inside = (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows)
+            if not inside:
+                prefix[i + 1] = acc
+                i += 1
+                continue
+            ix = int(gx)
+            iy = int(gy)
+            cls = blocks[iy >> _BS, ix >> _BS]
+            if cls == 2:
+                val = flat[iy * cols + ix]
+                acc += (val > 0) & (val != unknown)
+                prefix[i + 1] = acc
+                i += 1
+                continue
+            # a pure block: find the last sample still inside it (monotone in i, so the ends decide)
+            bx0 = float((ix >> _BS) << _BS)
+            by0 = float((iy >> _BS) << _BS)
+            bx1 = min(bx0 + bsz, f_cols)
+            by1 = min(by0 + bsz, f_rows)
+            room = float(nx - 1 - i)
+            if di_x > 0.0:
+                room = min(room, (bx1 - gx) / di_x)
+            elif di_x < 0.0:
+                room = min(room, (gx - bx0) / -di_x)
+            if di_y > 0.0:
+                room = min(room, (by1 - gy) / di_y)
+            elif di_y < 0.0:
+                room = min(room, (gy - by0) / -di_y)
+            e = i + int(room)
+            while e > i:
+                ex = gx0 + e * di_x
+                ey = gy0 + e * di_y
+                if (ex >= bx0) & (ex < bx1) & (ey >= by0) & (ey < by1):
+                    break
+                e -= 1
+            if cls == 1:
+                for t in range(i, e + 1):
+                    acc += 1
+                    prefix[t + 1] = acc
+            else:
+                for t in range(i, e + 1):
+                    prefix[t + 1] = acc
+            i = e + 1
+        for k in range(n_boxes):
+            if boxes[k, 2] <= j < boxes[k, 3]:
+                out[k] += prefix[boxes[k, 1]] - prefix[boxes[k, 0]]
+
+
 def _unknown_value(costs: np.ndarray) -> int:
     """Return the grid's "unknown" value (255 for costmap_2d uint8, -1 for OccupancyGrid int8)."""
     if costs.dtype == np.uint8:
@@ -181,6 +297,7 @@ class DensitySampler:
             for (i0, i1, j0, j1), k in zip(la.boxes, la.members, strict=True):
                 totals[k] = (i1 - i0) * (j1 - j0)
         self._totals = totals
+        self._blocks = np.zeros((0, 0), dtype=np.uint8)  # block classes, sized to the grid on first use
 
     @property
     def shared_lattice(self) -> bool:
@@ -190,6 +307,14 @@ class DensitySampler:
     def sample_counts(self) -> np.ndarray:
         """Return the number of samples of each window (the denominators)."""
         return self._totals.copy()
+
+    def _block_grid(self, shape: tuple[int, ...]) -> np.ndarray:
+        """Return the block-class work array for a grid of ``shape`` (rows, cols)."""
+        b = 1 << _BS
+        want = ((shape[0] + b - 1) >> _BS, (shape[1] + b - 1) >> _BS)
+        if self._blocks.shape != want:
+            self._blocks = np.zeros(want, dtype=np.uint8)
+        return self._blocks
 
     def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
                   yaw: float) -> np.ndarray:
@@ -213,6 +338,13 @@ class DensitySampler:
         if costs.ndim != 2:
             raise ObserverError(f"costmap costs must be 2-D [row, col], got shape {costs.shape}")
         unknown = _unknown_value(costs)
+        if len(self._lattices) == 1 and self._lattices[0].nx * self._lattices[0].ny >= _BLOCKS_MIN_SAMPLES:
+            la = self._lattices[0]
+            counts = self._counts[0]
+            lattice_counts_blocks(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
+                                  la.step, la.nx, la.ny, la.boxes, self._prefixes[0], counts,
+                                  self._block_grid(costs.shape))
+            return counts / self._totals
         if len(self._lattices) == 1:
             # the shared lattice holds the windows in order: its counts are the numerators as they are
             la = self._lattices[0]
