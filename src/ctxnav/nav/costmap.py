@@ -370,22 +370,18 @@ class ObstacleLayer:
         if changed.size != 2 + 4 * tx * ty or changed[0] != t:
             changed = self._changed = np.zeros(2 + 4 * tx * ty, dtype=np.int64)
             changed[0], changed[1] = t, tx
-        tiles = changed[2:].reshape(-1, 4)
-        tiles[:, :2] = 1 << 62
-        tiles[:, 2:] = -1
+        _reset_tiles(changed)
         return changed
 
     def _changes(self) -> CellBounds:
         """Return the union of the changed cells and add each tile's changed window to ``changed_windows``."""
-        tiles = self._changed[2:].reshape(-1, 4)
-        hit = tiles[tiles[:, 2] >= 0]
+        hit = _hit_tiles(self._changed)
         if hit.shape[0] == 0:
             return NO_BOUNDS
-        hit = hit.copy()
-        hit[:, 2:] += 1
-        boxes = [CellBounds(*row) for row in hit.tolist()]
-        self.changed_windows.extend(boxes)
-        return CellBounds(int(hit[:, 0].min()), int(hit[:, 1].min()), int(hit[:, 2].max()), int(hit[:, 3].max()))
+        rows = hit.tolist()
+        self.changed_windows.extend([CellBounds(*row) for row in rows])
+        return CellBounds(*rows[-1]) if len(rows) == 1 else CellBounds(
+            int(hit[:, 0].min()), int(hit[:, 1].min()), int(hit[:, 2].max()), int(hit[:, 3].max()))
 
     def mark_and_clear(self, scan: Scan, x: float, y: float, yaw: float) -> CellBounds:
         """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the changed cells."""
@@ -574,6 +570,35 @@ def _runs(indices: np.ndarray, gap: int) -> list[tuple[int, int]]:
     starts = np.r_[indices[0], indices[breaks + 1]]
     ends = np.r_[indices[breaks], indices[-1]]
     return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+@nb.njit(cache=True)
+def _reset_tiles(changed):
+    """Mark every tile of a change record ``[tile, tiles_x, (c0, r0, c1, r1) per tile]`` unchanged."""
+    for k in range(2, changed.size, 4):
+        changed[k] = 1 << 62
+        changed[k + 1] = 1 << 62
+        changed[k + 2] = -1
+        changed[k + 3] = -1
+
+
+@nb.njit(cache=True)
+def _hit_tiles(changed):
+    """Return the half-open windows (c0, r0, c1, r1) of the changed tiles of a change record, in tile order."""
+    n = 0
+    for k in range(2, changed.size, 4):
+        if changed[k + 2] >= 0:
+            n += 1
+    out = np.empty((n, 4), dtype=np.int64)
+    i = 0
+    for k in range(2, changed.size, 4):
+        if changed[k + 2] >= 0:
+            out[i, 0] = changed[k]
+            out[i, 1] = changed[k + 1]
+            out[i, 2] = changed[k + 2] + 1
+            out[i, 3] = changed[k + 3] + 1
+            i += 1
+    return out
 
 
 @nb.njit(cache=True)
