@@ -33,10 +33,10 @@ class _TimedObserver:
         self.seconds = 0.0
 
     def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
-                local_costmap: Costmap2D) -> dict[str, float]:
+                local_costmap: Costmap2D, *, contact: bool = False) -> dict[str, float]:
         """Observe and add the call's wall time."""
         t0 = time.perf_counter()
-        out = self.suite.observe(t, state, scan, plan, local_costmap)
+        out = self.suite.observe(t, state, scan, plan, local_costmap, contact=contact)
         self.seconds += time.perf_counter() - t0
         return out
 
