@@ -28,7 +28,7 @@ import numba
 import numpy as np
 
 __all__ = ["CriticParams", "adjusted_plan", "footprint_cost", "line_cost", "map_value", "new_map", "seed_local_goal",
-           "seed_plan", "settle"]
+           "seed_plan", "settle", "vertex_cost"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -165,6 +165,40 @@ def footprint_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float
         return line
     if line > best:
         best = line
+    centre = costs[cr, cc]
+    return best if best > centre else centre
+
+
+@numba.njit(cache=True)
+def vertex_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, th: float,
+                verts: np.ndarray) -> int:
+    """Return max(vertex cells, centre cell) of a pose's footprint, negative where footprint_cost rejects for sure.
+
+    The vertex cells and the centre cell are among the cells footprint_cost reads (every edge's line starts
+    and ends on a vertex cell), computed with the same expressions, so this is a lower bound of its cost, and
+    a vertex off the map or a lethal/unknown vertex cell means footprint_cost rejects the pose.
+    """
+    ny, nx = costs.shape
+    cc, cr = world_to_map(x, y, ox, oy, res, nx, ny)
+    if cc < 0:
+        return -3
+    c = np.cos(th)
+    s = np.sin(th)
+    best = 0
+    for i in range(verts.shape[0]):
+        qx = x + verts[i, 0] * c - verts[i, 1] * s
+        qy = y + verts[i, 0] * s + verts[i, 1] * c
+        qc, qr = world_to_map(qx, qy, ox, oy, res, nx, ny)
+        if qc < 0:
+            return -3
+        v = costs[qr, qc]
+        if v == NO_INFORMATION:
+            return -2
+        if v == LETHAL:
+            return -1
+        if v > best:
+            best = v
+    # the centre cell only raises the cost (footprint_cost does not reject on it)
     centre = costs[cr, cc]
     return best if best > centre else centre
 

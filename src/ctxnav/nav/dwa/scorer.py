@@ -31,6 +31,7 @@ from ctxnav.nav.dwa.critics import (
     oscillation_rejects,
     seed_local_goal,
     seed_plan,
+    vertex_cost,
     world_to_map,
 )
 from ctxnav.nav.dwa.generator import GeneratorParams, rollout_steps, sample_passes_filters, samples
@@ -273,10 +274,23 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             worst = 0
             rejected = False
             loses = False
+            # first the vertex and centre cells of every point (a few reads per point): a lethal/unknown vertex
+            # or one off the map rejects, and their max bounds the footprint cost from below, so most rejected
+            # or losing samples are settled before any outline is rasterised
+            for j in range(n):
+                i = 0 if j == 0 else n - j
+                f = vertex_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts)
+                if f < 0:
+                    rejected = True
+                    break
+                if f > worst:
+                    worst = f
+            if not rejected and best >= 0 and occ * worst + cheap > best_cost + _SLACK * (1.0 + best_cost):
+                loses = True
             # every rollout starts at the current pose: its footprint is costed once, first; the other points
             # are scanned from the end, where a trajectory usually meets what rejects it (the max and any
             # rejection do not depend on the order)
-            for j in range(n):
+            for j in range(n if not (rejected or loses) else 0):
                 i = 0 if j == 0 else n - j
                 if i == 0 and scale == 1.0:
                     if start_cost == -100:
