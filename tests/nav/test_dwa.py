@@ -11,7 +11,14 @@ from pydantic import ValidationError
 from ctxnav.nav.configs import load_configurations, planner_config
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.nav.dwa import DWAConfig, DWAPlanner
-from ctxnav.nav.dwa.critics import CriticParams, footprint_cost, footprint_scale, line_cost, vertex_cost
+from ctxnav.nav.dwa.critics import (
+    CriticParams,
+    footprint_cost,
+    footprint_scale,
+    line_cost,
+    outline_cost,
+    vertex_cost,
+)
 from ctxnav.nav.dwa.generator import (
     dynamic_window,
     rollout,
@@ -208,7 +215,8 @@ def test_footprint_cost_outline_centre_and_off_map():
 
 
 def test_vertex_cost_bounds_footprint_cost_and_rejects_only_what_it_rejects():
-    # the scorer's pre-pass: a lower bound of footprint_cost, negative only where footprint_cost is negative
+    # the scorer's pre-pass: a lower bound of footprint_cost, negative only where footprint_cost is negative;
+    # outline_cost from its vertex cells is footprint_cost
     rng = np.random.default_rng(3)
     costs = rng.choice(np.array([0, 0, 0, 40, 120, 200, INSCRIBED, LETHAL, NO_INFORMATION], dtype=np.uint8),
                        size=(150, 150), p=[0.56, 0.1, 0.1, 0.1, 0.07, 0.05, 0.0185, 0.001, 0.0005])
@@ -217,13 +225,17 @@ def test_vertex_cost_bounds_footprint_cost_and_rejects_only_what_it_rejects():
     for _ in range(3000):
         x, y, th = rng.uniform(-0.2, 1.7), rng.uniform(-0.2, 1.7), rng.uniform(-4.0, 4.0)
         args = (costs, 0.01, 0.0, 0.0, x, y, th, verts)
-        lb = vertex_cost(*args)
+        vcells = np.zeros((verts.shape[0], 2), dtype=np.int64)
+        lb = vertex_cost(*args, vcells)
         f = footprint_cost(*args)
         if lb < 0:
             assert f < 0
-        elif f >= 0:
-            assert lb <= f
-            checked += 1
+        else:
+            col, row = int(x / 0.01), int(y / 0.01)
+            assert outline_cost(costs, vcells, costs[row, col]) == f
+            if f >= 0:
+                assert lb <= f
+                checked += 1
     assert checked > 50
 
 

@@ -27,8 +27,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["CriticParams", "adjusted_plan", "footprint_cost", "line_cost", "map_value", "new_map", "seed_local_goal",
-           "seed_plan", "settle", "vertex_cost"]
+__all__ = ["CriticParams", "adjusted_plan", "footprint_cost", "line_cost", "map_value", "new_map", "outline_cost",
+           "seed_local_goal", "seed_plan", "settle", "vertex_cost"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -171,12 +171,13 @@ def footprint_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float
 
 @numba.njit(cache=True)
 def vertex_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, th: float,
-                verts: np.ndarray) -> int:
+                verts: np.ndarray, out: np.ndarray) -> int:
     """Return max(vertex cells, centre cell) of a pose's footprint, negative where footprint_cost rejects for sure.
 
     The vertex cells and the centre cell are among the cells footprint_cost reads (every edge's line starts
     and ends on a vertex cell), computed with the same expressions, so this is a lower bound of its cost, and
-    a vertex off the map or a lethal/unknown vertex cell means footprint_cost rejects the pose.
+    a vertex off the map or a lethal/unknown vertex cell means footprint_cost rejects the pose. The vertex
+    cells go to ``out`` (K, 2: col, row) for :func:`outline_cost`.
     """
     ny, nx = costs.shape
     cc, cr = world_to_map(x, y, ox, oy, res, nx, ny)
@@ -191,6 +192,8 @@ def vertex_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y
         qc, qr = world_to_map(qx, qy, ox, oy, res, nx, ny)
         if qc < 0:
             return -3
+        out[i, 0] = qc
+        out[i, 1] = qr
         v = costs[qr, qc]
         if v == NO_INFORMATION:
             return -2
@@ -200,6 +203,29 @@ def vertex_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y
             best = v
     # the centre cell only raises the cost (footprint_cost does not reject on it)
     centre = costs[cr, cc]
+    return best if best > centre else centre
+
+
+@numba.njit(cache=True)
+def outline_cost(costs: np.ndarray, vcells: np.ndarray, centre: int) -> int:
+    """Return footprint_cost from a pose's vertex cells (all on the map) and its centre cell's cost.
+
+    The lines of footprint_cost (edges i -> i+1, then the closing edge last -> first) between the cells
+    :func:`vertex_cost` found, so the result is footprint_cost's without transforming the vertices again.
+    """
+    n = vcells.shape[0]
+    best = 0
+    for i in range(n - 1):
+        line = line_cost(costs, vcells[i, 0], vcells[i, 1], vcells[i + 1, 0], vcells[i + 1, 1])
+        if line < 0:
+            return line
+        if line > best:
+            best = line
+    line = line_cost(costs, vcells[n - 1, 0], vcells[n - 1, 1], vcells[0, 0], vcells[0, 1])
+    if line < 0:
+        return line
+    if line > best:
+        best = line
     return best if best > centre else centre
 
 

@@ -29,6 +29,7 @@ from ctxnav.nav.dwa.critics import (
     local_goal_cell,
     map_value,
     oscillation_rejects,
+    outline_cost,
     seed_local_goal,
     seed_plan,
     vertex_cost,
@@ -228,6 +229,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
 
     # --- exact scores in order of increasing bound
     order = np.argsort(bound, kind="mergesort")
+    vcells = np.empty((n_max, verts.shape[0], 2), dtype=np.int64)
     start_cost = -100  # the current pose's footprint cost, once needed
     best = -1
     best_cost = np.inf
@@ -279,7 +281,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             # or losing samples are settled before any outline is rasterised
             for j in range(n):
                 i = 0 if j == 0 else n - j
-                f = vertex_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts)
+                f = vertex_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts, vcells[i])
                 if f < 0:
                     rejected = True
                     break
@@ -297,7 +299,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                         start_cost = footprint_cost(costs, res, ox, oy, x, y, yaw, verts)
                     f = start_cost
                 else:
-                    f = footprint_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts)
+                    # footprint_cost from the vertex cells of the pass above (the same cells)
+                    f = outline_cost(costs, vcells[i], flat[cells[k, i]])
                 if f < 0:
                     rejected = True
                     break
