@@ -33,7 +33,7 @@ def test_reduced_reproduction_writes_every_stage(tmp_path):
                                    "od_2m", "od_3m", "od_4m", "od_front_1m", "od_front_2m"}
     results = pd.read_csv(tmp_path / "experiment" / "results.csv")
     assert list(results.columns) == ["mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety",
-                                     "min_safety", "time_below_threshold_s", "adaptations"]
+                                     "min_safety", "time_below_threshold_s", "adaptations", "contacts"]
     assert sorted(results["system"]) == ["MROS", "MROS_qm", "S0", "S1"]
     text = report.read_text()
     for heading in ("## Environment metrics", "## Quality models", "## Experiment"):
