@@ -1285,32 +1285,8 @@ def _raytrace_scan(grid, origin_x, origin_y, res, sx, sy, cos_yaw, sin_yaw, cos_
             break
         cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
         sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
-        a = r * cb
-        b = r * sb
-        wx = sx + a
-        wy = sy + b
-        # costmap_2d clips the end point to the grid along the beam before tracing
-        if wx < origin_x:
-            t = (origin_x - sx) / a
-            wx = origin_x
-            wy = sy + b * t
-        if wy < origin_y:
-            t = (origin_y - sy) / b
-            wx = sx + a * t
-            wy = origin_y
-        if wx > end_x:
-            t = (end_x - sx) / a
-            wx = end_x - 0.001
-            wy = sy + b * t
-        if wy > end_y:
-            t = (end_y - sy) / b
-            wx = sx + a * t
-            wy = end_y - 0.001
-        if wx < origin_x or wy < origin_y:
-            continue
-        x1 = int((wx - origin_x) / res)
-        y1 = int((wy - origin_y) / res)
-        if x1 >= cols or y1 >= rows:
+        x1, y1 = _clipped_end_cell(sx, sy, r * cb, r * sb, origin_x, origin_y, end_x, end_y, res)
+        if x1 < 0 or x1 >= cols or y1 >= rows:
             continue
         _clear_line(flat, cols, x0, y0, x1, y1, max_cells, px, py, cb, sb, keep_dist, changed)
     for i in range(n):
@@ -1333,6 +1309,35 @@ def _raytrace_scan(grid, origin_x, origin_y, res, sx, sy, cos_yaw, sin_yaw, cos_
 
 
 @nb.njit(cache=True)
+def _clipped_end_cell(sx, sy, a, b, origin_x, origin_y, end_x, end_y, res):
+    """Return the cell (x, y) of a beam's end point clipped to the grid along the beam; x = -1 when it misses.
+
+    As costmap_2d's ``ObstacleLayer::raytraceFreespace``, which clips before tracing.
+    """
+    wx = sx + a
+    wy = sy + b
+    if wx < origin_x:
+        t = (origin_x - sx) / a
+        wx = origin_x
+        wy = sy + b * t
+    if wy < origin_y:
+        t = (origin_y - sy) / b
+        wx = sx + a * t
+        wy = origin_y
+    if wx > end_x:
+        t = (end_x - sx) / a
+        wx = end_x - 0.001
+        wy = sy + b * t
+    if wy > end_y:
+        t = (end_y - sy) / b
+        wx = sx + a * t
+        wy = end_y - 0.001
+    if wx < origin_x or wy < origin_y:
+        return -1, -1
+    return int((wx - origin_x) / res), int((wy - origin_y) / res)
+
+
+@nb.njit(cache=True)
 def _beam_lines(origin_x, origin_y, res, rows, cols, sx, sy, cos_yaw, sin_yaw, cos_a, sin_a, ranges, range_min,
                 range_max, raytrace_range, inf_is_invalid, lines):
     """Write each beam's clearing line (x1, y1, end, valid) into ``lines`` as ``_raytrace_scan`` traces it."""
@@ -1350,31 +1355,8 @@ def _beam_lines(origin_x, origin_y, res, rows, cols, sx, sy, cos_yaw, sin_yaw, c
             continue
         cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
         sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
-        a = r * cb
-        b = r * sb
-        wx = sx + a
-        wy = sy + b
-        if wx < origin_x:
-            t = (origin_x - sx) / a
-            wx = origin_x
-            wy = sy + b * t
-        if wy < origin_y:
-            t = (origin_y - sy) / b
-            wx = sx + a * t
-            wy = origin_y
-        if wx > end_x:
-            t = (end_x - sx) / a
-            wx = end_x - 0.001
-            wy = sy + b * t
-        if wy > end_y:
-            t = (end_y - sy) / b
-            wx = sx + a * t
-            wy = end_y - 0.001
-        if wx < origin_x or wy < origin_y:
-            continue
-        x1 = int((wx - origin_x) / res)
-        y1 = int((wy - origin_y) / res)
-        if x1 >= cols or y1 >= rows:
+        x1, y1 = _clipped_end_cell(sx, sy, r * cb, r * sb, origin_x, origin_y, end_x, end_y, res)
+        if x1 < 0 or x1 >= cols or y1 >= rows:
             continue
         dx = x1 - x0
         dy = y1 - y0
