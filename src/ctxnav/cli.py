@@ -321,7 +321,7 @@ def experiment(
 @user_errors
 def reproduce(
     out: Annotated[Path, typer.Option("--out", help="output directory")],
-    quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (the demo: about 13 min on 2 cores)")] = False,
+    quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (the demo: about 10 min on 2 cores)")] = False,
     workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
     robot: RobotOption = None,
