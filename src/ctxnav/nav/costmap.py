@@ -1290,22 +1290,30 @@ def _raytrace_scan(grid, origin_x, origin_y, res, sx, sy, cos_yaw, sin_yaw, cos_
             continue
         _clear_line(flat, cols, x0, y0, x1, y1, max_cells, px, py, cb, sb, keep_dist, changed)
     for i in range(n):
-        r = ranges[i]
-        if not inf_is_invalid and math.isinf(r) and r > 0.0:
-            r = range_max - 1e-4
-        if not (r >= range_min and r < range_max and r < obstacle_range):
-            continue
-        cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
-        sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
-        wx = sx + r * cb
-        wy = sy + r * sb
-        if wx < origin_x or wy < origin_y:
-            continue
-        x1 = int((wx - origin_x) / res)
-        y1 = int((wy - origin_y) / res)
-        if x1 < cols and y1 < rows and grid[y1, x1] != 254:
-            _note(changed, y1 * cols + x1, cols)
+        idx = _marked_index(ranges[i], cos_a[i], sin_a[i], cos_yaw, sin_yaw, sx, sy, origin_x, origin_y, res, rows,
+                            cols, range_min, range_max, obstacle_range, inf_is_invalid)
+        y1 = idx // cols
+        x1 = idx - y1 * cols
+        if idx >= 0 and grid[y1, x1] != 254:
+            _note(changed, idx, cols)
             grid[y1, x1] = 254
+
+
+@nb.njit(cache=True)
+def _marked_index(r, cos_a, sin_a, cos_yaw, sin_yaw, sx, sy, origin_x, origin_y, res, rows, cols, range_min,
+                  range_max, obstacle_range, inf_is_invalid):
+    """Return the flat index of the cell a beam's return marks, or -1 when it marks none (invalid, too far, off)."""
+    if not inf_is_invalid and math.isinf(r) and r > 0.0:
+        r = range_max - 1e-4
+    if not (r >= range_min and r < range_max and r < obstacle_range):
+        return -1
+    wx = sx + r * (cos_yaw * cos_a - sin_yaw * sin_a)
+    wy = sy + r * (sin_yaw * cos_a + cos_yaw * sin_a)
+    if wx < origin_x or wy < origin_y:
+        return -1
+    x1 = int((wx - origin_x) / res)
+    y1 = int((wy - origin_y) / res)
+    return y1 * cols + x1 if x1 < cols and y1 < rows else -1
 
 
 @nb.njit(cache=True)
@@ -1489,21 +1497,11 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
                     count += 1
                     flat[idx] = 0
     for i in range(n):
-        r = ranges[i]
-        if not inf_is_invalid and math.isinf(r) and r > 0.0:
-            r = range_max - 1e-4
-        if not (r >= range_min and r < range_max and r < obstacle_range):
-            continue
-        cb = cos_yaw * cos_a[i] - sin_yaw * sin_a[i]
-        sb = sin_yaw * cos_a[i] + cos_yaw * sin_a[i]
-        wx = sx + r * cb
-        wy = sy + r * sb
-        if wx < origin_x or wy < origin_y:
-            continue
-        x1 = int((wx - origin_x) / res)
-        y1 = int((wy - origin_y) / res)
-        if x1 < cols and y1 < rows and grid[y1, x1] != 254:
-            idx = y1 * cols + x1
+        idx = _marked_index(ranges[i], cos_a[i], sin_a[i], cos_yaw, sin_yaw, sx, sy, origin_x, origin_y, res, rows,
+                            cols, range_min, range_max, obstacle_range, inf_is_invalid)
+        y1 = idx // cols
+        x1 = idx - y1 * cols
+        if idx >= 0 and grid[y1, x1] != 254:
             grid[y1, x1] = 254
             if scratch[idx] != 254 and not (use_hidden and hidden[idx] != 0):
                 _note(changed, idx, cols)
