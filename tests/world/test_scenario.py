@@ -25,7 +25,7 @@ def test_room_scenario_loads(tmp_path):
 
 
 @pytest.mark.parametrize(("change", "match"), [
-    (("version: 1", "version: 2"), "field 'version'"),
+    (("version: 1", "version: 3"), "field 'version'"),
     (("start: [1.0, 2.0, 0.0]", "start: [1.0, two, 0.0]"), "field 'start.1'"),
     (("start: [1.0, 2.0, 0.0]", "start: [1.0, 2.0]"), "field 'start.2': Field required"),
     (("timeout_s: 30", "timeout_s: -1"), "field 'timeout_s'"),
@@ -131,10 +131,18 @@ def test_store_missions_clutter_their_areas(tmp_path, mission, areas):
 
 
 def test_overfull_area_is_a_clear_error(tmp_path):
-    body = ROOM_SCENARIO.replace("obstacles: []", "obstacles: [{area: [2, 1, 3, 3], count: 40}]")
+    # 1.4 m apart, centres in a 1 x 2 m area: 4 pass the packing bound, at most 2 can be placed
+    body = ROOM_SCENARIO.replace("obstacles: []", "obstacles: [{area: [2, 1, 3, 3], count: 4}]")
     sc = load_scenario(write_room_scenario(tmp_path, body))
-    with pytest.raises(ScenarioError, match=r"field 'obstacles\[0\]': cannot place 40 obstacles"):
+    with pytest.raises(ScenarioError, match=r"field 'obstacles\[0\]': cannot place 4 obstacles"):
         sc.spawn_obstacles(np.random.default_rng(0))
+
+
+def test_area_count_beyond_the_packing_bound_is_rejected_at_load(tmp_path):
+    # hexagonal packing of 1.4 m discs over (1 + 1.4) x (2 + 1.4) m: 0.9069 * 8.16 / 1.5394 = 4.8 -> at most 4
+    body = ROOM_SCENARIO.replace("obstacles: []", "obstacles: [{area: [2, 1, 3, 3], count: 5}]")
+    with pytest.raises(ScenarioError, match=r"field 'obstacles.0': 5 obstacles do not fit .* \(at most 4;"):
+        load_scenario(write_room_scenario(tmp_path, body))
 
 
 def test_blocking_layouts_are_redrawn_then_rejected(tmp_path):

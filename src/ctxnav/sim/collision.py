@@ -1,8 +1,9 @@
-"""Contact tests of the footprint polygon against grid cells, cylinders and boxes (numba).
+"""Contact tests of the footprint polygon against grid cells, cylinders, boxes and segments (numba).
 
 All geometry comes from ``ctxnav.world.footprint``: the footprint is the robot description's polygon
 about ``base_link``, an occupied cell is a square polygon, a box a rotated square polygon and a cylinder
-a disc. Touching counts as contact.
+a disc, and a segment (an edge of a fixed box or polygon) a polygon of two vertices. Touching counts as
+contact.
 """
 
 from __future__ import annotations
@@ -34,6 +35,18 @@ def _square(cx: float, cy: float, half: float, yaw: float, out: np.ndarray) -> n
         ly = half if i >= 2 else -half
         out[i, 0] = cx + c * lx - s * ly
         out[i, 1] = cy + s * lx + c * ly
+    return out
+
+
+@nb.njit(cache=True)
+def _segment(cx: float, cy: float, half: float, yaw: float, out: np.ndarray) -> np.ndarray:
+    """Fill ``out`` (2, 2) with the ends of a segment (a polygon of two vertices)."""
+    dx = half * math.cos(yaw)
+    dy = half * math.sin(yaw)
+    out[0, 0] = cx - dx
+    out[0, 1] = cy - dy
+    out[1, 0] = cx + dx
+    out[1, 1] = cy + dy
     return out
 
 
@@ -74,6 +87,7 @@ def footprint_contact(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, v
     """
     world = transform_polygon(vertices, x, y, yaw)
     box = np.empty((4, 2))
+    seg = np.empty((2, 2))
     for k in range(obstacles.shape[0]):
         ox = obstacles[k, 1]
         oy = obstacles[k, 2]
@@ -81,6 +95,9 @@ def footprint_contact(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, v
             continue
         if obstacles[k, 0] == 0.0:
             if polygon_overlaps_circle(world, ox, oy, obstacles[k, 3]):
+                return True
+        elif obstacles[k, 0] == 2.0:
+            if polygon_overlaps_polygon(world, _segment(ox, oy, obstacles[k, 3], obstacles[k, 4], seg)):
                 return True
         elif polygon_overlaps_polygon(world, _square(ox, oy, obstacles[k, 3], obstacles[k, 4], box)):
             return True

@@ -16,6 +16,8 @@ from ctxnav.world.scenario import Obstacle
 
 SHAPE_CYLINDER = 0
 SHAPE_BOX = 1
+SHAPE_SEGMENT = 2  # an edge of a fixed box or polygon: half_size is its half length, yaw its direction
+_SHAPES = {"cylinder": SHAPE_CYLINDER, "box": SHAPE_BOX, "segment": SHAPE_SEGMENT}
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,8 +150,7 @@ def pack_obstacles(obstacles: list[Obstacle]) -> np.ndarray:
     """Pack obstacles as float64 rows [shape, x, y, half_size, yaw, bounding_radius]."""
     out = np.zeros((len(obstacles), 6))
     for i, ob in enumerate(obstacles):
-        out[i] = (SHAPE_CYLINDER if ob.shape == "cylinder" else SHAPE_BOX, ob.x, ob.y, 0.5 * ob.size,
-                  ob.yaw, ob.radius)
+        out[i] = (_SHAPES[ob.shape], ob.x, ob.y, 0.5 * ob.size, ob.yaw, ob.radius)
     return out
 
 
@@ -305,6 +306,23 @@ def _ray_box(ox, oy, dx, dy, cx, cy, half, yaw):
 
 
 @nb.njit(cache=True)
+def _ray_line(ox, oy, dx, dy, cx, cy, half, yaw):
+    """Return the distance along a unit ray to a segment of half length ``half`` through (cx, cy) along yaw, or inf."""
+    ux = math.cos(yaw)
+    uy = math.sin(yaw)
+    denom = dx * uy - dy * ux
+    if abs(denom) < 1e-12:
+        return math.inf  # a ray along a segment of no width grazes it
+    wx = cx - ox
+    wy = cy - oy
+    t = (wx * uy - wy * ux) / denom
+    u = (wx * dy - wy * dx) / denom
+    if t >= 0.0 and abs(u) <= half + 1e-12:
+        return t
+    return math.inf
+
+
+@nb.njit(cache=True)
 def _hit_obstacle(obstacles, k, x, y, dirs, lo, hi, out):
     """Lower ``out[lo..hi]`` to the ranges of obstacle ``k`` along the world-frame beams ``dirs``."""
     for i in range(lo, hi + 1):
@@ -312,6 +330,8 @@ def _hit_obstacle(obstacles, k, x, y, dirs, lo, hi, out):
         dy = dirs[i, 1]
         if obstacles[k, 0] == 0.0:
             t = _ray_circle(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3])
+        elif obstacles[k, 0] == 2.0:
+            t = _ray_line(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3], obstacles[k, 4])
         else:
             t = _ray_box(x, y, dx, dy, obstacles[k, 1], obstacles[k, 2], obstacles[k, 3], obstacles[k, 4])
         if t < out[i]:
