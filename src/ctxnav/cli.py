@@ -55,11 +55,9 @@ def scenario_corridor(
     seed: Annotated[int, typer.Option("--seed", help="instance seed (obstacles are drawn from it at run time)")] = 0,
 ) -> None:
     """Write the paper's training corridor: 21 m of shelves, int(w·21/C) obstacles."""
-    from ctxnav.world.corridor import write_corridor
-    from ctxnav.world.errors import ScenarioError
+    from ctxnav.world.corridor import check_corridor, write_corridor
 
-    if width <= 0.6 or clutter <= 0:
-        raise ScenarioError(f"--width must be > 0.6 m and --clutter > 0, got {width} and {clutter}")
+    check_corridor(width, clutter)
     path = write_corridor(out, width, clutter, instance=seed)
     console.print(f"wrote [bold]{path}[/] (+ map.yaml, map.pgm)")
 
@@ -76,6 +74,53 @@ def scenario_store(
 
     path = write_store(out, mission)
     console.print(f"wrote [bold]{path}[/] (+ map.yaml, map.pgm)")
+
+
+@scenario_app.command("import-sdf")
+@user_errors
+def scenario_import_sdf(
+    world: Annotated[Path, typer.Argument(help="Gazebo .world / SDF world file")],
+    out: Annotated[Path, typer.Option("--out", help="output directory (scenario.yaml, map.yaml, map.pgm)")],
+    start: Annotated[str | None, typer.Option("--start", help="x,y,yaw in metres and radians (default: left of "
+                                                              "the obstacles)")] = None,
+    goal: Annotated[str | None, typer.Option("--goal", help="x,y,yaw (default: right of the obstacles)")] = None,
+    resolution: Annotated[float, typer.Option("--resolution", help="map cell size in metres")] = 0.05,
+    slice_z: Annotated[float, typer.Option("--slice-z", help="height of the lidar's scan plane in metres: "
+                                                             "geometry that does not cross it is skipped")] = 0.3,
+    static: Annotated[bool, typer.Option("--static", help="draw the obstacles into the map (known to the "
+                                                          "planner) instead of sensing them")] = False,
+    timeout: Annotated[float, typer.Option("--timeout", help="mission timeout in seconds")] = 180.0,
+) -> None:
+    """Turn a Gazebo world's static cylinders, boxes and spheres into a map and a version 2 scenario."""
+    from ctxnav.world.sdf import import_sdf
+
+    path, imported = import_sdf(world, out, start=start, goal=goal, resolution_m=resolution, slice_z_m=slice_z,
+                                static=static, timeout_s=timeout)
+    console.print(f"wrote [bold]{path}[/] (+ map.yaml, map.pgm): {imported.report()}", highlight=False)
+
+
+@scenario_app.command("field")
+@user_errors
+def scenario_field(
+    out: Annotated[Path, typer.Option("--out", help="output directory: one field_NNN/ folder per world")],
+    count: Annotated[int, typer.Option("--count", help="number of worlds")] = 20,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the cylinder layouts")] = 0,
+    obstacles: Annotated[int, typer.Option("--obstacles", help="cylinders per world")] = 25,
+    length: Annotated[float, typer.Option("--length", help="field length in metres")] = 10.0,
+    width: Annotated[float, typer.Option("--width", help="field width between the walls in metres")] = 5.0,
+    radius: Annotated[str, typer.Option("--radius", help="MIN,MAX cylinder radius in metres")] = "0.1,0.25",
+) -> None:
+    """Write fields of fixed cylinders between two walls (a batch of worlds for ctxnav evaluate)."""
+    from ctxnav.world.errors import ScenarioError
+    from ctxnav.world.field import write_fields
+
+    try:
+        lo, hi = (float(v) for v in radius.split(","))
+    except ValueError:
+        raise ScenarioError(f"--radius: {radius!r} is not MIN,MAX (two numbers in metres)") from None
+    paths = write_fields(out, count, seed=seed, length_m=length, width_m=width, obstacles=obstacles,
+                         radius_m=(lo, hi))
+    console.print(f"wrote {len(paths)} worlds into [bold]{out}[/] (evaluate them with --scenarios {out})")
 
 
 @scenario_app.command("show")

@@ -81,9 +81,10 @@ def _first_contact(occ, clearance, res, map_ox, map_oy, map_yaw, x, y, yaw, v, w
 class Simulator:
     """Simulate one scenario; obstacles are spawned from the seed at every ``reset``.
 
-    Spawned obstacles appear in the lidar and in contact checks, never in the static map that the
-    navigation stack loads. A step whose motion would put the footprint into an obstacle is blocked: the
-    robot stays at the last free pose along the motion with its velocity zeroed, and the episode goes on.
+    Spawned obstacles, and the scenario's fixed obstacles that are not static, appear in the lidar and in
+    contact checks, never in the static map that the navigation stack loads. A step whose motion would put
+    the footprint into an obstacle is blocked: the robot stays at the last free pose along the motion with
+    its velocity zeroed, and the episode goes on.
     """
 
     def __init__(self, scenario: Scenario, config: SimConfig | None = None) -> None:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
+from ctxnav.world.errors import ScenarioError
 from ctxnav.world.occupancy import FREE, OCCUPIED, OccupancyMap, save_map
-from ctxnav.world.scenario import ScenarioFile, SpawnArea, save_scenario
+from ctxnav.world.scenario import ScenarioFile, SpawnArea, max_spawn_count, save_scenario
 
 CORRIDOR_LENGTH_M = 21.0
 SHELF_DEPTH_M = 0.6
@@ -19,6 +21,30 @@ RESOLUTION_M = 0.05
 def corridor_obstacle_count(width_m: float, clutter_m2: float) -> int:
     """Return the paper's obstacle count int(w * 21 / C)."""
     return int(width_m * CORRIDOR_LENGTH_M / clutter_m2)
+
+
+def check_corridor(width_m: float, clutter_m2: float) -> None:
+    """Check a corridor's width and clutter.
+
+    Raises:
+        ScenarioError: a width that is not a finite number above 0.6 m, a clutter that is not a finite
+            positive number, or more obstacles than the corridor can hold.
+    """
+    if not (math.isfinite(width_m) and width_m > 0.6):
+        raise ScenarioError(f"--width: must be a finite number > 0.6 m, got {width_m}")
+    if not (math.isfinite(clutter_m2) and clutter_m2 > 0):
+        raise ScenarioError(f"--clutter: must be a finite number > 0 m² per obstacle, got {clutter_m2}")
+    area = corridor_scenario_area(width_m)
+    count, most = corridor_obstacle_count(width_m, clutter_m2), max_spawn_count(area, 0.3, 1.4)
+    if count > most:
+        raise ScenarioError(f"--clutter: {clutter_m2:g} m² per obstacle gives {count} obstacles, more than the "
+                            f"{width_m:g} m corridor holds 1.4 m apart ({most}; use a larger --clutter)")
+
+
+def corridor_scenario_area(width_m: float) -> tuple[float, float, float, float]:
+    """Return the spawn area (xmin, ymin, xmax, ymax) of a corridor."""
+    margin = 0.35
+    return (ENTRY_M + 0.5, -0.5 * width_m + margin, ENTRY_M + CORRIDOR_LENGTH_M - 0.5, 0.5 * width_m - margin)
 
 
 def corridor_env_type(width_m: float, clutter_m2: float) -> str:
@@ -48,9 +74,7 @@ def build_corridor_map(width_m: float, resolution: float = RESOLUTION_M) -> Occu
 def corridor_scenario(width_m: float, clutter_m2: float, *, instance: int = 0, map_name: str = "map.yaml",
                       name: str | None = None) -> ScenarioFile:
     """Describe the corridor mission: start at the entrance, goal 26 m ahead, 60 s, 1 m tolerance."""
-    margin = 0.35
-    area = SpawnArea(area=(ENTRY_M + 0.5, -0.5 * width_m + margin, ENTRY_M + CORRIDOR_LENGTH_M - 0.5,
-                           0.5 * width_m - margin),
+    area = SpawnArea(area=corridor_scenario_area(width_m),
                      count=corridor_obstacle_count(width_m, clutter_m2), shapes=["cylinder", "box"],
                      size=(0.3, 0.6), min_separation=1.4)
     env = corridor_env_type(width_m, clutter_m2)

@@ -153,8 +153,8 @@ def load_map(yaml_path: str | os.PathLike) -> OccupancyMap:
         raise MapError(f"{path}: field 'resolution' must be a positive number, got {meta['resolution']!r}")
     origin = meta.get("origin")
     if (not isinstance(origin, (list, tuple)) or len(origin) != 3
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin)):
-        raise MapError(f"{path}: field 'origin' must be a list [x, y, yaw] of numbers, got {origin!r}")
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in origin)):
+        raise MapError(f"{path}: field 'origin' must be a list [x, y, yaw] of finite numbers, got {origin!r}")
     negate = _field(meta, "negate", bool, path, default=False)
     occ_th = _field(meta, "occupied_thresh", float, path, default=0.65)
     free_th = _field(meta, "free_thresh", float, path, default=0.196)

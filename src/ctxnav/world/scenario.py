@@ -613,16 +613,13 @@ def load_scenario(path: str | os.PathLike, *, check_reachable: bool = True) -> S
         grid_map = load_map(map_path)
     except MapError as err:
         raise ScenarioError(f"{path}: field 'map': {err}") from err
-    if not all(math.isfinite(v) for v in grid_map.origin):
-        raise ScenarioError(f"{path}: field 'map': {map_path}: field 'origin' must be finite numbers, got "
-                            f"{list(grid_map.origin)}")
-    _check_fixed_inside(spec, grid_map, path)
+    check_fixed_inside(spec, grid_map, path)
     scenario = Scenario(spec=spec, grid_map=grid_map, path=path)
     validate_mission(scenario, check_reachable=check_reachable)
     return scenario
 
 
-def _check_fixed_inside(spec: ScenarioFile, grid_map: OccupancyMap, where: Path | str) -> None:
+def check_fixed_inside(spec: ScenarioFile, grid_map: OccupancyMap, where: Path | str) -> None:
     """Check that every fixed obstacle lies inside the map.
 
     Raises:
@@ -679,6 +676,10 @@ def save_scenario(spec: ScenarioFile, path: str | os.PathLike) -> Path:
     if spec.version == 1:  # a version 1 file has no version 2 fields
         data.pop("fixed_obstacles", None)
         data.pop("fixed_obstacles_static", None)
+    else:  # one short line per obstacle: the shape first, defaults left out
+        data["fixed_obstacles"] = [{"shape": ob.pop("shape"), **{k: v for k, v in ob.items()
+                                                                 if not (k in ("yaw", "static") and not v)}}
+                                   for ob in data["fixed_obstacles"]]
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
     os.replace(tmp, path)
