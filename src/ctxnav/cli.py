@@ -391,7 +391,8 @@ def evaluate(
     out: Annotated[Path, typer.Option("--out", help="evaluation directory (resumes if it exists)")],
     configs: Annotated[str, typer.Option("--configs", help="all | dwa | teb | NAME,NAME,...")] = "all",
     scenarios: Annotated[list[str] | None, typer.Option(
-        "--scenarios", help="store | store:N | corridor | corridor:wW_CC | scenario YAML (repeatable; default store)",
+        "--scenarios", help="store | store:N | corridor | corridor:wW_CC | scenario YAML | a folder or 'glob' of "
+                            "scenario YAMLs (repeatable; default store)",
     )] = None,
     seeds: Annotated[str, typer.Option("--seeds", help="seeds as 0-4 or 0,3,7")] = "0-4",
     workers: Annotated[int | None, typer.Option("--workers", help="parallel workers (default: all cores)")] = None,
@@ -400,6 +401,15 @@ def evaluate(
     figures: Annotated[bool, typer.Option("--figures", help="also draw every run's trajectory.png")] = False,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
+    clock: Annotated[str, typer.Option("--clock", help="start | first_motion: time runs from the mission's start, "
+                                                       "or from the robot's first 0.1 m (as the BARN challenge)")]
+        = "start",
+    score_path: Annotated[str, typer.Option("--score-path", help="reference path of the score's T_opt: planned "
+                                                                 "(shortest grid path past the map and fixed "
+                                                                 "obstacles) | straight")] = "planned",
+    score_speed: Annotated[float | None, typer.Option("--score-speed", help="reference speed of T_opt in m/s "
+                                                                            "(default: the robot's max_vel_x)")]
+        = None,
 ) -> None:
     """Run configurations × scenarios × seeds; write table.csv, table.md and evaluate.png (resumable)."""
     from ctxnav.data.backends import make_backend
@@ -407,7 +417,7 @@ def evaluate(
     from ctxnav.data.rundir import resolve_stack
     from ctxnav.evaluate import EvaluateError, EvaluateRequest, parse_configs, parse_scenarios, parse_seeds
     from ctxnav.evaluate.batch import run_evaluation
-    from ctxnav.evaluate.spec import parse_workers
+    from ctxnav.evaluate.spec import parse_scoring, parse_workers
     from ctxnav.nav.configs import load_configurations
 
     files = tuple(str(p) for p in config_file or ())
@@ -416,17 +426,19 @@ def evaluate(
     resolve_stack(robot, stack)  # a bad robot or settings file fails here, before any run
     request = EvaluateRequest(configs=parse_configs(configs, load_configurations(files)),
                               scenarios=parse_scenarios(scenario_specs), seeds=parse_seeds(seeds),
-                              config_files=files, figures=figures, robot=robot, nav_settings=stack)
+                              config_files=files, figures=figures, robot=robot, nav_settings=stack,
+                              scoring=parse_scoring(clock, score_path, score_speed))
     try:
         runner = make_backend(backend, workers=parse_workers(workers))
     except DatasetError as err:
         raise EvaluateError(f"--backend: {err}") from None
     asked = {"configs": configs, "scenarios": scenario_specs, "seeds": seeds, "config_files": list(files),
-             "figures": figures, "backend": backend, "workers": workers, "robot": robot, "nav_settings": list(stack)}
+             "figures": figures, "backend": backend, "workers": workers, "robot": robot, "nav_settings": list(stack),
+             "clock": clock, "score_path": score_path, "score_speed": score_speed}
     report = run_evaluation(out, request, backend=runner, asked=asked,
                             warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
     table = Table("config", "scenario", "runs", "reached", "contacts", "time (s)", "speed share", "< ½ speed",
-                  "safety < 0.6 (s)", "avg safety", "outcomes")
+                  "safety < 0.6 (s)", "avg safety", "success", "contact", "timeout", "score", "outcomes")
     for r in report.table.itertuples(index=False):
         def num(value: float, fmt: str) -> str:
             return "—" if value != value else format(value, fmt)  # NaN: no run to average
@@ -434,7 +446,8 @@ def evaluate(
         table.add_row(r.config, r.scenario_type, str(r.runs), f"{r.reached} ({r.reach_rate:.0%})", str(r.contacts),
                       num(r.time_to_completion_s, ".1f"), num(r.mean_speed_share, ".3f"),
                       num(r.below_half_share, ".3f"), num(r.time_safety_below_0_6_s, ".2f"),
-                      num(r.avg_safety, ".3f"), r.outcomes)
+                      num(r.avg_safety, ".3f"), num(r.success_rate, ".0%"), num(r.contact_rate, ".0%"),
+                      num(r.timeout_rate, ".0%"), num(r.score, ".3f"), r.outcomes)
     # never squeeze the table into a narrow or unknown (piped) terminal: long names would wrap cell by cell
     natural = console.measure(table, options=console.options.update_width(1000)).maximum
     (Console(width=natural, soft_wrap=True) if natural > console.width else console).print(table)

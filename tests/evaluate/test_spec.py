@@ -87,7 +87,8 @@ def test_scenario_file_type_is_env_type_or_name(tmp_path):
     ("store:x", "no store mission 'x'"),
     ("corridor:w3", "'corridor:w3' is not a corridor type"),
     ("corridor:w0.5_C4", "the width must be > 0.6 m"),
-    ("shop", "--scenarios: unknown scenario 'shop' (use store, store:N, corridor, corridor:wW_CC or a scenario YAML)"),
+    ("shop", "--scenarios: unknown scenario 'shop' (use store, store:N, corridor, corridor:wW_CC, a scenario YAML, "
+             "a folder or a glob of them)"),
     ("nowhere/scenario.yaml", "--scenarios: nowhere/scenario.yaml: no such scenario file"),
 ])
 def test_bad_scenario_specs(spec, message):

@@ -86,7 +86,8 @@ def test_same_runs_in_any_order_give_the_same_csv():
 def test_csv_and_markdown_show_missing_values():
     table = build_table([RunRecord("dwa_a", "dwa", "store_m1", "store", 0, metrics("timeout", 180.0))])
     line = table_csv(table).splitlines()[1]
-    assert line == "dwa_a,dwa,store_m1,1,0,0.0,0,0.0,,,0.8,0.1,2.0,0.9,timeout:1"
+    # success, contact and timeout rates, then no score (no reference time given)
+    assert line == "dwa_a,dwa,store_m1,1,0,0.0,0,0.0,,,0.8,0.1,2.0,0.9,timeout:1,0.0,0.0,1.0,"
     md = table_markdown(table)
     assert "| dwa_a | dwa | store_m1 | 1 | 0 (0 %) |" in md and "| — |" in md
     assert pd.read_csv(pd.io.common.StringIO(table_csv(table)))["time_to_completion_s"].isna().all()

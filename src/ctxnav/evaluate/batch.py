@@ -45,7 +45,8 @@ from ctxnav.data.rundir import FIGURE as RUN_FIGURE
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, resolve_stack, write_json_atomic
 from ctxnav.evaluate.errors import EvaluateError
 from ctxnav.evaluate.metrics import run_metrics
-from ctxnav.evaluate.spec import EvaluateRequest, ScenarioSpec
+from ctxnav.evaluate.score import reference_path_length_m
+from ctxnav.evaluate.spec import EvaluateRequest, ScenarioSpec, Scoring
 from ctxnav.evaluate.table import RunRecord, build_table, write_tables
 from ctxnav.nav.configs import PlannerConfiguration, load_configurations
 
@@ -222,7 +223,8 @@ def write_manifest(root: Path, request: EvaluateRequest, asked: Mapping[str, Any
                              "config_files": list(request.config_files), "figures": request.figures,
                              "robot": resolve_stack(request.robot, request.nav_settings)[0].name,
                              "nav_settings": list(request.nav_settings),
-                             "stack_digest": stack_digest(request.robot, request.nav_settings)},
+                             "stack_digest": stack_digest(request.robot, request.nav_settings),
+                             "scoring": dataclasses.asdict(request.scoring)},
                 "versions": versions(), "status": dict(status)}
     write_json_atomic(manifest, root / MANIFEST)
 
@@ -232,9 +234,25 @@ def _relative(path: Path, root: Path) -> str:
     return os.path.relpath(path, root) if path.is_relative_to(root) else str(path)
 
 
-def read_records(jobs: Sequence[EvaluationJob], configurations: Mapping[str, PlannerConfiguration]
-                 ) -> list[RunRecord]:
+def reference_time_s(job: EvaluationJob, scoring: Scoring) -> float:
+    """Return the run's T_opt: its scenario's reference path length over the reference speed (NaN if none)."""
+    description, _ = resolve_stack(job.robot, job.nav_settings)
+    speed = scoring.speed_mps if scoring.speed_mps is not None else description.limits.max_vel_x
+    length = _reference_length(job.scenario_path, scoring.path, job.robot, job.nav_settings)
+    return length / speed
+
+
+@lru_cache(maxsize=256)
+def _reference_length(scenario_path: str, kind: str, robot: str | None, nav_settings: tuple[str, ...]) -> float:
+    """Return a scenario's reference path length for a robot (computed once per scenario)."""
+    description, _ = resolve_stack(robot, nav_settings)
+    return reference_path_length_m(cached_scenario(scenario_path), description.polygon, kind)  # type: ignore[arg-type]
+
+
+def read_records(jobs: Sequence[EvaluationJob], configurations: Mapping[str, PlannerConfiguration],
+                 scoring: Scoring | None = None) -> list[RunRecord]:
     """Return the figures of every finished run of the jobs (runs that failed are left out)."""
+    scoring = scoring or Scoring()
     records = []
     for job in jobs:
         summary_path = job.run_dir / SUMMARY
@@ -248,7 +266,8 @@ def read_records(jobs: Sequence[EvaluationJob], configurations: Mapping[str, Pla
         effective = dataclasses.replace(configuration, params={**configuration.params, **overrides})
         records.append(RunRecord(config=job.config, planner=configuration.planner, scenario_type=job.scenario_type,
                                  family=job.family, seed=job.seed,
-                                 metrics=run_metrics(frame, summary, max_vel_x(effective))))
+                                 metrics=run_metrics(frame, summary, max_vel_x(effective), clock=scoring.clock,
+                                                     t_opt_s=reference_time_s(job, scoring))))
     return records
 
 
@@ -319,8 +338,8 @@ def run_evaluation(out_dir: str | Path, request: EvaluateRequest, *, backend: Ba
             bar.update(task, advance=1, failed=len(failures), last=last)
 
         (backend or LocalBackend()).run(execute_evaluation_job, todo, on_done)
-    table = build_table(read_records(jobs, configurations))
-    write_tables(table, root)
+    table = build_table(read_records(jobs, configurations, request.scoring))
+    write_tables(table, root, note=request.scoring.describe())
     if len(table):
         from ctxnav.evaluate.plot import save_evaluation_figure
 

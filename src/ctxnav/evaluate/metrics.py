@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ctxnav.evaluate.score import Clock, barn_score, first_motion_s
+
 SAFETY_THRESHOLD = 0.6
 # the robot starts at rest and needs about a second to reach its cruise speed: speed figures skip this
 # start-up so they compare how configurations drive, not how they accelerate (which is the same for all)
@@ -83,7 +85,12 @@ def contact_time_s(frame: pd.DataFrame, summary: Mapping[str, Any]) -> float:
 
 @dataclass(frozen=True, slots=True)
 class RunMetrics:
-    """The figures of one run that the evaluation table aggregates."""
+    """The figures of one run that the evaluation table aggregates.
+
+    ``time_to_completion_s`` runs on the evaluation's clock: from the mission's start, or from the first
+    motion (``clock_start_s`` is when that clock started). ``score`` is the BARN score of the run (NaN
+    without a reference time).
+    """
 
     outcome: str
     time_to_completion_s: float
@@ -93,19 +100,50 @@ class RunMetrics:
     below_half_share: float
     time_safety_below_s: float
     avg_safety: float
+    clock_start_s: float = 0.0
+    score: float = math.nan
 
     @property
     def reached(self) -> bool:
         """Whether the run reached the goal."""
         return self.outcome == "reached"
 
+    @property
+    def success(self) -> bool:
+        """Whether the run reached the goal without a contact (a success of the BARN challenge)."""
+        return self.reached and self.contacts == 0
 
-def run_metrics(frame: pd.DataFrame, summary: Mapping[str, Any], max_vel_x: float) -> RunMetrics:
-    """Return every figure of a run from its time series, its summary and its configuration's ``max_vel_x``."""
+    @property
+    def timed_out(self) -> bool:
+        """Whether the run ran out of time."""
+        return self.outcome == "timeout"
+
+
+def run_metrics(frame: pd.DataFrame, summary: Mapping[str, Any], max_vel_x: float, *, clock: Clock = "start",
+                t_opt_s: float = math.nan) -> RunMetrics:
+    """Return every figure of a run from its time series, its summary and its configuration's ``max_vel_x``.
+
+    Args:
+        frame: the run's time series.
+        summary: the run's summary.
+        max_vel_x: the speed the speed shares are relative to.
+        clock: ``start`` times the mission from its start; ``first_motion`` from the first row 0.1 m from
+            the start (the BARN challenge's clock; a run that never moved has time 0).
+        t_opt_s: the reference time of the score (reference path length / reference speed).
+    """
     end_s = float(summary["time_to_completion_s"])
     rows = mission_rows(frame, end_s)
-    return RunMetrics(outcome=str(summary["outcome"]), time_to_completion_s=end_s,
-                      contacts=contact_count(summary), contact_time_s=contact_time_s(rows, summary),
+    start_s = 0.0
+    if clock == "first_motion":
+        moved = first_motion_s(rows["t"].to_numpy(dtype=float), rows["x"].to_numpy(dtype=float),
+                               rows["y"].to_numpy(dtype=float))
+        start_s = moved if math.isfinite(moved) else end_s
+    contacts = contact_count(summary)
+    outcome = str(summary["outcome"])
+    return RunMetrics(outcome=outcome, time_to_completion_s=end_s - start_s,
+                      contacts=contacts, contact_time_s=contact_time_s(rows, summary),
                       mean_speed_share=mean_speed_share(rows, max_vel_x),
                       below_half_share=below_half_share(rows, max_vel_x),
-                      time_safety_below_s=time_safety_below_s(rows), avg_safety=average_safety(rows))
+                      time_safety_below_s=time_safety_below_s(rows), avg_safety=average_safety(rows),
+                      clock_start_s=start_s,
+                      score=barn_score(outcome == "reached" and contacts == 0, end_s - start_s, t_opt_s))

@@ -1,4 +1,4 @@
-"""The evaluation figure: heat maps of reach rate, speed share and time with low safety per row of the table."""
+"""The evaluation figure: heat maps of reach rate, speed share, time with low safety and score per table row."""
 
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ from ctxnav.evaluate.spec import FAMILIES
 # (column, title, colour map, fixed range or None for 0..max, format of the cell labels)
 PANELS = (("reach_rate", "Reach rate", "RdYlGn", (0.0, 1.0), "{:.0%}"),
           ("mean_speed_share", "Mean speed / max_vel_x", "viridis", (0.0, 1.0), "{:.2f}"),
-          ("time_safety_below_0_6_s", "Time with safety < 0.6 [s]", "magma_r", None, "{:.1f}"))
+          ("time_safety_below_0_6_s", "Time with safety < 0.6 [s]", "magma_r", None, "{:.1f}"),
+          ("score", "BARN score (at most 0.5)", "viridis", (0.0, 0.5), "{:.2f}"))
 
 
 def _grid(table: pd.DataFrame, column: str, configs: list[str], types: list[str]) -> np.ndarray:
@@ -36,6 +37,7 @@ def save_evaluation_figure(table: pd.DataFrame, out: str | Path) -> Path:
     out = Path(out)
     configs = list(dict.fromkeys(table["config"]))
     types = list(dict.fromkeys(table["scenario_type"]))  # the table's order: a family after its types
+    pooled = set(FAMILIES) | set(table.attrs.get("pooled", ()))
     cell_w, cell_h = 0.7, 0.36
     # many scenario types: stack the panels so the figure stays about a page wide
     stacked = len(types) > 5
@@ -67,7 +69,7 @@ def save_evaluation_figure(table: pd.DataFrame, out: str | Path) -> Path:
                       fontsize=9)
         ax.set_yticks(range(len(configs)), configs if labelled_y else [""] * len(configs), fontsize=9)
         for label in ax.get_xticklabels():
-            if label.get_text() in FAMILIES:  # the pooled rows of a family
+            if label.get_text() in pooled:  # the pooled rows of a family
                 label.set_fontweight("bold")
         ax.set_title(title, fontsize=11)
         fig.colorbar(image, ax=ax, fraction=0.05, pad=0.02)

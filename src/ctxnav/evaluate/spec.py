@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import glob
+import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from ctxnav.data.campaign import CorridorMatrix
 from ctxnav.evaluate.errors import EvaluateError
+from ctxnav.evaluate.score import Clock, PathKind
 from ctxnav.nav.configs import PlannerConfiguration
 from ctxnav.world.corridor import corridor_env_type
 
@@ -17,7 +20,8 @@ ALL = "all"
 FAMILIES = ("store", "corridor")
 STORE_MISSIONS = (1, 2, 3)
 MAX_SEEDS = 10_000  # a typo like 0-10000000 should fail at once, not plan ten million runs
-SCENARIO_HINT = "use store, store:N, corridor, corridor:wW_CC or a scenario YAML"
+SCENARIO_HINT = "use store, store:N, corridor, corridor:wW_CC, a scenario YAML, a folder or a glob of them"
+MAX_FILES = 10_000  # scenario files one folder or glob may stand for
 _SEED_RANGE = re.compile(r"^(\d+)-(\d+)$")
 _CORRIDOR = re.compile(r"^w(\d+(?:\.\d+)?)_C(\d+(?:\.\d+)?)$")
 _TYPE_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -36,11 +40,43 @@ class ScenarioSpec:
     width_m: float | None = None
     clutter_m2: float | None = None
     path: Path | None = None
+    group: str | None = None  # the folder or glob a scenario file came from
 
     @property
     def family(self) -> str | None:
-        """The family whose aggregated row pools this scenario's runs (None for a scenario file)."""
-        return None if self.kind == "file" else self.kind
+        """The family whose aggregated row pools this scenario's runs: store, corridor, the folder or glob a
+        scenario file came from, or None for a scenario file named alone."""
+        return self.group if self.kind == "file" else self.kind
+
+
+@dataclass(frozen=True)
+class Scoring:
+    """How runs are timed and scored: the clock, and the reference path and speed of T_opt."""
+
+    clock: Clock = "start"
+    path: PathKind = "planned"
+    speed_mps: float | None = None  # None: the robot's max_vel_x
+
+    def describe(self) -> str:
+        """Return one sentence on the clock and T_opt for the table's header."""
+        clock = "from the first motion (0.1 m from the start)" if self.clock == "first_motion" else "from the start"
+        speed = f"{self.speed_mps:g} m/s" if self.speed_mps is not None else "the robot's max_vel_x"
+        return f"Times run {clock}; T_opt is the {self.path} reference path over {speed}."
+
+
+def parse_scoring(clock: str, path: str, speed_mps: float | None) -> Scoring:
+    """Return the scoring options.
+
+    Raises:
+        EvaluateError: an unknown clock or path kind, or a speed that is not a finite positive number.
+    """
+    if clock not in ("start", "first_motion"):
+        raise EvaluateError(f"--clock: {clock!r} is not a clock (use start or first_motion)")
+    if path not in ("planned", "straight"):
+        raise EvaluateError(f"--score-path: {path!r} is not a reference path (use planned or straight)")
+    if speed_mps is not None and not (math.isfinite(speed_mps) and speed_mps > 0):
+        raise EvaluateError(f"--score-speed: must be a finite speed > 0 m/s, got {speed_mps}")
+    return Scoring(clock=clock, path=path, speed_mps=speed_mps)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -54,6 +90,7 @@ class EvaluateRequest:
     figures: bool = False
     robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
     nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: the packaged paper settings)
+    scoring: Scoring = field(default_factory=Scoring)
 
 
 def parse_configs(text: str, configurations: Mapping[str, PlannerConfiguration]) -> tuple[str, ...]:
@@ -120,7 +157,8 @@ def parse_workers(workers: int | None) -> int | None:
 
 
 def parse_scenarios(specs: Sequence[str]) -> tuple[ScenarioSpec, ...]:
-    """Return the scenarios of ``store``, ``store:N``, ``corridor``, ``corridor:wW_CC`` or YAML paths, in order.
+    """Return the scenarios of ``store``, ``store:N``, ``corridor``, ``corridor:wW_CC``, YAML paths, folders or
+    globs of YAML files, in order.
 
     A scenario asked for twice is kept once.
 
@@ -137,9 +175,14 @@ def parse_scenarios(specs: Sequence[str]) -> tuple[ScenarioSpec, ...]:
             if known is None:
                 out[spec.scenario_type] = spec
             elif _identity(known) != _identity(spec):
-                raise EvaluateError(f"--scenarios: {known.source!r} and {spec.source!r} are both of scenario type "
+                raise EvaluateError(f"--scenarios: {_shown(known)!r} and {_shown(spec)!r} are both of scenario type "
                                     f"{spec.scenario_type!r} (give each scenario file its own env_type)")
     return tuple(out.values())
+
+
+def _shown(spec: ScenarioSpec) -> str:
+    """Return how an error names a scenario: its file, or the string it came from."""
+    return str(spec.path) if spec.path is not None else spec.source
 
 
 def _identity(spec: ScenarioSpec) -> tuple[object, ...]:
@@ -171,7 +214,22 @@ def _parse_scenario(text: str) -> list[ScenarioSpec]:
         if width <= 0.6 or clutter <= 0:
             raise EvaluateError(f"--scenarios: {text!r}: the width must be > 0.6 m and the clutter > 0 m² "
                                 "(e.g. corridor:w3_C4)")
+        from ctxnav.world.corridor import check_corridor
+        from ctxnav.world.errors import ScenarioError
+
+        try:
+            check_corridor(width, clutter)  # a clutter like C0.0000001 asks for more obstacles than fit
+        except ScenarioError as err:
+            raise EvaluateError(f"--scenarios: {text!r}: {str(err).removeprefix('--clutter: ')}") from None
         return [_corridor(width, clutter, text)]
+    if Path(text).is_dir() or glob.has_magic(text):
+        # the folder's name (or the glob) names the row that pools its scenarios
+        group = Path(text).name if Path(text).is_dir() else text
+        specs = [_scenario_file(str(p), source=text, group=group) for p in _scenario_files(text)]
+        if any(spec.scenario_type == group for spec in specs) or group in FAMILIES:
+            raise EvaluateError(f"--scenarios: {text}: the folder's name {group!r} is also a scenario type (rename "
+                                "the folder)")
+        return specs
     if _looks_like_file(text):
         return [_scenario_file(text)]
     raise EvaluateError(f"--scenarios: unknown scenario {text!r} ({SCENARIO_HINT})")
@@ -180,6 +238,36 @@ def _parse_scenario(text: str) -> list[ScenarioSpec]:
 def _looks_like_file(text: str) -> bool:
     """Return whether a spec names a file rather than a generated scenario."""
     return text.endswith((".yaml", ".yml")) or "/" in text or Path(text).is_file()
+
+
+def _scenario_files(text: str) -> list[Path]:
+    """Return the scenario YAMLs of a folder (searched recursively) or a glob, sorted; map YAMLs are left out.
+
+    Raises:
+        EvaluateError: no scenario file, or more than ``MAX_FILES``.
+    """
+    if Path(text).is_dir():
+        candidates = [p for p in Path(text).rglob("*") if p.suffix in (".yaml", ".yml")]
+    else:
+        candidates = [Path(p) for p in glob.glob(text, recursive=True)]
+    files = sorted(p for p in candidates if p.is_file() and _is_scenario_yaml(p))
+    if not files:
+        raise EvaluateError(f"--scenarios: {text}: no scenario YAML there (a scenario file has version, map, start "
+                            "and goal)")
+    if len(files) > MAX_FILES:
+        raise EvaluateError(f"--scenarios: {text}: {len(files)} scenario files (at most {MAX_FILES} at a time)")
+    return files
+
+
+def _is_scenario_yaml(path: Path) -> bool:
+    """Return whether a YAML file looks like a scenario (not a map_server map or another file)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return path.name in ("scenario.yaml", "scenario.yml")  # a broken scenario gets its own error later
+    return isinstance(data, dict) and {"version", "map", "start", "goal"} <= set(data)
 
 
 def _store(mission: int, source: str) -> ScenarioSpec:
@@ -193,7 +281,7 @@ def _corridor(width: float, clutter: float, source: str) -> ScenarioSpec:
                         width_m=width, clutter_m2=clutter)
 
 
-def _scenario_file(text: str) -> ScenarioSpec:
+def _scenario_file(text: str, source: str | None = None, group: str | None = None) -> ScenarioSpec:
     """Return the spec of a scenario YAML; its type is its env_type, or its name.
 
     Raises:
@@ -213,4 +301,4 @@ def _scenario_file(text: str) -> ScenarioSpec:
     if scenario_type in FAMILIES:
         raise EvaluateError(f"{text}: scenario type {scenario_type!r} is the name of an aggregated row (set "
                             "env_type to another name)")
-    return ScenarioSpec(scenario_type=scenario_type, kind="file", source=text, path=path)
+    return ScenarioSpec(scenario_type=scenario_type, kind="file", source=source or text, path=path, group=group)

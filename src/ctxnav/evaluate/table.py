@@ -15,11 +15,13 @@ from ctxnav.evaluate.metrics import RunMetrics
 
 TABLE_COLUMNS = ("config", "planner", "scenario_type", "runs", "reached", "reach_rate", "contacts", "contact_time_s",
                  "time_to_completion_s", "time_to_completion_std_s", "mean_speed_share", "below_half_share",
-                 "time_safety_below_0_6_s", "avg_safety", "outcomes")
+                 "time_safety_below_0_6_s", "avg_safety", "outcomes", "success_rate", "contact_rate",
+                 "timeout_rate", "score")
 # decimals per float column: shares and safety to 1e-4, times to the millisecond; equal inputs then give
 # byte-identical CSV files whatever the order the runs finished in
 DECIMALS = {"reach_rate": 4, "contact_time_s": 3, "time_to_completion_s": 3, "time_to_completion_std_s": 3,
-            "mean_speed_share": 4, "below_half_share": 4, "time_safety_below_0_6_s": 3, "avg_safety": 4}
+            "mean_speed_share": 4, "below_half_share": 4, "time_safety_below_0_6_s": 3, "avg_safety": 4,
+            "success_rate": 4, "contact_rate": 4, "timeout_rate": 4, "score": 4}
 OUTCOME_ORDER = ("reached", "timeout", "aborted", "collision")
 
 
@@ -75,6 +77,11 @@ def aggregate_runs(runs: Sequence[RunMetrics]) -> dict[str, Any]:
         "time_safety_below_0_6_s": _mean(r.time_safety_below_s for r in runs),
         "avg_safety": _mean(r.avg_safety for r in runs),
         "outcomes": outcome_counts(r.outcome for r in runs),
+        # the BARN challenge's figures: a success reaches the goal without a contact
+        "success_rate": sum(r.success for r in runs) / len(runs) if runs else math.nan,
+        "contact_rate": sum(r.contacts > 0 for r in runs) / len(runs) if runs else math.nan,
+        "timeout_rate": sum(r.timed_out for r in runs) / len(runs) if runs else math.nan,
+        "score": _mean(r.score for r in runs),
     }
     for name, decimals in DECIMALS.items():
         row[name] = round(row[name], decimals) if math.isfinite(row[name]) else math.nan
@@ -85,7 +92,8 @@ def build_table(records: Iterable[RunRecord], *, families: bool = True) -> pd.Da
     """Return one row per configuration × scenario type, sorted.
 
     With ``families``, a configuration with runs in two or more scenario types of a family (store missions,
-    corridor types) also gets a row for the family that pools all those runs, after the family's types.
+    corridor types, the scenario files of one folder or glob) also gets a row for the family that pools all
+    those runs, after the family's types.
     """
     groups: dict[tuple[str, str, str], list[RunRecord]] = {}
     family_of: dict[str, str | None] = {}
@@ -109,7 +117,10 @@ def build_table(records: Iterable[RunRecord], *, families: bool = True) -> pd.Da
                              **aggregate_runs([r.metrics for r in recs]), "_group": family, "_pooled": 1})
     table = pd.DataFrame(rows, columns=[*TABLE_COLUMNS, "_group", "_pooled"])
     table = table.sort_values(["config", "_group", "_pooled", "scenario_type"], kind="stable")
-    return table.drop(columns=["_group", "_pooled"]).reset_index(drop=True)
+    pooled_types = sorted(set(table.loc[table["_pooled"] == 1, "scenario_type"]))
+    table = table.drop(columns=["_group", "_pooled"]).reset_index(drop=True)
+    table.attrs["pooled"] = pooled_types  # the figure marks these rows
+    return table
 
 
 def write_text_atomic(text: str, path: Path) -> None:
@@ -131,15 +142,17 @@ def _fmt(value: Any, decimals: int) -> str:
     return f"{value:.{decimals}f}"
 
 
-def table_markdown(table: pd.DataFrame, *, title: str = "Evaluation") -> str:
-    """Return the table as Markdown with units in the header."""
+def table_markdown(table: pd.DataFrame, *, title: str = "Evaluation", note: str = "") -> str:
+    """Return the table as Markdown with units in the header (``note``: how the clock and score were set)."""
     lines = [f"# {title}", "",
              "Speed shares are over the rows after the first 1.5 s, relative to the configuration's max_vel_x; "
-             "time to completion is over the reached runs (mean ± std).", "",
+             "time to completion is over the reached runs (mean ± std). Success is reaching the goal without a "
+             "contact; score is the BARN challenge's success · T_opt / clip(T, 2 T_opt, 8 T_opt), at most 0.5 "
+             "(docs/evaluate.md)." + (f" {note}" if note else ""), "",
              "| config | planner | scenario type | runs | reached | contacts | contact time [s] | "
              "time to completion [s] | mean speed share | below half speed | time safety < 0.6 [s] | "
-             "avg safety | outcomes |",
-             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "avg safety | success | contact runs | timeouts | score | outcomes |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in table.itertuples(index=False):
         completion = _fmt(r.time_to_completion_s, 1)
         if math.isfinite(r.time_to_completion_std_s):
@@ -147,13 +160,19 @@ def table_markdown(table: pd.DataFrame, *, title: str = "Evaluation") -> str:
         lines.append(f"| {r.config} | {r.planner} | {r.scenario_type} | {r.runs} | {r.reached} "
                      f"({100 * r.reach_rate:.0f} %) | {r.contacts} | {_fmt(r.contact_time_s, 2)} | {completion} | "
                      f"{_fmt(r.mean_speed_share, 3)} | {_fmt(r.below_half_share, 3)} | "
-                     f"{_fmt(r.time_safety_below_0_6_s, 2)} | {_fmt(r.avg_safety, 3)} | {r.outcomes} |")
+                     f"{_fmt(r.time_safety_below_0_6_s, 2)} | {_fmt(r.avg_safety, 3)} | {_pct(r.success_rate)} | "
+                     f"{_pct(r.contact_rate)} | {_pct(r.timeout_rate)} | {_fmt(r.score, 3)} | {r.outcomes} |")
     return "\n".join(lines) + "\n"
 
 
-def write_tables(table: pd.DataFrame, out_dir: Path) -> tuple[Path, Path]:
+def _pct(value: float) -> str:
+    """Format a share as a whole percentage (a dash when missing)."""
+    return "—" if not math.isfinite(value) else f"{100 * value:.0f} %"
+
+
+def write_tables(table: pd.DataFrame, out_dir: Path, *, note: str = "") -> tuple[Path, Path]:
     """Write ``table.csv`` and ``table.md`` into ``out_dir``; return their paths."""
     csv_path, md_path = out_dir / "table.csv", out_dir / "table.md"
     write_text_atomic(table_csv(table), csv_path)
-    write_text_atomic(table_markdown(table), md_path)
+    write_text_atomic(table_markdown(table, note=note), md_path)
     return csv_path, md_path
