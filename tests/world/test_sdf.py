@@ -101,8 +101,8 @@ def test_skipped_things_are_counted(tmp_path):
     moving = "<model name='cart'><link name='l'>" + collision("c", "0 0 0 0 0 0", CYL.format(r=0.1)) + "</link></model>"
     includes = "<include><uri>model://ground_plane</uri></include><include><uri>model://sun</uri></include>"
     got = _read(tmp_path, world(includes + keep + moving))
-    assert got.skipped == {"includes": 2, "meshes": 1, "non-static models": 1}
-    assert got.report() == "1 obstacles (1 cylinder); skipped 2 includes, 1 meshes, 1 non-static models"
+    assert got.skipped == {"includes": 2, "mesh geometries": 1, "non-static models": 1}
+    assert got.report() == "1 obstacles (1 cylinder); skipped 2 includes, 1 mesh geometries, 1 non-static models"
 
 
 @pytest.mark.parametrize(("text", "match"), [
@@ -111,7 +111,7 @@ def test_skipped_things_are_counted(tmp_path):
     (world("<include><uri>model://x</uri></include>"), r"no <model> in the world \(1 <include>"),
     (world(static_model("m", "0 0 0 0 0 0", "0 0 0 0 0 0",
                         "<collision name='c'><geometry><mesh><uri>a.dae</uri></mesh></geometry></collision>")),
-     "no static cylinder, box or sphere crosses the scan plane .*skipped 1 meshes"),
+     "no static cylinder, box or sphere crosses the scan plane .*skipped 1 mesh geometries"),
     (world(static_model("m", "nan 0 0 0 0 0", "0 0 0 0 0 0", collision("c", "0 0 0 0 0 0", CYL.format(r=1)))),
      "pose of model 'm' 'nan 0 0 0 0 0' is not finite"),
     (world(static_model("m", "0 0 0 0 0", "0 0 0 0 0 0", collision("c", "0 0 0 0 0 0", CYL.format(r=1)))),

@@ -70,7 +70,8 @@ class SdfImport:
     def report(self) -> str:
         """Return one line: the obstacles taken and what was skipped, with counts."""
         kinds = Counter(ob.shape for ob in self.obstacles)
-        taken = ", ".join(f"{n} {k}{'s' if n != 1 else ''}" for k, n in sorted(kinds.items()))
+        plural = {"box": "boxes", "cylinder": "cylinders"}
+        taken = ", ".join(f"{n} {k if n == 1 else plural[k]}" for k, n in sorted(kinds.items()))
         skipped = ", ".join(f"{n} {reason}" for reason, n in sorted(self.skipped.items())) or "nothing"
         return f"{len(self.obstacles)} obstacles ({taken or 'none'}); skipped {skipped}"
 
@@ -239,9 +240,9 @@ class _Reader:
             else:
                 self.obstacles.append(FixedBox(shape="box", x=x, y=y, yaw=yaw, size=(sx, sy), name=name))
         elif kind == "mesh":
-            self.skipped["meshes"] += 1
+            self.skipped["mesh geometries"] += 1
         elif kind == "plane":
-            self.skipped["planes"] += 1
+            self.skipped["plane geometries"] += 1
         else:
             self.skipped[f"{kind} geometries"] += 1
 
