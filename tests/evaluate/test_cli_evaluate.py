@@ -190,3 +190,31 @@ def test_evaluate_refuses_a_bad_robot_or_settings_file_before_running(tmp_path):
         lines = [line for line in result.output.splitlines() if line.strip()]
         assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], lines
         assert not out.exists()
+
+
+def test_evaluate_a_folder_of_generated_worlds_gives_the_table_and_figure(tmp_path):
+    worlds = tmp_path / "fields"
+    made = runner.invoke(app, ["scenario", "field", "--out", str(worlds), "--count", "3", "--length", "2",
+                               "--width", "3", "--obstacles", "1"])
+    assert made.exit_code == 0, made.output
+    assert sorted(p.name for p in worlds.iterdir()) == ["field_000", "field_001", "field_002"]
+    out = tmp_path / "eval"
+    res = runner.invoke(app, ["evaluate", "--configs", "dwa_v1_a0_b0", "--scenarios", str(worlds), "--seeds", "0",
+                              "--workers", "1", "--clock", "first_motion", "--score-path", "straight",
+                              "--score-speed", "1.0", "--out", str(out)])
+    assert res.exit_code in (0, 1), res.output
+    assert "3 runs: 0 reused, 3 ran, 0 failed" in res.output
+    table = pd.read_csv(out / "table.csv")
+    # one row per world, then the folder's pooled row
+    assert table["scenario_type"].tolist() == ["field_000", "field_001", "field_002", "fields"]
+    pooled = table.iloc[-1]
+    assert pooled["runs"] == 3
+    assert pooled["success_rate"] + pooled["timeout_rate"] <= 1.0 and 0.0 <= pooled["score"] <= 0.5
+    # straight reference: 4.4 m from start to goal at 1 m/s, so a success scores 4.4 / clip(T, 8.8, 35.2)
+    for r in table.iloc[:3].itertuples():
+        if r.success_rate == 1.0:
+            assert r.score == pytest.approx(4.4 / min(max(r.time_to_completion_s, 8.8), 35.2), abs=1e-3)
+    assert (out / "evaluate.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["resolved"]["scoring"] == {"clock": "first_motion", "path": "straight", "speed_mps": 1.0}
+    assert "Times run from the first motion" in (out / "table.md").read_text()
