@@ -159,19 +159,28 @@ class _Reader:
             raise self.fail(f"<{tag}> of {owner} must be > 0, got {(child.text or '').strip()!r} (fix the file)")
         return values
 
+    def world_pose(self, el: Any, state: Any, parent: Transform, owner: str) -> Transform | None:
+        """Return a model's or link's world pose: its state pose if it has one, else parent ∘ its pose.
+
+        None (and the skip counted) when the pose is relative to another frame.
+        """
+        if state is not None and state.find("pose") is not None:
+            world = self.pose(state, f"{owner} in <state>")  # a state pose is the world pose
+        else:
+            local = self.pose(el, owner)
+            world = _compose(parent, local) if local is not None else None
+        if world is None:
+            self.skipped["poses relative to other frames"] += 1
+        return world
+
     def model(self, el: Any, parent: Transform, states: dict[str, Any], path: str, static: bool) -> None:
         """Take one model's collisions (and its nested models') in the world frame."""
         name = el.get("name", "?")
         path = f"{path}::{name}" if path else name
         static = static or (el.findtext("static") or "").strip().lower() in ("true", "1")
         state = states.get(path)
-        if state is not None and state.find("pose") is not None:
-            world = self.pose(state, f"model {path!r} in <state>")  # a state pose is the world pose
-        else:
-            local = self.pose(el, f"model {path!r}")
-            world = _compose(parent, local) if local is not None else None
+        world = self.world_pose(el, state, parent, f"model {path!r}")
         if world is None:
-            self.skipped["poses relative to other frames"] += 1
             return
         for sub in el.findall("model"):
             self.model(sub, world, states, path, static)
@@ -184,14 +193,8 @@ class _Reader:
         link_states = {ls.get("name"): ls for ls in state.findall("link")} if state is not None else {}
         for link in links:
             lname = link.get("name", "?")
-            ls = link_states.get(lname)
-            if ls is not None and ls.find("pose") is not None:
-                link_world = self.pose(ls, f"link {path}::{lname} in <state>")
-            else:
-                rel = self.pose(link, f"link {path}::{lname}")
-                link_world = _compose(world, rel) if rel is not None else None
+            link_world = self.world_pose(link, link_states.get(lname), world, f"link {path}::{lname}")
             if link_world is None:
-                self.skipped["poses relative to other frames"] += 1
                 continue
             for col in link.findall("collision"):
                 self.collision(col, link_world, f"collision {path}::{lname}::{col.get('name', '?')}")
