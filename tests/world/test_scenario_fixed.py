@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ctxnav.nav.configs import load_configurations
 from ctxnav.nav.mission import MissionRunner
@@ -193,3 +196,33 @@ def test_polygon_cells_fill_the_inside(tmp_path):
     outside = [(3.5, 2.6), (2.8, 2.0), (4.2, 2.0)]  # the notch above (3.5, 2) is outside
     assert all(occ[sc.grid_map.world_to_cell(x, y)[::-1]] for x, y in inside)
     assert not any(occ[sc.grid_map.world_to_cell(x, y)[::-1]] for x, y in outside)
+
+
+@functools.cache
+def _room_lidar():
+    """Return a lidar in a 12 x 12 m room (built once: the ray grid costs a distance transform)."""
+    from ctxnav.sim.lidar import Lidar, LidarSpec, StaticRayGrid
+
+    return Lidar(StaticRayGrid.from_map(box_room(12.0, 12.0)), LidarSpec())
+
+
+@settings(max_examples=40)
+@given(x=st.floats(0.5, 11.5), y=st.floats(0.5, 11.5), heading=st.floats(-math.pi, math.pi),
+       side=st.floats(0.2, 1.5), box_yaw=st.floats(-math.pi, math.pi))
+def test_a_square_as_four_segments_scans_like_the_square_box(x, y, heading, side, box_yaw):
+    from ctxnav.sim.lidar import pack_obstacles
+    from ctxnav.world.scenario import FixedPolygon, Obstacle
+
+    cx, cy = 6.0, 6.0
+    if math.hypot(x - cx, y - cy) < side:  # the sensor outside the square's bounding circle
+        return
+    square = Obstacle("box", cx, cy, side, box_yaw)
+    h = 0.5 * side
+    ring = FixedPolygon(shape="polygon", x=cx, y=cy, yaw=box_yaw, points=[(-h, -h), (h, -h), (h, h), (-h, h)])
+    lidar = _room_lidar()
+    as_box = lidar.scan(x, y, heading, pack_obstacles([square])).ranges
+    as_ring = lidar.scan(x, y, heading, pack_obstacles(ring.pieces())).ranges
+    # equal except at beams grazing a corner, where one slab test and two segment tests round differently
+    assert np.mean(np.isclose(as_box, as_ring, atol=1e-9, rtol=0)) >= 0.99
+    finite = np.isfinite(as_box) & np.isfinite(as_ring)
+    assert np.allclose(as_box[finite], as_ring[finite], atol=1e-6)
