@@ -226,3 +226,33 @@ def test_a_square_as_four_segments_scans_like_the_square_box(x, y, heading, side
     assert np.mean(np.isclose(as_box, as_ring, atol=1e-9, rtol=0)) >= 0.99
     finite = np.isfinite(as_box) & np.isfinite(as_ring)
     assert np.allclose(as_box[finite], as_ring[finite], atol=1e-6)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--width", "nan", "--clutter", "4"], "error: --width: must be a finite number > 0.6 m, got nan"),
+    (["--width", "inf", "--clutter", "4"], "error: --width: must be a finite number > 0.6 m, got inf"),
+    (["--width", "3", "--clutter", "1e-9"], "error: --clutter: 1e-09 m² per obstacle gives 62999999999 obstacles"),
+    (["--width", "3", "--clutter", "nan"], "error: --clutter: must be a finite number > 0 m² per obstacle"),
+])
+def test_corridor_options_are_checked(tmp_path, args, message):
+    from typer.testing import CliRunner
+
+    from ctxnav.cli import app
+
+    res = CliRunner().invoke(app, ["scenario", "corridor", *args, "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2 and res.output.startswith(message) and res.output.count("\n") == 1
+    assert not (tmp_path / "c").exists()
+
+
+def test_generated_fields_are_reachable_v2_worlds(tmp_path):
+    from ctxnav.world.field import write_fields
+
+    paths = write_fields(tmp_path, 2, seed=3, length_m=4.0, width_m=3.0, obstacles=6)
+    assert [p.parent.name for p in paths] == ["field_000", "field_001"]
+    worlds = [load_scenario(p) for p in paths]  # loading checks reachability and the fixed obstacles
+    assert all(len(w.spec.fixed_obstacles) == 6 and w.spec.version == 2 for w in worlds)
+    assert worlds[0].spec.fixed_obstacles != worlds[1].spec.fixed_obstacles
+    again = write_fields(tmp_path / "again", 2, seed=3, length_m=4.0, width_m=3.0, obstacles=6)
+    assert again[0].read_text() == paths[0].read_text()  # same seed, same worlds
+    with pytest.raises(ScenarioError, match="--width: must be a finite number > 0"):
+        write_fields(tmp_path, 1, width_m=math.inf)
