@@ -169,7 +169,8 @@ class LiveCore:
         self._costmap = _History()
         self._plan = _History()
         self._pending: list[ScanInput] = []
-        self._last_scan_ns: int | None = None
+        self._last_scan_ns: int | None = None  # the last observed scan
+        self._received_scan_ns: int | None = None  # the newest scan received (observed or pending)
         self._scan_max_ns = round(self.settings.scan_max_age_s * NS)
         self._costmap_max_ns = round(self.settings.costmap_max_age_s * NS)
         self.requests_sent: list[ReconfigurationRequest] = []
@@ -183,9 +184,16 @@ class LiveCore:
             LiveError: a record of an unknown type or with a malformed field (the message names it).
         """
         out = _Collector()
+        late = isinstance(record, ScanInput) and self._last_scan_ns is not None \
+            and record.stamp_ns < self._last_scan_ns
+        if isinstance(record, ScanInput) and not late:
+            # a scan that has arrived counts as the latest scan before it is observed
+            seen = self._received_scan_ns
+            self._received_scan_ns = record.stamp_ns if seen is None else max(seen, record.stamp_ns)
         self._advance(record.stamp_ns, out)
         if isinstance(record, ScanInput):
-            if self._last_scan_ns is not None and record.stamp_ns < self._last_scan_ns:
+            if late:
+                assert self._last_scan_ns is not None
                 out.log.append(f"t={self._t(record.stamp_ns):.3f} s: scan dropped: older than the last observed "
                                f"scan ({(self._last_scan_ns - record.stamp_ns) / NS:.3f} s)")
             else:
@@ -241,12 +249,13 @@ class LiveCore:
             return
         self._watermark_ns = stamp_ns
         self._observe_pending(stamp_ns, out)
-        if self._slots is not None and self._last_scan_ns is not None \
-                and stamp_ns - self._last_scan_ns > self._scan_max_ns:
-            # no scan for a while: a decision slot passing now is skipped, and said so
+        latest = self._received_scan_ns
+        if self._slots is not None and self._last_scan_ns is not None and latest is not None \
+                and stamp_ns - latest > self._scan_max_ns:
+            # no scan since (now - scan_max_age): a reasoning slot up to then that no scan served is skipped
             t = self._t(stamp_ns)
-            if self._slots.due(t):
-                reason = f"scan {(stamp_ns - self._last_scan_ns) / NS:.3f} s old (> {self.settings.scan_max_age_s:g} s)"
+            if self._slots.due(self._t(stamp_ns - self._scan_max_ns)):
+                reason = f"scan {_seconds(stamp_ns - latest)} s old (> {self.settings.scan_max_age_s:g} s)"
                 out.rows.append(self._skip_row(stamp_ns, reason))
                 out.log.append(f"t={t:.3f} s: decision skipped: {reason}")
 
@@ -307,9 +316,9 @@ class LiveCore:
     def _staleness(self, scan_age_ns: int, costmap_age_ns: int) -> str:
         """Return why the data are too old to adapt on, or '' when they are fresh."""
         if scan_age_ns > self._scan_max_ns:
-            return f"scan {scan_age_ns / NS:.3f} s old (> {self.settings.scan_max_age_s:g} s)"
+            return f"scan {_seconds(scan_age_ns)} s old (> {self.settings.scan_max_age_s:g} s)"
         if costmap_age_ns > self._costmap_max_ns:
-            return f"costmap {costmap_age_ns / NS:.3f} s old (> {self.settings.costmap_max_age_s:g} s)"
+            return f"costmap {_seconds(costmap_age_ns)} s old (> {self.settings.costmap_max_age_s:g} s)"
         return ""
 
     def _emit(self, stamp: int, t: float, to_config: str, reason: str, details: dict[str, Any],
@@ -335,9 +344,9 @@ class LiveCore:
         row: dict[str, Any] = {"t": self._t(stamp_ns), "x": p.x if p else math.nan, "y": p.y if p else math.nan,
                                "yaw": p.yaw if p else math.nan, "v": v, "w": w}
         row.update({c: math.nan for c in self.suite.columns})
-        assert self._last_scan_ns is not None
+        assert self._received_scan_ns is not None
         row.update({"stamp_ns": stamp_ns, "config": self.running,
-                    "scan_age_s": (stamp_ns - self._last_scan_ns) / NS,
+                    "scan_age_s": (stamp_ns - self._received_scan_ns) / NS,
                     "costmap_age_s": (stamp_ns - grid[0]) / NS if grid is not None else math.nan,
                     "decision": SKIPPED, "skip_reason": reason})
         return row
@@ -362,6 +371,11 @@ class _Collector:
     def freeze(self) -> LiveOutput:
         """Return the immutable output."""
         return LiveOutput(tuple(self.rows), tuple(self.requests), tuple(self.log))
+
+
+def _seconds(ns: int) -> str:
+    """Return nanoseconds as seconds with every digit that matters (0.5, 0.500000001)."""
+    return f"{ns / NS:.9f}".rstrip("0").rstrip(".")
 
 
 def _plain(value: Any) -> Any:
