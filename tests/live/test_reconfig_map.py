@@ -114,7 +114,7 @@ def test_bad_maps_give_one_line_naming_file_and_field(tmp_path: Path, old: str, 
 def test_unreadable_and_malformed_maps(tmp_path: Path) -> None:
     with pytest.raises(LiveError, match=r"nope\.yaml: cannot read reconfiguration map"):
         load_reconfiguration_map(tmp_path / "nope.yaml")
-    with pytest.raises(LiveError, match=r"reconfig\.yaml: malformed YAML \(line 1, column"):
+    with pytest.raises(LiveError, match=r"reconfig\.yaml: malformed YAML \(line 2, column 1: expected"):
         load_reconfiguration_map(write(tmp_path, "version: [1\n"))
     with pytest.raises(LiveError, match=r"reconfig\.yaml: expected a mapping with version, name and planners"):
         load_reconfiguration_map(write(tmp_path, "- 1\n"))
