@@ -17,6 +17,9 @@ app = typer.Typer(help="Context-based, self-adaptive navigation of ground mobile
                   no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
 scenario_app = typer.Typer(help="Generate and draw scenarios.", no_args_is_help=True)
 app.add_typer(scenario_app, name="scenario")
+live_app = typer.Typer(help="The live core: observers and MAPE-K loop on timestamped robot inputs.",
+                       no_args_is_help=True)
+app.add_typer(live_app, name="live")
 
 console = Console(soft_wrap=True)
 err_console = Console(stderr=True, soft_wrap=True)
@@ -255,6 +258,46 @@ def observe_bag(
     frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                     plan_topic=plan_topic, settings=settings)
     console.print(f"wrote [bold]{out}[/] ({len(frame)} rows)")
+
+
+@live_app.command("replay")
+@user_errors
+def live_replay(
+    bag: Annotated[Path, typer.Argument(help="ROS 1 .bag file or ROS 2 bag directory")],
+    out: Annotated[Path, typer.Option("--out", help="new or empty directory: metrics.parquet, requests.jsonl, "
+                                                    "log.txt")],
+    system: Annotated[str, typer.Option("--system", help="fixed:<config> | mros | mros_qm")],
+    models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
+    map_file: Annotated[str | None, typer.Option("--map-file", help="reconfiguration map: move_base | nav2 | a "
+                                                                    "YAML file (default move_base)")] = None,
+    scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic")] = "/scan",
+    odom_topic: Annotated[str, typer.Option(help="nav_msgs/Odometry topic")] = "/odom",
+    costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
+        "/move_base/local_costmap/costmap",
+    plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/move_base/NavfnROS/plan",
+    robot: RobotOption = None,
+) -> None:
+    """Feed a recorded bag through the live core; write its rows and the requests it would have sent."""
+    from ctxnav.live import LiveError, build_live_core
+    from ctxnav.live.replay import bag_records, check_out_dir, replay, write_replay
+    from ctxnav.observe import ObserverSettings
+    from ctxnav.world.robot import resolve_robot
+
+    try:
+        check_out_dir(out)  # before the bag is read, not after
+        start, records = bag_records(bag, {"scan": scan_topic, "odom": odom_topic, "costmap": costmap_topic,
+                                           "plan": plan_topic})
+        core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, time_origin_ns=start,
+                               observer_settings=ObserverSettings(robot=resolve_robot(robot)))
+        output = replay(core, records)
+        frame = write_replay(out, core, output)
+    except LiveError as err:  # TODO: drop once LiveError derives from ctxnav.errors.CtxnavError
+        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+    switches = sum(1 for r in output.requests if r.step == 0)
+    skipped = int((frame["decision"] == "skipped").sum())
+    console.print(f"wrote [bold]{out}[/]: {len(frame)} rows, {len(output.requests)} requests ({switches} switches), "
+                  f"{skipped} decisions skipped")
 
 
 @app.command("collect")

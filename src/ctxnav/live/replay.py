@@ -136,9 +136,7 @@ def write_replay(out_dir: str | os.PathLike[str], core: LiveCore, output: LiveOu
     Raises:
         LiveError: ``out_dir`` exists and is not an empty directory, or cannot be written.
     """
-    out = Path(out_dir)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise LiveError(f"{out}: output directory exists and is not empty (choose a new or empty directory)")
+    out = check_out_dir(out_dir)
     df = rows_frame(core, output)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -149,6 +147,18 @@ def write_replay(out_dir: str | os.PathLike[str], core: LiveCore, output: LiveOu
     except OSError as err:
         raise LiveError(f"{out}: cannot write ({err.strerror or err})") from err
     return df
+
+
+def check_out_dir(out_dir: str | os.PathLike[str]) -> Path:
+    """Return ``out_dir`` as a path if it is new or an empty directory.
+
+    Raises:
+        LiveError: it exists and is a file or a directory with entries.
+    """
+    out = Path(out_dir)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise LiveError(f"{out}: output directory exists and is not empty (choose a new or empty directory)")
+    return out
 
 
 def read_requests(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
