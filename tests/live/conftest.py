@@ -19,14 +19,9 @@ from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.scenario import Scenario, ScenarioFile
 from tests.helpers import box_room
-from tests.observe.test_bag import Messages, write_bag
+from tests.observe.test_bag import BASE_NS, STEP_NS, TOPICS, Messages, write_bag
 
-BASE_NS = 1_700_000_000_000_000_000
-STEP_NS = 50_000_000
 START = "dwa_v1_a0_b0"
-TOPICS = {"/scan": "sensor_msgs/msg/LaserScan", "/odom": "nav_msgs/msg/Odometry",
-          "/move_base/local_costmap/costmap": "nav_msgs/msg/OccupancyGrid",
-          "/move_base/NavfnROS/plan": "nav_msgs/msg/Path"}
 # a requirement no design meets, so the loop must adapt at its first reasoning
 STRICT = (NFR("safety", 1.5),)
 ESTIMATES = {"dwa_v1_a0_b0": {"safety": 0.6, "performance": 1.0},

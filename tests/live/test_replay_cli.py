@@ -75,3 +75,11 @@ def test_replay_refuses_a_non_empty_directory(mission_bag: Path, tmp_path: Path)
                                  "--out", str(out)])
     assert result.exit_code == 2 and "output directory exists and is not empty" in result.output
     assert [p.name for p in out.iterdir()] == ["mine.txt"]
+
+
+def test_replay_of_a_missing_bag(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["live", "replay", str(tmp_path / "nope.bag"), "--system", "fixed:dwa_v1_a0_b0",
+                                 "--out", str(tmp_path / "live")])
+    assert result.exit_code == 2
+    assert re.search(r"error: .*nope\.bag: no such bag file or directory", " ".join(result.output.split()))
+    assert not (tmp_path / "live").exists()

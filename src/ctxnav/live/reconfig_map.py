@@ -34,13 +34,12 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr
 
 from ctxnav.live.errors import LiveError
 from ctxnav.nav.configs import PLANNER_KINDS, PlannerConfiguration, load_configurations, planner_config
 from ctxnav.nav.errors import NavError
-from ctxnav.validation import first_error, yaml_error_where
+from ctxnav.validation import load_yaml_model
 
 FORMAT_VERSION = 1
 PACKAGED_MAPS = ("move_base", "nav2")
@@ -166,19 +165,8 @@ def load_reconfiguration_map(source: str | Path | None = None,
     """
     source = DEFAULT_MAP if source is None else source
     path = packaged_map_path(str(source)) if str(source) in PACKAGED_MAPS else Path(source)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise LiveError(f"{path}: cannot read reconfiguration map ({err.strerror or err})") from err
-    except yaml.YAMLError as err:
-        raise LiveError(f"{path}: malformed YAML ({yaml_error_where(err)})") from err
-    if not isinstance(raw, dict):
-        raise LiveError(f"{path}: expected a mapping with version, name and planners")
-    try:
-        document = MapFile.model_validate(raw)
-    except ValidationError as err:
-        loc, msg = first_error(err)
-        raise LiveError(f"{path}: field '{loc}': {msg}") from err
+    document = load_yaml_model(path, MapFile, LiveError, what="reconfiguration map",
+                               mapping_hint="with version, name and planners")
     if configurations is None:
         try:
             configurations = load_configurations()

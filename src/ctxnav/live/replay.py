@@ -29,7 +29,8 @@ from ctxnav.observe.bag import (
     scan_from_msg,
     state_from_msg,
 )
-from ctxnav.observe.errors import ObserverError
+from ctxnav.observe.bag import _resolve as resolve_bag_path  # the same paths observe-bag opens
+from ctxnav.observe.errors import BagError, ObserverError
 
 ROWS_FILE = "metrics.parquet"
 REQUESTS_FILE = "requests.jsonl"
@@ -76,7 +77,10 @@ def bag_records(bag_path: str | os.PathLike[str], topics: dict[str, str] | None 
     Raises:
         LiveError: one line naming the bag: missing, unreadable, a topic missing or of another type.
     """
-    path = _resolve(Path(bag_path))
+    try:
+        path = resolve_bag_path(Path(bag_path))
+    except BagError as err:
+        raise LiveError(str(err)) from None
     names = {**DEFAULT_TOPICS, **(topics or {})}
     try:
         from rosbags.highlevel import AnyReader
@@ -175,15 +179,4 @@ def _atomic(path: Path, write: Any) -> None:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-
-
-def _resolve(bag_path: Path) -> Path:
-    """Return the path the bag reader opens: a ``.bag`` file or a rosbag2 directory."""
-    if not bag_path.exists():
-        raise LiveError(f"{bag_path}: no such bag file or directory")
-    if bag_path.is_file() and bag_path.suffix != ".bag" and (bag_path.parent / "metadata.yaml").is_file():
-        return bag_path.parent
-    if bag_path.is_file() and bag_path.suffix != ".bag":
-        raise LiveError(f"{bag_path}: not a ROS 1 bag (.bag) nor a ROS 2 bag directory (with metadata.yaml)")
-    return bag_path
 
