@@ -91,6 +91,25 @@ def test_a_scan_is_observed_when_a_later_stamp_arrives() -> None:
     assert row["scan_valid"] == 1.0 and row["od_1m"] == 0.0
 
 
+def test_tick_completes_a_scan_and_flush_observes_the_rest() -> None:
+    c = core()
+    start(c)
+    c.push(scan(T0 + 50 * MS))
+    assert c.tick(T0 + 50 * MS).rows == ()  # not past the scan's stamp yet
+    [row] = c.tick(T0 + 60 * MS).rows
+    assert row["stamp_ns"] == T0 + 50 * MS and row["scan_age_s"] == pytest.approx(0.01)
+    c.push(scan(T0 + 100 * MS))
+    [last] = c.flush().rows
+    assert last["stamp_ns"] == T0 + 100 * MS and last["scan_age_s"] == 0.0
+
+
+def test_observe_period_thins_the_rows() -> None:
+    c = core(observe_period_s=0.1)
+    out = c.push_all([costmap(T0), plan(T0), *(r for k in range(6) for r in (odom(T0 + k * 50 * MS),
+                                                                             scan(T0 + k * 50 * MS)))])
+    assert [round(r["t"], 3) for r in out.rows] == [0.0, 0.1, 0.2]
+
+
 def test_no_row_before_every_input_has_arrived() -> None:
     c = core()
     out = c.push_all([odom(T0), scan(T0), costmap(T0 + MS), scan(T0 + 2 * MS), plan(T0 + 3 * MS),
