@@ -83,3 +83,14 @@ def test_replay_of_a_missing_bag(tmp_path: Path) -> None:
     assert result.exit_code == 2
     assert re.search(r"error: .*nope\.bag: no such bag file or directory", " ".join(result.output.split()))
     assert not (tmp_path / "live").exists()
+
+
+def test_a_map_must_cover_the_knowledge_base(mission_bag: Path, models_dir: Path, tmp_path: Path) -> None:
+    narrow = tmp_path / "one.yaml"
+    text = (Path(__file__).parents[2] / "src/ctxnav/configs/reconfig/move_base.yaml").read_text()
+    narrow.write_text(text.replace("configurations: all", "configurations: [dwa_v1_a0_b0, dwa_v2_a1_b0]"))
+    result = runner.invoke(app, ["live", "replay", str(mission_bag), "--models", str(models_dir), "--system", "mros",
+                                 "--map-file", str(narrow), "--out", str(tmp_path / "live")])
+    assert result.exit_code == 2
+    assert re.search(r"one\.yaml: the knowledge base's configurations dwa_v2_a0_b1, teb_v2_a1_b1 are not in this "
+                     r"reconfiguration map", " ".join(result.output.split())), result.output
