@@ -231,6 +231,17 @@ def test_without_apply_on_request_the_transport_sets_the_running_configuration()
         c.set_running("nope")
 
 
+def test_a_fallback_to_static_estimates_is_logged() -> None:
+    from ctxnav.adapt import KnowledgeBase, make_supervisor
+
+    kb = KnowledgeBase.from_estimates({START: {"safety": 0.9, "performance": 1.0}})
+    with pytest.warns(RuntimeWarning, match="no quality models given"):
+        sup = make_supervisor("mros_qm", knowledge=kb, models=None, start_config=START)
+    c = LiveCore(start_config=START, supervisor=sup, reconfiguration_map=load_reconfiguration_map("move_base"))
+    out = c.push_all([costmap(T0), plan(T0), odom(T0), scan(T0), scan(T0 + 50 * MS)])
+    assert out.log == ("t=0.000 s: metacontroller: no quality models given; running on static estimates",)
+
+
 def test_a_supervisor_needs_a_map() -> None:
     with pytest.raises(LiveError, match="needs a reconfiguration map"):
         LiveCore(start_config=START, supervisor=Scripted())

@@ -174,6 +174,7 @@ class LiveCore:
         self._scan_max_ns = round(self.settings.scan_max_age_s * NS)
         self._costmap_max_ns = round(self.settings.costmap_max_age_s * NS)
         self.requests_sent: list[ReconfigurationRequest] = []
+        self._fallback_logged = False
 
     # --- inputs -------------------------------------------------------------------------------------
 
@@ -306,6 +307,11 @@ class LiveCore:
                 out.log.append(f"t={t:.3f} s: decision skipped: {stale}")
             return
         request = self.supervisor.on_cycle(t, metrics, self.running)
+        fallback = getattr(self.supervisor, "fallback_reason", None)
+        if fallback is not None and not self._fallback_logged:
+            # the metacontroller warns once; the transport's log must say it too
+            self._fallback_logged = True
+            out.log.append(f"t={t:.3f} s: metacontroller: {fallback}; running on static estimates")
         if request is None or request.to_config == self.running:
             if slot:
                 row["decision"] = KEEP
