@@ -2,26 +2,46 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import math
 import sys
 from collections.abc import Callable
-from functools import wraps
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
+from typer.core import TyperGroup, TyperOption
 
-app = typer.Typer(help="Context-based, self-adaptive navigation of ground mobile robots.",
-                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
-scenario_app = typer.Typer(help="Generate and draw scenarios.", no_args_is_help=True)
-app.add_typer(scenario_app, name="scenario")
+from ctxnav.errors import CtxnavError, OptionError
+
+try:  # typer 0.2x parses with its own copy of click
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - older typer on the real click
+    import click.exceptions as click_errors  # type: ignore[no-redef]
 
 console = Console(soft_wrap=True)
 err_console = Console(stderr=True, soft_wrap=True)
-F = TypeVar("F", bound=Callable[..., Any])
 
+def finite_at_least(low: float, *, strict: bool = False, unit: str = "") -> Callable[[float | None], float | None]:
+    """Return an option callback that accepts finite numbers ``>= low`` (``> low`` when ``strict``)."""
+
+    def check(value: float | None) -> float | None:
+        if value is None:
+            return value
+        bound = f"> {low:g}" if strict else f">= {low:g}"
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise typer.BadParameter(f"{value!r} is not a finite number {bound}{unit}")
+        return value
+
+    return check
+
+
+WorkersOption = Annotated[int | None, typer.Option(
+    "--workers", min=1, help="parallel workers (default: all cores; lowered to the cores and memory available)")]
 RobotOption = Annotated[str | None, typer.Option(
     "--robot", help="a packaged robot's name or a robot YAML (default: the Boxer; see ctxnav robots)")]
 NavSettingsOption = Annotated[list[str] | None, typer.Option(
@@ -30,24 +50,95 @@ NavSettingsOption = Annotated[list[str] | None, typer.Option(
                            "values)")]
 
 
-def user_errors(fn: F) -> F:
-    """Turn a subsystem error into one red line on stderr and exit code 2 (no traceback)."""
+def _option_name(param: Any, hint: str | None) -> str:
+    """Return how the user spells a parameter: its long option, or the argument's name."""
+    if param is not None:
+        opts = [o for o in getattr(param, "opts", ()) if o.startswith("--")] or list(getattr(param, "opts", ()))
+        if opts and isinstance(param, TyperOption):
+            return max(opts, key=len)
+        return str(getattr(param, "name", None) or hint or "argument").upper()
+    return (hint or "option").strip("'\"")
 
-    @wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from ctxnav.errors import user_error_types
 
+def usage_error_line(err: click_errors.UsageError) -> str:
+    """Return the one-line message of a command-line usage error (bad value, missing or unknown option)."""
+    command = err.ctx.command_path if err.ctx is not None else "ctxnav"
+    todo = f"see '{command} --help'"
+    if isinstance(err, click_errors.MissingParameter):
+        name = _option_name(err.param, err.param_hint if isinstance(err.param_hint, str) else None)
+        return f"{name}: is required ({todo})"
+    if isinstance(err, click_errors.BadParameter):
+        name = _option_name(err.param, err.param_hint if isinstance(err.param_hint, str) else None)
+        what = err.message.rstrip(".")
+        return f"{name}: {what[:1].lower() + what[1:]} ({todo})"
+    if isinstance(err, click_errors.NoSuchOption):
+        near = f"; did you mean {', '.join(err.possibilities)}?" if err.possibilities else ""
+        return f"{err.option_name}: no such option for '{command}'{near} ({todo})"
+    return f"{command}: {err.message.rstrip('.')} ({todo})"
+
+
+def print_error(message: str) -> None:
+    """Print ``error: <message>`` as one line on stderr; the message is text, never rich markup."""
+    err_console.print(Text.assemble(("error:", "bold red"), " ", message.replace("\n", " ")), soft_wrap=True,
+                      highlight=False)
+
+
+def warn(message: str) -> None:
+    """Print ``warning: <message>`` on stderr (text, never markup)."""
+    err_console.print(Text.assemble(("warning:", "yellow"), " ", message), soft_wrap=True, highlight=False)
+
+
+def user_oserror_line(err: OSError) -> str | None:
+    """Return the one-line message of an OS error the environment caused (disk full, read-only, no access)."""
+    if err.errno not in _ENVIRONMENT_ERRNOS:
+        return None
+    where = err.filename if err.filename is not None else "output"
+    return f"{where}: {err.strerror or err} (free space or choose a writable location, then rerun: it resumes)"
+
+
+_ENVIRONMENT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
+                                 errno.EMFILE, errno.ENFILE, errno.EFBIG})
+
+
+class CtxnavGroup(TyperGroup):
+    """The command group: every user-caused failure ends here as one line on stderr and exit code 2."""
+
+    def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
+             standalone_mode: bool = True, **extra: Any) -> Any:
+        """Run a command; print a ``CtxnavError``, a usage error or an environment OSError as one line, exit 2."""
         try:
-            return fn(*args, **kwargs)
-        except user_error_types() as err:
-            err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
-            raise typer.Exit(2) from None
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_errors.NoArgsIsHelpError:
+            rv = 2  # the help was printed when the error was made
+        except click_errors.UsageError as err:
+            print_error(usage_error_line(err))
+            rv = 2
+        except CtxnavError as err:
+            print_error(str(err))
+            rv = 2
+        except typer.Abort:
+            rv = 130
+        except OSError as err:
+            line = user_oserror_line(err)
+            if line is None:
+                raise
+            print_error(line)
+            rv = 2
+        code = rv if isinstance(rv, int) else 0
+        if code == 130:  # typer turns Ctrl-C into exit code 130
+            print_error("interrupted (rerun the same command to resume where it stopped)")
+        if standalone_mode:
+            sys.exit(code)
+        return code
 
-    return wrapper  # type: ignore[return-value]
+
+app = typer.Typer(cls=CtxnavGroup, help="Context-based, self-adaptive navigation of ground mobile robots.",
+                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
+scenario_app = typer.Typer(help="Generate and draw scenarios.", no_args_is_help=True)
+app.add_typer(scenario_app, name="scenario")
 
 
 @scenario_app.command("corridor")
-@user_errors
 def scenario_corridor(
     width: Annotated[float, typer.Option("--width", help="corridor width w in metres (paper: 4, 3, 2)")],
     clutter: Annotated[float, typer.Option("--clutter", help="C: square metres per obstacle (paper: 8, 4)")],
@@ -65,7 +156,6 @@ def scenario_corridor(
 
 
 @scenario_app.command("store")
-@user_errors
 def scenario_store(
     mission: Annotated[int, typer.Option("--mission", min=1, max=3, help="1: Area1, 2: Area2, 3: both")],
     out: Annotated[Path, typer.Option("--out", help="output directory")],
@@ -79,7 +169,6 @@ def scenario_store(
 
 
 @scenario_app.command("show")
-@user_errors
 def scenario_show(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
     out: Annotated[Path, typer.Option("--out", help="PNG to write")],
@@ -99,7 +188,6 @@ def scenario_show(
 
 
 @app.command("configs")
-@user_errors
 def configs(
     extra: Annotated[list[Path] | None, typer.Option("--file", help="extra configuration YAML (repeatable)")] = None,
 ) -> None:
@@ -114,7 +202,6 @@ def configs(
 
 
 @app.command("robots")
-@user_errors
 def robots(
     robot: Annotated[str | None, typer.Argument(help="a packaged robot's name or a robot YAML to show")] = None,
 ) -> None:
@@ -136,16 +223,16 @@ def robots(
 
 
 @app.command("run")
-@user_errors
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
     out: Annotated[Path, typer.Option("--out", help="run directory to write")],
     config: Annotated[str | None, typer.Option("--config", help="local-planner configuration name")] = None,
     system: Annotated[str | None, typer.Option("--system", help="fixed:<config> | mros | mros_qm")] = None,
     models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
-    seed: Annotated[int, typer.Option("--seed", help="seed of obstacles and sensor noise")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="seed of obstacles and sensor noise")] = 0,
     config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
-    delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+    delay: Annotated[float, typer.Option("--reconfiguration-delay", callback=finite_at_least(0.0, unit=" s"),
+                                         help="seconds stopped per switch")] = 0.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
     stop_on_contact: Annotated[bool, typer.Option("--stop-on-contact",
@@ -159,8 +246,8 @@ def run(
     from ctxnav.world.scenario import load_scenario
 
     if (config is None) == (system is None):
-        err_console.print("[bold red]error:[/] give exactly one of --config NAME or --system SYSTEM")
-        raise typer.Exit(2)
+        raise OptionError("--config/--system: give exactly one of --config NAME or --system SYSTEM "
+                          "(see 'ctxnav run --help')")
     check_output_dir(out, "run")  # refuse a directory we may not replace before the mission, not after it
     sc = load_scenario(scenario)
     description, settings = resolve_stack(robot, tuple(nav_settings or ()), stop_on_contact)
@@ -173,8 +260,7 @@ def run(
         parse_system(system)
         config = start_config(system)
         if system != f"fixed:{config}" and models is None:
-            err_console.print(f"[bold red]error:[/] --system {system} needs --models DIR (estimates.json)")
-            raise typer.Exit(2)
+            raise OptionError(f"--system {system}: needs --models DIR (give the directory ctxnav train wrote)")
         job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
         factory = supervisor_factory(job)
     get_configuration(config, configurations)
@@ -187,7 +273,6 @@ def run(
 
 
 @app.command("observe-bag")
-@user_errors
 def observe_bag(
     bag: Annotated[Path, typer.Argument(help="ROS 1 .bag file or ROS 2 bag directory")],
     out: Annotated[Path, typer.Option("--out", help="Parquet file to write")],
@@ -198,8 +283,10 @@ def observe_bag(
     plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/move_base/NavfnROS/plan",
     robot: Annotated[str | None, typer.Option(help="packaged robot name or robot YAML (footprint, lidar mount; "
                                                    "its width is r_width)")] = None,
-    a_max: Annotated[float, typer.Option(help="braking deceleration for safety, m/s²")] = 0.5,
-    v_max: Annotated[float, typer.Option(help="maximum speed for performance, m/s")] = 1.0,
+    a_max: Annotated[float, typer.Option(callback=finite_at_least(0.0, strict=True, unit=" m/s²"),
+                                         help="braking deceleration for safety, m/s²")] = 0.5,
+    v_max: Annotated[float, typer.Option(callback=finite_at_least(0.0, strict=True, unit=" m/s"),
+                                         help="maximum speed for performance, m/s")] = 1.0,
 ) -> None:
     """Compute the observer columns from a recorded ROS bag (no ROS installation needed)."""
     from ctxnav.observe import ObserverSettings
@@ -213,13 +300,12 @@ def observe_bag(
 
 
 @app.command("collect")
-@user_errors
 def collect(
     out: Annotated[Path, typer.Option("--out", help="campaign directory (resumes if it exists)")],
     quick: Annotated[bool, typer.Option("--quick", help="reduced matrix for the demo and CI")] = False,
     spec: Annotated[Path | None, typer.Option("--spec", help="campaign spec YAML")] = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
-    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers (default: all cores)")] = None,
+    workers: WorkersOption = None,
     address: Annotated[str | None, typer.Option("--address", help="Ray cluster address")] = None,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
@@ -236,7 +322,7 @@ def collect(
                                                "nav_settings": list(nav_settings or campaign.nav_settings)})
     resolve_stack(campaign.robot, tuple(campaign.nav_settings))  # fail here, not in every worker
     report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address),
-                         warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+                         warn=warn)
     console.print(f"{report.total} runs: {report.skipped} already done, {report.ran} ran, {report.failed} failed "
                   f"in {report.wall_time_s:.0f} s")
     if report.failed:
@@ -244,7 +330,6 @@ def collect(
 
 
 @app.command("analyze")
-@user_errors
 def analyze(
     data: Annotated[Path, typer.Argument(help="campaign directory")],
     out: Annotated[Path, typer.Option("--out", help="report directory")],
@@ -262,13 +347,12 @@ def analyze(
 
 
 @app.command("train")
-@user_errors
 def train(
     data: Annotated[Path, typer.Argument(help="campaign directory")],
     out: Annotated[Path, typer.Option("--out", help="models directory")],
     features: Annotated[str | None, typer.Option("--features", help="NARROWNESS,OD columns")] = None,
     analysis: Annotated[Path | None, typer.Option("--analysis", help="use the picks of an analyze report")] = None,
-    seed: Annotated[int, typer.Option("--seed", help="seed of the splits and learners")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="seed of the splits and learners")] = 0,
 ) -> None:
     """Train one safety model per configuration; score on held-out corridors and the store."""
     from ctxnav.data import load
@@ -283,23 +367,22 @@ def train(
     if features is not None:
         parts = tuple(p.strip() for p in features.split(","))
         if len(parts) != 2:
-            err_console.print("[bold red]error:[/] --features takes NARROWNESS_COLUMN,OD_COLUMN")
-            raise typer.Exit(2)
+            raise OptionError(f"--features: {features!r} is not two columns (give NARROWNESS_COLUMN,OD_COLUMN)")
         chosen = parts  # type: ignore[assignment]
     train_models(load(data), out, features=chosen, seed=seed)
     console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)")
 
 
 @app.command("experiment")
-@user_errors
 def experiment(
     models: Annotated[Path, typer.Option("--models", help="models directory")],
     out: Annotated[Path, typer.Option("--out", help="experiment directory (resumes if it exists)")],
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeded runs per mission and system")] = 4,
     quick: Annotated[bool, typer.Option("--quick", help="2 runs per mission and system")] = False,
-    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
+    workers: WorkersOption = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
-    delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+    delay: Annotated[float, typer.Option("--reconfiguration-delay", callback=finite_at_least(0.0, unit=" s"),
+                                         help="seconds stopped per switch")] = 0.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
 ) -> None:
@@ -311,18 +394,17 @@ def experiment(
     resolve_stack(robot, tuple(nav_settings or ()))
     result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
                             backend=make_backend(backend, workers=workers), reconfiguration_delay_s=delay,
-                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False),
+                            warn=warn,
                             robot=robot, nav_settings=tuple(nav_settings or ()))
     console.print((out / "results.md").read_text())
     console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}")
 
 
 @app.command("reproduce")
-@user_errors
 def reproduce(
     out: Annotated[Path, typer.Option("--out", help="output directory")],
     quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (the demo: about 10 min on 2 cores)")] = False,
-    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
+    workers: WorkersOption = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
@@ -341,7 +423,6 @@ def reproduce(
 
 
 @app.command("evaluate")
-@user_errors
 def evaluate(
     out: Annotated[Path, typer.Option("--out", help="evaluation directory (resumes if it exists)")],
     configs: Annotated[str, typer.Option("--configs", help="all | dwa | teb | NAME,NAME,...")] = "all",
@@ -379,7 +460,7 @@ def evaluate(
     asked = {"configs": configs, "scenarios": scenario_specs, "seeds": seeds, "config_files": list(files),
              "figures": figures, "backend": backend, "workers": workers, "robot": robot, "nav_settings": list(stack)}
     report = run_evaluation(out, request, backend=runner, asked=asked,
-                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+                            warn=warn)
     table = Table("config", "scenario", "runs", "reached", "contacts", "time (s)", "speed share", "< ½ speed",
                   "safety < 0.6 (s)", "avg safety", "outcomes")
     for r in report.table.itertuples(index=False):
@@ -401,7 +482,6 @@ def evaluate(
 
 
 @app.command("bench")
-@user_errors
 def bench(
     names: Annotated[list[str] | None, typer.Argument(help="sim dwa teb costmap observe models reason loop")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object per line per figure")] = False,
@@ -414,8 +494,7 @@ def bench(
     chosen = names or list(known)
     for name in chosen:
         if name not in known:
-            err_console.print(f"[bold red]error:[/] unknown benchmark {name!r} (known: {', '.join(known)})")
-            raise typer.Exit(2)
+            raise OptionError(f"NAMES: unknown benchmark {name!r} (give one of {', '.join(known)})")
     table = Table("benchmark", "value", "unit", "baseline", "ratio")
     for name in chosen:
         for fig in run_benchmark(known[name], quick=quick):

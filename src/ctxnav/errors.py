@@ -1,21 +1,24 @@
-"""The error types the command line turns into one line and exit code 2."""
+"""The one root of every error a user can cause; the command line prints it as one line and exits with 2."""
 
 from __future__ import annotations
 
 
-def user_error_types() -> tuple[type[BaseException], ...]:
-    """Return every subsystem's error base class (imported lazily so the CLI starts fast)."""
-    from ctxnav.world.errors import WorldError
+class CtxnavError(Exception):
+    """A user-caused failure (a bad file, option or environment); the message names the file or option.
 
-    types: list[type[BaseException]] = [WorldError]
-    for module, name in (("ctxnav.nav.errors", "NavError"), ("ctxnav.observe.errors", "ObserverError"),
-                         ("ctxnav.data.errors", "DatasetError"), ("ctxnav.models.errors", "ModelError"),
-                         ("ctxnav.adapt.errors", "AdaptError"),
-                         ("ctxnav.experiments.errors", "ExperimentError"),
-                         ("ctxnav.evaluate.errors", "EvaluateError")):
-        try:
-            mod = __import__(module, fromlist=[name])
-        except ImportError:
-            continue
-        types.append(getattr(mod, name))
-    return tuple(types)
+    Messages read ``<file or option>: <what is wrong> (<what to do>)``; the command line prefixes ``error:``.
+    Anything that is not a ``CtxnavError`` is an internal bug and keeps its traceback.
+    """
+
+
+class OptionError(CtxnavError):
+    """A command-line option has a value no command can use (``--workers 0``, ``--a-max -1``, ...)."""
+
+
+class WriteError(CtxnavError):
+    """An output file cannot be written (disk full, read-only, no permission); the partial output is removed."""
+
+
+def user_error_types() -> tuple[type[BaseException], ...]:
+    """Return the error types the command line reports without a traceback."""
+    return (CtxnavError,)

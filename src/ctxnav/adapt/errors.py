@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class AdaptError(Exception):
+
+class AdaptError(CtxnavError):
     """Base error of the adaptation subsystem; the message names the file and field."""

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class DatasetError(Exception):
+
+class DatasetError(CtxnavError):
     """A run directory, campaign or dataset is missing, corrupt or inconsistent; names the file."""
 
 

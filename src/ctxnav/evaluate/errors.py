@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class EvaluateError(Exception):
+
+class EvaluateError(CtxnavError):
     """An evaluation was asked for with a bad option or output directory; the message names the option or file."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class ExperimentError(Exception):
+
+class ExperimentError(CtxnavError):
     """An experiment cannot run or its outputs are inconsistent; the message names the file."""

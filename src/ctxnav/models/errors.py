@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class ModelError(Exception):
+
+class ModelError(CtxnavError):
     """Base error of the models subsystem; the message names the file or column and field."""
 
 

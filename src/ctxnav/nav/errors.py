@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class NavError(Exception):
+
+class NavError(CtxnavError):
     """Base error of the navigation subsystem; the message names the field or the poses involved."""
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class ObserverError(Exception):
+
+class ObserverError(CtxnavError):
     """An observer received input it cannot measure (bad scan geometry, bad costmap, bad settings)."""
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-class WorldError(Exception):
+
+class WorldError(CtxnavError):
     """Base error of the world subsystem; the message names the file and field."""
 
 

@@ -17,11 +17,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ctxnav.errors import CtxnavError
+
 __all__ = ["Footprint", "FootprintError", "convex_fill_cells", "outline_cells", "point_polygon_distance",
            "polygon_overlaps_circle", "polygon_overlaps_polygon", "transform_polygon"]
 
 
-class FootprintError(ValueError):
+class FootprintError(CtxnavError, ValueError):
     """A footprint polygon is open, degenerate, self-intersecting or not finite."""
 
 
