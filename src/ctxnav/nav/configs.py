@@ -26,7 +26,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from ctxnav.nav.errors import ConfigError
-from ctxnav.validation import first_error
+from ctxnav.validation import first_error, planner_parameter_problem
 
 if TYPE_CHECKING:
     from ctxnav.nav.planner import LocalPlanner
@@ -66,13 +66,18 @@ def planner_config(configuration: PlannerConfiguration) -> BaseModel:
             names the file, the configuration and the field).
     """
     config_cls, _ = _planner_classes(configuration)
+    prefix = f"{configuration.source}: " if configuration.source else ""
     try:
-        return config_cls(**configuration.params)
+        typed = config_cls(**configuration.params)
     except ValidationError as err:
         where, msg = first_error(err)
-        prefix = f"{configuration.source}: " if configuration.source else ""
         field_part = f" field '{where}':" if where != "<root>" else ""
         raise ConfigError(f"{prefix}configuration '{configuration.name}':{field_part} {msg}") from err
+    # ROS's dynamic_reconfigure ranges and the bounds that keep a cycle's work finite
+    problem = planner_parameter_problem(configuration.planner, configuration.params)
+    if problem is not None:
+        raise ConfigError(f"{prefix}configuration '{configuration.name}': field '{problem[0]}': {problem[1]}")
+    return typed
 
 
 def make_planner(configuration: PlannerConfiguration, robot: RobotDescription | None = None,
