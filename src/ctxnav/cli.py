@@ -42,6 +42,9 @@ def finite_at_least(low: float, *, strict: bool = False, unit: str = "") -> Call
 
 WorkersOption = Annotated[int | None, typer.Option(
     "--workers", min=1, help="parallel workers (default: all cores; lowered to the cores and memory available)")]
+PartialModelsOption = Annotated[bool, typer.Option(
+    "--allow-partial-models", help="mros_qm: a model file that does not load is a warning, its design runs on its "
+                                   "static estimate (the summary names it); default: an error")]
 RobotOption = Annotated[str | None, typer.Option(
     "--robot", help="a packaged robot's name or a robot YAML (default: the Boxer; see ctxnav robots)")]
 NavSettingsOption = Annotated[list[str] | None, typer.Option(
@@ -238,6 +241,7 @@ def run(
     stop_on_contact: Annotated[bool, typer.Option("--stop-on-contact",
                                                   help="end the mission at the first contact (outcome contact)")]
         = False,
+    allow_partial_models: PartialModelsOption = False,
 ) -> None:
     """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
     from ctxnav.data.outdir import check_output_dir
@@ -261,7 +265,13 @@ def run(
         config = start_config(system)
         if system != f"fixed:{config}" and models is None:
             raise OptionError(f"--system {system}: needs --models DIR (give the directory ctxnav train wrote)")
-        job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
+        job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay,
+                            allow_partial_models=allow_partial_models)
+        if system == "mros_qm" and models is not None:
+            from ctxnav.experiments.experiment import load_knowledge_models
+            from ctxnav.models import load_estimates
+
+            load_knowledge_models(models, list(load_estimates(models)), allow_partial=allow_partial_models, warn=warn)
         factory = supervisor_factory(job)
     get_configuration(config, configurations)
     summary = execute_run_into(RunRequest(scenario=sc, config=config, seed=seed, system=system, robot=description,
@@ -385,6 +395,7 @@ def experiment(
                                          help="seconds stopped per switch")] = 0.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
+    allow_partial_models: PartialModelsOption = False,
 ) -> None:
     """Compare S0, S1, MROS and MROS_qm on store missions 1-3."""
     from ctxnav.data.backends import make_backend
@@ -394,10 +405,13 @@ def experiment(
     resolve_stack(robot, tuple(nav_settings or ()))
     result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
                             backend=make_backend(backend, workers=workers), reconfiguration_delay_s=delay,
-                            warn=warn,
-                            robot=robot, nav_settings=tuple(nav_settings or ()))
-    console.print((out / "results.md").read_text())
-    console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}")
+                            warn=warn, robot=robot, nav_settings=tuple(nav_settings or ()),
+                            allow_partial_models=allow_partial_models)
+    console.print((out / "results.md").read_text(), markup=False)
+    console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}", markup=False)
+    if result.failures:
+        warn(f"{len(result.failures)} runs failed (errors in {out / 'failures'}); rerun the same command to retry them")
+        raise typer.Exit(1)
 
 
 @app.command("reproduce")

@@ -165,6 +165,8 @@ class KnowledgeBase:
                     raise AdaptError(f"{where}.estimates.{qa}: not a quality attribute (known: {qa_names})")
                 if not math.isfinite(value):
                     raise AdaptError(f"{where}.estimates.{qa}: must be a finite number, got {value}")
+                if not 0.0 <= value <= 1.0:  # safety and normalised performance both live in [0, 1]
+                    raise AdaptError(f"{where}.estimates.{qa}: must be in [0, 1], got {value} (design '{fd.name}')")
             missing = sorted(required - set(fd.estimates))
             if missing:
                 raise AdaptError(f"{where}.estimates: missing {missing} (design '{fd.name}')")

@@ -141,7 +141,8 @@ class Metacontroller:
     """MAPE-K loop over a knowledge base, optionally with per-design quality models (implements Supervisor)."""
 
     def __init__(self, knowledge: KnowledgeBase, *, models: Mapping[str, QualityModel] | None = None,
-                 settings: MetacontrollerSettings | None = None, start_config: str | None = None) -> None:
+                 settings: MetacontrollerSettings | None = None, start_config: str | None = None,
+                 allow_partial_models: bool = False) -> None:
         """Prepare the design table and the monitors.
 
         Args:
@@ -151,6 +152,8 @@ class Metacontroller:
                 one warning.
             settings: timing and smoothing; defaults as in the paper's MROS set-up.
             start_config: if given, checked to be a design of the knowledge base.
+            allow_partial_models: designs without a model use their static safety estimate while the others
+                use their models (``designs_without_model`` names them); without it a missing model falls back.
 
         Raises:
             AdaptError: ``start_config`` is not a design.
@@ -172,11 +175,13 @@ class Metacontroller:
                                for fd in designs)
         self._qa_columns = tuple((qa.name, qa.column) for qa in knowledge.quality_attributes)
         self.fallback_reason: str | None = None
+        self.designs_without_model: tuple[str, ...] = ()
+        self._allow_partial = allow_partial_models
         self._use_models = models is not None
-        self._predictors: tuple[tuple[Any, str, str], ...] = ()
+        self._predictors: tuple[tuple[Any, str, str] | None, ...] = ()
         if models is not None:
             self._predictors = self._bind_models(models)
-        env_columns = tuple(dict.fromkeys(c for _, n, o in self._predictors for c in (n, o)))
+        env_columns = tuple(dict.fromkeys(c for p in self._predictors if p is not None for c in p[1:]))
         self._env_columns = env_columns
         self._monitor = Monitor([c for _, c in self._qa_columns] + list(env_columns),
                                 period_s=self.settings.monitor_period_s, window=self.settings.smoothing_samples)
@@ -186,6 +191,12 @@ class Metacontroller:
         self._running = -1
         self._error_log: dict[int, float] = {}  # design index -> time of its last measured violation
         self._adaptations: list[Adaptation] = []
+
+    def summary_info(self) -> dict[str, Any]:
+        """Return what the run's summary records about the models (used, fallback, designs without one)."""
+        without = self.designs_without_model if self._use_models else tuple(fd.config for fd in self._designs)
+        return {"models_used": self._use_models, "models_fallback": self.fallback_reason,
+                "designs_without_model": list(without)}
 
     @property
     def uses_models(self) -> bool:
@@ -333,7 +344,11 @@ class Metacontroller:
     def _predict(self, environment: Mapping[str, float]) -> list[float] | None:
         """Return every design's predicted safety clipped to [0, 1], or None after falling back."""
         out = []
-        for k, (predict, n_col, od_col) in enumerate(self._predictors):
+        for k, predictor in enumerate(self._predictors):
+            if predictor is None:  # allowed partial models: this design keeps its static estimate
+                out.append(self._static_safety[k])
+                continue
+            predict, n_col, od_col = predictor
             try:
                 value = float(predict(environment[n_col], environment[od_col]))
             except Exception as err:  # any failure of a user model must not stop the mission
@@ -345,18 +360,25 @@ class Metacontroller:
             out.append(min(1.0, max(0.0, value)))
         return out
 
-    def _bind_models(self, models: Mapping[str, QualityModel]) -> tuple[tuple[Any, str, str], ...]:
-        """Return (predict, narrowness column, OD column) per design, or () after falling back."""
+    def _bind_models(self, models: Mapping[str, QualityModel]) -> tuple[tuple[Any, str, str] | None, ...]:
+        """Return (predict, narrowness column, OD column) per design (None: no model), or () after falling back."""
         if not models:
             self._fall_back("no quality models given")
             return ()
         missing = [fd.config for fd in self._designs if models.get(fd.config) is None]
-        if missing:
+        if missing and not self._allow_partial:
             self._fall_back(f"no quality model for {', '.join(missing)}")
             return ()
-        bound = []
+        self.designs_without_model = tuple(missing)
+        if len(missing) == len(self._designs):
+            self._fall_back("no design has a quality model")
+            return ()
+        bound: list[tuple[Any, str, str] | None] = []
         for fd in self._designs:
-            model = models[fd.config]
+            model = models.get(fd.config)
+            if model is None:
+                bound.append(None)
+                continue
             features = getattr(model, "features", None)
             predict = getattr(model, "predict", None)
             if (not callable(predict) or not isinstance(features, tuple | list) or len(features) != 2

@@ -67,8 +67,8 @@ def start_config(system: str) -> str:
 
 
 def make_supervisor(system: str, *, knowledge: KnowledgeBase, models: Mapping[str, QualityModel] | None = None,
-                    start_config: str = DEFAULT_START_CONFIG,
-                    settings: MetacontrollerSettings | None = None) -> Supervisor | None:
+                    start_config: str = DEFAULT_START_CONFIG, settings: MetacontrollerSettings | None = None,
+                    allow_partial_models: bool = False) -> Supervisor | None:
     """Build the supervisor of a system.
 
     Args:
@@ -78,6 +78,8 @@ def make_supervisor(system: str, *, knowledge: KnowledgeBase, models: Mapping[st
             static estimates with a warning.
         start_config: the configuration the mission starts with; must be a design for mros/mros_qm.
         settings: loop timing and smoothing.
+        allow_partial_models: ``mros_qm`` designs without a model run on their static estimate (see
+            ``Metacontroller``).
 
     Returns:
         None for a fixed system (nothing supervises it), else a ``Metacontroller``.
@@ -92,4 +94,4 @@ def make_supervisor(system: str, *, knowledge: KnowledgeBase, models: Mapping[st
         return Metacontroller(knowledge, models=None, settings=settings, start_config=start_config)
     # an empty mapping (not None) makes the metacontroller warn that the models are missing
     return Metacontroller(knowledge, models=models if models is not None else {}, settings=settings,
-                          start_config=start_config)
+                          start_config=start_config, allow_partial_models=allow_partial_models)

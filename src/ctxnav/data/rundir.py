@@ -150,6 +150,9 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
                     "env_type": request.scenario.env_type, **dict(request.keys)})
     if request.system:
         summary["system"] = request.system
+    info = getattr(supervisor, "summary_info", None)
+    if callable(info):  # e.g. which designs of mros_qm ran without a model
+        summary["supervisor"] = info()
     write_parquet_atomic(frame, out / TIMESERIES)
     if figure:
         from ctxnav.nav.plot import save_mission_figure

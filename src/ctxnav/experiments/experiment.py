@@ -37,11 +37,43 @@ class ExperimentJob:
     reconfiguration_delay_s: float = 0.0
     robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
     nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
+    allow_partial_models: bool = False  # mros_qm: designs without a loadable model keep their static estimate
 
     @property
     def run_id(self) -> str:
         """Directory name of the run."""
         return f"m{self.mission}__{self.system.replace(':', '-')}__s{self.seed}"
+
+
+def load_knowledge_models(models_dir: str | Path, configs: Sequence[str], *, allow_partial: bool = False,
+                          warn: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Return configuration -> quality model for every configuration the knowledge base uses.
+
+    Each configuration needs ``<config>.json`` in ``models_dir`` that loads (valid JSON, schema, finite
+    numbers, its own configuration name). With ``allow_partial`` a file that does not load is a warning and
+    the configuration is left out (its design runs on its static estimate).
+
+    Raises:
+        ModelFileError: a configuration's model file is missing or does not load (naming the file), and
+            ``allow_partial`` is False.
+    """
+    from ctxnav.models.errors import ModelFileError
+    from ctxnav.models.modelfile import build_model, read_model_file
+
+    models: dict[str, Any] = {}
+    for config in configs:
+        path = Path(models_dir) / f"{config}.json"
+        try:
+            if not path.is_file():
+                raise ModelFileError(f"{path}: model file does not exist")
+            models[config] = build_model(read_model_file(path))
+        except ModelFileError as err:
+            if not allow_partial:
+                raise ModelFileError(f"{err} (mros_qm needs a model for every configuration of the knowledge "
+                                     f"base: run ctxnav train again, or pass --allow-partial-models)") from None
+            if warn is not None:
+                warn(f"{err}; design '{config}' runs on its static estimate (--allow-partial-models)")
+    return models
 
 
 def experiment_seeds(runs: int, base: int = 100) -> list[int]:
@@ -58,14 +90,11 @@ def supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
     models: dict[str, Any] | None = None
     estimates: dict[str, Any] = {}
     if job.models_dir:
-        from ctxnav.models import load, load_estimates
+        from ctxnav.models import load_estimates
 
         estimates = load_estimates(job.models_dir)
         if job.system == "mros_qm":
-            try:
-                models = load(job.models_dir)
-            except Exception:  # the metacontroller runs on static estimates and says so
-                models = None
+            models = load_knowledge_models(job.models_dir, list(estimates), allow_partial=job.allow_partial_models)
     knowledge = KnowledgeBase.from_estimates(estimates) if estimates else None
     settings = MetacontrollerSettings(reconfiguration_delay_s=job.reconfiguration_delay_s)
 
@@ -73,7 +102,7 @@ def supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
         if knowledge is None:
             return None
         return make_supervisor(job.system, knowledge=knowledge, models=models, start_config=start_config(job.system),
-                               settings=settings)
+                               settings=settings, allow_partial_models=job.allow_partial_models)
 
     return factory
 
@@ -111,7 +140,7 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
                    missions: Sequence[int] = (1, 2, 3), systems: Sequence[str] = DEFAULT_SYSTEMS,
                    backend: Backend | None = None, progress: bool = True, reconfiguration_delay_s: float = 0.0,
                    warn: Callable[[str], None] = print, robot: str | None = None,
-                   nav_settings: Sequence[str] = ()) -> ExperimentResult:
+                   nav_settings: Sequence[str] = (), allow_partial_models: bool = False) -> ExperimentResult:
     """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png.
 
     Raises:
@@ -127,6 +156,12 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
         from ctxnav.experiments.errors import ExperimentError
 
         raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
+    if models_dir is not None and any(parse_system(s).kind == "mros_qm" for s in systems):
+        from ctxnav.models import load_estimates
+
+        # before any run: every mros_qm run would otherwise find the same broken file
+        load_knowledge_models(models_dir, list(load_estimates(models_dir)), allow_partial=allow_partial_models,
+                              warn=warn)
     root = prepare_output_dir(out_dir, "experiment")
     (root / "runs").mkdir(exist_ok=True)
     jobs = []
@@ -136,7 +171,8 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
             write_store(path.parent, m)
         for seed in experiment_seeds(runs):
             jobs += [ExperimentJob(m, system, seed, str(path), str(models_dir) if models_dir else None, str(root),
-                                   reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings))
+                                   reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings),
+                                   allow_partial_models)
                      for system in systems]
     todo = []
     for job in jobs:
@@ -162,6 +198,11 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
 
         (backend or LocalBackend()).run(execute_experiment_job, todo, on_done)
     results = collect_results(root, jobs)
+    if results.empty:
+        from ctxnav.experiments.errors import ExperimentError
+
+        raise ExperimentError(f"{root}: none of the {len(jobs)} runs finished, so no table or figure was written "
+                              f"(see the errors in {root / 'failures'}; rerun the same command to retry)")
     summary = summarize_results(results)
     write_tables(root, results, summary)
     from ctxnav.experiments.plot import save_experiment_figure
