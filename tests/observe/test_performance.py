@@ -204,3 +204,21 @@ def test_windowed_projection_matches_the_full_search(seed: int, frac: float, off
     full = project_onto_plan(xy, cum, p[0], p[1], -1, 20)
     hint = min(max(full[1] + shift, 0), 198)
     assert project_onto_plan(xy, cum, p[0], p[1], hint, 20)[0] == pytest.approx(full[0], abs=1e-12)
+
+
+def test_an_odometry_jump_is_no_progress_and_is_counted():
+    import numpy as np
+
+    from ctxnav.nav.planner import GlobalPlan
+    from ctxnav.observe.performance import PerformanceObserver
+
+    plan = GlobalPlan(np.array([[x, 0.0, 0.0] for x in np.linspace(0.0, 2e6, 11)]))
+    obs = PerformanceObserver(window_s=2.0, v_max=1.0)
+    obs.update(0.0, 0.0, 0.0, plan)
+    obs.update(1.0, 0.5, 0.0, plan)  # 0.5 m in 1 s: driven
+    value = obs.update(1.1, 1e6, 0.0, plan)  # 10⁶ m in 0.1 s: a jump, not progress
+    assert obs.jumps == 1
+    assert value == pytest.approx(0.5 / (1.0 * 1.1))
+    after = obs.update(2.1, 1e6 + 0.5, 0.0, plan)  # driving on from the new position counts again
+    # the window keeps the steps that start at 1.0 s (the jump: 0 m) and 1.1 s (0.5 m), spanning 1.1 s
+    assert after == pytest.approx(0.5 / 1.1)

@@ -31,6 +31,10 @@ from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.errors import ObserverError
 
 _SEARCH_HALF_WINDOW = 20  # segments either side of the previous projection
+# an odometry jump: a position change no ground robot drives between two updates (faster than
+# JUMP_SPEED_MPS, beyond JUMP_SLACK_M of localisation noise); it counts as no progress
+JUMP_SPEED_MPS = 10.0
+JUMP_SLACK_M = 0.5
 _TIME_EPS_S = 1e-9
 
 
@@ -118,6 +122,7 @@ class PlanProgress:
         self._hint = -1
         self._s = 0.0
         self._prev: tuple[float, float, float] | None = None  # (t, x, y) of the last update
+        self.jumps = 0  # odometry jumps seen since the reset (each recorded as no progress)
 
     def _take_plan(self, plan: GlobalPlan) -> None:
         """Adopt a new plan: its vertices and cumulative arc lengths."""
@@ -135,7 +140,8 @@ class PlanProgress:
         """Record the position at time ``t``; return (time of the last position, advance since it).
 
         Both positions are projected onto ``plan`` (None or empty: no progress); the first call returns
-        (None, 0.0).
+        (None, 0.0). An odometry jump (farther than ``JUMP_SLACK_M + JUMP_SPEED_MPS · dt``) advances 0
+        and is counted in ``jumps``: a relocalised robot has not driven the distance.
 
         Raises:
             ObserverError: if time goes backwards or a value is not finite.
@@ -145,6 +151,9 @@ class PlanProgress:
         prev = self._prev
         if prev is not None and t < prev[0]:
             raise ObserverError(f"time went backwards: {t} s after {prev[0]} s")
+        jumped = prev is not None and math.hypot(x - prev[1], y - prev[2]) > (
+            JUMP_SLACK_M + JUMP_SPEED_MPS * (t - prev[0]))
+        self.jumps += int(jumped)
         if plan is None or len(plan) == 0:
             self._plan = None
             advance = 0.0
@@ -154,8 +163,10 @@ class PlanProgress:
                 self._take_plan(plan)
                 if prev is not None:
                     self._s = self._project(prev[1], prev[2])
+            if jumped:
+                self._hint = -1  # the projection window around the old position means nothing now
             s = self._project(x, y)
-            advance = s - self._s if prev is not None else 0.0
+            advance = s - self._s if prev is not None and not jumped else 0.0
             self._s = s
         self._prev = (t, x, y)
         return (None if prev is None else prev[0]), advance
@@ -251,3 +262,8 @@ class PerformanceObserver:
     def value(self) -> float:
         """Return the performance of the last update (0.0 before two updates or over a zero-length window)."""
         return self._window.value()
+
+    @property
+    def jumps(self) -> int:
+        """Return the odometry jumps seen since the reset (each recorded as no progress)."""
+        return self._progress.jumps

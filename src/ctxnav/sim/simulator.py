@@ -127,6 +127,12 @@ class Simulator:
         ``options`` may give ``obstacles`` (a list of ``Obstacle``) to skip spawning, or ``start`` (a Pose).
         """
         options = options or {}
+        start = options.get("start", self.scenario.start)
+        if not all(math.isfinite(v) for v in (start.x, start.y, start.yaw)):
+            from ctxnav.world.errors import ScenarioError
+
+            raise ScenarioError(f"start pose ({start.x}, {start.y}, {start.yaw}) is not finite "
+                                f"(give a finite x, y and yaw)")
         self._rng = np.random.default_rng(seed)
         # obstacle layout and sensor noise draw from independent streams of the same seed
         layout_rng, self._noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
@@ -140,7 +146,7 @@ class Simulator:
         # thin obstacles need closer checks along a step so the footprint cannot pass over one
         thinnest = min((ob.size for ob in self._obstacles), default=math.inf)
         self._sweep_m = min(self.config.sweep_step_m, 0.5 * self.grid.resolution, 0.5 * thinnest)
-        self._state = RobotState(options.get("start", self.scenario.start))
+        self._state = RobotState(start)
         self._goal = self.scenario.goal
         self._t = 0.0
         self._contact = self._collides(self._state.pose)

@@ -21,6 +21,9 @@ UNKNOWN = -1
 # Pixel values ROS map_saver writes for trinary maps.
 _SAVE_FREE, _SAVE_OCCUPIED, _SAVE_UNKNOWN = 254, 0, 205
 _MODES = ("trinary", "scale", "raw")
+# maps larger than this are refused before their image is decoded (10⁸ cells: 1 km × 1 km at 0.1 m, ~1 GB
+# of costmap); $CTXNAV_MAX_MAP_CELLS or load_map(max_cells=...) changes it
+MAX_MAP_CELLS = 100_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,13 +133,18 @@ def _field(meta: dict, key: str, kind: type, path: Path, default: object = None)
     raise MapError(f"{path}: field '{key}' must be {kind.__name__}, got {value!r}")
 
 
-def load_map(yaml_path: str | os.PathLike) -> OccupancyMap:
+def load_map(yaml_path: str | os.PathLike, *, max_cells: int | None = None) -> OccupancyMap:
     """Load a ROS map_server map from its YAML file.
 
+    ``max_cells`` (default ``$CTXNAV_MAX_MAP_CELLS`` or 10⁸) bounds width × height, checked on the image
+    header before any pixel is decoded.
+
     Raises:
-        MapError: the YAML or image is missing or malformed; the message names file and field.
+        MapError: the YAML or image is missing or malformed, or the image has more cells than allowed; the
+            message names file and field.
     """
     path = Path(yaml_path)
+    limit = max_cells if max_cells is not None else int(os.environ.get("CTXNAV_MAX_MAP_CELLS", MAX_MAP_CELLS))
     try:
         text = path.read_text()
     except OSError as err:
@@ -167,13 +175,20 @@ def load_map(yaml_path: str | os.PathLike) -> OccupancyMap:
 
     image_path = (path.parent / image_name) if not os.path.isabs(image_name) else Path(image_name)
     try:
-        with Image.open(image_path) as img:
+        with Image.open(image_path) as img:  # reads the header only
+            cells = img.size[0] * img.size[1]
+            if cells > limit:
+                raise MapError(f"{path}: field 'image': {image_path} is {img.size[0]} × {img.size[1]} = {cells} cells, "
+                               f"more than the limit of {limit} (crop the map or raise CTXNAV_MAX_MAP_CELLS)")
             img.load()
             has_alpha = img.mode in ("LA", "RGBA")
             alpha = np.asarray(img.getchannel("A")) if has_alpha else None
             pixels = np.asarray(img.convert("L"), dtype=np.float64)
     except FileNotFoundError as err:
         raise MapError(f"{path}: field 'image': file {image_path} not found") from err
+    except Image.DecompressionBombError as err:
+        raise MapError(f"{path}: field 'image': {image_path} has more pixels than PIL decodes safely ({err}) "
+                       f"(crop the map)") from err
     except (UnidentifiedImageError, OSError, ValueError) as err:
         raise MapError(f"{path}: field 'image': {image_path} is not a readable PGM/PNG image") from err
 
