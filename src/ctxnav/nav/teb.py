@@ -573,6 +573,11 @@ class TEBPlanner:
         field = DistanceField.from_costmap(local_costmap)
         goal_idx = self._local_goal_index(robot, local_costmap, field)
         goal = self._goal_pose(goal_idx)
+        reach = math.hypot(local_costmap.size_x, local_costmap.size_y) * local_costmap.resolution
+        if math.hypot(goal[0] - robot[0], goal[1] - robot[1]) > reach:
+            # the plan does not pass through the local costmap (an odometry jump): a band to a goal that far
+            # would need millions of poses; fail so that move_base replans from where the robot now is
+            return self._fail("the global plan does not pass near the robot; replanning")
         goal_acc = goal_idx == len(plan) - 1 and not cfg.free_goal_vel
         path_xy = plan.poses[self._plan_index + 1:goal_idx, :2]
         via = self._via_points(path_xy)
