@@ -16,7 +16,7 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup, TyperOption
 
-from ctxnav.errors import CtxnavError, OptionError
+from ctxnav.errors import CtxnavError, OptionError, with_advice
 
 try:  # typer 0.2x parses with its own copy of click
     from typer._click import exceptions as click_errors
@@ -82,7 +82,7 @@ def usage_error_line(err: click_errors.UsageError) -> str:
 
 def print_error(message: str) -> None:
     """Print ``error: <message>`` as one line on stderr; the message is text, never rich markup."""
-    err_console.print(Text.assemble(("error:", "bold red"), " ", message.replace("\n", " ")), soft_wrap=True,
+    err_console.print(Text.assemble(("error:", "bold red"), " ", with_advice(message)), soft_wrap=True,
                       highlight=False)
 
 

@@ -19,6 +19,16 @@ class WriteError(CtxnavError):
     """An output file cannot be written (disk full, read-only, no permission); the partial output is removed."""
 
 
+def with_advice(message: str) -> str:
+    """Return a one-line error message that ends with what to do (a generic hint when it names none)."""
+    line = " ".join(message.split())
+    if line.endswith(")"):
+        return line
+    if "field '" in line:
+        return f"{line} (correct that field and rerun)"
+    return f"{line} (correct the file or option named and rerun)"
+
+
 def user_error_types() -> tuple[type[BaseException], ...]:
     """Return the error types the command line reports without a traceback."""
     return (CtxnavError,)

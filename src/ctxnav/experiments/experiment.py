@@ -15,7 +15,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from ctxnav.data.backends import Backend, LocalBackend
 from ctxnav.data.campaign import run_is_complete
 from ctxnav.data.errors import DatasetError
-from ctxnav.data.outdir import prepare_output_dir
+from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.data.rundir import SUMMARY
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
@@ -156,6 +156,7 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
         from ctxnav.experiments.errors import ExperimentError
 
         raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
+    check_output_dir(out_dir, "experiment")  # refuse a directory we may not write before reading the models
     if models_dir is not None and any(parse_system(s).kind == "mros_qm" for s in systems):
         from ctxnav.models import load_estimates
 
