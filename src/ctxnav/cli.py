@@ -331,7 +331,7 @@ def collect(
         campaign = campaign.model_copy(update={"robot": robot if robot is not None else campaign.robot,
                                                "nav_settings": list(nav_settings or campaign.nav_settings)})
     resolve_stack(campaign.robot, tuple(campaign.nav_settings))  # fail here, not in every worker
-    report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address),
+    report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address, warn=warn),
                          warn=warn)
     console.print(f"{report.total} runs: {report.skipped} already done, {report.ran} ran, {report.failed} failed "
                   f"in {report.wall_time_s:.0f} s")
@@ -404,7 +404,7 @@ def experiment(
 
     resolve_stack(robot, tuple(nav_settings or ()))
     result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
-                            backend=make_backend(backend, workers=workers), reconfiguration_delay_s=delay,
+                            backend=make_backend(backend, workers=workers, warn=warn), reconfiguration_delay_s=delay,
                             warn=warn, robot=robot, nav_settings=tuple(nav_settings or ()),
                             allow_partial_models=allow_partial_models)
     console.print((out / "results.md").read_text(), markup=False)
@@ -431,7 +431,7 @@ def reproduce(
 
     resolve_stack(robot, tuple(nav_settings or ()))
     settings = ReproduceSettings.make(quick, robot=robot, nav_settings=tuple(nav_settings or ()))
-    path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers),
+    path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers, warn=warn),
                          say=lambda m: console.print(m, highlight=False))
     console.print(path.read_text())
 

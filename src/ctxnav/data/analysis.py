@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ctxnav.data.atomic import atomic_path, write_text
 from ctxnav.data.errors import DatasetError
 from ctxnav.data.outdir import prepare_output_dir
 
@@ -73,7 +74,7 @@ def write_report(result: AnalysisResult, out_dir: str | Path) -> Path:
         OutputDirError: ``out_dir`` exists and is not a ctxnav analysis directory.
     """
     out = prepare_output_dir(out_dir, "analysis")
-    result.table.to_csv(out / "correlations.csv", index=False, float_format="%.6f")
+    write_text(out / "correlations.csv", result.table.to_csv(index=False, float_format="%.6f", lineterminator="\n"))
     lines = ["# Environment-metric analysis", "",
              f"Best narrowness range for safety: **{result.best_narrowness}**; best obstacle-density window for "
              f"safety: **{result.best_density}** (highest mean |Pearson r| over configurations).",
@@ -94,9 +95,9 @@ def write_report(result: AnalysisResult, out_dir: str | Path) -> Path:
         lines += [f"| {cfg} | " + " | ".join(f"{v:.2f}" for v in row) + " |" for cfg, row in pivot.iterrows()]
         lines.append("")
         _heatmap(pivot, out / f"heatmap_{target}.png", f"Pearson r with {target}")
-    (out / "correlations.md").write_text("\n".join(lines))
-    (out / ANALYSIS_JSON).write_text(json.dumps({"best_narrowness": result.best_narrowness,
-                                                 "best_density": result.best_density}, indent=2) + "\n")
+    write_text(out / "correlations.md", "\n".join(lines))
+    write_text(out / ANALYSIS_JSON, json.dumps({"best_narrowness": result.best_narrowness,
+                                                "best_density": result.best_density}, indent=2) + "\n")
     return out
 
 
@@ -111,8 +112,11 @@ def _heatmap(pivot: pd.DataFrame, path: Path, title: str) -> None:
     fig.colorbar(im, ax=ax, fraction=0.03)
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def read_picks(report_dir: str | Path) -> tuple[str, str]:

@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.data.errors import DatasetError
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, resolve_stack, write_json_atomic
+from ctxnav.errors import WriteError
 from ctxnav.validation import load_yaml_model
 
 MANIFEST = "manifest.json"
@@ -96,6 +97,7 @@ class Job:
     scenario_path: str
     robot: str | None = None
     nav_settings: tuple[str, ...] = ()
+    fingerprint: str = ""  # digest of the run's inputs; a finished run with another digest is run again
 
     @property
     def run_id(self) -> str:
@@ -127,6 +129,26 @@ def ensure_store_scenario(data_dir: Path, mission: int) -> Path:
     return path
 
 
+def fingerprint_jobs(jobs: Sequence[Job], configurations: Any) -> list[Job]:
+    """Return the jobs with the digest of their inputs: configuration, robot, nav settings, scenario, seed."""
+    from dataclasses import replace
+
+    from ctxnav.data.rundir import file_digest, inputs_fingerprint
+
+    out = []
+    scenario_digests: dict[str, str] = {}
+    for job in jobs:
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
+        cfg = configurations[job.config]
+        if job.scenario_path not in scenario_digests:
+            scenario = Path(job.scenario_path)
+            scenario_digests[job.scenario_path] = file_digest(scenario, *sorted(scenario.parent.glob("map.*")))
+        out.append(replace(job, fingerprint=inputs_fingerprint(
+            cfg.planner, dict(cfg.params), robot.model_dump(mode="json"), repr(nav),
+            scenario_digests[job.scenario_path], job.seed)))
+    return out
+
+
 def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -> list[Job]:
     """Write the campaign's scenarios and return its jobs in a fixed order."""
     from ctxnav.world.corridor import corridor_env_type
@@ -150,11 +172,15 @@ def plan_jobs(spec: CampaignSpec, data_dir: Path, config_names: Sequence[str]) -
     return jobs
 
 
-def run_is_complete(run_dir: Path) -> bool:
+def run_is_complete(run_dir: Path, fingerprint: str | None = None) -> bool:
     """Return whether a run directory holds a readable summary and a Parquet file with its row count.
 
+    With ``fingerprint``, a summary that records another inputs fingerprint is not reused (runs written
+    before fingerprints existed, without one, are).
+
     Raises:
-        DatasetError: the directory exists but a file is corrupt (the caller reports and re-runs it).
+        DatasetError: the directory exists but a file is corrupt, or it was made with other inputs (the
+            caller reports and re-runs it).
     """
     summary_path = run_dir / SUMMARY
     if not summary_path.exists():
@@ -166,6 +192,10 @@ def run_is_complete(run_dir: Path) -> bool:
         raise DatasetError(f"{run_dir}: corrupt run ({type(err).__name__}: {err})") from err
     if summary.get("rows") not in (None, rows):
         raise DatasetError(f"{run_dir}: {TIMESERIES} has {rows} rows, summary says {summary.get('rows')}")
+    recorded = summary.get("inputs_fingerprint")
+    if fingerprint and recorded not in (None, fingerprint):
+        raise DatasetError(f"{run_dir}: made with other inputs (configuration, robot, nav settings, scenario or "
+                           f"models changed)")
     return True
 
 
@@ -178,11 +208,13 @@ def execute_job(job: Job, data_dir: str) -> dict[str, Any]:
         scenario = cached_scenario(job.scenario_path)
         robot, nav = resolve_stack(job.robot, job.nav_settings)
         summary = execute_run_into(RunRequest(scenario=scenario, config=job.config, seed=job.seed, keys=job.keys(),
-                                              robot=robot, nav_settings=nav),
+                                              robot=robot, nav_settings=nav, fingerprint=job.fingerprint or None),
                                    root / RUNS / job.run_id, configurations=_cached_configurations(root),
                                    figure=False)
         (root / FAILURES / f"{job.run_id}.json").unlink(missing_ok=True)
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
+    except WriteError:  # a full or read-only disk fails every later run too: stop the campaign
+        raise
     except Exception as err:  # a failing run is recorded and the campaign goes on
         return record_failure(root, job.run_id, err, job.keys())
 
@@ -236,7 +268,7 @@ def pending_jobs(jobs: Iterable[Job], data_dir: Path, warn: Callable[[str], None
     for job in jobs:
         run_dir = data_dir / RUNS / job.run_id
         try:
-            done = run_is_complete(run_dir)
+            done = run_is_complete(run_dir, job.fingerprint or None)
         except DatasetError as err:
             warn(f"{err}; it will be run again")
             corrupt.append(job.run_id)

@@ -15,10 +15,12 @@ from ctxnav.data.campaign import (
     CampaignSpec,
     check_resumable,
     execute_job,
+    fingerprint_jobs,
     pending_jobs,
     plan_jobs,
     write_manifest,
 )
+from ctxnav.data.lock import output_lock
 from ctxnav.data.outdir import prepare_output_dir
 
 
@@ -27,12 +29,21 @@ def collect(data_dir: str | Path, spec: CampaignSpec, *, backend: Backend | None
     """Run (or resume) a campaign into ``data_dir``; finished runs are never run twice.
 
     Raises:
-        OutputDirError: ``data_dir`` exists and is not a ctxnav campaign directory.
+        OutputDirError: ``data_dir`` exists and is not a ctxnav campaign directory, or another process is
+            writing it (its lock file names the PID).
+        WriteError: a file cannot be written (a full disk); the campaign stops, a rerun resumes it.
     """
-    from ctxnav.nav.configs import load_configurations
-
     t0 = time.perf_counter()
     root = prepare_output_dir(data_dir, "campaign")
+    with output_lock(root):
+        return _collect(root, spec, backend, progress, warn, t0)
+
+
+def _collect(root: Path, spec: CampaignSpec, backend: Backend | None, progress: bool, warn: Callable[[str], None],
+             t0: float) -> CampaignReport:
+    """Run the campaign in a locked directory."""
+    from ctxnav.nav.configs import load_configurations
+
     check_resumable(root, spec)
     configurations = load_configurations(spec.config_files)
     names = spec.configs or sorted(configurations)
@@ -41,7 +52,7 @@ def collect(data_dir: str | Path, spec: CampaignSpec, *, backend: Backend | None
             from ctxnav.nav.errors import ConfigError
 
             raise ConfigError(f"campaign spec: unknown configuration {name!r} (known: {', '.join(configurations)})")
-    jobs = plan_jobs(spec, root, names)
+    jobs = fingerprint_jobs(plan_jobs(spec, root, names), configurations)
     todo, corrupt = pending_jobs(jobs, root, warn)
     write_manifest(root, spec, jobs, {"total": len(jobs), "done": len(jobs) - len(todo), "failed": 0,
                                       "complete": not todo})

@@ -17,6 +17,7 @@ from pathlib import Path
 from ctxnav.data.errors import OutputDirError
 
 MARKER = ".ctxnav"
+LOCK = ".ctxnav.lock"  # the writer's PID while a command writes there (ctxnav.data.lock)
 MARKER_VERSION = 1
 # temporary files of the atomic writers, which a killed process leaves behind
 TEMPORARY = (".*.tmp", "*.tmp.png")
@@ -65,7 +66,8 @@ def _foreign(directory: Path, kind: str) -> list[str]:
     """Return the entries of a directory that ctxnav does not write into a ``kind`` directory."""
     patterns = (*LAYOUTS[kind][1], *TEMPORARY)
     return sorted(p.name for p in directory.iterdir()
-                  if not (p.name == MARKER and p.is_file()) and not any(fnmatchcase(p.name, pat) for pat in patterns))
+                  if not (p.name in (MARKER, LOCK) and p.is_file())
+                  and not any(fnmatchcase(p.name, pat) for pat in patterns))
 
 
 def _protected(target: Path) -> str | None:

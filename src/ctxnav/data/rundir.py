@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -18,6 +18,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ctxnav.data.atomic import atomic_path, write_json
 from ctxnav.data.errors import DatasetError
 from ctxnav.data.outdir import (
     check_output_dir,
@@ -26,6 +27,7 @@ from ctxnav.data.outdir import (
     remove_own_dir,
     replace_dir_atomically,
 )
+from ctxnav.errors import WriteError
 from ctxnav.nav.configs import PlannerConfiguration, load_configurations
 from ctxnav.nav.mission import MissionResult, MissionRunner, MissionSettings, Supervisor
 from ctxnav.observe import ObserverSettings, ObserverSuite
@@ -53,6 +55,31 @@ class RunRequest:
     safety_threshold: float = SAFETY_THRESHOLD
     robot: RobotDescription | None = None  # None: the default robot (the Boxer)
     nav_settings: MissionSettings | None = None  # None: the packaged paper settings
+    fingerprint: str | None = None  # digest of every input (see inputs_fingerprint); a resume reruns on change
+
+
+def inputs_fingerprint(*parts: Any) -> str:
+    """Return a digest of a run's inputs (configuration parameters, robot, nav settings, scenario, models, ...).
+
+    Parts are JSON-serialised (anything else by ``repr``, which for the frozen settings dataclasses is
+    their values), so equal inputs give equal digests in every process.
+    """
+    import hashlib
+
+    text = json.dumps(parts, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+def file_digest(*paths: str | Path) -> str:
+    """Return a digest of files' bytes (a missing file counts as empty), for ``inputs_fingerprint``."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for p in paths:
+        h.update(str(Path(p).name).encode())
+        with contextlib.suppress(OSError):
+            h.update(Path(p).read_bytes())
+    return h.hexdigest()[:20]
 
 
 @lru_cache(maxsize=8)
@@ -109,18 +136,23 @@ def _with_position(adaptation: dict[str, Any], frame: pd.DataFrame) -> dict[str,
 
 
 def write_parquet_atomic(frame: pd.DataFrame, path: Path) -> None:
-    """Write a DataFrame as Parquet to a temporary name, then rename it into place."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    """Write a DataFrame as Parquet to a temporary name, then rename it into place.
+
+    Raises:
+        WriteError: the file cannot be written (the temporary file is removed).
+    """
     table = pa.Table.from_pandas(frame, preserve_index=False)
-    pq.write_table(table, tmp, compression="zstd")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
 
 
 def write_json_atomic(data: Any, path: Path) -> None:
-    """Write JSON (sorted keys, stable floats) to a temporary name, then rename it into place."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, allow_nan=True) + "\n")
-    os.replace(tmp, path)
+    """Write JSON (sorted keys, stable floats) to a temporary name, then rename it into place.
+
+    Raises:
+        WriteError: the file cannot be written (the temporary file is removed).
+    """
+    write_json(path, data)
 
 
 def execute_run(request: RunRequest, out_dir: str | Path, *,
@@ -150,6 +182,8 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
                     "env_type": request.scenario.env_type, **dict(request.keys)})
     if request.system:
         summary["system"] = request.system
+    if request.fingerprint:
+        summary["inputs_fingerprint"] = request.fingerprint
     info = getattr(supervisor, "summary_info", None)
     if callable(info):  # e.g. which designs of mros_qm ran without a model
         summary["supervisor"] = info()
@@ -182,6 +216,9 @@ def execute_run_into(request: RunRequest, out_dir: str | Path, **kwargs: Any) ->
     try:
         summary = execute_run(request, partial, **kwargs)
         replace_dir_atomically(partial, final, "run")
+    except WriteError as err:
+        discard_own_dir(partial, "run")
+        raise WriteError(str(err).replace(str(partial), str(final))) from err.__cause__
     except BaseException:
         discard_own_dir(partial, "run")
         raise

@@ -15,8 +15,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from ctxnav.data.backends import Backend, LocalBackend
 from ctxnav.data.campaign import run_is_complete
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.lock import output_lock
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.data.rundir import SUMMARY
+from ctxnav.errors import WriteError
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
 RESULT_COLUMNS = ("mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety", "min_safety",
@@ -38,6 +40,7 @@ class ExperimentJob:
     robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
     nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
     allow_partial_models: bool = False  # mros_qm: designs without a loadable model keep their static estimate
+    fingerprint: str = ""  # digest of the run's inputs; a finished run with another digest is run again
 
     @property
     def run_id(self) -> str:
@@ -107,6 +110,30 @@ def supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
     return factory
 
 
+def _with_fingerprints(jobs: Sequence[ExperimentJob]) -> list[ExperimentJob]:
+    """Return the jobs with the digest of their inputs: models, configurations, robot, nav settings, scenario."""
+    from dataclasses import replace
+
+    from ctxnav.data.rundir import file_digest, inputs_fingerprint, resolve_stack
+    from ctxnav.nav.configs import load_configurations
+
+    configurations = {name: (c.planner, dict(c.params)) for name, c in sorted(load_configurations().items())}
+    models: dict[str | None, str] = {None: ""}
+    scenarios: dict[str, str] = {}
+    out = []
+    for job in jobs:
+        if job.models_dir not in models:
+            models[job.models_dir] = file_digest(*sorted(Path(job.models_dir).glob("*.json")))
+        if job.scenario_path not in scenarios:
+            scenario = Path(job.scenario_path)
+            scenarios[job.scenario_path] = file_digest(scenario, *sorted(scenario.parent.glob("map.*")))
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
+        out.append(replace(job, fingerprint=inputs_fingerprint(
+            job.system, job.seed, job.reconfiguration_delay_s, job.allow_partial_models, models[job.models_dir],
+            configurations, robot.model_dump(mode="json"), repr(nav), scenarios[job.scenario_path])))
+    return out
+
+
 def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
     """Run one experiment job into ``runs/<run_id>``; never raises, returns a status record."""
     from ctxnav.adapt.systems import start_config, system_label
@@ -119,9 +146,11 @@ def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
         robot, nav = resolve_stack(job.robot, job.nav_settings)
         request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
                              keys={"mission": job.mission, "system_label": system_label(job.system)},
-                             robot=robot, nav_settings=nav)
+                             robot=robot, nav_settings=nav, fingerprint=job.fingerprint or None)
         summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=supervisor_factory(job))
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
+    except WriteError:  # a full or read-only disk fails every later run too: stop the experiment
+        raise
     except Exception as err:  # recorded; the experiment goes on
         return record_failure(root, job.run_id, err)
 
@@ -147,7 +176,6 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
         OutputDirError: ``out_dir`` exists and is not a ctxnav experiment directory.
     """
     from ctxnav.adapt.systems import parse_system
-    from ctxnav.world.store import write_store
 
     t0 = time.perf_counter()
     for system in systems:
@@ -164,6 +192,18 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
         load_knowledge_models(models_dir, list(load_estimates(models_dir)), allow_partial=allow_partial_models,
                               warn=warn)
     root = prepare_output_dir(out_dir, "experiment")
+    with output_lock(root):
+        return _run_locked(root, models_dir, runs, missions, systems, backend, progress, reconfiguration_delay_s,
+                           warn, robot, nav_settings, allow_partial_models, t0)
+
+
+def _run_locked(root: Path, models_dir: str | Path | None, runs: int, missions: Sequence[int],
+                systems: Sequence[str], backend: Backend | None, progress: bool, reconfiguration_delay_s: float,
+                warn: Callable[[str], None], robot: str | None, nav_settings: Sequence[str],
+                allow_partial_models: bool, t0: float) -> ExperimentResult:
+    """Run the experiment in a locked directory."""
+    from ctxnav.world.store import write_store
+
     (root / "runs").mkdir(exist_ok=True)
     jobs = []
     for m in missions:
@@ -175,10 +215,11 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
                                    reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings),
                                    allow_partial_models)
                      for system in systems]
+    jobs = _with_fingerprints(jobs)
     todo = []
     for job in jobs:
         try:
-            done = run_is_complete(root / "runs" / job.run_id)
+            done = run_is_complete(root / "runs" / job.run_id, job.fingerprint)
         except DatasetError as err:
             warn(f"{err}; it will be run again")
             done = False
@@ -247,8 +288,11 @@ def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
 
 def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> None:
     """Write results.csv, summary.csv and results.md."""
-    results.sort_values(["mission", "system", "seed"]).to_csv(root / "results.csv", index=False, float_format="%.4f")
-    summary.to_csv(root / "summary.csv", index=False, float_format="%.4f")
+    from ctxnav.data.atomic import write_text
+
+    write_text(root / "results.csv", results.sort_values(["mission", "system", "seed"]).to_csv(
+        index=False, float_format="%.4f", lineterminator="\n"))
+    write_text(root / "summary.csv", summary.to_csv(index=False, float_format="%.4f", lineterminator="\n"))
     lines = ["# Experiment results (mean ± std per mission and system)", "",
              "| mission | system | runs | reached | runs with contact | time to completion [s] | avg safety | "
              "min safety | time < 0.6 [s] | adaptations |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -260,4 +304,4 @@ def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> No
         lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.contacts} | "
                      f"{ms('time_to_completion_s', '.1f')} | {ms('avg_safety', '.3f')} | {ms('min_safety', '.3f')} | "
                      f"{ms('time_below_threshold_s', '.2f')} | {ms('adaptations', '.1f')} |")
-    (root / "results.md").write_text("\n".join(lines) + "\n")
+    write_text(root / "results.md", "\n".join(lines) + "\n")

@@ -38,7 +38,12 @@ def save_experiment_figure(summary: pd.DataFrame, results: pd.DataFrame, out: st
             ax.set_ylim(max(0.0, float(results[metric].min()) - 0.05) if len(results) else 0.0, 1.0)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
+    from ctxnav.data.atomic import atomic_path
+
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    try:
+        with atomic_path(out, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=120)
+    finally:
+        plt.close(fig)
     return out

@@ -113,6 +113,8 @@ def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str,
     results_md = root / "experiment" / "results.md"
     if results_md.exists():
         lines += results_md.read_text().splitlines()[2:]
+    from ctxnav.data.atomic import write_text
+
     path = root / "report.md"
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
     return path

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Literal
 
@@ -158,16 +157,15 @@ def _error_line(path: Path, err: ValidationError) -> str:
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write a file via a temporary file and rename, so a crash never leaves half a file."""
+    """Write a file via a temporary file and rename, so a crash never leaves half a file.
+
+    Raises:
+        WriteError: the file cannot be written (the temporary file is removed).
+    """
+    from ctxnav.data.atomic import write_bytes
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_bytes(path, data)
 
 
 def write_text_atomic(path: Path, text: str) -> None:

@@ -534,6 +534,11 @@ def write_outputs(result: TrainingResult, out_dir: str | os.PathLike[str]) -> Tr
     write_estimates(directory / ESTIMATES_FILE, dict(result.estimates), source="corridor training runs")
     plots = plot_validation(result.outcomes, directory)
     write_report(directory / "report.md", result, plots)
+    # a model file or plot of an earlier training that this one did not write would be loaded as if current
+    written = {f"{config}.json" for config in result.outcomes} | {ESTIMATES_FILE} | {Path(p).name for p in plots}
+    for stale in [*directory.glob("*.json"), *directory.glob("validation_*.png")]:
+        if stale.name not in written:
+            stale.unlink(missing_ok=True)
     return TrainingResult(
         models=result.models,
         outcomes=result.outcomes,
