@@ -136,8 +136,9 @@ class LocalBackend:
                 for fut in finished:
                     on_done(fut.result())
         except BaseException:
+            procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
             pool.shutdown(wait=False, cancel_futures=True)
-            for proc in list(getattr(pool, "_processes", {}).values()):  # running jobs are redone on resume
+            for proc in procs:  # the jobs they were running are redone on resume
                 proc.terminate()
             raise
         pool.shutdown(wait=True)
