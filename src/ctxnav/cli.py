@@ -495,6 +495,40 @@ def evaluate(
         raise typer.Exit(1)
 
 
+@app.command("faults")
+def faults(
+    out: Annotated[Path, typer.Option("--out", help="faults directory (runs.csv, faults.csv, faults.md)")],
+    names: Annotated[str, typer.Option("--faults", help="all | NAME,NAME,... (see the table in docs/faults.md)")]
+        = "all",
+    configs: Annotated[str, typer.Option("--configs", help="configurations, NAME,NAME,...")]
+        = "dwa_v1_a0_b0,teb_v1_a0_b0",
+    missions: Annotated[str, typer.Option("--missions", help="store missions, e.g. 1,2,3")] = "1,2,3",
+    seeds: Annotated[int, typer.Option("--seeds", min=1, help="seeds per mission (0, 1, ...)")] = 1,
+    workers: WorkersOption = None,
+    backend: Annotated[str, typer.Option("--backend", help="local | serial | ray")] = "local",
+) -> None:
+    """Run the store missions under lidar and odometry faults; one row per fault: reach rate, contacts, NaNs."""
+    from ctxnav.data.backends import make_backend
+    from ctxnav.experiments.faults import FAULTS, run_faults
+
+    chosen = list(FAULTS) if names == "all" else [n.strip() for n in names.split(",") if n.strip()]
+    try:
+        mission_list = [int(m) for m in missions.split(",")]
+    except ValueError:
+        raise OptionError(f"--missions: {missions!r} is not a list of missions (give e.g. 1,2,3)") from None
+    if not mission_list or any(m not in (1, 2, 3) for m in mission_list):
+        raise OptionError(f"--missions: {missions!r} names a mission other than 1, 2, 3 (give e.g. 1,3)")
+    report = run_faults(out, faults=chosen, configs=[c.strip() for c in configs.split(",") if c.strip()],
+                        missions=mission_list, seeds=list(range(seeds)),
+                        backend=make_backend(backend, workers=workers, warn=warn))
+    console.print((report.out_dir / "faults.md").read_text(), markup=False)
+    bad = report.table[["non_finite_commands", "non_finite_observer", "crashes"]].to_numpy().sum()
+    console.print(f"{len(report.runs)} runs in {report.wall_time_s:.0f} s → {report.out_dir}", markup=False)
+    if bad:
+        warn(f"{int(bad)} non-finite values or crashes under faults (see {report.out_dir / 'runs.csv'})")
+        raise typer.Exit(1)
+
+
 @app.command("bench")
 def bench(
     names: Annotated[list[str] | None, typer.Argument(help="sim dwa teb costmap observe models reason loop")] = None,

@@ -32,6 +32,7 @@ LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "evaluate": ("table.csv", ("manifest.json", "runs", "failures", "scenarios", "table.csv", "table.md",
                                "evaluate.png")),
     "reproduce": ("data/manifest.json", ("data", "analysis", "models", "experiment", "report.md")),
+    "faults": ("faults.csv", ("runs.csv", "faults.csv", "faults.md", "scenarios")),
 }
 # directories of these kinds are replaced as a whole, so they may hold nothing but what ctxnav writes there
 REPLACED_WHOLE = frozenset({"run"})

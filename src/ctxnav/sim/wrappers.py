@@ -7,14 +7,17 @@ A wrapper forwards every attribute it does not define to the simulator it wraps,
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Literal
 
 import numpy as np
 
 from ctxnav.sim.robot import Twist
 from ctxnav.sim.simulator import Observation, Simulator
+from ctxnav.world.geometry import Pose
 
-__all__ = ["SCAN_FAULT_MODES", "ObservationWrapper", "ScanFault"]
+__all__ = ["BEAM_DROPOUT_MODES", "SCAN_FAULT_MODES", "BeamDropout", "CommandAudit", "LidarNoise", "ObservationWrapper",
+           "OdometryJump", "ScanFault", "ScanLoss", "ScanResize"]
 
 ScanFaultMode = Literal["inf", "range_max_zero", "nan"]
 SCAN_FAULT_MODES: tuple[str, ...] = ("inf", "range_max_zero", "nan")
@@ -81,3 +84,179 @@ class ScanFault(ObservationWrapper):
             value = np.inf if self.mode == "inf" else np.nan
             faulty = dataclasses.replace(scan, ranges=np.full_like(scan.ranges, value))
         return dataclasses.replace(obs, scan=faulty)
+
+
+class _SeededWrapper(ObservationWrapper):
+    """A wrapper that draws its faults from its own stream of the episode's seed (same seed, same faults)."""
+
+    salt = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Observation, dict[str, Any]]:
+        """Reseed the fault stream, then reset the wrapped simulator."""
+        self.rng = np.random.default_rng([self.salt, 0 if seed is None else seed])
+        self.start_episode()
+        return super().reset(seed=seed, options=options)
+
+    def start_episode(self) -> None:
+        """Forget the previous episode's state (subclasses)."""
+
+
+def _check_after(after_s: float) -> float:
+    if not (math.isfinite(after_s) and after_s >= 0.0):
+        raise ValueError(f"after_s must be a finite number >= 0 s, got {after_s!r}")
+    return float(after_s)
+
+
+def _check_probability(p: float) -> float:
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"probability must be in [0, 1], got {p!r}")
+    return float(p)
+
+
+class LidarNoise(_SeededWrapper):
+    """Add zero-mean Gaussian noise of ``sigma_m`` to every finite range (clipped at 0; no-returns stay)."""
+
+    salt = 101
+
+    def __init__(self, sim: Simulator | ObservationWrapper, *, sigma_m: float = 0.05) -> None:
+        if not (math.isfinite(sigma_m) and sigma_m >= 0.0):
+            raise ValueError(f"sigma_m must be a finite number >= 0 m, got {sigma_m!r}")
+        super().__init__(sim)
+        self.sigma_m = float(sigma_m)
+
+    def observation(self, obs: Observation) -> Observation:
+        """Return ``obs`` with noisy ranges."""
+        ranges = obs.scan.ranges
+        noisy = np.where(np.isfinite(ranges), np.maximum(0.0, ranges + self.rng.normal(0.0, self.sigma_m,
+                                                                                        ranges.shape)), ranges)
+        return dataclasses.replace(obs, scan=dataclasses.replace(obs.scan, ranges=noisy))
+
+
+BeamDropoutMode = Literal["nan", "inf", "zero"]
+BEAM_DROPOUT_MODES: tuple[str, ...] = ("nan", "inf", "zero")
+
+
+class BeamDropout(_SeededWrapper):
+    """Replace each beam, with probability ``p``, by NaN, +inf (no return) or 0 (a driver's invalid reading)."""
+
+    salt = 102
+
+    def __init__(self, sim: Simulator | ObservationWrapper, *, p: float = 0.2, mode: BeamDropoutMode = "nan") -> None:
+        if mode not in BEAM_DROPOUT_MODES:
+            raise ValueError(f"mode must be one of {', '.join(BEAM_DROPOUT_MODES)}, got {mode!r}")
+        super().__init__(sim)
+        self.p = _check_probability(p)
+        self.mode = mode
+
+    def observation(self, obs: Observation) -> Observation:
+        """Return ``obs`` with dropped beams."""
+        ranges = obs.scan.ranges.copy()
+        value = {"nan": np.nan, "inf": np.inf, "zero": 0.0}[self.mode]
+        ranges[self.rng.random(ranges.shape) < self.p] = value
+        return dataclasses.replace(obs, scan=dataclasses.replace(obs.scan, ranges=ranges))
+
+
+class ScanLoss(_SeededWrapper):
+    """Lose whole scans with probability ``p``: the robot gets the last scan that arrived again.
+
+    costmap_2d's obstacle layer with ``observation_persistence`` 0 keeps the latest observation of a
+    source and marks with it on every update until a new one arrives; repeating that scan (with the pose
+    it was taken from) is what the costmap sees when the driver stops publishing.
+    """
+
+    salt = 103
+
+    def __init__(self, sim: Simulator | ObservationWrapper, *, p: float = 0.3) -> None:
+        super().__init__(sim)
+        self.p = _check_probability(p)
+        self._last = None
+
+    def start_episode(self) -> None:
+        """Forget the previous episode's last scan."""
+        self._last = None
+
+    def observation(self, obs: Observation) -> Observation:
+        """Return ``obs`` with its scan replaced by the last delivered one when this one is lost."""
+        if self._last is not None and self.rng.random() < self.p:
+            return dataclasses.replace(obs, scan=self._last)
+        scan = obs.scan if obs.scan.origin is not None else dataclasses.replace(obs.scan, origin=obs.state.pose)
+        self._last = scan
+        return dataclasses.replace(obs, scan=scan)
+
+
+class OdometryJump(ObservationWrapper):
+    """From ``after_s`` on, odometry reports the pose shifted by ``(dx, dy)`` metres: the robot thinks it moved.
+
+    The scan is taken where the robot really is, so its origin moves with the odometry; the world, the
+    contacts and the simulator's own state are untouched.
+    """
+
+    def __init__(self, sim: Simulator | ObservationWrapper, *, after_s: float = 5.0, dx: float = 1.0,
+                 dy: float = 0.0) -> None:
+        if not (math.isfinite(dx) and math.isfinite(dy)):
+            raise ValueError(f"the jump must be finite, got ({dx!r}, {dy!r})")
+        super().__init__(sim)
+        self.after_s = _check_after(after_s)
+        self.dx, self.dy = float(dx), float(dy)
+
+    def observation(self, obs: Observation) -> Observation:
+        """Return ``obs`` with the pose (and the scan's origin) shifted once ``obs.t >= after_s``."""
+        if obs.t < self.after_s - 1e-9:
+            return obs
+        pose = obs.state.pose
+        shifted = Pose(pose.x + self.dx, pose.y + self.dy, pose.yaw)
+        origin = obs.scan.origin
+        scan = dataclasses.replace(obs.scan, origin=None if origin is None else
+                                   Pose(origin.x + self.dx, origin.y + self.dy, origin.yaw))
+        return dataclasses.replace(obs, state=dataclasses.replace(obs.state, pose=shifted), scan=scan)
+
+
+class ScanResize(ObservationWrapper):
+    """From ``after_s`` on, the scan has ``beams`` beams over the same field of view (a driver reconfigured)."""
+
+    def __init__(self, sim: Simulator | ObservationWrapper, *, beams: int = 181, after_s: float = 0.0) -> None:
+        if beams < 2:
+            raise ValueError(f"beams must be at least 2, got {beams!r}")
+        super().__init__(sim)
+        self.beams = int(beams)
+        self.after_s = _check_after(after_s)
+
+    def observation(self, obs: Observation) -> Observation:
+        """Return ``obs`` with its scan resampled to ``beams`` beams (nearest original beam)."""
+        if obs.t < self.after_s - 1e-9:
+            return obs
+        scan = obs.scan
+        n = scan.ranges.size
+        fov = scan.angle_increment_rad * (n - 1)
+        pick = np.rint(np.linspace(0, n - 1, self.beams)).astype(np.int64)
+        resized = dataclasses.replace(scan, ranges=scan.ranges[pick].copy(),
+                                      angle_increment_rad=fov / (self.beams - 1))
+        return dataclasses.replace(obs, scan=resized)
+
+
+class CommandAudit(ObservationWrapper):
+    """Count the velocity commands that are not finite (the outermost wrapper of a fault run).
+
+    A non-finite command is counted and replaced by zero velocity, as a base driver drops an invalid
+    ``cmd_vel``; the simulator's state stays finite, so the run goes on and the count is the finding.
+    """
+
+    def __init__(self, sim: Simulator | ObservationWrapper) -> None:
+        super().__init__(sim)
+        self.commands = 0
+        self.non_finite_commands = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Observation, dict[str, Any]]:
+        """Reset the counts and the wrapped simulator."""
+        self.commands = self.non_finite_commands = 0
+        return super().reset(seed=seed, options=options)
+
+    def step(self, cmd: Twist) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """Count ``cmd`` and step the wrapped simulator with it."""
+        self.commands += 1
+        if not (math.isfinite(cmd.v) and math.isfinite(cmd.w)):
+            self.non_finite_commands += 1
+            cmd = Twist(0.0, 0.0)
+        return super().step(cmd)
