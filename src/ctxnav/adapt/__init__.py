@@ -15,7 +15,14 @@ from ctxnav.adapt.knowledge import (
     load_knowledge,
     read_estimates,
 )
-from ctxnav.adapt.mapek import Adaptation, Decision, Metacontroller, MetacontrollerSettings, QualityModel, Violation
+from ctxnav.adapt.mapek import (
+    Decision,
+    ExecutedAdaptation,
+    Metacontroller,
+    MetacontrollerSettings,
+    SafetyPredictor,
+    Violation,
+)
 from ctxnav.adapt.systems import make_supervisor, parse_system, start_config, system_label
 
 __all__ = [
@@ -23,8 +30,8 @@ __all__ = [
     "PERFORMANCE",
     "SAFETY",
     "AdaptError",
-    "Adaptation",
     "Decision",
+    "ExecutedAdaptation",
     "Function",
     "FunctionDesign",
     "FunctionGrounding",
@@ -34,7 +41,7 @@ __all__ = [
     "MetacontrollerSettings",
     "Objective",
     "QualityAttribute",
-    "QualityModel",
+    "SafetyPredictor",
     "Violation",
     "load_knowledge",
     "make_supervisor",

@@ -21,13 +21,14 @@ Semantics, cycle by cycle (``on_cycle`` is called every 50 ms control cycle):
   ``knowledge.utility``, i.e. performance); ties go to the first in knowledge-base order. If none meets
   them, pick the safest (highest expected safety, then utility, then order) among the designs not in the
   error log, or among all designs when every one is logged.
-- **Execute** only when the chosen design differs from the running one: log an ``Adaptation`` and return
+- **Execute** only when the chosen design differs from the running one: log an ``ExecutedAdaptation`` and return
   a ``SwitchRequest`` with ``delay_s = reconfiguration_delay_s``. A design that is in error but is still
   the best choice keeps running (status ``in_error``, no request).
 
-Missing models (a design without one) or a model that raises or returns a non-number switch the
-metacontroller to static estimates for the rest of the mission, with one ``RuntimeWarning`` and
-``fallback_reason`` set.
+Missing models (a design without one, unless ``allow_partial_models``) or a model that raises or returns
+a non-number switch the metacontroller to static estimates for the rest of the mission, with one
+``RuntimeWarning`` and ``fallback_reason`` set. ``SafetyPredictor`` is what the loop needs of a model;
+``ctxnav.models.QualityModel`` (the trained models) satisfies it.
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ RULE_UTILITY = "utility"
 RULE_SAFEST = "safest"
 
 
-class QualityModel(Protocol):
-    """A per-configuration safety model: predicts step safety in [0, 1] from narrowness and obstacle density."""
+class SafetyPredictor(Protocol):
+    """What the loop needs of a per-configuration safety model (``ctxnav.models.QualityModel`` is one)."""
 
     features: tuple[str, str]  # observer columns of the inputs, e.g. ("narrowness_1m", "od_front_1m")
 
@@ -115,7 +116,7 @@ class Decision:
 
 
 @dataclass(frozen=True, slots=True)
-class Adaptation:
+class ExecutedAdaptation:
     """One executed adaptation: when, why, from which configuration to which, and the values behind it."""
 
     t: float
@@ -140,7 +141,7 @@ class Adaptation:
 class Metacontroller:
     """MAPE-K loop over a knowledge base, optionally with per-design quality models (implements Supervisor)."""
 
-    def __init__(self, knowledge: KnowledgeBase, *, models: Mapping[str, QualityModel] | None = None,
+    def __init__(self, knowledge: KnowledgeBase, *, models: Mapping[str, SafetyPredictor] | None = None,
                  settings: MetacontrollerSettings | None = None, start_config: str | None = None,
                  allow_partial_models: bool = False) -> None:
         """Prepare the design table and the monitors.
@@ -190,7 +191,7 @@ class Metacontroller:
         self._grounding: FunctionGrounding | None = None
         self._running = -1
         self._error_log: dict[int, float] = {}  # design index -> time of its last measured violation
-        self._adaptations: list[Adaptation] = []
+        self._adaptations: list[ExecutedAdaptation] = []
 
     def summary_info(self) -> dict[str, Any]:
         """Return what the run's summary records about the models (used, fallback, designs without one)."""
@@ -209,7 +210,7 @@ class Metacontroller:
         return self._grounding
 
     @property
-    def adaptations(self) -> tuple[Adaptation, ...]:
+    def adaptations(self) -> tuple[ExecutedAdaptation, ...]:
         """Return every adaptation executed so far, oldest first."""
         return tuple(self._adaptations)
 
@@ -251,7 +252,7 @@ class Metacontroller:
             self._error_log[self._running] = t
         if decision.chosen is None or decision.chosen == decision.running:
             return None
-        record = Adaptation(t=t, reason="; ".join(str(v) for v in decision.violations),
+        record = ExecutedAdaptation(t=t, reason="; ".join(str(v) for v in decision.violations),
                             from_config=decision.running, to_config=decision.chosen, rule=decision.rule or "",
                             source=decision.source, predicted_from=decision.expected_running,
                             predicted_to=decision.expected_chosen, measured=decision.measured,
@@ -360,7 +361,7 @@ class Metacontroller:
             out.append(min(1.0, max(0.0, value)))
         return out
 
-    def _bind_models(self, models: Mapping[str, QualityModel]) -> tuple[tuple[Any, str, str] | None, ...]:
+    def _bind_models(self, models: Mapping[str, SafetyPredictor]) -> tuple[tuple[Any, str, str] | None, ...]:
         """Return (predict, narrowness column, OD column) per design (None: no model), or () after falling back."""
         if not models:
             self._fall_back("no quality models given")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from ctxnav.adapt.errors import AdaptError
 from ctxnav.adapt.knowledge import KnowledgeBase
-from ctxnav.adapt.mapek import Metacontroller, MetacontrollerSettings, QualityModel
+from ctxnav.adapt.mapek import Metacontroller, MetacontrollerSettings, SafetyPredictor
 from ctxnav.nav.mission import Supervisor
 
 FIXED_PREFIX = "fixed:"
@@ -66,7 +66,7 @@ def start_config(system: str) -> str:
     return spec.config if spec.config is not None else DEFAULT_START_CONFIG
 
 
-def make_supervisor(system: str, *, knowledge: KnowledgeBase, models: Mapping[str, QualityModel] | None = None,
+def make_supervisor(system: str, *, knowledge: KnowledgeBase, models: Mapping[str, SafetyPredictor] | None = None,
                     start_config: str = DEFAULT_START_CONFIG, settings: MetacontrollerSettings | None = None,
                     allow_partial_models: bool = False) -> Supervisor | None:
     """Build the supervisor of a system.
