@@ -11,7 +11,7 @@ from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
 from ctxnav.adapt import SAFETY, KnowledgeBase, Metacontroller
-from ctxnav.adapt.mapek import QualityModel
+from ctxnav.adapt.mapek import SafetyPredictor
 from ctxnav.models.quality_model import polynomial_model
 
 from harness import median_seconds, result
@@ -37,7 +37,7 @@ def _fit_pipelines(rng: np.random.Generator) -> dict[str, Pipeline]:
     return pipelines
 
 
-def _as_model(config: str, pipeline: Pipeline) -> QualityModel:
+def _as_model(config: str, pipeline: Pipeline) -> SafetyPredictor:
     """Return the ctxnav polynomial model computing the same polynomial as ``pipeline``."""
     poly: PolynomialFeatures = pipeline[0]
     linear: LinearRegression = pipeline[1]

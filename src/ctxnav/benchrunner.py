@@ -1,4 +1,8 @@
-"""Locate and run the speed benchmarks kept in the repository's ``benchmarks/`` folder."""
+"""Locate and run the speed benchmarks kept in the repository's ``benchmarks/`` folder.
+
+A clone (or an editable install) runs them from ``benchmarks/`` beside ``src/``; a wheel installs the same
+files as data under ``<prefix>/share/ctxnav/benchmarks`` (``pyproject.toml``'s ``data-files``).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +11,31 @@ import os
 from pathlib import Path
 from typing import Any
 
+INSTALLED = Path("share") / "ctxnav" / "benchmarks"
+
+
+def benchmark_dirs() -> list[Path]:
+    """Return where the benchmarks may be, in order: a clone's ``benchmarks/``, then the install prefixes."""
+    import site
+    import sys
+    import sysconfig
+
+    here = Path(__file__).resolve()
+    places = [here.parents[2] / "benchmarks"]  # src/ctxnav/benchrunner.py in a clone
+    # <prefix>/lib/pythonX.Y/site-packages/ctxnav (POSIX) or <prefix>/Lib/site-packages/ctxnav (Windows)
+    places += [here.parents[k] / INSTALLED for k in (4, 3) if len(here.parents) > k]
+    prefixes = [sysconfig.get_path("data"), sys.prefix, getattr(site, "USER_BASE", None)]
+    places += [Path(p) / INSTALLED for p in prefixes if p]
+    return list(dict.fromkeys(places))
+
 
 def benchmarks_dir() -> Path:
-    """Return the benchmarks folder: ``$CTXNAV_BENCHMARKS`` or ``benchmarks/`` beside ``src/`` of a clone."""
+    """Return the benchmarks folder: ``$CTXNAV_BENCHMARKS``, else the first of ``benchmark_dirs`` that exists."""
     env = os.environ.get("CTXNAV_BENCHMARKS")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2] / "benchmarks"
+    places = benchmark_dirs()
+    return next((p for p in places if (p / "harness.py").is_file()), places[0])
 
 
 def available_benchmarks() -> dict[str, Path]:
