@@ -17,9 +17,6 @@ from ctxnav.world.store import build_store_map, store_scenario
 
 from harness import result
 
-# IR-SIM reaches about 500 steps/s on a comparable scene on this kind of machine (issue 2)
-IRSIM_STEPS_PER_S = 500.0
-
 
 def reference_scenario() -> Scenario:
     """Return the store with 30 obstacles spread over the route and the side aisles."""
@@ -98,6 +95,6 @@ def run(quick: bool = False) -> list[dict]:
     fast = float(np.median([_steps_per_second(sim, steps) for _ in range(repeats)]))
     base = float(np.median([_steps_per_second(baseline_sim, steps // 4) for _ in range(repeats)]))
     return [result("sim_steps_per_s", fast, "steps/s", baseline="grid-marching lidar", baseline_value=round(base, 1),
-                   ratio=round(fast / base, 2), vs_irsim=round(fast / IRSIM_STEPS_PER_S, 1), obstacles=30,
+                   ratio=round(fast / base, 2), obstacles=30,
                    beams=config.robot.lidar.beams, robot=config.robot.name,
                    footprint_vertices=len(config.robot.polygon)), _spawn_figure(quick)]
