@@ -9,7 +9,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from ctxnav.sim.lidar import Lidar, LidarSpec, StaticRayGrid, boundary_segments, pack_obstacles
+from ctxnav.sim.lidar import TANGENT_TOLERANCE, Lidar, LidarSpec, StaticRayGrid, boundary_segments, pack_obstacles
 from ctxnav.world.occupancy import FREE, OCCUPIED, OccupancyMap
 from ctxnav.world.scenario import Obstacle
 from tests.helpers import box_room
@@ -150,8 +150,8 @@ def _cylinder_ranges(x: float, y: float, spec: LidarSpec, yaw: float, cylinders:
             b, c = fx * dx + fy * dy, fx * fx + fy * fy - r * r
             if c <= 0.0:
                 out[i] = 0.0
-            elif b <= 0.0 and b * b >= c:
-                out[i] = min(out[i], -b - math.sqrt(b * b - c))
+            elif b <= 0.0 and b * b - c >= -TANGENT_TOLERANCE * (b * b + r * r):  # a tangent beam hits
+                out[i] = min(out[i], -b - math.sqrt(max(b * b - c, 0.0)))
     return out
 
 
@@ -162,6 +162,7 @@ def _cylinder_ranges(x: float, y: float, spec: LidarSpec, yaw: float, cylinders:
 @example(beams=4, fov=1.5 * math.pi, yaw=0.3, cylinders=[(0.0, -0.02, 3.0, 0.3)])
 @example(beams=1, fov=1.5 * math.pi, yaw=-1.0, cylinders=[(0.0, -0.02, 3.0, 0.3)])
 @example(beams=7, fov=1.95 * math.pi, yaw=0.0, cylinders=[(0.0, 0.05, 1.01, 2.0)])  # the arc reaches below beam 0
+@example(beams=6, fov=math.pi, yaw=0.0, cylinders=[(0.75, 0.0, 1.0, 1.0)])  # beams 3 and 5 tangent at 0.866 m
 def test_obstacles_are_seen_by_the_right_beam_for_any_beam_count(beams, fov, yaw, cylinders):
     # cylinders near a beam (given as beam fraction, bearing offset, distance, diameter), also just clockwise of
     # beam 0 or past the last beam, where a sparse scan's beam indices wrap around a full turn
@@ -171,7 +172,9 @@ def test_obstacles_are_seen_by_the_right_beam_for_any_beam_count(beams, fov, yaw
     bearings = [(angles[int(k * beams)] + off, d, size) for k, off, d, size in cylinders]
     obstacles = [Obstacle("cylinder", d * math.cos(a), d * math.sin(a), size) for a, d, size in bearings]
     ranges = lidar.scan(0.0, 0.0, yaw, pack_obstacles(obstacles)).ranges
-    np.testing.assert_allclose(ranges, _cylinder_ranges(0.0, 0.0, lidar.spec, yaw, obstacles), rtol=0.0, atol=1e-9)
+    # near a tangent the entry distance -b - sqrt(b² - c) moves by sqrt of the discriminant's rounding
+    # (b² ≤ 25 m²: sqrt(25 · 2.2e-16) ≈ 7.5e-8 m), whatever the order of the operations
+    np.testing.assert_allclose(ranges, _cylinder_ranges(0.0, 0.0, lidar.spec, yaw, obstacles), rtol=0.0, atol=2e-7)
 
 
 def test_rotated_map_origin_is_honoured():
@@ -180,3 +183,13 @@ def test_rotated_map_origin_is_honoured():
     # in the world the room now spans x in [-4, 0], y in [0, 6]; stand at map-frame (2.0, 1.5)
     ranges = _lidar(rotated).scan(-1.5, 2.0, math.pi / 2, NO_OBSTACLES).ranges
     assert ranges[360] == pytest.approx(3.95, abs=1e-6)
+
+
+def test_a_beam_tangent_to_a_cylinder_returns_the_tangent_distance():
+    # 6 beams over 180°: 30° apart; a 1 m cylinder 1 m out on beam 4 is tangent to beams 3 and 5 at cos 30°
+    open_map = OccupancyMap(data=np.full((240, 240), FREE, dtype=np.int8), resolution=0.1, origin=(-12.0, -12.0, 0.0))
+    lidar = _lidar(open_map, beams=6, fov_rad=math.pi, range_min_m=0.0)
+    a = lidar.spec.beam_angles()[4]
+    ranges = lidar.scan(0.0, 0.0, 0.0, pack_obstacles([Obstacle("cylinder", math.cos(a), math.sin(a), 1.0)])).ranges
+    np.testing.assert_allclose(ranges[3:], [math.sqrt(3) / 2, 0.5, math.sqrt(3) / 2], atol=1e-7)
+    assert np.isinf(ranges[:3]).all()

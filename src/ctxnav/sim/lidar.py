@@ -262,6 +262,10 @@ def _ray_segment(axis, c, lo, hi, ox, oy, dx, dy):
     return math.inf
 
 
+# relative tolerance of the ray–circle discriminant (far above rounding, ~1e-12·r of lateral distance)
+TANGENT_TOLERANCE = 1e-12
+
+
 @nb.njit(cache=True)
 def _ray_circle(ox, oy, dx, dy, cx, cy, r):
     """Return the entry distance of a ray into a circle, or inf."""
@@ -272,9 +276,11 @@ def _ray_circle(ox, oy, dx, dy, cx, cy, r):
     if c <= 0.0:
         return 0.0
     disc = b * b - c
-    if disc < 0.0 or b > 0.0:
+    # a tangent beam hits at the tangent point: rounding of the beam direction (a rotation recurrence) and of
+    # b² − c leaves an exact tangent a few ulps either side of 0, so only a clearly negative value misses
+    if disc < -TANGENT_TOLERANCE * (b * b + r * r) or b > 0.0:
         return math.inf
-    return -b - math.sqrt(disc)
+    return -b - math.sqrt(max(disc, 0.0))
 
 
 @nb.njit(cache=True)
@@ -373,8 +379,9 @@ def cast_scan(occ, clearance, segments, use_segments, res, map_ox, map_oy, map_y
         # the arc [bearing - half_width, bearing + half_width] lies within (-pi / 2, 5 pi / 2): beams may see it a
         # turn earlier, as is, or a turn later (each turn has its own index range, see _cast_segments)
         for turn in (-two_pi, 0.0, two_pi):
-            lo = max(int(math.ceil((bearing - half_width - turn) / angle_inc)), 0)
-            hi = min(int(math.floor((bearing + half_width - turn) / angle_inc)), beams - 1)
+            # the same slack as the segment caster's: a beam exactly tangent to the arc's end stays in range
+            lo = max(int(math.ceil((bearing - half_width - turn) / angle_inc - 1e-9)), 0)
+            hi = min(int(math.floor((bearing + half_width - turn) / angle_inc + 1e-9)), beams - 1)
             _hit_obstacle(obstacles, k, x, y, dirs, lo, hi, out)
     for i in range(beams):
         if out[i] > range_max:
