@@ -6,7 +6,7 @@ import ast
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "ctxnav"
-ALLOWED = {"evaluate", "world", "sim", "nav", "observe", "data", "validation"}
+ALLOWED = {"evaluate", "world", "sim", "nav", "observe", "data", "validation", "errors"}  # errors: the root CtxnavError
 # the entry points above the pipeline may import it
 ABOVE = {"cli.py", "errors.py"}
 
