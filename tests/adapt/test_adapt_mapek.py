@@ -366,3 +366,27 @@ def test_plan_matches_the_plain_reference(slopes: list[float], perfs: list[float
     predicted = {n: min(1.0, max(0.0, 1.0 - s * od_mean)) for n, s in zip(names, slopes, strict=True)}
     expected = reference_choice(estimates, predicted, names[running], decision.measured["safety"], 0.6)
     assert decision.chosen == expected
+
+
+def test_partial_models_keep_the_static_estimate_of_the_designs_without_one() -> None:
+    models = line_models()
+    del models["mid"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback warning: partial models are allowed
+        mc = Metacontroller(kb(), models=models, allow_partial_models=True)
+    assert mc.uses_models and mc.designs_without_model == ("mid",)
+    assert mc.summary_info() == {"models_used": True, "models_fallback": None, "designs_without_model": ["mid"]}
+    mc.on_cycle(0.0, metrics(od=0.3), "fast")
+    decision = mc.analyze_and_plan(0.0)
+    assert decision.source == "models"
+    static_mid = kb().design("mid").estimates["safety"]
+    assert decision.expected_running["safety"] == pytest.approx(0.4)  # fast's model at od 0.3
+    assert mc._predict({"narrowness_1m": 1.5, "od_front_1m": 0.3})[1] == static_mid
+
+
+def test_without_partial_models_a_missing_model_falls_back_for_every_design() -> None:
+    models = line_models()
+    del models["mid"]
+    with pytest.warns(RuntimeWarning, match="no quality model for mid"):
+        mc = Metacontroller(kb(), models=models)
+    assert mc.summary_info()["designs_without_model"] == ["fast", "mid", "safe"]
