@@ -213,3 +213,28 @@ def test_train_removes_model_files_it_did_not_write(tmp_path):
     names = {p.name for p in out.iterdir()}
     assert "teb_v9_old.json" not in names and "validation_old.png" not in names
     assert f"{DWA}.json" in names and json.loads((out / "estimates.json").read_text())["configs"]
+
+
+def _sleepy_job(pids_dir: str, job: int) -> dict:
+    open(os.path.join(pids_dir, str(os.getpid())), "w").close()
+    time.sleep(0.2 if len(os.listdir(pids_dir)) == 1 else 60)
+    return {"ok": True}
+
+
+def test_an_interrupt_stops_the_pool_and_its_workers(tmp_path):
+    from functools import partial
+
+    from ctxnav.data.backends import LocalBackend
+
+    def interrupt(record):
+        raise KeyboardInterrupt  # what Ctrl-C raises in the parent while it waits for results
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        LocalBackend(2).run(partial(_sleepy_job, str(tmp_path)), list(range(6)), interrupt)
+    assert time.monotonic() - t0 < 30  # the 60 s job was not waited for
+    workers = [int(p.name) for p in tmp_path.iterdir()]
+    deadline = time.monotonic() + 10
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert workers and not any(_alive(pid) for pid in workers)
