@@ -41,6 +41,7 @@ def build_sandbox(root: Path) -> None:
     (root / "nav_nan.yaml").write_text("DWAPlannerROS: {sim_time: .nan}\n")
     (root / "nav_simtime.yaml").write_text("DWAPlannerROS: {sim_time: 1.0e+6}\n")
     (root / "nav_gran.yaml").write_text("DWAPlannerROS: {sim_granularity: 1.0e-9}\n")
+    (root / "nav_samples.yaml").write_text("TebLocalPlannerROS: {max_samples: 1000000}\n")
     (root / "nav_unknown.yaml").write_text("DWAPlannerROS: {warp_drive: 1}\n")
     (root / "nav_ns.yaml").write_text("bogus_namespace: {a: 1}\n")
     (root / "robot_bad.yaml").write_text("version: 1\nname: r\nfootprint: [[0, 0], [1, 0]]\n")
@@ -140,6 +141,9 @@ CASES: list[tuple[str, list[str], str]] = [
     ("run-nav-granularity-1e-9", ["run", S, "--config", DWA, "--nav-settings", "paper", "--nav-settings",
                               "nav_gran.yaml", "--out", "r"],
      "nav_gran.yaml: field 'DWAPlannerROS.sim_time'"),
+    ("run-nav-teb-samples", ["run", S, "--config", DWA, "--nav-settings", "paper", "--nav-settings",
+                             "nav_samples.yaml", "--out", "r"],
+     "nav_samples.yaml: field 'TebLocalPlannerROS.max_samples'"),
     ("run-nav-unknown-key", ["run", S, "--config", DWA, "--nav-settings", "paper", "--nav-settings",
                               "nav_unknown.yaml", "--out", "r"],
      "nav_unknown.yaml: field 'DWAPlannerROS.warp_drive'"),

@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup, TyperOption
@@ -279,7 +280,8 @@ def run(
                                configurations=configurations, supervisor_factory=factory)
     console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · avg safety "
                   f"{summary['avg_safety']:.3f} · min {summary['min_safety']:.3f} · below 0.6 for "
-                  f"{summary['time_below_threshold_s']:.1f} s · {len(summary['adaptations'])} adaptations → {out}")
+                  f"{summary['time_below_threshold_s']:.1f} s · {len(summary['adaptations'])} adaptations → "
+                  f"{escape(str(out))}")
 
 
 @app.command("observe-bag")
@@ -306,7 +308,7 @@ def observe_bag(
     settings = ObserverSettings(robot=resolve_robot(robot), a_max=a_max, v_max=v_max)
     frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                     plan_topic=plan_topic, settings=settings)
-    console.print(f"wrote [bold]{out}[/] ({len(frame)} rows)")
+    console.print(f"wrote [bold]{escape(str(out))}[/] ({len(frame)} rows)")
 
 
 @app.command("collect")
@@ -353,7 +355,8 @@ def analyze(
     check_output_dir(out, "analysis")  # before the campaign is read
     result = run_analysis(load(data, env_prefix="corridor"))
     write_report(result, out)
-    console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → {out}")
+    console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → "
+                  f"{escape(str(out))}")
 
 
 @app.command("train")
@@ -380,7 +383,7 @@ def train(
             raise OptionError(f"--features: {features!r} is not two columns (give NARROWNESS_COLUMN,OD_COLUMN)")
         chosen = parts  # type: ignore[assignment]
     train_models(load(data), out, features=chosen, seed=seed)
-    console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)")
+    console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)", markup=False)
 
 
 @app.command("experiment")
@@ -432,8 +435,8 @@ def reproduce(
     resolve_stack(robot, tuple(nav_settings or ()))
     settings = ReproduceSettings.make(quick, robot=robot, nav_settings=tuple(nav_settings or ()))
     path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers, warn=warn),
-                         say=lambda m: console.print(m, highlight=False))
-    console.print(path.read_text())
+                         say=lambda m: console.print(m, highlight=False, markup=False))
+    console.print(path.read_text(), markup=False)
 
 
 @app.command("evaluate")

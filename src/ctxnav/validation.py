@@ -93,6 +93,8 @@ ROS_RANGES: dict[str, dict[str, tuple[float, float]]] = {
 # the paper's configurations simulate a few thousand.
 DWA_MAX_POINTS_PER_CYCLE = 10_000_000
 DWA_MAX_POINTS_PER_TRAJECTORY = 10_000
+# a TEB band has at most this many poses (teb_local_planner's max_samples, default 500, has no range)
+TEB_MAX_SAMPLES = 10_000
 
 
 def planner_parameter_problem(kind: str, params: Mapping[str, Any]) -> tuple[str, str] | None:
@@ -112,6 +114,10 @@ def planner_parameter_problem(kind: str, params: Mapping[str, Any]) -> tuple[str
             return name, f"{value:g} is outside ROS's range: it should be less than or equal to {high:g}"
     if kind == "dwa":
         return _dwa_work_problem(params)
+    samples = _number(params.get("max_samples"))
+    if kind == "teb" and samples is not None and samples > TEB_MAX_SAMPLES:
+        return "max_samples", (f"{samples:g} poses per band is more than ctxnav's bound of {TEB_MAX_SAMPLES} "
+                               f"(teb_local_planner's default is 500)")
     return None
 
 
