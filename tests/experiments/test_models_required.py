@@ -57,3 +57,54 @@ def test_another_configurations_file_is_refused(models_dir, tmp_path):
     with pytest.raises(ModelFileError, match="does not match the file name"):
         load_knowledge_models(swapped, [DWA, TEB])
     assert json.loads((swapped / f"{TEB}.json").read_text())["config"] == DWA
+
+
+def _fail(job):
+    return {"run_id": job.run_id, "ok": False, "error": "RuntimeError: boom"}
+
+
+def test_an_experiment_whose_runs_all_failed_writes_no_table(tmp_path, monkeypatch):
+    from ctxnav.data.backends import SerialBackend
+    from ctxnav.experiments import experiment
+    from ctxnav.experiments.errors import ExperimentError
+
+    monkeypatch.setattr(experiment, "execute_experiment_job", _fail)
+    with pytest.raises(ExperimentError, match=r"none of the 2 runs finished, so no table or figure was written"):
+        experiment.run_experiment(tmp_path / "e", models_dir=None, systems=("fixed:dwa_v1_a0_b0",), runs=2,
+                                  missions=(1,), backend=SerialBackend(), progress=False, warn=lambda m: None)
+    assert not (tmp_path / "e" / "results.csv").exists() and not (tmp_path / "e" / "figure.png").exists()
+
+
+def test_the_experiment_command_exits_1_when_some_runs_failed(tmp_path, monkeypatch, models_dir):
+    from typer.testing import CliRunner
+
+    from ctxnav.cli import app
+    from ctxnav.data import backends
+    from ctxnav.experiments import experiment
+
+    def fail_mros_qm(job):
+        if job.system == "mros_qm":
+            return _fail(job)
+        _fake_run(job)
+        return {"run_id": job.run_id, "ok": True, "outcome": "reached"}
+
+    monkeypatch.setattr(experiment, "execute_experiment_job", fail_mros_qm)
+    monkeypatch.setattr(backends, "make_backend", lambda *a, **k: backends.SerialBackend())
+    result = CliRunner().invoke(app, ["experiment", "--models", str(models_dir), "--out", str(tmp_path / "e"),
+                                      "--runs", "1"])
+    assert result.exit_code == 1, result.output
+    assert "3 runs failed" in result.output and (tmp_path / "e" / "results.csv").exists()
+
+
+def _fake_run(job) -> None:
+    """Write a finished run for ``job`` without a mission."""
+    import pandas as pd
+
+    from ctxnav.data import rundir
+    from ctxnav.data.outdir import prepare_output_dir
+
+    out = prepare_output_dir(f"{job.out_dir}/runs/{job.run_id}", "run")
+    rundir.write_parquet_atomic(pd.DataFrame({"t": [0.0]}), out / rundir.TIMESERIES)
+    rundir.write_json_atomic({"outcome": "reached", "rows": 1, "time_to_completion_s": 10.0, "avg_safety": 0.9,
+                              "min_safety": 0.8, "time_below_threshold_s": 0.0, "adaptations": [], "contacts": 0},
+                             out / rundir.SUMMARY)
