@@ -238,3 +238,25 @@ def test_an_interrupt_stops_the_pool_and_its_workers(tmp_path):
     while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert workers and not any(_alive(pid) for pid in workers)
+
+
+def test_a_scenario_that_cannot_be_written_leaves_nothing_and_is_written_on_rerun(tmp_path, monkeypatch):
+    from ctxnav.data.campaign import ensure_store_scenario
+    from ctxnav.world import store
+
+    real = store.write_store
+
+    def half_then_full(directory, mission):
+        real(directory, mission)
+        (Path(directory) / "scenario.yaml").write_text("version: 1\nna")  # cut short by the full disk
+        full_disk()
+
+    monkeypatch.setattr(store, "write_store", half_then_full)
+    with pytest.raises(WriteError, match=r"store_m1: cannot write the scenario \(No space left on device\)"):
+        ensure_store_scenario(tmp_path, 1)
+    assert not list((tmp_path / "scenarios").iterdir())
+    monkeypatch.setattr(store, "write_store", real)
+    path = ensure_store_scenario(tmp_path, 1)
+    from ctxnav.world.scenario import load_scenario
+
+    assert load_scenario(path).name and sorted(p.name for p in (tmp_path / "scenarios").iterdir()) == ["store_m1"]

@@ -109,24 +109,46 @@ class Job:
         return {"config": self.config, "env_type": self.env_type, "instance": self.instance, "seed": self.seed}
 
 
+def _ensure_scenario_dir(directory: Path, write: Callable[[Path], Any]) -> Path:
+    """Return ``directory/scenario.yaml``; if missing, ``write`` the scenario and its map into a hidden partial
+    sibling first and rename it into place, so an interrupted or failed write never leaves half a scenario.
+
+    Raises:
+        WriteError: the files cannot be written (the partial directory is removed).
+    """
+    import shutil
+
+    path = directory / "scenario.yaml"
+    if path.exists():
+        return path
+    partial = directory.with_name(f".{directory.name}.partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    try:
+        directory.parent.mkdir(parents=True, exist_ok=True)
+        write(partial)
+        if directory.exists():  # an incomplete scenario directory of an older ctxnav: ours, without scenario.yaml
+            shutil.rmtree(directory)
+        os.replace(partial, directory)
+    except OSError as err:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise WriteError(f"{directory}: cannot write the scenario ({err.strerror or err}) (free space or choose a "
+                         f"writable location; a rerun resumes)") from err
+    return path
+
+
 def ensure_corridor_scenario(data_dir: Path, width_m: float, clutter_m2: float) -> Path:
     """Return ``scenarios/<env_type>/scenario.yaml`` of a training corridor, writing it (and its map) if missing."""
     from ctxnav.world.corridor import corridor_env_type, write_corridor
 
-    path = data_dir / SCENARIOS / corridor_env_type(width_m, clutter_m2) / "scenario.yaml"
-    if not path.exists():
-        write_corridor(path.parent, width_m, clutter_m2)
-    return path
+    directory = data_dir / SCENARIOS / corridor_env_type(width_m, clutter_m2)
+    return _ensure_scenario_dir(directory, lambda d: write_corridor(d, width_m, clutter_m2))
 
 
 def ensure_store_scenario(data_dir: Path, mission: int) -> Path:
     """Return ``scenarios/store_m<mission>/scenario.yaml``, writing it (and the store map) if missing."""
     from ctxnav.world.store import write_store
 
-    path = data_dir / SCENARIOS / f"store_m{mission}" / "scenario.yaml"
-    if not path.exists():
-        write_store(path.parent, mission)
-    return path
+    return _ensure_scenario_dir(data_dir / SCENARIOS / f"store_m{mission}", lambda d: write_store(d, mission))
 
 
 def fingerprint_jobs(jobs: Sequence[Job], configurations: Any) -> list[Job]:

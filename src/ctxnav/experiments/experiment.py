@@ -202,14 +202,12 @@ def _run_locked(root: Path, models_dir: str | Path | None, runs: int, missions: 
                 warn: Callable[[str], None], robot: str | None, nav_settings: Sequence[str],
                 allow_partial_models: bool, t0: float) -> ExperimentResult:
     """Run the experiment in a locked directory."""
-    from ctxnav.world.store import write_store
+    from ctxnav.data.campaign import ensure_store_scenario
 
     (root / "runs").mkdir(exist_ok=True)
     jobs = []
     for m in missions:
-        path = root / "scenarios" / f"store_m{m}" / "scenario.yaml"
-        if not path.exists():
-            write_store(path.parent, m)
+        path = ensure_store_scenario(root, m)
         for seed in experiment_seeds(runs):
             jobs += [ExperimentJob(m, system, seed, str(path), str(models_dir) if models_dir else None, str(root),
                                    reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings),
