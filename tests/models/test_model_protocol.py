@@ -107,7 +107,12 @@ def test_custom_features_are_used_and_recorded(campaign: pd.DataFrame) -> None:
         (
             lambda df: df[(df["instance"] == 0) & (df["env_type"] == "corridor_w4_C8")],
             {},
-            "needs corridor runs in at least 2 environment datasets, got 1",
+            "needs corridor runs in at least 3 environment datasets .*, got 1",
+        ),
+        (
+            lambda df: df[(df["instance"].isin([0, 1])) & (df["env_type"] == "corridor_w4_C8")],
+            {},
+            "needs corridor runs in at least 3 environment datasets .*, got 2",
         ),
     ],
 )

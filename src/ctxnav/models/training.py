@@ -334,11 +334,17 @@ def _train_config(
         {EnvironmentDataset(e, i) for e, i in zip(pool["env_type"], pool["instance"], strict=True)},
         key=lambda d: (d.env_type, d.instance),
     )
-    if len(datasets) < 2:
+    # one held-out dataset per split and two left to train on: the family and degree are chosen by grouped
+    # cross-validation over the training datasets, which needs two groups
+    if len(datasets) < 3:
         raise TrainingDataError(
-            f"config {config}: needs corridor runs in at least 2 environment datasets, got {len(datasets)}"
+            f"config {config}: needs corridor runs in at least 3 environment datasets (one held out, two for "
+            f"grouped cross-validation), got {len(datasets)} (collect more corridor instances)"
         )
-    n_test_sets = n_test if n_test is not None else min(max(1, round(len(datasets) / 5)), len(datasets) - 1)
+    n_test_sets = n_test if n_test is not None else min(max(1, round(len(datasets) / 5)), len(datasets) - 2)
+    if not 1 <= n_test_sets <= len(datasets) - 2:
+        raise TrainingDataError(f"config {config}: n_test must be in [1, {len(datasets) - 2}] for {len(datasets)} "
+                                f"datasets (two must stay for grouped cross-validation), got {n_test_sets}")
     splits = environment_splits(datasets, n_splits=n_splits, n_test=n_test_sets, seed=seed)
     Xv = validation[list(features)].to_numpy(dtype=np.float64)
     yv = validation[TARGET].to_numpy(dtype=np.float64)
