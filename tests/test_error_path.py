@@ -161,6 +161,8 @@ CASES: list[tuple[str, list[str], str]] = [
     ("collect-spec-unknown-field", ["collect", "--spec", "spec_unknown.yaml", "--out", "d"],
      "spec_unknown.yaml: field 'warp'"),
     ("collect-backend", ["collect", "--quick", "--out", "d", "--backend", "warp"], "unknown backend 'warp'"),
+    ("collect-ray-address", ["collect", "--quick", "--out", "d", "--backend", "ray", "--address", "127.0.0.1:1"],
+     "--address 127.0.0.1:1: no Ray cluster answers there"),
     ("collect-out-user-dir", ["collect", "--quick", "--out", "keep"], "keep: holds files ctxnav did not write"),
     ("collect-out-file", ["collect", "--quick", "--out", "afile"], "afile: is a file"),
     ("collect-out-run-dir", ["collect", "--quick", "--out", "earlier_run"], "earlier_run: is a ctxnav run"),

@@ -148,6 +148,13 @@ class RayBackend:
     """Run jobs as Ray tasks (a running cluster at ``address``, or a local Ray instance)."""
 
     def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+        """Remember the cluster; an address is probed now, so a dead one fails before any output is written.
+
+        Raises:
+            DatasetError: nothing answers at ``address`` within ``RAY_CONNECT_TIMEOUT_S``.
+        """
+        if address not in (None, "auto", "local"):
+            probe_ray_address(address)
         self.address = address
         self.workers = workers
 
@@ -158,8 +165,6 @@ class RayBackend:
         except ImportError as err:
             raise DatasetError("the ray backend needs Ray: pip install 'ctxnav[ray]'") from err
         started_here = not ray.is_initialized()
-        if started_here and self.address not in (None, "auto", "local"):
-            probe_ray_address(self.address)
         if started_here:
             kwargs: dict[str, Any] = {"address": self.address, "include_dashboard": False,
                                       "log_to_driver": False, "configure_logging": False}
