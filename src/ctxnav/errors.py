@@ -28,7 +28,3 @@ def with_advice(message: str) -> str:
         return f"{line} (correct that field and rerun)"
     return f"{line} (correct the file or option named and rerun)"
 
-
-def user_error_types() -> tuple[type[BaseException], ...]:
-    """Return the error types the command line reports without a traceback."""
-    return (CtxnavError,)
