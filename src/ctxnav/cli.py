@@ -27,6 +27,7 @@ except ImportError:  # pragma: no cover - older typer on the real click
 console = Console(soft_wrap=True)
 err_console = Console(stderr=True, soft_wrap=True)
 
+
 def finite_at_least(low: float, *, strict: bool = False, unit: str = "") -> Callable[[float | None], float | None]:
     """Return an option callback that accepts finite numbers ``>= low`` (``> low`` when ``strict``)."""
 
