@@ -2,29 +2,51 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import math
 import sys
 from collections.abc import Callable
-from functools import wraps
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
+from typer.core import TyperGroup, TyperOption
 
-app = typer.Typer(help="Context-based, self-adaptive navigation of ground mobile robots.",
-                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
-scenario_app = typer.Typer(help="Generate and draw scenarios.", no_args_is_help=True)
-app.add_typer(scenario_app, name="scenario")
-live_app = typer.Typer(help="The live core: observers and MAPE-K loop on timestamped robot inputs.",
-                       no_args_is_help=True)
-app.add_typer(live_app, name="live")
+from ctxnav.errors import CtxnavError, OptionError, with_advice
+
+try:  # typer 0.2x parses with its own copy of click
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - older typer on the real click
+    import click.exceptions as click_errors  # type: ignore[no-redef]
 
 console = Console(soft_wrap=True)
 err_console = Console(stderr=True, soft_wrap=True)
-F = TypeVar("F", bound=Callable[..., Any])
 
+
+def finite_at_least(low: float, *, strict: bool = False, unit: str = "") -> Callable[[float | None], float | None]:
+    """Return an option callback that accepts finite numbers ``>= low`` (``> low`` when ``strict``)."""
+
+    def check(value: float | None) -> float | None:
+        if value is None:
+            return value
+        bound = f"> {low:g}" if strict else f">= {low:g}"
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise typer.BadParameter(f"{value!r} is not a finite number {bound}{unit}")
+        return value
+
+    return check
+
+
+WorkersOption = Annotated[int | None, typer.Option(
+    "--workers", min=1, help="parallel workers (default: all cores; lowered to the cores and memory available)")]
+PartialModelsOption = Annotated[bool, typer.Option(
+    "--allow-partial-models", help="mros_qm: a model file that does not load is a warning, its design runs on its "
+                                   "static estimate (the summary names it); default: an error")]
 RobotOption = Annotated[str | None, typer.Option(
     "--robot", help="a packaged robot's name or a robot YAML (default: the Boxer; see ctxnav robots)")]
 NavSettingsOption = Annotated[list[str] | None, typer.Option(
@@ -33,24 +55,98 @@ NavSettingsOption = Annotated[list[str] | None, typer.Option(
                            "values)")]
 
 
-def user_errors(fn: F) -> F:
-    """Turn a subsystem error into one red line on stderr and exit code 2 (no traceback)."""
+def _option_name(param: Any, hint: str | None) -> str:
+    """Return how the user spells a parameter: its long option, or the argument's name."""
+    if param is not None:
+        opts = [o for o in getattr(param, "opts", ()) if o.startswith("--")] or list(getattr(param, "opts", ()))
+        if opts and isinstance(param, TyperOption):
+            return max(opts, key=len)
+        return str(getattr(param, "name", None) or hint or "argument").upper()
+    return (hint or "option").strip("'\"")
 
-    @wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from ctxnav.errors import user_error_types
 
+def usage_error_line(err: click_errors.UsageError) -> str:
+    """Return the one-line message of a command-line usage error (bad value, missing or unknown option)."""
+    command = err.ctx.command_path if err.ctx is not None else "ctxnav"
+    todo = f"see '{command} --help'"
+    if isinstance(err, click_errors.MissingParameter):
+        name = _option_name(err.param, err.param_hint if isinstance(err.param_hint, str) else None)
+        return f"{name}: is required ({todo})"
+    if isinstance(err, click_errors.BadParameter):
+        name = _option_name(err.param, err.param_hint if isinstance(err.param_hint, str) else None)
+        what = err.message.rstrip(".")
+        return f"{name}: {what[:1].lower() + what[1:]} ({todo})"
+    if isinstance(err, click_errors.NoSuchOption):
+        near = f"; did you mean {', '.join(err.possibilities)}?" if err.possibilities else ""
+        return f"{err.option_name}: no such option for '{command}'{near} ({todo})"
+    return f"{command}: {err.message.rstrip('.')} ({todo})"
+
+
+def print_error(message: str) -> None:
+    """Print ``error: <message>`` as one line on stderr; the message is text, never rich markup."""
+    err_console.print(Text.assemble(("error:", "bold red"), " ", with_advice(message)), soft_wrap=True,
+                      highlight=False)
+
+
+def warn(message: str) -> None:
+    """Print ``warning: <message>`` on stderr (text, never markup)."""
+    err_console.print(Text.assemble(("warning:", "yellow"), " ", message), soft_wrap=True, highlight=False)
+
+
+def user_oserror_line(err: OSError) -> str | None:
+    """Return the one-line message of an OS error the environment caused (disk full, read-only, no access)."""
+    if err.errno not in _ENVIRONMENT_ERRNOS:
+        return None
+    where = err.filename if err.filename is not None else "output"
+    return f"{where}: {err.strerror or err} (free space or choose a writable location, then rerun: it resumes)"
+
+
+_ENVIRONMENT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
+                                 errno.EMFILE, errno.ENFILE, errno.EFBIG})
+
+
+class CtxnavGroup(TyperGroup):
+    """The command group: every user-caused failure ends here as one line on stderr and exit code 2."""
+
+    def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
+             standalone_mode: bool = True, **extra: Any) -> Any:
+        """Run a command; print a ``CtxnavError``, a usage error or an environment OSError as one line, exit 2."""
         try:
-            return fn(*args, **kwargs)
-        except user_error_types() as err:
-            err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
-            raise typer.Exit(2) from None
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_errors.NoArgsIsHelpError:
+            rv = 2  # the help was printed when the error was made
+        except click_errors.UsageError as err:
+            print_error(usage_error_line(err))
+            rv = 2
+        except CtxnavError as err:
+            print_error(str(err))
+            rv = 2
+        except typer.Abort:
+            rv = 130
+        except OSError as err:
+            line = user_oserror_line(err)
+            if line is None:
+                raise
+            print_error(line)
+            rv = 2
+        code = rv if isinstance(rv, int) else 0
+        if code == 130:  # typer turns Ctrl-C into exit code 130
+            print_error("interrupted (rerun the same command to resume where it stopped)")
+        if standalone_mode:
+            sys.exit(code)
+        return code
 
-    return wrapper  # type: ignore[return-value]
+
+app = typer.Typer(cls=CtxnavGroup, help="Context-based, self-adaptive navigation of ground mobile robots.",
+                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
+scenario_app = typer.Typer(help="Generate and draw scenarios.", no_args_is_help=True)
+app.add_typer(scenario_app, name="scenario")
+live_app = typer.Typer(help="The live core: observers and MAPE-K loop on timestamped robot inputs.",
+                       no_args_is_help=True)
+app.add_typer(live_app, name="live")
 
 
 @scenario_app.command("corridor")
-@user_errors
 def scenario_corridor(
     width: Annotated[float, typer.Option("--width", help="corridor width w in metres (paper: 4, 3, 2)")],
     clutter: Annotated[float, typer.Option("--clutter", help="C: square metres per obstacle (paper: 8, 4)")],
@@ -62,11 +158,10 @@ def scenario_corridor(
 
     check_corridor(width, clutter)
     path = write_corridor(out, width, clutter, instance=seed)
-    console.print(f"wrote [bold]{path}[/] (+ map.yaml, map.pgm)")
+    console.print(f"wrote [bold]{escape(str(path))}[/] (+ map.yaml, map.pgm)")
 
 
 @scenario_app.command("store")
-@user_errors
 def scenario_store(
     mission: Annotated[int, typer.Option("--mission", min=1, max=3, help="1: Area1, 2: Area2, 3: both")],
     out: Annotated[Path, typer.Option("--out", help="output directory")],
@@ -76,11 +171,10 @@ def scenario_store(
     from ctxnav.world.store import write_store
 
     path = write_store(out, mission)
-    console.print(f"wrote [bold]{path}[/] (+ map.yaml, map.pgm)")
+    console.print(f"wrote [bold]{escape(str(path))}[/] (+ map.yaml, map.pgm)")
 
 
 @scenario_app.command("import-sdf")
-@user_errors
 def scenario_import_sdf(
     world: Annotated[Path, typer.Argument(help="Gazebo .world / SDF world file")],
     out: Annotated[Path, typer.Option("--out", help="output directory (scenario.yaml, map.yaml, map.pgm)")],
@@ -99,11 +193,10 @@ def scenario_import_sdf(
 
     path, imported = import_sdf(world, out, start=start, goal=goal, resolution_m=resolution, slice_z_m=slice_z,
                                 static=static, timeout_s=timeout)
-    console.print(f"wrote [bold]{path}[/] (+ map.yaml, map.pgm): {imported.report()}", highlight=False)
+    console.print(f"wrote [bold]{escape(str(path))}[/] (+ map.yaml, map.pgm): {imported.report()}", highlight=False)
 
 
 @scenario_app.command("field")
-@user_errors
 def scenario_field(
     out: Annotated[Path, typer.Option("--out", help="output directory: one field_NNN/ folder per world")],
     count: Annotated[int, typer.Option("--count", help="number of worlds")] = 20,
@@ -123,11 +216,11 @@ def scenario_field(
         raise ScenarioError(f"--radius: {radius!r} is not MIN,MAX (two numbers in metres)") from None
     paths = write_fields(out, count, seed=seed, length_m=length, width_m=width, obstacles=obstacles,
                          radius_m=(lo, hi))
-    console.print(f"wrote {len(paths)} worlds into [bold]{out}[/] (evaluate them with --scenarios {out})")
+    shown = escape(str(out))
+    console.print(f"wrote {len(paths)} worlds into [bold]{shown}[/] (evaluate them with --scenarios {shown})")
 
 
 @scenario_app.command("show")
-@user_errors
 def scenario_show(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
     out: Annotated[Path, typer.Option("--out", help="PNG to write")],
@@ -143,11 +236,10 @@ def scenario_show(
     layout_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[0])
     obstacles = sc.spawn_obstacles(layout_rng)
     save_scenario_figure(sc, out, obstacles, title=f"{sc.name} (seed {seed})")
-    console.print(f"wrote [bold]{out}[/] ({len(obstacles)} obstacles)")
+    console.print(f"wrote [bold]{escape(str(out))}[/] ({len(obstacles)} obstacles)")
 
 
 @app.command("configs")
-@user_errors
 def configs(
     extra: Annotated[list[Path] | None, typer.Option("--file", help="extra configuration YAML (repeatable)")] = None,
 ) -> None:
@@ -162,7 +254,6 @@ def configs(
 
 
 @app.command("robots")
-@user_errors
 def robots(
     robot: Annotated[str | None, typer.Argument(help="a packaged robot's name or a robot YAML to show")] = None,
 ) -> None:
@@ -184,21 +275,22 @@ def robots(
 
 
 @app.command("run")
-@user_errors
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
     out: Annotated[Path, typer.Option("--out", help="run directory to write")],
     config: Annotated[str | None, typer.Option("--config", help="local-planner configuration name")] = None,
     system: Annotated[str | None, typer.Option("--system", help="fixed:<config> | mros | mros_qm")] = None,
     models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
-    seed: Annotated[int, typer.Option("--seed", help="seed of obstacles and sensor noise")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="seed of obstacles and sensor noise")] = 0,
     config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
-    delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+    delay: Annotated[float, typer.Option("--reconfiguration-delay", callback=finite_at_least(0.0, unit=" s"),
+                                         help="seconds stopped per switch")] = 0.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
     stop_on_contact: Annotated[bool, typer.Option("--stop-on-contact",
                                                   help="end the mission at the first contact (outcome contact)")]
         = False,
+    allow_partial_models: PartialModelsOption = False,
 ) -> None:
     """Run one mission; write summary.json, timeseries.parquet and trajectory.png."""
     from ctxnav.data.outdir import check_output_dir
@@ -207,8 +299,8 @@ def run(
     from ctxnav.world.scenario import load_scenario
 
     if (config is None) == (system is None):
-        err_console.print("[bold red]error:[/] give exactly one of --config NAME or --system SYSTEM")
-        raise typer.Exit(2)
+        raise OptionError("--config/--system: give exactly one of --config NAME or --system SYSTEM "
+                          "(see 'ctxnav run --help')")
     check_output_dir(out, "run")  # refuse a directory we may not replace before the mission, not after it
     sc = load_scenario(scenario)
     description, settings = resolve_stack(robot, tuple(nav_settings or ()), stop_on_contact)
@@ -221,9 +313,14 @@ def run(
         parse_system(system)
         config = start_config(system)
         if system != f"fixed:{config}" and models is None:
-            err_console.print(f"[bold red]error:[/] --system {system} needs --models DIR (estimates.json)")
-            raise typer.Exit(2)
-        job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay)
+            raise OptionError(f"--system {system}: needs --models DIR (give the directory ctxnav train wrote)")
+        job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay,
+                            allow_partial_models=allow_partial_models)
+        if system == "mros_qm" and models is not None:
+            from ctxnav.experiments.experiment import load_knowledge_models
+            from ctxnav.models import load_estimates
+
+            load_knowledge_models(models, list(load_estimates(models)), allow_partial=allow_partial_models, warn=warn)
         factory = supervisor_factory(job)
     get_configuration(config, configurations)
     summary = execute_run_into(RunRequest(scenario=sc, config=config, seed=seed, system=system, robot=description,
@@ -231,11 +328,11 @@ def run(
                                configurations=configurations, supervisor_factory=factory)
     console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · avg safety "
                   f"{summary['avg_safety']:.3f} · min {summary['min_safety']:.3f} · below 0.6 for "
-                  f"{summary['time_below_threshold_s']:.1f} s · {len(summary['adaptations'])} adaptations → {out}")
+                  f"{summary['time_below_threshold_s']:.1f} s · {len(summary['adaptations'])} adaptations → "
+                  f"{escape(str(out))}")
 
 
 @app.command("observe-bag")
-@user_errors
 def observe_bag(
     bag: Annotated[Path, typer.Argument(help="ROS 1 .bag file or ROS 2 bag directory")],
     out: Annotated[Path, typer.Option("--out", help="Parquet file to write")],
@@ -246,8 +343,10 @@ def observe_bag(
     plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/move_base/NavfnROS/plan",
     robot: Annotated[str | None, typer.Option(help="packaged robot name or robot YAML (footprint, lidar mount; "
                                                    "its width is r_width)")] = None,
-    a_max: Annotated[float, typer.Option(help="braking deceleration for safety, m/s²")] = 0.5,
-    v_max: Annotated[float, typer.Option(help="maximum speed for performance, m/s")] = 1.0,
+    a_max: Annotated[float, typer.Option(callback=finite_at_least(0.0, strict=True, unit=" m/s²"),
+                                         help="braking deceleration for safety, m/s²")] = 0.5,
+    v_max: Annotated[float, typer.Option(callback=finite_at_least(0.0, strict=True, unit=" m/s"),
+                                         help="maximum speed for performance, m/s")] = 1.0,
 ) -> None:
     """Compute the observer columns from a recorded ROS bag (no ROS installation needed)."""
     from ctxnav.observe import ObserverSettings
@@ -257,11 +356,10 @@ def observe_bag(
     settings = ObserverSettings(robot=resolve_robot(robot), a_max=a_max, v_max=v_max)
     frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                     plan_topic=plan_topic, settings=settings)
-    console.print(f"wrote [bold]{out}[/] ({len(frame)} rows)")
+    console.print(f"wrote [bold]{escape(str(out))}[/] ({len(frame)} rows)")
 
 
 @live_app.command("replay")
-@user_errors
 def live_replay(
     bag: Annotated[Path, typer.Argument(help="ROS 1 .bag file or ROS 2 bag directory")],
     out: Annotated[Path, typer.Option("--out", help="new or empty directory: metrics.parquet, requests.jsonl, "
@@ -278,36 +376,31 @@ def live_replay(
     robot: RobotOption = None,
 ) -> None:
     """Feed a recorded bag through the live core; write its rows and the requests it would have sent."""
-    from ctxnav.live import LiveError, build_live_core
+    from ctxnav.live import build_live_core
     from ctxnav.live.replay import bag_records, check_out_dir, replay, write_replay
     from ctxnav.observe import ObserverSettings
     from ctxnav.world.robot import resolve_robot
 
-    try:
-        check_out_dir(out)  # before the bag is read, not after
-        start, records = bag_records(bag, {"scan": scan_topic, "odom": odom_topic, "costmap": costmap_topic,
-                                           "plan": plan_topic})
-        core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, time_origin_ns=start,
-                               observer_settings=ObserverSettings(robot=resolve_robot(robot)))
-        output = replay(core, records)
-        frame = write_replay(out, core, output)
-    except LiveError as err:  # TODO: drop once LiveError derives from ctxnav.errors.CtxnavError
-        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
-        raise typer.Exit(2) from None
+    check_out_dir(out)  # before the bag is read, not after
+    start, records = bag_records(bag, {"scan": scan_topic, "odom": odom_topic, "costmap": costmap_topic,
+                                       "plan": plan_topic})
+    core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, time_origin_ns=start,
+                           observer_settings=ObserverSettings(robot=resolve_robot(robot)))
+    output = replay(core, records)
+    frame = write_replay(out, core, output)
     switches = sum(1 for r in output.requests if r.step == 0)
     skipped = int((frame["decision"] == "skipped").sum())
-    console.print(f"wrote [bold]{out}[/]: {len(frame)} rows, {len(output.requests)} requests ({switches} switches), "
-                  f"{skipped} decisions skipped")
+    console.print(f"wrote [bold]{escape(str(out))}[/]: {len(frame)} rows, {len(output.requests)} requests "
+                  f"({switches} switches), {skipped} decisions skipped")
 
 
 @app.command("collect")
-@user_errors
 def collect(
     out: Annotated[Path, typer.Option("--out", help="campaign directory (resumes if it exists)")],
     quick: Annotated[bool, typer.Option("--quick", help="reduced matrix for the demo and CI")] = False,
     spec: Annotated[Path | None, typer.Option("--spec", help="campaign spec YAML")] = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
-    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers (default: all cores)")] = None,
+    workers: WorkersOption = None,
     address: Annotated[str | None, typer.Option("--address", help="Ray cluster address")] = None,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
@@ -323,8 +416,8 @@ def collect(
         campaign = campaign.model_copy(update={"robot": robot if robot is not None else campaign.robot,
                                                "nav_settings": list(nav_settings or campaign.nav_settings)})
     resolve_stack(campaign.robot, tuple(campaign.nav_settings))  # fail here, not in every worker
-    report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address),
-                         warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+    report = run_collect(out, campaign, backend=make_backend(backend, workers=workers, address=address, warn=warn),
+                         warn=warn)
     console.print(f"{report.total} runs: {report.skipped} already done, {report.ran} ran, {report.failed} failed "
                   f"in {report.wall_time_s:.0f} s")
     if report.failed:
@@ -332,7 +425,6 @@ def collect(
 
 
 @app.command("analyze")
-@user_errors
 def analyze(
     data: Annotated[Path, typer.Argument(help="campaign directory")],
     out: Annotated[Path, typer.Option("--out", help="report directory")],
@@ -346,17 +438,17 @@ def analyze(
     check_output_dir(out, "analysis")  # before the campaign is read
     result = run_analysis(load(data, env_prefix="corridor"))
     write_report(result, out)
-    console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → {out}")
+    console.print(f"best for safety: [bold]{result.best_narrowness}[/] and [bold]{result.best_density}[/] → "
+                  f"{escape(str(out))}")
 
 
 @app.command("train")
-@user_errors
 def train(
     data: Annotated[Path, typer.Argument(help="campaign directory")],
     out: Annotated[Path, typer.Option("--out", help="models directory")],
     features: Annotated[str | None, typer.Option("--features", help="NARROWNESS,OD columns")] = None,
     analysis: Annotated[Path | None, typer.Option("--analysis", help="use the picks of an analyze report")] = None,
-    seed: Annotated[int, typer.Option("--seed", help="seed of the splits and learners")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="seed of the splits and learners")] = 0,
 ) -> None:
     """Train one safety model per configuration; score on held-out corridors and the store."""
     from ctxnav.data import load
@@ -371,25 +463,25 @@ def train(
     if features is not None:
         parts = tuple(p.strip() for p in features.split(","))
         if len(parts) != 2:
-            err_console.print("[bold red]error:[/] --features takes NARROWNESS_COLUMN,OD_COLUMN")
-            raise typer.Exit(2)
+            raise OptionError(f"--features: {features!r} is not two columns (give NARROWNESS_COLUMN,OD_COLUMN)")
         chosen = parts  # type: ignore[assignment]
     train_models(load(data), out, features=chosen, seed=seed)
-    console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)")
+    console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)", markup=False)
 
 
 @app.command("experiment")
-@user_errors
 def experiment(
     models: Annotated[Path, typer.Option("--models", help="models directory")],
     out: Annotated[Path, typer.Option("--out", help="experiment directory (resumes if it exists)")],
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeded runs per mission and system")] = 4,
     quick: Annotated[bool, typer.Option("--quick", help="2 runs per mission and system")] = False,
-    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
+    workers: WorkersOption = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
-    delay: Annotated[float, typer.Option("--reconfiguration-delay", help="seconds stopped per switch")] = 0.0,
+    delay: Annotated[float, typer.Option("--reconfiguration-delay", callback=finite_at_least(0.0, unit=" s"),
+                                         help="seconds stopped per switch")] = 0.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
+    allow_partial_models: PartialModelsOption = False,
 ) -> None:
     """Compare S0, S1, MROS and MROS_qm on store missions 1-3."""
     from ctxnav.data.backends import make_backend
@@ -398,19 +490,21 @@ def experiment(
 
     resolve_stack(robot, tuple(nav_settings or ()))
     result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
-                            backend=make_backend(backend, workers=workers), reconfiguration_delay_s=delay,
-                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False),
-                            robot=robot, nav_settings=tuple(nav_settings or ()))
-    console.print((out / "results.md").read_text())
-    console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}")
+                            backend=make_backend(backend, workers=workers, warn=warn), reconfiguration_delay_s=delay,
+                            warn=warn, robot=robot, nav_settings=tuple(nav_settings or ()),
+                            allow_partial_models=allow_partial_models)
+    console.print((out / "results.md").read_text(), markup=False)
+    console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}", markup=False)
+    if result.failures:
+        warn(f"{len(result.failures)} runs failed (errors in {out / 'failures'}); rerun the same command to retry them")
+        raise typer.Exit(1)
 
 
 @app.command("reproduce")
-@user_errors
 def reproduce(
     out: Annotated[Path, typer.Option("--out", help="output directory")],
     quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (the demo: about 10 min on 2 cores)")] = False,
-    workers: Annotated[int | None, typer.Option("--workers", help="parallel workers")] = None,
+    workers: WorkersOption = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
@@ -423,13 +517,12 @@ def reproduce(
 
     resolve_stack(robot, tuple(nav_settings or ()))
     settings = ReproduceSettings.make(quick, robot=robot, nav_settings=tuple(nav_settings or ()))
-    path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers),
-                         say=lambda m: console.print(m, highlight=False))
-    console.print(path.read_text())
+    path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers, warn=warn),
+                         say=lambda m: console.print(m, highlight=False, markup=False))
+    console.print(path.read_text(), markup=False)
 
 
 @app.command("evaluate")
-@user_errors
 def evaluate(
     out: Annotated[Path, typer.Option("--out", help="evaluation directory (resumes if it exists)")],
     configs: Annotated[str, typer.Option("--configs", help="all | dwa | teb | NAME,NAME,...")] = "all",
@@ -479,7 +572,7 @@ def evaluate(
              "figures": figures, "backend": backend, "workers": workers, "robot": robot, "nav_settings": list(stack),
              "clock": clock, "score_path": score_path, "score_speed": score_speed}
     report = run_evaluation(out, request, backend=runner, asked=asked,
-                            warn=lambda m: err_console.print(f"[yellow]warning:[/] {m}", highlight=False))
+                            warn=warn)
     table = Table("config", "scenario", "runs", "reached", "contacts", "time (s)", "speed share", "< ½ speed",
                   "safety < 0.6 (s)", "avg safety", "success", "contact", "timeout", "score", "outcomes")
     for r in report.table.itertuples(index=False):
@@ -501,8 +594,41 @@ def evaluate(
         raise typer.Exit(1)
 
 
+@app.command("faults")
+def faults(
+    out: Annotated[Path, typer.Option("--out", help="faults directory (runs.csv, faults.csv, faults.md)")],
+    names: Annotated[str, typer.Option("--faults", help="all | NAME,NAME,... (see the table in docs/faults.md)")]
+        = "all",
+    configs: Annotated[str, typer.Option("--configs", help="configurations, NAME,NAME,...")]
+        = "dwa_v1_a0_b0,teb_v1_a0_b0",
+    missions: Annotated[str, typer.Option("--missions", help="store missions, e.g. 1,2,3")] = "1,2,3",
+    seeds: Annotated[int, typer.Option("--seeds", min=1, help="seeds per mission (0, 1, ...)")] = 1,
+    workers: WorkersOption = None,
+    backend: Annotated[str, typer.Option("--backend", help="local | serial | ray")] = "local",
+) -> None:
+    """Run the store missions under lidar and odometry faults; one row per fault: reach rate, contacts, NaNs."""
+    from ctxnav.data.backends import make_backend
+    from ctxnav.experiments.faults import FAULTS, run_faults
+
+    chosen = list(FAULTS) if names == "all" else [n.strip() for n in names.split(",") if n.strip()]
+    try:
+        mission_list = [int(m) for m in missions.split(",")]
+    except ValueError:
+        raise OptionError(f"--missions: {missions!r} is not a list of missions (give e.g. 1,2,3)") from None
+    if not mission_list or any(m not in (1, 2, 3) for m in mission_list):
+        raise OptionError(f"--missions: {missions!r} names a mission other than 1, 2, 3 (give e.g. 1,3)")
+    report = run_faults(out, faults=chosen, configs=[c.strip() for c in configs.split(",") if c.strip()],
+                        missions=mission_list, seeds=list(range(seeds)),
+                        backend=make_backend(backend, workers=workers, warn=warn))
+    console.print((report.out_dir / "faults.md").read_text(), markup=False)
+    bad = report.table[["non_finite_commands", "non_finite_observer", "crashes"]].to_numpy().sum()
+    console.print(f"{len(report.runs)} runs in {report.wall_time_s:.0f} s → {report.out_dir}", markup=False)
+    if bad:
+        warn(f"{int(bad)} non-finite values or crashes under faults (see {report.out_dir / 'runs.csv'})")
+        raise typer.Exit(1)
+
+
 @app.command("bench")
-@user_errors
 def bench(
     names: Annotated[list[str] | None, typer.Argument(help="sim dwa teb costmap observe models reason loop")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object per line per figure")] = False,
@@ -515,8 +641,7 @@ def bench(
     chosen = names or list(known)
     for name in chosen:
         if name not in known:
-            err_console.print(f"[bold red]error:[/] unknown benchmark {name!r} (known: {', '.join(known)})")
-            raise typer.Exit(2)
+            raise OptionError(f"NAMES: unknown benchmark {name!r} (give one of {', '.join(known)})")
     table = Table("benchmark", "value", "unit", "baseline", "ratio")
     for name in chosen:
         for fig in run_benchmark(known[name], quick=quick):

@@ -21,13 +21,14 @@ Semantics, cycle by cycle (``on_cycle`` is called every 50 ms control cycle):
   ``knowledge.utility``, i.e. performance); ties go to the first in knowledge-base order. If none meets
   them, pick the safest (highest expected safety, then utility, then order) among the designs not in the
   error log, or among all designs when every one is logged.
-- **Execute** only when the chosen design differs from the running one: log an ``Adaptation`` and return
+- **Execute** only when the chosen design differs from the running one: log an ``ExecutedAdaptation`` and return
   a ``SwitchRequest`` with ``delay_s = reconfiguration_delay_s``. A design that is in error but is still
   the best choice keeps running (status ``in_error``, no request).
 
-Missing models (a design without one) or a model that raises or returns a non-number switch the
-metacontroller to static estimates for the rest of the mission, with one ``RuntimeWarning`` and
-``fallback_reason`` set.
+Missing models (a design without one, unless ``allow_partial_models``) or a model that raises or returns
+a non-number switch the metacontroller to static estimates for the rest of the mission, with one
+``RuntimeWarning`` and ``fallback_reason`` set. ``SafetyPredictor`` is what the loop needs of a model;
+``ctxnav.models.QualityModel`` (the trained models) satisfies it.
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ RULE_UTILITY = "utility"
 RULE_SAFEST = "safest"
 
 
-class QualityModel(Protocol):
-    """A per-configuration safety model: predicts step safety in [0, 1] from narrowness and obstacle density."""
+class SafetyPredictor(Protocol):
+    """What the loop needs of a per-configuration safety model (``ctxnav.models.QualityModel`` is one)."""
 
     features: tuple[str, str]  # observer columns of the inputs, e.g. ("narrowness_1m", "od_front_1m")
 
@@ -115,7 +116,7 @@ class Decision:
 
 
 @dataclass(frozen=True, slots=True)
-class Adaptation:
+class ExecutedAdaptation:
     """One executed adaptation: when, why, from which configuration to which, and the values behind it."""
 
     t: float
@@ -140,8 +141,9 @@ class Adaptation:
 class Metacontroller:
     """MAPE-K loop over a knowledge base, optionally with per-design quality models (implements Supervisor)."""
 
-    def __init__(self, knowledge: KnowledgeBase, *, models: Mapping[str, QualityModel] | None = None,
-                 settings: MetacontrollerSettings | None = None, start_config: str | None = None) -> None:
+    def __init__(self, knowledge: KnowledgeBase, *, models: Mapping[str, SafetyPredictor] | None = None,
+                 settings: MetacontrollerSettings | None = None, start_config: str | None = None,
+                 allow_partial_models: bool = False) -> None:
         """Prepare the design table and the monitors.
 
         Args:
@@ -151,6 +153,8 @@ class Metacontroller:
                 one warning.
             settings: timing and smoothing; defaults as in the paper's MROS set-up.
             start_config: if given, checked to be a design of the knowledge base.
+            allow_partial_models: designs without a model use their static safety estimate while the others
+                use their models (``designs_without_model`` names them); without it a missing model falls back.
 
         Raises:
             AdaptError: ``start_config`` is not a design.
@@ -172,11 +176,13 @@ class Metacontroller:
                                for fd in designs)
         self._qa_columns = tuple((qa.name, qa.column) for qa in knowledge.quality_attributes)
         self.fallback_reason: str | None = None
+        self.designs_without_model: tuple[str, ...] = ()
+        self._allow_partial = allow_partial_models
         self._use_models = models is not None
-        self._predictors: tuple[tuple[Any, str, str], ...] = ()
+        self._predictors: tuple[tuple[Any, str, str] | None, ...] = ()
         if models is not None:
             self._predictors = self._bind_models(models)
-        env_columns = tuple(dict.fromkeys(c for _, n, o in self._predictors for c in (n, o)))
+        env_columns = tuple(dict.fromkeys(c for p in self._predictors if p is not None for c in p[1:]))
         self._env_columns = env_columns
         self._monitor = Monitor([c for _, c in self._qa_columns] + list(env_columns),
                                 period_s=self.settings.monitor_period_s, window=self.settings.smoothing_samples)
@@ -185,7 +191,13 @@ class Metacontroller:
         self._grounding: FunctionGrounding | None = None
         self._running = -1
         self._error_log: dict[int, float] = {}  # design index -> time of its last measured violation
-        self._adaptations: list[Adaptation] = []
+        self._adaptations: list[ExecutedAdaptation] = []
+
+    def summary_info(self) -> dict[str, Any]:
+        """Return what the run's summary records about the models (used, fallback, designs without one)."""
+        without = self.designs_without_model if self._use_models else tuple(fd.config for fd in self._designs)
+        return {"models_used": self._use_models, "models_fallback": self.fallback_reason,
+                "designs_without_model": list(without)}
 
     @property
     def uses_models(self) -> bool:
@@ -198,7 +210,7 @@ class Metacontroller:
         return self._grounding
 
     @property
-    def adaptations(self) -> tuple[Adaptation, ...]:
+    def adaptations(self) -> tuple[ExecutedAdaptation, ...]:
         """Return every adaptation executed so far, oldest first."""
         return tuple(self._adaptations)
 
@@ -240,7 +252,7 @@ class Metacontroller:
             self._error_log[self._running] = t
         if decision.chosen is None or decision.chosen == decision.running:
             return None
-        record = Adaptation(t=t, reason="; ".join(str(v) for v in decision.violations),
+        record = ExecutedAdaptation(t=t, reason="; ".join(str(v) for v in decision.violations),
                             from_config=decision.running, to_config=decision.chosen, rule=decision.rule or "",
                             source=decision.source, predicted_from=decision.expected_running,
                             predicted_to=decision.expected_chosen, measured=decision.measured,
@@ -333,7 +345,11 @@ class Metacontroller:
     def _predict(self, environment: Mapping[str, float]) -> list[float] | None:
         """Return every design's predicted safety clipped to [0, 1], or None after falling back."""
         out = []
-        for k, (predict, n_col, od_col) in enumerate(self._predictors):
+        for k, predictor in enumerate(self._predictors):
+            if predictor is None:  # allowed partial models: this design keeps its static estimate
+                out.append(self._static_safety[k])
+                continue
+            predict, n_col, od_col = predictor
             try:
                 value = float(predict(environment[n_col], environment[od_col]))
             except Exception as err:  # any failure of a user model must not stop the mission
@@ -345,18 +361,25 @@ class Metacontroller:
             out.append(min(1.0, max(0.0, value)))
         return out
 
-    def _bind_models(self, models: Mapping[str, QualityModel]) -> tuple[tuple[Any, str, str], ...]:
-        """Return (predict, narrowness column, OD column) per design, or () after falling back."""
+    def _bind_models(self, models: Mapping[str, SafetyPredictor]) -> tuple[tuple[Any, str, str] | None, ...]:
+        """Return (predict, narrowness column, OD column) per design (None: no model), or () after falling back."""
         if not models:
             self._fall_back("no quality models given")
             return ()
         missing = [fd.config for fd in self._designs if models.get(fd.config) is None]
-        if missing:
+        if missing and not self._allow_partial:
             self._fall_back(f"no quality model for {', '.join(missing)}")
             return ()
-        bound = []
+        self.designs_without_model = tuple(missing)
+        if len(missing) == len(self._designs):
+            self._fall_back("no design has a quality model")
+            return ()
+        bound: list[tuple[Any, str, str] | None] = []
         for fd in self._designs:
-            model = models[fd.config]
+            model = models.get(fd.config)
+            if model is None:
+                bound.append(None)
+                continue
             features = getattr(model, "features", None)
             predict = getattr(model, "predict", None)
             if (not callable(predict) or not isinstance(features, tuple | list) or len(features) != 2

@@ -40,6 +40,7 @@ from ctxnav.data.campaign import (
     versions,
 )
 from ctxnav.data.errors import DatasetError
+from ctxnav.data.lock import output_lock
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir, remove_own_dir
 from ctxnav.data.rundir import FIGURE as RUN_FIGURE
 from ctxnav.data.rundir import SUMMARY, TIMESERIES, resolve_stack, write_json_atomic
@@ -310,44 +311,45 @@ def run_evaluation(out_dir: str | Path, request: EvaluateRequest, *, backend: Ba
     check_output_dir(root, "evaluate")
     configurations = load_configurations(request.config_files)
     root = prepare_output_dir(root, "evaluate")
-    jobs = plan_jobs(root, request)
-    todo: list[EvaluationJob] = []
-    for job in jobs:
-        reuse, reason = check_run(job, configurations[job.config])
-        if reason is not None:
-            warn(f"{reason}; it will be run again")
-            remove_own_dir(job.run_dir, "run")
-        if not reuse:
-            todo.append(job)
-    asked = dict(asked or {})
-    reused = len(jobs) - len(todo)
-    write_manifest(root, request, asked, jobs, {"total": len(jobs), "done": reused, "failed": 0,
-                                                "complete": not todo})
-    failures: list[dict[str, Any]] = []
-    columns = (TextColumn("[bold]evaluate"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("{task.fields[reused]} reused · [red]{task.fields[failed]} failed"), TimeElapsedColumn(),
-               TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.fields[last]}"))
-    with Progress(*columns, disable=not progress) as bar:
-        task = bar.add_task("runs", total=len(jobs), completed=reused, reused=reused, failed=0, last="")
+    with output_lock(root):  # a second evaluate on the same directory exits naming this one
+        jobs = plan_jobs(root, request)
+        todo: list[EvaluationJob] = []
+        for job in jobs:
+            reuse, reason = check_run(job, configurations[job.config])
+            if reason is not None:
+                warn(f"{reason}; it will be run again")
+                remove_own_dir(job.run_dir, "run")
+            if not reuse:
+                todo.append(job)
+        asked = dict(asked or {})
+        reused = len(jobs) - len(todo)
+        write_manifest(root, request, asked, jobs, {"total": len(jobs), "done": reused, "failed": 0,
+                                                    "complete": not todo})
+        failures: list[dict[str, Any]] = []
+        columns = (TextColumn("[bold]evaluate"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("{task.fields[reused]} reused · [red]{task.fields[failed]} failed"), TimeElapsedColumn(),
+                   TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.fields[last]}"))
+        with Progress(*columns, disable=not progress) as bar:
+            task = bar.add_task("runs", total=len(jobs), completed=reused, reused=reused, failed=0, last="")
 
-        def on_done(record: dict[str, Any]) -> None:
-            if not record["ok"]:
-                failures.append(record)
-                warn(f"run {record['run_id']} failed: {record['error']}")
-            last = f"{record['run_id']}: {record.get('outcome', 'failed')}"
-            bar.update(task, advance=1, failed=len(failures), last=last)
+            def on_done(record: dict[str, Any]) -> None:
+                if not record["ok"]:
+                    failures.append(record)
+                    warn(f"run {record['run_id']} failed: {record['error']}")
+                last = f"{record['run_id']}: {record.get('outcome', 'failed')}"
+                bar.update(task, advance=1, failed=len(failures), last=last)
 
-        (backend or LocalBackend()).run(execute_evaluation_job, todo, on_done)
-    table = build_table(read_records(jobs, configurations, request.scoring))
-    write_tables(table, root, note=request.scoring.describe())
-    if len(table):
-        from ctxnav.evaluate.plot import save_evaluation_figure
+            (backend or LocalBackend()).run(execute_evaluation_job, todo, on_done)
+        table = build_table(read_records(jobs, configurations, request.scoring))
+        write_tables(table, root, note=request.scoring.describe())
+        if len(table):
+            from ctxnav.evaluate.plot import save_evaluation_figure
 
-        save_evaluation_figure(table, root / FIGURE)
-    else:  # every run failed: no figure rather than one of an earlier call
-        (root / FIGURE).unlink(missing_ok=True)
-    write_manifest(root, request, asked, jobs, {"total": len(jobs), "done": len(jobs) - len(failures),
-                                                "failed": len(failures), "complete": not failures,
-                                                "failed_runs": sorted(f["run_id"] for f in failures)})
-    return EvaluateReport(total=len(jobs), reused=reused, ran=len(todo) - len(failures), failed=len(failures),
-                          table=table, out_dir=root, failures=failures, wall_time_s=time.perf_counter() - t0)
+            save_evaluation_figure(table, root / FIGURE)
+        else:  # every run failed: no figure rather than one of an earlier call
+            (root / FIGURE).unlink(missing_ok=True)
+        write_manifest(root, request, asked, jobs, {"total": len(jobs), "done": len(jobs) - len(failures),
+                                                    "failed": len(failures), "complete": not failures,
+                                                    "failed_runs": sorted(f["run_id"] for f in failures)})
+        return EvaluateReport(total=len(jobs), reused=reused, ran=len(todo) - len(failures), failed=len(failures),
+                              table=table, out_dir=root, failures=failures, wall_time_s=time.perf_counter() - t0)

@@ -15,8 +15,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from ctxnav.data.backends import Backend, LocalBackend
 from ctxnav.data.campaign import run_is_complete
 from ctxnav.data.errors import DatasetError
-from ctxnav.data.outdir import prepare_output_dir
+from ctxnav.data.lock import output_lock
+from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.data.rundir import SUMMARY
+from ctxnav.errors import WriteError
 
 DEFAULT_SYSTEMS = ("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm")
 RESULT_COLUMNS = ("mission", "system", "seed", "outcome", "time_to_completion_s", "avg_safety", "min_safety",
@@ -37,11 +39,44 @@ class ExperimentJob:
     reconfiguration_delay_s: float = 0.0
     robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
     nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
+    allow_partial_models: bool = False  # mros_qm: designs without a loadable model keep their static estimate
+    fingerprint: str = ""  # digest of the run's inputs; a finished run with another digest is run again
 
     @property
     def run_id(self) -> str:
         """Directory name of the run."""
         return f"m{self.mission}__{self.system.replace(':', '-')}__s{self.seed}"
+
+
+def load_knowledge_models(models_dir: str | Path, configs: Sequence[str], *, allow_partial: bool = False,
+                          warn: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Return configuration -> quality model for every configuration the knowledge base uses.
+
+    Each configuration needs ``<config>.json`` in ``models_dir`` that loads (valid JSON, schema, finite
+    numbers, its own configuration name). With ``allow_partial`` a file that does not load is a warning and
+    the configuration is left out (its design runs on its static estimate).
+
+    Raises:
+        ModelFileError: a configuration's model file is missing or does not load (naming the file), and
+            ``allow_partial`` is False.
+    """
+    from ctxnav.models.errors import ModelFileError
+    from ctxnav.models.modelfile import build_model, read_model_file
+
+    models: dict[str, Any] = {}
+    for config in configs:
+        path = Path(models_dir) / f"{config}.json"
+        try:
+            if not path.is_file():
+                raise ModelFileError(f"{path}: model file does not exist")
+            models[config] = build_model(read_model_file(path))
+        except ModelFileError as err:
+            if not allow_partial:
+                raise ModelFileError(f"{err} (mros_qm needs a model for every configuration of the knowledge "
+                                     f"base: run ctxnav train again, or pass --allow-partial-models)") from None
+            if warn is not None:
+                warn(f"{err}; design '{config}' runs on its static estimate (--allow-partial-models)")
+    return models
 
 
 def experiment_seeds(runs: int, base: int = 100) -> list[int]:
@@ -58,14 +93,11 @@ def supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
     models: dict[str, Any] | None = None
     estimates: dict[str, Any] = {}
     if job.models_dir:
-        from ctxnav.models import load, load_estimates
+        from ctxnav.models import load_estimates
 
         estimates = load_estimates(job.models_dir)
         if job.system == "mros_qm":
-            try:
-                models = load(job.models_dir)
-            except Exception:  # the metacontroller runs on static estimates and says so
-                models = None
+            models = load_knowledge_models(job.models_dir, list(estimates), allow_partial=job.allow_partial_models)
     knowledge = KnowledgeBase.from_estimates(estimates) if estimates else None
     settings = MetacontrollerSettings(reconfiguration_delay_s=job.reconfiguration_delay_s)
 
@@ -73,9 +105,33 @@ def supervisor_factory(job: ExperimentJob) -> Callable[[], Any]:
         if knowledge is None:
             return None
         return make_supervisor(job.system, knowledge=knowledge, models=models, start_config=start_config(job.system),
-                               settings=settings)
+                               settings=settings, allow_partial_models=job.allow_partial_models)
 
     return factory
+
+
+def _with_fingerprints(jobs: Sequence[ExperimentJob]) -> list[ExperimentJob]:
+    """Return the jobs with the digest of their inputs: models, configurations, robot, nav settings, scenario."""
+    from dataclasses import replace
+
+    from ctxnav.data.rundir import file_digest, inputs_fingerprint, resolve_stack
+    from ctxnav.nav.configs import load_configurations
+
+    configurations = {name: (c.planner, dict(c.params)) for name, c in sorted(load_configurations().items())}
+    models: dict[str | None, str] = {None: ""}
+    scenarios: dict[str, str] = {}
+    out = []
+    for job in jobs:
+        if job.models_dir not in models:
+            models[job.models_dir] = file_digest(*sorted(Path(job.models_dir).glob("*.json")))
+        if job.scenario_path not in scenarios:
+            scenario = Path(job.scenario_path)
+            scenarios[job.scenario_path] = file_digest(scenario, *sorted(scenario.parent.glob("map.*")))
+        robot, nav = resolve_stack(job.robot, job.nav_settings)
+        out.append(replace(job, fingerprint=inputs_fingerprint(
+            job.system, job.seed, job.reconfiguration_delay_s, job.allow_partial_models, models[job.models_dir],
+            configurations, robot.model_dump(mode="json"), repr(nav), scenarios[job.scenario_path])))
+    return out
 
 
 def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
@@ -90,9 +146,11 @@ def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
         robot, nav = resolve_stack(job.robot, job.nav_settings)
         request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
                              keys={"mission": job.mission, "system_label": system_label(job.system)},
-                             robot=robot, nav_settings=nav)
+                             robot=robot, nav_settings=nav, fingerprint=job.fingerprint or None)
         summary = execute_run_into(request, root / "runs" / job.run_id, supervisor_factory=supervisor_factory(job))
         return {"run_id": job.run_id, "ok": True, "outcome": summary["outcome"]}
+    except WriteError:  # a full or read-only disk fails every later run too: stop the experiment
+        raise
     except Exception as err:  # recorded; the experiment goes on
         return record_failure(root, job.run_id, err)
 
@@ -111,14 +169,13 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
                    missions: Sequence[int] = (1, 2, 3), systems: Sequence[str] = DEFAULT_SYSTEMS,
                    backend: Backend | None = None, progress: bool = True, reconfiguration_delay_s: float = 0.0,
                    warn: Callable[[str], None] = print, robot: str | None = None,
-                   nav_settings: Sequence[str] = ()) -> ExperimentResult:
+                   nav_settings: Sequence[str] = (), allow_partial_models: bool = False) -> ExperimentResult:
     """Run (or resume) the experiment and write results.csv, summary.csv, results.md and figure.png.
 
     Raises:
         OutputDirError: ``out_dir`` exists and is not a ctxnav experiment directory.
     """
     from ctxnav.adapt.systems import parse_system
-    from ctxnav.world.store import write_store
 
     t0 = time.perf_counter()
     for system in systems:
@@ -127,21 +184,40 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
         from ctxnav.experiments.errors import ExperimentError
 
         raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
+    check_output_dir(out_dir, "experiment")  # refuse a directory we may not write before reading the models
+    if models_dir is not None and any(parse_system(s).kind == "mros_qm" for s in systems):
+        from ctxnav.models import load_estimates
+
+        # before any run: every mros_qm run would otherwise find the same broken file
+        load_knowledge_models(models_dir, list(load_estimates(models_dir)), allow_partial=allow_partial_models,
+                              warn=warn)
     root = prepare_output_dir(out_dir, "experiment")
+    with output_lock(root):
+        return _run_locked(root, models_dir, runs, missions, systems, backend, progress, reconfiguration_delay_s,
+                           warn, robot, nav_settings, allow_partial_models, t0)
+
+
+def _run_locked(root: Path, models_dir: str | Path | None, runs: int, missions: Sequence[int],
+                systems: Sequence[str], backend: Backend | None, progress: bool, reconfiguration_delay_s: float,
+                warn: Callable[[str], None], robot: str | None, nav_settings: Sequence[str],
+                allow_partial_models: bool, t0: float) -> ExperimentResult:
+    """Run the experiment in a locked directory."""
+    from ctxnav.data.campaign import ensure_store_scenario
+
     (root / "runs").mkdir(exist_ok=True)
     jobs = []
     for m in missions:
-        path = root / "scenarios" / f"store_m{m}" / "scenario.yaml"
-        if not path.exists():
-            write_store(path.parent, m)
+        path = ensure_store_scenario(root, m)
         for seed in experiment_seeds(runs):
             jobs += [ExperimentJob(m, system, seed, str(path), str(models_dir) if models_dir else None, str(root),
-                                   reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings))
+                                   reconfiguration_delay_s, robot, tuple(str(f) for f in nav_settings),
+                                   allow_partial_models)
                      for system in systems]
+    jobs = _with_fingerprints(jobs)
     todo = []
     for job in jobs:
         try:
-            done = run_is_complete(root / "runs" / job.run_id)
+            done = run_is_complete(root / "runs" / job.run_id, job.fingerprint)
         except DatasetError as err:
             warn(f"{err}; it will be run again")
             done = False
@@ -162,6 +238,11 @@ def run_experiment(out_dir: str | Path, *, models_dir: str | Path | None, runs: 
 
         (backend or LocalBackend()).run(execute_experiment_job, todo, on_done)
     results = collect_results(root, jobs)
+    if results.empty:
+        from ctxnav.experiments.errors import ExperimentError
+
+        raise ExperimentError(f"{root}: none of the {len(jobs)} runs finished, so no table or figure was written "
+                              f"(see the errors in {root / 'failures'}; rerun the same command to retry)")
     summary = summarize_results(results)
     write_tables(root, results, summary)
     from ctxnav.experiments.plot import save_experiment_figure
@@ -205,8 +286,11 @@ def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
 
 def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> None:
     """Write results.csv, summary.csv and results.md."""
-    results.sort_values(["mission", "system", "seed"]).to_csv(root / "results.csv", index=False, float_format="%.4f")
-    summary.to_csv(root / "summary.csv", index=False, float_format="%.4f")
+    from ctxnav.data.atomic import write_text
+
+    write_text(root / "results.csv", results.sort_values(["mission", "system", "seed"]).to_csv(
+        index=False, float_format="%.4f", lineterminator="\n"))
+    write_text(root / "summary.csv", summary.to_csv(index=False, float_format="%.4f", lineterminator="\n"))
     lines = ["# Experiment results (mean ± std per mission and system)", "",
              "| mission | system | runs | reached | runs with contact | time to completion [s] | avg safety | "
              "min safety | time < 0.6 [s] | adaptations |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -218,4 +302,4 @@ def write_tables(root: Path, results: pd.DataFrame, summary: pd.DataFrame) -> No
         lines.append(f"| {r.mission} | {r.system} | {r.runs} | {r.reached} | {r.contacts} | "
                      f"{ms('time_to_completion_s', '.1f')} | {ms('avg_safety', '.3f')} | {ms('min_safety', '.3f')} | "
                      f"{ms('time_below_threshold_s', '.2f')} | {ms('adaptations', '.1f')} |")
-    (root / "results.md").write_text("\n".join(lines) + "\n")
+    write_text(root / "results.md", "\n".join(lines) + "\n")

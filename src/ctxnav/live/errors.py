@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
+from ctxnav.errors import CtxnavError
 
-# TODO: derive from ctxnav.errors.CtxnavError once the root error type is on main.
-class LiveError(Exception):
+
+class LiveError(CtxnavError):
     """Base error of the live core; the message names the file or record and the field."""
