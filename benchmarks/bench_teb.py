@@ -101,10 +101,12 @@ def run(quick: bool = False) -> list[dict]:
     plan_xy = np.column_stack([np.linspace(0.05, 2.95, 59), np.zeros(59)])
     start = init_band(state.pose.as_array(), plan_xy, np.array([3.0, 0.0, 0.0]), planner.config)
     paper_map = corridor_costmap(5.0)
-    field_s = median_seconds(lambda: DistanceField.from_costmap(paper_map), repeats=repeats)
+    # every row (.values): a cycle's lazy field computes only the rows it reads
+    field_s = median_seconds(lambda: DistanceField.from_costmap(paper_map).values, repeats=repeats)
     field_base_s = median_seconds(lambda: scipy_signed_field(paper_map), repeats=repeats)
     fine_map = corridor_costmap(5.0, 0.01)
-    fine_field_s = median_seconds(lambda: DistanceField.from_costmap(fine_map), repeats=max(10, repeats // 4))
+    fine_field_s = median_seconds(lambda: DistanceField.from_costmap(fine_map).values,
+                                  repeats=max(10, repeats // 4))
     fine_field_base_s = median_seconds(lambda: scipy_signed_field(fine_map), repeats=max(10, repeats // 4))
     ours_s = median_seconds(lambda: planner._optimize(start, state, field, np.zeros((0, 2)), goal_acc=False),
                             repeats=repeats)
@@ -120,10 +122,12 @@ def run(quick: bool = False) -> list[dict]:
                note="teb_v1_a0_b0 on the 5 m local costmap at 0.01 m (500 x 500)"),
         result("teb_distance_field_ms", 1e3 * field_s, "ms", cells=paper_map.costs.size, resolution_m=0.05,
                baseline="scipy.ndimage distance_transform_edt outside and inside",
-               baseline_ms=round(1e3 * field_base_s, 3), speedup=round(field_base_s / field_s, 1)),
+               baseline_ms=round(1e3 * field_base_s, 3), speedup=round(field_base_s / field_s, 1),
+               note="every row; a cycle computes only the rows it samples"),
         result("teb_distance_field_fine_ms", 1e3 * fine_field_s, "ms", cells=fine_map.costs.size, resolution_m=0.01,
                baseline="scipy.ndimage distance_transform_edt outside and inside",
-               baseline_ms=round(1e3 * fine_field_base_s, 3), speedup=round(fine_field_base_s / fine_field_s, 1)),
+               baseline_ms=round(1e3 * fine_field_base_s, 3), speedup=round(fine_field_base_s / fine_field_s, 1),
+               note="every row; a cycle computes only the rows it samples"),
         result("teb_optimize_ms", 1e3 * ours_s, "ms", band_poses=len(start),
                baseline="scipy least_squares trf, dense analytic Jacobian, same 4x5 loop",
                baseline_ms=round(1e3 * base_s, 3), speedup=round(base_s / ours_s, 1)),

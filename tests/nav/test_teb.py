@@ -208,6 +208,40 @@ def test_signed_field_of_solid_obstacles_matches_scipy(seed: int, rows: int, col
     assert np.allclose(f[mask], -ndimage.distance_transform_edt(~rim)[mask] * 0.05)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(1, 40), st.integers(1, 40), st.floats(0.0, 1.0),
+       st.sampled_from([0.01, 0.05, 3.0]))
+def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, cols: int, density: float,
+                                                        res: float) -> None:
+    # rows are filled in the order they are read, the rest at the end: every value is the eager one
+    rng = np.random.default_rng(seed)
+    mask = rng.random((rows, cols)) < density
+    eager = tk.signed_distance_field(mask, res)
+    lazy = tk.lazy_distance_field(mask, res)
+    for r in rng.permutation(rows)[: rows // 2]:
+        x = -1.0 + (rng.random() * (cols + 2)) * res
+        y = -1.0 + (r + rng.random()) * res
+        assert tk.sample_field(lazy, -1.0, -1.0, res, x, y) == tk.sample_field(eager, -1.0, -1.0, res, x, y)
+    assert np.array_equal(tk.complete_field(lazy).view(np.int64), eager.view(np.int64))
+    out_a, out_b = np.empty((rows, cols)), np.empty((rows, cols))
+    found = tk._rim_columns(mask, out_a)
+    assert found == tk._rim_column_sweeps(mask, out_b)
+    assert not found or np.array_equal(out_a, out_b)
+
+
+def test_lazy_field_of_a_store_costmap_equals_the_eager_field() -> None:
+    # shelves and boxes at 0.01 m: long rims, columns without any, solid interiors
+    mask = np.zeros((300, 300), dtype=bool)
+    mask[40:60, 10:290] = True
+    mask[240:262, 0:200] = True
+    yy, xx = np.mgrid[0:300, 0:300]
+    mask |= (xx - 150) ** 2 + (yy - 150) ** 2 <= 25 ** 2
+    mask[150, 0] = mask[0, 299] = True
+    eager = tk.signed_distance_field(mask, 0.01)
+    assert np.array_equal(tk.complete_field(tk.lazy_distance_field(mask, 0.01)).view(np.int64),
+                          eager.view(np.int64))
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2 ** 31 - 1), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi))
 def test_footprint_distance_shortcut_is_safe(seed: int, px: float, py: float, th: float) -> None:

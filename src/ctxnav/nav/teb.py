@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -263,9 +263,13 @@ def fixed_mask(n: int) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class DistanceField:
-    """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``)."""
+    """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
-    values: np.ndarray
+    ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap``) a lazy field whose
+    rows are computed when first sampled, with the same values (``values`` computes every row).
+    """
+
+    grid: Any
     origin_x: float
     origin_y: float
     resolution: float
@@ -274,21 +278,26 @@ class DistanceField:
     def from_costmap(cls, costmap: Costmap2D) -> DistanceField:
         """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB)."""
         lethal = np.ascontiguousarray(costmap.costs == LETHAL)
-        values = tk.signed_distance_field(lethal, costmap.resolution)
-        return cls(values, costmap.origin_x, costmap.origin_y, costmap.resolution)
+        return cls(tk.lazy_distance_field(lethal, costmap.resolution), costmap.origin_x, costmap.origin_y,
+                   costmap.resolution)
+
+    @property
+    def values(self) -> np.ndarray:
+        """The whole value grid (rows [row, col], metres)."""
+        return self.grid if isinstance(self.grid, np.ndarray) else tk.complete_field(self.grid)
 
     def at(self, x: float, y: float) -> tuple[float, float, float]:
         """Return the distance at a world point and its gradient (d/dx, d/dy)."""
-        return tk.sample_field(self.values, self.origin_x, self.origin_y, self.resolution, x, y)
+        return tk.sample_field(self.grid, self.origin_x, self.origin_y, self.resolution, x, y)
 
     def values_at(self, pts: np.ndarray) -> np.ndarray:
         """Return the distance at world points (k, 2)."""
         pts = np.ascontiguousarray(pts, dtype=np.float64).reshape(-1, 2)
-        return tk.sample_points(self.values, self.origin_x, self.origin_y, self.resolution, pts)
+        return tk.sample_points(self.grid, self.origin_x, self.origin_y, self.resolution, pts)
 
     def band_clearance(self, band: TEBBand, footprint: np.ndarray, step_m: float = 0.1) -> float:
         """Return the smallest footprint-model distance along the band after the robot's pose."""
-        return tk.band_min_clearance(band.poses, footprint, self.values, self.origin_x, self.origin_y,
+        return tk.band_min_clearance(band.poses, footprint, self.grid, self.origin_x, self.origin_y,
                                      self.resolution, step_m)
 
 
@@ -314,7 +323,7 @@ class BandProblem:
         via_pose = attach_via_points(unpack_band(x)[0], self.via)
         mmax = tk.count_rows(n, self.via.shape[0])
         R, S, J = np.zeros(mmax), np.zeros(mmax, dtype=np.int64), np.zeros((mmax, tk.WINDOW))
-        m = tk.build_rows(x, n, self.params, self.footprint, self.field.values, self.field.origin_x,
+        m = tk.build_rows(x, n, self.params, self.footprint, self.field.grid, self.field.origin_x,
                           self.field.origin_y, self.field.resolution, self.via, via_pose, self.bounds(n), R, S, J)
         dense = np.zeros((m, x.size))
         for row in range(m):
@@ -326,14 +335,14 @@ class BandProblem:
         """Return the objective ‖r‖² of an interleaved band."""
         n = (x.size + 1) // 4
         via_pose = attach_via_points(unpack_band(x)[0], self.via)
-        return tk.band_cost(x, n, self.params, self.footprint, self.field.values, self.field.origin_x,
+        return tk.band_cost(x, n, self.params, self.footprint, self.field.grid, self.field.origin_x,
                             self.field.origin_y, self.field.resolution, self.via, via_pose, self.bounds(n))
 
     def optimize(self, x: np.ndarray, iterations: int) -> float:
         """Run LM iterations on ``x`` in place (first and last pose fixed); return the final ‖r‖²."""
         n = (x.size + 1) // 4
         via_pose = attach_via_points(unpack_band(x)[0], self.via)
-        return tk.lm_optimize(x, n, fixed_mask(n), self.params, self.footprint, self.field.values,
+        return tk.lm_optimize(x, n, fixed_mask(n), self.params, self.footprint, self.field.grid,
                               self.field.origin_x, self.field.origin_y, self.field.resolution, self.via,
                               via_pose, self.bounds(n), iterations)
 
@@ -716,7 +725,7 @@ class TEBPlanner:
         params[tk.P_GOAL_ACC] = 1.0 if goal_acc else 0.0
         first = cfg.no_outer_iterations - WARM_OUTER_PASSES if warm and cfg.carry_obstacle_weights else 0
         poses, dts, cost = tk.optimize_band(
-            band.poses, band.dts, params, self._footprint, field.values, field.origin_x, field.origin_y,
+            band.poses, band.dts, params, self._footprint, field.grid, field.origin_x, field.origin_y,
             field.resolution, via, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples,
             cfg.no_outer_iterations, cfg.no_inner_iterations, cfg.weight_adapt_factor,
             cfg.relax_min_obstacle_dist_in_passages, PASSAGE_MARGIN_M, PASSAGE_HALF_RANGE_M, PASSAGE_WINDOW_M,

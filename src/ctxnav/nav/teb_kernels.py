@@ -15,6 +15,8 @@ import math
 
 import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from ctxnav.world.footprint import point_polygon_distance
 
@@ -154,6 +156,164 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     return out
 
 
+_NO_RIM = 1e20  # squared column distance of a column without a rim cell
+
+
+@nb.njit(cache=True)
+def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
+    """``_rim_column_sweeps`` with the same result, branch-free so that the loops over a row vectorise."""
+    rows, cols = lethal.shape
+    m = lethal.view(np.uint8)
+    last = np.full(cols, -1.0)
+    rim = np.zeros(cols, dtype=np.uint8)
+    found = 0
+    for r in range(rows):
+        row = m[r]
+        up = m[r - 1 if r > 0 else r]
+        dn = m[r + 1 if r < rows - 1 else r]
+        # a missing neighbour off the grid counts as the cell itself, as in _is_rim
+        if cols == 1:
+            rim[0] = row[0] & (1 - (up[0] & dn[0]))
+        else:
+            rim[0] = row[0] & (1 - (up[0] & dn[0] & row[1]))
+            for c in range(1, cols - 1):
+                rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
+            rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
+        orow = out[r]
+        rf = float(r)
+        acc = 0
+        for c in range(cols):
+            k = rf if rim[c] != 0 else last[c]
+            last[c] = k
+            e = rf - k
+            orow[c] = e * e if k >= 0.0 else _NO_RIM
+            acc |= rim[c]
+        found |= acc
+    if found == 0:
+        return False
+    last[:] = -1.0
+    for r in range(rows - 1, -1, -1):
+        orow = out[r]
+        rf = float(r)
+        for c in range(cols):
+            v = orow[c]
+            k = rf if v == 0.0 else last[c]
+            last[c] = k
+            e = k - rf
+            w = e * e if k >= 0.0 else _NO_RIM
+            orow[c] = min(v, w)
+    return True
+
+
+@nb.njit(cache=True)
+def lazy_distance_field(lethal: np.ndarray, resolution: float):
+    """Return ``signed_distance_field(lethal, resolution)`` as a field whose rows are computed when first sampled.
+
+    The column sweeps run now; a row's parabola envelope runs the first time ``sample_field`` reads the row
+    (a planning cycle reads the rows near its bands only). The tuple (values, column distances, row-ready
+    flags, lethal mask, three work arrays, (resolution, far²)) goes wherever the kernels take ``field``;
+    every value read equals the eager field's (``complete_field`` fills the rest).
+    """
+    rows, cols = lethal.shape
+    out = np.empty((rows, cols))
+    g = np.empty((rows, cols))
+    ready = np.zeros(rows, dtype=np.uint8)
+    if not _rim_columns(lethal, g):
+        out[:, :] = -FAR_M if lethal.any() else FAR_M
+        ready[:] = 1
+    params = np.array([resolution, (FAR_M / resolution) ** 2])
+    return (out, g, ready, lethal, np.empty(cols, dtype=np.int64), np.empty(cols), np.empty(cols + 1), params)
+
+
+@nb.njit(cache=True)
+def _lazy_row(field, r: int) -> None:
+    """Compute row ``r`` of a lazy field: the lower envelope of the parabolas of the columns that have a rim.
+
+    The same float operations on the same parabolas as ``_edt_1d`` (columns without a rim only add
+    parabolas that never reach the grid), so the row equals the eager field's bit for bit.
+    """
+    out, g, ready, lethal, v, fv, z, params = field
+    resolution = params[0]
+    far_sq = params[1]
+    cols = out.shape[1]
+    grow = g[r]
+    orow = out[r]
+    lrow = lethal[r]
+    k = -1
+    for q in range(cols):
+        fq = grow[q]
+        if fq >= _NO_RIM:
+            continue
+        a = fq + q * q
+        if k < 0:
+            k = 0
+            v[0] = q
+            fv[0] = a
+            z[0] = -1e30
+            continue
+        s = (a - fv[k]) / (2.0 * (q - v[k]))
+        while s <= z[k]:
+            k -= 1
+            s = (a - fv[k]) / (2.0 * (q - v[k]))
+        k += 1
+        v[k] = q
+        fv[k] = a
+        z[k] = s
+    if k < 0:
+        for c in range(cols):
+            orow[c] = -FAR_M if lrow[c] else FAR_M
+    else:
+        z[k + 1] = 1e30
+        j = 0
+        for q in range(cols):
+            while z[j + 1] < q:
+                j += 1
+            e = q - v[j]
+            d = e * e + (fv[j] - v[j] * v[j])
+            dist = FAR_M if d >= far_sq else math.sqrt(d) * resolution
+            orow[q] = -dist if lrow[q] else dist
+    ready[r] = 1
+
+
+@nb.njit(cache=True)
+def complete_field(field) -> np.ndarray:
+    """Compute every row of a lazy field not read yet; return its values (the eager field)."""
+    ready = field[2]
+    for r in range(ready.size):
+        if ready[r] == 0:
+            _lazy_row(field, r)
+    return field[0]
+
+
+def field_values(field):
+    """Return the value grid of a field (an eager array, or a lazy field's values, rows filled as read)."""
+    return field if isinstance(field, np.ndarray) else field[0]
+
+
+def ensure_row(field, r: int) -> None:
+    """Make row ``r`` of a field readable (nothing to do for an eager array)."""
+    if not isinstance(field, np.ndarray) and field[2][r] == 0:
+        _lazy_row(field, r)
+
+
+@overload(field_values)
+def _field_values_impl(field):
+    if isinstance(field, types.Array):
+        return lambda field: field
+    return lambda field: field[0]
+
+
+@overload(ensure_row)
+def _ensure_row_impl(field, r):
+    if isinstance(field, types.Array):
+        return lambda field, r: None
+
+    def impl(field, r):
+        if field[2][r] == 0:
+            _lazy_row(field, r)
+    return impl
+
+
 @nb.njit(cache=True)
 def _is_rim(lethal: np.ndarray, r: int, c: int, rows: int, cols: int) -> bool:
     """Return whether cell (r, c) is lethal with a free 4-neighbour inside the grid."""
@@ -206,23 +366,27 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
 
     Samples are at cell centres; outside the grid the border value is held (zero gradient).
     """
-    rows, cols = field.shape
+    values = field_values(field)
+    rows, cols = values.shape
     u = (x - ox) / res - 0.5
     w = (y - oy) / res - 0.5
     if u < 0.0 or w < 0.0 or u > cols - 1 or w > rows - 1:
         c = min(max(int(round(u)), 0), cols - 1)
         r = min(max(int(round(w)), 0), rows - 1)
-        return field[r, c], 0.0, 0.0
+        ensure_row(field, r)
+        return values[r, c], 0.0, 0.0
     c0 = min(int(math.floor(u)), cols - 2) if cols > 1 else 0
     r0 = min(int(math.floor(w)), rows - 2) if rows > 1 else 0
     c1 = min(c0 + 1, cols - 1)
     r1 = min(r0 + 1, rows - 1)
+    ensure_row(field, r0)
+    ensure_row(field, r1)
     fx = u - c0
     fy = w - r0
-    f00 = field[r0, c0]
-    f10 = field[r0, c1]
-    f01 = field[r1, c0]
-    f11 = field[r1, c1]
+    f00 = values[r0, c0]
+    f10 = values[r0, c1]
+    f01 = values[r1, c0]
+    f11 = values[r1, c1]
     val = (1 - fx) * (1 - fy) * f00 + fx * (1 - fy) * f10 + (1 - fx) * fy * f01 + fx * fy * f11
     gx = ((1 - fy) * (f10 - f00) + fy * (f11 - f01)) / res
     gy = ((1 - fx) * (f01 - f00) + fx * (f11 - f10)) / res
