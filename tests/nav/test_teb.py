@@ -229,6 +229,17 @@ def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, col
     assert not found or np.array_equal(out_a, out_b)
 
 
+def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
+    # the planner's buffers hold the last cycle's values: a new field must not read any of them
+    first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)
+    second = add_disc(empty_costmap(), -0.4, -0.1, 0.2)
+    buffers = (np.empty(first.costs.shape), np.empty(first.costs.shape))
+    DistanceField.from_costmap(first, buffers).values  # noqa: B018 (fills the buffers)
+    reused = DistanceField.from_costmap(second, buffers)
+    assert reused.at(0.3, 0.4) == DistanceField.from_costmap(second).at(0.3, 0.4)
+    assert np.array_equal(reused.values, tk.signed_distance_field(second.costs == LETHAL, second.resolution))
+
+
 def test_lazy_field_of_a_store_costmap_equals_the_eager_field() -> None:
     # shelves and boxes at 0.01 m: long rims, columns without any, solid interiors
     mask = np.zeros((300, 300), dtype=bool)

@@ -275,11 +275,18 @@ class DistanceField:
     resolution: float
 
     @classmethod
-    def from_costmap(cls, costmap: Costmap2D) -> DistanceField:
-        """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB)."""
+    def from_costmap(cls, costmap: Costmap2D, buffers: tuple[np.ndarray, np.ndarray] | None = None) -> DistanceField:
+        """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB).
+
+        ``buffers``: two float arrays of the costmap's shape to hold the field (it is valid until they are
+        reused); new ones by default.
+        """
         lethal = np.ascontiguousarray(costmap.costs == LETHAL)
-        return cls(tk.lazy_distance_field(lethal, costmap.resolution), costmap.origin_x, costmap.origin_y,
-                   costmap.resolution)
+        if buffers is None or buffers[0].shape != lethal.shape:
+            grid = tk.lazy_distance_field(lethal, costmap.resolution)
+        else:
+            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffers[0], buffers[1])
+        return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
 
     @property
     def values(self) -> np.ndarray:
@@ -537,6 +544,7 @@ class TEBPlanner:
         self._cycle = 0
         self._stalled = 0
         self.last_cost = math.nan
+        self._field_buffers: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def band(self) -> TEBBand | None:
@@ -579,7 +587,11 @@ class TEBPlanner:
         final = plan.poses[-1]
         if math.hypot(final[0] - robot[0], final[1] - robot[1]) <= cfg.xy_goal_tolerance:
             return self._at_goal(robot, final)
-        field = DistanceField.from_costmap(local_costmap)
+        shape = local_costmap.costs.shape
+        if self._field_buffers is None or self._field_buffers[0].shape != shape:
+            self._field_buffers = (np.empty(shape), np.empty(shape))
+        # this cycle's field lives in the planner's buffers (no field is kept past the cycle)
+        field = DistanceField.from_costmap(local_costmap, self._field_buffers)
         goal_idx = self._local_goal_index(robot, local_costmap, field)
         goal = self._goal_pose(goal_idx)
         goal_acc = goal_idx == len(plan) - 1 and not cfg.free_goal_vel

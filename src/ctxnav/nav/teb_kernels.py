@@ -215,8 +215,14 @@ def lazy_distance_field(lethal: np.ndarray, resolution: float):
     every value read equals the eager field's (``complete_field`` fills the rest).
     """
     rows, cols = lethal.shape
-    out = np.empty((rows, cols))
-    g = np.empty((rows, cols))
+    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)), np.empty((rows, cols)))
+
+
+@nb.njit(cache=True)
+def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray, g: np.ndarray):
+    """``lazy_distance_field`` in the caller's (rows, cols) float arrays (reused each cycle: fresh pages cost more
+    than the sweeps); the field lives in them until they are reused."""
+    rows, cols = lethal.shape
     ready = np.zeros(rows, dtype=np.uint8)
     if not _rim_columns(lethal, g):
         out[:, :] = -FAR_M if lethal.any() else FAR_M
