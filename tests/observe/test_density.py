@@ -207,3 +207,32 @@ def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) ->
         lattice_counts_blocks(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
                               la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks)
         assert np.array_equal(a, b)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-math.pi, math.pi), st.floats(-0.6, 3.6), st.floats(-0.6, 3.0),
+       st.sampled_from([0.0, 0.02, 0.3]))
+def test_block_runs_count_as_the_plain_lookup_anywhere(seed: int, yaw: float, x: float, y: float,
+                                                       noise: float) -> None:
+    """Runs through pure and mixed blocks, box edges inside runs, windows off the grid: the plain counts."""
+    from ctxnav.observe.density import _BS, lattice_counts, lattice_counts_blocks
+
+    rng = np.random.default_rng(seed)
+    rows, cols = 213, 289
+    costs = np.zeros((rows, cols), dtype=np.uint8)
+    for _ in range(int(rng.integers(0, 15))):
+        r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+        costs[r0:r0 + rng.integers(1, 90), c0:c0 + rng.integers(1, 90)] = rng.integers(1, 256)
+    costs[rng.random((rows, cols)) < noise] = LETHAL
+    sampler = DensitySampler([DensityWindow(s) for s in (0.38, 1.0, 2.5)] + [DensityWindow(1.0, forward=True)],
+                             0.01)
+    assert sampler.shared_lattice
+    la = sampler._lattices[0]
+    blocks = np.zeros(((rows + 15) >> _BS, (cols + 15) >> _BS), dtype=np.uint8)
+    a = np.zeros(la.boxes.shape[0], dtype=np.int64)
+    b = a.copy()
+    lattice_counts(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
+                   la.boxes, np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
+    lattice_counts_blocks(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
+                          la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks)
+    assert np.array_equal(a, b)

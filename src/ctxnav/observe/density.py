@@ -186,6 +186,7 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
     coordinates are monotone in its index along a lattice row, so when the first and the last sample of a
     run lie in one all-free or all-occupied block, every sample between does too: the run is counted
     without looking its cells up. Samples in mixed blocks are looked up one by one, as in ``lattice_counts``.
+    The running count is kept only at the boxes' edges (``prefix`` holds it per distinct edge), not per sample.
     """
     rows, cols = costs.shape
     flat = costs.ravel()
@@ -199,9 +200,15 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
     f_rows = float(rows)
     n_boxes = boxes.shape[0]
     bsz = 1 << _BS
+    inv_x = 1.0 / abs(di_x) if di_x != 0.0 else 0.0
+    inv_y = 1.0 / abs(di_y) if di_y != 0.0 else 0.0
     for k in range(n_boxes):
         out[k] = 0
-    prefix[0] = 0
+    # the distinct box edges along a lattice row, ascending, and each box's two of them
+    edges = np.unique(boxes[:, :2])
+    n_edges = edges.size
+    lo = np.searchsorted(edges, boxes[:, 0])
+    hi = np.searchsorted(edges, boxes[:, 1])
     for j in range(ny):
         v = y0 + (j + 0.5) * step
         u = x0 + 0.5 * step
@@ -209,37 +216,35 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
         gy0 = (y + s * u + c * v - origin_y) * inv
         acc = 0
         i = 0
+        p = 0  # prefix[q] = occupied samples before index edges[q], for q < p
         while i < nx:
+            while p < n_edges and edges[p] <= i:
+                prefix[p] = acc
+                p += 1
             gx = gx0 + i * di_x
             gy = gy0 + i * di_y
             inside = (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows)
             if not inside:
-                prefix[i + 1] = acc
                 i += 1
                 continue
             ix = int(gx)
             iy = int(gy)
             cls = blocks[iy >> _BS, ix >> _BS]
-            if cls == 2:
-                val = flat[iy * cols + ix]
-                acc += (val > 0) & (val != unknown)
-                prefix[i + 1] = acc
-                i += 1
-                continue
-            # a pure block: find the last sample still inside it (monotone in i, so the ends decide)
+            # the last sample still inside this block (monotone in i, so the ends decide); a reciprocal may
+            # undershoot by one sample, which only ends the run early
             bx0 = float((ix >> _BS) << _BS)
             by0 = float((iy >> _BS) << _BS)
             bx1 = min(bx0 + bsz, f_cols)
             by1 = min(by0 + bsz, f_rows)
             room = float(nx - 1 - i)
             if di_x > 0.0:
-                room = min(room, (bx1 - gx) / di_x)
+                room = min(room, (bx1 - gx) * inv_x)
             elif di_x < 0.0:
-                room = min(room, (gx - bx0) / -di_x)
+                room = min(room, (gx - bx0) * inv_x)
             if di_y > 0.0:
-                room = min(room, (by1 - gy) / di_y)
+                room = min(room, (by1 - gy) * inv_y)
             elif di_y < 0.0:
-                room = min(room, (gy - by0) / -di_y)
+                room = min(room, (gy - by0) * inv_y)
             e = i + int(room)
             while e > i:
                 ex = gx0 + e * di_x
@@ -247,17 +252,28 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
                 if (ex >= bx0) & (ex < bx1) & (ey >= by0) & (ey < by1):
                     break
                 e -= 1
-            if cls == 1:
+            if cls == 2:
+                # a mixed block: every sample looked up, as in lattice_counts
                 for t in range(i, e + 1):
-                    acc += 1
-                    prefix[t + 1] = acc
-            else:
-                for t in range(i, e + 1):
-                    prefix[t + 1] = acc
+                    if p < n_edges and edges[p] == t:
+                        prefix[p] = acc
+                        p += 1
+                    val = flat[int(gy0 + t * di_y) * cols + int(gx0 + t * di_x)]
+                    acc += (val > 0) & (val != unknown)
+                i = e + 1
+                continue
+            # edges inside the run (edges[p] > i: the ones at i are recorded)
+            while p < n_edges and edges[p] <= e:
+                prefix[p] = acc + cls * (edges[p] - i)
+                p += 1
+            acc += cls * (e + 1 - i)
             i = e + 1
+        while p < n_edges:
+            prefix[p] = acc
+            p += 1
         for k in range(n_boxes):
             if boxes[k, 2] <= j < boxes[k, 3]:
-                out[k] += prefix[boxes[k, 1]] - prefix[boxes[k, 0]]
+                out[k] += prefix[hi[k]] - prefix[lo[k]]
 
 
 def _unknown_value(costs: np.ndarray) -> int:
