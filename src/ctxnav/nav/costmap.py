@@ -1644,11 +1644,14 @@ def _stamp_run(out, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius, half):
         if hw < 0:
             continue
         krow = kernel[k]
-        orow = out[i]
+        # row slices of both arrays, so that LLVM vectorises the maxima
         j0 = max(ca - hw, wc0)
         j1 = min(ca, wc1)
-        for j in range(j0, j1):
-            orow[j] = max(orow[j], krow[radius + j - ca])
+        if j1 > j0:
+            dst = out[i, j0:j1]
+            src = krow[radius + j0 - ca:radius + j1 - ca]
+            for j in range(dst.size):
+                dst[j] = max(dst[j], src[j])
         centre = krow[radius]
         m0 = max(ca, wc0)
         m1 = min(cb + 1, wc1)
@@ -1658,8 +1661,11 @@ def _stamp_run(out, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius, half):
                 mid[j] = max(mid[j], centre)
         j0 = max(cb + 1, wc0)
         j1 = min(cb + hw + 1, wc1)
-        for j in range(j0, j1):
-            orow[j] = max(orow[j], krow[radius + j - cb])
+        if j1 > j0:
+            dst = out[i, j0:j1]
+            src = krow[radius + j0 - cb:radius + j1 - cb]
+            for j in range(dst.size):
+                dst[j] = max(dst[j], src[j])
 
 
 @nb.njit(cache=True)
