@@ -456,3 +456,32 @@ def test_keyword_shortcuts_override_the_config() -> None:
     assert glob.costmap.costs[20, 25] == FREE_SPACE  # 0.25 m: beyond the 0.2 m radius
     with pytest.raises(ConfigError, match="LocalCostmapConfig: field 'resolution': Input should be greater than 0"):
         LocalCostmap(resolution=-0.1)
+
+
+def _leaving_runs_reference(grid: np.ndarray, strip: CellBounds, along_rows: bool, gap: int) -> list[CellBounds]:
+    """The runs of a strip's lethal rows (columns) as numpy finds them: split where two are ``gap`` or more apart."""
+    block = grid[strip.row0:strip.row1, strip.col0:strip.col1] == LETHAL
+    hits = np.flatnonzero(block.any(axis=1 if along_rows else 0))
+    out = []
+    if hits.size:
+        breaks = np.flatnonzero(np.diff(hits) >= gap)
+        for lo, hi in zip(np.r_[hits[0], hits[breaks + 1]].tolist(), np.r_[hits[breaks], hits[-1]].tolist(),
+                          strict=True):
+            out.append(CellBounds(strip.col0, strip.row0 + lo, strip.col1, strip.row0 + hi + 1) if along_rows
+                       else CellBounds(strip.col0 + lo, strip.row0, strip.col0 + hi + 1, strip.row1))
+    return out
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1), st.integers(-7, 7), st.integers(-7, 7), st.integers(1, 9),
+       st.floats(0.0, 0.3))
+def test_leaving_runs_are_the_strips_runs_of_lethal_cells(seed: int, dcol: int, drow: int, gap: int,
+                                                           density: float) -> None:
+    from ctxnav.nav.costmap import _leaving_runs, entered_strips
+
+    rng = np.random.default_rng(seed)
+    grid = np.where(rng.random((23, 31)) < density, LETHAL, 0).astype(np.uint8)
+    for strip in entered_strips(grid.shape, -dcol, -drow):
+        along_rows = strip.col1 - strip.col0 < grid.shape[1]
+        got = [CellBounds(*row) for row in _leaving_runs(grid, *strip, along_rows, gap).tolist()]
+        assert got == _leaving_runs_reference(grid, strip, along_rows, gap)

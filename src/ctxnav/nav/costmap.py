@@ -341,7 +341,8 @@ class ObstacleLayer:
         self._pending = NO_BOUNDS
         # changes are tracked per square tile of this many cells, so that scattered changes stay small windows
         self.tile_cells = 32
-        self.changed_windows: list[CellBounds] = []
+        # the windows (col0, row0, col1, row1) of the cells the last bounds pass changed, one array per pass step
+        self._changed_boxes: list[np.ndarray] = []
         # True: trace every beam cell by cell as costmap_2d does (the exactness reference of the fast path, and
         # the method when unknown space is tracked: every unknown cell is then one a beam may clear)
         self.reference = track_unknown_space
@@ -373,15 +374,18 @@ class ObstacleLayer:
         _reset_tiles(changed)
         return changed
 
+    @property
+    def changed_windows(self) -> list[CellBounds]:
+        """The windows of the cells the last bounds pass changed (one per changed tile)."""
+        return [CellBounds(*row) for boxes in self._changed_boxes for row in boxes.tolist()]
+
     def _changes(self) -> CellBounds:
         """Return the union of the changed cells and add each tile's changed window to ``changed_windows``."""
         hit = _hit_tiles(self._changed)
         if hit.shape[0] == 0:
             return NO_BOUNDS
-        rows = hit.tolist()
-        self.changed_windows.extend([CellBounds(*row) for row in rows])
-        return CellBounds(*rows[-1]) if len(rows) == 1 else CellBounds(
-            int(hit[:, 0].min()), int(hit[:, 1].min()), int(hit[:, 2].max()), int(hit[:, 3].max()))
+        self._changed_boxes.append(hit)
+        return CellBounds(*_boxes_union(hit))
 
     def mark_and_clear(self, scan: Scan, x: float, y: float, yaw: float) -> CellBounds:
         """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the changed cells."""
@@ -456,7 +460,7 @@ class ObstacleLayer:
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
         """Sense the scan from its origin (or the robot pose), clear the footprint, grow ``bounds`` by the changes."""
         out = bounds.union(self._pending)
-        self.changed_windows = [] if self._pending.empty else [self._pending]
+        self._changed_boxes = [] if self._pending.empty else [np.array([self._pending], dtype=np.int64)]
         self._pending = NO_BOUNDS
         if scan is not None:
             origin = getattr(scan, "origin", None) or robot
@@ -562,14 +566,37 @@ class InflationLayer:
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
 
 
-def _runs(indices: np.ndarray, gap: int) -> list[tuple[int, int]]:
-    """Return (first, last) of the runs of sorted indices, joining runs less than ``gap`` apart."""
-    if indices.size == 0:
-        return []
-    breaks = np.flatnonzero(np.diff(indices) >= gap)
-    starts = np.r_[indices[0], indices[breaks + 1]]
-    ends = np.r_[indices[breaks], indices[-1]]
-    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+@nb.njit(cache=True)
+def _leaving_runs(grid, col0, row0, col1, row1, along_rows, gap):
+    """Return the windows (k, 4) of the runs of a strip's rows (columns) that hold a lethal cell of ``grid``.
+
+    ``along_rows``: the strip is a column strip and the runs are of its rows (else of its columns); a run
+    spans the strip's width, and two runs closer than ``gap`` rows (columns) are one.
+    """
+    n = row1 - row0 if along_rows else col1 - col0
+    hit = np.zeros(n, dtype=np.bool_)
+    for r in range(row0, row1):
+        for c in range(col0, col1):
+            if grid[r, c] == 254:
+                hit[r - row0 if along_rows else c - col0] = True
+    out = np.empty((n, 4), dtype=np.int64)
+    k = 0
+    lo = -1
+    hi = -1
+    for i in range(n):
+        if not hit[i]:
+            continue
+        if lo >= 0 and i - hi >= gap:
+            out[k] = (col0, row0 + lo, col1, row0 + hi + 1) if along_rows else (col0 + lo, row0, col0 + hi + 1, row1)
+            k += 1
+            lo = -1
+        if lo < 0:
+            lo = i
+        hi = i
+    if lo >= 0:
+        out[k] = (col0, row0 + lo, col1, row0 + hi + 1) if along_rows else (col0 + lo, row0, col0 + hi + 1, row1)
+        k += 1
+    return out[:k].copy()
 
 
 @nb.njit(cache=True)
@@ -598,6 +625,37 @@ def _hit_tiles(changed):
             out[i, 2] = changed[k + 2] + 1
             out[i, 3] = changed[k + 3] + 1
             i += 1
+    return out
+
+
+_NO_WINDOWS = np.zeros((0, 4), dtype=np.int64)
+
+
+@nb.njit(cache=True)
+def _boxes_union(boxes):
+    """Return (col0, row0, col1, row1) of the smallest window holding the non-empty windows (k >= 1, 4)."""
+    c0 = boxes[0, 0]
+    r0 = boxes[0, 1]
+    c1 = boxes[0, 2]
+    r1 = boxes[0, 3]
+    for i in range(1, boxes.shape[0]):
+        c0 = min(c0, boxes[i, 0])
+        r0 = min(r0, boxes[i, 1])
+        c1 = max(c1, boxes[i, 2])
+        r1 = max(r1, boxes[i, 3])
+    return c0, r0, c1, r1
+
+
+@nb.njit(cache=True)
+def _grown_boxes(boxes, cells):
+    """Return the windows (k, 4) each grown by ``cells`` on every side (an empty window stays as it is)."""
+    out = boxes.copy()
+    for i in range(boxes.shape[0]):
+        if boxes[i, 0] < boxes[i, 2] and boxes[i, 1] < boxes[i, 3]:
+            out[i, 0] -= cells
+            out[i, 1] -= cells
+            out[i, 2] += cells
+            out[i, 3] += cells
     return out
 
 
@@ -700,7 +758,6 @@ class LayeredCostmap:
         self.layers = tuple(layers)
         self.default_value = NO_INFORMATION if track_unknown_space else FREE_SPACE
         self.last_bounds = NO_BOUNDS
-        self.last_windows: list[CellBounds] = []
         for layer in self.layers:
             layer.match_size(master)
         self._inflation = tuple(layer for layer in self.layers if isinstance(layer, InflationLayer))
@@ -715,7 +772,20 @@ class LayeredCostmap:
         self._full_pending = True
         self._extra: list[CellBounds] = []  # changed cells: recomputed with their inflation radius around
         self._exact: list[CellBounds] = []  # cells to compute, their neighbours unchanged
-        self._pending: list[CellBounds] = []
+        self._pending = _NO_WINDOWS  # merged windows (col0, row0, col1, row1) of the next costs pass
+        self._last_windows = _NO_WINDOWS
+        kinds = [type(layer) for layer in self.layers]
+        # the layers of the compiled costs pass (None: a layer kind or order it does not know)
+        self._fast_layers: tuple[StaticLayer | None, ObstacleLayer | None, InflationLayer | None] | None = None
+        if kinds == [k for k in (StaticLayer, ObstacleLayer, InflationLayer) if k in kinds]:
+            self._fast_layers = (next((x for x in self.layers if isinstance(x, StaticLayer)), None),
+                                 next((x for x in self.layers if isinstance(x, ObstacleLayer)), None),
+                                 next((x for x in self.layers if isinstance(x, InflationLayer)), None))
+
+    @property
+    def last_windows(self) -> list[CellBounds]:
+        """The windows the last costs pass recomputed."""
+        return [CellBounds(*row) for row in self._last_windows.tolist()]
 
     def request_full_update(self) -> None:
         """Recompute every cell at the next update."""
@@ -741,18 +811,12 @@ class LayeredCostmap:
         for layer in self.layers:
             if isinstance(layer, ObstacleLayer):
                 for strip in entered_strips((rows, cols), -dcol, -drow):
-                    block = layer.grid[strip.row0:strip.row1, strip.col0:strip.col1] == LETHAL
-                    along_rows = strip.col1 - strip.col0 < cols  # a column strip: runs of rows
-                    hits = np.flatnonzero(block.any(axis=1 if along_rows else 0))
-                    for lo, hi in _runs(hits, 2 * self._grow + 1):
-                        if along_rows:
-                            left.append(CellBounds(strip.col0, strip.row0 + lo, strip.col1, strip.row0 + hi + 1))
-                        else:
-                            left.append(CellBounds(strip.col0 + lo, strip.row0, strip.col0 + hi + 1, strip.row1))
+                    left.extend(CellBounds(*row) for row in _leaving_runs(
+                        layer.grid, *strip, strip.col1 - strip.col0 < cols, 2 * self._grow + 1).tolist())
         master.origin_x = origin_x
         master.origin_y = origin_y
-        pending = self._pending
-        self._pending = []
+        pending = [CellBounds(*row) for row in self._pending.tolist()]
+        self._pending = _NO_WINDOWS
         shift_grid(master.costs, dcol, drow, self.default_value)
         for layer in self.layers:
             layer.update_origin(master, dcol, drow)
@@ -777,24 +841,27 @@ class LayeredCostmap:
         if self._full_pending:
             boxes.append(CellBounds.full(master))
             self._full_pending = False
+        # windows as (k, 4) arrays, in the order of the layers (no per-window objects on this path)
+        parts = [np.array(boxes, dtype=np.int64).reshape(-1, 4)] if boxes else []
         for layer in self.layers:
             if isinstance(layer, InflationLayer):
                 continue
             changed = layer.update_bounds(robot, scan, NO_BOUNDS)
-            windows = getattr(layer, "changed_windows", None)
-            if windows is not None:
-                boxes.extend(windows)
+            arrays = getattr(layer, "_changed_boxes", None)
+            windows = getattr(layer, "changed_windows", None) if arrays is None else None
+            if arrays is not None:
+                parts.extend(arrays)
+            elif windows is not None:
+                if windows:
+                    parts.append(np.array(windows, dtype=np.int64).reshape(-1, 4))
             elif not changed.empty:
-                boxes.append(changed)
-        boxes = [b.expanded(self._grow) for b in boxes] + self._exact + self._pending
+                parts.append(np.array([changed], dtype=np.int64))
+        grown = _grown_boxes(np.concatenate(parts) if parts else _NO_WINDOWS, self._grow)
+        exact = np.array(self._exact, dtype=np.int64).reshape(-1, 4)
         self._exact = []
-        arr = _merge_windows(np.array(boxes, dtype=np.int64).reshape(-1, 4), master.size_x, master.size_y,
-                             self._grow)
-        self._pending = [CellBounds(*row) for row in arr.tolist()]
-        union = NO_BOUNDS
-        for b in self._pending:
-            union = union.union(b)
-        return union
+        self._pending = _merge_windows(np.concatenate((grown, exact, self._pending)), master.size_x, master.size_y,
+                                       self._grow)
+        return CellBounds(*_boxes_union(self._pending)) if self._pending.shape[0] else NO_BOUNDS
 
     def update_costs(self) -> CellBounds:
         """Run the costs pass over the pending windows; return their union.
@@ -803,27 +870,20 @@ class LayeredCostmap:
         final lethal cells of the windows next to it.
         """
         windows = self._pending
-        self._pending = []
-        if not (windows and self._fast_pass(windows)):
-            self._generic_pass(windows)
-        union = NO_BOUNDS
-        for b in windows:
-            union = union.union(b)
+        self._pending = _NO_WINDOWS
+        if not (windows.shape[0] and self._fast_pass(windows)):
+            self._generic_pass([CellBounds(*row) for row in windows.tolist()])
+        union = CellBounds(*_boxes_union(windows)) if windows.shape[0] else NO_BOUNDS
         self.last_bounds = union
-        self.last_windows = windows
+        self._last_windows = windows
         return union
 
-    def _fast_pass(self, windows: list[CellBounds]) -> bool:
-        """Recompute the windows in one compiled call when the layers are static?, obstacle?, inflation?."""
-        kinds = [type(layer) for layer in self.layers]
-        pattern = [k for k in (StaticLayer, ObstacleLayer, InflationLayer) if k in kinds]
-        if kinds != pattern:
+    def _fast_pass(self, arr: np.ndarray) -> bool:
+        """Recompute the windows (k, 4) in one compiled call when the layers are static?, obstacle?, inflation?."""
+        if self._fast_layers is None:
             return False
-        static = next((x for x in self.layers if isinstance(x, StaticLayer)), None)
-        obstacle = next((x for x in self.layers if isinstance(x, ObstacleLayer)), None)
-        inflation = next((x for x in self.layers if isinstance(x, InflationLayer)), None)
+        static, obstacle, inflation = self._fast_layers
         dummy = _DUMMY
-        arr = np.array(windows, dtype=np.int64).reshape(-1, 4)
         _costs_pass(self.master.costs, arr, self.default_value,
                     static is not None, static.costs if static else dummy,
                     static._offset[1] if static else 0, static._offset[0] if static else 0,
