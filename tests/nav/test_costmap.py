@@ -485,3 +485,20 @@ def test_leaving_runs_are_the_strips_runs_of_lethal_cells(seed: int, dcol: int, 
         along_rows = strip.col1 - strip.col0 < grid.shape[1]
         got = [CellBounds(*row) for row in _leaving_runs(grid, *strip, along_rows, gap).tolist()]
         assert got == _leaving_runs_reference(grid, strip, along_rows, gap)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1), st.integers(1, 12), st.integers(1, 12), st.integers(-14, 14),
+       st.integers(-14, 14), st.sampled_from([np.uint8, np.float64]))
+def test_shift_grid_moves_cells_and_fills_the_uncovered_ones(seed: int, rows: int, cols: int, dcol: int,
+                                                             drow: int, dtype: type) -> None:
+    from ctxnav.nav.costmap import shift_grid
+
+    grid = np.random.default_rng(seed).integers(0, 250, (rows, cols)).astype(dtype)
+    want = np.full_like(grid, 7)
+    for r in range(rows):
+        for c in range(cols):
+            if 0 <= r + drow < rows and 0 <= c + dcol < cols:
+                want[r, c] = grid[r + drow, c + dcol]
+    shift_grid(grid, dcol, drow, 7)
+    assert np.array_equal(grid, want)

@@ -9,6 +9,7 @@ covers the whole static map and recomputes only the window the last scan touched
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -1630,18 +1631,30 @@ def shift_grid(grid: np.ndarray, dcol: int, drow: int, fill: int) -> None:
     if abs(dcol) >= cols or abs(drow) >= rows:
         grid.fill(fill)
         return
-    flat = grid.reshape(-1)
-    # one flat (overlapping, memmove) copy moves every row; the cells that wrapped across a row end are refilled
-    k = drow * cols + dcol
-    n = flat.size
-    if k > 0:
-        flat[:n - k] = flat[k:]
-        flat[n - k:] = fill
-    elif k < 0:
-        flat[-k:] = flat[:n + k]
-        flat[:-k] = fill
+    if not grid.flags.c_contiguous:
+        raise ValueError("shift_grid needs a C-contiguous grid")
+    # one flat copy moves every row; the cells that wrapped across a row end are refilled
+    _shift_flat(grid.reshape(-1), drow * cols + dcol, fill)
     for box in entered_strips(grid.shape, dcol, drow):
         grid[box.row0:box.row1, box.col0:box.col1] = fill
+
+
+def _shift_flat(flat: np.ndarray, k: int, fill: int) -> None:
+    """Set new[i] = old[i + k] in place for a contiguous 1-D array (uncovered cells ``fill``) with one memmove.
+
+    numpy copies an overlapping source to a temporary first: a fresh grid-sized buffer every shift.
+    """
+    n = flat.size
+    if k == 0:
+        return
+    base = flat.ctypes.data
+    size = flat.itemsize
+    if k > 0:
+        ctypes.memmove(base, base + k * size, (n - k) * size)
+        flat[n - k:] = fill
+    else:
+        ctypes.memmove(base - k * size, base, (n + k) * size)
+        flat[:-k] = fill
 
 
 def entered_strips(shape: tuple[int, int], dcol: int, drow: int) -> list[CellBounds]:
