@@ -223,17 +223,18 @@ def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, col
         y = -1.0 + (r + rng.random()) * res
         assert tk.sample_field(lazy, -1.0, -1.0, res, x, y) == tk.sample_field(eager, -1.0, -1.0, res, x, y)
     assert np.array_equal(tk.complete_field(lazy).view(np.int64), eager.view(np.int64))
-    out_a, out_b = np.empty((rows, cols)), np.empty((rows, cols))
+    out_a, out_b = np.empty((rows, cols), dtype=np.int32), np.empty((rows, cols))
     found = tk._rim_columns(mask, out_a)
     assert found == tk._rim_column_sweeps(mask, out_b)
-    assert not found or np.array_equal(out_a, out_b)
+    none = out_a == tk._NO_RIM
+    assert not found or (np.array_equal(out_a[~none].astype(float) ** 2, out_b[~none]) and (out_b[none] >= 1e20).all())
 
 
 def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     # the planner's buffers hold the last cycle's values: a new field must not read any of them
     first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)
     second = add_disc(empty_costmap(), -0.4, -0.1, 0.2)
-    buffers = (np.empty(first.costs.shape), np.empty(first.costs.shape))
+    buffers = (np.empty(first.costs.shape), np.empty(first.costs.shape, dtype=np.int32))
     DistanceField.from_costmap(first, buffers).values  # noqa: B018 (fills the buffers)
     reused = DistanceField.from_costmap(second, buffers)
     assert reused.at(0.3, 0.4) == DistanceField.from_costmap(second).at(0.3, 0.4)

@@ -278,8 +278,8 @@ class DistanceField:
     def from_costmap(cls, costmap: Costmap2D, buffers: tuple[np.ndarray, np.ndarray] | None = None) -> DistanceField:
         """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB).
 
-        ``buffers``: two float arrays of the costmap's shape to hold the field (it is valid until they are
-        reused); new ones by default.
+        ``buffers``: a float64 and an int32 array of the costmap's shape to hold the field (it is valid until
+        they are reused); new ones by default.
         """
         lethal = np.ascontiguousarray(costmap.costs == LETHAL)
         if buffers is None or buffers[0].shape != lethal.shape:
@@ -589,7 +589,7 @@ class TEBPlanner:
             return self._at_goal(robot, final)
         shape = local_costmap.costs.shape
         if self._field_buffers is None or self._field_buffers[0].shape != shape:
-            self._field_buffers = (np.empty(shape), np.empty(shape))
+            self._field_buffers = (np.empty(shape), np.empty(shape, dtype=np.int32))
         # this cycle's field lives in the planner's buffers (no field is kept past the cycle)
         field = DistanceField.from_costmap(local_costmap, self._field_buffers)
         goal_idx = self._local_goal_index(robot, local_costmap, field)

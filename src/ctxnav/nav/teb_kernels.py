@@ -156,15 +156,19 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     return out
 
 
-_NO_RIM = 1e20  # squared column distance of a column without a rim cell
+_NO_RIM = 1 << 30  # column distance of a column without a rim cell
 
 
 @nb.njit(cache=True)
 def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
-    """``_rim_column_sweeps`` with the same result, branch-free so that the loops over a row vectorise."""
+    """Write the distance in cells along each column to the nearest rim cell (``_NO_RIM``: none) into int32 ``out``.
+
+    The distances whose squares ``_rim_column_sweeps`` writes, branch-free so that the loops over a row
+    vectorise, in a quarter of the memory; return whether a rim cell exists.
+    """
     rows, cols = lethal.shape
     m = lethal.view(np.uint8)
-    last = np.full(cols, -1.0)
+    last = np.full(cols, -1, dtype=np.int32)
     rim = np.zeros(cols, dtype=np.uint8)
     found = 0
     for r in range(rows):
@@ -180,27 +184,23 @@ def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
                 rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
             rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
         orow = out[r]
-        rf = float(r)
         acc = 0
         for c in range(cols):
-            k = rf if rim[c] != 0 else last[c]
+            k = np.int32(r) if rim[c] != 0 else last[c]
             last[c] = k
-            e = rf - k
-            orow[c] = e * e if k >= 0.0 else _NO_RIM
+            orow[c] = np.int32(r) - k if k >= 0 else np.int32(_NO_RIM)
             acc |= rim[c]
         found |= acc
     if found == 0:
         return False
-    last[:] = -1.0
+    last[:] = -1
     for r in range(rows - 1, -1, -1):
         orow = out[r]
-        rf = float(r)
         for c in range(cols):
             v = orow[c]
-            k = rf if v == 0.0 else last[c]
+            k = np.int32(r) if v == 0 else last[c]
             last[c] = k
-            e = k - rf
-            w = e * e if k >= 0.0 else _NO_RIM
+            w = k - np.int32(r) if k >= 0 else np.int32(_NO_RIM)
             orow[c] = min(v, w)
     return True
 
@@ -215,13 +215,13 @@ def lazy_distance_field(lethal: np.ndarray, resolution: float):
     every value read equals the eager field's (``complete_field`` fills the rest).
     """
     rows, cols = lethal.shape
-    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)), np.empty((rows, cols)))
+    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)), np.empty((rows, cols), dtype=np.int32))
 
 
 @nb.njit(cache=True)
 def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray, g: np.ndarray):
-    """``lazy_distance_field`` in the caller's (rows, cols) float arrays (reused each cycle: fresh pages cost more
-    than the sweeps); the field lives in them until they are reused."""
+    """``lazy_distance_field`` in the caller's (rows, cols) float64 and int32 arrays (reused each cycle: fresh pages
+    cost more than the sweeps); the field lives in them until they are reused."""
     rows, cols = lethal.shape
     ready = np.zeros(rows, dtype=np.uint8)
     if not _rim_columns(lethal, g):
@@ -247,9 +247,10 @@ def _lazy_row(field, r: int) -> None:
     lrow = lethal[r]
     k = -1
     for q in range(cols):
-        fq = grow[q]
-        if fq >= _NO_RIM:
+        dq = grow[q]
+        if dq >= _NO_RIM:
             continue
+        fq = float(dq) * float(dq)
         a = fq + q * q
         if k < 0:
             k = 0
