@@ -536,6 +536,10 @@ class TEBPlanner:
         self._footprint = footprint_model_points(config.footprint_model, self.robot.polygon)
         # teb checks feasibility with the costmap's footprint, which costmap_2d pads by footprint_padding
         self._feasibility_polygon = self.robot.polygon.padded(footprint_padding)
+        # the polygon's radii and half width, computed once (the polygon properties compute them per call)
+        self._feasibility_radii = (self._feasibility_polygon.inscribed_radius_m,
+                                   self._feasibility_polygon.circumscribed_radius_m)
+        self._half_width = 0.5 * self.robot.polygon.width_m
         self._params = make_params(config)
         self._plan: GlobalPlan | None = None
         self._plan_s = np.zeros(0)
@@ -618,9 +622,9 @@ class TEBPlanner:
             # side (a stand-in for teb's homotopy classes)
             tried.append(self._attempt(init_band(robot, path_xy, goal, cfg), state, field, via, goal_acc,
                                        local_costmap))
-            need = 0.5 * self.robot.polygon.width_m + cfg.min_obstacle_dist
+            need = self._half_width + cfg.min_obstacle_dist
             for bent in deflected_paths(robot, path_xy, goal, field, need,
-                                        pass_m=0.5 * self.robot.polygon.width_m):
+                                        pass_m=self._half_width):
                 tried.append(self._attempt(init_band(robot, bent, goal, cfg), state, field, via, goal_acc,
                                            local_costmap))
         feasible = [t for t in tried if not t[3]]
@@ -683,7 +687,7 @@ class TEBPlanner:
         bad = np.flatnonzero(~ok[1:])
         last = int(bad[0] if bad.size else ok.size - 1) if ok.size else 0
         # a goal inside an obstacle cannot be reached: pull it back along the plan to free space
-        clear = field.values_at(cand[1:last + 1]) >= 0.5 * self.robot.polygon.width_m
+        clear = field.values_at(cand[1:last + 1]) >= self._half_width
         free = np.flatnonzero(clear)
         if free.size and not clear[-1]:
             last = int(free[-1]) + 1
@@ -748,11 +752,11 @@ class TEBPlanner:
         """Return why the band cannot be followed ('' when it can)."""
         if not (np.isfinite(band.poses).all() and np.isfinite(band.dts).all()):
             return "the band is not finite"
-        fp = self._feasibility_polygon
-        step = max(fp.inscribed_radius_m, costmap.resolution)
+        inscribed, circumscribed = self._feasibility_radii
+        step = max(inscribed, costmap.resolution)
         if tk.band_collides(band.poses, self.config.feasibility_check_no_poses, costmap.costs, costmap.origin_x,
-                            costmap.origin_y, costmap.resolution, fp.vertices, fp.circumscribed_radius_m, step,
-                            LETHAL):
+                            costmap.origin_y, costmap.resolution, self._feasibility_polygon.vertices, circumscribed,
+                            step, LETHAL):
             return "the band's first poses collide with lethal cells"
         v, w = band_command(band)
         if abs(v) < 1e-3 and abs(w) < 1e-3:
