@@ -261,12 +261,17 @@ def fixed_mask(n: int) -> np.ndarray:
     return fixed
 
 
+# from this many cells (the 0.01 m local costmap: 250 000) a cycle's field computes only the rows it reads
+LAZY_FIELD_MIN_CELLS = 100_000
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class DistanceField:
     """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
-    ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap``) a lazy field whose
-    rows are computed when first sampled, with the same values (``values`` computes every row).
+    ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap`` on a grid of at least
+    ``LAZY_FIELD_MIN_CELLS``) a lazy field whose rows are computed when first sampled, with the same values
+    (``values`` computes every row).
     """
 
     grid: Any
@@ -286,6 +291,9 @@ class DistanceField:
             grid = tk.lazy_distance_field(lethal, costmap.resolution)
         else:
             grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffers[0], buffers[1])
+        if lethal.size < LAZY_FIELD_MIN_CELLS:
+            # a small grid costs less to fill than the lazy field's checks cost the optimiser
+            grid = tk.complete_field(grid)
         return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
 
     @property

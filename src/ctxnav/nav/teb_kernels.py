@@ -227,6 +227,9 @@ def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndar
     if not _rim_columns(lethal, g):
         out[:, :] = -FAR_M if lethal.any() else FAR_M
         ready[:] = 1
+    else:
+        # a row not computed yet starts with NaN (a computed value never is): the check reads the values only
+        out[:, 0] = np.nan
     params = np.array([resolution, (FAR_M / resolution) ** 2])
     return (out, g, ready, lethal, np.empty(cols, dtype=np.int64), np.empty(cols), np.empty(cols + 1), params)
 
@@ -297,26 +300,26 @@ def field_values(field):
     return field if isinstance(field, np.ndarray) else field[0]
 
 
-def ensure_row(field, r: int) -> None:
-    """Make row ``r`` of a field readable (nothing to do for an eager array)."""
-    if not isinstance(field, np.ndarray) and field[2][r] == 0:
+def ensure_row(field, values: np.ndarray, r: int) -> None:
+    """Make row ``r`` of a field's ``values`` readable (nothing to do for an eager array)."""
+    if not isinstance(field, np.ndarray) and values[r, 0] != values[r, 0]:
         _lazy_row(field, r)
 
 
-@overload(field_values)
+@overload(field_values, inline="always")
 def _field_values_impl(field):
     if isinstance(field, types.Array):
         return lambda field: field
     return lambda field: field[0]
 
 
-@overload(ensure_row)
-def _ensure_row_impl(field, r):
+@overload(ensure_row, inline="always")
+def _ensure_row_impl(field, values, r):
     if isinstance(field, types.Array):
-        return lambda field, r: None
+        return lambda field, values, r: None
 
-    def impl(field, r):
-        if field[2][r] == 0:
+    def impl(field, values, r):
+        if values[r, 0] != values[r, 0]:
             _lazy_row(field, r)
     return impl
 
@@ -366,7 +369,7 @@ def _rim_column_sweeps(lethal: np.ndarray, out: np.ndarray) -> bool:
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, y: float
                  ) -> tuple[float, float, float]:
     """Return the bilinear interpolation of the field at (x, y) and its gradient (d/dx, d/dy).
@@ -380,14 +383,14 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
     if u < 0.0 or w < 0.0 or u > cols - 1 or w > rows - 1:
         c = min(max(int(round(u)), 0), cols - 1)
         r = min(max(int(round(w)), 0), rows - 1)
-        ensure_row(field, r)
+        ensure_row(field, values, r)
         return values[r, c], 0.0, 0.0
     c0 = min(int(math.floor(u)), cols - 2) if cols > 1 else 0
     r0 = min(int(math.floor(w)), rows - 2) if rows > 1 else 0
     c1 = min(c0 + 1, cols - 1)
     r1 = min(r0 + 1, rows - 1)
-    ensure_row(field, r0)
-    ensure_row(field, r1)
+    ensure_row(field, values, r0)
+    ensure_row(field, values, r1)
     fx = u - c0
     fy = w - r0
     f00 = values[r0, c0]
@@ -459,7 +462,7 @@ def _emit(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, start: int, weigh
     return m + 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _pose_distance(footprint: np.ndarray, reach: float, far: float, field: np.ndarray, fox: float, foy: float,
                    fres: float, px: float, py: float, th: float) -> tuple[float, float, float, float]:
     """Return the footprint-model distance at a pose and its gradient (d/dx, d/dy, d/dθ).
@@ -982,7 +985,7 @@ def band_min_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarr
     return best
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _model_distance(footprint: np.ndarray, field: np.ndarray, ox: float, oy: float, res: float, x: float,
                     y: float, c: float, s: float) -> float:
     """Return the footprint-model distance at a pose given by position and heading cosine/sine."""
