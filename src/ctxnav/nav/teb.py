@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -261,34 +261,58 @@ def fixed_mask(n: int) -> np.ndarray:
     return fixed
 
 
+# from this many cells (the 0.01 m local costmap: 250 000) a cycle's field computes only the rows it reads
+LAZY_FIELD_MIN_CELLS = 100_000
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class DistanceField:
-    """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``)."""
+    """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
-    values: np.ndarray
+    ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap`` on a grid of at least
+    ``LAZY_FIELD_MIN_CELLS``) a lazy field whose rows are computed when first sampled, with the same values
+    (``values`` computes every row).
+    """
+
+    grid: Any
     origin_x: float
     origin_y: float
     resolution: float
 
     @classmethod
-    def from_costmap(cls, costmap: Costmap2D) -> DistanceField:
-        """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB)."""
+    def from_costmap(cls, costmap: Costmap2D, buffers: tuple[np.ndarray, np.ndarray] | None = None) -> DistanceField:
+        """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB).
+
+        ``buffers``: a float64 and an int32 array of the costmap's shape to hold the field (it is valid until
+        they are reused); new ones by default.
+        """
         lethal = np.ascontiguousarray(costmap.costs == LETHAL)
-        values = tk.signed_distance_field(lethal, costmap.resolution)
-        return cls(values, costmap.origin_x, costmap.origin_y, costmap.resolution)
+        if buffers is None or buffers[0].shape != lethal.shape:
+            grid = tk.lazy_distance_field(lethal, costmap.resolution)
+        else:
+            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffers[0], buffers[1])
+        if lethal.size < LAZY_FIELD_MIN_CELLS:
+            # a small grid costs less to fill than the lazy field's checks cost the optimiser
+            grid = tk.complete_field(grid)
+        return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
+
+    @property
+    def values(self) -> np.ndarray:
+        """The whole value grid (rows [row, col], metres)."""
+        return self.grid if isinstance(self.grid, np.ndarray) else tk.complete_field(self.grid)
 
     def at(self, x: float, y: float) -> tuple[float, float, float]:
         """Return the distance at a world point and its gradient (d/dx, d/dy)."""
-        return tk.sample_field(self.values, self.origin_x, self.origin_y, self.resolution, x, y)
+        return tk.sample_field(self.grid, self.origin_x, self.origin_y, self.resolution, x, y)
 
     def values_at(self, pts: np.ndarray) -> np.ndarray:
         """Return the distance at world points (k, 2)."""
         pts = np.ascontiguousarray(pts, dtype=np.float64).reshape(-1, 2)
-        return tk.sample_points(self.values, self.origin_x, self.origin_y, self.resolution, pts)
+        return tk.sample_points(self.grid, self.origin_x, self.origin_y, self.resolution, pts)
 
     def band_clearance(self, band: TEBBand, footprint: np.ndarray, step_m: float = 0.1) -> float:
         """Return the smallest footprint-model distance along the band after the robot's pose."""
-        return tk.band_min_clearance(band.poses, footprint, self.values, self.origin_x, self.origin_y,
+        return tk.band_min_clearance(band.poses, footprint, self.grid, self.origin_x, self.origin_y,
                                      self.resolution, step_m)
 
 
@@ -314,7 +338,7 @@ class BandProblem:
         via_pose = attach_via_points(unpack_band(x)[0], self.via)
         mmax = tk.count_rows(n, self.via.shape[0])
         R, S, J = np.zeros(mmax), np.zeros(mmax, dtype=np.int64), np.zeros((mmax, tk.WINDOW))
-        m = tk.build_rows(x, n, self.params, self.footprint, self.field.values, self.field.origin_x,
+        m = tk.build_rows(x, n, self.params, self.footprint, self.field.grid, self.field.origin_x,
                           self.field.origin_y, self.field.resolution, self.via, via_pose, self.bounds(n), R, S, J)
         dense = np.zeros((m, x.size))
         for row in range(m):
@@ -326,14 +350,14 @@ class BandProblem:
         """Return the objective ‖r‖² of an interleaved band."""
         n = (x.size + 1) // 4
         via_pose = attach_via_points(unpack_band(x)[0], self.via)
-        return tk.band_cost(x, n, self.params, self.footprint, self.field.values, self.field.origin_x,
+        return tk.band_cost(x, n, self.params, self.footprint, self.field.grid, self.field.origin_x,
                             self.field.origin_y, self.field.resolution, self.via, via_pose, self.bounds(n))
 
     def optimize(self, x: np.ndarray, iterations: int) -> float:
         """Run LM iterations on ``x`` in place (first and last pose fixed); return the final ‖r‖²."""
         n = (x.size + 1) // 4
         via_pose = attach_via_points(unpack_band(x)[0], self.via)
-        return tk.lm_optimize(x, n, fixed_mask(n), self.params, self.footprint, self.field.values,
+        return tk.lm_optimize(x, n, fixed_mask(n), self.params, self.footprint, self.field.grid,
                               self.field.origin_x, self.field.origin_y, self.field.resolution, self.via,
                               via_pose, self.bounds(n), iterations)
 
@@ -520,6 +544,10 @@ class TEBPlanner:
         self._footprint = footprint_model_points(config.footprint_model, self.robot.polygon)
         # teb checks feasibility with the costmap's footprint, which costmap_2d pads by footprint_padding
         self._feasibility_polygon = self.robot.polygon.padded(footprint_padding)
+        # the polygon's radii and half width, computed once (the polygon properties compute them per call)
+        self._feasibility_radii = (self._feasibility_polygon.inscribed_radius_m,
+                                   self._feasibility_polygon.circumscribed_radius_m)
+        self._half_width = 0.5 * self.robot.polygon.width_m
         self._params = make_params(config)
         self._plan: GlobalPlan | None = None
         self._plan_s = np.zeros(0)
@@ -528,6 +556,7 @@ class TEBPlanner:
         self._cycle = 0
         self._stalled = 0
         self.last_cost = math.nan
+        self._field_buffers: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def band(self) -> TEBBand | None:
@@ -570,7 +599,11 @@ class TEBPlanner:
         final = plan.poses[-1]
         if math.hypot(final[0] - robot[0], final[1] - robot[1]) <= cfg.xy_goal_tolerance:
             return self._at_goal(robot, final)
-        field = DistanceField.from_costmap(local_costmap)
+        shape = local_costmap.costs.shape
+        if self._field_buffers is None or self._field_buffers[0].shape != shape:
+            self._field_buffers = (np.empty(shape), np.empty(shape, dtype=np.int32))
+        # this cycle's field lives in the planner's buffers (no field is kept past the cycle)
+        field = DistanceField.from_costmap(local_costmap, self._field_buffers)
         goal_idx = self._local_goal_index(robot, local_costmap, field)
         goal = self._goal_pose(goal_idx)
         reach = math.hypot(local_costmap.size_x, local_costmap.size_y) * local_costmap.resolution
@@ -602,9 +635,9 @@ class TEBPlanner:
             # side (a stand-in for teb's homotopy classes)
             tried.append(self._attempt(init_band(robot, path_xy, goal, cfg), state, field, via, goal_acc,
                                        local_costmap))
-            need = 0.5 * self.robot.polygon.width_m + cfg.min_obstacle_dist
+            need = self._half_width + cfg.min_obstacle_dist
             for bent in deflected_paths(robot, path_xy, goal, field, need,
-                                        pass_m=0.5 * self.robot.polygon.width_m):
+                                        pass_m=self._half_width):
                 tried.append(self._attempt(init_band(robot, bent, goal, cfg), state, field, via, goal_acc,
                                            local_costmap))
         feasible = [t for t in tried if not t[3]]
@@ -667,7 +700,7 @@ class TEBPlanner:
         bad = np.flatnonzero(~ok[1:])
         last = int(bad[0] if bad.size else ok.size - 1) if ok.size else 0
         # a goal inside an obstacle cannot be reached: pull it back along the plan to free space
-        clear = field.values_at(cand[1:last + 1]) >= 0.5 * self.robot.polygon.width_m
+        clear = field.values_at(cand[1:last + 1]) >= self._half_width
         free = np.flatnonzero(clear)
         if free.size and not clear[-1]:
             last = int(free[-1]) + 1
@@ -721,7 +754,7 @@ class TEBPlanner:
         params[tk.P_GOAL_ACC] = 1.0 if goal_acc else 0.0
         first = cfg.no_outer_iterations - WARM_OUTER_PASSES if warm and cfg.carry_obstacle_weights else 0
         poses, dts, cost = tk.optimize_band(
-            band.poses, band.dts, params, self._footprint, field.values, field.origin_x, field.origin_y,
+            band.poses, band.dts, params, self._footprint, field.grid, field.origin_x, field.origin_y,
             field.resolution, via, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples,
             cfg.no_outer_iterations, cfg.no_inner_iterations, cfg.weight_adapt_factor,
             cfg.relax_min_obstacle_dist_in_passages, PASSAGE_MARGIN_M, PASSAGE_HALF_RANGE_M, PASSAGE_WINDOW_M,
@@ -732,11 +765,11 @@ class TEBPlanner:
         """Return why the band cannot be followed ('' when it can)."""
         if not (np.isfinite(band.poses).all() and np.isfinite(band.dts).all()):
             return "the band is not finite"
-        fp = self._feasibility_polygon
-        step = max(fp.inscribed_radius_m, costmap.resolution)
+        inscribed, circumscribed = self._feasibility_radii
+        step = max(inscribed, costmap.resolution)
         if tk.band_collides(band.poses, self.config.feasibility_check_no_poses, costmap.costs, costmap.origin_x,
-                            costmap.origin_y, costmap.resolution, fp.vertices, fp.circumscribed_radius_m, step,
-                            LETHAL):
+                            costmap.origin_y, costmap.resolution, self._feasibility_polygon.vertices, circumscribed,
+                            step, LETHAL):
             return "the band's first poses collide with lethal cells"
         v, w = band_command(band)
         if abs(v) < 1e-3 and abs(w) < 1e-3:
