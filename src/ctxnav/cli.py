@@ -20,6 +20,9 @@ app.add_typer(scenario_app, name="scenario")
 live_app = typer.Typer(help="The live core: observers and MAPE-K loop on timestamped robot inputs.",
                        no_args_is_help=True)
 app.add_typer(live_app, name="live")
+ros2_app = typer.Typer(help="ROS 2 transport (needs the ros2 extra): the live node next to Nav2, the simulator "
+                            "as a ROS 2 robot.", no_args_is_help=True)
+app.add_typer(ros2_app, name="ros2")
 
 console = Console(soft_wrap=True)
 err_console = Console(stderr=True, soft_wrap=True)
@@ -298,6 +301,111 @@ def live_replay(
     skipped = int((frame["decision"] == "skipped").sum())
     console.print(f"wrote [bold]{out}[/]: {len(frame)} rows, {len(output.requests)} requests ({switches} switches), "
                   f"{skipped} decisions skipped")
+
+
+@ros2_app.command("node")
+@user_errors
+def ros2_node(
+    system: Annotated[str, typer.Option("--system", help="fixed:<config> | mros | mros_qm")],
+    models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
+    kb: Annotated[Path | None, typer.Option("--kb", help="knowledge-base YAML (default: one design per "
+                                                        "configuration of the models' estimates)")] = None,
+    map_file: Annotated[str, typer.Option("--map-file", help="reconfiguration map: nav2 | move_base | a YAML "
+                                                             "file")] = "nav2",
+    scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic")] = "/scan",
+    odom_topic: Annotated[str, typer.Option(help="nav_msgs/Odometry topic")] = "/odom",
+    costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
+        "/local_costmap/costmap",
+    plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/plan",
+    wait: Annotated[float, typer.Option("--wait", min=0.1, help="seconds to wait for every topic and parameter "
+                                                                 "service before giving up (exit 2)")] = 10.0,
+    set_timeout: Annotated[float, typer.Option("--set-timeout", min=0.01, help="seconds to wait for one "
+                                                                               "parameter set")] = 2.0,
+    use_sim_time: Annotated[bool, typer.Option("--use-sim-time", help="the node's clock follows /clock")] = False,
+    robot: RobotOption = None,
+) -> None:
+    """Run the observers and the metacontroller as a ROS 2 node; set the robot's parameters on a switch."""
+    from ctxnav.live import LiveError, build_live_core
+    from ctxnav.observe import ObserverSettings
+    from ctxnav.ros2 import require_rclpy
+    from ctxnav.world.robot import resolve_robot
+
+    try:
+        require_rclpy()
+        from ctxnav.ros2.node import NodeSettings, run_node
+
+        knowledge = None
+        if kb is not None:
+            from ctxnav.adapt.knowledge import load_knowledge
+
+            knowledge = load_knowledge(kb)
+        core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, knowledge=knowledge,
+                               observer_settings=ObserverSettings(robot=resolve_robot(robot)))
+        if knowledge is None and core.supervisor is not None:
+            knowledge = getattr(core.supervisor, "knowledge", None)
+        settings = NodeSettings(scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
+                                plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
+                                use_sim_time=use_sim_time)
+        live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
+    except LiveError as err:  # TODO: drop once LiveError derives from ctxnav.errors.CtxnavError
+        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+    applied = sum(1 for o in live.outcomes if o["result"] == "applied")
+    console.print(f"ctxnav ros2 node: stopped; {len(live.outcomes)} parameter sets, {applied} applied, "
+                  f"running {live.core.running}")
+
+
+@ros2_app.command("sim")
+@user_errors
+def ros2_sim(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
+    config: Annotated[str, typer.Option("--config", help="the configuration the robot starts with")],
+    out: Annotated[Path | None, typer.Option("--out", help="run directory to write when the mission ends")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of obstacles and sensor noise")] = 0,
+    rate: Annotated[float, typer.Option("--rate", min=0.01, help="sim seconds per wall second")] = 1.0,
+    map_file: Annotated[str, typer.Option("--map-file", help="reconfiguration map naming the controller's "
+                                                             "parameters: nav2 | move_base | a YAML file")] = "nav2",
+    scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic")] = "/scan",
+    odom_topic: Annotated[str, typer.Option(help="nav_msgs/Odometry topic")] = "/odom",
+    costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
+        "/local_costmap/costmap",
+    plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/plan",
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
+) -> None:
+    """Run a mission as a ROS 2 robot at wall-clock pace; its controller_server takes parameter sets."""
+    from ctxnav.data.outdir import check_output_dir
+    from ctxnav.data.rundir import resolve_stack
+    from ctxnav.live import LiveError, load_reconfiguration_map
+    from ctxnav.nav.configs import get_configuration, load_configurations
+    from ctxnav.ros2 import require_rclpy
+    from ctxnav.world.scenario import load_scenario
+
+    try:
+        require_rclpy()
+        from ctxnav.ros2.sim import SimRobotSettings, run_sim
+
+        if out is not None:
+            check_output_dir(out, "run")
+        sc = load_scenario(scenario)
+        description, settings = resolve_stack(robot, tuple(nav_settings or ()))
+        get_configuration(config, load_configurations())
+        mapping = load_reconfiguration_map(map_file)
+        mapping.resolve(config)
+        summary = run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
+                          nav_settings=settings, log=lambda m: console.print(m, highlight=False),
+                          settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,
+                                                    costmap_topic=costmap_topic, plan_topic=plan_topic))
+    except LiveError as err:  # TODO: drop once LiveError derives from ctxnav.errors.CtxnavError
+        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        err_console.print("ctxnav ros2 sim: stopped before the mission ended (nothing written)")
+        raise typer.Exit(130) from None
+    applied = ", ".join(f"{a['config']} at t={a['t']:g} s" for a in summary["applied"]) or "none"
+    console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · "
+                  f"{len(summary['adaptations'])} adaptations (applied: {applied})"
+                  + (f" → {out}" if out is not None else ""))
 
 
 @app.command("collect")

@@ -126,8 +126,11 @@ def write_json_atomic(data: Any, path: Path) -> None:
 def execute_run(request: RunRequest, out_dir: str | Path, *,
                 configurations: Mapping[str, PlannerConfiguration] | None = None,
                 supervisor_factory: Callable[[], Supervisor | None] | None = None,
-                settings: MissionSettings | None = None, figure: bool = True) -> dict[str, Any]:
+                settings: MissionSettings | None = None, figure: bool = True,
+                observer_wrapper: Callable[[ObserverSuite], Any] | None = None) -> dict[str, Any]:
     """Run one mission with observers and write its run directory; return the summary.
+
+    ``observer_wrapper`` wraps the observer suite (``ctxnav ros2 sim`` publishes each cycle's inputs there).
 
     The summary is written last: a run directory with a ``summary.json`` is complete.
 
@@ -140,6 +143,8 @@ def execute_run(request: RunRequest, out_dir: str | Path, *,
     runner = MissionRunner(request.scenario, configurations, robot=request.robot,
                            settings=settings or request.nav_settings)
     observer = ObserverSuite(ObserverSettings(robot=runner.robot))
+    if observer_wrapper is not None:
+        observer = observer_wrapper(observer)
     supervisor = supervisor_factory() if supervisor_factory else None
     result = runner.run(request.config, seed=request.seed, observer=observer, supervisor=supervisor)
     frame = pd.DataFrame(result.rows)

@@ -19,7 +19,7 @@ def build_live_core(system: str, *, models_dir: str | os.PathLike[str] | None = 
                     reconfiguration_map: ReconfigurationMap | str | Path | None = None,
                     observer_settings: ObserverSettings | None = None, settings: LiveSettings | None = None,
                     metacontroller: MetacontrollerSettings | None = None,
-                    time_origin_ns: int | None = None) -> LiveCore:
+                    time_origin_ns: int | None = None, knowledge: KnowledgeBase | None = None) -> LiveCore:
     """Return a live core running ``system`` (``fixed:<config>``, ``mros``, ``mros_qm``).
 
     Args:
@@ -31,6 +31,7 @@ def build_live_core(system: str, *, models_dir: str | os.PathLike[str] | None = 
         settings: the core's staleness limits and rates.
         metacontroller: the MAPE-K timing (default: the paper's).
         time_origin_ns: the stamp of ``t = 0``.
+        knowledge: the knowledge base (default: one design per configuration of the models' estimates).
 
     Raises:
         LiveError: an adapting system without a models directory, or a bad map.
@@ -47,7 +48,8 @@ def build_live_core(system: str, *, models_dir: str | os.PathLike[str] | None = 
             raise LiveError(f"--system {system} needs --models DIR (estimates.json)")
         from ctxnav.models import load, load_estimates
 
-        knowledge = KnowledgeBase.from_estimates(load_estimates(models_dir))
+        if knowledge is None:
+            knowledge = KnowledgeBase.from_estimates(load_estimates(models_dir))
         models = load(models_dir) if spec.kind == "mros_qm" else None
         supervisor = make_supervisor(system, knowledge=knowledge, models=models, start_config=start,
                                      settings=metacontroller or MetacontrollerSettings())

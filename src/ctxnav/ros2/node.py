@@ -1,0 +1,305 @@
+"""``ctxnav ros2 node``: the live core as a ROS 2 node next to Nav2.
+
+Subscriptions (names are options): scan (sensor_msgs/LaserScan, best effort: Nav2's sensor QoS), odometry
+(nav_msgs/Odometry, best effort), local costmap (nav_msgs/OccupancyGrid, reliable) and plan (nav_msgs/Path,
+reliable). Each message becomes a ``ctxnav.live`` record; a 10 Hz timer ticks the core with the node's
+clock (``use_sim_time`` follows ``/clock``), so a decision slot with no scan is skipped and logged.
+
+Each ``ReconfigurationRequest`` is sent, in step order, to ``<node>/set_parameters_atomically`` (all
+parameters of a step or none, as the robot must never run half a configuration) with a bounded timeout.
+A refused or timed-out set is logged and the node falls back to the *safest design it can apply*: the
+knowledge base's design with the highest static safety estimate among those of the planner kind the
+robot runs (a Nav2 controller plugin cannot change kind) that the robot has not refused in this run;
+when that is refused too, or none is left, the robot keeps what it ran and the core is told so.
+
+Outputs: ``/ctxnav/metrics`` (diagnostic_msgs/DiagnosticArray, one status ``ctxnav observers`` whose
+key/values are the row's columns) and ``/ctxnav/adaptation`` (std_msgs/String, one JSON object per
+request: the request, ``result`` = applied | refused | timeout, the robot's ``reason`` and ``running``).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ctxnav.adapt.knowledge import KnowledgeBase
+from ctxnav.live import LiveCore, LiveOutput, ReconfigurationRequest
+from ctxnav.ros2 import Ros2Error
+
+NS = 1_000_000_000
+TICK_PERIOD_S = 0.1
+APPLIED, REFUSED, TIMEOUT = "applied", "refused", "timeout"
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """Topics, waits and timeouts of the live node."""
+
+    scan_topic: str = "/scan"
+    odom_topic: str = "/odom"
+    costmap_topic: str = "/local_costmap/costmap"
+    plan_topic: str = "/plan"
+    wait_s: float = 10.0  # for the first message of every topic and the parameter services
+    set_timeout_s: float = 2.0  # for one set_parameters_atomically call
+    use_sim_time: bool = False
+    metrics_topic: str = "/ctxnav/metrics"
+    adaptation_topic: str = "/ctxnav/adaptation"
+    node_name: str = "ctxnav"
+    topic_options: dict[str, str] = field(default_factory=lambda: {
+        "scan": "--scan-topic", "odom": "--odom-topic", "costmap": "--costmap-topic", "plan": "--plan-topic"})
+
+
+def safest_fallback(knowledge: KnowledgeBase | None, candidates: list[str], refused: set[str]) -> str | None:
+    """Return the candidate with the highest static safety estimate not refused yet (ties: the first)."""
+    if knowledge is None:
+        return None
+    best: tuple[float, str] | None = None
+    for config in candidates:
+        if config in refused or config not in knowledge.configs:
+            continue
+        safety = knowledge.design(config).estimates.get("safety")
+        if safety is not None and (best is None or safety > best[0]):
+            best = (float(safety), config)
+    return best[1] if best else None
+
+
+class LiveNode:
+    """rclpy node around a ``LiveCore``: records in, parameter sets and metrics out."""
+
+    def __init__(self, core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
+                 log: Callable[[str], None] = print) -> None:
+        """Create the node, its subscriptions, publishers and the tick timer."""
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nav_msgs.msg import OccupancyGrid, Odometry, Path
+        from rclpy.parameter import Parameter
+        from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+        from sensor_msgs.msg import LaserScan
+        from std_msgs.msg import String
+
+        from ctxnav.ros2 import convert
+
+        self.core, self.settings, self.knowledge, self.log = core, settings, knowledge, log
+        self._convert = convert
+        self.node = rclpy.create_node(settings.node_name, parameter_overrides=[
+            Parameter("use_sim_time", Parameter.Type.BOOL, settings.use_sim_time)])
+        reliable = QoSProfile(depth=5, reliability=QoSReliabilityPolicy.RELIABLE)
+        best_effort = qos_profile_sensor_data
+        self.received: dict[str, int] = {"scan": 0, "odom": 0, "costmap": 0, "plan": 0}
+        for key, msg_type, topic, qos, to_record in (
+                ("scan", LaserScan, settings.scan_topic, best_effort, convert.scan_record),
+                ("odom", Odometry, settings.odom_topic, best_effort, convert.odom_record),
+                ("costmap", OccupancyGrid, settings.costmap_topic, reliable, convert.costmap_record),
+                ("plan", Path, settings.plan_topic, reliable, convert.plan_record)):
+            self.node.create_subscription(msg_type, topic, self._callback(key, to_record), qos)
+        self.pub_metrics = self.node.create_publisher(DiagnosticArray, settings.metrics_topic, 10)
+        self.pub_adaptation = self.node.create_publisher(String, settings.adaptation_topic, 10)
+        self._string = String
+        self.node.create_timer(TICK_PERIOD_S, self._tick)
+        self._clients: dict[str, Any] = {}
+        self._queue: deque[tuple[ReconfigurationRequest, bool]] = deque()  # (request, is a fallback)
+        self._inflight: tuple[ReconfigurationRequest, bool, Any, float, float] | None = None
+        self.refused: set[str] = set()
+        self.confirmed = core.running  # the last configuration the robot applied (or started with)
+        self.outcomes: list[dict[str, Any]] = []
+        self.error: str | None = None
+
+    # --- inputs ---------------------------------------------------------------------------------
+
+    def _callback(self, key: str, to_record: Callable[[Any], Any]) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            self.received[key] += 1
+            try:
+                self._handle(self.core.push(to_record(msg)))
+            except Ros2Error:
+                raise
+            except Exception as err:  # a malformed message ends the node with one line, not a traceback
+                self.error = f"{getattr(self.settings, key + '_topic')}: {err}"
+        return callback
+
+    def _tick(self) -> None:
+        now = self.node.get_clock().now().nanoseconds
+        if now > 0:
+            self._handle(self.core.tick(now))
+        self._check_timeout()
+
+    def _handle(self, out: LiveOutput) -> None:
+        for line in out.log:
+            self.log(line)
+        for row in out.rows:
+            self.pub_metrics.publish(self._convert.diagnostics_msg(row, int(row["stamp_ns"])))
+        for request in out.requests:
+            self._queue.append((request, False))
+        self._send_next()
+
+    # --- parameter sets ---------------------------------------------------------------------------
+
+    def _client(self, node: str) -> Any:
+        from rcl_interfaces.srv import SetParametersAtomically
+
+        if node not in self._clients:
+            self._clients[node] = self.node.create_client(SetParametersAtomically,
+                                                          f"{node.rstrip('/')}/set_parameters_atomically")
+        return self._clients[node]
+
+    def wait_for_services(self, nodes: list[str], deadline: float) -> str | None:
+        """Return the first node whose parameter service is not up by ``deadline`` (monotonic s), or None."""
+        for node in nodes:
+            left = deadline - time.monotonic()
+            if not self._client(node).wait_for_service(timeout_sec=max(left, 0.0)):
+                return node
+        return None
+
+    def _send_next(self) -> None:
+        from rcl_interfaces.srv import SetParametersAtomically
+
+        if self._inflight is not None or not self._queue:
+            return
+        request, fallback = self._queue.popleft()
+        msg = SetParametersAtomically.Request(parameters=[
+            self._convert.parameter_msg(k, v) for k, v in request.parameters.items()])
+        future = self._client(request.node).call_async(msg)
+        self._inflight = (request, fallback, future, time.monotonic(), time.perf_counter())
+        future.add_done_callback(lambda f, r=request: self._done(r, f))
+
+    def _done(self, request: ReconfigurationRequest, future: Any) -> None:
+        if self._inflight is None or self._inflight[0] is not request:
+            return  # timed out already
+        _, fallback, _, _, sent = self._inflight
+        self._inflight = None
+        result = future.result().result if future.result() is not None else None
+        if result is not None and result.successful:
+            self._finish(request, fallback, APPLIED, "", (time.perf_counter() - sent) * 1e3)
+        else:
+            self._finish(request, fallback, REFUSED, result.reason if result is not None else "no response",
+                         (time.perf_counter() - sent) * 1e3)
+
+    def _check_timeout(self) -> None:
+        if self._inflight is None:
+            return
+        request, fallback, future, started, sent = self._inflight
+        if time.monotonic() - started >= self.settings.set_timeout_s:
+            self._inflight = None
+            future.cancel()
+            self._finish(request, fallback, TIMEOUT, f"no answer within {self.settings.set_timeout_s:g} s",
+                         (time.perf_counter() - sent) * 1e3)
+
+    def _finish(self, request: ReconfigurationRequest, fallback: bool, result: str, reason: str, ms: float) -> None:
+        """Record one set's outcome; on a refusal, tell the core what runs and fall back."""
+        if result == APPLIED:
+            if request.step == request.steps - 1:
+                self.confirmed = request.config
+                self.core.set_running(request.config)
+            self.log(f"t={request.t:.3f} s: {request.node}: {len(request.parameters)} parameters of "
+                     f"{request.config} applied in {ms:.1f} ms")
+        else:
+            self.refused.add(request.config)
+            # the steps after a refused one belong to the same switch: drop them
+            self._queue = deque(q for q in self._queue if q[0].config != request.config)
+            self.log(f"t={request.t:.3f} s: {request.node}: set for {request.config} {result}: {reason}; "
+                     f"the robot runs {self.confirmed}")
+            self.core.set_running(self.confirmed)
+            if not fallback:
+                self._fall_back(request)
+        outcome = {**request.to_dict(), "result": result, "robot_reason": reason, "ms": round(ms, 3),
+                   "fallback": fallback, "running": self.core.running}
+        self.outcomes.append(outcome)
+        self.pub_adaptation.publish(self._string(data=json.dumps(outcome, sort_keys=True, allow_nan=True)))
+        self._send_next()
+
+    def _fall_back(self, refused: ReconfigurationRequest) -> None:
+        """Queue the safest design of the running planner kind the robot has not refused."""
+        mapping = self.core.reconfiguration_map
+        if mapping is None:
+            return
+        kind = mapping.resolve(self.confirmed).planner
+        candidates = [c for c in mapping.configs if mapping.resolve(c).planner == kind]
+        choice = safest_fallback(self.knowledge, candidates, self.refused)
+        if choice is None or choice == self.confirmed:
+            self.log(f"t={refused.t:.3f} s: fallback: no safer design left to apply; keeping {self.confirmed}")
+            return
+        self.log(f"t={refused.t:.3f} s: fallback: {choice} (highest static safety of the {kind} designs the robot "
+                 "has not refused)")
+        steps = mapping.steps(choice, self.confirmed)
+        for i, step in enumerate(steps):
+            self._queue.append((ReconfigurationRequest(refused.stamp_ns, refused.t, choice, self.confirmed, step.node,
+                                                       step.parameters, f"fallback after {refused.config} was refused",
+                                                       i, len(steps)), True))
+
+    # --- running ----------------------------------------------------------------------------------
+
+    def wait_for_topics(self, executor: Any, deadline: float, stop: Callable[[], bool]) -> list[str]:
+        """Spin until every topic has delivered a message or ``deadline``; return the silent topics' keys."""
+        while time.monotonic() < deadline and not stop():
+            if all(self.received.values()):
+                return []
+            executor.spin_once(timeout_sec=0.05)
+        return [k for k, n in self.received.items() if n == 0]
+
+    def publishers_of(self, key: str) -> int:
+        """Return how many publishers the graph shows on one input topic."""
+        return self.node.count_publishers(getattr(self.settings, f"{key}_topic"))
+
+
+def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
+             log: Callable[[str], None] = print, max_s: float | None = None) -> LiveNode:
+    """Run the live node until SIGINT/SIGTERM (or ``max_s``); return it for its outcomes.
+
+    Raises:
+        Ros2Error: no message on a topic, or no parameter service of a node the map sets, within
+            ``settings.wait_s`` (the message names the topic or node and the domain).
+    """
+    import os
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {"now": False}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["now"] = True
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    live = None
+    executor = SingleThreadedExecutor()
+    try:
+        live = LiveNode(core, settings, knowledge=knowledge, log=log)
+        executor.add_node(live.node)
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        deadline = time.monotonic() + settings.wait_s
+        silent = live.wait_for_topics(executor, deadline, lambda: stop["now"])
+        if silent and not stop["now"]:
+            key = silent[0]
+            topic = getattr(settings, f"{key}_topic")
+            peers = "no publisher" if live.publishers_of(key) == 0 else "a publisher but no message"
+            raise Ros2Error(f"{settings.topic_options[key]} {topic}: {peers} within {settings.wait_s:g} s on "
+                            f"ROS_DOMAIN_ID={domain} (is the robot running? see ros2 topic list)")
+        if core.supervisor is not None and core.reconfiguration_map is not None and not stop["now"]:
+            mapping = core.reconfiguration_map
+            nodes = sorted({s.node for c in mapping.configs for s in mapping.steps(c, None)})
+            missing = live.wait_for_services(nodes, max(deadline, time.monotonic() + 1.0))
+            if missing:
+                raise Ros2Error(f"{missing}: no set_parameters_atomically service within {settings.wait_s:g} s on "
+                                f"ROS_DOMAIN_ID={domain} (is the node running? see --map-file)")
+        log(f"ctxnav ros2 node: running {core.running}; every input topic has delivered")
+        end = None if max_s is None else time.monotonic() + max_s
+        while not stop["now"] and live.error is None and (end is None or time.monotonic() < end):
+            executor.spin_once(timeout_sec=0.1)
+        if live.error is not None:
+            raise Ros2Error(live.error)
+        return live
+    finally:
+        executor.shutdown(timeout_sec=0.5)
+        if live is not None:
+            live.node.destroy_node()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if rclpy.ok():
+            rclpy.shutdown()
