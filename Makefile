@@ -15,7 +15,7 @@ $(VENV)/.base: pyproject.toml $(LOCK) | $(BIN)/python
 	touch $@
 
 $(VENV)/.dev: pyproject.toml $(LOCK) $(VENV)/.base
-	$(BIN)/python -m pip install -q -c $(LOCK) -e '.[dev,bags,ray]'
+	$(BIN)/python -m pip install -q -c $(LOCK) -e '.[dev,bags,ray,ros2]'
 	touch $@
 
 demo: $(VENV)/.base
@@ -36,7 +36,7 @@ lock:
 	rm -rf .lockvenv
 	$(PY) -m venv .lockvenv
 	.lockvenv/bin/python -m pip install -q --upgrade pip
-	.lockvenv/bin/python -m pip install -q -e '.[dev,bags,ray]'
+	.lockvenv/bin/python -m pip install -q -e '.[dev,bags,ray,ros2]'
 	{ sed -n '1,2p' $(LOCK); .lockvenv/bin/python -m pip freeze --all --exclude-editable | grep -v '^setuptools==\|^wheel=='; } > $(LOCK).new
 	mv $(LOCK).new $(LOCK)
 	rm -rf .lockvenv

@@ -1,0 +1,63 @@
+"""Run ROS 2 processes in a private network namespace (loopback only) with a random domain id."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def can_isolate() -> str | None:
+    """Return why ROS processes cannot run in their own network namespace here, or None."""
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return "needs unshare and ip (util-linux, iproute2)"
+    probe = subprocess.run(["unshare", "-n", "ip", "link", "set", "lo", "up"], capture_output=True, timeout=20)
+    if probe.returncode != 0:
+        return f"unshare -n failed: {probe.stderr.decode(errors='replace').strip()} (needs root)"
+    return None
+
+
+def namespace_script(commands: dict[str, list[str]], out_dir: Path) -> list[str]:
+    """Return an ``unshare -n`` command starting each command in the background, loopback up, one domain.
+
+    Each process writes ``NAME.log`` and its PID to ``NAME.pid`` in ``out_dir``; the script waits for all.
+    """
+    domain = random.randint(1, 200)
+    lines = ["set -u", "ip link set lo up", f"export ROS_DOMAIN_ID={domain}",
+             f"export PYTHONPATH={ROOT / 'src'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"]
+    for name, argv in commands.items():
+        quoted = " ".join(_quote(a) for a in argv)
+        lines.append(f"{quoted} > {_quote(str(out_dir / (name + '.log')))} 2>&1 &")
+        lines.append(f"echo $! > {_quote(str(out_dir / (name + '.pid')))}")
+    lines.append("wait")
+    return ["unshare", "-n", "bash", "-c", "\n".join(lines)]
+
+
+def cli(*args: str) -> list[str]:
+    """Return the argv of ``ctxnav ARGS`` with this interpreter and this checkout's sources."""
+    return [sys.executable, "-m", "ctxnav.cli", *args]
+
+
+def end(out_dir: Path, name: str) -> None:
+    """Send SIGTERM to a process started by ``namespace_script``, by its PID, if it still runs."""
+    pid_file = out_dir / f"{name}.pid"
+    if not pid_file.exists():
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(int(pid_file.read_text().strip()), signal.SIGTERM)
+
+
+def env() -> dict[str, str]:
+    """Return the environment with this checkout's sources first on PYTHONPATH."""
+    return {**os.environ, "PYTHONPATH": f"{ROOT / 'src'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+
+
+def _quote(s: str) -> str:
+    return "'" + s.replace("'", "'\\''") + "'"

@@ -1,0 +1,18 @@
+"""ctxnav and its ROS 2 package import without rclpy; the commands say in one line what is missing."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.ros2
+
+
+def test_importing_ctxnav_never_imports_rclpy() -> None:
+    code = ("import sys, ctxnav, ctxnav.cli, ctxnav.live, ctxnav.ros2, ctxnav.ros2.sim; "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces', 'sensor_msgs')); "
+            "print(bad); sys.exit(1 if bad else 0)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
