@@ -91,6 +91,8 @@ class LiveNode:
         reliable = QoSProfile(depth=5, reliability=QoSReliabilityPolicy.RELIABLE)
         best_effort = qos_profile_sensor_data
         self.received: dict[str, int] = {"scan": 0, "odom": 0, "costmap": 0, "plan": 0}
+        self._types = {"scan": "sensor_msgs/msg/LaserScan", "odom": "nav_msgs/msg/Odometry",
+                       "costmap": "nav_msgs/msg/OccupancyGrid", "plan": "nav_msgs/msg/Path"}
         for key, msg_type, topic, qos, to_record in (
                 ("scan", LaserScan, settings.scan_topic, best_effort, convert.scan_record),
                 ("odom", Odometry, settings.odom_topic, best_effort, convert.odom_record),
@@ -133,7 +135,11 @@ class LiveNode:
             self.log(line)
         for row in out.rows:
             self.pub_metrics.publish(self._convert.diagnostics_msg(row, int(row["stamp_ns"])))
-        for request in out.requests:
+        self.send(out.requests)
+
+    def send(self, requests: tuple[ReconfigurationRequest, ...] | list[ReconfigurationRequest]) -> None:
+        """Queue the core's requests for the robot, in order; send the first if none is in flight."""
+        for request in requests:
             self._queue.append((request, False))
         self._send_next()
 
@@ -241,9 +247,17 @@ class LiveNode:
             executor.spin_once(timeout_sec=0.05)
         return [k for k, n in self.received.items() if n == 0]
 
-    def publishers_of(self, key: str) -> int:
-        """Return how many publishers the graph shows on one input topic."""
-        return self.node.count_publishers(getattr(self.settings, f"{key}_topic"))
+    def silence_reason(self, key: str) -> str:
+        """Return why an input topic delivered nothing: no publisher, another message type, or no message."""
+        topic = getattr(self.settings, f"{key}_topic")
+        infos = self.node.get_publishers_info_by_topic(topic)
+        if not infos:
+            return "no publisher"
+        expected = self._types[key]
+        others = sorted({i.topic_type for i in infos if i.topic_type != expected})
+        if others and len(others) == len(infos):
+            return f"published as {', '.join(others)}, expected {expected}"
+        return "a publisher but no message"
 
 
 def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
@@ -278,7 +292,7 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
         if silent and not stop["now"]:
             key = silent[0]
             topic = getattr(settings, f"{key}_topic")
-            peers = "no publisher" if live.publishers_of(key) == 0 else "a publisher but no message"
+            peers = live.silence_reason(key)
             raise Ros2Error(f"{settings.topic_options[key]} {topic}: {peers} within {settings.wait_s:g} s on "
                             f"ROS_DOMAIN_ID={domain} (is the robot running? see ros2 topic list)")
         if core.supervisor is not None and core.reconfiguration_map is not None and not stop["now"]:
