@@ -325,6 +325,8 @@ def ros2_node(
     robot: RobotOption = None,
 ) -> None:
     """Run the observers and the metacontroller as a ROS 2 node; set the robot's parameters on a switch."""
+    from rich.markup import escape
+
     from ctxnav.live import LiveError, build_live_core
     from ctxnav.observe import ObserverSettings
     from ctxnav.ros2 import require_rclpy
@@ -348,7 +350,7 @@ def ros2_node(
                                 use_sim_time=use_sim_time)
         live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
     except LiveError as err:  # TODO: drop once LiveError derives from ctxnav.errors.CtxnavError
-        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     applied = sum(1 for o in live.outcomes if o["result"] == "applied")
     console.print(f"ctxnav ros2 node: stopped; {len(live.outcomes)} parameter sets, {applied} applied, "
@@ -374,6 +376,8 @@ def ros2_sim(
     nav_settings: NavSettingsOption = None,
 ) -> None:
     """Run a mission as a ROS 2 robot at wall-clock pace; its controller_server takes parameter sets."""
+    from rich.markup import escape
+
     from ctxnav.data.outdir import check_output_dir
     from ctxnav.data.rundir import resolve_stack
     from ctxnav.live import LiveError, load_reconfiguration_map
@@ -397,7 +401,7 @@ def ros2_sim(
                           settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,
                                                     costmap_topic=costmap_topic, plan_topic=plan_topic))
     except LiveError as err:  # TODO: drop once LiveError derives from ctxnav.errors.CtxnavError
-        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
         err_console.print("ctxnav ros2 sim: stopped before the mission ended (nothing written)")
