@@ -303,6 +303,13 @@ def live_replay(
                   f"{skipped} decisions skipped")
 
 
+# topic options of the ros2 commands (defaults as Nav2)
+Ros2ScanTopic = Annotated[str, typer.Option("--scan-topic", help="sensor_msgs/LaserScan topic")]
+Ros2OdomTopic = Annotated[str, typer.Option("--odom-topic", help="nav_msgs/Odometry topic")]
+Ros2CostmapTopic = Annotated[str, typer.Option("--costmap-topic", help="nav_msgs/OccupancyGrid local costmap topic")]
+Ros2PlanTopic = Annotated[str, typer.Option("--plan-topic", help="nav_msgs/Path global plan topic")]
+
+
 @ros2_app.command("node")
 @user_errors
 def ros2_node(
@@ -312,11 +319,10 @@ def ros2_node(
                                                         "configuration of the models' estimates)")] = None,
     map_file: Annotated[str, typer.Option("--map-file", help="reconfiguration map: nav2 | move_base | a YAML "
                                                              "file")] = "nav2",
-    scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic")] = "/scan",
-    odom_topic: Annotated[str, typer.Option(help="nav_msgs/Odometry topic")] = "/odom",
-    costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
-        "/local_costmap/costmap",
-    plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/plan",
+    scan_topic: Ros2ScanTopic = "/scan",
+    odom_topic: Ros2OdomTopic = "/odom",
+    costmap_topic: Ros2CostmapTopic = "/local_costmap/costmap",
+    plan_topic: Ros2PlanTopic = "/plan",
     wait: Annotated[float, typer.Option("--wait", min=0.1, help="seconds to wait for every topic and parameter "
                                                                  "service before giving up (exit 2)")] = 10.0,
     set_timeout: Annotated[float, typer.Option("--set-timeout", min=0.01, help="seconds to wait for one "
@@ -367,11 +373,10 @@ def ros2_sim(
     rate: Annotated[float, typer.Option("--rate", min=0.01, help="sim seconds per wall second")] = 1.0,
     map_file: Annotated[str, typer.Option("--map-file", help="reconfiguration map naming the controller's "
                                                              "parameters: nav2 | move_base | a YAML file")] = "nav2",
-    scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic")] = "/scan",
-    odom_topic: Annotated[str, typer.Option(help="nav_msgs/Odometry topic")] = "/odom",
-    costmap_topic: Annotated[str, typer.Option(help="nav_msgs/OccupancyGrid local costmap topic")] =
-        "/local_costmap/costmap",
-    plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/plan",
+    scan_topic: Ros2ScanTopic = "/scan",
+    odom_topic: Ros2OdomTopic = "/odom",
+    costmap_topic: Ros2CostmapTopic = "/local_costmap/costmap",
+    plan_topic: Ros2PlanTopic = "/plan",
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
 ) -> None:
