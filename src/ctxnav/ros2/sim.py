@@ -152,8 +152,8 @@ class SimRobot:
         self.suite = suite
         self._convert = convert
         self._clock_type = Clock
-        node_name = parameters.node.rsplit("/", 1)[-1] or "controller_server"
-        self.controller = rclpy.create_node(node_name)
+        namespace, _, node_name = parameters.node.rpartition("/")
+        self.controller = rclpy.create_node(node_name or "controller_server", namespace=namespace or "/")
         self.controller.declare_parameters("", [(k, v) for k, v in parameters.values.items()])
 
         def on_set(params: list[Parameter]) -> SetParametersResult:
