@@ -59,5 +59,17 @@ def env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": f"{ROOT / 'src'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
 
 
+def running(out_dir: Path, name: str) -> bool:
+    """Return whether a process started by ``namespace_script`` still runs (False before it has started)."""
+    pid_file = out_dir / f"{name}.pid"
+    if not pid_file.exists() or not pid_file.read_text().strip():
+        return False
+    try:
+        os.kill(int(pid_file.read_text().strip()), 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 def _quote(s: str) -> str:
     return "'" + s.replace("'", "'\\''") + "'"

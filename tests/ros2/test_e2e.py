@@ -18,7 +18,7 @@ pytest.importorskip("rclpy", reason="rclpy is not installed (pip install 'ctxnav
 from ctxnav.models import train_models
 from ctxnav.models.synthetic import synthetic_campaign
 from ctxnav.world.store import write_store
-from tests.ros2.helpers import can_isolate, cli, end, namespace_script
+from tests.ros2.helpers import can_isolate, cli, end, namespace_script, running
 
 pytestmark = [pytest.mark.ros2, pytest.mark.slow]
 # dwa only: a Nav2 controller plugin cannot change kind (docs/live.md)
@@ -49,7 +49,12 @@ def test_mros_qm_adapts_the_sim_through_parameters(isolated: None, tmp_path: Pat
     script = subprocess.Popen(argv)
     deadline = time.monotonic() + MISSION_TIMEOUT_S
     try:
+        started = False
         while time.monotonic() < deadline and script.poll() is None and not (run_dir / "summary.json").exists():
+            alive = running(logs, "sim")
+            if started and not alive:
+                break  # the sim ended without a run directory: no need to wait for the node
+            started = started or alive
             time.sleep(0.5)
         end(logs, "node")
         script.wait(timeout=30)
