@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ctxnav.adapt.knowledge import KnowledgeBase
-from ctxnav.live import LiveCore, LiveOutput, ReconfigurationRequest
+from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
 from ctxnav.ros2 import Ros2Error
 
 NS = 1_000_000_000
@@ -109,7 +109,7 @@ class LiveNode:
         self.refused: set[str] = set()
         self.confirmed = core.running  # the last configuration the robot applied (or started with)
         self.outcomes: list[dict[str, Any]] = []
-        self.error: str | None = None
+        self.dropped = 0  # malformed messages
 
     # --- inputs ---------------------------------------------------------------------------------
 
@@ -117,11 +117,11 @@ class LiveNode:
         def callback(msg: Any) -> None:
             self.received[key] += 1
             try:
-                self._handle(self.core.push(to_record(msg)))
-            except Ros2Error:
-                raise
-            except Exception as err:  # a malformed message ends the node with one line, not a traceback
-                self.error = f"{getattr(self.settings, key + '_topic')}: {err}"
+                record = to_record(msg)
+                self._handle(self.core.push(record))
+            except LiveError as err:  # a malformed message is dropped and said, the node goes on
+                self.dropped += 1
+                self.log(f"{getattr(self.settings, key + '_topic')}: message dropped: {err}")
         return callback
 
     def _tick(self) -> None:
@@ -302,12 +302,12 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
             if missing:
                 raise Ros2Error(f"{missing}: no set_parameters_atomically service within {settings.wait_s:g} s on "
                                 f"ROS_DOMAIN_ID={domain} (is the node running? see --map-file)")
+        if stop["now"]:
+            return live
         log(f"ctxnav ros2 node: running {core.running}; every input topic has delivered")
         end = None if max_s is None else time.monotonic() + max_s
-        while not stop["now"] and live.error is None and (end is None or time.monotonic() < end):
+        while not stop["now"] and (end is None or time.monotonic() < end):
             executor.spin_once(timeout_sec=0.1)
-        if live.error is not None:
-            raise Ros2Error(live.error)
         return live
     finally:
         executor.shutdown(timeout_sec=0.5)
