@@ -42,6 +42,21 @@ def finite_at_least(low: float, *, strict: bool = False, unit: str = "") -> Call
     return check
 
 
+def one_of(*choices: str) -> Callable[[str | None], str | None]:
+    """Return an option callback that accepts only one of ``choices``."""
+
+    def check(value: str | None) -> str | None:
+        if value is not None and value not in choices:
+            raise typer.BadParameter(f"{value!r} is not one of {', '.join(choices)}")
+        return value
+
+    return check
+
+
+ObserverModeOption = Annotated[str, typer.Option(
+    "--observer-mode", callback=one_of("paper", "exact"),
+    help="what the safety, narrowness and density columns hold: paper (the paper's observers) or exact (REP 117, "
+         "exact footprint); the exact values are always in the *_exact columns")]
 WorkersOption = Annotated[int | None, typer.Option(
     "--workers", min=1, help="parallel workers (default: all cores; lowered to the cores and memory available)")]
 PartialModelsOption = Annotated[bool, typer.Option(
@@ -347,13 +362,14 @@ def observe_bag(
                                          help="braking deceleration for safety, m/s²")] = 0.5,
     v_max: Annotated[float, typer.Option(callback=finite_at_least(0.0, strict=True, unit=" m/s"),
                                          help="maximum speed for performance, m/s")] = 1.0,
+    observer_mode: ObserverModeOption = "paper",
 ) -> None:
     """Compute the observer columns from a recorded ROS bag (no ROS installation needed)."""
     from ctxnav.observe import ObserverSettings
     from ctxnav.observe.bag import observe_bag as run_bag
     from ctxnav.world.robot import resolve_robot
 
-    settings = ObserverSettings(robot=resolve_robot(robot), a_max=a_max, v_max=v_max)
+    settings = ObserverSettings(robot=resolve_robot(robot), a_max=a_max, v_max=v_max, mode=observer_mode)
     frame = run_bag(bag, out, scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                     plan_topic=plan_topic, settings=settings)
     console.print(f"wrote [bold]{escape(str(out))}[/] ({len(frame)} rows)")
@@ -374,6 +390,7 @@ def live_replay(
         "/move_base/local_costmap/costmap",
     plan_topic: Annotated[str, typer.Option(help="nav_msgs/Path global plan topic")] = "/move_base/NavfnROS/plan",
     robot: RobotOption = None,
+    observer_mode: ObserverModeOption = "paper",
 ) -> None:
     """Feed a recorded bag through the live core; write its rows and the requests it would have sent."""
     from ctxnav.live import build_live_core
@@ -385,7 +402,7 @@ def live_replay(
     start, records = bag_records(bag, {"scan": scan_topic, "odom": odom_topic, "costmap": costmap_topic,
                                        "plan": plan_topic})
     core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, time_origin_ns=start,
-                           observer_settings=ObserverSettings(robot=resolve_robot(robot)))
+                           observer_settings=ObserverSettings(robot=resolve_robot(robot), mode=observer_mode))
     output = replay(core, records)
     frame = write_replay(out, core, output)
     switches = sum(1 for r in output.requests if r.step == 0)

@@ -305,14 +305,15 @@ def test_costmap_2d_and_occupancy_grid_encodings_give_the_same_row() -> None:
     costs = np.zeros((10, 10), np.uint8)
     costs[6:, :] = 254
     costs[5, :] = 128
-    costs[0, :] = 255  # unknown: never occupied
+    costs[0, :] = 255  # unknown: occupied for the paper's observer, free for the exact one
     rows = []
     for data, encoding in ((costs, "costmap_2d"), (to_occupancy_grid_values(costs), "occupancy_grid")):
         c = core()
         out = c.push_all([CostmapInput(T0, data.ravel(), 10, 10, 0.1, -0.5, -0.5, encoding=encoding), plan(T0),
                           odom(T0), scan(T0)])
         rows.append(out.rows[0])
-    assert rows[0]["od_1m"] == rows[1]["od_1m"] == pytest.approx(0.5)  # rows 5..9 of the 1 m window
+    assert rows[0]["od_1m_exact"] == rows[1]["od_1m_exact"] == pytest.approx(0.5)  # rows 5..9 of the 1 m window
+    assert rows[0]["od_1m"] == rows[1]["od_1m"] == pytest.approx(0.6)  # and row 0, unknown
     np.testing.assert_equal(rows[0], rows[1])
 
 

@@ -24,7 +24,11 @@ from ctxnav.world.scenario import load_scenario
 SPEC_COLUMNS = ["d_obs", "safety", "scan_valid", "performance", "performance_1s", "narrowness_1m", "narrowness_2m",
                 "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m", "od_front_1m",
                 "od_front_2m"]
+EXACT_COLUMNS = ["d_obs_exact", "safety_exact", "narrowness_1m_exact", "narrowness_2m_exact", "narrowness_3m_exact",
+                 "narrowness_4m_exact", "od_1m_exact", "od_2m_exact", "od_3m_exact", "od_4m_exact",
+                 "od_front_1m_exact", "od_front_2m_exact"]
 LIDAR = LidarSpec()
+EXACT = ObserverSettings(mode="exact")
 
 
 def plan_along_x() -> GlobalPlan:
@@ -33,8 +37,9 @@ def plan_along_x() -> GlobalPlan:
 
 
 def test_columns_are_the_spec_columns() -> None:
-    assert list(ObserverSettings().columns()) == SPEC_COLUMNS
-    assert list(ObserverSuite().columns) == SPEC_COLUMNS
+    assert list(ObserverSettings().columns()) == SPEC_COLUMNS + EXACT_COLUMNS
+    assert list(ObserverSuite().columns) == SPEC_COLUMNS + EXACT_COLUMNS
+    assert list(ObserverSuite(EXACT).columns) == SPEC_COLUMNS + EXACT_COLUMNS
 
 
 def test_settings_are_validated() -> None:
@@ -63,9 +68,10 @@ def test_one_step_by_hand() -> None:
     costs = np.zeros((100, 100), np.uint8)
     costs[:, 50:] = LETHAL  # x > 5 m occupied; robot at x = 5
     costmap = Costmap2D(costs, 0.05, 2.5, -2.5)
-    suite = ObserverSuite()
+    suite = ObserverSuite(EXACT)
     m = suite.observe(0.0, RobotState(Pose(5.0, 0.0, 0.0), v=1.0), scan, plan_along_x(), costmap)
-    assert list(m) == SPEC_COLUMNS
+    assert list(m) == SPEC_COLUMNS + EXACT_COLUMNS
+    assert all(m[c] == m[f"{c}_exact"] for c in EXACT.mode_columns())
     assert m["d_obs"] == pytest.approx(0.615)
     assert m["safety"] == pytest.approx(0.615)  # d_brake = 1 m
     assert m["scan_valid"] == 1.0
@@ -110,7 +116,7 @@ def test_live_in_the_simulated_corridor(tmp_path: Path) -> None:
     grid = scenario.grid_map
     costmap = Costmap2D(np.where(grid.occupied_mask(), LETHAL, 0).astype(np.uint8), grid.resolution,
                         grid.origin[0], grid.origin[1])
-    suite = ObserverSuite()
+    suite = ObserverSuite(EXACT)
     plan = plan_along_x()
     rows = []
     for _ in range(60):
@@ -130,7 +136,7 @@ def test_live_in_the_simulated_corridor(tmp_path: Path) -> None:
 
 def test_suite_matches_the_numpy_oracles() -> None:
     rng = np.random.default_rng(7)
-    settings = ObserverSettings()
+    settings = EXACT
     suite = ObserverSuite(settings)
     for k in range(10):
         ranges = rng.uniform(0.1, 6.0, LIDAR.beams)
@@ -164,8 +170,8 @@ def _blind_step(ranges: np.ndarray, range_min: float = 0.05, range_max: float = 
     """Return one step's metrics of a fresh suite on a scan with the given ranges and interval."""
     scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, range_min, range_max)
     costmap = Costmap2D(np.zeros((10, 10), np.uint8), 0.05, 0.0, 0.0)
-    return ObserverSuite().observe(0.0, RobotState(Pose(0.2, 0.2), v=v), scan, plan_along_x(), costmap,
-                                   contact=contact)
+    return ObserverSuite(EXACT).observe(0.0, RobotState(Pose(0.2, 0.2), v=v), scan, plan_along_x(), costmap,
+                                        contact=contact)
 
 
 @pytest.mark.parametrize(("ranges", "range_min", "range_max"), [

@@ -40,7 +40,11 @@ FIGURE = "trajectory.png"
 SAFETY_THRESHOLD = 0.6
 COLUMNS = ("t", "x", "y", "yaw", "v", "w", "config", "d_obs", "safety", "scan_valid", "performance", "performance_1s",
            "narrowness_1m", "narrowness_2m", "narrowness_3m", "narrowness_4m", "od_1m", "od_2m", "od_3m", "od_4m",
-           "od_front_1m", "od_front_2m", "contact", "nav_state")
+           "od_front_1m", "od_front_2m", "contact", "nav_state",
+           # the exact geometry beside the paper's observers (ctxnav.observe.suite)
+           "d_obs_exact", "safety_exact", "narrowness_1m_exact", "narrowness_2m_exact", "narrowness_3m_exact",
+           "narrowness_4m_exact", "od_1m_exact", "od_2m_exact", "od_3m_exact", "od_4m_exact", "od_front_1m_exact",
+           "od_front_2m_exact")
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ FAULTS: Mapping[str, tuple[str, Wrap]] = {
 }
 DEFAULT_CONFIGS = ("dwa_v1_a0_b0", "teb_v1_a0_b0")
 # observer columns that are NaN by design on a scan without a return (scan_valid 0)
-_NAN_WHEN_INVALID = frozenset({"d_obs", "safety"})
+_NAN_WHEN_INVALID = frozenset({"d_obs", "safety", "d_obs_exact", "safety_exact"})
 
 
 @dataclass(frozen=True, slots=True)

@@ -317,7 +317,7 @@ class DensitySampler:
         return self._blocks
 
     def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
-                  yaw: float) -> np.ndarray:
+                  yaw: float, *, count_unknown: bool = False) -> np.ndarray:
         """Return the obstacle density of every window for a robot at (x, y, yaw).
 
         Args:
@@ -328,6 +328,7 @@ class DensitySampler:
             x: robot x in the world frame.
             y: robot y.
             yaw: robot heading in radians.
+            count_unknown: count every non-zero cell, unknown included (the paper's observer).
 
         Returns:
             float64 array, one density in [0, 1] per window, in the order of ``windows``.
@@ -338,6 +339,10 @@ class DensitySampler:
         if costs.ndim != 2:
             raise ObserverError(f"costmap costs must be 2-D [row, col], got shape {costs.shape}")
         unknown = _unknown_value(costs)
+        if count_unknown:
+            # every non-zero cell counts: int8 -1 reads 255 through a uint8 view, and 0 excludes nothing
+            costs = costs.view(np.uint8)
+            unknown = 0
         if len(self._lattices) == 1 and self._lattices[0].nx * self._lattices[0].ny >= _BLOCKS_MIN_SAMPLES:
             la = self._lattices[0]
             counts = self._counts[0]

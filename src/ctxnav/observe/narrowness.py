@@ -7,6 +7,12 @@ Ranges follow REP 117: ``+inf`` (no return), NaN (invalid measurement) and finit
 ``[range_min, range_max]`` count as "no return" and read as the cap ``r`` (nothing was seen, as in the
 replication, which capped the raw range); ``-inf`` (an object closer than ``range_min``) reads as
 ``range_min``.
+
+The paper's node (paper mode, :func:`paper_beam_distance`) capped the raw ranges of beams 120 and 600 of
+its 720 (the beams at ±90°; other scans use :func:`perpendicular_beams`) and divided by the robot width,
+0.55 m (:data:`PAPER_WIDTH_M`): a finite range outside ``[range_min, range_max]`` is used as recorded,
+``+inf`` reads as the cap, ``-inf`` as ``range_min``, and NaN as the cap (``min(nan, r)`` would give NaN
+in numpy; we read it as "nothing seen", as the REP 117 reading does).
 """
 
 from __future__ import annotations
@@ -53,6 +59,18 @@ def beam_distance(r: float, range_min_m: float, range_max_m: float) -> float:
     if range_min_m <= r <= range_max_m:
         return float(r)
     return math.inf
+
+
+PAPER_WIDTH_M = 0.55  # the paper's narrowness divisor (the Boxer's width)
+
+
+def paper_beam_distance(r: float, range_min_m: float) -> float:
+    """Return what a raw range stands for in paper mode: the range as recorded, inf for NaN, range_min for -inf."""
+    if r == -math.inf:
+        return range_min_m
+    if math.isnan(r):
+        return math.inf
+    return float(r)
 
 
 def perpendicular_distances(scan: Scan) -> tuple[float, float]:

@@ -17,6 +17,16 @@ lidar inside the body lies inside the footprint, so it reads as contact (``d_obs
 A scan without a single return (all ``+inf`` or NaN, every range outside its interval, or
 ``range_max < range_min``) says nothing about the clearance: :func:`scan_has_return` flags it, and the
 observer suite then reports NaN for ``d_obs`` and ``safety`` instead of the 1.0 an empty world would give.
+
+The paper's own node (paper mode, :func:`paper_clearance` and :func:`paper_safety`) measured ``d_obs``
+differently: ``min_i (r_i - d_robot(θ_i))`` over the raw ranges in the lidar's own frame, with the body
+model ``d_robot(θ) = 0.2·|cos θ|`` for ``|θ| < 54°`` else ``0.275·|sin θ|``, and safety
+``min(1, d_obs / d_brake)`` with the signed odometry ``v_x``. "Raw" here: no ``[range_min, range_max]``
+filter (a finite range below ``range_min`` or beyond ``range_max`` is used as it is); ``+inf`` is kept and
+never wins the minimum; NaN is skipped (``numpy.min`` over the array would return NaN for the whole scan
+and Python's ``min`` would depend on where the NaN sits, neither of which says anything about clearance);
+``-inf`` (closer than ``range_min``, REP 117) reads as ``range_min``. ``d_obs`` may be negative (a return
+inside the body model) and the paper's safety is then negative too: it is not clipped at 0.
 """
 
 from __future__ import annotations
@@ -133,6 +143,56 @@ def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, ran
         if d < best:
             best = d
     return best
+
+
+PAPER_BODY_FRONT_M = 0.2  # the paper's body model: half-length along the beam within ±54°
+PAPER_BODY_SIDE_M = 0.275  # and half-width beyond
+PAPER_BODY_SPLIT_RAD = math.radians(54.0)
+
+
+@nb.njit(cache=True)
+def paper_body_distance(theta: float) -> float:
+    """Return the paper's body model ``d_robot(θ)``: ``0.2·|cos θ|`` for ``|θ| < 54°``, else ``0.275·|sin θ|``."""
+    if abs(theta) < PAPER_BODY_SPLIT_RAD:
+        return PAPER_BODY_FRONT_M * abs(math.cos(theta))
+    return PAPER_BODY_SIDE_M * abs(math.sin(theta))
+
+
+@nb.njit(cache=True)
+def paper_clearance(ranges: np.ndarray, angle_min: float, angle_inc: float, range_min: float) -> float:
+    """Return the paper's ``d_obs = min_i (r_i - d_robot(θ_i))`` over raw ranges (inf if every range is +inf/NaN).
+
+    ``θ_i = angle_min + i·angle_inc`` is the bearing in the lidar's own frame; NaN is skipped, -inf reads
+    as ``range_min``, every other value (also outside ``[range_min, range_max]``) is used as recorded.
+    """
+    best = math.inf
+    for i in range(ranges.shape[0]):
+        r = ranges[i]
+        if math.isnan(r) or r == math.inf:
+            continue
+        if r == -math.inf:
+            r = range_min
+        d = r - paper_body_distance(angle_min + angle_inc * i)
+        if d < best:
+            best = d
+    return best
+
+
+def paper_safety(v_x: float, d_obs: float, a_max: float = 0.5) -> float:
+    """Return the paper's safety ``min(1, d_obs / d_brake)`` with ``d_brake = v_x² / (2·a_max)``.
+
+    Not clipped below: a negative ``d_obs`` (a return inside the body model) gives a negative safety.
+    At rest (``d_brake = 0``) the quotient is undefined: 1.0 for ``d_obs > 0``, 0.0 otherwise.
+
+    Raises:
+        ObserverError: if ``a_max`` is not positive or ``d_obs`` is NaN.
+    """
+    if math.isnan(d_obs):
+        raise ObserverError("d_obs must not be NaN (inf for no return)")
+    d_brake = braking_distance(v_x, a_max)
+    if d_brake == 0.0:
+        return 1.0 if d_obs > 0.0 else 0.0
+    return min(1.0, d_obs / d_brake)
 
 
 def footprint_clearance(scan: Scan, robot: RobotDescription) -> float:

@@ -1,8 +1,24 @@
-"""All observers behind the mission's ``StepObserver`` protocol: one call per control step."""
+"""All observers behind the mission's ``StepObserver`` protocol: one call per control step.
+
+Two modes (``ObserverSettings.mode``) decide what the plain columns (``d_obs``, ``safety``,
+``narrowness_<r>m``, ``od_*``), which the metacontroller and the models read, hold:
+
+- ``paper`` (default): the paper's own nodes — ``d_obs`` from its body model over the raw ranges in the
+  lidar frame, safety ``min(1, d_obs / d_brake)`` with the signed odometry ``v_x`` (may be negative),
+  narrowness from the raw ±90° beams over 0.55 m, obstacle density counting every non-zero cell
+  (unknown included) at the heading rounded to bins of ``od_yaw_bin_rad``;
+- ``exact``: REP 117 filtering, the exact distance to the footprint polygon, ``|v|``, the footprint
+  width, unknown cells free, the exact heading.
+
+The exact values are always recorded as well, in the same columns with the suffix ``_exact``
+(``d_obs_exact``, ``safety_exact``, ...); in exact mode they equal the plain columns. Every window sits
+on ``base_link`` (the state's pose, on the Boxer's axle) in both modes. See ``docs/observers.md``.
+"""
 
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -10,9 +26,9 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.density import DensitySampler, DensityWindow
-from ctxnav.observe.narrowness import beam_distance, perpendicular_beams
+from ctxnav.observe.narrowness import PAPER_WIDTH_M, beam_distance, paper_beam_distance, perpendicular_beams
 from ctxnav.observe.performance import PlanProgress, ProgressWindow, check_window
-from ctxnav.observe.safety import clearance_kernel, safety, scan_has_return
+from ctxnav.observe.safety import clearance_kernel, paper_clearance, paper_safety, safety, scan_has_return
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
@@ -26,6 +42,8 @@ class ObserverSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    mode: Literal["paper", "exact"] = Field("paper", description="what the plain columns hold (see module doc)")
+    od_yaw_bin_rad: float = Field(0.1, gt=0.0, le=math.pi, description="paper mode: density heading bin, rad")
     robot: RobotDescription = Field(default_factory=default_robot,
                                     description="footprint polygon and lidar mount (safety, narrowness)")
     r_width_m: float | None = Field(None, gt=0.0, description="narrowness divisor, m; None: the footprint width")
@@ -65,11 +83,17 @@ class ObserverSettings(BaseModel):
         return (tuple(DensityWindow(s) for s in self.od_sizes_m)
                 + tuple(DensityWindow(s, forward=True) for s in self.od_front_sizes_m))
 
+    def mode_columns(self) -> tuple[str, ...]:
+        """Return the plain columns whose value depends on the mode (each also has an ``_exact`` twin)."""
+        return ("d_obs", "safety", *(f"narrowness_{r:g}m" for r in self.narrowness_ranges_m),
+                *(w.name for w in self.density_windows()))
+
     def columns(self) -> tuple[str, ...]:
         """Return the metric column names, in the order ``ObserverSuite.observe`` returns them."""
         return ("d_obs", "safety", "scan_valid", "performance", f"performance_{self.performance_short_window_s:g}s",
                 *(f"narrowness_{r:g}m" for r in self.narrowness_ranges_m),
-                *(w.name for w in self.density_windows()))
+                *(w.name for w in self.density_windows()),
+                *(f"{c}_exact" for c in self.mode_columns()))
 
 
 class ObserverSuite:
@@ -86,6 +110,10 @@ class ObserverSuite:
         self._narrow_ranges = st.narrowness_ranges_m
         self._narrow_names = tuple(f"narrowness_{r:g}m" for r in st.narrowness_ranges_m)
         self._od_names = tuple(w.name for w in self._windows)
+        self._paper = st.mode == "paper"
+        self._narrow_exact_names = tuple(f"{n}_exact" for n in self._narrow_names)
+        self._od_exact_names = tuple(f"{n}_exact" for n in self._od_names)
+        self._yaw_bin = st.od_yaw_bin_rad
         self._perf_names = ("performance", f"performance_{st.performance_short_window_s:g}s")
         self._beam_key: tuple[float, float, int] | None = None
         self._beams = (0, 0)
@@ -146,18 +174,25 @@ class ObserverSuite:
         ranges = scan.ranges
         r_min = scan.range_min_m
         r_max = scan.range_max_m
+        a_max = self.settings.a_max
+        paper = self._paper
 
         lx, ly, lyaw = self._lidar_pose
         if scan_has_return(ranges, r_min, r_max):
-            d_obs = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
-                                     self._polygon, lx, ly, lyaw)
-            step_safety = 0.0 if contact else safety(state.v, d_obs, self.settings.a_max)
+            d_exact = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
+                                       self._polygon, lx, ly, lyaw)
+            s_exact = 0.0 if contact else safety(state.v, d_exact, a_max)
+            if paper:
+                d_obs = paper_clearance(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min)
+                step_safety = 0.0 if contact else paper_safety(state.v, d_obs, a_max)
             valid = 1.0
         else:
-            # a blind lidar is not an empty world: no clearance, no safety from this scan
-            d_obs = math.nan
-            step_safety = 0.0 if contact else math.nan
+            # a blind lidar is not an empty world: no clearance, no safety from this scan (both modes)
+            d_exact = d_obs = math.nan
+            s_exact = step_safety = 0.0 if contact else math.nan
             valid = 0.0
+        if not paper:
+            d_obs, step_safety = d_exact, s_exact
         out: dict[str, float] = {"d_obs": d_obs, "safety": step_safety, "scan_valid": valid}
 
         start, advance = self._progress.step(t, x, y, plan)
@@ -165,13 +200,32 @@ class ObserverSuite:
         out[self._perf_names[1]] = self._perf[1].record(t, start, advance)
 
         left, right = self._perpendicular(scan)
-        d_left = beam_distance(float(ranges[left]), r_min, r_max)
-        d_right = beam_distance(float(ranges[right]), r_min, r_max)
+        r_left = float(ranges[left])
+        r_right = float(ranges[right])
+        d_left = beam_distance(r_left, r_min, r_max)
+        d_right = beam_distance(r_right, r_min, r_max)
         inv_width = self._inv_width
-        for name, r in zip(self._narrow_names, self._narrow_ranges, strict=True):
-            out[name] = (min(d_left, r) + min(d_right, r)) * inv_width
+        narrow_exact = [(min(d_left, r) + min(d_right, r)) * inv_width for r in self._narrow_ranges]
+        if paper:
+            p_left = paper_beam_distance(r_left, r_min)
+            p_right = paper_beam_distance(r_right, r_min)
+            narrow = [(min(p_left, r) + min(p_right, r)) / PAPER_WIDTH_M for r in self._narrow_ranges]
+        else:
+            narrow = narrow_exact
+        out.update(zip(self._narrow_names, narrow, strict=True))
 
         sampler = self._density_sampler(local_costmap.resolution)
-        od = sampler.densities(local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y, x, y, pose.yaw)
-        out.update(zip(self._od_names, od.tolist(), strict=True))
+        costs, ox, oy = local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y
+        od_exact = sampler.densities(costs, ox, oy, x, y, pose.yaw).tolist()
+        if paper:
+            yaw_b = round(pose.yaw / self._yaw_bin) * self._yaw_bin
+            od = sampler.densities(costs, ox, oy, x, y, yaw_b, count_unknown=True).tolist()
+        else:
+            od = od_exact
+        out.update(zip(self._od_names, od, strict=True))
+
+        out["d_obs_exact"] = d_exact
+        out["safety_exact"] = s_exact
+        out.update(zip(self._narrow_exact_names, narrow_exact, strict=True))
+        out.update(zip(self._od_exact_names, od_exact, strict=True))
         return out
