@@ -466,6 +466,11 @@ def train(
     features: Annotated[str | None, typer.Option("--features", help="NARROWNESS,OD columns")] = None,
     analysis: Annotated[Path | None, typer.Option("--analysis", help="use the picks of an analyze report")] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="seed of the splits and learners")] = 0,
+    family: Annotated[str, typer.Option(
+        "--family", callback=one_of("cv", "paper", "linear", "polynomial", "random_forest"),
+        help="cv: the best of linear, polynomial and random_forest by grouped CV on every logged step; paper: "
+             "the paper's PolynomialFeatures(5) + LinearRegression on 100 ms bins of successful runs, GroupKFold "
+             "over run groups; or one of the CV families alone")] = "cv",
 ) -> None:
     """Train one safety model per configuration; score on held-out corridors and the store."""
     from ctxnav.data import load
@@ -482,7 +487,10 @@ def train(
         if len(parts) != 2:
             raise OptionError(f"--features: {features!r} is not two columns (give NARROWNESS_COLUMN,OD_COLUMN)")
         chosen = parts  # type: ignore[assignment]
-    train_models(load(data), out, features=chosen, seed=seed)
+    from ctxnav.models.estimators import FAMILIES
+
+    families = FAMILIES if family == "cv" else (family,)
+    train_models(load(data), out, features=chosen, seed=seed, families=families)
     console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)", markup=False)
 
 

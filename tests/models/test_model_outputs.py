@@ -11,13 +11,14 @@ from PIL import Image
 from ctxnav.models import TrainingResult, train_models
 from ctxnav.models.report import PAPER_VALIDATION
 
-COLUMNS = ["config", "family", "split", "r2", "mse", "n_train", "n_test"]
+COLUMNS = ["config", "family", "sampling", "split", "r2", "mse", "n_train", "n_test"]
 
 
 def test_scores_csv_has_one_row_per_config_family_split(trained: TrainingResult) -> None:
     assert trained.out_dir is not None
     scores = pd.read_csv(trained.out_dir / "scores.csv")
-    assert list(scores.columns[:7]) == COLUMNS
+    assert list(scores.columns[:8]) == COLUMNS
+    assert set(scores["sampling"]) == {"rows"}
     assert len(scores) == 2 * 3 * 2
     assert set(scores["split"]) == {"test", "validation"}
     assert not scores.duplicated(["config", "family", "split"]).any()

@@ -6,6 +6,7 @@ import json
 from collections.abc import Iterable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -89,3 +90,80 @@ def _read_json(path: Path) -> dict:
         return json.loads(path.read_text())
     except (OSError, ValueError) as err:
         raise DatasetError(f"{path}: corrupt JSON ({err})") from err
+
+
+BIN_WIDTH_S = 0.1  # the paper's sampling: 100 ms bins
+
+
+def successful_runs(frame: pd.DataFrame) -> pd.DataFrame:
+    """Return the rows of the runs that succeeded: outcome ``reached`` and no step in contact.
+
+    The paper re-ran a failed run until it succeeded, so its data hold successful runs only; a run that
+    reached the goal after touching an obstacle is not one of them (in Gazebo a touch is a collision).
+
+    Raises:
+        DatasetError: if the frame has no ``run_id`` or ``outcome`` column.
+    """
+    for column in ("run_id", "outcome"):
+        if column not in frame.columns:
+            raise DatasetError(f"selecting successful runs needs column '{column}'")
+    ok = frame["outcome"].astype(str) == "reached"
+    if "contact" in frame.columns:
+        touched = frame["contact"].astype(bool).groupby(frame["run_id"]).transform("any")
+        ok &= ~touched
+    return frame[ok]
+
+
+def bin_runs(frame: pd.DataFrame, columns: Iterable[str], *, width_s: float = BIN_WIDTH_S,
+             keys: Iterable[str] = KEYS) -> pd.DataFrame:
+    """Return each run resampled to bins of ``width_s``: the mean of its rows in each bin, interpolated if empty.
+
+    A run's bins run from the one holding its first row to the one holding its last (the run's rows
+    start when the goal is sent and end at the step it is reached: the mission's start and end markers,
+    so trimming to them keeps every bin in between). Bin ``k`` holds ``k·w <= t < (k+1)·w`` and is
+    labelled ``t = k·w``; a bin without a row (or whose rows are NaN in a column) gets the linear
+    interpolation in ``t`` between the neighbouring bins' means.
+
+    Args:
+        frame: rows with ``run_id``, ``t`` and ``columns`` (and the run keys, carried per run).
+        columns: numeric columns to average.
+        width_s: bin width in seconds, > 0.
+        keys: per-run columns copied onto every bin (those present in ``frame``).
+
+    Returns:
+        One row per (run, bin), in run then time order: the keys present, ``t``, ``columns``.
+
+    Raises:
+        DatasetError: if ``width_s`` is not positive or a column is missing.
+    """
+    columns = list(columns)
+    if not width_s > 0.0:
+        raise DatasetError(f"bin width must be > 0 s, got {width_s!r}")
+    for column in ("run_id", "t", *columns):
+        if column not in frame.columns:
+            raise DatasetError(f"binning needs column '{column}'")
+    keep = [k for k in keys if k in frame.columns and k not in ("t", *columns)]
+    if "run_id" not in keep:
+        keep.insert(0, "run_id")
+    out = []
+    for _, run in frame.groupby("run_id", sort=True):
+        t = run["t"].to_numpy(dtype=float)
+        # a hair of tolerance so a stamp written as 0.30000000000000004 lands in bin 3, not 2
+        k = np.floor(t / width_s + 1e-9).astype(np.int64)
+        means = run[columns].apply(pd.to_numeric, errors="coerce").groupby(k).mean()
+        full = np.arange(k.min(), k.max() + 1)
+        means = means.reindex(full)
+        labels = full * width_s
+        binned = pd.DataFrame({"t": labels})
+        for column in columns:
+            values = means[column].to_numpy(dtype=float)
+            known = np.isfinite(values)
+            if known.any() and not known.all():
+                values = np.interp(labels, labels[known], values[known])
+            binned[column] = values
+        for key in reversed(keep):
+            binned.insert(0, key, run[key].iloc[0])
+        out.append(binned)
+    if not out:
+        return pd.DataFrame(columns=[*keep, "t", *columns])
+    return pd.concat(out, ignore_index=True)

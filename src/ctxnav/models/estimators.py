@@ -1,4 +1,8 @@
-"""Scikit-learn estimators of the three model families, each exportable to plain parameters."""
+"""Scikit-learn estimators of the model families, each exportable to plain parameters.
+
+The three CV-chosen families (``linear``, ``polynomial``, ``random_forest``) and the paper's own:
+``paper``, ``PolynomialFeatures(5)`` + ``LinearRegression`` on the raw features (no standardisation).
+"""
 
 from __future__ import annotations
 
@@ -10,11 +14,14 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.ensemble import RandomForestRegressor
 from sklearn.linear_model import LinearRegression
 from sklearn.model_selection import GroupKFold, cross_validate
+from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
 FAMILIES = ("linear", "polynomial", "random_forest")
+PAPER_FAMILY = "paper"
+PAPER_DEGREE = 5
 DEGREES = (1, 2, 3, 4, 5, 6)
 
 
@@ -75,6 +82,56 @@ class PolynomialRegressor(RegressorMixin, BaseEstimator):
         check_is_fitted(self, "coefficients_")
         X = validate_data(self, X, reset=False, dtype=np.float64)
         return self.regression_.predict(self.features_.transform((X - self.center_) / self.scale_))
+
+
+class PaperPolynomial(RegressorMixin, BaseEstimator):
+    """The paper's model: ``make_pipeline(PolynomialFeatures(5), LinearRegression())`` on the raw features.
+
+    After ``fit`` it exposes the same plain parameters as ``PolynomialRegressor`` (``degree``,
+    ``center_`` = 0, ``scale_`` = 1, ``coefficients_[i, j]`` of ``narrowness**i * od**j``, the intercept
+    in ``[0, 0]``), so it is exported to the same model-file section; ``pipeline_`` is the fitted
+    scikit-learn pipeline itself.
+    """
+
+    def __init__(self) -> None:
+        """No hyper-parameters: the degree is fixed at the paper's 5."""
+
+    @property
+    def degree(self) -> int:
+        """The polynomial degree (5)."""
+        return PAPER_DEGREE
+
+    def fit(self, X: Any, y: Any) -> PaperPolynomial:
+        """Fit the pipeline by least squares on (narrowness, obstacle density).
+
+        Raises:
+            ValueError: If the data are not two finite features.
+        """
+        X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64)
+        if X.shape[1] != 2:
+            raise ValueError(f"PaperPolynomial needs exactly 2 features, got {X.shape[1]}")
+        pipeline: Pipeline = make_pipeline(PolynomialFeatures(PAPER_DEGREE), LinearRegression()).fit(X, y)
+        features: PolynomialFeatures = pipeline[0]
+        regression: LinearRegression = pipeline[1]
+        coefficients = np.zeros((PAPER_DEGREE + 1, PAPER_DEGREE + 1))
+        coefficients[0, 0] = regression.intercept_
+        for (i, j), c in zip(features.powers_, regression.coef_, strict=True):
+            coefficients[i, j] += c  # the bias column's coefficient (0 with an intercept) adds to [0, 0]
+        self.pipeline_ = pipeline
+        self.center_ = np.zeros(2)
+        self.scale_ = np.ones(2)
+        self.coefficients_ = coefficients
+        return self
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Return the pipeline's (unclipped) prediction at each row of ``X``.
+
+        Raises:
+            sklearn.exceptions.NotFittedError: If called before ``fit``.
+        """
+        check_is_fitted(self, "pipeline_")
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        return self.pipeline_.predict(X)
 
 
 class PolynomialDegreeCV(RegressorMixin, BaseEstimator):
@@ -224,7 +281,7 @@ def make_estimator(family: str, *, random_state: int = 0) -> BaseEstimator:
     """Return an unfitted estimator of ``family``.
 
     Args:
-        family: One of ``linear``, ``polynomial``, ``random_forest``.
+        family: One of ``linear``, ``polynomial``, ``random_forest``, ``paper``.
         random_state: Seed of the random forest (the other families are deterministic).
 
     Returns:
@@ -239,4 +296,6 @@ def make_estimator(family: str, *, random_state: int = 0) -> BaseEstimator:
         return PolynomialDegreeCV()
     if family == "random_forest":
         return ForestRegressor(random_state=random_state)
-    raise ValueError(f"unknown model family {family!r}; expected one of {', '.join(FAMILIES)}")
+    if family == PAPER_FAMILY:
+        return PaperPolynomial()
+    raise ValueError(f"unknown model family {family!r}; expected one of {', '.join((*FAMILIES, PAPER_FAMILY))}")

@@ -96,6 +96,7 @@ class TrainingInfo(_Strict):
     split_index: int = Field(ge=0)
     train_datasets: list[str]
     test_datasets: list[str]
+    sampling: Literal["rows", "bins_100ms"] = "rows"  # every logged step, or the paper's 100 ms bins
 
 
 class Score(_Strict):
@@ -122,7 +123,7 @@ class ModelFile(_Strict):
     format: Literal["ctxnav-quality-model"]
     format_version: int
     config: str = Field(min_length=1)
-    family: Literal["linear", "polynomial", "random_forest"]
+    family: Literal["linear", "polynomial", "random_forest", "paper"]
     features: tuple[str, str]
     output_clip: tuple[float, float]
     polynomial: PolynomialParameters | None = None
@@ -147,6 +148,8 @@ class ModelFile(_Strict):
             raise ValueError(f"family {self.family} needs 'polynomial' parameters and no 'forest'")
         if self.family == "linear" and self.polynomial is not None and self.polynomial.degree != 1:
             raise ValueError(f"family linear needs degree 1, got {self.polynomial.degree}")
+        if self.family == "paper" and self.polynomial is not None and self.polynomial.degree != 5:
+            raise ValueError(f"family paper needs degree 5, got {self.polynomial.degree}")
         return self
 
 

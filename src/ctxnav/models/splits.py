@@ -1,4 +1,9 @@
-"""Repeated train/test splits by environment dataset, stratified by environment type (paper §IV-B)."""
+"""Train/test splits by environment dataset (paper §IV-B).
+
+Two protocols: ``environment_splits`` (ours: seeded repetitions stratified by environment type) and
+``paper_group_splits`` (the paper's: ``GroupKFold`` over run groups, each group the k-th instance of every
+corridor type, so with 5 instances of 4 types each fold trains on 16 datasets and tests on 4).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from sklearn.model_selection import GroupKFold
 
 from ctxnav.models.errors import TrainingDataError
 
@@ -88,4 +94,47 @@ def environment_splits(
                 test=tuple(d for d in unique if d in test_set),
             )
         )
+    return splits
+
+
+def run_groups(datasets: Sequence[EnvironmentDataset]) -> dict[str, tuple[EnvironmentDataset, ...]]:
+    """Return the paper's run groups: instance -> that instance of every environment type, sorted by type."""
+    groups: dict[str, list[EnvironmentDataset]] = {}
+    for dataset in sorted(set(datasets), key=lambda d: (d.instance, d.env_type)):
+        groups.setdefault(dataset.instance, []).append(dataset)
+    return {k: tuple(v) for k, v in sorted(groups.items(), key=lambda kv: _instance_key(kv[0]))}
+
+
+def _dataset_key(dataset: EnvironmentDataset) -> tuple[str, str]:
+    """Order datasets by type, then instance (the order ``environment_splits`` uses)."""
+    return (dataset.env_type, dataset.instance)
+
+
+def _instance_key(instance: str) -> tuple[int, str]:
+    """Sort instances numerically when they are numbers ("2" before "10")."""
+    return (int(instance), "") if instance.isdigit() else (1 << 62, instance)
+
+
+def paper_group_splits(datasets: Sequence[EnvironmentDataset], *, n_folds: int = 5) -> list[DatasetSplit]:
+    """Return the paper's ``GroupKFold`` splits over run groups (see :func:`run_groups`).
+
+    ``GroupKFold`` (deterministic: no seed) runs over one sample per environment dataset, grouped by
+    instance, with ``min(n_folds, number of groups)`` folds.
+
+    Raises:
+        TrainingDataError: If there are fewer than two run groups or ``n_folds`` < 2.
+    """
+    groups = run_groups(datasets)
+    if len(groups) < 2:
+        raise TrainingDataError(f"the paper's splits need at least 2 run groups (corridor instances), got "
+                                f"{len(groups)}")
+    if n_folds < 2:
+        raise TrainingDataError(f"n_folds must be >= 2, got {n_folds}")
+    members = [d for group in groups.values() for d in group]
+    labels = np.array([d.instance for d in members])
+    cv = GroupKFold(n_splits=min(n_folds, len(groups)))
+    splits = []
+    for index, (train, test) in enumerate(cv.split(np.zeros((len(members), 1)), groups=labels)):
+        splits.append(DatasetSplit(index=index, train=tuple(sorted((members[i] for i in train), key=_dataset_key)),
+                                   test=tuple(sorted((members[i] for i in test), key=_dataset_key))))
     return splits

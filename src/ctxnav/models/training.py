@@ -4,6 +4,13 @@ Per configuration: rows of corridor runs, split by environment dataset (env_type
 train/test ``n_splits`` times; each family is fitted on every split's training part and the split with
 the best test R² is kept (the best, not the last fitted). The family used at run time is the one with
 the best mean test R² over the splits (a grouped cross-validation); store runs are only scored.
+
+The paper's family (``families=("paper",)``, ``ctxnav train --family paper``) follows the paper's own
+protocol instead: successful runs only (``ctxnav.data.dataset.successful_runs``), 100 ms mean bins
+(``bin_runs``), ``GroupKFold`` over run groups (``paper_group_splits``) and the split with the best test
+R² kept. It is trained on its own and never mixed with the CV-chosen families, whose scores stand on
+other samples. ``scores.csv`` names the family and the sampling (``rows``: every logged step;
+``bins_100ms``) of every score.
 """
 
 from __future__ import annotations
@@ -24,7 +31,15 @@ from threadpoolctl import threadpool_limits
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.models.errors import TrainingDataError
 from ctxnav.models.estimates import QualityEstimate, compute_estimates, write_estimates
-from ctxnav.models.estimators import FAMILIES, ForestRegressor, PolynomialDegreeCV, PolynomialRegressor, make_estimator
+from ctxnav.models.estimators import (
+    FAMILIES,
+    PAPER_FAMILY,
+    ForestRegressor,
+    PaperPolynomial,
+    PolynomialDegreeCV,
+    PolynomialRegressor,
+    make_estimator,
+)
 from ctxnav.models.modelfile import (
     ESTIMATES_FILE,
     FORMAT,
@@ -35,14 +50,17 @@ from ctxnav.models.modelfile import (
     write_text_atomic,
 )
 from ctxnav.models.quality_model import QualityModel
-from ctxnav.models.splits import DatasetSplit, EnvironmentDataset, environment_splits
+from ctxnav.models.splits import DatasetSplit, EnvironmentDataset, environment_splits, paper_group_splits
 
 DEFAULT_FEATURES = ("narrowness_1m", "od_front_1m")
 TARGET = "safety"
 RUN_KEYS = ("run_id", "config", "env_type", "instance", "seed")
 TRAINING_PREFIX = "corridor"
 VALIDATION_PREFIX = "store"
-SCORE_COLUMNS = ("config", "family", "split", "r2", "mse", "n_train", "n_test", "chosen", "cv_r2", "cv_mse", "degree")
+SCORE_COLUMNS = ("config", "family", "sampling", "split", "r2", "mse", "n_train", "n_test", "chosen", "cv_r2", "cv_mse",
+                 "degree")
+ROWS = "rows"  # every logged step of every finished run
+BINS = "bins_100ms"  # the paper's: successful runs, 100 ms mean bins
 
 
 @dataclass(frozen=True)
@@ -105,6 +123,7 @@ class TrainingResult:
     features: tuple[str, str]
     seed: int
     out_dir: Path | None = None
+    sampling: str = ROWS
 
 
 def _check_frame(df: pd.DataFrame, features: tuple[str, str]) -> pd.DataFrame:
@@ -202,7 +221,8 @@ def fit_split(
         estimator.fit(X[train], y[train])
     model = export_model(estimator, config=config, family=family, features=features)
     r2, mse = _score(y[test], model.predict_many(X[test, 0], X[test, 1]))
-    degree = estimator.degree_ if isinstance(estimator, PolynomialDegreeCV) else None
+    degree = (estimator.degree_ if isinstance(estimator, PolynomialDegreeCV)
+              else estimator.degree if isinstance(estimator, PaperPolynomial) else None)
     return SplitFit(split, estimator, model, r2, mse, int(train.sum()), int(test.sum()), degree)
 
 
@@ -300,7 +320,7 @@ def _model_document(
     if isinstance(estimator, ForestRegressor):
         payload["forest"] = estimator.node_arrays()
     else:
-        poly: PolynomialRegressor = (
+        poly: PolynomialRegressor | PaperPolynomial = (
             estimator.best_estimator_ if isinstance(estimator, PolynomialDegreeCV) else estimator
         )
         payload["polynomial"] = {
@@ -328,12 +348,16 @@ def _train_config(
     n_splits: int,
     n_test: int | None,
     on_split: Callable[[], None] | None,
+    sampling: str = ROWS,
 ) -> ConfigOutcome:
     """Run the protocol for one configuration and build its chosen model document."""
     datasets = sorted(
         {EnvironmentDataset(e, i) for e, i in zip(pool["env_type"], pool["instance"], strict=True)},
         key=lambda d: (d.env_type, d.instance),
     )
+    if sampling == BINS:
+        return _finish_config(config, pool, validation, paper_group_splits(datasets, n_folds=n_splits),
+                              features=features, seed=seed, families=families, on_split=on_split, sampling=sampling)
     # one held-out dataset per split and two left to train on: the family and degree are chosen by grouped
     # cross-validation over the training datasets, which needs two groups
     if len(datasets) < 3:
@@ -346,6 +370,23 @@ def _train_config(
         raise TrainingDataError(f"config {config}: n_test must be in [1, {len(datasets) - 2}] for {len(datasets)} "
                                 f"datasets (two must stay for grouped cross-validation), got {n_test_sets}")
     splits = environment_splits(datasets, n_splits=n_splits, n_test=n_test_sets, seed=seed)
+    return _finish_config(config, pool, validation, splits, features=features, seed=seed, families=families,
+                          on_split=on_split, sampling=sampling)
+
+
+def _finish_config(
+    config: str,
+    pool: pd.DataFrame,
+    validation: pd.DataFrame,
+    splits: Sequence[DatasetSplit],
+    *,
+    features: tuple[str, str],
+    seed: int,
+    families: Sequence[str],
+    on_split: Callable[[], None] | None,
+    sampling: str,
+) -> ConfigOutcome:
+    """Fit every family on the splits, keep each family's best split, choose by CV and build the document."""
     Xv = validation[list(features)].to_numpy(dtype=np.float64)
     yv = validation[TARGET].to_numpy(dtype=np.float64)
     outcomes: dict[str, FamilyOutcome] = {}
@@ -387,6 +428,7 @@ def _train_config(
         "split_index": kept.split.index,
         "train_datasets": [d.label for d in kept.split.train],
         "test_datasets": [d.label for d in kept.split.test],
+        "sampling": sampling,
     }
     document = _model_document(config, chosen, kept.estimator, features, training, scores)
     return ConfigOutcome(
@@ -399,12 +441,12 @@ def _train_config(
     )
 
 
-def _scores_frame(outcomes: Mapping[str, ConfigOutcome]) -> pd.DataFrame:
+def _scores_frame(outcomes: Mapping[str, ConfigOutcome], sampling: str = ROWS) -> pd.DataFrame:
     """Return the scores table: one row per configuration × family × split (test, validation)."""
     rows = []
     for config, outcome in outcomes.items():
         for family, o in outcome.families.items():
-            common = {"config": config, "family": family, "n_train": o.best.n_train}
+            common = {"config": config, "family": family, "sampling": sampling, "n_train": o.best.n_train}
             extra = {"chosen": family == outcome.chosen, "cv_r2": o.cv_r2, "cv_mse": o.cv_mse, "degree": o.best.degree}
             rows.append(
                 {**common, "split": "test", "r2": o.best.r2, "mse": o.best.mse, "n_test": o.best.n_test, **extra}
@@ -454,41 +496,66 @@ def fit_quality_models(
             corridor runs.
     """
     features = (str(features[0]), str(features[1])) if len(features) == 2 else tuple(features)
-    unknown = [f for f in families if f not in FAMILIES]
+    families = list(families)
+    paper = PAPER_FAMILY in families
+    if paper and len(families) > 1:
+        raise TrainingDataError(f"the {PAPER_FAMILY} family trains on its own samples and splits: give it alone, "
+                                f"not with {', '.join(f for f in families if f != PAPER_FAMILY)}")
+    unknown = [f for f in families if f not in (*FAMILIES, PAPER_FAMILY)]
     if unknown or not families:
-        raise TrainingDataError(f"unknown model families {unknown}; expected some of {', '.join(FAMILIES)}")
+        raise TrainingDataError(f"unknown model families {unknown}; expected some of {', '.join(FAMILIES)}, "
+                                f"or {PAPER_FAMILY} alone")
     # Canonical order (simplest first): outputs and tie-breaks do not depend on how families were listed.
-    families = [f for f in FAMILIES if f in families]
+    families = [PAPER_FAMILY] if paper else [f for f in FAMILIES if f in families]
+    sampling = BINS if paper else ROWS
     frame = _check_frame(df, features)  # type: ignore[arg-type]
-    is_training = frame["env_type"].str.startswith(TRAINING_PREFIX)
-    is_validation = frame["env_type"].str.startswith(VALIDATION_PREFIX)
-    pool_all = frame[is_training]
+    pool_all = frame[frame["env_type"].str.startswith(TRAINING_PREFIX)]
     if pool_all.empty:
         raise TrainingDataError(f"training data: no corridor runs (env_type starting '{TRAINING_PREFIX}')")
-    configs = sorted(pool_all["config"].unique())
+    samples = _paper_samples(frame, features) if paper else frame  # type: ignore[arg-type]
+    is_training = samples["env_type"].str.startswith(TRAINING_PREFIX)
+    is_validation = samples["env_type"].str.startswith(VALIDATION_PREFIX)
+    pool = samples[is_training]
+    if pool.empty:
+        raise TrainingDataError("training data: no successful corridor run (outcome reached, no contact)")
+    configs = sorted(pool["config"].unique())
     outcomes: dict[str, ConfigOutcome] = {}
     # Small least-squares problems: threaded BLAS only adds contention on a shared 2-core machine.
     with threadpool_limits(limits=1), _progress(progress, total=len(configs) * len(families) * n_splits) as advance:
         for config in configs:
             outcomes[config] = _train_config(
                 config,
-                pool_all[pool_all["config"] == config].reset_index(drop=True),
-                frame[is_validation & (frame["config"] == config)].reset_index(drop=True),
+                pool[pool["config"] == config].reset_index(drop=True),
+                samples[is_validation & (samples["config"] == config)].reset_index(drop=True),
                 features=features,  # type: ignore[arg-type]
                 seed=seed,
                 families=families,
                 n_splits=n_splits,
                 n_test=n_test,
                 on_split=advance,
+                sampling=sampling,
             )
     return TrainingResult(
         models={c: build_model(o.document) for c, o in outcomes.items()},
         outcomes=outcomes,
-        scores=_scores_frame(outcomes),
+        scores=_scores_frame(outcomes, sampling),
         estimates=compute_estimates(pool_all),
         features=features,  # type: ignore[arg-type]
         seed=seed,
+        sampling=sampling,
     )
+
+
+def _paper_samples(frame: pd.DataFrame, features: tuple[str, str]) -> pd.DataFrame:
+    """Return the paper's samples: successful runs only, 100 ms mean bins of the target and features."""
+    from ctxnav.data.dataset import bin_runs, successful_runs
+    from ctxnav.errors import CtxnavError
+
+    try:
+        binned = bin_runs(successful_runs(frame), [TARGET, *features], keys=RUN_KEYS)
+    except CtxnavError as err:
+        raise TrainingDataError(f"training data: {err}") from err
+    return binned.sort_values(["run_id", "t"], kind="mergesort").reset_index(drop=True)
 
 
 class _progress:
@@ -553,6 +620,7 @@ def write_outputs(result: TrainingResult, out_dir: str | os.PathLike[str]) -> Tr
         features=result.features,
         seed=result.seed,
         out_dir=directory,
+        sampling=result.sampling,
     )
 
 
@@ -575,7 +643,8 @@ def train_models(
         out_dir: The models directory.
         features: (narrowness column, OD column), default ``("narrowness_1m", "od_front_1m")``.
         seed: Seed of the splits and the random forests; same data and seed give identical files.
-        families: Families to fit (``linear``, ``polynomial``, ``random_forest``).
+        families: Families to fit (``linear``, ``polynomial``, ``random_forest``), or ``("paper",)`` alone
+            for the paper's protocol (successful runs, 100 ms bins, GroupKFold over run groups).
         n_splits: Repetitions of the dataset split (paper: 5).
         n_test: Test datasets per split; default one fifth of the datasets (paper: 4 of 20).
         progress: Show a progress bar.
