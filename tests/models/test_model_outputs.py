@@ -19,15 +19,17 @@ def test_scores_csv_has_one_row_per_config_family_split(trained: TrainingResult)
     scores = pd.read_csv(trained.out_dir / "scores.csv")
     assert list(scores.columns[:8]) == COLUMNS
     assert set(scores["sampling"]) == {"rows"}
-    assert len(scores) == 2 * 3 * 2
-    assert set(scores["split"]) == {"test", "validation"}
+    assert len(scores) == 2 * 3 * 3
+    assert set(scores["split"]) == {"test", "validation", "validation_paper"}
     assert not scores.duplicated(["config", "family", "split"]).any()
     chosen = scores[scores["chosen"]]
-    assert (chosen.groupby("config")["family"].nunique() == 1).all() and len(chosen) == 2 * 2
+    assert (chosen.groupby("config")["family"].nunique() == 1).all() and len(chosen) == 2 * 3
     for config, outcome in trained.outcomes.items():
         assert set(chosen.loc[chosen["config"] == config, "family"]) == {outcome.chosen}
     validation = scores[scores["split"] == "validation"]
     assert (validation["n_test"] == 3 * 120).all()
+    # the paper's validation: one store run per configuration (store_m1, its first seed)
+    assert (scores.loc[scores["split"] == "validation_paper", "n_test"] == 120).all()
     assert validation["r2"].between(-1, 1).all() and (validation["mse"] > 0).all()
 
 

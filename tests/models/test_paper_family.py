@@ -101,3 +101,26 @@ def test_paper_family_needs_outcomes_and_stands_alone(campaign: pd.DataFrame) ->
         fit_quality_models(campaign.assign(outcome="reached"), families=("paper", "linear"))
     with pytest.raises(TrainingDataError, match="no successful corridor run"):
         fit_quality_models(campaign.assign(outcome="timeout"), families=("paper",))
+
+
+class _Constant:
+    def __init__(self, values: np.ndarray) -> None:
+        self.values = values
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return self.values
+
+
+def test_paper_validation_clips_predictions_and_targets_at_one() -> None:
+    from ctxnav.models.training import _paper_validation_score, paper_validation_rows
+
+    y = np.array([1.0, 0.5, -0.2])
+    # predictions above 1 count as 1, a target above 1 (none here) too; nothing is clipped from below
+    r2, mse = _paper_validation_score(_Constant(np.array([1.4, 0.5, -0.2])), np.zeros((3, 2)), y)
+    assert r2 == 1.0 and mse == 0.0
+    r2, mse = _paper_validation_score(_Constant(np.array([1.0, 0.5, 0.0])), np.zeros((3, 2)), y)
+    assert mse == pytest.approx(0.04 / 3)
+    assert _paper_validation_score(_Constant(np.array([1.0])), np.zeros((1, 2)), y[:1]) == (None, None)
+    frame = pd.DataFrame({"env_type": ["store_m2", "store_m1", "store_m1", "store_m1"],
+                          "instance": ["0", "10", "2", "2"]})
+    assert paper_validation_rows(frame).tolist() == [False, False, True, True]

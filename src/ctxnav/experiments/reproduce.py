@@ -83,6 +83,45 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
     return path
 
 
+def validation_markdown(scores: pd.DataFrame) -> list[str]:
+    """Return the two store validations of the chosen models, per configuration and summarised.
+
+    Ours (``validation``): every store run (3 missions × seeds, each seed its own layout). The paper's
+    (``validation_paper``): one store run per configuration, all on one shared layout, predictions and
+    targets clipped at 1. Older ``scores.csv`` files without the paper's split give ours alone.
+    """
+    if "chosen" in scores.columns:
+        scores = scores[scores["chosen"].astype(bool)]
+    ours = scores[scores["split"] == "validation"].set_index("config")
+    if ours.empty:
+        return []
+    paper = scores[scores["split"] == "validation_paper"].set_index("config")
+    lines = ["| config | family | sampling | store R² (ours: all runs) | store MSE | store R² (paper's: one run, "
+             "shared layout, clipped at 1) | store MSE |", "|---|---|---|---|---|---|---|"]
+    for config, r in ours.iterrows():
+        p = paper.loc[config] if config in paper.index else None
+        sampling = r["sampling"] if "sampling" in ours.columns else "rows"
+        lines.append(f"| {config} | {r['family']} | {sampling} | {_fmt(r['r2'], 3)} | {_fmt(r['mse'], 4)} | "
+                     f"{_fmt(None if p is None else p['r2'], 3)} | {_fmt(None if p is None else p['mse'], 4)} |")
+    lines.append("")
+    for name, frame in (("ours", ours), ("the paper's", paper)):
+        r2 = pd.to_numeric(frame["r2"], errors="coerce").dropna() if not frame.empty else pd.Series(dtype=float)
+        if len(r2):
+            lines.append(f"- Validation, {name}: R² average {r2.mean():.3f}, minimum {r2.min():.3f} over {len(r2)} "
+                         "configurations (paper: average 0.85, minimum 0.74).")
+        else:
+            lines.append(f"- Validation, {name}: no scores.")
+    lines.append("")
+    return lines
+
+
+def _fmt(value: object, digits: int) -> str:
+    """Return a number with ``digits`` decimals, or a dash for a missing one."""
+    if value is None or pd.isna(value):
+        return "–"
+    return f"{float(value):.{digits}f}"
+
+
 def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str, best_od: str, scores: pd.DataFrame,
                            summary: pd.DataFrame, timings: dict[str, float], failures: int, chosen=None) -> Path:
     """Write report.md: each of the paper's claims and whether our results support it, with numbers."""
@@ -100,13 +139,7 @@ def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str,
         "Details: `analysis/correlations.md`, heat maps `analysis/heatmap_safety.png`.", "",
         "## Quality models (paper §IV-B)", "", *claims_markdown(model_claims(scores)), "",
     ]
-    val = scores[scores["split"] == "validation"]
-    if "chosen" in val.columns:
-        val = val[val["chosen"].astype(bool)]
-    if not val.empty:
-        lines += ["| config | family | store R² | store MSE |", "|---|---|---|---|"]
-        lines += [f"| {r.config} | {r.family} | {r.r2:.3f} | {r.mse:.4f} |" for r in val.itertuples()]
-        lines.append("")
+    lines += validation_markdown(scores)
     lines += ["Details: `models/report.md`.", "", "## Experiment (paper §V)", "",
               *claims_markdown(experiment_claims(summary)), "",
               "Table: `experiment/results.md`; figure: `experiment/figure.png`.", ""]

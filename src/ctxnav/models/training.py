@@ -88,6 +88,9 @@ class FamilyOutcome:
     validation_r2: float | None
     validation_mse: float | None
     n_validation: int
+    paper_validation_r2: float | None = None
+    paper_validation_mse: float | None = None
+    n_paper_validation: int = 0
 
     @property
     def cv_r2(self) -> float:
@@ -337,6 +340,32 @@ def _score_entry(r2: float | None, mse: float | None, n_rows: int) -> dict[str, 
     return {"r2": r2, "mse": mse, "n_rows": n_rows}
 
 
+def paper_validation_rows(validation: pd.DataFrame) -> np.ndarray:
+    """Return the mask of the paper's validation rows: one store run per configuration, one shared layout.
+
+    That is the first store mission (by ``env_type``) at its first instance (the first seed): the campaign
+    gives every configuration the same seed there, hence the same obstacle layout, so all configurations
+    are validated on one layout as the paper's 16 were.
+    """
+    if validation.empty:
+        return np.zeros(0, dtype=bool)
+    env = sorted(validation["env_type"].unique())[0]
+    at_env = validation["env_type"] == env
+    instance = sorted(validation.loc[at_env, "instance"].unique(), key=lambda i: (len(i), i))[0]
+    return (at_env & (validation["instance"] == instance)).to_numpy()
+
+
+def _paper_validation_score(estimator: Any, X: np.ndarray, y: np.ndarray) -> tuple[float | None, float | None]:
+    """Return (R², MSE) of the estimator on the paper's validation rows, predictions and targets clipped at 1.
+
+    The paper clipped both at 1 from above only: its safety is at most 1 but may be negative, and so may
+    its polynomial's prediction. The raw estimator is used here, not the run-time model (clipped to [0, 1]).
+    """
+    if len(y) < 2:
+        return None, None
+    return _score(np.minimum(y, 1.0), np.minimum(estimator.predict(X), 1.0))
+
+
 def _train_config(
     config: str,
     pool: pd.DataFrame,
@@ -389,6 +418,7 @@ def _finish_config(
     """Fit every family on the splits, keep each family's best split, choose by CV and build the document."""
     Xv = validation[list(features)].to_numpy(dtype=np.float64)
     yv = validation[TARGET].to_numpy(dtype=np.float64)
+    paper_rows = paper_validation_rows(validation)
     outcomes: dict[str, FamilyOutcome] = {}
     predictions: dict[str, np.ndarray] = {}
     for family in families:
@@ -399,6 +429,7 @@ def _finish_config(
         predictions[family] = best.model.predict_many(Xv[:, 0], Xv[:, 1])
         if len(yv):
             v_r2, v_mse = _score(yv, predictions[family])
+        p_r2, p_mse = _paper_validation_score(best.estimator, Xv[paper_rows], yv[paper_rows])
         outcomes[family] = FamilyOutcome(
             family=family,
             best=best,
@@ -407,6 +438,9 @@ def _finish_config(
             validation_r2=v_r2,
             validation_mse=v_mse,
             n_validation=len(yv),
+            paper_validation_r2=p_r2,
+            paper_validation_mse=p_mse,
+            n_paper_validation=int(paper_rows.sum()),
         )
     chosen = max(families, key=lambda f: (outcomes[f].cv_r2, -families.index(f)))
     kept = outcomes[chosen].best
@@ -442,7 +476,12 @@ def _finish_config(
 
 
 def _scores_frame(outcomes: Mapping[str, ConfigOutcome], sampling: str = ROWS) -> pd.DataFrame:
-    """Return the scores table: one row per configuration × family × split (test, validation)."""
+    """Return the scores table: one row per configuration × family × split.
+
+    Splits: ``test`` (the kept split's held-out corridors), ``validation`` (ours: every store run, all
+    missions, seeds and layouts) and ``validation_paper`` (the paper's: one store run per configuration
+    on one shared layout, predictions and targets clipped at 1; see ``paper_validation_rows``).
+    """
     rows = []
     for config, outcome in outcomes.items():
         for family, o in outcome.families.items():
@@ -458,6 +497,16 @@ def _scores_frame(outcomes: Mapping[str, ConfigOutcome], sampling: str = ROWS) -
                     "r2": o.validation_r2,
                     "mse": o.validation_mse,
                     "n_test": o.n_validation,
+                    **extra,
+                }
+            )
+            rows.append(
+                {
+                    **common,
+                    "split": "validation_paper",
+                    "r2": o.paper_validation_r2,
+                    "mse": o.paper_validation_mse,
+                    "n_test": o.n_paper_validation,
                     **extra,
                 }
             )
