@@ -54,13 +54,15 @@ def test_side_return() -> None:
     assert m["narrowness_1m"] == pytest.approx(1.5 / 0.55) == m["narrowness_1m_exact"]
 
 
-def test_return_inside_the_body_model_gives_negative_safety() -> None:
+def test_return_inside_the_body_model_is_a_hit_with_safety_zero() -> None:
     m = _step([math.inf, 0.15, math.inf], v=0.5)
     assert m["d_obs"] == pytest.approx(-0.05)
-    assert m["safety"] == pytest.approx(-0.05 / 0.25)  # not clipped at 0
+    assert m["safety"] == 0.0  # the paper: a hit is safety 0 (the quotient would be -0.2)
     assert m["d_obs_exact"] == pytest.approx(0.065) and m["safety_exact"] == pytest.approx(0.26)
     # at rest the quotient is undefined: 0 for a return inside the body model, 1 otherwise
     assert paper_safety(0.0, -0.05) == 0.0 and paper_safety(0.0, 0.3) == 1.0
+    # near rest the literal quotient explodes (about -5e32 here); the paper's hit rule keeps it at 0
+    assert paper_safety(1e-17, -0.05) == 0.0 and paper_safety(0.5, 0.0) == 0.0
     # backing up: v_x² is the same
     assert paper_safety(-0.5, 0.1) == pytest.approx(0.4)
 

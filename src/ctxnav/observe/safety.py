@@ -26,7 +26,9 @@ filter (a finite range below ``range_min`` or beyond ``range_max`` is used as it
 never wins the minimum; NaN is skipped (``numpy.min`` over the array would return NaN for the whole scan
 and Python's ``min`` would depend on where the NaN sits, neither of which says anything about clearance);
 ``-inf`` (closer than ``range_min``, REP 117) reads as ``range_min``. ``d_obs`` may be negative (a return
-inside the body model) and the paper's safety is then negative too: it is not clipped at 0.
+inside the body model); the paper defines safety as 0 when the robot hits an obstacle, and in its body model
+``d_obs ≤ 0`` is that hit, so the paper's safety is 0 there (without it the quotient explodes near rest,
+to about -1e31 at ``|v_x|`` ~ 1e-17 m/s).
 """
 
 from __future__ import annotations
@@ -181,17 +183,19 @@ def paper_clearance(ranges: np.ndarray, angle_min: float, angle_inc: float, rang
 def paper_safety(v_x: float, d_obs: float, a_max: float = 0.5) -> float:
     """Return the paper's safety ``min(1, d_obs / d_brake)`` with ``d_brake = v_x² / (2·a_max)``.
 
-    Not clipped below: a negative ``d_obs`` (a return inside the body model) gives a negative safety.
-    At rest (``d_brake = 0``) the quotient is undefined: 1.0 for ``d_obs > 0``, 0.0 otherwise.
+    A return on or inside the body model (``d_obs ≤ 0``) is a hit: 0.0, as the paper defines it. At rest
+    (``d_brake = 0``) the quotient is undefined: 1.0 for ``d_obs > 0``.
 
     Raises:
         ObserverError: if ``a_max`` is not positive or ``d_obs`` is NaN.
     """
     if math.isnan(d_obs):
         raise ObserverError("d_obs must not be NaN (inf for no return)")
+    if d_obs <= 0.0:
+        return 0.0
     d_brake = braking_distance(v_x, a_max)
     if d_brake == 0.0:
-        return 1.0 if d_obs > 0.0 else 0.0
+        return 1.0
     return min(1.0, d_obs / d_brake)
 
 
