@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -92,3 +93,15 @@ def test_failed_run_leaves_nothing(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         execute_run_into(RunRequest(scenario=room(), config="teb_v1_a0_b0", seed=0), tmp_path / "r")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_resolve_stack_reads_a_settings_file_again_after_it_changed(tmp_path: Path) -> None:
+    from ctxnav.data.rundir import resolve_stack
+
+    path = tmp_path / "nav.yaml"
+    path.write_text("DWAPlannerROS:\n  max_vel_x: 0.5\n")
+    _, first = resolve_stack(None, ("paper", str(path)))
+    path.write_text("DWAPlannerROS:\n  max_vel_x: 0.7\n")  # same size, written within the same tick
+    _, second = resolve_stack(None, ("paper", str(path)))
+    assert first.planner_overrides["dwa"]["max_vel_x"] == 0.5
+    assert second.planner_overrides["dwa"]["max_vel_x"] == 0.7

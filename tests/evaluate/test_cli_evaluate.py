@@ -127,8 +127,6 @@ def test_failing_runs_are_recorded_and_exit_1(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_robot_and_nav_settings_are_recorded_and_part_of_the_reuse_check(tmp_path):
-    from ctxnav.data.rundir import resolve_stack
-    from ctxnav.evaluate.batch import stack_digest
     from tests.helpers import ROOM_SCENARIO, write_room_scenario
 
     scenario = write_room_scenario(tmp_path, ROOM_SCENARIO)
@@ -161,9 +159,7 @@ def test_robot_and_nav_settings_are_recorded_and_part_of_the_reuse_check(tmp_pat
 
     # the same file with another value: same names, other digest, so the run is not reused
     params.write_text("DWAPlannerROS:\n  max_vel_x: 1.0\n  max_vel_trans: 1.0\n")
-    # each ctxnav call is a new process; in this one the settings files are cached by name
-    resolve_stack.cache_clear()
-    stack_digest.cache_clear()
+    # in the same process: the edited file is read again, not served from a cache keyed by its name
     changed = runner.invoke(app, compact)
     assert changed.exit_code == 0, changed.output
     assert "the run used another robot or nav-stack settings (stack_digest=" in changed.output

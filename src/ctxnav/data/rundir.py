@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import json
 import math
 import time
@@ -86,10 +87,29 @@ def file_digest(*paths: str | Path) -> str:
     return h.hexdigest()[:20]
 
 
-@lru_cache(maxsize=8)
 def resolve_stack(robot: str | None, nav_settings: tuple[str, ...] = (), stop_on_contact: bool = False
                   ) -> tuple[RobotDescription, MissionSettings]:
     """Return the robot (name or file; None: the Boxer) and the nav-stack settings (files; none: paper.yaml)."""
+    stamps = tuple(_file_stamp(spec) for spec in (robot, *nav_settings))
+    return _resolve_stack(robot, tuple(nav_settings), stop_on_contact, stamps)
+
+
+def _file_stamp(spec: str | None) -> str | None:
+    """Return the SHA-256 of the file a robot or settings argument names (None: a packaged name)."""
+    if spec is None:
+        return None
+    path = Path(spec.rsplit("@", 1)[0]) if "@" in spec else Path(spec)
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+# keyed by the files' contents too (not mtimes, which are coarser than two quick writes), so a file
+# edited within one process is read again
+@lru_cache(maxsize=8)
+def _resolve_stack(robot: str | None, nav_settings: tuple[str, ...], stop_on_contact: bool,
+                   stamps: tuple[str | None, ...]) -> tuple[RobotDescription, MissionSettings]:
     from ctxnav.nav.settings import load_nav_settings
     from ctxnav.world.robot import resolve_robot
 

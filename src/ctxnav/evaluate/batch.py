@@ -93,7 +93,6 @@ class EvaluationJob:
                 "stack_digest": stack_digest(self.robot, self.nav_settings)}
 
 
-@lru_cache(maxsize=8)
 def stack_digest(robot: str | None, nav_settings: tuple[str, ...]) -> str:
     """Return a short digest of the resolved robot description and nav-stack settings."""
     description, settings = resolve_stack(robot, nav_settings)
