@@ -441,7 +441,6 @@ def ros2_node(
     robot: RobotOption = None,
 ) -> None:
     """Run the observers and the metacontroller as a ROS 2 node; set the robot's parameters on a switch."""
-
     from ctxnav.live import build_live_core
     from ctxnav.observe import ObserverSettings
     from ctxnav.ros2 import require_rclpy
