@@ -9,7 +9,16 @@ import pytest
 
 from ctxnav.sim.robot import Twist
 from ctxnav.sim.simulator import Simulator
-from ctxnav.sim.wrappers import BeamDropout, CommandAudit, LidarNoise, OdometryJump, ScanLoss, ScanResize
+from ctxnav.sim.wrappers import (
+    BeamDropout,
+    CommandAudit,
+    LidarNoise,
+    OdometryJump,
+    ScanFault,
+    ScanLoss,
+    ScanResize,
+    SeenObstacleAudit,
+)
 from ctxnav.world.scenario import load_scenario
 from tests.helpers import ROOM_SCENARIO, write_room_scenario
 
@@ -79,3 +88,43 @@ def test_command_audit_counts_non_finite_commands(sim):
 def test_bad_wrapper_parameters_are_refused(sim, bad):
     with pytest.raises(ValueError):
         LidarNoise(sim, **bad)
+
+
+def _drive_into_the_east_wall(audited, steps: int = 200):
+    audited.reset(seed=0)
+    contacts = 0
+    before = False
+    for _ in range(steps):
+        obs = audited.step(Twist(0.5, 0.0))[0]
+        contacts += obs.contact and not before
+        before = obs.contact
+    return contacts
+
+
+def test_a_contact_with_a_wall_the_lidar_showed_counts_as_seen(sim):
+    audited = SeenObstacleAudit(sim)
+    contacts = _drive_into_the_east_wall(audited)  # pressing on, the robot touches the wall again and again
+    assert contacts >= 1 and (audited.contacts_seen, audited.contacts_unseen) == (contacts, 0)
+    assert audited.seen_cells > 100
+
+
+def test_a_contact_after_the_lidar_went_blind_counts_as_unseen(sim):
+    audited = SeenObstacleAudit(ScanFault(sim, after_s=0.0, mode="inf"))
+    contacts = _drive_into_the_east_wall(audited)
+    assert contacts >= 1 and (audited.contacts_seen, audited.contacts_unseen) == (0, contacts)
+    assert audited.seen_cells == 0
+
+
+def test_seen_returns_are_placed_where_the_beams_ended_not_where_odometry_says(sim):
+    # the odometry is 2 m off; the wall seen through it is still the wall the robot touches
+    audited = SeenObstacleAudit(OdometryJump(sim, after_s=0.0, dx=2.0, dy=1.0))
+    contacts = _drive_into_the_east_wall(audited)
+    assert contacts >= 1 and (audited.contacts_seen, audited.contacts_unseen) == (contacts, 0)
+
+
+def test_returns_beyond_the_obstacle_range_are_not_seen(sim):
+    # with a 5 cm obstacle range the wall ahead is never marked: the lidar sits 0.44 m ahead of base_link
+    # and 0.085 m behind the nose, so every return from the wall ahead is farther than that
+    audited = SeenObstacleAudit(sim, obstacle_range_m=0.05, margin_m=0.0)
+    contacts = _drive_into_the_east_wall(audited)
+    assert contacts >= 1 and audited.contacts_seen == 0

@@ -2,10 +2,10 @@
 
 Each fault is a gymnasium-style wrapper of ``ctxnav.sim.wrappers`` around the simulator (the world is
 never changed, only what the robot senses). Every run records whether the mission was reached, its
-contacts, and whether any step produced a non-finite velocity command or observer value; a run that
-raises is recorded with its error (a planner or observer that crashes on a fault is a failure of the
-suite, not of the run's configuration). ``ctxnav faults`` writes ``runs.csv``, ``faults.csv`` and
-``faults.md``.
+contacts (and how many were with an obstacle the robot had seen, ``SeenObstacleAudit``), and whether any
+step produced a non-finite velocity command or observer value; a run that raises is recorded with its error
+(a planner or observer that crashes on a fault is a failure of the suite, not of the run's configuration).
+``ctxnav faults`` writes ``runs.csv``, ``faults.csv`` and ``faults.md``.
 """
 
 from __future__ import annotations
@@ -84,25 +84,30 @@ def run_fault_job(job: FaultJob) -> dict[str, Any]:
 
     record: dict[str, Any] = {"fault": job.fault, "config": job.config, "mission": job.mission, "seed": job.seed}
     audit: list[w.CommandAudit] = []
+    seen: list[w.SeenObstacleAudit] = []
 
     def wrap(sim: Any) -> Any:
-        audit.append(w.CommandAudit(FAULTS[job.fault][1](sim)))
+        seen.append(w.SeenObstacleAudit(FAULTS[job.fault][1](sim), obstacle_range_m=obstacle_range))
+        audit.append(w.CommandAudit(seen[-1]))
         return audit[-1]
 
     t0 = time.perf_counter()
     try:
         robot, nav = resolve_stack(None, ())
+        obstacle_range = nav.local_costmap.obstacle_range_m
         runner = MissionRunner(cached_scenario(job.scenario_path), load_configurations(), robot=robot,
                                settings=nav, sim_wrapper=wrap)
         settings = ObserverSettings(robot=runner.robot)
         result = runner.run(job.config, seed=job.seed, observer=ObserverSuite(settings))
         record.update(outcome=result.outcome, reached=result.outcome == "reached", contacts=len(result.contacts),
                       time_s=round(result.time_s, 2), steps=len(result.rows),
+                      contacts_seen=seen[0].contacts_seen, contacts_unseen=seen[0].contacts_unseen,
                       non_finite_commands=audit[0].non_finite_commands,
                       non_finite_observer=non_finite_observer_values(result.rows, settings.columns()),
                       invalid_scan_rows=sum(1 for r in result.rows if r.get("scan_valid", 1.0) == 0.0), error="")
     except Exception as err:  # a crash under a fault is what the suite looks for: record it
-        record.update(outcome="crash", reached=False, contacts=0, time_s=math.nan, steps=0,
+        record.update(outcome="crash", reached=False, contacts=0, contacts_seen=0, contacts_unseen=0,
+                      time_s=math.nan, steps=0,
                       non_finite_commands=audit[0].non_finite_commands if audit else 0, non_finite_observer=0,
                       invalid_scan_rows=0, error=f"{type(err).__name__}: {err}",
                       traceback=traceback.format_exc(limit=4))
@@ -128,6 +133,8 @@ def summarize_faults(runs: pd.DataFrame) -> pd.DataFrame:
         "reach_rate": grouped["reached"].mean(),
         "runs_with_contact": grouped["contacts"].apply(lambda c: int((c > 0).sum())),
         "contacts": grouped["contacts"].sum().astype(int),
+        "contacts_seen": grouped["contacts_seen"].sum().astype(int),
+        "contacts_unseen": grouped["contacts_unseen"].sum().astype(int),
         "non_finite_commands": grouped["non_finite_commands"].sum().astype(int),
         "non_finite_observer": grouped["non_finite_observer"].sum().astype(int),
         "crashes": grouped["outcome"].apply(lambda o: int((o == "crash").sum())),
@@ -138,11 +145,13 @@ def summarize_faults(runs: pd.DataFrame) -> pd.DataFrame:
 
 def faults_markdown(table: pd.DataFrame) -> str:
     """Return the per-fault table as Markdown."""
-    lines = ["| fault | what | config | runs | reached | runs with contact | contacts | non-finite commands | "
-             "non-finite observer values | crashes |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| fault | what | config | runs | reached | runs with contact | contacts | with a seen obstacle | "
+             "non-finite commands | non-finite observer values | crashes |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples(index=False):
         lines.append(f"| {r.fault} | {r.what} | {r.config} | {r.runs} | {r.reached} ({r.reach_rate:.0%}) | "
-                     f"{r.runs_with_contact} | {r.contacts} | {r.non_finite_commands} | {r.non_finite_observer} | "
+                     f"{r.runs_with_contact} | {r.contacts} | {r.contacts_seen} | {r.non_finite_commands} | "
+                     f"{r.non_finite_observer} | "
                      f"{r.crashes} |")
     return "\n".join(lines) + "\n"
 

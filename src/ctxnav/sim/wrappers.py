@@ -14,10 +14,11 @@ import numpy as np
 
 from ctxnav.sim.robot import Twist
 from ctxnav.sim.simulator import Observation, Simulator
+from ctxnav.world.footprint import point_polygon_distance, transform_polygon
 from ctxnav.world.geometry import Pose
 
 __all__ = ["BEAM_DROPOUT_MODES", "SCAN_FAULT_MODES", "BeamDropout", "CommandAudit", "LidarNoise", "ObservationWrapper",
-           "OdometryJump", "ScanFault", "ScanLoss", "ScanResize"]
+           "OdometryJump", "ScanFault", "ScanLoss", "ScanResize", "SeenObstacleAudit"]
 
 ScanFaultMode = Literal["inf", "range_max_zero", "nan"]
 SCAN_FAULT_MODES: tuple[str, ...] = ("inf", "range_max_zero", "nan")
@@ -260,3 +261,95 @@ class CommandAudit(ObservationWrapper):
             self.non_finite_commands += 1
             cmd = Twist(0.0, 0.0)
         return super().step(cmd)
+
+
+class SeenObstacleAudit(ObservationWrapper):
+    """Sort every contact into one with an obstacle the robot had seen and one with an obstacle it had not.
+
+    "Seen" is what a costmap's obstacle layer would have marked: the world cells (``cell_m``) of every finite
+    return the robot was delivered within ``obstacle_range_m`` (costmap_2d's ``obstacle_range``), placed from
+    the scan's true origin (an odometry fault moves the reported pose, not where the beams ended). A contact
+    event (the first step of a run of steps in contact) is *with a seen obstacle* when a seen cell lies within
+    ``margin_m`` plus the step's sweep of the footprint at the pose the robot stopped at: the planner commanded
+    motion into something its sensor had shown it. Put it outside the fault wrappers, inside ``CommandAudit``.
+    """
+
+    def __init__(self, sim: Simulator | ObservationWrapper, *, obstacle_range_m: float = 2.5, cell_m: float = 0.02,
+                 margin_m: float = 0.05) -> None:
+        if not (obstacle_range_m > 0 and cell_m > 0 and margin_m >= 0):
+            raise ValueError("obstacle_range_m and cell_m must be > 0 and margin_m >= 0")
+        super().__init__(sim)
+        self.obstacle_range_m, self.cell_m, self.margin_m = float(obstacle_range_m), float(cell_m), float(margin_m)
+        self.contacts_seen = 0
+        self.contacts_unseen = 0
+        self._seen: set[int] = set()
+        self._in_contact = False
+        self._cmd = Twist(0.0, 0.0)
+
+    @property
+    def seen_cells(self) -> int:
+        """Return how many world cells hold a seen return."""
+        return len(self._seen)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Observation, dict[str, Any]]:
+        """Forget what was seen and the counts, then reset the wrapped simulator."""
+        self._seen.clear()
+        self.contacts_seen = self.contacts_unseen = 0
+        self._cmd = Twist(0.0, 0.0)
+        obs, info = self.sim.reset(seed=seed, options=options)
+        self._in_contact = obs.contact
+        self._mark(obs)
+        return obs, info
+
+    def step(self, cmd: Twist) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """Step, classify a new contact against what was seen before this step, then mark this step's scan."""
+        self._cmd = cmd
+        obs, reward, terminated, truncated, info = self.sim.step(cmd)
+        if obs.contact and not self._in_contact:
+            if self._touches_seen(obs):
+                self.contacts_seen += 1
+            else:
+                self.contacts_unseen += 1
+        self._in_contact = obs.contact
+        self._mark(obs)
+        return obs, reward, terminated, truncated, info
+
+    def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # one int64 per cell: world cells are never negative-indexed by more than 2**30
+        i = np.floor(x / self.cell_m).astype(np.int64) + (1 << 30)
+        j = np.floor(y / self.cell_m).astype(np.int64) + (1 << 30)
+        return (i << 32) | j
+
+    def _mark(self, obs: Observation) -> None:
+        scan = obs.scan
+        truth = self.unwrapped.state.pose
+        origin = scan.origin or obs.state.pose
+        # a fault that shifted the reported pose shifted the scan origin with it: undo the shift
+        ox, oy = origin.x - (obs.state.pose.x - truth.x), origin.y - (obs.state.pose.y - truth.y)
+        r = np.asarray(scan.ranges, dtype=np.float64)
+        ok = np.isfinite(r) & (r >= scan.range_min_m) & (r <= min(scan.range_max_m, self.obstacle_range_m))
+        if not ok.any():
+            return
+        a = scan.angles()[ok] + origin.yaw
+        self._seen.update(self._key(ox + r[ok] * np.cos(a), oy + r[ok] * np.sin(a)).tolist())
+
+    def _touches_seen(self, obs: Observation) -> bool:
+        sim = self.unwrapped
+        pose = sim.state.pose
+        poly = transform_polygon(sim.robot.polygon.vertices, pose.x, pose.y, pose.yaw)
+        dt = sim.config.dt_s
+        reach = (self.margin_m + abs(self._cmd.v) * dt
+                 + sim.robot.polygon.circumscribed_radius_m * abs(self._cmd.w) * dt)
+        lo = poly.min(axis=0) - reach
+        hi = poly.max(axis=0) + reach
+        xs = np.arange(math.floor(lo[0] / self.cell_m), math.floor(hi[0] / self.cell_m) + 1)
+        ys = np.arange(math.floor(lo[1] / self.cell_m), math.floor(hi[1] / self.cell_m) + 1)
+        for i in xs:
+            for j in ys:
+                key = ((int(i) + (1 << 30)) << 32) | (int(j) + (1 << 30))
+                if key in self._seen:
+                    cx, cy = (i + 0.5) * self.cell_m, (j + 0.5) * self.cell_m
+                    if point_polygon_distance(poly, cx, cy) <= reach + 0.5 * math.sqrt(2) * self.cell_m:
+                        return True
+        return False
