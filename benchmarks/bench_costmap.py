@@ -24,13 +24,13 @@ from ctxnav.nav.costmap import (
     GlobalCostmap,
     LayeredCostmap,
     LocalCostmap,
-    LocalCostmapConfig,
+    LocalCostmapSettings,
     ObstacleLayer,
     StaticLayer,
     costmap_footprint,
     inflation_cost,
 )
-from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig
+from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerSettings
 from ctxnav.sim.lidar import Lidar, Scan, StaticRayGrid, pack_obstacles
 from ctxnav.world.geometry import Pose
 from ctxnav.world.scenario import Obstacle
@@ -114,9 +114,9 @@ def run(quick: bool = False) -> list[dict]:
     grid_map = build_store_map()
     local_figures = []
     for res, name in ((0.01, "local_costmap_update_us"), (0.05, "local_costmap_update_005_us")):
-        local = LocalCostmap(LocalCostmapConfig(resolution=res, use_static_layer=True), static_map=grid_map)
+        local = LocalCostmap(LocalCostmapSettings(resolution=res, use_static_layer=True), static_map=grid_map)
         local_s = _per_step(local.update, poses, scans, repeats=repeats)
-        no_inflation = LocalCostmap(LocalCostmapConfig(resolution=res, use_static_layer=True,
+        no_inflation = LocalCostmap(LocalCostmapSettings(resolution=res, use_static_layer=True,
                                                        use_inflation_layer=False), static_map=grid_map)
         ref_local = _ReferenceCostmap(no_inflation._layered, 0.2, rolling=no_inflation)
         ref_poses, ref_scans = (poses[::4], scans[::4]) if res < 0.05 else (poses, scans)
@@ -139,7 +139,7 @@ def run(quick: bool = False) -> list[dict]:
     start, goal = Pose(0.0, 0.0, 0.0), Pose(21.0, 0.0, 0.0)
     costmap = GlobalCostmap(grid_map).costmap
     plan_s = median_seconds(lambda: planner.plan(start, goal, costmap), repeats=5 if quick else 20)
-    dijkstra = GlobalPlanner(GlobalPlannerConfig(use_dijkstra=True))
+    dijkstra = GlobalPlanner(GlobalPlannerSettings(use_dijkstra=True))
     dijkstra_s = median_seconds(lambda: dijkstra.plan(start, goal, costmap), repeats=3 if quick else 5, warmup=1)
 
     return [

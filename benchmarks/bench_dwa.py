@@ -15,7 +15,7 @@ import numpy as np
 from scipy import ndimage
 
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, Costmap2D
-from ctxnav.nav.dwa import DWAConfig, DWAPlanner
+from ctxnav.nav.dwa import DWAParams, DWAPlanner
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
@@ -128,9 +128,9 @@ def _reference_ms(planner: DWAPlanner, scenes: list[Scene], repeats: int) -> flo
     return 1e3 * median_seconds(one, repeats=repeats, warmup=0)
 
 
-def replication_config(vx_samples: int, vth_samples: int) -> DWAConfig:
+def replication_config(vx_samples: int, vth_samples: int) -> DWAParams:
     """Return the replication's DWA parameters (dwa_v1_a1: 0.8 m/s, sim_time 1.7 s) with the given sample counts."""
-    return DWAConfig(max_vel_x=0.8, min_vel_x=-1.0, max_vel_trans=1.0, min_vel_trans=0.0, max_vel_theta=1.0,
+    return DWAParams(max_vel_x=0.8, min_vel_x=-1.0, max_vel_trans=1.0, min_vel_trans=0.0, max_vel_theta=1.0,
                      acc_lim_x=1.0, acc_lim_theta=1.0, sim_time=1.7, path_distance_bias=32.0,
                      goal_distance_bias=24.0, vx_samples=vx_samples, vth_samples=vth_samples)
 

@@ -12,7 +12,7 @@ import statistics
 import time
 
 from ctxnav.nav.configs import load_configurations
-from ctxnav.nav.costmap import Costmap2D, LocalCostmapConfig
+from ctxnav.nav.costmap import Costmap2D, LocalCostmapSettings
 from ctxnav.nav.mission import MissionRunner, MissionSettings
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe import ObserverSettings, ObserverSuite
@@ -61,7 +61,7 @@ def run(quick: bool = False) -> list[dict]:
              for res, suffix in ((0.01, ""), (0.05, "_005"))
              for kind, config, target in (("dwa", "dwa_v1_a0_b0", 100.0), ("teb", "teb_v1_a0_b0", 40.0))]
     for name, config, target, res in cases:
-        settings = MissionSettings(local_costmap=LocalCostmapConfig(resolution=res, use_static_layer=True))
+        settings = MissionSettings(local_costmap=LocalCostmapSettings(resolution=res, use_static_layer=True))
         runner = MissionRunner(scenario, configurations, settings=settings)
         runner.run(config, seed=0, observer=ObserverSuite(ObserverSettings()))  # compile and warm caches
         full = [_rtf(runner, config, s, True) for s in seeds]

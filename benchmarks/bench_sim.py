@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from ctxnav.sim import SimConfig, Simulator, Twist
+from ctxnav.sim import SimSettings, Simulator, Twist
 from ctxnav.sim.lidar import Lidar
 from ctxnav.world.errors import ScenarioError
 from ctxnav.world.scenario import Scenario, SpawnArea
@@ -82,7 +82,7 @@ def _spawn_figure(quick: bool) -> dict:
 def run(quick: bool = False) -> list[dict]:
     """Measure steps/s (lidar scan every step) against the grid-marching baseline and the reset time."""
     scenario = reference_scenario()
-    config = SimConfig()
+    config = SimSettings()
     sim = Simulator(scenario, config)
     sim.reset(seed=7)
     assert len(sim.obstacles) == 30

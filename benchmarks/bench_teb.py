@@ -10,7 +10,7 @@ from scipy import ndimage, optimize
 
 from ctxnav.nav.costmap import LETHAL, Costmap2D
 from ctxnav.nav.planner import GlobalPlan
-from ctxnav.nav.teb import BandProblem, DistanceField, TEBConfig, TEBPlanner, init_band, make_params, pack_band
+from ctxnav.nav.teb import BandProblem, DistanceField, TEBParams, TEBPlanner, init_band, make_params, pack_band
 from ctxnav.nav.teb_kernels import auto_resize
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
@@ -84,7 +84,7 @@ def cycle_seconds(config: dict, size_m: float, repeats: int, res: float = 0.05) 
     costmap = corridor_costmap(size_m, res)
     plan = GlobalPlan(np.column_stack([np.linspace(0.0, 10.0, 201), np.zeros(201), np.zeros(201)]))
     state = RobotState(Pose(0.0, 0.0, 0.0), v=0.4)
-    planner = TEBPlanner(TEBConfig(**config))
+    planner = TEBPlanner(TEBParams(**config))
     seconds = median_seconds(lambda: planner.compute_velocity(state, plan, costmap), repeats=repeats)
     return seconds, len(planner.band), planner
 

@@ -14,7 +14,7 @@ from ctxnav.nav.configs import (
     make_planner,
     planner_config,
 )
-from ctxnav.nav.dwa import DWAConfig, DWAPlanner
+from ctxnav.nav.dwa import DWAParams, DWAPlanner
 from ctxnav.nav.errors import ConfigError
 from ctxnav.nav.planner import LocalPlanner
 from ctxnav.world.robot import default_robot
@@ -33,7 +33,7 @@ def test_the_sixteen_configurations_follow_the_replication():
         assert cfg.max_vel_x == {"v1": 0.8, "v2": 0.6}[v]
         assert (cfg.max_vel_theta, cfg.acc_lim_x, cfg.acc_lim_theta) == (1.0, 1.0, 1.0)
         if kind == "dwa":
-            assert isinstance(cfg, DWAConfig)
+            assert isinstance(cfg, DWAParams)
             assert cfg.sim_time == {"a0": 1.0, "a1": 1.7}[a]
             assert cfg.scaling_speed == {"b0": 1.0, "b1": 0.25}[b]
             assert (cfg.vx_samples, cfg.vth_samples, cfg.max_vel_trans) == (5, 10, 1.0)
@@ -76,7 +76,7 @@ def test_user_files_add_and_override(tmp_path):
     assert len(configs) == 17
     assert planner_config(configs["dwa_v1_a0_b0"]).max_vel_x == 0.3
     assert planner_config(configs["dwa_v1_a0_b0"]).sim_time == 1.7     # replaced whole, not merged
-    assert planner_config(configs["dwa_slow"]) == DWAConfig()           # the later file wins
+    assert planner_config(configs["dwa_slow"]) == DWAParams()           # the later file wins
     assert configs["dwa_slow"].source == str(second)
 
 

@@ -42,29 +42,29 @@ RES = 0.05
 _ROBOT = Footprint.rectangle(0.6, 0.4)
 
 
-def LocalCostmapConfig(**fields) -> costmap.LocalCostmapConfig:
+def LocalCostmapSettings(**fields) -> costmap.LocalCostmapSettings:
     """Return a local costmap config at 0.05 m without footprint padding unless the test says otherwise."""
     fields.setdefault("resolution", RES)
     fields.setdefault("footprint_padding_m", 0.0)
-    return costmap.LocalCostmapConfig(**fields)
+    return costmap.LocalCostmapSettings(**fields)
 
 
-def GlobalCostmapConfig(**fields) -> costmap.GlobalCostmapConfig:
+def GlobalCostmapSettings(**fields) -> costmap.GlobalCostmapSettings:
     """Return a global costmap config without footprint padding unless the test says otherwise."""
     fields.setdefault("footprint_padding_m", 0.0)
-    return costmap.GlobalCostmapConfig(**fields)
+    return costmap.GlobalCostmapSettings(**fields)
 
 
 def LocalCostmap(config=None, **kw) -> costmap.LocalCostmap:
     """Return a local costmap for the 0.2 m robot."""
     kw.setdefault("footprint", _ROBOT)
-    return costmap.LocalCostmap(config or LocalCostmapConfig(), **kw)
+    return costmap.LocalCostmap(config or LocalCostmapSettings(), **kw)
 
 
 def GlobalCostmap(grid_map, config=None, **kw) -> costmap.GlobalCostmap:
     """Return a global costmap for the 0.2 m robot."""
     kw.setdefault("footprint", _ROBOT)
-    return costmap.GlobalCostmap(grid_map, config or GlobalCostmapConfig(), **kw)
+    return costmap.GlobalCostmap(grid_map, config or GlobalCostmapSettings(), **kw)
 
 
 
@@ -105,7 +105,7 @@ def test_inflation_cost_hand_values() -> None:
 
 def test_single_obstacle_costs_at_hand_computed_distances() -> None:
     grid_map = _map(41, 41, occupied=[(20, 20)])
-    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(use_obstacle_layer=False)).costmap.costs
+    costs = GlobalCostmap(grid_map, GlobalCostmapSettings(use_obstacle_layer=False)).costmap.costs
     assert costs[20, 20] == LETHAL
     assert costs[20, 24] == INSCRIBED  # 4 cells = 0.2 m = inscribed radius
     assert costs[20, 25] == 152  # 0.25 m
@@ -130,14 +130,14 @@ def test_static_inflation_matches_distance_transform(seed: int) -> None:
     occupied += [(r, 30) for r in range(10, 40)] + [(45, c) for c in range(5, 50)]  # walls, a solid block
     occupied += [(r, c) for r in range(5, 12) for c in range(40, 55)]
     grid_map = _map(60, 60, occupied=occupied)
-    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(use_obstacle_layer=False)).costmap.costs
+    costs = GlobalCostmap(grid_map, GlobalCostmapSettings(use_obstacle_layer=False)).costmap.costs
     assert np.array_equal(costs, _oracle(grid_map.data == OCCUPIED, 0.4))
 
 
 # --- obstacle layer -----------------------------------------------------------------------------------
 
 def _obstacle_only(width_m: float = 8.0) -> LocalCostmap:
-    return LocalCostmap(LocalCostmapConfig(width_m=width_m, height_m=width_m, use_inflation_layer=False))
+    return LocalCostmap(LocalCostmapSettings(width_m=width_m, height_m=width_m, use_inflation_layer=False))
 
 
 def test_beam_marks_its_return_and_clears_the_cells_before_it() -> None:
@@ -160,7 +160,7 @@ def test_beam_beyond_obstacle_range_is_not_marked_but_clears() -> None:
 
 
 def test_inf_beam_clears_up_to_raytrace_range_only_when_inf_is_not_invalid() -> None:
-    local = LocalCostmap(LocalCostmapConfig(width_m=8.0, height_m=8.0, use_inflation_layer=False,
+    local = LocalCostmap(LocalCostmapSettings(width_m=8.0, height_m=8.0, use_inflation_layer=False,
                                             inf_is_invalid=False))
     pose = Pose(0.01, 0.01, 0.0)
     local.update(pose, _scan([2.0]))
@@ -285,7 +285,7 @@ def test_local_costmap_on_store_scans_matches_oracle_while_driving() -> None:
     grid_map = build_store_map()
     lidar = Lidar(StaticRayGrid.from_map(grid_map))
     packed = pack_obstacles([Obstacle("cylinder", 6.0, 0.7, 0.5), Obstacle("box", 7.2, -0.6, 0.4, 0.3)])
-    local = LocalCostmap(LocalCostmapConfig(inflation_radius_m=0.5))
+    local = LocalCostmap(LocalCostmapSettings(inflation_radius_m=0.5))
     for i in range(30):
         pose = Pose(4.0 + 0.1 * i, 0.2 * math.sin(i / 5), 0.1 * i)
         costs = local.update(pose, lidar.scan(pose.x, pose.y, pose.yaw, packed)).costs
@@ -303,7 +303,7 @@ def test_clear_forgets_obstacles() -> None:
 
 def test_local_static_layer_follows_the_map() -> None:
     grid_map = _map(200, 200, occupied=[(100, c) for c in range(200)], origin=(-5.0, -5.0, 0.0))
-    local = LocalCostmap(LocalCostmapConfig(use_static_layer=True), static_map=grid_map)
+    local = LocalCostmap(LocalCostmapSettings(use_static_layer=True), static_map=grid_map)
     for x in (0.0, 0.37, 1.91):
         costs = local.update(Pose(x, -0.6, 0.0), None).costs
         assert local.costmap.cost_at(x, 0.02) == LETHAL  # the wall row y in [0, 0.05)
@@ -313,12 +313,12 @@ def test_local_static_layer_follows_the_map() -> None:
 
 def test_local_static_layer_needs_a_map() -> None:
     with pytest.raises(ConfigError, match="use_static_layer"):
-        LocalCostmap(LocalCostmapConfig(use_static_layer=True))
+        LocalCostmap(LocalCostmapSettings(use_static_layer=True))
 
 
 def test_local_static_layer_needs_the_map_resolution() -> None:
     with pytest.raises(ConfigError, match="resolution"):
-        LocalCostmap(LocalCostmapConfig(use_static_layer=True, resolution=0.1), static_map=_map(10, 10))
+        LocalCostmap(LocalCostmapSettings(use_static_layer=True, resolution=0.1), static_map=_map(10, 10))
 
 
 def test_rotated_map_is_rejected() -> None:
@@ -328,7 +328,7 @@ def test_rotated_map_is_rejected() -> None:
 
 def test_window_smaller_than_a_cell_is_rejected() -> None:
     with pytest.raises(ConfigError, match="width_m"):
-        LocalCostmap(LocalCostmapConfig(width_m=0.01))
+        LocalCostmap(LocalCostmapSettings(width_m=0.01))
 
 
 # --- unknown space ------------------------------------------------------------------------------------
@@ -336,23 +336,23 @@ def test_window_smaller_than_a_cell_is_rejected() -> None:
 def test_unknown_cells_are_free_unless_tracked() -> None:
     grid_map = _map(40, 40, unknown=[(5, 5)], occupied=[(20, 20)])
     assert GlobalCostmap(grid_map).costmap.costs[5, 5] == FREE_SPACE
-    tracked = GlobalCostmap(grid_map, GlobalCostmapConfig(track_unknown_space=True)).costmap.costs
+    tracked = GlobalCostmap(grid_map, GlobalCostmapSettings(track_unknown_space=True)).costmap.costs
     assert tracked[5, 5] == NO_INFORMATION
 
 
 def test_inflation_keeps_unknown_unless_inscribed() -> None:
     unknown = [(20, c) for c in range(10, 30)]
     grid_map = _map(40, 40, unknown=unknown, occupied=[(20, 4)])
-    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(track_unknown_space=True)).costmap.costs
+    costs = GlobalCostmap(grid_map, GlobalCostmapSettings(track_unknown_space=True)).costmap.costs
     assert costs[20, 8] == INSCRIBED  # a free cell 0.2 m from the obstacle
     assert costs[20, 10] == NO_INFORMATION  # unknown cell at 0.3 m: cost 91 does not overwrite unknown
     grid_map = _map(40, 40, unknown=unknown, occupied=[(20, 6)])
-    costs = GlobalCostmap(grid_map, GlobalCostmapConfig(track_unknown_space=True)).costmap.costs
+    costs = GlobalCostmap(grid_map, GlobalCostmapSettings(track_unknown_space=True)).costmap.costs
     assert costs[20, 10] == INSCRIBED  # unknown cell at 0.2 m: inscribed does
 
 
 def test_scan_clears_unknown_space_when_tracked() -> None:
-    config = LocalCostmapConfig(track_unknown_space=True, use_inflation_layer=False, footprint_clearing_enabled=False)
+    config = LocalCostmapSettings(track_unknown_space=True, use_inflation_layer=False, footprint_clearing_enabled=False)
     local = LocalCostmap(config)
     costs = local.update(Pose(0.01, 0.01, 0.0), _scan([1.0])).costs
     assert local.costmap.cost_at(0.5, 0.01) == FREE_SPACE
@@ -454,7 +454,7 @@ def test_keyword_shortcuts_override_the_config() -> None:
     assert local.costmap.costs.shape == (30, 30) and local.config.inflation_radius_m == 0.3
     glob = GlobalCostmap(_map(41, 41, occupied=[(20, 20)]), inflation_radius=0.2)
     assert glob.costmap.costs[20, 25] == FREE_SPACE  # 0.25 m: beyond the 0.2 m radius
-    with pytest.raises(ConfigError, match="LocalCostmapConfig: field 'resolution': Input should be greater than 0"):
+    with pytest.raises(ConfigError, match="LocalCostmapSettings: field 'resolution': Input should be greater than 0"):
         LocalCostmap(resolution=-0.1)
 
 

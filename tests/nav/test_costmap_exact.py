@@ -20,7 +20,7 @@ from ctxnav.nav.costmap import (
     INSCRIBED,
     LETHAL,
     LocalCostmap,
-    LocalCostmapConfig,
+    LocalCostmapSettings,
     inflation_cost,
 )
 from ctxnav.sim.lidar import Scan
@@ -36,7 +36,7 @@ SIDE = 1.2  # metres: 120 × 120 cells keeps the plain-Python reference quick
 class _Reference:
     """Full-grid costmap: plain-Python raytrace and marking, footprint clearing, scipy inflation."""
 
-    def __init__(self, cfg: LocalCostmapConfig, footprint: Footprint, static: OccupancyMap | None = None) -> None:
+    def __init__(self, cfg: LocalCostmapSettings, footprint: Footprint, static: OccupancyMap | None = None) -> None:
         self.cfg = cfg
         self.static = static
         self.anchor = (static.origin[0], static.origin[1]) if static is not None else (0.0, 0.0)
@@ -201,7 +201,7 @@ def _static_map(seed: int) -> OccupancyMap:
 @given(drive=_drive(), map_seed=st.integers(0, 5))
 def test_local_costmap_equals_full_grid_reference(drive, map_seed, inf_is_invalid, with_map) -> None:
     static = _static_map(map_seed) if with_map else None
-    cfg = LocalCostmapConfig(width_m=SIDE, height_m=SIDE, resolution=RES, obstacle_range_m=1.0,
+    cfg = LocalCostmapSettings(width_m=SIDE, height_m=SIDE, resolution=RES, obstacle_range_m=1.0,
                              raytrace_range_m=1.2, inf_is_invalid=inf_is_invalid, use_static_layer=with_map)
     fast = LocalCostmap(cfg, footprint=_FOOTPRINT, static_map=static)
     ref = _Reference(cfg, _FOOTPRINT, static)
@@ -242,7 +242,7 @@ def test_a_wall_seen_once_stays_lethal_through_scans_without_returns(blank) -> N
 
 
 def test_without_inf_is_invalid_no_return_beams_clear_the_wall() -> None:
-    local = LocalCostmap(LocalCostmapConfig(inf_is_invalid=False))
+    local = LocalCostmap(LocalCostmapSettings(inf_is_invalid=False))
     pose = Pose(0.0, 0.0, 0.0)
     local.update(pose, _wall_scan())
     assert _near(local.costmap, 1.0, 0.0) == LETHAL
@@ -269,7 +269,7 @@ def test_footprint_clearing_frees_the_cells_under_the_padded_footprint() -> None
         ranges = np.where(np.abs(angles) < 1e-9, x, math.inf)
         local.update(pose, Scan(ranges, angles[0], angles[1] - angles[0], 0.05, 25.0))
         assert _near(local.costmap, x, 0.0) == want
-    off = LocalCostmap(LocalCostmapConfig(footprint_clearing_enabled=False), footprint=robot.polygon)
+    off = LocalCostmap(LocalCostmapSettings(footprint_clearing_enabled=False), footprint=robot.polygon)
     off.update(pose, scan)
     assert _near(off.costmap, 0.3, 0.0) == LETHAL
 

@@ -10,7 +10,7 @@ from pydantic import ValidationError
 
 from ctxnav.nav.configs import load_configurations, planner_config
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
-from ctxnav.nav.dwa import DWAConfig, DWAPlanner
+from ctxnav.nav.dwa import DWAParams, DWAPlanner
 from ctxnav.nav.dwa.critics import (
     CriticParams,
     footprint_cost,
@@ -34,7 +34,7 @@ from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import default_robot
 
 
-def replication(name: str = "dwa_v1_a1_b0", **changes) -> DWAConfig:
+def replication(name: str = "dwa_v1_a1_b0", **changes) -> DWAParams:
     """Return a packaged DWA configuration's typed config, with changes."""
     cfg = planner_config(load_configurations()[name])
     return cfg.model_copy(update=changes) if changes else cfg
@@ -64,7 +64,7 @@ def kernel(planner: DWAPlanner, costmap: Costmap2D, plan: GlobalPlan, state: Rob
 
 
 def test_config_defaults_are_dwaplanner_cfg():
-    cfg = DWAConfig()
+    cfg = DWAParams()
     assert (cfg.sim_time, cfg.sim_granularity, cfg.angular_sim_granularity) == (1.7, 0.025, 0.1)
     assert (cfg.path_distance_bias, cfg.goal_distance_bias, cfg.occdist_scale, cfg.twirling_scale) == (32, 24, 0.01, 0)
     assert (cfg.vx_samples, cfg.vth_samples) == (3, 20)
@@ -86,7 +86,7 @@ def test_packaged_dwa_configurations_are_the_replications():
                 assert (cfg.vx_samples, cfg.vth_samples, cfg.min_vel_trans, cfg.min_vel_x) == (5, 10, 0.0, -1.0)
                 assert (cfg.max_vel_trans, cfg.acc_lim_x, cfg.acc_lim_theta, cfg.max_vel_theta) == (1, 1, 1, 1)
                 rest = {k: val for k, val in cfg.model_dump().items() if k not in configs[f"dwa_v{v}_a{a}_b{b}"].params}
-                assert rest == {k: val for k, val in DWAConfig().model_dump().items() if k in rest}
+                assert rest == {k: val for k, val in DWAParams().model_dump().items() if k in rest}
 
 
 @pytest.mark.parametrize(("fields", "match"), [
@@ -101,7 +101,7 @@ def test_packaged_dwa_configurations_are_the_replications():
 ])
 def test_config_rejects_what_ros_rejects_and_removed_rules(fields, match):
     with pytest.raises(ValidationError, match=match):
-        DWAConfig(**fields)
+        DWAParams(**fields)
 
 
 def test_planner_satisfies_the_protocol_and_uses_the_padded_robot_polygon():

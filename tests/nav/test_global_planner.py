@@ -9,7 +9,7 @@ import pytest
 
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D, GlobalCostmap
 from ctxnav.nav.errors import NavError, PlannerError
-from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig, plan_is_blocked
+from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerSettings, plan_is_blocked
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import FREE, OCCUPIED, OccupancyMap
@@ -73,7 +73,7 @@ def test_unknown_cells_are_allowed_or_blocked_by_the_flag() -> None:
     plan = GlobalPlanner().plan(Pose(0.5, 1.0), Pose(3.5, 1.0), costmap)
     assert np.any(_cells(plan, costmap) == NO_INFORMATION)
     with pytest.raises(PlannerError, match="walled off"):
-        GlobalPlanner(GlobalPlannerConfig(allow_unknown=False)).plan(Pose(0.5, 1.0), Pose(3.5, 1.0), costmap)
+        GlobalPlanner(GlobalPlannerSettings(allow_unknown=False)).plan(Pose(0.5, 1.0), Pose(3.5, 1.0), costmap)
 
 
 def test_walled_off_goal_raises() -> None:
@@ -101,7 +101,7 @@ def test_goal_in_obstacle_raises_or_uses_tolerance() -> None:
     costmap = _wall_map(gap=(3.0, 3.8))
     with pytest.raises(PlannerError, match=r"goal \(2.00, 1.00\) lies in an obstacle .*cost 254"):
         GlobalPlanner().plan(Pose(0.5, 0.5), Pose(2.0, 1.0), costmap)
-    plan = GlobalPlanner(GlobalPlannerConfig(goal_tolerance_m=0.5)).plan(Pose(0.5, 0.5), Pose(2.0, 1.0, 0.3),
+    plan = GlobalPlanner(GlobalPlannerSettings(goal_tolerance_m=0.5)).plan(Pose(0.5, 0.5), Pose(2.0, 1.0, 0.3),
                                                                         costmap)
     end = plan.poses[-1]
     assert costmap.cost_at(end[0], end[1]) < INSCRIBED and math.hypot(end[0] - 2.0, end[1] - 1.0) <= 0.5
@@ -122,7 +122,7 @@ def test_astar_and_dijkstra_find_equally_long_paths() -> None:
     costmap = _wall_map(gap=(3.0, 3.8))
     start, goal = Pose(0.5, 0.5), Pose(3.5, 0.5)
     astar = GlobalPlanner()
-    dijkstra = GlobalPlanner(GlobalPlannerConfig(use_dijkstra=True))
+    dijkstra = GlobalPlanner(GlobalPlannerSettings(use_dijkstra=True))
     a = astar.plan(start, goal, costmap)
     d = dijkstra.plan(start, goal, costmap)
     length = [float(np.hypot(*np.diff(p.xy, axis=0).T).sum()) for p in (a, d)]

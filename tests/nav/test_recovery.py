@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ctxnav.nav.costmap import FREE_SPACE, LETHAL, Costmap2D, LocalCostmap, LocalCostmapConfig
+from ctxnav.nav.costmap import FREE_SPACE, LETHAL, Costmap2D, LocalCostmap, LocalCostmapSettings
 from ctxnav.nav.recovery import (
     CLEAR_TYPE,
     ROTATE_TYPE,
@@ -29,7 +29,7 @@ def _two_returns() -> Scan:
 
 
 def _sensed(name: str = "obstacles_layer") -> LocalCostmap:
-    local = LocalCostmap(LocalCostmapConfig(obstacle_layer_name=name, obstacle_range_m=2.5), footprint=FP)
+    local = LocalCostmap(LocalCostmapSettings(obstacle_layer_name=name, obstacle_range_m=2.5), footprint=FP)
     local.update(Pose(0.0, 0.0, 0.0), _two_returns())
     return local
 

@@ -18,8 +18,8 @@ from ctxnav.nav.teb import (
     BandProblem,
     DistanceField,
     TEBBand,
-    TEBConfig,
     TEBFootprintModel,
+    TEBParams,
     TEBPlanner,
     deflected_paths,
     footprint_model_points,
@@ -105,7 +105,7 @@ ZERO = {"weight_max_vel_x": 0.0, "weight_max_vel_theta": 0.0, "weight_acc_lim_x"
 # --- configuration -------------------------------------------------------------------------------------
 
 def test_config_defaults_are_teb_defaults() -> None:
-    cfg = TEBConfig()
+    cfg = TEBParams()
     assert (cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples) == (0.3, 0.1, 3, 500)
     assert (cfg.no_outer_iterations, cfg.no_inner_iterations, cfg.weight_adapt_factor) == (4, 5, 2.0)
     assert cfg.weight_kinematics_nh == 1000.0 and cfg.penalty_epsilon == 0.1
@@ -120,9 +120,9 @@ def test_config_defaults_are_teb_defaults() -> None:
 
 
 def test_homotopy_class_planning_is_accepted_off_and_refused_on() -> None:
-    assert not TEBConfig(enable_homotopy_class_planning=False).enable_homotopy_class_planning
+    assert not TEBParams(enable_homotopy_class_planning=False).enable_homotopy_class_planning
     with pytest.raises(ValidationError, match="enable_homotopy_class_planning: true is not supported"):
-        TEBConfig(enable_homotopy_class_planning=True)
+        TEBParams(enable_homotopy_class_planning=True)
 
 
 @pytest.mark.parametrize(("fields", "match"), [
@@ -137,7 +137,7 @@ def test_homotopy_class_planning_is_accepted_off_and_refused_on() -> None:
 ])
 def test_config_rejects_bad_values(fields: dict, match: str) -> None:
     with pytest.raises(ValidationError, match=match):
-        TEBConfig(**fields)
+        TEBParams(**fields)
 
 
 def test_footprint_models() -> None:
@@ -293,7 +293,7 @@ def test_bilinear_sample_is_exact_on_a_linear_field() -> None:
 @pytest.mark.parametrize("term", sorted(ONLY))
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_penalty_jacobian_matches_finite_differences(term: str, seed: int) -> None:
-    cfg = TEBConfig(**{**PAPER, **ZERO, **ONLY[term]})
+    cfg = TEBParams(**{**PAPER, **ZERO, **ONLY[term]})
     field = linear_field(0.3, -0.2, 0.25)
     problem = BandProblem(make_params(cfg, start_v=0.2, start_w=-0.3, goal_acc=True), footprint_model_points(
         cfg.footprint_model, RECT), field, np.zeros((0, 2)))
@@ -305,7 +305,7 @@ def test_penalty_jacobian_matches_finite_differences(term: str, seed: int) -> No
 
 
 def test_viapoint_penalty_is_the_squared_distance() -> None:
-    cfg = TEBConfig(**{**PAPER, **ZERO, "weight_viapoint": 2.0})
+    cfg = TEBParams(**{**PAPER, **ZERO, "weight_viapoint": 2.0})
     via = np.array([[0.5, 0.3]])
     problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, RECT),
                           linear_field(), via)
@@ -317,7 +317,7 @@ def test_viapoint_penalty_is_the_squared_distance() -> None:
 
 
 def test_velocity_penalty_hand_computed() -> None:
-    cfg = TEBConfig(**{**PAPER, **ZERO, "weight_max_vel_x": 2.0})
+    cfg = TEBParams(**{**PAPER, **ZERO, "weight_max_vel_x": 2.0})
     problem = BandProblem(make_params(cfg), np.zeros((1, 3)), linear_field(), np.zeros((0, 2)))
     # 0.5 m in 0.5 s → 1.0 m/s; bound 0.8 − ε 0.1 → hinge 0.3, weight 2
     x = pack_band(np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]), np.array([0.5]))
@@ -345,7 +345,7 @@ def test_banded_cholesky_matches_dense_solve() -> None:
 
 
 def test_normal_equations_match_dense_jacobian() -> None:
-    cfg = TEBConfig(**PAPER)
+    cfg = TEBParams(**PAPER)
     problem = BandProblem(make_params(cfg, start_v=0.3), footprint_model_points(cfg.footprint_model, RECT),
                           linear_field(0.3, -0.2, 0.25), np.zeros((0, 2)))
     x = random_band(np.random.default_rng(5), n=8)
@@ -368,7 +368,7 @@ def test_normal_equations_match_dense_jacobian() -> None:
 
 
 def test_lm_reaches_the_scipy_least_squares_optimum() -> None:
-    cfg = TEBConfig(**PAPER)
+    cfg = TEBParams(**PAPER)
     # an obstacle beside the path: active penalties, but no choice of side that could split the optima
     costmap = add_disc(empty_costmap(), 1.0, 0.75, 0.2)
     field = DistanceField.from_costmap(costmap)
@@ -393,7 +393,7 @@ def test_lm_reaches_the_scipy_least_squares_optimum() -> None:
 
 
 def test_optimizer_pulls_the_band_out_of_an_obstacle() -> None:
-    cfg = TEBConfig(**PAPER)
+    cfg = TEBParams(**PAPER)
     planner = TEBPlanner(cfg)
     costmap = add_disc(empty_costmap(), 1.2, 0.1, 0.25)
     out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), costmap)
@@ -406,7 +406,7 @@ def test_optimizer_pulls_the_band_out_of_an_obstacle() -> None:
 
 
 def test_optimized_band_respects_velocity_limits() -> None:
-    cfg = TEBConfig(**PAPER)
+    cfg = TEBParams(**PAPER)
     problem = BandProblem(make_params(cfg), footprint_model_points(cfg.footprint_model, RECT),
                           DistanceField.from_costmap(empty_costmap()), np.zeros((0, 2)))
     poses = np.column_stack([np.linspace(0, 2, 8), np.zeros(8), np.zeros(8)])
@@ -431,7 +431,7 @@ def corridor_2m(size_m: float = 8.0) -> Costmap2D:
     return costmap
 
 
-def band_clearance_after(config: TEBConfig, costmap: Costmap2D, cycles: int = 10) -> float:
+def band_clearance_after(config: TEBParams, costmap: Costmap2D, cycles: int = 10) -> float:
     """Return the band's smallest footprint-model clearance after warm-started cycles at the origin."""
     planner = TEBPlanner(config)
     for _ in range(cycles):
@@ -445,7 +445,7 @@ def test_inflation_dist_keeps_more_clearance_only_with_a_real_inflation_weight()
     costmap = add_disc(corridor_2m(), 1.5, -0.5, 0.15)
 
     def clearance(inflation_dist: float, weight_inflation: float) -> float:
-        return band_clearance_after(TEBConfig(**{**PAPER, "inflation_dist": inflation_dist,
+        return band_clearance_after(TEBParams(**{**PAPER, "inflation_dist": inflation_dist,
                                                  "weight_inflation": weight_inflation}), costmap)
 
     # min_obstacle_dist 0.3 + penalty_epsilon 0.1: the hard bound keeps 0.4 m from the footprint line
@@ -466,7 +466,7 @@ def test_higher_obstacle_weight_keeps_more_clearance_where_the_bound_is_violated
     fp = footprint_model_points(POLY, RECT)
     inner_mean = {}
     for weight in (50.0, 80.0):
-        cfg = TEBConfig(**{**PAPER, "weight_obstacle": weight, "inflation_dist": 0.3})
+        cfg = TEBParams(**{**PAPER, "weight_obstacle": weight, "inflation_dist": 0.3})
         band = init_band(np.array([0.0, 0.5, 0.0]), np.column_stack([np.linspace(0.1, 1.9, 19), np.full(19, 0.5)]),
                          np.array([2.0, 0.5, 0.0]), cfg)
         x = pack_band(band.poses, band.dts)
@@ -506,7 +506,7 @@ def test_resize_splits_and_merges_by_hand() -> None:
 
 
 def test_a_late_first_pass_is_that_pass_alone() -> None:
-    cfg = TEBConfig(**PAPER)
+    cfg = TEBParams(**PAPER)
     field = DistanceField.from_costmap(add_disc(empty_costmap(), 1.2, 0.1, 0.25))
     fp = footprint_model_points(cfg.footprint_model, RECT)
     band = init_band(np.zeros(3), np.column_stack([np.linspace(0.1, 1.9, 19), np.zeros(19)]),
@@ -526,7 +526,7 @@ def test_a_late_first_pass_is_that_pass_alone() -> None:
 
 
 def test_warm_start_reuses_the_band() -> None:
-    cfg = TEBConfig(**PAPER)
+    cfg = TEBParams(**PAPER)
     planner = TEBPlanner(cfg)
     costmap = empty_costmap()
     plan = straight_plan(0.0, 6.0)
@@ -581,7 +581,7 @@ def test_deflected_paths_go_round_both_sides() -> None:
 # --- planner behaviour ---------------------------------------------------------------------------------
 
 def test_planner_implements_the_contract_and_drives_forward() -> None:
-    planner = TEBPlanner(TEBConfig(**PAPER))
+    planner = TEBPlanner(TEBParams(**PAPER))
     assert isinstance(planner, LocalPlanner) and planner.name == "teb"
     out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.5), straight_plan(0.0, 6.0), empty_costmap())
     assert out.status is PlannerStatus.OK
@@ -591,13 +591,13 @@ def test_planner_implements_the_contract_and_drives_forward() -> None:
 
 
 def test_local_goal_follows_the_lookahead() -> None:
-    planner = TEBPlanner(TEBConfig(**{**PAPER, "max_global_plan_lookahead_dist": 1.0}))
+    planner = TEBPlanner(TEBParams(**{**PAPER, "max_global_plan_lookahead_dist": 1.0}))
     planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), empty_costmap())
     assert planner.band.poses[-1, 0] == pytest.approx(1.0, abs=0.031)
 
 
 def test_command_is_clipped_to_the_limits() -> None:
-    cfg = TEBConfig(**{**PAPER, "max_vel_x": 0.3})
+    cfg = TEBParams(**{**PAPER, "max_vel_x": 0.3})
     planner = TEBPlanner(cfg)
     out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0), v=0.3), straight_plan(0.0, 6.0), empty_costmap())
     assert 0.0 < out.twist.v <= 0.3
@@ -609,7 +609,7 @@ def test_blocked_robot_gets_no_valid_command() -> None:
     wx, wy = costmap.cell_to_world(cols, rows)
     # a wall right in front of the robot and walls on the sides: no band can leave without touching one
     costmap.costs[((wx > 0.25) & (wx < 0.45)) | (np.abs(wy) > 0.32) & (wx > -0.3)] = LETHAL
-    planner = TEBPlanner(TEBConfig(**PAPER))
+    planner = TEBPlanner(TEBParams(**PAPER))
     out = planner.compute_velocity(RobotState(Pose(0.0, 0.0, 0.0)), straight_plan(0.0, 6.0), costmap)
     assert out.status is PlannerStatus.NO_VALID_COMMAND
     assert (out.twist.v, out.twist.w) == (0.0, 0.0)
@@ -617,7 +617,7 @@ def test_blocked_robot_gets_no_valid_command() -> None:
 
 
 def test_empty_or_nan_plan_gets_no_valid_command() -> None:
-    planner = TEBPlanner(TEBConfig(**PAPER))
+    planner = TEBPlanner(TEBParams(**PAPER))
     state = RobotState(Pose(0.0, 0.0, 0.0))
     out = planner.compute_velocity(state, GlobalPlan(np.zeros((0, 3))), empty_costmap())
     assert out.status is PlannerStatus.NO_VALID_COMMAND and "empty" in out.reason
@@ -626,7 +626,7 @@ def test_empty_or_nan_plan_gets_no_valid_command() -> None:
 
 
 def test_goal_reached_and_rotate_in_place() -> None:
-    cfg = TEBConfig(**{**PAPER, "xy_goal_tolerance": 0.2, "yaw_goal_tolerance": 0.1})
+    cfg = TEBParams(**{**PAPER, "xy_goal_tolerance": 0.2, "yaw_goal_tolerance": 0.1})
     planner = TEBPlanner(cfg)
     plan = GlobalPlan(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 1.0]]))
     done = planner.compute_velocity(RobotState(Pose(1.9, 0.05, 0.95)), plan, empty_costmap())
@@ -639,7 +639,7 @@ def test_goal_reached_and_rotate_in_place() -> None:
 
 
 def test_band_init_respects_min_samples() -> None:
-    cfg = TEBConfig(**{**PAPER, "min_samples": 5})
+    cfg = TEBParams(**{**PAPER, "min_samples": 5})
     band = init_band(np.zeros(3), np.zeros((0, 2)), np.array([0.5, 0.0, 0.0]), cfg)
     assert len(band) == 5 and band.duration_s == pytest.approx(0.5 / 0.8)
     assert isinstance(band, TEBBand)
@@ -675,7 +675,7 @@ def test_feasibility_is_checked_with_the_padded_robot_polygon() -> None:
     col, row = costmap.world_to_cell(0.63, 0.0)
     costmap.costs[int(row), int(col)] = LETHAL
     band = TEBBand(np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]]), np.array([0.3, 0.3]))
-    boxer = TEBPlanner(TEBConfig(**PAPER), default_robot())
-    small = TEBPlanner(TEBConfig(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
+    boxer = TEBPlanner(TEBParams(**PAPER), default_robot())
+    small = TEBPlanner(TEBParams(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
     assert boxer._infeasible(band, costmap) == "the band's first poses collide with lethal cells"
     assert small._infeasible(band, costmap) == ""

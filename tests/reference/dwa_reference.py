@@ -154,7 +154,7 @@ def _local_goal(costs, res, ox, oy, plan):
 def reference_cycle(costs: np.ndarray, res: float, ox: float, oy: float, local_plan: np.ndarray, x: float, y: float,
                     yaw: float, v0: float, w0: float, config, footprint: np.ndarray,
                     flags: tuple[bool, bool, bool, bool] = (False, False, False, False)) -> Result:
-    """Return DWAPlanner::findBestPath's choice for a transformed, pruned plan (``config`` a ``DWAConfig``)."""
+    """Return DWAPlanner::findBestPath's choice for a transformed, pruned plan (``config`` a ``DWAParams``)."""
     cfg = config
     ny, nx = costs.shape
     size = nx * ny

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ctxnav.sim import SimConfig, Simulator, Twist
+from ctxnav.sim import SimSettings, Simulator, Twist
 from ctxnav.sim.collision import collides
 from ctxnav.sim.lidar import StaticRayGrid, pack_obstacles
 from ctxnav.sim.robot import RobotState, integrate_unicycle, step_diff_drive
@@ -28,7 +28,7 @@ CIRC = BOXER.polygon.circumscribed_radius_m
 def _room_sim(start: tuple[float, float, float], robot: RobotDescription = BOXER,
               obstacles: list[Obstacle] | None = None) -> Simulator:
     spec = ScenarioFile(version=1, name="room", map="m.yaml", start=start, goal=(1.0, 2.0, 0.0))
-    sim = Simulator(Scenario(spec=spec, grid_map=box_room()), SimConfig(robot))
+    sim = Simulator(Scenario(spec=spec, grid_map=box_room()), SimSettings(robot))
     sim.reset(seed=0, options={"obstacles": obstacles or []})
     return sim
 
@@ -187,7 +187,7 @@ def corridor(tmp_path_factory):
 
 def test_same_seed_same_episode(corridor):
     def episode(seed):
-        sim = Simulator(corridor, SimConfig(lidar_noise_std_m=0.01))
+        sim = Simulator(corridor, SimSettings(lidar_noise_std_m=0.01))
         obs, info = sim.reset(seed=seed)
         trace = [obs.scan.ranges.copy()]
         for k in range(50):

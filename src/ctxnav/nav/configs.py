@@ -39,8 +39,8 @@ FORMAT_VERSION = 1
 PACKAGE_FILE = "configurations.yaml"
 # planner kind -> (module, typed config class, planner class); modules are imported only when used
 PLANNER_KINDS: Mapping[str, tuple[str, str, str]] = MappingProxyType({
-    "dwa": ("ctxnav.nav.dwa", "DWAConfig", "DWAPlanner"),
-    "teb": ("ctxnav.nav.teb", "TEBConfig", "TEBPlanner"),
+    "dwa": ("ctxnav.nav.dwa", "DWAParams", "DWAPlanner"),
+    "teb": ("ctxnav.nav.teb", "TEBParams", "TEBPlanner"),
 })
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
@@ -59,7 +59,7 @@ class PlannerConfiguration:
 
 
 def planner_config(configuration: PlannerConfiguration) -> BaseModel:
-    """Return the typed, validated config (``DWAConfig``, ``TEBConfig``, ...) of a configuration.
+    """Return the typed, validated config (``DWAParams``, ``TEBParams``, ...) of a configuration.
 
     Raises:
         ConfigError: unknown planner kind, missing planner module, or an invalid parameter (the message

@@ -933,7 +933,7 @@ class _ObstacleSettings(BaseModel):
     track_unknown_space: bool = False
 
 
-class LocalCostmapConfig(_ObstacleSettings):
+class LocalCostmapSettings(_ObstacleSettings):
     """Rolling-window local costmap settings: 5 × 5 m at 0.01 m, inflation 0.2 m (docs/ros-deviations.md)."""
 
     width_m: float = Field(5.0, gt=0.0)
@@ -946,7 +946,7 @@ class LocalCostmapConfig(_ObstacleSettings):
     use_inflation_layer: bool = True
 
 
-class GlobalCostmapConfig(_ObstacleSettings):
+class GlobalCostmapSettings(_ObstacleSettings):
     """Global costmap settings: the whole static map, lidar obstacles, inflation 0.4 m, cost_scaling_factor 10."""
 
     inflation_radius_m: float = Field(0.4, ge=0.0)
@@ -990,7 +990,7 @@ def resampled_map(grid_map: OccupancyMap, resolution: float) -> OccupancyMap:
     return dataclasses.replace(grid_map, data=data, resolution=resolution)
 
 
-_ConfigT = TypeVar("_ConfigT", LocalCostmapConfig, GlobalCostmapConfig)
+_ConfigT = TypeVar("_ConfigT", LocalCostmapSettings, GlobalCostmapSettings)
 
 
 def _with_overrides(config: _ConfigT, **overrides: float | None) -> _ConfigT:
@@ -1013,7 +1013,7 @@ class LocalCostmap:
     snapshot.
     """
 
-    def __init__(self, config: LocalCostmapConfig | None = None, *, footprint: Footprint | None = None,
+    def __init__(self, config: LocalCostmapSettings | None = None, *, footprint: Footprint | None = None,
                  static_map: OccupancyMap | None = None, grid_origin: tuple[float, float] = (0.0, 0.0),
                  size_m: float | None = None, resolution: float | None = None,
                  inflation_radius: float | None = None) -> None:
@@ -1033,7 +1033,7 @@ class LocalCostmap:
         Raises:
             ConfigError: the static layer is asked for without a map, or the sizes do not fit.
         """
-        cfg = _with_overrides(config or LocalCostmapConfig(), width_m=size_m, height_m=size_m,
+        cfg = _with_overrides(config or LocalCostmapSettings(), width_m=size_m, height_m=size_m,
                               resolution=resolution, inflation_radius_m=inflation_radius)
         self.config = cfg
         res = cfg.resolution
@@ -1135,7 +1135,7 @@ class GlobalCostmap:
     ``costmap`` is the master grid, updated in place.
     """
 
-    def __init__(self, static_map: OccupancyMap, config: GlobalCostmapConfig | None = None, *,
+    def __init__(self, static_map: OccupancyMap, config: GlobalCostmapSettings | None = None, *,
                  footprint: Footprint | None = None, inflation_radius: float | None = None) -> None:
         """Build and fully compute the costmap of a static map.
 
@@ -1150,7 +1150,7 @@ class GlobalCostmap:
         Raises:
             ConfigError: the map is rotated.
         """
-        cfg = _with_overrides(config or GlobalCostmapConfig(), inflation_radius_m=inflation_radius)
+        cfg = _with_overrides(config or GlobalCostmapSettings(), inflation_radius_m=inflation_radius)
         self.config = cfg
         footprint = costmap_footprint(footprint, cfg.footprint_padding_m)
         self.footprint = footprint

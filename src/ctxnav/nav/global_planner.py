@@ -28,7 +28,7 @@ from ctxnav.world.geometry import Pose
 _SQRT2 = math.sqrt(2.0)
 
 
-class GlobalPlannerConfig(BaseModel):
+class GlobalPlannerSettings(BaseModel):
     """Global planner settings (navfn defaults where navfn has them)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -49,9 +49,9 @@ class GlobalPlannerConfig(BaseModel):
 class GlobalPlanner:
     """Plan from the robot to the goal on a global costmap (A* by default, Dijkstra as a flag)."""
 
-    def __init__(self, config: GlobalPlannerConfig | None = None) -> None:
+    def __init__(self, config: GlobalPlannerSettings | None = None) -> None:
         """Store the configuration; search buffers are allocated at the first plan and reused."""
-        self.config = config or GlobalPlannerConfig()
+        self.config = config or GlobalPlannerSettings()
         cfg = self.config
         lut = np.full(256, np.inf)
         lut[:INSCRIBED] = cfg.neutral_cost + cfg.cost_factor * np.arange(INSCRIBED)

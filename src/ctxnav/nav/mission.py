@@ -10,15 +10,15 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ctxnav.nav.configs import PlannerConfiguration, get_configuration, make_planner
-from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, GlobalCostmapConfig, LocalCostmap, LocalCostmapConfig
+from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, GlobalCostmapSettings, LocalCostmap, LocalCostmapSettings
 from ctxnav.nav.errors import PlannerError
-from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerConfig, plan_is_blocked
+from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerSettings, plan_is_blocked
 from ctxnav.nav.move_base import MoveBase, MoveBaseParams, NavState
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.nav.recovery import RecoveryRun, RecoverySpec, default_recoveries
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState, Twist
-from ctxnav.sim.simulator import SimConfig, Simulator
+from ctxnav.sim.simulator import SimSettings, Simulator
 from ctxnav.world.footprint import Footprint
 from ctxnav.world.robot import RobotDescription, default_robot
 from ctxnav.world.scenario import Scenario
@@ -89,9 +89,9 @@ class MissionSettings:
     move_base: MoveBaseParams = field(default_factory=MoveBaseParams)
     # the local costmap carries the static map as in the paper (resampled to its resolution when the map's
     # cells are a whole multiple of it; otherwise it is lidar-only)
-    local_costmap: LocalCostmapConfig = field(default_factory=lambda: LocalCostmapConfig(use_static_layer=True))
-    global_costmap: GlobalCostmapConfig = field(default_factory=GlobalCostmapConfig)
-    global_planner: GlobalPlannerConfig = field(default_factory=GlobalPlannerConfig)
+    local_costmap: LocalCostmapSettings = field(default_factory=lambda: LocalCostmapSettings(use_static_layer=True))
+    global_costmap: GlobalCostmapSettings = field(default_factory=GlobalCostmapSettings)
+    global_planner: GlobalPlannerSettings = field(default_factory=GlobalPlannerSettings)
     global_costmap_period_s: float = 0.2  # global costmap update_frequency 5 Hz
     # None: move_base's default list (conservative reset, rotate, aggressive reset, rotate)
     recovery_behaviors: tuple[RecoverySpec, ...] | None = None
@@ -170,14 +170,14 @@ class MissionRunner:
 
     def __init__(self, scenario: Scenario, configurations: Mapping[str, PlannerConfiguration], *,
                  robot: RobotDescription | None = None, settings: MissionSettings | None = None,
-                 sim_config: SimConfig | None = None,
+                 sim_config: SimSettings | None = None,
                  sim_wrapper: Callable[[Simulator], Simulator] | None = None) -> None:
         """Build the simulator for ``robot``; ``sim_wrapper`` wraps it (e.g. ``ctxnav.sim.wrappers.ScanFault``)."""
         self.scenario = scenario
         self.configurations = configurations
         self.settings = settings or MissionSettings()
         self.robot = robot or (sim_config.robot if sim_config is not None else default_robot())
-        sim = Simulator(scenario, dataclasses.replace(sim_config or SimConfig(), robot=self.robot))
+        sim = Simulator(scenario, dataclasses.replace(sim_config or SimSettings(), robot=self.robot))
         self.sim = sim_wrapper(sim) if sim_wrapper is not None else sim
         self._planners: dict[str, LocalPlanner] = {}
         self._global_template: GlobalCostmap | None = None

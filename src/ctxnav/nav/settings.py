@@ -28,9 +28,9 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ctxnav.nav.costmap import GlobalCostmapConfig, LocalCostmapConfig
+from ctxnav.nav.costmap import GlobalCostmapSettings, LocalCostmapSettings
 from ctxnav.nav.errors import ConfigError, NavError
-from ctxnav.nav.global_planner import GlobalPlannerConfig
+from ctxnav.nav.global_planner import GlobalPlannerSettings
 from ctxnav.nav.mission import MissionSettings
 from ctxnav.nav.move_base import MoveBaseParams
 from ctxnav.nav.recovery import (
@@ -415,8 +415,8 @@ def _build(merged: Mapping[str, Any], origin: Mapping[str, Path], fallback: Path
                    fallback)
     if not local.rolling_window:
         raise _fail(origin, "local_costmap.rolling_window", "the local costmap must be a rolling window", fallback)
-    local_cfg = _costmap_config(LocalCostmapConfig, local, "local_costmap", origin, fallback, local=True)
-    global_cfg = _costmap_config(GlobalCostmapConfig, glob, "global_costmap", origin, fallback, local=False)
+    local_cfg = _costmap_config(LocalCostmapSettings, local, "local_costmap", origin, fallback, local=True)
+    global_cfg = _costmap_config(GlobalCostmapSettings, glob, "global_costmap", origin, fallback, local=False)
     rotate = RotateSettings(acc_lim_theta=tp.acc_lim_th, max_rotational_vel=tp.max_rotational_vel,
                             min_in_place_rotational_vel=tp.min_in_place_rotational_vel)
     recoveries = _recoveries(merged, mb, rotate, origin, fallback)
@@ -438,7 +438,7 @@ def _build(merged: Mapping[str, Any], origin: Mapping[str, Path], fallback: Path
                                  recovery_behavior_enabled=mb.recovery_behavior_enabled,
                                  max_planning_retries=mb.max_planning_retries),
         local_costmap=local_cfg, global_costmap=global_cfg,
-        global_planner=GlobalPlannerConfig(allow_unknown=navfn.allow_unknown),
+        global_planner=GlobalPlannerSettings(allow_unknown=navfn.allow_unknown),
         global_costmap_period_s=1.0 / glob.update_frequency if glob.update_frequency > 0 else 0.0,
         recovery_behaviors=recoveries, conservative_reset_dist_m=mb.conservative_reset_dist,
         clearing_rotation_allowed=mb.clearing_rotation_allowed, planner_overrides=overrides,

@@ -106,7 +106,7 @@ class TEBFootprintModel(BaseModel):
         return self
 
 
-class TEBConfig(BaseModel):
+class TEBParams(BaseModel):
     """TEB parameters with teb_local_planner's names.
 
     Defaults are teb_local_planner melodic's (``cfg/TebLocalPlannerReconfigure.cfg``) except where the
@@ -170,7 +170,7 @@ class TEBConfig(BaseModel):
                                    "warm band is blocked, keep the cheapest clear one (teb: one band)")
 
     @model_validator(mode="after")
-    def _consistent(self) -> TEBConfig:
+    def _consistent(self) -> TEBParams:
         if self.enable_homotopy_class_planning:
             raise ValueError("enable_homotopy_class_planning: true is not supported (ctxnav's TEB optimises one "
                              "band, as teb_local_planner does with false)")
@@ -367,7 +367,7 @@ def attach_via_points(poses: np.ndarray, via: np.ndarray) -> np.ndarray:
     return tk.attach_via(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(via, dtype=np.float64))
 
 
-def make_params(config: TEBConfig, *, start_v: float = 0.0, start_w: float = 0.0, goal_acc: bool = False,
+def make_params(config: TEBParams, *, start_v: float = 0.0, start_w: float = 0.0, goal_acc: bool = False,
                 obstacle_multiplier: float = 1.0) -> np.ndarray:
     """Return the kernel parameter vector of a configuration for one optimisation pass."""
     p = np.zeros(tk.N_PARAMS)
@@ -416,7 +416,7 @@ def ensure_min_samples(poses: np.ndarray, dts: np.ndarray, min_samples: int) -> 
     return poses, dts
 
 
-def init_band(start: np.ndarray, path_xy: np.ndarray, goal: np.ndarray, config: TEBConfig) -> TEBBand:
+def init_band(start: np.ndarray, path_xy: np.ndarray, goal: np.ndarray, config: TEBParams) -> TEBBand:
     """Return a band from the start pose along ``path_xy`` to the goal pose, headings along the path.
 
     Path points closer than half a reference step to the previous kept point are skipped; the resize
@@ -534,7 +534,7 @@ class TEBPlanner:
             polygon footprint model, the feasibility check and the pass widths of the alternative bands.
     """
 
-    def __init__(self, config: TEBConfig, robot: RobotDescription | None = None, *,
+    def __init__(self, config: TEBParams, robot: RobotDescription | None = None, *,
                  footprint_padding: float = FOOTPRINT_PADDING_M) -> None:
         if footprint_padding < 0.0:
             raise ValueError(f"footprint_padding must be ≥ 0, got {footprint_padding}")

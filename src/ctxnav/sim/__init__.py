@@ -2,6 +2,6 @@
 
 from ctxnav.sim.lidar import Lidar, LidarSpec, Scan
 from ctxnav.sim.robot import RobotState, Twist
-from ctxnav.sim.simulator import DT_S, Observation, SimConfig, Simulator
+from ctxnav.sim.simulator import DT_S, Observation, SimSettings, Simulator
 
-__all__ = ["DT_S", "Lidar", "LidarSpec", "Observation", "RobotState", "Scan", "SimConfig", "Simulator", "Twist"]
+__all__ = ["DT_S", "Lidar", "LidarSpec", "Observation", "RobotState", "Scan", "SimSettings", "Simulator", "Twist"]

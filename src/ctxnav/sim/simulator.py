@@ -41,7 +41,7 @@ class Observation:
 
 
 @dataclass(frozen=True)
-class SimConfig:
+class SimSettings:
     """Simulator settings: the robot (footprint, lidar, limits), the step, and the lidar's noise."""
 
     robot: RobotDescription = field(default_factory=default_robot)
@@ -87,9 +87,9 @@ class Simulator:
     its velocity zeroed, and the episode goes on.
     """
 
-    def __init__(self, scenario: Scenario, config: SimConfig | None = None) -> None:
+    def __init__(self, scenario: Scenario, config: SimSettings | None = None) -> None:
         self.scenario = scenario
-        self.config = config or SimConfig()
+        self.config = config or SimSettings()
         robot = self.config.robot
         self.robot = robot
         self.grid = StaticRayGrid.from_map(scenario.grid_map)

@@ -23,7 +23,7 @@ from ctxnav.nav.planner import GlobalPlan, PlannerStatus, VelocityCommand
 from ctxnav.sim.robot import RobotState, Twist
 from ctxnav.world.robot import RobotDescription, default_robot
 
-__all__ = ["DEFAULT_FOOTPRINT_PADDING", "DWAConfig", "DWAPlanner", "footprint_vertices"]
+__all__ = ["DEFAULT_FOOTPRINT_PADDING", "DWAParams", "DWAPlanner", "footprint_vertices"]
 
 # costmap_2d's default footprint_padding (m)
 DEFAULT_FOOTPRINT_PADDING = 0.01
@@ -31,7 +31,7 @@ DEFAULT_FOOTPRINT_PADDING = 0.01
 _PRUNE_DIST_SQ = 1.0
 
 
-class DWAConfig(BaseModel):
+class DWAParams(BaseModel):
     """dwa_local_planner parameters: ROS names, ``DWAPlanner.cfg`` (and local_planner_limits) defaults and ranges.
 
     Velocities in m/s and rad/s, accelerations in m/s² and rad/s², times in s, distances in m.
@@ -77,7 +77,7 @@ class DWAConfig(BaseModel):
     apply_footprint_scaling: bool = False
 
     @model_validator(mode="after")
-    def _supported(self) -> DWAConfig:
+    def _supported(self) -> DWAParams:
         """Reject the generator mode that is not implemented (``use_dwa: false``)."""
         if not self.use_dwa:
             raise ValueError("use_dwa: false (continued-acceleration sampling) is not implemented")
@@ -141,7 +141,7 @@ class DWAPlanner:
 
     name = "dwa"
 
-    def __init__(self, config: DWAConfig, robot: RobotDescription | None = None, *,
+    def __init__(self, config: DWAParams, robot: RobotDescription | None = None, *,
                  footprint_padding: float = DEFAULT_FOOTPRINT_PADDING) -> None:
         if footprint_padding < 0.0:
             raise ValueError(f"footprint_padding must be ≥ 0, got {footprint_padding}")
