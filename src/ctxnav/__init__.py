@@ -7,3 +7,10 @@ metacontroller) → ``experiments`` (the paper's experiment and its reproduction
 """
 
 __version__ = "0.1.0"
+
+from pathlib import Path as _Path
+
+from ctxnav import jitcache as _jitcache
+
+# before any kernel is compiled: a cache keyed by these sources never serves a stale callee
+_jitcache.configure(_Path(__file__).parent, __version__)
