@@ -222,10 +222,14 @@ def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, col
         x = -1.0 + (rng.random() * (cols + 2)) * res
         y = -1.0 + (r + rng.random()) * res
         assert tk.sample_field(lazy, -1.0, -1.0, res, x, y) == tk.sample_field(eager, -1.0, -1.0, res, x, y)
-    assert np.array_equal(tk.complete_field(lazy).view(np.int64), eager.view(np.int64))
-    out_a, out_b = np.empty((rows, cols), dtype=np.int32), np.empty((rows, cols))
-    found = tk._rim_columns(mask, out_a)
+    assert np.array_equal(tk.complete_field(lazy, res).view(np.int64), eager.view(np.int64))
+    work, pending, out_b = np.empty((rows, cols), dtype=np.int32), np.empty((rows, cols)), np.empty((rows, cols))
+    found = tk._rim_columns(mask, work, pending)
     assert found == tk._rim_column_sweeps(mask, out_b)
+    # a pending cell holds PENDING + 2 · column distance + lethal
+    code = (pending - tk.PENDING).astype(np.int64)
+    assert not found or np.array_equal(code & 1, mask.astype(np.int64))
+    out_a = code >> 1
     none = out_a == tk._NO_RIM
     assert not found or (np.array_equal(out_a[~none].astype(float) ** 2, out_b[~none]) and (out_b[none] >= 1e20).all())
 
@@ -250,7 +254,7 @@ def test_lazy_field_of_a_store_costmap_equals_the_eager_field() -> None:
     mask |= (xx - 150) ** 2 + (yy - 150) ** 2 <= 25 ** 2
     mask[150, 0] = mask[0, 299] = True
     eager = tk.signed_distance_field(mask, 0.01)
-    assert np.array_equal(tk.complete_field(tk.lazy_distance_field(mask, 0.01)).view(np.int64),
+    assert np.array_equal(tk.complete_field(tk.lazy_distance_field(mask, 0.01), 0.01).view(np.int64),
                           eager.view(np.int64))
 
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -270,11 +270,11 @@ class DistanceField:
     """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
     ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap`` on a grid of at least
-    ``LAZY_FIELD_MIN_CELLS``) a lazy field whose rows are computed when first sampled, with the same values
-    (``values`` computes every row).
+    ``LAZY_FIELD_MIN_CELLS``) a lazy field, the same kind of array, whose rows are computed when first sampled,
+    with the same values (``values`` computes every row).
     """
 
-    grid: Any
+    grid: np.ndarray
     origin_x: float
     origin_y: float
     resolution: float
@@ -293,13 +293,13 @@ class DistanceField:
             grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffers[0], buffers[1])
         if lethal.size < LAZY_FIELD_MIN_CELLS:
             # a small grid costs less to fill than the lazy field's checks cost the optimiser
-            grid = tk.complete_field(grid)
+            grid = tk.complete_field(grid, costmap.resolution)
         return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
 
     @property
     def values(self) -> np.ndarray:
         """The whole value grid (rows [row, col], metres)."""
-        return self.grid if isinstance(self.grid, np.ndarray) else tk.complete_field(self.grid)
+        return tk.complete_field(self.grid, self.resolution)
 
     def at(self, x: float, y: float) -> tuple[float, float, float]:
         """Return the distance at a world point and its gradient (d/dx, d/dy)."""

@@ -15,8 +15,6 @@ import math
 
 import numba as nb
 import numpy as np
-from numba import types
-from numba.extending import overload
 
 from ctxnav.world.footprint import point_polygon_distance
 
@@ -157,14 +155,19 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
 
 
 _NO_RIM = 1 << 30  # column distance of a column without a rim cell
+# a row not computed yet holds PENDING + 2 · (column distance to the nearest rim cell) + lethal in every cell
+# (integers far below 2**53, so exact); a computed value is within ±FAR_M, so one comparison tells them apart
+PENDING = float(2 ** 40)
 
 
 @nb.njit(cache=True)
-def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
-    """Write the distance in cells along each column to the nearest rim cell (``_NO_RIM``: none) into int32 ``out``.
+def _rim_columns(lethal: np.ndarray, g: np.ndarray, out: np.ndarray) -> bool:
+    """Write the pending rows of a lazy field into float64 ``out``; return whether a rim cell exists.
 
-    The distances whose squares ``_rim_column_sweeps`` writes, branch-free so that the loops over a row
-    vectorise, in a quarter of the memory; return whether a rim cell exists.
+    The distance in cells along each column to the nearest rim cell (``_NO_RIM``: none) is the one whose
+    square ``_rim_column_sweeps`` writes; the way down goes into the int32 work array ``g``, the way up
+    encodes it with the cell's lethal flag into ``out``. The loops are branch-free so that they vectorise
+    over a row.
     """
     rows, cols = lethal.shape
     m = lethal.view(np.uint8)
@@ -183,74 +186,70 @@ def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
             for c in range(1, cols - 1):
                 rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
             rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
-        orow = out[r]
+        grow = g[r]
         acc = 0
         for c in range(cols):
             k = np.int32(r) if rim[c] != 0 else last[c]
             last[c] = k
-            orow[c] = np.int32(r) - k if k >= 0 else np.int32(_NO_RIM)
+            grow[c] = np.int32(r) - k if k >= 0 else np.int32(_NO_RIM)
             acc |= rim[c]
         found |= acc
     if found == 0:
         return False
     last[:] = -1
     for r in range(rows - 1, -1, -1):
+        grow = g[r]
         orow = out[r]
+        lrow = m[r]
         for c in range(cols):
-            v = orow[c]
+            v = grow[c]
             k = np.int32(r) if v == 0 else last[c]
             last[c] = k
             w = k - np.int32(r) if k >= 0 else np.int32(_NO_RIM)
-            orow[c] = min(v, w)
+            orow[c] = PENDING + float(2 * np.int64(min(v, w)) + np.int64(lrow[c]))
     return True
 
 
 @nb.njit(cache=True)
-def lazy_distance_field(lethal: np.ndarray, resolution: float):
+def lazy_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     """Return ``signed_distance_field(lethal, resolution)`` as a field whose rows are computed when first sampled.
 
     The column sweeps run now; a row's parabola envelope runs the first time ``sample_field`` reads the row
-    (a planning cycle reads the rows near its bands only). The tuple (values, column distances, row-ready
-    flags, lethal mask, three work arrays, (resolution, far²)) goes wherever the kernels take ``field``;
-    every value read equals the eager field's (``complete_field`` fills the rest).
+    (a planning cycle reads the rows near its bands only). The field is one float64 array, so the kernels
+    take it where they take an eager field: a row not computed yet holds its column distances (``PENDING``
+    and above), which ``sample_field`` replaces by the row's values at the first read. Every value read
+    equals the eager field's (``complete_field`` fills the rest); ``resolution`` must be the one the
+    kernels are given.
     """
     rows, cols = lethal.shape
     return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)), np.empty((rows, cols), dtype=np.int32))
 
 
 @nb.njit(cache=True)
-def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray, g: np.ndarray):
-    """``lazy_distance_field`` in the caller's (rows, cols) float64 and int32 arrays (reused each cycle: fresh pages
-    cost more than the sweeps); the field lives in them until they are reused."""
-    rows, cols = lethal.shape
-    ready = np.zeros(rows, dtype=np.uint8)
-    if not _rim_columns(lethal, g):
+def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out`` (returned) and int32 work array ``g``
+    (reused each cycle: fresh pages cost more than the sweeps); the field lives in ``out`` until it is reused."""
+    if not _rim_columns(lethal, g, out):
         out[:, :] = -FAR_M if lethal.any() else FAR_M
-        ready[:] = 1
-    else:
-        # a row not computed yet starts with NaN (a computed value never is): the check reads the values only
-        out[:, 0] = np.nan
-    params = np.array([resolution, (FAR_M / resolution) ** 2])
-    return (out, g, ready, lethal, np.empty(cols, dtype=np.int64), np.empty(cols), np.empty(cols + 1), params)
+    return out
 
 
 @nb.njit(cache=True)
-def _lazy_row(field, r: int) -> None:
+def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Compute row ``r`` of a lazy field: the lower envelope of the parabolas of the columns that have a rim.
 
     The same float operations on the same parabolas as ``_edt_1d`` (columns without a rim only add
     parabolas that never reach the grid), so the row equals the eager field's bit for bit.
     """
-    out, g, ready, lethal, v, fv, z, params = field
-    resolution = params[0]
-    far_sq = params[1]
-    cols = out.shape[1]
-    grow = g[r]
-    orow = out[r]
-    lrow = lethal[r]
+    far_sq = (FAR_M / resolution) ** 2
+    cols = field.shape[1]
+    orow = field[r]
+    v = np.empty(cols, dtype=np.int64)
+    fv = np.empty(cols)
+    z = np.empty(cols + 1)
     k = -1
     for q in range(cols):
-        dq = grow[q]
+        dq = (int(orow[q] - PENDING)) >> 1
         if dq >= _NO_RIM:
             continue
         fq = float(dq) * float(dq)
@@ -271,7 +270,7 @@ def _lazy_row(field, r: int) -> None:
         z[k] = s
     if k < 0:
         for c in range(cols):
-            orow[c] = -FAR_M if lrow[c] else FAR_M
+            orow[c] = -FAR_M if (int(orow[c] - PENDING) & 1) else FAR_M
     else:
         z[k + 1] = 1e30
         j = 0
@@ -281,47 +280,22 @@ def _lazy_row(field, r: int) -> None:
             e = q - v[j]
             d = e * e + (fv[j] - v[j] * v[j])
             dist = FAR_M if d >= far_sq else math.sqrt(d) * resolution
-            orow[q] = -dist if lrow[q] else dist
-    ready[r] = 1
+            orow[q] = -dist if (int(orow[q] - PENDING) & 1) else dist
+
+
+@nb.njit(cache=True, inline="always")
+def ensure_row(field: np.ndarray, r: int, resolution: float) -> None:
+    """Make row ``r`` of a field readable (compute it if it is still pending; an eager field never is)."""
+    if field[r, 0] >= PENDING:
+        _lazy_row(field, r, resolution)
 
 
 @nb.njit(cache=True)
-def complete_field(field) -> np.ndarray:
-    """Compute every row of a lazy field not read yet; return its values (the eager field)."""
-    ready = field[2]
-    for r in range(ready.size):
-        if ready[r] == 0:
-            _lazy_row(field, r)
-    return field[0]
-
-
-def field_values(field):
-    """Return the value grid of a field (an eager array, or a lazy field's values, rows filled as read)."""
-    return field if isinstance(field, np.ndarray) else field[0]
-
-
-def ensure_row(field, values: np.ndarray, r: int) -> None:
-    """Make row ``r`` of a field's ``values`` readable (nothing to do for an eager array)."""
-    if not isinstance(field, np.ndarray) and values[r, 0] != values[r, 0]:
-        _lazy_row(field, r)
-
-
-@overload(field_values, inline="always")
-def _field_values_impl(field):
-    if isinstance(field, types.Array):
-        return lambda field: field
-    return lambda field: field[0]
-
-
-@overload(ensure_row, inline="always")
-def _ensure_row_impl(field, values, r):
-    if isinstance(field, types.Array):
-        return lambda field, values, r: None
-
-    def impl(field, values, r):
-        if values[r, 0] != values[r, 0]:
-            _lazy_row(field, r)
-    return impl
+def complete_field(field: np.ndarray, resolution: float) -> np.ndarray:
+    """Compute every row of a lazy field not read yet; return it (the eager field)."""
+    for r in range(field.shape[0]):
+        ensure_row(field, r, resolution)
+    return field
 
 
 @nb.njit(cache=True)
@@ -376,21 +350,21 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
 
     Samples are at cell centres; outside the grid the border value is held (zero gradient).
     """
-    values = field_values(field)
+    values = field
     rows, cols = values.shape
     u = (x - ox) / res - 0.5
     w = (y - oy) / res - 0.5
     if u < 0.0 or w < 0.0 or u > cols - 1 or w > rows - 1:
         c = min(max(int(round(u)), 0), cols - 1)
         r = min(max(int(round(w)), 0), rows - 1)
-        ensure_row(field, values, r)
+        ensure_row(field, r, res)
         return values[r, c], 0.0, 0.0
     c0 = min(int(math.floor(u)), cols - 2) if cols > 1 else 0
     r0 = min(int(math.floor(w)), rows - 2) if rows > 1 else 0
     c1 = min(c0 + 1, cols - 1)
     r1 = min(r0 + 1, rows - 1)
-    ensure_row(field, values, r0)
-    ensure_row(field, values, r1)
+    ensure_row(field, r0, res)
+    ensure_row(field, r1, res)
     fx = u - c0
     fy = w - r0
     f00 = values[r0, c0]
