@@ -10,12 +10,34 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
-from ctxnav.observe.density import DensitySampler, DensityWindow, obstacle_density, obstacle_density_numpy
+from ctxnav.observe.density import (
+    _BS,
+    _SBS,
+    DensitySampler,
+    DensityWindow,
+    block_classes,
+    block_classes_pair,
+    lattice_counts,
+    lattice_counts_blocks,
+    obstacle_density,
+    obstacle_density_numpy,
+    super_classes,
+)
 from ctxnav.observe.errors import ObserverError
 
 RES = 0.05
 WINDOWS = ([DensityWindow(s) for s in (1.0, 2.0, 3.0, 4.0)]
            + [DensityWindow(1.0, forward=True), DensityWindow(2.0, forward=True)])
+
+
+def classified(costs: np.ndarray, unknown: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the block and super-block classes of a grid (the work arrays of ``lattice_counts_blocks``)."""
+    rows, cols = costs.shape
+    blocks = np.zeros((-(-rows >> _BS), -(-cols >> _BS)), dtype=np.uint8)
+    supers = np.zeros((-(-rows >> _SBS), -(-cols >> _SBS)), dtype=np.uint8)
+    block_classes(costs, unknown, blocks)
+    super_classes(blocks, supers)
+    return blocks, supers
 
 
 def rolling(fill: int = 0, dtype: type = np.uint8) -> Costmap2D:
@@ -182,8 +204,6 @@ def test_sampler_matches_the_numpy_oracle(seed: int, x: float, y: float, yaw: fl
 @pytest.mark.parametrize("seed", range(6))
 def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) -> None:
     """The block-skipping kernel (large lattices) counts exactly the samples the plain kernel counts."""
-    from ctxnav.observe.density import _BS, lattice_counts, lattice_counts_blocks
-
     rng = np.random.default_rng(seed)
     rows, cols = 237, 301  # not multiples of the block side
     costs = np.zeros((rows, cols), dtype=dtype)
@@ -197,7 +217,7 @@ def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) ->
     sampler = DensitySampler([DensityWindow(s) for s in (0.5, 1.0, 2.0)] + [DensityWindow(1.0, forward=True)],
                              0.01)
     la = sampler._lattices[0]
-    blocks = np.zeros(((rows + 15) >> _BS, (cols + 15) >> _BS), dtype=np.uint8)
+    blocks, supers = classified(costs, unknown)
     for yaw in [0.0, math.pi / 2, -math.pi, *rng.uniform(-math.pi, math.pi, 8)]:
         x, y = rng.uniform(-0.5, 3.5), rng.uniform(-0.5, 2.9)  # windows crossing the grid's edges too
         a = np.zeros(la.boxes.shape[0], dtype=np.int64)
@@ -205,7 +225,7 @@ def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) ->
         lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
                        np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
         lattice_counts_blocks(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                              la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks)
+                              la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks, supers)
         assert np.array_equal(a, b)
 
 
@@ -215,8 +235,6 @@ def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) ->
 def test_block_runs_count_as_the_plain_lookup_anywhere(seed: int, yaw: float, x: float, y: float,
                                                        noise: float) -> None:
     """Runs through pure and mixed blocks, box edges inside runs, windows off the grid: the plain counts."""
-    from ctxnav.observe.density import _BS, lattice_counts, lattice_counts_blocks
-
     rng = np.random.default_rng(seed)
     rows, cols = 213, 289
     costs = np.zeros((rows, cols), dtype=np.uint8)
@@ -228,11 +246,78 @@ def test_block_runs_count_as_the_plain_lookup_anywhere(seed: int, yaw: float, x:
                              0.01)
     assert sampler.shared_lattice
     la = sampler._lattices[0]
-    blocks = np.zeros(((rows + 15) >> _BS, (cols + 15) >> _BS), dtype=np.uint8)
+    blocks, supers = classified(costs, NO_INFORMATION)
     a = np.zeros(la.boxes.shape[0], dtype=np.int64)
     b = a.copy()
     lattice_counts(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
                    la.boxes, np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
     lattice_counts_blocks(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                          la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks)
+                          la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks, supers)
     assert np.array_equal(a, b)
+
+
+def test_super_blocks_take_their_blocks_class_only_when_all_share_it() -> None:
+    # 150 x 140 cells: super-blocks of 64 (the last ones clipped to 22 rows, 12 columns), blocks of 16
+    costs = np.zeros((150, 140), dtype=np.uint8)
+    costs[0:64, 64:128] = LETHAL  # super-block (0, 1) all occupied
+    costs[64:128, 0:64] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
+    costs[70, 70] = 1  # (1, 1): one occupied cell makes it mixed
+    costs[128:150, 128:140] = INSCRIBED  # (2, 2): the clipped corner, all occupied
+    blocks, supers = classified(costs, NO_INFORMATION)
+    assert supers.shape == (3, 3) and blocks.shape == (10, 9)
+    assert supers.tolist() == [[0, 1, 0], [0, 2, 0], [0, 0, 1]]
+    assert blocks[70 >> _BS, 70 >> _BS] == 2
+    _, paper = classified(costs, 0)  # the paper's density counts unknown cells
+    assert paper[1, 0] == 1
+
+
+def test_one_pass_classifies_the_blocks_as_two() -> None:
+    rng = np.random.default_rng(3)
+    costs = rng.choice(np.array([0, 0, 0, 1, 254, 255], dtype=np.uint8), size=(97, 131))
+    costs[10:60, 20:90] = 0
+    costs[60:97, 0:64] = 255
+    a, b = np.zeros((7, 9), dtype=np.uint8), np.zeros((7, 9), dtype=np.uint8)
+    block_classes_pair(costs, NO_INFORMATION, 0, a, b)
+    assert np.array_equal(a, classified(costs, NO_INFORMATION)[0])
+    assert np.array_equal(b, classified(costs, 0)[0])
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int8])
+def test_the_pair_of_densities_equals_the_two_calls(dtype: type) -> None:
+    # the observer's paper (unknown counted, binned heading) and exact densities of one 0.01 m grid
+    rng = np.random.default_rng(11)
+    costs = np.zeros((500, 500), dtype=dtype)
+    costs[100:300, 50:400] = 100
+    costs[rng.random((500, 500)) < 0.03] = -1 if dtype == np.int8 else NO_INFORMATION
+    costs[350:420, 0:500] = 1
+    sampler = DensitySampler(WINDOWS, 0.01)
+    for yaw in (0.0, 0.73, -2.9):
+        exact, paper = sampler.densities_pair(costs, -2.5, -2.5, 0.3, -0.2, yaw, round(yaw / 0.1) * 0.1)
+        assert np.array_equal(exact, sampler.densities(costs, -2.5, -2.5, 0.3, -0.2, yaw))
+        assert np.array_equal(paper, sampler.densities(costs, -2.5, -2.5, 0.3, -0.2, round(yaw / 0.1) * 0.1,
+                                                       count_unknown=True))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_runs_through_occupied_super_blocks_count_as_the_plain_lookup(seed: int) -> None:
+    """Large uniform regions (whole super-blocks free or occupied) with noisy edges: the plain counts."""
+    rng = np.random.default_rng(seed)
+    rows, cols = 420, 410
+    costs = np.zeros((rows, cols), dtype=np.uint8)
+    costs[30:230, 40:300] = LETHAL
+    costs[260:400, 200:410] = 7
+    noisy = costs[:, :130]  # noise on the left only: free super-blocks remain on the right
+    noisy[rng.random(noisy.shape) < 0.002] = LETHAL
+    sampler = DensitySampler(WINDOWS, 0.01)
+    la = sampler._lattices[0]
+    blocks, supers = classified(costs, NO_INFORMATION)
+    assert (supers == 1).any() and (supers == 0).any()
+    for yaw in rng.uniform(-math.pi, math.pi, 6):
+        x, y = rng.uniform(0.5, 3.5), rng.uniform(0.5, 3.5)
+        a = np.zeros(la.boxes.shape[0], dtype=np.int64)
+        b = a.copy()
+        lattice_counts(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
+                       la.boxes, np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
+        lattice_counts_blocks(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx,
+                              la.ny, la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks, supers)
+        assert np.array_equal(a, b)

@@ -14,8 +14,9 @@ same number of samples, so OD is comparable between steps.
 
 When the windows share one lattice (every edge at a multiple of the resolution from the others, the
 default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled once and each window is
-read from per-row prefix sums. On large lattices (0.01 m) runs of samples inside 16 x 16-cell blocks that
-are all free or all occupied are counted without looking each sample up (same samples, same answer).
+read from per-row prefix sums. On large lattices (0.01 m) runs of samples inside 64 x 64-cell super-blocks
+or 16 x 16-cell blocks that are all free or all occupied are counted without looking each sample up (same
+samples, same answer); the paper's and the exact densities of a step classify the blocks in one pass.
 """
 
 from __future__ import annotations
@@ -146,43 +147,83 @@ def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x:
 
 
 _BS = 4  # log2 of the side, in cells, of the blocks of ``lattice_counts_blocks``
+_SBS = 6  # log2 of the side, in cells, of its super-blocks (4 x 4 blocks)
 _BLOCKS_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
 
 
 @nb.njit(cache=True)
 def block_classes(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
     """Class of each block of cells: 0 all free, 1 all occupied, 2 mixed (edge blocks clipped)."""
+    block_classes_pair(costs, unknown, unknown, out, out)
+
+
+@nb.njit(cache=True)
+def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray,
+                       out_b: np.ndarray) -> None:
+    """``block_classes`` of one grid for two "unknown" values in one pass (``out_b`` may be ``out_a`` when equal)."""
     rows, cols = costs.shape
-    nbr = out.shape[0]
-    nbc = out.shape[1]
+    nbr = out_a.shape[0]
+    nbc = out_a.shape[1]
     b = 1 << _BS
-    colsum = np.zeros(cols, dtype=np.uint8)
+    same = unknown_a == unknown_b
+    sum_a = np.zeros(cols, dtype=np.uint8)
+    sum_b = np.zeros(cols, dtype=np.uint8)
     for br in range(nbr):
-        colsum[:] = 0
+        sum_a[:] = 0
+        sum_b[:] = 0
         r0 = br * b
         r1 = min(rows, r0 + b)
         for r in range(r0, r1):
             row = costs[r]
-            for c in range(cols):
-                v = row[c]
-                colsum[c] += np.uint8((v > 0) & (v != unknown))
+            if same:
+                for c in range(cols):
+                    v = row[c]
+                    sum_a[c] += np.uint8((v > 0) & (v != unknown_a))
+            else:
+                for c in range(cols):
+                    v = row[c]
+                    sum_a[c] += np.uint8((v > 0) & (v != unknown_a))
+                    sum_b[c] += np.uint8((v > 0) & (v != unknown_b))
         for bc in range(nbc):
             c0 = bc * b
             c1 = min(cols, c0 + b)
-            acc = 0
+            acc_a = 0
+            acc_b = 0
             for c in range(c0, c1):
-                acc += colsum[c]
+                acc_a += sum_a[c]
+                acc_b += sum_b[c]
             n = (r1 - r0) * (c1 - c0)
-            out[br, bc] = 0 if acc == 0 else (1 if acc == n else 2)
+            out_a[br, bc] = 0 if acc_a == 0 else (1 if acc_a == n else 2)
+            if not same:
+                out_b[br, bc] = 0 if acc_b == 0 else (1 if acc_b == n else 2)
+
+
+@nb.njit(cache=True)
+def super_classes(blocks: np.ndarray, out: np.ndarray) -> None:
+    """Class of each super-block (4 x 4 blocks, edge ones clipped): its blocks' class when they all share one."""
+    nbr, nbc = blocks.shape
+    k = 1 << (_SBS - _BS)
+    for sr in range(out.shape[0]):
+        for sc in range(out.shape[1]):
+            first = blocks[sr * k, sc * k]
+            cls = first
+            for br in range(sr * k, min(nbr, sr * k + k)):
+                for bc in range(sc * k, min(nbc, sc * k + k)):
+                    if blocks[br, bc] != first:
+                        cls = 2
+            out[sr, sc] = cls
 
 
 @nb.njit(cache=True)
 def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
                           x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
-                          boxes: np.ndarray, prefix: np.ndarray, out: np.ndarray, blocks: np.ndarray) -> None:
+                          boxes: np.ndarray, prefix: np.ndarray, out: np.ndarray, blocks: np.ndarray,
+                          supers: np.ndarray) -> None:
     """``lattice_counts`` with the same samples and answer, skipping runs of samples in uniform blocks.
 
-    ``blocks`` (uint8, ceil(rows / 16) x ceil(cols / 16)) receives the block classes. A sample's grid
+    ``blocks`` (uint8, ceil(rows / 16) x ceil(cols / 16)) holds the grid's ``block_classes`` and ``supers``
+    (ceil(rows / 64) x ceil(cols / 64)) their ``super_classes``: a run is as long as the uniform super-block,
+    else the block, the sample lies in allows. A sample's grid
     coordinates are monotone in its index along a lattice row, so when the first and the last sample of a
     run lie in one all-free or all-occupied block, every sample between does too: the run is counted
     without looking its cells up. Samples in mixed blocks are looked up one by one, as in ``lattice_counts``.
@@ -190,7 +231,6 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
     """
     rows, cols = costs.shape
     flat = costs.ravel()
-    block_classes(costs, unknown, blocks)
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / resolution
@@ -199,7 +239,6 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
     f_cols = float(cols)
     f_rows = float(rows)
     n_boxes = boxes.shape[0]
-    bsz = 1 << _BS
     inv_x = 1.0 / abs(di_x) if di_x != 0.0 else 0.0
     inv_y = 1.0 / abs(di_y) if di_y != 0.0 else 0.0
     for k in range(n_boxes):
@@ -229,13 +268,17 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
                 continue
             ix = int(gx)
             iy = int(gy)
-            cls = blocks[iy >> _BS, ix >> _BS]
-            # the last sample still inside this block (monotone in i, so the ends decide); a reciprocal may
-            # undershoot by one sample, which only ends the run early
-            bx0 = float((ix >> _BS) << _BS)
-            by0 = float((iy >> _BS) << _BS)
-            bx1 = min(bx0 + bsz, f_cols)
-            by1 = min(by0 + bsz, f_rows)
+            cls = supers[iy >> _SBS, ix >> _SBS]
+            sh = _SBS
+            if cls == 2:
+                cls = blocks[iy >> _BS, ix >> _BS]
+                sh = _BS
+            # the last sample still inside this (super-)block (monotone in i, so the ends decide); a reciprocal
+            # may undershoot by one sample, which only ends the run early
+            bx0 = float((ix >> sh) << sh)
+            by0 = float((iy >> sh) << sh)
+            bx1 = min(bx0 + (1 << sh), f_cols)
+            by1 = min(by0 + (1 << sh), f_rows)
             room = float(nx - 1 - i)
             if di_x > 0.0:
                 room = min(room, (bx1 - gx) * inv_x)
@@ -313,7 +356,8 @@ class DensitySampler:
             for (i0, i1, j0, j1), k in zip(la.boxes, la.members, strict=True):
                 totals[k] = (i1 - i0) * (j1 - j0)
         self._totals = totals
-        self._blocks = np.zeros((0, 0), dtype=np.uint8)  # block classes, sized to the grid on first use
+        # block and super-block classes (exact, then paper), sized to the grid on first use
+        self._blocks: tuple[np.ndarray, ...] = ()
 
     @property
     def shared_lattice(self) -> bool:
@@ -324,13 +368,37 @@ class DensitySampler:
         """Return the number of samples of each window (the denominators)."""
         return self._totals.copy()
 
-    def _block_grid(self, shape: tuple[int, ...]) -> np.ndarray:
-        """Return the block-class work array for a grid of ``shape`` (rows, cols)."""
-        b = 1 << _BS
-        want = ((shape[0] + b - 1) >> _BS, (shape[1] + b - 1) >> _BS)
-        if self._blocks.shape != want:
-            self._blocks = np.zeros(want, dtype=np.uint8)
+    def _block_grids(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return two sets of (block classes, super-block classes) work arrays for a grid of ``shape`` (rows, cols)."""
+        want = (-(-shape[0] >> _BS), -(-shape[1] >> _BS))
+        if not self._blocks or self._blocks[0].shape != want:
+            supers = (-(-shape[0] >> _SBS), -(-shape[1] >> _SBS))
+            self._blocks = (np.zeros(want, dtype=np.uint8), np.zeros(supers, dtype=np.uint8),
+                            np.zeros(want, dtype=np.uint8), np.zeros(supers, dtype=np.uint8))
         return self._blocks
+
+    def _grid(self, costs: np.ndarray, count_unknown: bool) -> tuple[np.ndarray, int]:
+        """Return the grid to sample and the value that is not occupied besides 0."""
+        if costs.ndim != 2:
+            raise ObserverError(f"costmap costs must be 2-D [row, col], got shape {costs.shape}")
+        unknown = _unknown_value(costs)
+        if count_unknown:
+            # every non-zero cell counts: int8 -1 reads 255 through a uint8 view, and 0 excludes nothing
+            return costs.view(np.uint8), 0
+        return costs, unknown
+
+    def _uses_blocks(self) -> bool:
+        """Whether the windows are counted by ``lattice_counts_blocks`` (one large shared lattice)."""
+        return len(self._lattices) == 1 and self._lattices[0].nx * self._lattices[0].ny >= _BLOCKS_MIN_SAMPLES
+
+    def _block_counts(self, costs: np.ndarray, unknown: int, origin_x: float, origin_y: float, x: float, y: float,
+                      yaw: float, blocks: np.ndarray, supers: np.ndarray) -> np.ndarray:
+        """Return the densities of the shared lattice from the grid's block classes."""
+        la = self._lattices[0]
+        counts = self._counts[0]
+        lattice_counts_blocks(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
+                              la.step, la.nx, la.ny, la.boxes, self._prefixes[0], counts, blocks, supers)
+        return counts / self._totals
 
     def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
                   yaw: float, *, count_unknown: bool = False) -> np.ndarray:
@@ -352,20 +420,12 @@ class DensitySampler:
         Raises:
             ObserverError: if the grid is not 2-D uint8/int8.
         """
-        if costs.ndim != 2:
-            raise ObserverError(f"costmap costs must be 2-D [row, col], got shape {costs.shape}")
-        unknown = _unknown_value(costs)
-        if count_unknown:
-            # every non-zero cell counts: int8 -1 reads 255 through a uint8 view, and 0 excludes nothing
-            costs = costs.view(np.uint8)
-            unknown = 0
-        if len(self._lattices) == 1 and self._lattices[0].nx * self._lattices[0].ny >= _BLOCKS_MIN_SAMPLES:
-            la = self._lattices[0]
-            counts = self._counts[0]
-            lattice_counts_blocks(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
-                                  la.step, la.nx, la.ny, la.boxes, self._prefixes[0], counts,
-                                  self._block_grid(costs.shape))
-            return counts / self._totals
+        costs, unknown = self._grid(costs, count_unknown)
+        if self._uses_blocks():
+            blocks, supers, _, _ = self._block_grids(costs.shape)
+            block_classes(costs, unknown, blocks)
+            super_classes(blocks, supers)
+            return self._block_counts(costs, unknown, origin_x, origin_y, x, y, yaw, blocks, supers)
         if len(self._lattices) == 1:
             # the shared lattice holds the windows in order: its counts are the numerators as they are
             la = self._lattices[0]
@@ -381,6 +441,26 @@ class DensitySampler:
             for k, member in enumerate(la.members):
                 out[member] = counts[k]
         return out / self._totals
+
+    def densities_pair(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float, yaw: float,
+                       paper_yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``densities(..., yaw)`` and ``densities(..., paper_yaw, count_unknown=True)`` of one grid.
+
+        The same values as the two calls; on a large uint8 lattice both block classifications come from one
+        pass over the grid.
+
+        Raises:
+            ObserverError: if the grid is not 2-D uint8/int8.
+        """
+        if not (self._uses_blocks() and costs.ndim == 2 and costs.dtype == np.uint8):
+            return (self.densities(costs, origin_x, origin_y, x, y, yaw),
+                    self.densities(costs, origin_x, origin_y, x, y, paper_yaw, count_unknown=True))
+        blocks, supers, paper_blocks, paper_supers = self._block_grids(costs.shape)
+        block_classes_pair(costs, NO_INFORMATION, 0, blocks, paper_blocks)
+        super_classes(blocks, supers)
+        super_classes(paper_blocks, paper_supers)
+        return (self._block_counts(costs, NO_INFORMATION, origin_x, origin_y, x, y, yaw, blocks, supers),
+                self._block_counts(costs, 0, origin_x, origin_y, x, y, paper_yaw, paper_blocks, paper_supers))
 
     def densities_in(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> np.ndarray:
         """Return the window densities on a ``Costmap2D`` (its costs uint8, or int8 0..100).

@@ -216,12 +216,12 @@ class ObserverSuite:
 
         sampler = self._density_sampler(local_costmap.resolution)
         costs, ox, oy = local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y
-        od_exact = sampler.densities(costs, ox, oy, x, y, pose.yaw).tolist()
         if paper:
             yaw_b = round(pose.yaw / self._yaw_bin) * self._yaw_bin
-            od = sampler.densities(costs, ox, oy, x, y, yaw_b, count_unknown=True).tolist()
+            exact_arr, paper_arr = sampler.densities_pair(costs, ox, oy, x, y, pose.yaw, yaw_b)
+            od_exact, od = exact_arr.tolist(), paper_arr.tolist()
         else:
-            od = od_exact
+            od = od_exact = sampler.densities(costs, ox, oy, x, y, pose.yaw).tolist()
         out.update(zip(self._od_names, od, strict=True))
 
         out["d_obs_exact"] = d_exact
