@@ -160,12 +160,19 @@ def block_classes(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
 @nb.njit(cache=True)
 def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray,
                        out_b: np.ndarray) -> None:
-    """``block_classes`` of one grid for two "unknown" values in one pass (``out_b`` may be ``out_a`` when equal)."""
+    """``block_classes`` of one grid for two "unknown" values in one pass (``out_b`` may be ``out_a``)."""
     rows, cols = costs.shape
     nbr = out_a.shape[0]
     nbc = out_a.shape[1]
     b = 1 << _BS
-    same = unknown_a == unknown_b
+    # the constants in the grid's own type, so that the comparisons stay 8-bit and vectorise
+    typed = np.empty(3, dtype=costs.dtype)
+    typed[0] = 0
+    typed[1] = unknown_a
+    typed[2] = unknown_b
+    zero = typed[0]
+    ua = typed[1]
+    ub = typed[2]
     sum_a = np.zeros(cols, dtype=np.uint8)
     sum_b = np.zeros(cols, dtype=np.uint8)
     for br in range(nbr):
@@ -175,15 +182,11 @@ def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a:
         r1 = min(rows, r0 + b)
         for r in range(r0, r1):
             row = costs[r]
-            if same:
-                for c in range(cols):
-                    v = row[c]
-                    sum_a[c] += np.uint8((v > 0) & (v != unknown_a))
-            else:
-                for c in range(cols):
-                    v = row[c]
-                    sum_a[c] += np.uint8((v > 0) & (v != unknown_a))
-                    sum_b[c] += np.uint8((v > 0) & (v != unknown_b))
+            for c in range(cols):
+                v = row[c]
+                positive = v > zero
+                sum_a[c] += np.uint8(positive & (v != ua))
+                sum_b[c] += np.uint8(positive & (v != ub))
         for bc in range(nbc):
             c0 = bc * b
             c1 = min(cols, c0 + b)
@@ -194,8 +197,7 @@ def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a:
                 acc_b += sum_b[c]
             n = (r1 - r0) * (c1 - c0)
             out_a[br, bc] = 0 if acc_a == 0 else (1 if acc_a == n else 2)
-            if not same:
-                out_b[br, bc] = 0 if acc_b == 0 else (1 if acc_b == n else 2)
+            out_b[br, bc] = 0 if acc_b == 0 else (1 if acc_b == n else 2)
 
 
 @nb.njit(cache=True)
