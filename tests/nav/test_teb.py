@@ -223,11 +223,14 @@ def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, col
         y = -1.0 + (r + rng.random()) * res
         assert tk.sample_field(lazy, -1.0, -1.0, res, x, y) == tk.sample_field(eager, -1.0, -1.0, res, x, y)
     assert np.array_equal(tk.complete_field(lazy, res).view(np.int64), eager.view(np.int64))
-    work, pending, out_b = np.empty((rows, cols), dtype=np.int32), np.empty((rows, cols)), np.empty((rows, cols))
-    found = tk._rim_columns(mask, work, pending)
+    if cols < 2:
+        return  # a one-column field is filled at once
+    pending, out_b = np.empty((rows, cols)), np.empty((rows, cols))
+    found = tk._rim_columns(mask, pending)
     assert found == tk._rim_column_sweeps(mask, out_b)
-    # a pending cell holds PENDING + 2 · column distance + lethal
-    code = (pending - tk.PENDING).astype(np.int64)
+    # a pending row starts with NaN and keeps 2 · column distance + lethal per cell in the second half of its bytes
+    code = pending.view(np.int32)[:, cols:].astype(np.int64)
+    assert np.isnan(pending[:, 0]).all() or not found
     assert not found or np.array_equal(code & 1, mask.astype(np.int64))
     out_a = code >> 1
     none = out_a == tk._NO_RIM
@@ -238,9 +241,9 @@ def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     # the planner's buffers hold the last cycle's values: a new field must not read any of them
     first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)
     second = add_disc(empty_costmap(), -0.4, -0.1, 0.2)
-    buffers = (np.empty(first.costs.shape), np.empty(first.costs.shape, dtype=np.int32))
-    DistanceField.from_costmap(first, buffers).values  # noqa: B018 (fills the buffers)
-    reused = DistanceField.from_costmap(second, buffers)
+    buffer = np.empty(first.costs.shape)
+    DistanceField.from_costmap(first, buffer).values  # noqa: B018 (fills the buffer)
+    reused = DistanceField.from_costmap(second, buffer)
     assert reused.at(0.3, 0.4) == DistanceField.from_costmap(second).at(0.3, 0.4)
     assert np.array_equal(reused.values, tk.signed_distance_field(second.costs == LETHAL, second.resolution))
 

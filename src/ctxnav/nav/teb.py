@@ -280,17 +280,17 @@ class DistanceField:
     resolution: float
 
     @classmethod
-    def from_costmap(cls, costmap: Costmap2D, buffers: tuple[np.ndarray, np.ndarray] | None = None) -> DistanceField:
+    def from_costmap(cls, costmap: Costmap2D, buffer: np.ndarray | None = None) -> DistanceField:
         """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB).
 
-        ``buffers``: a float64 and an int32 array of the costmap's shape to hold the field (it is valid until
-        they are reused); new ones by default.
+        ``buffer``: a float64 array of the costmap's shape to hold the field (it is valid until the buffer is
+        reused); a new one by default.
         """
         lethal = np.ascontiguousarray(costmap.costs == LETHAL)
-        if buffers is None or buffers[0].shape != lethal.shape:
+        if buffer is None or buffer.shape != lethal.shape:
             grid = tk.lazy_distance_field(lethal, costmap.resolution)
         else:
-            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffers[0], buffers[1])
+            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffer)
         if lethal.size < LAZY_FIELD_MIN_CELLS:
             # a small grid costs less to fill than the lazy field's checks cost the optimiser
             grid = tk.complete_field(grid, costmap.resolution)
@@ -556,7 +556,7 @@ class TEBPlanner:
         self._cycle = 0
         self._stalled = 0
         self.last_cost = math.nan
-        self._field_buffers: tuple[np.ndarray, np.ndarray] | None = None
+        self._field_buffer: np.ndarray | None = None
 
     @property
     def band(self) -> TEBBand | None:
@@ -600,10 +600,10 @@ class TEBPlanner:
         if math.hypot(final[0] - robot[0], final[1] - robot[1]) <= cfg.xy_goal_tolerance:
             return self._at_goal(robot, final)
         shape = local_costmap.costs.shape
-        if self._field_buffers is None or self._field_buffers[0].shape != shape:
-            self._field_buffers = (np.empty(shape), np.empty(shape, dtype=np.int32))
+        if self._field_buffer is None or self._field_buffer.shape != shape:
+            self._field_buffer = np.empty(shape)
         # this cycle's field lives in the planner's buffers (no field is kept past the cycle)
-        field = DistanceField.from_costmap(local_costmap, self._field_buffers)
+        field = DistanceField.from_costmap(local_costmap, self._field_buffer)
         goal_idx = self._local_goal_index(robot, local_costmap, field)
         goal = self._goal_pose(goal_idx)
         reach = math.hypot(local_costmap.size_x, local_costmap.size_y) * local_costmap.resolution

@@ -154,20 +154,24 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     return out
 
 
-_NO_RIM = 1 << 30  # column distance of a column without a rim cell
-# a row not computed yet holds PENDING + 2 · (column distance to the nearest rim cell) + lethal in every cell
-# (integers far below 2**53, so exact); a computed value is within ±FAR_M, so one comparison tells them apart
-PENDING = float(2 ** 40)
+_NO_RIM = 1 << 29  # column distance of a column without a rim cell (2 · it + 1 still fits an int32)
 
 
 @nb.njit(cache=True)
-def _rim_columns(lethal: np.ndarray, g: np.ndarray, out: np.ndarray) -> bool:
-    """Write the pending rows of a lazy field into float64 ``out``; return whether a rim cell exists.
+def _pending_codes(row: np.ndarray) -> np.ndarray:
+    """Return the int32 codes (2 · column distance + lethal) a pending row keeps in the second half of its bytes."""
+    cols = row.shape[0]
+    return row.view(np.int32)[cols:]
 
-    The distance in cells along each column to the nearest rim cell (``_NO_RIM``: none) is the one whose
-    square ``_rim_column_sweeps`` writes; the way down goes into the int32 work array ``g``, the way up
-    encodes it with the cell's lethal flag into ``out``. The loops are branch-free so that they vectorise
-    over a row.
+
+@nb.njit(cache=True)
+def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
+    """Write every row of float64 ``out`` (at least 2 columns) as a pending row; return whether a rim cell exists.
+
+    A pending row keeps, in the second half of its bytes, one int32 per cell: 2 · the distance in cells along
+    the column to the nearest rim cell (``_NO_RIM``: none; the distance whose square ``_rim_column_sweeps``
+    writes) + the cell's lethal flag; its first value is NaN (a computed value never is). The loops are
+    branch-free so that they vectorise over a row.
     """
     rows, cols = lethal.shape
     m = lethal.view(np.uint8)
@@ -179,14 +183,11 @@ def _rim_columns(lethal: np.ndarray, g: np.ndarray, out: np.ndarray) -> bool:
         up = m[r - 1 if r > 0 else r]
         dn = m[r + 1 if r < rows - 1 else r]
         # a missing neighbour off the grid counts as the cell itself, as in _is_rim
-        if cols == 1:
-            rim[0] = row[0] & (1 - (up[0] & dn[0]))
-        else:
-            rim[0] = row[0] & (1 - (up[0] & dn[0] & row[1]))
-            for c in range(1, cols - 1):
-                rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
-            rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
-        grow = g[r]
+        rim[0] = row[0] & (1 - (up[0] & dn[0] & row[1]))
+        for c in range(1, cols - 1):
+            rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
+        rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
+        grow = _pending_codes(out[r])
         acc = 0
         for c in range(cols):
             k = np.int32(r) if rim[c] != 0 else last[c]
@@ -198,15 +199,15 @@ def _rim_columns(lethal: np.ndarray, g: np.ndarray, out: np.ndarray) -> bool:
         return False
     last[:] = -1
     for r in range(rows - 1, -1, -1):
-        grow = g[r]
-        orow = out[r]
+        grow = _pending_codes(out[r])
         lrow = m[r]
         for c in range(cols):
             v = grow[c]
             k = np.int32(r) if v == 0 else last[c]
             last[c] = k
             w = k - np.int32(r) if k >= 0 else np.int32(_NO_RIM)
-            orow[c] = PENDING + float(2 * np.int64(min(v, w)) + np.int64(lrow[c]))
+            grow[c] = np.int32(2 * min(v, w) + lrow[c])
+        out[r, 0] = np.nan
     return True
 
 
@@ -216,20 +217,23 @@ def lazy_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
 
     The column sweeps run now; a row's parabola envelope runs the first time ``sample_field`` reads the row
     (a planning cycle reads the rows near its bands only). The field is one float64 array, so the kernels
-    take it where they take an eager field: a row not computed yet holds its column distances (``PENDING``
-    and above), which ``sample_field`` replaces by the row's values at the first read. Every value read
-    equals the eager field's (``complete_field`` fills the rest); ``resolution`` must be the one the
-    kernels are given.
+    take it where they take an eager field: a row not computed yet starts with NaN and keeps its column
+    distances in its own bytes, which ``sample_field`` replaces by the row's values at the first read. Every
+    value read equals the eager field's (``complete_field`` fills the rest); ``resolution`` must be the one
+    the kernels are given.
     """
     rows, cols = lethal.shape
-    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)), np.empty((rows, cols), dtype=np.int32))
+    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)))
 
 
 @nb.njit(cache=True)
-def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out`` (returned) and int32 work array ``g``
-    (reused each cycle: fresh pages cost more than the sweeps); the field lives in ``out`` until it is reused."""
-    if not _rim_columns(lethal, g, out):
+def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
+    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out``, returned (reused each cycle: fresh
+    pages cost more than the sweeps); the field lives in it until it is reused."""
+    if lethal.shape[1] < 2:
+        # a pending row needs two values' room: a one-column grid is filled at once
+        out[:, :] = signed_distance_field(lethal, resolution)
+    elif not _rim_columns(lethal, out):
         out[:, :] = -FAR_M if lethal.any() else FAR_M
     return out
 
@@ -239,17 +243,20 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Compute row ``r`` of a lazy field: the lower envelope of the parabolas of the columns that have a rim.
 
     The same float operations on the same parabolas as ``_edt_1d`` (columns without a rim only add
-    parabolas that never reach the grid), so the row equals the eager field's bit for bit.
+    parabolas that never reach the grid), so the row equals the eager field's bit for bit. The row is
+    written in place over its codes: value ``q`` covers the codes of cells ``2q - cols`` and ``2q - cols + 1``,
+    both read by then, and cell ``q``'s code is read just before.
     """
     far_sq = (FAR_M / resolution) ** 2
     cols = field.shape[1]
     orow = field[r]
+    code = _pending_codes(orow)
     v = np.empty(cols, dtype=np.int64)
     fv = np.empty(cols)
     z = np.empty(cols + 1)
     k = -1
     for q in range(cols):
-        dq = (int(orow[q] - PENDING)) >> 1
+        dq = code[q] >> 1
         if dq >= _NO_RIM:
             continue
         fq = float(dq) * float(dq)
@@ -270,7 +277,7 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
         z[k] = s
     if k < 0:
         for c in range(cols):
-            orow[c] = -FAR_M if (int(orow[c] - PENDING) & 1) else FAR_M
+            orow[c] = -FAR_M if code[c] & 1 else FAR_M
     else:
         z[k + 1] = 1e30
         j = 0
@@ -280,13 +287,13 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
             e = q - v[j]
             d = e * e + (fv[j] - v[j] * v[j])
             dist = FAR_M if d >= far_sq else math.sqrt(d) * resolution
-            orow[q] = -dist if (int(orow[q] - PENDING) & 1) else dist
+            orow[q] = -dist if code[q] & 1 else dist
 
 
 @nb.njit(cache=True, inline="always")
 def ensure_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Make row ``r`` of a field readable (compute it if it is still pending; an eager field never is)."""
-    if field[r, 0] >= PENDING:
+    if field[r, 0] != field[r, 0]:
         _lazy_row(field, r, resolution)
 
 
