@@ -355,7 +355,8 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
                  ) -> tuple[float, float, float]:
     """Return the bilinear interpolation of the field at (x, y) and its gradient (d/dx, d/dy).
 
-    Samples are at cell centres; outside the grid the border value is held (zero gradient).
+    Samples are at cell centres; outside the grid the border value is held (zero gradient). A lazy field's
+    rows are computed with ``res``, which must be the resolution the field was built with.
     """
     values = field
     rows, cols = values.shape
