@@ -269,9 +269,9 @@ LAZY_FIELD_MIN_CELLS = 100_000
 class DistanceField:
     """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
-    ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap`` on a grid of at least
-    ``LAZY_FIELD_MIN_CELLS``) a lazy field, the same kind of array, whose rows are computed when first sampled,
-    with the same values (``values`` computes every row).
+    ``grid`` is what the kernels take as ``field``: a (rows, cols) value array, or (``from_costmap`` on a grid of
+    at least ``LAZY_FIELD_MIN_CELLS``) a lazy field, one (1, rows, cols) array whose rows are computed when
+    first sampled, with the same values (``values`` computes every row).
     """
 
     grid: np.ndarray

@@ -15,6 +15,7 @@ import math
 
 import numba as nb
 import numpy as np
+from numba.extending import overload
 
 from ctxnav.world.footprint import point_polygon_distance
 
@@ -216,8 +217,9 @@ def lazy_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     """Return ``signed_distance_field(lethal, resolution)`` as a field whose rows are computed when first sampled.
 
     The column sweeps run now; a row's parabola envelope runs the first time ``sample_field`` reads the row
-    (a planning cycle reads the rows near its bands only). The field is one float64 array, so the kernels
-    take it where they take an eager field: a row not computed yet starts with NaN and keeps its column
+    (a planning cycle reads the rows near its bands only). The field is one float64 array of shape
+    (1, rows, cols), which the kernels take where they take an eager (rows, cols) field (the extra axis tells
+    them at compile time to check rows): a row not computed yet starts with NaN and keeps its column
     distances in its own bytes, which ``sample_field`` replaces by the row's values at the first read. Every
     value read equals the eager field's (``complete_field`` fills the rest); ``resolution`` must be the one
     the kernels are given.
@@ -228,14 +230,15 @@ def lazy_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
 
 @nb.njit(cache=True)
 def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
-    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out``, returned (reused each cycle: fresh
-    pages cost more than the sweeps); the field lives in it until it is reused."""
-    if lethal.shape[1] < 2:
+    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out`` (reused each cycle: fresh pages cost
+    more than the sweeps); the field, a (1, rows, cols) view of ``out``, lives there until it is reused."""
+    rows, cols = lethal.shape
+    if cols < 2:
         # a pending row needs two values' room: a one-column grid is filled at once
         out[:, :] = signed_distance_field(lethal, resolution)
     elif not _rim_columns(lethal, out):
         out[:, :] = -FAR_M if lethal.any() else FAR_M
-    return out
+    return out.reshape(1, rows, cols)
 
 
 @nb.njit(cache=True)
@@ -290,19 +293,43 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
             orow[q] = -dist if code[q] & 1 else dist
 
 
-@nb.njit(cache=True, inline="always")
+def field_values(field: np.ndarray) -> np.ndarray:
+    """Return the (rows, cols) values of a field: an eager field itself, a lazy field's only plane."""
+    return field if field.ndim == 2 else field[0]
+
+
 def ensure_row(field: np.ndarray, r: int, resolution: float) -> None:
-    """Make row ``r`` of a field readable (compute it if it is still pending; an eager field never is)."""
-    if field[r, 0] != field[r, 0]:
-        _lazy_row(field, r, resolution)
+    """Make row ``r`` of a field readable (compute it if it is still pending; an eager field has none)."""
+    if field.ndim == 3 and field[0, r, 0] != field[0, r, 0]:
+        _lazy_row(field[0], r, resolution)
+
+
+@overload(field_values, inline="always")
+def _field_values_impl(field):
+    if field.ndim == 2:
+        return lambda field: field
+    return lambda field: field[0]
+
+
+@overload(ensure_row, inline="always")
+def _ensure_row_impl(field, r, resolution):
+    if field.ndim == 2:
+        return lambda field, r, resolution: None
+
+    def impl(field, r, resolution):
+        values = field[0]
+        if values[r, 0] != values[r, 0]:
+            _lazy_row(values, r, resolution)
+    return impl
 
 
 @nb.njit(cache=True)
 def complete_field(field: np.ndarray, resolution: float) -> np.ndarray:
-    """Compute every row of a lazy field not read yet; return it (the eager field)."""
-    for r in range(field.shape[0]):
+    """Compute every row of a lazy field not read yet; return its (rows, cols) values (the eager field)."""
+    values = field_values(field)
+    for r in range(values.shape[0]):
         ensure_row(field, r, resolution)
-    return field
+    return values
 
 
 @nb.njit(cache=True)
@@ -358,7 +385,7 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
     Samples are at cell centres; outside the grid the border value is held (zero gradient). A lazy field's
     rows are computed with ``res``, which must be the resolution the field was built with.
     """
-    values = field
+    values = field_values(field)
     rows, cols = values.shape
     u = (x - ox) / res - 0.5
     w = (y - oy) / res - 0.5
