@@ -41,14 +41,16 @@ class _TimedObserver:
         return out
 
 
-def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tuple[float, float, str, float]:
-    """Return (real-time factor, wall seconds per step, outcome, observer seconds per step) of one mission."""
+def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tuple[float, float, str, float, float]:
+    """Return (real-time factor, wall s per step, outcome, observer s per step, CPU s per step) of one mission."""
     observer = _TimedObserver() if observers else None
     t0 = time.perf_counter()
+    c0 = time.process_time()
     res = runner.run(config, seed=seed, observer=observer)
+    cpu = time.process_time() - c0
     wall = time.perf_counter() - t0
     steps = max(1, len(res.rows))
-    return res.time_s / wall, wall / steps, res.outcome, (observer.seconds / steps if observer else 0.0)
+    return res.time_s / wall, wall / steps, res.outcome, (observer.seconds / steps if observer else 0.0), cpu / steps
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -66,15 +68,18 @@ def run(quick: bool = False) -> list[dict]:
         runner.run(config, seed=0, observer=ObserverSuite(ObserverSettings()))  # compile and warm caches
         full = [_rtf(runner, config, s, True) for s in seeds]
         bare = [_rtf(runner, config, s, False) for s in seeds]
-        rtf = statistics.median(r for r, _, _, _ in full)
-        bare_rtf = statistics.median(r for r, _, _, _ in bare)
-        step_us = statistics.median(s for _, s, _, _ in full) * 1e6
+        rtf = statistics.median(r[0] for r in full)
+        bare_rtf = statistics.median(r[0] for r in bare)
+        step_us = statistics.median(r[1] for r in full) * 1e6
+        # the process's CPU time per step: on a loaded machine a steadier figure than the wall time
+        cpu_us = statistics.median(r[4] for r in full) * 1e6
         # timed inside the loop: the difference of two medians of whole missions is too noisy on a shared machine
-        observer_us = statistics.median(o for _, _, _, o in full) * 1e6
+        observer_us = statistics.median(r[3] for r in full) * 1e6
         figures.append(result(name, rtf, "x real time", config=config, target=target, local_resolution_m=res,
-                              step_us=round(step_us, 1), baseline="same loop without observers",
+                              step_us=round(step_us, 1), cpu_us_per_step=round(cpu_us, 1),
+                              baseline="same loop without observers",
                               baseline_value=round(bare_rtf, 1), ratio=round(rtf / bare_rtf, 3),
                               observer_us_per_step=round(observer_us, 1),
                               observer_share=round(observer_us / step_us, 3),
-                              outcomes=[o for _, _, o, _ in full]))
+                              outcomes=[r[2] for r in full]))
     return figures
