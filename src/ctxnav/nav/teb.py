@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -269,37 +269,37 @@ LAZY_FIELD_MIN_CELLS = 100_000
 class DistanceField:
     """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
-    ``grid`` is what the kernels take as ``field``: a value array, or (``from_costmap`` on a grid of at least
-    ``LAZY_FIELD_MIN_CELLS``) a lazy field whose rows are computed when first sampled, with the same values
-    (``values`` computes every row).
+    ``grid`` is what the kernels take as ``field``: a (rows, cols) value array, or (``from_costmap`` on a grid of
+    at least ``LAZY_FIELD_MIN_CELLS``) a lazy field, one (1, rows, cols) array whose rows are computed when
+    first sampled, with the same values (``values`` computes every row).
     """
 
-    grid: Any
+    grid: np.ndarray
     origin_x: float
     origin_y: float
     resolution: float
 
     @classmethod
-    def from_costmap(cls, costmap: Costmap2D, buffers: tuple[np.ndarray, np.ndarray] | None = None) -> DistanceField:
+    def from_costmap(cls, costmap: Costmap2D, buffer: np.ndarray | None = None) -> DistanceField:
         """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB).
 
-        ``buffers``: a float64 and an int32 array of the costmap's shape to hold the field (it is valid until
-        they are reused); new ones by default.
+        ``buffer``: a float64 array of the costmap's shape to hold the field (it is valid until the buffer is
+        reused); a new one by default.
         """
         lethal = np.ascontiguousarray(costmap.costs == LETHAL)
-        if buffers is None or buffers[0].shape != lethal.shape:
+        if buffer is None or buffer.shape != lethal.shape:
             grid = tk.lazy_distance_field(lethal, costmap.resolution)
         else:
-            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffers[0], buffers[1])
+            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffer)
         if lethal.size < LAZY_FIELD_MIN_CELLS:
             # a small grid costs less to fill than the lazy field's checks cost the optimiser
-            grid = tk.complete_field(grid)
+            grid = tk.complete_field(grid, costmap.resolution)
         return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
 
     @property
     def values(self) -> np.ndarray:
         """The whole value grid (rows [row, col], metres)."""
-        return self.grid if isinstance(self.grid, np.ndarray) else tk.complete_field(self.grid)
+        return tk.complete_field(self.grid, self.resolution)
 
     def at(self, x: float, y: float) -> tuple[float, float, float]:
         """Return the distance at a world point and its gradient (d/dx, d/dy)."""
@@ -556,7 +556,7 @@ class TEBPlanner:
         self._cycle = 0
         self._stalled = 0
         self.last_cost = math.nan
-        self._field_buffers: tuple[np.ndarray, np.ndarray] | None = None
+        self._field_buffer: np.ndarray | None = None
 
     @property
     def band(self) -> TEBBand | None:
@@ -600,10 +600,10 @@ class TEBPlanner:
         if math.hypot(final[0] - robot[0], final[1] - robot[1]) <= cfg.xy_goal_tolerance:
             return self._at_goal(robot, final)
         shape = local_costmap.costs.shape
-        if self._field_buffers is None or self._field_buffers[0].shape != shape:
-            self._field_buffers = (np.empty(shape), np.empty(shape, dtype=np.int32))
+        if self._field_buffer is None or self._field_buffer.shape != shape:
+            self._field_buffer = np.empty(shape)
         # this cycle's field lives in the planner's buffers (no field is kept past the cycle)
-        field = DistanceField.from_costmap(local_costmap, self._field_buffers)
+        field = DistanceField.from_costmap(local_costmap, self._field_buffer)
         goal_idx = self._local_goal_index(robot, local_costmap, field)
         goal = self._goal_pose(goal_idx)
         reach = math.hypot(local_costmap.size_x, local_costmap.size_y) * local_costmap.resolution

@@ -15,7 +15,6 @@ import math
 
 import numba as nb
 import numpy as np
-from numba import types
 from numba.extending import overload
 
 from ctxnav.world.footprint import point_polygon_distance
@@ -156,15 +155,24 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     return out
 
 
-_NO_RIM = 1 << 30  # column distance of a column without a rim cell
+_NO_RIM = 1 << 29  # column distance of a column without a rim cell (2 · it + 1 still fits an int32)
+
+
+@nb.njit(cache=True)
+def _pending_codes(row: np.ndarray) -> np.ndarray:
+    """Return the int32 codes (2 · column distance + lethal) a pending row keeps in the second half of its bytes."""
+    cols = row.shape[0]
+    return row.view(np.int32)[cols:]
 
 
 @nb.njit(cache=True)
 def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
-    """Write the distance in cells along each column to the nearest rim cell (``_NO_RIM``: none) into int32 ``out``.
+    """Write every row of float64 ``out`` (at least 2 columns) as a pending row; return whether a rim cell exists.
 
-    The distances whose squares ``_rim_column_sweeps`` writes, branch-free so that the loops over a row
-    vectorise, in a quarter of the memory; return whether a rim cell exists.
+    A pending row keeps, in the second half of its bytes, one int32 per cell: 2 · the distance in cells along
+    the column to the nearest rim cell (``_NO_RIM``: none; the distance whose square ``_rim_column_sweeps``
+    writes) + the cell's lethal flag; its first value is NaN (a computed value never is). The loops are
+    branch-free so that they vectorise over a row.
     """
     rows, cols = lethal.shape
     m = lethal.view(np.uint8)
@@ -176,81 +184,82 @@ def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
         up = m[r - 1 if r > 0 else r]
         dn = m[r + 1 if r < rows - 1 else r]
         # a missing neighbour off the grid counts as the cell itself, as in _is_rim
-        if cols == 1:
-            rim[0] = row[0] & (1 - (up[0] & dn[0]))
-        else:
-            rim[0] = row[0] & (1 - (up[0] & dn[0] & row[1]))
-            for c in range(1, cols - 1):
-                rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
-            rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
-        orow = out[r]
+        rim[0] = row[0] & (1 - (up[0] & dn[0] & row[1]))
+        for c in range(1, cols - 1):
+            rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
+        rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
+        grow = _pending_codes(out[r])
         acc = 0
         for c in range(cols):
             k = np.int32(r) if rim[c] != 0 else last[c]
             last[c] = k
-            orow[c] = np.int32(r) - k if k >= 0 else np.int32(_NO_RIM)
+            grow[c] = np.int32(r) - k if k >= 0 else np.int32(_NO_RIM)
             acc |= rim[c]
         found |= acc
     if found == 0:
         return False
     last[:] = -1
     for r in range(rows - 1, -1, -1):
-        orow = out[r]
+        grow = _pending_codes(out[r])
+        lrow = m[r]
         for c in range(cols):
-            v = orow[c]
+            v = grow[c]
             k = np.int32(r) if v == 0 else last[c]
             last[c] = k
             w = k - np.int32(r) if k >= 0 else np.int32(_NO_RIM)
-            orow[c] = min(v, w)
+            grow[c] = np.int32(2 * min(v, w) + lrow[c])
+        out[r, 0] = np.nan
     return True
 
 
 @nb.njit(cache=True)
-def lazy_distance_field(lethal: np.ndarray, resolution: float):
+def lazy_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     """Return ``signed_distance_field(lethal, resolution)`` as a field whose rows are computed when first sampled.
 
     The column sweeps run now; a row's parabola envelope runs the first time ``sample_field`` reads the row
-    (a planning cycle reads the rows near its bands only). The tuple (values, column distances, row-ready
-    flags, lethal mask, three work arrays, (resolution, far²)) goes wherever the kernels take ``field``;
-    every value read equals the eager field's (``complete_field`` fills the rest).
+    (a planning cycle reads the rows near its bands only). The field is one float64 array of shape
+    (1, rows, cols), which the kernels take where they take an eager (rows, cols) field (the extra axis tells
+    them at compile time to check rows): a row not computed yet starts with NaN and keeps its column
+    distances in its own bytes, which ``sample_field`` replaces by the row's values at the first read. Every
+    value read equals the eager field's (``complete_field`` fills the rest); ``resolution`` must be the one
+    the kernels are given.
     """
     rows, cols = lethal.shape
-    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)), np.empty((rows, cols), dtype=np.int32))
+    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)))
 
 
 @nb.njit(cache=True)
-def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray, g: np.ndarray):
-    """``lazy_distance_field`` in the caller's (rows, cols) float64 and int32 arrays (reused each cycle: fresh pages
-    cost more than the sweeps); the field lives in them until they are reused."""
+def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
+    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out`` (reused each cycle: fresh pages cost
+    more than the sweeps); the field, a (1, rows, cols) view of ``out``, lives there until it is reused."""
     rows, cols = lethal.shape
-    ready = np.zeros(rows, dtype=np.uint8)
-    if not _rim_columns(lethal, g):
+    if cols < 2:
+        # a pending row needs two values' room: a one-column grid is filled at once
+        out[:, :] = signed_distance_field(lethal, resolution)
+    elif not _rim_columns(lethal, out):
         out[:, :] = -FAR_M if lethal.any() else FAR_M
-        ready[:] = 1
-    else:
-        # a row not computed yet starts with NaN (a computed value never is): the check reads the values only
-        out[:, 0] = np.nan
-    params = np.array([resolution, (FAR_M / resolution) ** 2])
-    return (out, g, ready, lethal, np.empty(cols, dtype=np.int64), np.empty(cols), np.empty(cols + 1), params)
+    return out.reshape(1, rows, cols)
 
 
 @nb.njit(cache=True)
-def _lazy_row(field, r: int) -> None:
+def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Compute row ``r`` of a lazy field: the lower envelope of the parabolas of the columns that have a rim.
 
     The same float operations on the same parabolas as ``_edt_1d`` (columns without a rim only add
-    parabolas that never reach the grid), so the row equals the eager field's bit for bit.
+    parabolas that never reach the grid), so the row equals the eager field's bit for bit. The row is
+    written in place over its codes: value ``q`` covers the codes of cells ``2q - cols`` and ``2q - cols + 1``,
+    both read by then, and cell ``q``'s code is read just before.
     """
-    out, g, ready, lethal, v, fv, z, params = field
-    resolution = params[0]
-    far_sq = params[1]
-    cols = out.shape[1]
-    grow = g[r]
-    orow = out[r]
-    lrow = lethal[r]
+    far_sq = (FAR_M / resolution) ** 2
+    cols = field.shape[1]
+    orow = field[r]
+    code = _pending_codes(orow)
+    v = np.empty(cols, dtype=np.int64)
+    fv = np.empty(cols)
+    z = np.empty(cols + 1)
     k = -1
     for q in range(cols):
-        dq = grow[q]
+        dq = code[q] >> 1
         if dq >= _NO_RIM:
             continue
         fq = float(dq) * float(dq)
@@ -271,7 +280,7 @@ def _lazy_row(field, r: int) -> None:
         z[k] = s
     if k < 0:
         for c in range(cols):
-            orow[c] = -FAR_M if lrow[c] else FAR_M
+            orow[c] = -FAR_M if code[c] & 1 else FAR_M
     else:
         z[k + 1] = 1e30
         j = 0
@@ -281,47 +290,46 @@ def _lazy_row(field, r: int) -> None:
             e = q - v[j]
             d = e * e + (fv[j] - v[j] * v[j])
             dist = FAR_M if d >= far_sq else math.sqrt(d) * resolution
-            orow[q] = -dist if lrow[q] else dist
-    ready[r] = 1
+            orow[q] = -dist if code[q] & 1 else dist
 
 
-@nb.njit(cache=True)
-def complete_field(field) -> np.ndarray:
-    """Compute every row of a lazy field not read yet; return its values (the eager field)."""
-    ready = field[2]
-    for r in range(ready.size):
-        if ready[r] == 0:
-            _lazy_row(field, r)
-    return field[0]
+def field_values(field: np.ndarray) -> np.ndarray:
+    """Return the (rows, cols) values of a field: an eager field itself, a lazy field's only plane."""
+    return field if field.ndim == 2 else field[0]
 
 
-def field_values(field):
-    """Return the value grid of a field (an eager array, or a lazy field's values, rows filled as read)."""
-    return field if isinstance(field, np.ndarray) else field[0]
-
-
-def ensure_row(field, values: np.ndarray, r: int) -> None:
-    """Make row ``r`` of a field's ``values`` readable (nothing to do for an eager array)."""
-    if not isinstance(field, np.ndarray) and values[r, 0] != values[r, 0]:
-        _lazy_row(field, r)
+def ensure_row(field: np.ndarray, r: int, resolution: float) -> None:
+    """Make row ``r`` of a field readable (compute it if it is still pending; an eager field has none)."""
+    if field.ndim == 3 and field[0, r, 0] != field[0, r, 0]:
+        _lazy_row(field[0], r, resolution)
 
 
 @overload(field_values, inline="always")
 def _field_values_impl(field):
-    if isinstance(field, types.Array):
+    if field.ndim == 2:
         return lambda field: field
     return lambda field: field[0]
 
 
 @overload(ensure_row, inline="always")
-def _ensure_row_impl(field, values, r):
-    if isinstance(field, types.Array):
-        return lambda field, values, r: None
+def _ensure_row_impl(field, r, resolution):
+    if field.ndim == 2:
+        return lambda field, r, resolution: None
 
-    def impl(field, values, r):
+    def impl(field, r, resolution):
+        values = field[0]
         if values[r, 0] != values[r, 0]:
-            _lazy_row(field, r)
+            _lazy_row(values, r, resolution)
     return impl
+
+
+@nb.njit(cache=True)
+def complete_field(field: np.ndarray, resolution: float) -> np.ndarray:
+    """Compute every row of a lazy field not read yet; return its (rows, cols) values (the eager field)."""
+    values = field_values(field)
+    for r in range(values.shape[0]):
+        ensure_row(field, r, resolution)
+    return values
 
 
 @nb.njit(cache=True)
@@ -374,7 +382,8 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
                  ) -> tuple[float, float, float]:
     """Return the bilinear interpolation of the field at (x, y) and its gradient (d/dx, d/dy).
 
-    Samples are at cell centres; outside the grid the border value is held (zero gradient).
+    Samples are at cell centres; outside the grid the border value is held (zero gradient). A lazy field's
+    rows are computed with ``res``, which must be the resolution the field was built with.
     """
     values = field_values(field)
     rows, cols = values.shape
@@ -383,14 +392,14 @@ def sample_field(field: np.ndarray, ox: float, oy: float, res: float, x: float, 
     if u < 0.0 or w < 0.0 or u > cols - 1 or w > rows - 1:
         c = min(max(int(round(u)), 0), cols - 1)
         r = min(max(int(round(w)), 0), rows - 1)
-        ensure_row(field, values, r)
+        ensure_row(field, r, res)
         return values[r, c], 0.0, 0.0
     c0 = min(int(math.floor(u)), cols - 2) if cols > 1 else 0
     r0 = min(int(math.floor(w)), rows - 2) if rows > 1 else 0
     c1 = min(c0 + 1, cols - 1)
     r1 = min(r0 + 1, rows - 1)
-    ensure_row(field, values, r0)
-    ensure_row(field, values, r1)
+    ensure_row(field, r0, res)
+    ensure_row(field, r1, res)
     fx = u - c0
     fy = w - r0
     f00 = values[r0, c0]
