@@ -162,6 +162,9 @@ app.add_typer(live_app, name="live")
 ros2_app = typer.Typer(help="ROS 2 transport (needs the ros2 extra): the live node next to Nav2, the simulator "
                             "as a ROS 2 robot.", no_args_is_help=True)
 app.add_typer(ros2_app, name="ros2")
+ros1_app = typer.Typer(help="ROS 1 transport (needs Debian's ROS 1 packages or a ROS 1 distribution): the live node "
+                            "next to move_base, the simulator as a ROS 1 robot.", no_args_is_help=True)
+app.add_typer(ros1_app, name="ros1")
 
 
 @scenario_app.command("corridor")
@@ -414,6 +417,27 @@ def live_replay(
                   f"({switches} switches), {skipped} decisions skipped")
 
 
+LiveOutOption = Annotated[Path | None, typer.Option("--out", help="new or empty directory: the rows "
+                                                                  "(metrics.parquet), requests and log, written "
+                                                                  "when the node stops")]
+RecordOption = Annotated[Path | None, typer.Option("--record", help="record the mission's messages as a bag "
+                                                                    "(new path), kept when the mission ends")]
+
+
+def check_out_dir(out: Path) -> None:
+    """Refuse a live node's --out directory before the node starts."""
+    from ctxnav.live.replay import check_out_dir as check
+
+    check(out)
+
+
+def write_outputs(out: Path, live: Any) -> None:
+    """Write a live node's rows, requests, outcomes and log."""
+    from ctxnav.live.record import write_node_outputs
+
+    write_node_outputs(out, live)
+
+
 # topic options of the ros2 commands (defaults as Nav2)
 Ros2ScanTopic = Annotated[str, typer.Option("--scan-topic", help="sensor_msgs/LaserScan topic")]
 Ros2OdomTopic = Annotated[str, typer.Option("--odom-topic", help="nav_msgs/Odometry topic")]
@@ -439,6 +463,7 @@ def ros2_node(
                                                                                "parameter set")] = 2.0,
     use_sim_time: Annotated[bool, typer.Option("--use-sim-time", help="the node's clock follows /clock")] = False,
     robot: RobotOption = None,
+    out: LiveOutOption = None,
 ) -> None:
     """Run the observers and the metacontroller as a ROS 2 node; set the robot's parameters on a switch."""
     from ctxnav.live import build_live_core
@@ -449,6 +474,8 @@ def ros2_node(
     require_rclpy()
     from ctxnav.ros2.node import NodeSettings, run_node
 
+    if out is not None:
+        check_out_dir(out)
     knowledge = None
     if kb is not None:
         from ctxnav.adapt.knowledge import load_knowledge
@@ -462,9 +489,11 @@ def ros2_node(
                             plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
                             use_sim_time=use_sim_time)
     live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
+    if out is not None:
+        write_outputs(out, live)
     applied = sum(1 for o in live.outcomes if o["result"] == "applied")
     console.print(f"ctxnav ros2 node: stopped; {len(live.outcomes)} parameter sets, {applied} applied, "
-                  f"running {live.core.running}")
+                  f"running {live.core.running}" + (f" → {out}" if out is not None else ""))
 
 
 @ros2_app.command("sim")
@@ -482,11 +511,13 @@ def ros2_sim(
     plan_topic: Ros2PlanTopic = "/plan",
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
+    record: RecordOption = None,
 ) -> None:
     """Run a mission as a ROS 2 robot at wall-clock pace; its controller_server takes parameter sets."""
     from ctxnav.data.outdir import check_output_dir
     from ctxnav.data.rundir import resolve_stack
     from ctxnav.live import load_reconfiguration_map
+    from ctxnav.live.record import check_record_path
     from ctxnav.nav.configs import get_configuration, load_configurations
     from ctxnav.ros2 import require_rclpy
     from ctxnav.world.scenario import load_scenario
@@ -497,6 +528,8 @@ def ros2_sim(
 
         if out is not None:
             check_output_dir(out, "run")
+        if record is not None:
+            check_record_path(record)
         sc = load_scenario(scenario)
         description, settings = resolve_stack(robot, tuple(nav_settings or ()))
         get_configuration(config, load_configurations())
@@ -505,7 +538,8 @@ def ros2_sim(
         summary = run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
                           nav_settings=settings, log=lambda m: console.print(m, highlight=False),
                           settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,
-                                                    costmap_topic=costmap_topic, plan_topic=plan_topic))
+                                                    costmap_topic=costmap_topic, plan_topic=plan_topic,
+                                                    record=record))
     except KeyboardInterrupt:
         err_console.print("ctxnav ros2 sim: stopped before the mission ended (nothing written)")
         raise typer.Exit(130) from None
@@ -513,6 +547,119 @@ def ros2_sim(
     console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · "
                   f"{len(summary['adaptations'])} adaptations (applied: {applied})"
                   + (f" → {out}" if out is not None else ""))
+
+
+# topic options of the ros1 commands (defaults as move_base)
+Ros1CostmapTopic = Annotated[str, typer.Option("--costmap-topic", help="nav_msgs/OccupancyGrid local costmap topic")]
+Ros1PlanTopic = Annotated[str, typer.Option("--plan-topic", help="nav_msgs/Path global plan topic")]
+Ros1Wait = Annotated[float, typer.Option("--wait", min=0.1, help="seconds to wait for the master, every topic and "
+                                                                 "dynamic_reconfigure server (exit 2)")]
+
+
+@ros1_app.command("node")
+def ros1_node(
+    system: Annotated[str, typer.Option("--system", help="fixed:<config> | mros | mros_qm")],
+    models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
+    kb: Annotated[Path | None, typer.Option("--kb", help="knowledge-base YAML (default: one design per "
+                                                        "configuration of the models' estimates)")] = None,
+    map_file: Annotated[str, typer.Option("--map-file", help="reconfiguration map: move_base | a YAML "
+                                                             "file")] = "move_base",
+    scan_topic: Ros2ScanTopic = "/scan",
+    odom_topic: Ros2OdomTopic = "/odom",
+    costmap_topic: Ros1CostmapTopic = "/move_base/local_costmap/costmap",
+    plan_topic: Ros1PlanTopic = "/move_base/NavfnROS/plan",
+    wait: Ros1Wait = 10.0,
+    set_timeout: Annotated[float, typer.Option("--set-timeout", min=0.01, help="seconds to wait for one "
+                                                                               "reconfiguration")] = 2.0,
+    use_sim_time: Annotated[bool, typer.Option("--use-sim-time", help="set /use_sim_time: the node's clock "
+                                                                      "follows /clock")] = False,
+    robot: RobotOption = None,
+    out: LiveOutOption = None,
+) -> None:
+    """Run the observers and the metacontroller as a ROS 1 node; reconfigure move_base on a switch."""
+    from ctxnav.live import build_live_core
+    from ctxnav.observe import ObserverSettings
+    from ctxnav.ros1 import require_rospy
+    from ctxnav.world.robot import resolve_robot
+
+    require_rospy()
+    from ctxnav.ros1.node import NodeSettings, run_node
+
+    if out is not None:
+        check_out_dir(out)
+    knowledge = None
+    if kb is not None:
+        from ctxnav.adapt.knowledge import load_knowledge
+
+        knowledge = load_knowledge(kb)
+    core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, knowledge=knowledge,
+                           observer_settings=ObserverSettings(robot=resolve_robot(robot)))
+    if knowledge is None and core.supervisor is not None:
+        knowledge = getattr(core.supervisor, "knowledge", None)
+    settings = NodeSettings(scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
+                            plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
+                            use_sim_time=use_sim_time)
+    live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
+    if out is not None:
+        write_outputs(out, live)
+    applied = sum(1 for o in live.outcomes if o["result"] == "applied")
+    console.print(f"ctxnav ros1 node: stopped; {len(live.rows)} rows, {len(live.outcomes)} reconfigurations, "
+                  f"{applied} applied, running {live.core.running}" + (f" → {out}" if out is not None else ""))
+
+
+@ros1_app.command("sim")
+def ros1_sim(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
+    config: Annotated[str, typer.Option("--config", help="the configuration the robot starts with")],
+    out: Annotated[Path | None, typer.Option("--out", help="run directory to write when the mission ends")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of obstacles and sensor noise")] = 0,
+    rate: Annotated[float, typer.Option("--rate", min=0.01, help="sim seconds per wall second")] = 1.0,
+    map_file: Annotated[str, typer.Option("--map-file", help="reconfiguration map naming the servers' "
+                                                             "parameters: move_base | a YAML file")] = "move_base",
+    scan_topic: Ros2ScanTopic = "/scan",
+    odom_topic: Ros2OdomTopic = "/odom",
+    costmap_topic: Ros1CostmapTopic = "/move_base/local_costmap/costmap",
+    plan_topic: Ros1PlanTopic = "/move_base/NavfnROS/plan",
+    wait: Ros1Wait = 10.0,
+    robot: RobotOption = None,
+    nav_settings: NavSettingsOption = None,
+    record: RecordOption = None,
+) -> None:
+    """Run a mission as a ROS 1 robot at wall-clock pace; its move_base stand-in takes dynamic_reconfigure sets."""
+    from ctxnav.data.outdir import check_output_dir
+    from ctxnav.data.rundir import resolve_stack
+    from ctxnav.live import load_reconfiguration_map
+    from ctxnav.live.record import check_record_path
+    from ctxnav.nav.configs import get_configuration, load_configurations
+    from ctxnav.ros1 import require_rospy
+    from ctxnav.world.scenario import load_scenario
+
+    try:
+        require_rospy()
+        from ctxnav.ros1.sim import SimRobotSettings, run_sim
+
+        if out is not None:
+            check_output_dir(out, "run")
+        if record is not None:
+            check_record_path(record)
+        sc = load_scenario(scenario)
+        description, settings = resolve_stack(robot, tuple(nav_settings or ()))
+        get_configuration(config, load_configurations())
+        mapping = load_reconfiguration_map(map_file)
+        mapping.resolve(config)
+        summary = run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
+                          nav_settings=settings, wait_s=wait, log=lambda m: console.print(m, highlight=False),
+                          settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,
+                                                    costmap_topic=costmap_topic, plan_topic=plan_topic,
+                                                    record=record))
+    except KeyboardInterrupt:
+        err_console.print("ctxnav ros1 sim: stopped before the mission ended (nothing written)")
+        raise typer.Exit(130) from None
+    applied = ", ".join(f"{a['config']} at t={a['t']:g} s" for a in summary["applied"]) or "none"
+    console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · "
+                  f"{len(summary['adaptations'])} adaptations (applied: {applied})"
+                  + (f" → {out}" if out is not None else "")
+                  + (f" · bag {escape(str(record))}" if record is not None else ""))
 
 
 @app.command("collect")

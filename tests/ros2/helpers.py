@@ -24,13 +24,15 @@ def can_isolate() -> str | None:
     return None
 
 
-def namespace_script(commands: dict[str, list[str]], out_dir: Path) -> list[str]:
+def namespace_script(commands: dict[str, list[str]], out_dir: Path,
+                     exports: dict[str, str] | None = None) -> list[str]:
     """Return an ``unshare -n`` command starting each command in the background, loopback up, one domain.
 
     Each process writes ``NAME.log`` and its PID to ``NAME.pid`` in ``out_dir``; the script waits for all.
+    ``exports`` are set for every process (default: a random ``ROS_DOMAIN_ID``).
     """
-    domain = random.randint(1, 200)
-    lines = ["set -u", "ip link set lo up", f"export ROS_DOMAIN_ID={domain}",
+    exports = {"ROS_DOMAIN_ID": str(random.randint(1, 200))} if exports is None else exports
+    lines = ["set -u", "ip link set lo up", *(f"export {k}={_quote(v)}" for k, v in exports.items()),
              f"export PYTHONPATH={ROOT / 'src'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"]
     for name, argv in commands.items():
         quoted = " ".join(_quote(a) for a in argv)

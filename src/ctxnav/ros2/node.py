@@ -84,7 +84,9 @@ class LiveNode:
 
         from ctxnav.ros2 import convert
 
-        self.core, self.settings, self.knowledge, self.log = core, settings, knowledge, log
+        self.core, self.settings, self.knowledge, self._print = core, settings, knowledge, log
+        self.rows: list[dict[str, Any]] = []  # every row published, for --out
+        self.log_lines: list[str] = []
         self._convert = convert
         self.node = rclpy.create_node(settings.node_name, parameter_overrides=[
             Parameter("use_sim_time", Parameter.Type.BOOL, settings.use_sim_time)])
@@ -111,6 +113,11 @@ class LiveNode:
         self.outcomes: list[dict[str, Any]] = []
         self.dropped = 0  # malformed messages
 
+    def log(self, line: str) -> None:
+        """Print a line and keep it for the log file."""
+        self.log_lines.append(line)
+        self._print(line)
+
     # --- inputs ---------------------------------------------------------------------------------
 
     def _callback(self, key: str, to_record: Callable[[Any], Any]) -> Callable[[Any], None]:
@@ -134,6 +141,7 @@ class LiveNode:
         for line in out.log:
             self.log(line)
         for row in out.rows:
+            self.rows.append(row)
             self.pub_metrics.publish(self._convert.diagnostics_msg(row, int(row["stamp_ns"])))
         self.send(out.requests)
 
@@ -304,10 +312,11 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
                                 f"ROS_DOMAIN_ID={domain} (is the node running? see --map-file)")
         if stop["now"]:
             return live
-        log(f"ctxnav ros2 node: running {core.running}; every input topic has delivered")
+        live.log(f"ctxnav ros2 node: running {core.running}; every input topic has delivered")
         end = None if max_s is None else time.monotonic() + max_s
         while not stop["now"] and (end is None or time.monotonic() < end):
             executor.spin_once(timeout_sec=0.1)
+        live._handle(core.flush())
         return live
     finally:
         executor.shutdown(timeout_sec=0.5)

@@ -127,6 +127,7 @@ class SimRobotSettings:
     odom_topic: str = "/odom"
     costmap_topic: str = "/local_costmap/costmap"
     plan_topic: str = "/plan"
+    record: Any = None  # a bag directory path (MCAP)
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -178,6 +179,18 @@ class SimRobot:
             from tf2_msgs.msg import TFMessage
 
             self.pub_tf = self.node.create_publisher(TFMessage, "/tf", 100)
+        self.recorder = None
+        if s.record is not None:
+            from rclpy.serialization import serialize_message
+
+            from ctxnav.live.record import BagRecorder
+
+            self._serialize = serialize_message
+            self.recorder = BagRecorder(s.record, 2)
+            for topic, msgtype in ((s.scan_topic, "sensor_msgs/msg/LaserScan"), (s.odom_topic, "nav_msgs/msg/Odometry"),
+                                   (s.costmap_topic, "nav_msgs/msg/OccupancyGrid"), (s.plan_topic, "nav_msgs/msg/Path"),
+                                   *((("/tf", "tf2_msgs/msg/TFMessage"),) if self.pub_tf is not None else ())):
+                self.recorder.add_topic(topic, msgtype)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.executor.add_node(self.controller)
@@ -197,13 +210,19 @@ class SimRobot:
         stamp = round(t * NS)
         c = self._convert
         self.pub_clock.publish(self._clock_type(clock=c.time_msg(stamp)))
-        self.pub_scan.publish(c.scan_msg(scan, stamp))
-        self.pub_odom.publish(c.odom_msg(state, stamp))
-        if self.pub_tf is not None:
-            self.pub_tf.publish(c.tf_msg(state, stamp))
-        self.pub_costmap.publish(c.costmap_msg(local_costmap, stamp))
+        s = self.settings
         # the plan's own stamp: when the global planner made it
-        self.pub_plan.publish(c.plan_msg(plan, round(plan.stamp_s * NS) if plan is not None else stamp))
+        messages = [(self.pub_scan, s.scan_topic, c.scan_msg(scan, stamp)),
+                    (self.pub_odom, s.odom_topic, c.odom_msg(state, stamp)),
+                    *(((self.pub_tf, "/tf", c.tf_msg(state, stamp)),) if self.pub_tf is not None else ()),
+                    (self.pub_costmap, s.costmap_topic, c.costmap_msg(local_costmap, stamp)),
+                    (self.pub_plan, s.plan_topic,
+                     c.plan_msg(plan, round(plan.stamp_s * NS) if plan is not None else stamp))]
+        for pub, topic, msg in messages:
+            pub.publish(msg)
+            if self.recorder is not None:
+                # every message at the cycle's stamp: the order observe-bag reads it in
+                self.recorder.write(topic, stamp, self._serialize(msg))
         return self.suite.observe(t, state, scan, plan, local_costmap, contact=contact)
 
     # --- Supervisor ---------------------------------------------------------------------------------
@@ -240,13 +259,9 @@ def run_sim(scenario: Any, config: str, *, seed: int = 0, out: Any = None, rate:
         The summary (``ctxnav run``'s, with ``transport``, ``rate`` and ``applied`` added), also without ``out``.
     """
     import signal
-    import tempfile
-    from pathlib import Path
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-
-    from ctxnav.data.rundir import RunRequest, execute_run, execute_run_into
 
     settings = settings or SimRobotSettings(rate=rate)
     parameters = ControllerParameters(reconfiguration_map, config)
@@ -258,34 +273,53 @@ def run_sim(scenario: Any, config: str, *, seed: int = 0, out: Any = None, rate:
             holder["robot"].stop_requested = True
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    finished = False
     try:
         robot_ros = SimRobot(parameters, ObserverSuite(), settings)
         holder["robot"] = robot_ros
         log(f"ctxnav ros2 sim: {scenario.name} with {config} at {settings.rate:g}x wall clock; "
             f"{parameters.node} has {len(parameters.values)} parameters")
-
-        def wrap(suite: ObserverSuite) -> SimRobot:
-            robot_ros.suite = suite
-            return robot_ros
-
-        request = RunRequest(scenario=scenario, config=config, seed=seed, robot=robot, nav_settings=nav_settings,
-                             keys={"transport": "ros2", "rate": settings.rate})
-        kwargs = {"supervisor_factory": lambda: robot_ros, "observer_wrapper": wrap}
-        if out is not None:
-            summary = execute_run_into(request, out, **kwargs)
-        else:
-            with tempfile.TemporaryDirectory() as tmp:
-                summary = execute_run(request, Path(tmp) / "run", figure=False, **kwargs)
-        applied = [{"config": a.config, "t": round(a.t, 3),
-                    "accepted_to_applied_ms": round((a.applied_wall_s - a.accepted_wall_s) * 1e3, 3)}
-                   for a in parameters.applied]
-        summary["applied"] = applied
-        summary["refused"] = list(parameters.refused)
+        summary = execute_mission(robot_ros, parameters, scenario, config, seed=seed, out=out, robot=robot,
+                                  nav_settings=nav_settings, keys={"transport": "ros2", "rate": settings.rate})
+        finished = True
         return summary
     finally:
         if "robot" in holder:
+            if holder["robot"].recorder is not None:
+                holder["robot"].recorder.close(keep=finished)
             holder["robot"].destroy()
         for s, handler in previous.items():
             signal.signal(s, handler)
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def execute_mission(robot_ros: Any, parameters: Any, scenario: Any, config: str, *, seed: int, out: Any, robot: Any,
+                    nav_settings: Any, keys: Mapping[str, Any]) -> dict[str, Any]:
+    """Run the mission with ``robot_ros`` as observer and supervisor; return ``ctxnav run``'s summary.
+
+    ``robot_ros`` takes the mission's observer suite as ``suite``; ``parameters`` lists the swaps it
+    made (``applied``) and the sets it refused (``refused``), added to the summary.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from ctxnav.data.rundir import RunRequest, execute_run, execute_run_into
+
+    def wrap(suite: ObserverSuite) -> Any:
+        robot_ros.suite = suite
+        return robot_ros
+
+    request = RunRequest(scenario=scenario, config=config, seed=seed, robot=robot, nav_settings=nav_settings,
+                         keys=dict(keys))
+    kwargs = {"supervisor_factory": lambda: robot_ros, "observer_wrapper": wrap}
+    if out is not None:
+        summary = execute_run_into(request, out, **kwargs)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            summary = execute_run(request, Path(tmp) / "run", figure=False, **kwargs)
+    summary["applied"] = [{"config": a.config, "t": round(a.t, 3),
+                           "accepted_to_applied_ms": round((a.applied_wall_s - a.accepted_wall_s) * 1e3, 3)}
+                          for a in parameters.applied]
+    summary["refused"] = list(parameters.refused)
+    return summary

@@ -1,0 +1,423 @@
+"""``ctxnav ros1 node``: the live core as a ROS 1 node next to move_base.
+
+Subscriptions (names are options, defaults as move_base): scan (sensor_msgs/LaserScan), odometry
+(nav_msgs/Odometry), local costmap (nav_msgs/OccupancyGrid) and plan (nav_msgs/Path). rospy delivers each
+topic in its own thread; every message becomes a ``ctxnav.live`` record on one queue, which the main
+thread pushes into the core in arrival order, and a 10 Hz tick with the node's clock (``/use_sim_time``
+follows ``/clock``) lets a decision slot with no scan be skipped and logged.
+
+Each ``ReconfigurationRequest`` goes, in step order, to the dynamic_reconfigure server at its node (the
+client first waits, bounded, for the server's configuration and descriptions, then calls
+``update_configuration``, itself bounded by ``--set-timeout``). The server answers with the configuration
+it runs: a parameter that did not take the requested value means the robot refused the set. A planner
+whose server is not up (move_base runs another local planner, whose plugin has not been loaded) gets
+its parameters on the parameter server, where the plugin reads them when move_base loads it on the
+following ``base_local_planner`` step. A refused or timed-out set is logged and the node falls back to the
+safest design it can apply: the knowledge base's design with the highest static safety estimate that the
+robot has not refused in this run (move_base can change planner kind); when that is refused too, or none
+is left, the robot keeps what it ran and the core is told so.
+
+Outputs: ``/ctxnav/metrics`` (diagnostic_msgs/DiagnosticArray, one status ``ctxnav observers`` whose
+key/values are the row's columns) and ``/ctxnav/adaptation`` (std_msgs/String, one JSON object per
+request and outcome), and with ``out`` the rows, requests and log written when the node stops.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import queue
+import signal
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ctxnav.adapt.knowledge import KnowledgeBase
+from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
+from ctxnav.live.reconfig_map import ParameterValue
+from ctxnav.ros1 import Ros1Error
+from ctxnav.ros2.node import APPLIED, REFUSED, TIMEOUT, safest_fallback
+
+NS = 1_000_000_000
+TICK_PERIOD_S = 0.1
+_REL_TOL = 1e-9
+TYPES = {"scan": "sensor_msgs/LaserScan", "odom": "nav_msgs/Odometry", "costmap": "nav_msgs/OccupancyGrid",
+         "plan": "nav_msgs/Path"}
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """Topics, waits and timeouts of the live node (defaults: move_base's topics)."""
+
+    scan_topic: str = "/scan"
+    odom_topic: str = "/odom"
+    costmap_topic: str = "/move_base/local_costmap/costmap"
+    plan_topic: str = "/move_base/NavfnROS/plan"
+    wait_s: float = 10.0  # for the master, the first message of every topic and the servers
+    set_timeout_s: float = 2.0  # for one reconfiguration (configuration wait + update)
+    use_sim_time: bool = False
+    metrics_topic: str = "/ctxnav/metrics"
+    adaptation_topic: str = "/ctxnav/adaptation"
+    node_name: str = "ctxnav"
+    topic_options: dict[str, str] = field(default_factory=lambda: {
+        "scan": "--scan-topic", "odom": "--odom-topic", "costmap": "--costmap-topic", "plan": "--plan-topic"})
+
+
+def master_uri() -> str:
+    """Return the master URI this process uses."""
+    return os.environ.get("ROS_MASTER_URI", "http://localhost:11311")
+
+
+def connect_master(wait_s: float) -> None:
+    """Return once the ROS master answers; raise after ``wait_s`` seconds.
+
+    Raises:
+        Ros1Error: no master answered at ``ROS_MASTER_URI`` within ``wait_s``.
+    """
+
+    from ctxnav.ros1.env import activate
+
+    activate()
+    import rosgraph
+
+    deadline = time.monotonic() + wait_s
+    master = rosgraph.Master("/ctxnav_probe")
+    while True:
+        try:
+            master.getPid()
+            return
+        except (OSError, rosgraph.MasterException):
+            if time.monotonic() >= deadline:
+                raise Ros1Error(f"ROS_MASTER_URI={master_uri()}: no master within {wait_s:g} s (start roscore, "
+                                "or point ROS_MASTER_URI at the robot's master)") from None
+            time.sleep(0.1)
+
+
+def same_value(a: Any, b: ParameterValue) -> bool:
+    """Return whether a server's answer ``a`` is the requested value ``b`` (floats up to rounding)."""
+    if isinstance(b, bool | str) or isinstance(a, bool | str):
+        return type(a) is type(b) and a == b
+    try:
+        return math.isclose(float(a), float(b), rel_tol=_REL_TOL, abs_tol=1e-12)
+    except (TypeError, ValueError):
+        return False
+
+
+class LiveNode:
+    """rospy node around a ``LiveCore``: records in, dynamic_reconfigure sets and metrics out."""
+
+    def __init__(self, core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
+                 log: Callable[[str], None] = print) -> None:
+        """Subscribe and advertise (``rospy.init_node`` done)."""
+        import rospy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import String
+
+        from ctxnav.ros1 import convert
+
+        self.core, self.settings, self.knowledge, self._log = core, settings, knowledge, log
+        self._c = convert
+        self.received: dict[str, int] = {"scan": 0, "odom": 0, "costmap": 0, "plan": 0}
+        self.records: queue.Queue[Any] = queue.Queue()
+        for key, cls, topic, to_record in (
+                ("scan", convert.NumpyLaserScan, settings.scan_topic, convert.scan_record),
+                ("odom", convert.Odometry, settings.odom_topic, convert.odom_record),
+                ("costmap", convert.NumpyOccupancyGrid, settings.costmap_topic, convert.costmap_record),
+                ("plan", convert.Path, settings.plan_topic, convert.plan_record)):
+            rospy.Subscriber(topic, cls, self._callback(key, to_record), queue_size=20, tcp_nodelay=True)
+        self.pub_metrics = rospy.Publisher(settings.metrics_topic, DiagnosticArray, queue_size=50)
+        self.pub_adaptation = rospy.Publisher(settings.adaptation_topic, String, queue_size=50)
+        self._clients: dict[str, Any] = {}
+        self._queue: deque[tuple[ReconfigurationRequest, bool]] = deque()  # (request, is a fallback)
+        self._inflight: tuple[ReconfigurationRequest, bool, dict[str, Any], float, float] | None = None
+        self.refused: set[str] = set()
+        self.confirmed = core.running  # the last configuration the robot applied (or started with)
+        self.outcomes: list[dict[str, Any]] = []
+        self.rows: list[dict[str, Any]] = []
+        self.log_lines: list[str] = []
+        self.dropped = 0
+        self.per_record_ms: list[float] = []
+
+    def log(self, line: str) -> None:
+        """Print a line and keep it for the log file."""
+        self.log_lines.append(line)
+        self._log(line)
+
+    # --- inputs (rospy threads) ---------------------------------------------------------------------
+
+    def _callback(self, key: str, to_record: Callable[[Any], Any]) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            self.received[key] += 1
+            try:
+                self.records.put((key, to_record(msg)))
+            except (LiveError, AttributeError, TypeError, ValueError) as err:
+                self.records.put((key, err))
+        return callback
+
+    # --- the main thread ----------------------------------------------------------------------------
+
+    def process(self, timeout_s: float) -> None:
+        """Push the queued records into the core (waiting up to ``timeout_s`` for the first)."""
+        try:
+            item = self.records.get(timeout=timeout_s)
+        except queue.Empty:
+            return
+        while True:
+            key, record = item
+            if isinstance(record, Exception):
+                self._drop(key, record)
+            else:
+                try:
+                    self._handle(self.core.push(record))
+                except LiveError as err:  # a malformed message is dropped and said, the node goes on
+                    self._drop(key, err)
+            try:
+                item = self.records.get_nowait()
+            except queue.Empty:
+                return
+
+    def _drop(self, key: str, err: Exception) -> None:
+        self.dropped += 1
+        self.log(f"{getattr(self.settings, key + '_topic')}: message dropped: {err}")
+
+    def tick(self) -> None:
+        """Advance the core to the node's clock; finish or time out the set in flight."""
+        import rospy
+
+        now = rospy.get_rostime()
+        now_ns = int(now.secs) * NS + int(now.nsecs)
+        if now_ns > 0:
+            self._handle(self.core.tick(now_ns))
+        self._check_inflight()
+
+    def _handle(self, out: LiveOutput) -> None:
+        for line in out.log:
+            self.log(line)
+        for row in out.rows:
+            self.rows.append(row)
+            self.pub_metrics.publish(self._c.diagnostics_msg(row, int(row["stamp_ns"])))
+        for request in out.requests:
+            self._queue.append((request, False))
+        self._send_next()
+
+    # --- reconfiguration ----------------------------------------------------------------------------
+
+    def server_up(self, node: str) -> bool:
+        """Return whether a dynamic_reconfigure server answers at ``node`` (its set_parameters service)."""
+        import rosgraph
+
+        try:
+            rosgraph.Master("/ctxnav").lookupService(f"{node.rstrip('/')}/set_parameters")
+        except (rosgraph.MasterException, OSError):
+            return False
+        return True
+
+    def client(self, node: str, timeout_s: float) -> Any:
+        """Return the dynamic_reconfigure client of ``node`` once it has the server's configuration.
+
+        Raises:
+            Ros1Error: no server, or no configuration and descriptions, within ``timeout_s``.
+        """
+        import rospy
+        from dynamic_reconfigure.client import Client
+
+        deadline = time.monotonic() + timeout_s
+        client = self._clients.get(node)
+        if client is None:
+            try:
+                client = Client(node, timeout=max(timeout_s, 0.01))
+            except rospy.ROSException:
+                raise Ros1Error(f"{node}: no dynamic_reconfigure server within {timeout_s:g} s") from None
+            self._clients[node] = client
+        # update_configuration waits without a bound for descriptions that never come: wait here, bounded
+        for what, get in (("configuration", client.get_configuration),
+                          ("parameter descriptions", client.get_parameter_descriptions),
+                          ("group descriptions", client.get_group_descriptions)):
+            if get(timeout=max(deadline - time.monotonic(), 0.01)) is None:
+                raise Ros1Error(f"{node}: the dynamic_reconfigure server sent no {what} within {timeout_s:g} s")
+        return client
+
+    def apply(self, request: ReconfigurationRequest) -> tuple[str, str]:
+        """Send one request step; return (applied | refused | timeout, the robot's reason)."""
+        import rospy
+        from dynamic_reconfigure import DynamicReconfigureCallbackException, DynamicReconfigureParameterException
+
+        params = dict(request.parameters)
+        if request.node not in self._clients and not self.server_up(request.node):
+            # the planner move_base has not loaded: its plugin reads these when it is loaded
+            for name, value in params.items():
+                rospy.set_param(f"{request.node.rstrip('/')}/{name}", value)
+            return APPLIED, "on the parameter server (no dynamic_reconfigure server: planner not loaded)"
+        try:
+            client = self.client(request.node, self.settings.set_timeout_s)
+            answer = client.update_configuration(params)
+        except Ros1Error as err:
+            return TIMEOUT, str(err)
+        except (DynamicReconfigureCallbackException, DynamicReconfigureParameterException,
+                rospy.ServiceException) as err:
+            return REFUSED, str(err)
+        wrong = [f"{k}={answer.get(k)!r} (asked {v!r})" for k, v in params.items() if not same_value(answer.get(k), v)]
+        if wrong:
+            return REFUSED, "the server kept " + ", ".join(wrong[:3]) + (" ..." if len(wrong) > 3 else "")
+        return APPLIED, ""
+
+    def _send_next(self) -> None:
+        if self._inflight is not None or not self._queue:
+            return
+        request, fallback = self._queue.popleft()
+        result: dict[str, Any] = {}
+
+        def work() -> None:
+            try:
+                result["outcome"] = self.apply(request)
+            except Exception as err:  # anything the client raises is the robot's answer, reported as such
+                result["outcome"] = (REFUSED, f"{type(err).__name__}: {err}")
+
+        thread = threading.Thread(target=work, name=f"ctxnav-set-{request.node}", daemon=True)
+        self._inflight = (request, fallback, result, time.monotonic(), time.perf_counter())
+        thread.start()
+
+    def _check_inflight(self) -> None:
+        if self._inflight is None:
+            return
+        request, fallback, result, started, sent = self._inflight
+        if "outcome" in result:
+            self._inflight = None
+            outcome, reason = result["outcome"]
+            self._finish(request, fallback, outcome, reason, (time.perf_counter() - sent) * 1e3)
+        elif time.monotonic() - started >= self.settings.set_timeout_s + 0.5:
+            self._inflight = None  # the thread may still hang in the service call; its answer is ignored
+            self._finish(request, fallback, TIMEOUT, f"no answer within {self.settings.set_timeout_s:g} s",
+                         (time.perf_counter() - sent) * 1e3)
+
+    def _finish(self, request: ReconfigurationRequest, fallback: bool, result: str, reason: str, ms: float) -> None:
+        """Record one set's outcome; on a refusal, tell the core what runs and fall back."""
+        if result == APPLIED:
+            if request.step == request.steps - 1:
+                self.confirmed = request.config
+                self.core.set_running(request.config)
+            where = f" ({reason})" if reason else ""
+            self.log(f"t={request.t:.3f} s: {request.node}: {len(request.parameters)} parameters of "
+                     f"{request.config} applied in {ms:.1f} ms{where}")
+        else:
+            self.refused.add(request.config)
+            self._queue = deque(q for q in self._queue if q[0].config != request.config)
+            self.log(f"t={request.t:.3f} s: {request.node}: set for {request.config} {result}: {reason}; "
+                     f"the robot runs {self.confirmed}")
+            self.core.set_running(self.confirmed)
+            if not fallback:
+                self._fall_back(request)
+        outcome = {**request.to_dict(), "result": result, "robot_reason": reason, "ms": round(ms, 3),
+                   "fallback": fallback, "running": self.core.running}
+        self.outcomes.append(outcome)
+        self.pub_adaptation.publish(self._c.json_msg(outcome))
+        self._send_next()
+
+    def _fall_back(self, refused: ReconfigurationRequest) -> None:
+        """Queue the safest design the robot has not refused (move_base can load either planner kind)."""
+        mapping = self.core.reconfiguration_map
+        if mapping is None:
+            return
+        choice = safest_fallback(self.knowledge, list(mapping.configs), self.refused)
+        if choice is None or choice == self.confirmed:
+            self.log(f"t={refused.t:.3f} s: fallback: no safer design left to apply; keeping {self.confirmed}")
+            return
+        self.log(f"t={refused.t:.3f} s: fallback: {choice} (highest static safety of the designs the robot has "
+                 "not refused)")
+        steps = mapping.steps(choice, self.confirmed)
+        for i, step in enumerate(steps):
+            self._queue.append((ReconfigurationRequest(refused.stamp_ns, refused.t, choice, self.confirmed, step.node,
+                                                       step.parameters, f"fallback after {refused.config} was refused",
+                                                       i, len(steps)), True))
+
+    # --- start-up -----------------------------------------------------------------------------------
+
+    def silence_reason(self, key: str) -> str:
+        """Return why an input topic delivered nothing: no publisher, another message type, or no message."""
+        import rosgraph
+
+        topic = getattr(self.settings, f"{key}_topic")
+        master = rosgraph.Master("/ctxnav")
+        try:
+            publishers = dict(master.getSystemState()[0])
+            types = dict(master.getTopicTypes())
+        except (rosgraph.MasterException, OSError):
+            return "no answer from the master"
+        if not publishers.get(topic):
+            return "no publisher"
+        if types.get(topic) not in (None, TYPES[key]):
+            return f"published as {types[topic]}, expected {TYPES[key]}"
+        return "a publisher but no message"
+
+    def expect_servers(self, deadline: float) -> None:
+        """Wait for the servers of the running planner and of every selection; raise naming the missing one."""
+        mapping = self.core.reconfiguration_map
+        assert mapping is not None
+        running = mapping.resolve(self.core.running)
+        nodes = [running.parameters.node, *sorted({r.select.node for r in map(mapping.resolve, mapping.configs)
+                                                   if r.select is not None})]
+        for node in dict.fromkeys(nodes):
+            left = deadline - time.monotonic()
+            try:
+                self.client(node, max(left, 1.0))
+            except Ros1Error as err:
+                raise Ros1Error(f"{err} (is move_base running? see --map-file)") from None
+
+
+def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
+             log: Callable[[str], None] = print, max_s: float | None = None) -> LiveNode:
+    """Run the live node until SIGINT/SIGTERM (or ``max_s``); return it for its rows and outcomes.
+
+    Raises:
+        Ros1Error: no master, no message on a topic, or no dynamic_reconfigure server of a node the map
+            sets, within ``settings.wait_s`` (the message names the master, topic or node).
+    """
+    connect_master(settings.wait_s)
+    import rosgraph
+    import rospy
+
+    if settings.use_sim_time:
+        # as `rosparam set /use_sim_time true` before the node starts: rospy reads it in init_node
+        rosgraph.Master("/ctxnav").setParam("/use_sim_time", True)
+    stop = {"now": False}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["now"] = True
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    rospy.init_node(settings.node_name, disable_signals=True)
+    live: LiveNode | None = None
+    try:
+        live = LiveNode(core, settings, knowledge=knowledge, log=log)
+        deadline = time.monotonic() + settings.wait_s
+        while time.monotonic() < deadline and not stop["now"] and not all(live.received.values()):
+            time.sleep(0.05)
+        silent = [k for k, n in live.received.items() if n == 0]
+        if silent and not stop["now"]:
+            key = silent[0]
+            raise Ros1Error(f"{settings.topic_options[key]} {getattr(settings, f'{key}_topic')}: "
+                            f"{live.silence_reason(key)} within {settings.wait_s:g} s at ROS_MASTER_URI="
+                            f"{master_uri()} (is the robot running? see rostopic list)")
+        if core.supervisor is not None and not stop["now"]:
+            live.expect_servers(max(deadline, time.monotonic() + 1.0))
+        if stop["now"]:
+            return live
+        live.log(f"ctxnav ros1 node: running {core.running}; every input topic has delivered")
+        end = None if max_s is None else time.monotonic() + max_s
+        next_tick = time.monotonic()
+        while not stop["now"] and (end is None or time.monotonic() < end):
+            live.process(timeout_s=0.02)
+            if time.monotonic() >= next_tick:
+                next_tick += TICK_PERIOD_S
+                live.tick()
+        live.process(timeout_s=0.0)
+        live._handle(core.flush())
+        return live
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        rospy.signal_shutdown("ctxnav ros1 node stopped")
+
