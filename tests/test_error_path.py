@@ -52,6 +52,9 @@ def build_sandbox(root: Path) -> None:
     (root / "configs_teb.yaml").write_text(
         "version: 1\nconfigurations:\n  c2: {planner: teb, params: {weight_obstacle: 5000}}\n")
     (root / "bad.bag").write_bytes(b"not a bag at all")
+    (root / "map_nope.yaml").write_text(  # a reconfiguration map naming a configuration that does not exist
+        "version: 1\nname: m\nconfigurations: [dwa_v1_a0_b0, nope]\nplanners:\n  dwa:\n"
+        "    node: /move_base/DWAPlannerROS\n    parameters: {max_vel_x: max_vel_x}\n")
     (root / "scen_missing_map.yaml").write_text(
         "version: 1\nname: x\nmap: nothere.yaml\nstart: [0, 0, 0]\ngoal: [1, 0, 0]\n")
     models = root / "models_nomodel"  # estimates but no model files: mros_qm cannot run
@@ -212,6 +215,22 @@ CASES: list[tuple[str, list[str], str]] = [
     ("bag-v-max-zero", ["observe-bag", "bad.bag", "--out", "o.parquet", "--v-max", "0"], "--v-max: "),
     ("bag-robot-bad", ["observe-bag", "bad.bag", "--out", "o.parquet", "--robot", "robot_bad.yaml"],
      "robot_bad.yaml: "),
+    # ros1 / ros2 transports: every option is refused before any ROS import
+    ("ros1-node-map-unknown-config", ["ros1", "node", "--system", f"fixed:{DWA}", "--map-file", "map_nope.yaml"],
+     "map_nope.yaml: "),
+    ("ros1-node-map-missing", ["ros1", "node", "--system", f"fixed:{DWA}", "--map-file", "nomap.yaml"],
+     "nomap.yaml"),
+    ("ros1-node-mros-no-models", ["ros1", "node", "--system", "mros"], "--system mros"),
+    ("ros1-node-out-user-dir", ["ros1", "node", "--system", f"fixed:{DWA}", "--out", "keep"],
+     "keep: output directory exists and is not empty"),
+    ("ros1-sim-unknown-config", ["ros1", "sim", S, "--config", "dwa_v9"], "unknown configuration 'dwa_v9'"),
+    ("ros1-sim-record-exists", ["ros1", "sim", S, "--config", DWA, "--record", "afile"],
+     "afile: --record: exists already"),
+    ("ros1-sim-out-user-dir", ["ros1", "sim", S, "--config", DWA, "--out", "keep"], "keep: holds files"),
+    ("ros2-sim-record-exists", ["ros2", "sim", S, "--config", DWA, "--record", "afile"],
+     "afile: --record: exists already"),
+    ("ros2-node-out-user-dir", ["ros2", "node", "--system", f"fixed:{DWA}", "--out", "keep"],
+     "keep: output directory exists and is not empty"),
     # scenario, robots, configs, bench, top level
     ("scenario-store-mission", ["scenario", "store", "--mission", "4", "--out", "s"], "--mission: "),
     ("scenario-corridor-width", ["scenario", "corridor", "--width", "0", "--clutter", "4", "--out", "c"], "--width"),

@@ -471,11 +471,11 @@ def ros2_node(
     from ctxnav.ros2 import require_rclpy
     from ctxnav.world.robot import resolve_robot
 
+    if out is not None:
+        check_out_dir(out)
     require_rclpy()
     from ctxnav.ros2.node import NodeSettings, run_node
 
-    if out is not None:
-        check_out_dir(out)
     knowledge = None
     if kb is not None:
         from ctxnav.adapt.knowledge import load_knowledge
@@ -523,13 +523,13 @@ def ros2_sim(
     from ctxnav.world.scenario import load_scenario
 
     try:
-        require_rclpy()
-        from ctxnav.ros2.sim import SimRobotSettings, run_sim
-
         if out is not None:
             check_output_dir(out, "run")
         if record is not None:
             check_record_path(record)
+        require_rclpy()
+        from ctxnav.ros2.sim import SimRobotSettings, run_sim
+
         sc = load_scenario(scenario)
         description, settings = resolve_stack(robot, tuple(nav_settings or ()))
         get_configuration(config, load_configurations())
@@ -573,6 +573,8 @@ def ros1_node(
                                                                                "reconfiguration")] = 2.0,
     use_sim_time: Annotated[bool, typer.Option("--use-sim-time", help="set /use_sim_time: the node's clock "
                                                                       "follows /clock")] = False,
+    reorder_window: Annotated[float, typer.Option("--reorder-window", min=0.0, help="seconds each message is held "
+                                                  "to reach the core in stamp order (0: as it arrives)")] = 0.03,
     robot: RobotOption = None,
     out: LiveOutOption = None,
 ) -> None:
@@ -580,11 +582,10 @@ def ros1_node(
     from ctxnav.live import build_live_core
     from ctxnav.observe import ObserverSettings
     from ctxnav.ros1 import require_rospy
+    from ctxnav.ros1.node import NodeSettings, run_node
     from ctxnav.world.robot import resolve_robot
 
-    require_rospy()
-    from ctxnav.ros1.node import NodeSettings, run_node
-
+    # every option is checked before ROS 1's Python is made importable in this process
     if out is not None:
         check_out_dir(out)
     knowledge = None
@@ -596,9 +597,10 @@ def ros1_node(
                            observer_settings=ObserverSettings(robot=resolve_robot(robot)))
     if knowledge is None and core.supervisor is not None:
         knowledge = getattr(core.supervisor, "knowledge", None)
+    require_rospy()
     settings = NodeSettings(scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                             plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
-                            use_sim_time=use_sim_time)
+                            use_sim_time=use_sim_time, reorder_window_s=reorder_window)
     live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
     if out is not None:
         write_outputs(out, live)
@@ -635,9 +637,9 @@ def ros1_sim(
     from ctxnav.world.scenario import load_scenario
 
     try:
-        require_rospy()
         from ctxnav.ros1.sim import SimRobotSettings, run_sim
 
+        # every option is checked before ROS 1's Python is made importable in this process
         if out is not None:
             check_output_dir(out, "run")
         if record is not None:
@@ -647,6 +649,7 @@ def ros1_sim(
         get_configuration(config, load_configurations())
         mapping = load_reconfiguration_map(map_file)
         mapping.resolve(config)
+        require_rospy()
         summary = run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
                           nav_settings=settings, wait_s=wait, log=lambda m: console.print(m, highlight=False),
                           settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,

@@ -23,14 +23,16 @@ def ros1_missing() -> str | None:
     return can_isolate()
 
 
-def ros1_script(commands: dict[str, list[str]], out_dir: Path, *, master: bool = True) -> list[str]:
+def ros1_script(commands: dict[str, list[str]], out_dir: Path, *, master: bool = True,
+                daemons: tuple[str, ...] = ()) -> list[str]:
     """Return an ``unshare -n`` command running a rosmaster on a random loopback port, then ``commands``.
 
     Every process has ``ROS_MASTER_URI``/``ROS_IP`` on 127.0.0.1 and its ROS logs under ``out_dir``; each
-    writes ``NAME.log`` and ``NAME.pid`` there (``master`` for the rosmaster).
+    writes ``NAME.log`` and ``NAME.pid`` there (``master`` for the rosmaster). The script ends when the
+    commands other than ``daemons`` have; it then ends the daemons and the master by their PIDs.
     """
     port = random.randint(20000, 60000)  # any port is free in a fresh network namespace
     exports = {"ROS_MASTER_URI": f"http://127.0.0.1:{port}", "ROS_IP": "127.0.0.1",
                "ROS_HOME": str(out_dir / "ros_home"), "ROS_LOG_DIR": str(out_dir / "ros_log")}
     procs = {"master": [ROSMASTER, "--core", "-p", str(port), "-w", "2"]} if master else {}
-    return namespace_script({**procs, **commands}, out_dir, exports)
+    return namespace_script({**procs, **commands}, out_dir, exports, daemons=("master", *daemons))

@@ -11,19 +11,25 @@ import subprocess
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 pytest.importorskip("rclpy", reason="rclpy is not installed (pip install 'ctxnav[ros2]')")
 
 from ctxnav.models import train_models
 from ctxnav.models.synthetic import synthetic_campaign
+from ctxnav.observe import observe_bag
 from ctxnav.world.store import write_store
-from tests.ros2.helpers import can_isolate, cli, end, namespace_script, running
+from tests.ros2.helpers import can_isolate, cli, end, identical_share, namespace_script, running
 
 pytestmark = [pytest.mark.ros2, pytest.mark.slow]
 # dwa only: a Nav2 controller plugin cannot change kind (docs/live.md)
 CONFIGS = ("dwa_v1_a0_b0", "dwa_v2_a1_b0", "dwa_v2_a0_b1")
 MISSION_TIMEOUT_S = 600.0  # a cold numba cache compiles the stack first (about 2 min on 2 cores)
+IDENTICAL = 0.99  # share of the node's rows whose safety and narrowness equal observe-bag's on the MCAP bag
+COVERED = 0.5  # share of the bag's scans the node observed: it starts later, and on a loaded machine it lags (ROS 1)
+# or loses best-effort scans (ROS 2); the identity of the rows it has is the target
+DRAIN_S = 3.0
 
 
 @pytest.fixture(scope="module")
@@ -38,13 +44,14 @@ def test_mros_qm_adapts_the_sim_through_parameters(isolated: None, tmp_path: Pat
     train_models(synthetic_campaign(configs=CONFIGS, n_instances=2, steps=120, seed=1), models,
                  families=("linear", "polynomial"))
     scenario = write_store(tmp_path / "store", 1)
-    run_dir = tmp_path / "run"
+    run_dir, node_dir, bag = tmp_path / "run", tmp_path / "node", tmp_path / "mission_mcap"
     logs = tmp_path / "logs"
     logs.mkdir()
     argv = namespace_script({
-        "sim": cli("ros2", "sim", str(scenario), "--config", CONFIGS[0], "--rate", "4", "--out", str(run_dir)),
+        "sim": cli("ros2", "sim", str(scenario), "--config", CONFIGS[0], "--rate", "4", "--out", str(run_dir),
+                   "--record", str(bag)),
         "node": cli("ros2", "node", "--system", "mros_qm", "--models", str(models), "--use-sim-time",
-                    "--wait", str(MISSION_TIMEOUT_S)),
+                    "--wait", str(MISSION_TIMEOUT_S), "--out", str(node_dir)),
     }, logs)
     script = subprocess.Popen(argv)
     deadline = time.monotonic() + MISSION_TIMEOUT_S
@@ -56,6 +63,7 @@ def test_mros_qm_adapts_the_sim_through_parameters(isolated: None, tmp_path: Pat
                 break  # the sim ended without a run directory: no need to wait for the node
             started = started or alive
             time.sleep(0.5)
+        time.sleep(DRAIN_S)  # the node may still be working through the mission's last messages
         end(logs, "node")
         script.wait(timeout=30)
     finally:
@@ -75,3 +83,11 @@ def test_mros_qm_adapts_the_sim_through_parameters(isolated: None, tmp_path: Pat
     assert "applied in" in node_log, node_log
     assert "stopped;" in node_log, node_log  # SIGTERM ended the node cleanly
     assert "Traceback" not in sim_log + node_log
+    # the recorded MCAP bag reproduces the node's rows
+    live = pd.read_parquet(node_dir / "metrics.parquet")
+    live = live[live["safety"].notna()]  # rows of decisions skipped while no scan came have no metrics
+    observed = observe_bag(bag, tmp_path / "observed.parquet", costmap_topic="/local_costmap/costmap",
+                           plan_topic="/plan")
+    assert len(live) >= COVERED * len(observed), (len(live), len(observed))
+    for column in ("safety", *(c for c in observed.columns if c.startswith("narrowness"))):
+        assert identical_share(live, observed, column) >= IDENTICAL, column

@@ -38,6 +38,7 @@ from typing import Any
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
 from ctxnav.live.reconfig_map import ParameterValue
+from ctxnav.live.reorder import ReorderBuffer
 from ctxnav.ros1 import Ros1Error
 from ctxnav.ros2.node import APPLIED, REFUSED, TIMEOUT, safest_fallback
 
@@ -58,6 +59,7 @@ class NodeSettings:
     plan_topic: str = "/move_base/NavfnROS/plan"
     wait_s: float = 10.0  # for the master, the first message of every topic and the servers
     set_timeout_s: float = 2.0  # for one reconfiguration (configuration wait + update)
+    reorder_window_s: float = 0.03  # records held this long to be pushed in stamp order (ctxnav.live.reorder)
     use_sim_time: bool = False
     metrics_topic: str = "/ctxnav/metrics"
     adaptation_topic: str = "/ctxnav/adaptation"
@@ -121,7 +123,8 @@ class LiveNode:
         self.core, self.settings, self.knowledge, self._log = core, settings, knowledge, log
         self._c = convert
         self.received: dict[str, int] = {"scan": 0, "odom": 0, "costmap": 0, "plan": 0}
-        self.records: queue.Queue[Any] = queue.Queue()
+        self.records: queue.Queue[Any] = queue.Queue()  # (topic key, record or error, arrival s)
+        self.reorder = ReorderBuffer(settings.reorder_window_s)
         for key, cls, topic, to_record in (
                 ("scan", convert.NumpyLaserScan, settings.scan_topic, convert.scan_record),
                 ("odom", convert.Odometry, settings.odom_topic, convert.odom_record),
@@ -152,32 +155,41 @@ class LiveNode:
         def callback(msg: Any) -> None:
             self.received[key] += 1
             try:
-                self.records.put((key, to_record(msg)))
+                self.records.put((key, to_record(msg), time.monotonic()))
             except (LiveError, AttributeError, TypeError, ValueError) as err:
-                self.records.put((key, err))
+                self.records.put((key, err, time.monotonic()))
         return callback
 
     # --- the main thread ----------------------------------------------------------------------------
 
-    def process(self, timeout_s: float) -> None:
-        """Push the queued records into the core (waiting up to ``timeout_s`` for the first)."""
+    def process(self, timeout_s: float, *, final: bool = False) -> None:
+        """Push the records due into the core in stamp order (waiting up to ``timeout_s`` for one to arrive).
+
+        A malformed message is dropped and said at once; with ``final`` every held record is pushed.
+        """
         try:
-            item = self.records.get(timeout=timeout_s)
+            item = self.records.get(timeout=timeout_s) if timeout_s > 0 else self.records.get_nowait()
         except queue.Empty:
-            return
-        while True:
-            key, record = item
+            item = None
+        while item is not None:
+            key, record, arrived = item
             if isinstance(record, Exception):
                 self._drop(key, record)
             else:
-                try:
-                    self._handle(self.core.push(record))
-                except LiveError as err:  # a malformed message is dropped and said, the node goes on
-                    self._drop(key, err)
+                self.reorder.add(arrived, record.stamp_ns, (key, record))
             try:
                 item = self.records.get_nowait()
             except queue.Empty:
-                return
+                item = None
+        due = self.reorder.drain() if final else self.reorder.release(time.monotonic())
+        for key, record in due:
+            started = time.perf_counter()
+            try:
+                self._handle(self.core.push(record))
+            except LiveError as err:  # a malformed message is dropped and said, the node goes on
+                self._drop(key, err)
+            if key == "scan":
+                self.per_record_ms.append((time.perf_counter() - started) * 1e3)
 
     def _drop(self, key: str, err: Exception) -> None:
         self.dropped += 1
@@ -246,8 +258,8 @@ class LiveNode:
         from dynamic_reconfigure import DynamicReconfigureCallbackException, DynamicReconfigureParameterException
 
         params = dict(request.parameters)
-        if request.node not in self._clients and not self.server_up(request.node):
-            # the planner move_base has not loaded: its plugin reads these when it is loaded
+        if request.node in self._planner_nodes() and not self.server_up(request.node):
+            # a planner move_base has not loaded (or has unloaded): its plugin reads these when it is loaded
             for name, value in params.items():
                 rospy.set_param(f"{request.node.rstrip('/')}/{name}", value)
             return APPLIED, "on the parameter server (no dynamic_reconfigure server: planner not loaded)"
@@ -263,6 +275,13 @@ class LiveNode:
         if wrong:
             return REFUSED, "the server kept " + ", ".join(wrong[:3]) + (" ..." if len(wrong) > 3 else "")
         return APPLIED, ""
+
+    def _planner_nodes(self) -> set[str]:
+        """Return the nodes of the map's planners (not those that only select one)."""
+        mapping = self.core.reconfiguration_map
+        if mapping is None:
+            return set()
+        return {mapping.resolve(c).parameters.node for c in mapping.configs}
 
     def _send_next(self) -> None:
         if self._inflight is not None or not self._queue:
@@ -413,7 +432,7 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
             if time.monotonic() >= next_tick:
                 next_tick += TICK_PERIOD_S
                 live.tick()
-        live.process(timeout_s=0.0)
+        live.process(timeout_s=0.0, final=True)
         live._handle(core.flush())
         return live
     finally:

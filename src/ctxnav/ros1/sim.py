@@ -34,7 +34,7 @@ from ctxnav.nav.mission import SwitchRequest
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.suite import ObserverSuite
 from ctxnav.ros1 import Ros1Error
-from ctxnav.ros2.sim import Applied, execute_mission, match_configuration
+from ctxnav.ros2.sim import Applied, costmap_due, execute_mission, match_configuration
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 
@@ -173,6 +173,8 @@ class SimRobotSettings:
     odom_topic: str = "/odom"
     costmap_topic: str = "/move_base/local_costmap/costmap"
     plan_topic: str = "/move_base/NavfnROS/plan"
+    # costmap_2d's publish_frequency of the local costmap (configs/nav/paper.yaml: 10 Hz); 0: every cycle
+    costmap_period_s: float = 0.1
     record: Any = None  # a bag path
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -215,7 +217,12 @@ class SimRobot:
         self.servers = {node: Server(config_type(values), self._on_reconfigure(node, values), namespace=node)
                         for node, values in parameters.nodes().items()}
         self._wall0: float | None = None
+        self._next_costmap_t: float | None = None
         self.stop_requested = False
+
+    def costmap_due(self, t: float) -> bool:
+        """Return whether the local costmap is published in the cycle at ``t`` (every ``costmap_period_s``)."""
+        return costmap_due(self, t)
 
     def _on_reconfigure(self, node: str, initial: Mapping[str, ParameterValue]) -> Callable[[Any, int], Any]:
         names = list(initial)
@@ -250,12 +257,13 @@ class SimRobot:
         c, s = self._c, self.settings
         self.pub_clock.publish(c.clock_msg(stamp))
         # the plan's own stamp: when the global planner made it
-        messages = ((self.pub_scan, s.scan_topic, c.scan_msg(scan, stamp)),
+        messages = [(self.pub_scan, s.scan_topic, c.scan_msg(scan, stamp)),
                     (self.pub_odom, s.odom_topic, c.odom_msg(state, stamp)),
                     (self.pub_tf, "/tf", c.tf_msg(state, stamp)),
-                    (self.pub_costmap, s.costmap_topic, c.costmap_msg(local_costmap, stamp)),
+                    *(((self.pub_costmap, s.costmap_topic, c.costmap_msg(local_costmap, stamp)),)
+                      if self.costmap_due(t) else ()),
                     (self.pub_plan, s.plan_topic,
-                     c.plan_msg(plan, round(plan.stamp_s * NS) if plan is not None else stamp)))
+                     c.plan_msg(plan, round(plan.stamp_s * NS) if plan is not None else stamp))]
         for pub, topic, msg in messages:
             pub.publish(msg)
             if self.recorder is not None:

@@ -127,6 +127,8 @@ class SimRobotSettings:
     odom_topic: str = "/odom"
     costmap_topic: str = "/local_costmap/costmap"
     plan_topic: str = "/plan"
+    # costmap_2d's publish_frequency of the local costmap (configs/nav/paper.yaml: 10 Hz); 0: every cycle
+    costmap_period_s: float = 0.1
     record: Any = None  # a bag directory path (MCAP)
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -195,6 +197,7 @@ class SimRobot:
         self.executor.add_node(self.node)
         self.executor.add_node(self.controller)
         self._wall0: float | None = None
+        self._next_costmap_t: float | None = None
         self.stop_requested = False
 
     # --- StepObserver -----------------------------------------------------------------------------
@@ -215,7 +218,8 @@ class SimRobot:
         messages = [(self.pub_scan, s.scan_topic, c.scan_msg(scan, stamp)),
                     (self.pub_odom, s.odom_topic, c.odom_msg(state, stamp)),
                     *(((self.pub_tf, "/tf", c.tf_msg(state, stamp)),) if self.pub_tf is not None else ()),
-                    (self.pub_costmap, s.costmap_topic, c.costmap_msg(local_costmap, stamp)),
+                    *(((self.pub_costmap, s.costmap_topic, c.costmap_msg(local_costmap, stamp)),)
+                      if costmap_due(self, t) else ()),
                     (self.pub_plan, s.plan_topic,
                      c.plan_msg(plan, round(plan.stamp_s * NS) if plan is not None else stamp))]
         for pub, topic, msg in messages:
@@ -248,6 +252,24 @@ class SimRobot:
         self.executor.shutdown(timeout_sec=0.5)
         self.node.destroy_node()
         self.controller.destroy_node()
+
+
+def costmap_due(robot: Any, t: float) -> bool:
+    """Return whether a simulated robot publishes its local costmap in the cycle at ``t``.
+
+    The first cycle publishes; then one cycle per ``settings.costmap_period_s`` of sim time, as costmap_2d's
+    publish loop does at ``publish_frequency`` (it publishes the costmap of the latest update).
+    """
+    period = robot.settings.costmap_period_s
+    if period <= 0.0:
+        return True
+    if robot._next_costmap_t is not None and t < robot._next_costmap_t - 1e-9:
+        return False
+    nxt = t if robot._next_costmap_t is None else robot._next_costmap_t
+    while nxt <= t + 1e-9:
+        nxt += period
+    robot._next_costmap_t = nxt
+    return True
 
 
 def run_sim(scenario: Any, config: str, *, seed: int = 0, out: Any = None, rate: float = 1.0,
