@@ -56,6 +56,19 @@ def state_from_msg(msg: Any) -> RobotState:
                       float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z))
 
 
+def resolution_from_msg(value: float) -> float:
+    """Return an OccupancyGrid's float32 resolution as the decimal it was configured as (0.01, not 0.0099999998).
+
+    nav_msgs/MapMetaData carries the resolution as float32; costmap_2d's parameter was a double. The
+    shortest decimal that rounds to the same float32 recovers it (within float32 precision, 6e-8 relative),
+    so a grid at 0.01 m lines up with observer windows of whole centimetres as ctxnav's own costmaps do.
+    """
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        return value
+    return float(str(np.float32(value)))
+
+
 def costmap_from_msg(msg: Any) -> Costmap2D:
     """Convert a nav_msgs/OccupancyGrid (0..100, -1 unknown) into a ``Costmap2D`` with int8 costs.
 
@@ -72,7 +85,7 @@ def costmap_from_msg(msg: Any) -> Costmap2D:
         raise ObserverError(f"costmap data has {data.size} cells for width {width} x height {height}")
     if not (math.isfinite(info.resolution) and info.resolution > 0.0):
         raise ObserverError(f"costmap resolution must be > 0 m, got {info.resolution}")
-    return Costmap2D(data.reshape(height, width), float(info.resolution), float(info.origin.position.x),
+    return Costmap2D(data.reshape(height, width), resolution_from_msg(info.resolution), float(info.origin.position.x),
                      float(info.origin.position.y))
 
 

@@ -23,23 +23,24 @@ from typing import Any
 
 import numpy as np
 
+from ctxnav.live import OCCUPANCY_GRID, CostmapInput, OdometryInput, PlanInput, ScanInput, yaw_from_quaternion
+from ctxnav.nav.costmap import Costmap2D, to_occupancy_grid_values
+from ctxnav.nav.planner import GlobalPlan
+from ctxnav.observe.bag import resolution_from_msg
 from ctxnav.ros1.env import activate
+from ctxnav.sim.lidar import Scan
+from ctxnav.sim.robot import RobotState
 
 activate()
 
-import genpy  # noqa: E402  (after activate: Debian's ROS 1 Python)
+# after activate: Debian's ROS 1 Python
+import genpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Quaternion, TransformStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Odometry, Path  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 from std_msgs.msg import Header, String  # noqa: E402
-
-from ctxnav.live import OCCUPANCY_GRID, CostmapInput, OdometryInput, PlanInput, ScanInput, yaw_from_quaternion  # noqa: E402
-from ctxnav.nav.costmap import Costmap2D, to_occupancy_grid_values  # noqa: E402
-from ctxnav.nav.planner import GlobalPlan  # noqa: E402
-from ctxnav.sim.lidar import Scan  # noqa: E402
-from ctxnav.sim.robot import RobotState  # noqa: E402
 
 NS = 1_000_000_000
 ODOM_FRAME = "odom"
@@ -133,7 +134,8 @@ def costmap_record(msg: OccupancyGrid) -> CostmapInput:
     data = msg.data
     values = data if isinstance(data, np.ndarray) else np.frombuffer(bytes(data), dtype=np.int8) if isinstance(
         data, bytes | bytearray) else np.asarray(data, dtype=np.int8)
-    return CostmapInput(msg_stamp_ns(msg.header), values, int(info.width), int(info.height), float(info.resolution),
+    return CostmapInput(msg_stamp_ns(msg.header), values, int(info.width), int(info.height),
+                       resolution_from_msg(info.resolution),
                         float(info.origin.position.x), float(info.origin.position.y),
                         yaw_from_quaternion(q.x, q.y, q.z, q.w), OCCUPANCY_GRID, msg.header.frame_id)
 

@@ -29,6 +29,7 @@ from ctxnav.live import OCCUPANCY_GRID, CostmapInput, OdometryInput, PlanInput, 
 from ctxnav.live.reconfig_map import ParameterValue as Value
 from ctxnav.nav.costmap import Costmap2D, to_occupancy_grid_values
 from ctxnav.nav.planner import GlobalPlan
+from ctxnav.observe.bag import resolution_from_msg
 from ctxnav.ros2 import Ros2Error
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
@@ -87,7 +88,8 @@ def costmap_record(msg: OccupancyGrid) -> CostmapInput:
     q = info.origin.orientation
     data = msg.data
     values = np.frombuffer(data, dtype=np.int8) if isinstance(data, array.array) else np.asarray(data, dtype=np.int8)
-    return CostmapInput(msg_stamp_ns(msg.header), values, int(info.width), int(info.height), float(info.resolution),
+    return CostmapInput(msg_stamp_ns(msg.header), values, int(info.width), int(info.height),
+                       resolution_from_msg(info.resolution),
                         float(info.origin.position.x), float(info.origin.position.y),
                         yaw_from_quaternion(q.x, q.y, q.z, q.w), OCCUPANCY_GRID, msg.header.frame_id)
 

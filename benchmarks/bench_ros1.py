@@ -1,0 +1,216 @@
+"""ROS 1: one scan through the live node, and a reconfiguration request to the switch applied in ``ctxnav ros1 sim``.
+
+``ros1_scan_ms``: a scan, its odometry and a 500 × 500 local costmap at 0.01 m as ROS 1 wire bytes,
+deserialised with the node's genpy classes, converted to records and pushed through the live core running
+mros_qm over the 16 configurations (``bench_live``'s inputs and loop, a costmap with every scan: an upper
+bound); against ``ObserverSuite.observe`` alone on the same inputs, the two timed alternately.
+
+``ros1_reconfigure_ms``: the simulated robot runs store mission 1 with dwa_v1_a0_b0 at wall-clock pace
+(20 Hz control cycles) in a thread; a dynamic_reconfigure client in the same process sends
+``/move_base/DWAPlannerROS`` the 13 parameters of another dwa configuration, alternating between two, and
+the figure is the time from the call to the swap of the local planner between two control cycles. The
+baseline is the same call with the running configuration's parameters, from the call to the answer
+(accepted, no swap). A rosmaster on a random loopback port serves both; everything runs inside
+``unshare -n`` when it can (loopback only).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+START, OTHER = "dwa_v1_a0_b0", "dwa_v2_a1_b0"
+NODE = "/move_base/DWAPlannerROS"
+GAP_S = 0.25  # between requests: several control cycles, so each request waits for a fresh one
+
+
+def measure_scan(repeats: int) -> dict[str, float]:
+    """Return the medians (s) of one scan through deserialisation + conversion + core, and of the observers."""
+    import numpy as np
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_live import CELLS, RESOLUTION, STEP_NS, T0, live_core, scenes
+    from ctxnav.live import PlanInput
+    from ctxnav.observe import ObserverSuite
+    from ctxnav.ros1 import convert as c
+
+    steps = scenes()
+    xs = np.linspace(0.0, 30.0, 601)
+    plan_poses = np.column_stack([xs, np.zeros_like(xs), np.zeros_like(xs)])
+    wire = []
+    for s in steps:
+        grid = s.costmap.to_costmap()
+        # the wire costmap holds the OccupancyGrid values as they are (no second translation)
+        msg = c.NumpyOccupancyGrid(header=c.Header(), data=np.asarray(grid.costs, np.int8).ravel())
+        msg.info.width = msg.info.height = CELLS
+        msg.info.resolution, msg.info.origin.position.x = RESOLUTION, grid.origin_x
+        msg.info.origin.position.y, msg.info.origin.orientation.w = grid.origin_y, 1.0
+        wire.append((c.serialize(c.scan_msg(s.scan.to_scan(), 0)), c.serialize(c.odom_msg(s.odom.to_state(), 0)),
+                     c.serialize(msg)))
+    core = live_core()
+    core.push(PlanInput(T0, plan_poses))
+    clock = {"k": 0, "rows": 0}
+
+    def live() -> None:
+        k = clock["k"] = clock["k"] + 1
+        scan_b, odom_b, grid_b = wire[k % len(wire)]
+        stamp = T0 + k * STEP_NS
+        scan, odom, grid = (c.NumpyLaserScan().deserialize(scan_b), c.Odometry().deserialize(odom_b),
+                            c.NumpyOccupancyGrid().deserialize(grid_b))
+        for m in (scan, odom, grid):
+            m.header.stamp = c.time_msg(stamp)
+        out = core.push(c.scan_record(scan))
+        core.push(c.odom_record(odom))
+        core.push(c.costmap_record(grid))
+        clock["rows"] += len(out.rows)
+
+    suite = ObserverSuite()
+    converted = [(st.scan.to_scan(), st.odom.to_state(), st.costmap.to_costmap()) for st in steps]
+    plan = PlanInput(T0, plan_poses).to_plan()
+    base = {"k": 0}
+
+    def baseline() -> None:
+        k = base["k"] = base["k"] + 1
+        scan, state, costmap = converted[k % len(converted)]
+        suite.observe(0.05 * k, state, scan, plan, costmap)
+
+    for _ in range(50):
+        live()
+        baseline()
+    live_t, base_t = [], []
+    for _ in range(repeats):  # interleaved: both see the same load of a shared machine
+        t0 = time.perf_counter()
+        live()
+        t1 = time.perf_counter()
+        baseline()
+        live_t.append(t1 - t0)
+        base_t.append(time.perf_counter() - t1)
+    assert clock["rows"] >= repeats, "every scan must give a row"
+    return {"scan_s": statistics.median(live_t), "observe_s": statistics.median(base_t)}
+
+
+def measure_reconfigure(samples: int) -> dict[str, list[float]]:
+    """Run a rosmaster, the sim and a client in this process; return request → applied and round trips (ms)."""
+    port = random.randint(20000, 60000)
+    os.environ.update({"ROS_MASTER_URI": f"http://127.0.0.1:{port}", "ROS_IP": "127.0.0.1"})
+    tmp = tempfile.mkdtemp(prefix="bench_ros1_")
+    os.environ.setdefault("ROS_HOME", tmp)
+    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        return _reconfigure(samples, Path(tmp))
+    finally:
+        master.terminate()
+        master.wait(timeout=10)
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _reconfigure(samples: int, tmp: Path) -> dict[str, list[float]]:
+    from ctxnav.live import load_reconfiguration_map
+    from ctxnav.nav.configs import load_configurations
+    from ctxnav.nav.mission import MissionRunner
+    from ctxnav.observe import ObserverSuite
+    from ctxnav.ros1.node import connect_master
+    from ctxnav.ros1.sim import MoveBaseParameters, SimRobot
+    from ctxnav.world.scenario import load_scenario
+    from ctxnav.world.store import write_store
+
+    connect_master(30.0)
+    import rospy
+    from dynamic_reconfigure.client import Client
+
+    rospy.init_node("ctxnav_bench", disable_signals=True)
+    mapping = load_reconfiguration_map("move_base")
+    parameters = MoveBaseParameters(mapping, START)
+    robot = SimRobot(parameters, ObserverSuite(), log=lambda line: None)
+    scenario = load_scenario(write_store(tmp / "store", 1))
+    runner = MissionRunner(scenario, load_configurations())
+    errors: list[BaseException] = []
+
+    def mission() -> None:
+        try:
+            runner.run(START, seed=0, observer=robot, supervisor=robot)
+        except KeyboardInterrupt:
+            pass
+        except BaseException as err:  # reported by the main thread
+            errors.append(err)
+
+    thread = threading.Thread(target=mission, daemon=True)
+    thread.start()
+    client = Client(NODE, timeout=30.0)
+    for get in (client.get_configuration, client.get_parameter_descriptions, client.get_group_descriptions):
+        if get(timeout=30.0) is None:
+            raise RuntimeError(f"{NODE}: no configuration within 30 s")
+    while robot._wall0 is None and not errors:  # the first control cycle (numba-compiled stack) has run
+        time.sleep(0.05)
+
+    def call(config: str) -> tuple[float, float]:
+        params = dict(mapping.resolve(config).parameters.parameters)
+        sent = time.perf_counter()
+        client.update_configuration(params)
+        return sent, time.perf_counter()
+
+    switch_ms, round_trip_ms = [], []
+    target = OTHER
+    for _ in range(samples):
+        if errors or not thread.is_alive():
+            break
+        before = len(parameters.applied)
+        sent, _ = call(target)
+        deadline = time.perf_counter() + 2.0
+        while len(parameters.applied) == before and time.perf_counter() < deadline:
+            time.sleep(0.0005)
+        if len(parameters.applied) > before:
+            switch_ms.append((parameters.applied[-1].applied_wall_s - sent) * 1e3)
+            target = START if target == OTHER else OTHER
+        time.sleep(GAP_S)
+        sent, answered = call(parameters.running)
+        round_trip_ms.append((answered - sent) * 1e3)
+        time.sleep(GAP_S)
+    robot.stop_requested = True
+    thread.join(timeout=10.0)
+    if errors:
+        raise errors[0]
+    rospy.signal_shutdown("bench done")
+    return {"switch_ms": switch_ms, "round_trip_ms": round_trip_ms}
+
+
+def run(quick: bool = False) -> list[dict]:
+    """Measure a scan through the ROS 1 node, and request → applied in the sim against a bare round trip."""
+    from ctxnav.ros1 import require_rospy
+
+    from harness import result
+
+    require_rospy()  # in this process only to say what is missing; the measurements run in a child
+    samples, repeats = (10, 300) if quick else (30, 3000)
+    code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_ros1; "
+            f"print('RESULT ' + json.dumps({{**bench_ros1.measure_scan({repeats}), "
+            f"**bench_ros1.measure_reconfigure({samples})}}))")
+    isolated = shutil.which("unshare") is not None and shutil.which("ip") is not None and subprocess.run(
+        ["unshare", "-n", "true"], capture_output=True).returncode == 0
+    argv = (["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", sys.executable, "-c", code]
+            if isolated else [sys.executable, "-c", code])
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=900)
+    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+    if done.returncode != 0 or not lines:
+        raise RuntimeError(f"bench_ros1 child failed ({done.returncode}): {done.stderr[-2000:]}")
+    data = json.loads(lines[-1].removeprefix("RESULT "))
+    switch, base = data["switch_ms"], data["round_trip_ms"]
+    switch_med, base_med = statistics.median(switch), statistics.median(base)
+    scan_ms, observe_ms = data["scan_s"] * 1e3, data["observe_s"] * 1e3
+    return [result("ros1_scan_ms", scan_ms, "ms", baseline="ObserverSuite.observe alone",
+                   baseline_value=round(observe_ms, 4), ratio=round(scan_ms / observe_ms, 2), budget_ms=2.0,
+                   costmap="500x500 @ 0.01 m", system="mros_qm", configurations=16),
+            result("ros1_reconfigure_ms", switch_med, "ms", baseline="update_configuration round trip",
+                   baseline_value=round(base_med, 3), ratio=round(switch_med / base_med, 2), target_ms=60.0,
+                   samples=len(switch), p90_ms=round(sorted(switch)[int(0.9 * (len(switch) - 1))], 3),
+                   max_ms=round(max(switch), 3), isolated=isolated, parameters=13, rate=1.0)]
