@@ -22,11 +22,13 @@ demo: $(VENV)/.base
 	$(BIN)/ctxnav reproduce --quick --out demo_out
 
 # Debian 12's ROS 1 Python (rospy, rosmaster, dynamic_reconfigure, messages) for the ros1 tests, when missing and
-# installable (root, apt-get); about 1 min and 170 MB. Elsewhere the ros1 tests skip.
-ROS1_DEBS := ros-core python3-rospy python3-rostopic python3-dynamic-reconfigure python3-sensor-msgs \
+# installable (root, apt-get): 36 packages, 142 MB (mostly a Boost development package the message packages
+# depend on). Elsewhere the ros1 tests skip.
+ROS1_DEBS := python3-rosmaster python3-rospy python3-dynamic-reconfigure python3-sensor-msgs \
 	python3-nav-msgs python3-geometry-msgs python3-std-msgs python3-diagnostic-msgs python3-tf2-msgs
 ros1-debs:
-	@if [ -d /usr/lib/python3/dist-packages/dynamic_reconfigure ] && command -v rosmaster >/dev/null; then :; \
+	@if [ -d /usr/lib/python3/dist-packages/dynamic_reconfigure ] && [ -d /usr/lib/python3/dist-packages/tf2_msgs ] \
+		&& command -v rosmaster >/dev/null; then :; \
 	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
 		(timeout 120 apt-get update -qq || true) && DEBIAN_FRONTEND=noninteractive timeout 600 apt-get install \
 			-y -qq --no-install-recommends $(ROS1_DEBS) >/dev/null; \

@@ -52,6 +52,6 @@ def test_a_wrong_message_type_is_named(ros1: None, tmp_path: Path) -> None:
               "rospy.init_node('talker'); p = rospy.Publisher('/scan', String, queue_size=1)\n"
               "end = time.monotonic() + 60\n"
               "while not rospy.is_shutdown() and time.monotonic() < end: p.publish(String(data='x')); time.sleep(0.05)")
-    line, _ = node_error(tmp_path, {"talker": [sys.executable, "-c", talker], "node": cli(*NODE, "--wait", "6")},
+    line, _ = node_error(tmp_path, {"talker": [sys.executable, "-c", talker], "node": cli(*NODE, "--wait", "4")},
                          daemons=("talker",))
     assert "error: --scan-topic /scan: published as std_msgs/String, expected sensor_msgs/LaserScan" in line, line

@@ -30,7 +30,7 @@ MISSION_TIMEOUT_S = 600.0  # a cold numba cache compiles the stack first (about 
 IDENTICAL = 0.99  # share of the node's rows whose safety and narrowness equal observe-bag's
 COVERED = 0.5  # share of the bag's scans the node observed: it starts later, and on a loaded machine it lags (ROS 1)
 # or loses best-effort scans (ROS 2); the identity of the rows it has is the target
-DRAIN_S = 3.0
+DRAIN_S = 2.0
 
 
 def test_identical_share_compares_rows_by_stamp() -> None:
@@ -52,7 +52,7 @@ def test_mros_qm_adapts_the_sim_through_dynamic_reconfigure(tmp_path: Path) -> N
     logs = tmp_path / "logs"
     logs.mkdir()
     argv = ros1_script({
-        "sim": cli("ros1", "sim", str(scenario), "--config", CONFIGS[0], "--rate", "2", "--out", str(run_dir),
+        "sim": cli("ros1", "sim", str(scenario), "--config", CONFIGS[0], "--rate", "3", "--out", str(run_dir),
                    "--record", str(bag), "--wait", "60"),
         "node": cli("ros1", "node", "--system", "mros_qm", "--models", str(models), "--use-sim-time",
                     "--wait", str(MISSION_TIMEOUT_S), "--out", str(node_dir)),

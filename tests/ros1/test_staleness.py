@@ -4,6 +4,7 @@ the same loop on fresh scans does."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -90,7 +91,9 @@ def test_scans_older_than_half_a_second_never_adapt(tmp_path: Path) -> None:
     data = json.loads(lines[-1].removeprefix("RESULT "))
     # rows are computed and published, but every reasoning slot (1 s) is skipped with the reason
     assert data["rows"] > 20 and data["skipped"] >= 2, data
-    assert data["reasons"] == ["scan 0.8 s old (> 0.5 s)"], data
+    # the scan's age against the newest stamp: the lag, or one cycle more when the next odometry came first
+    ages = [float(re.fullmatch(r"scan (\S+) s old \(> 0\.5 s\)", r).group(1)) for r in data["reasons"]]
+    assert ages and all(LAG_S <= a <= LAG_S + 0.1 for a in ages), data["reasons"]
     assert data["requests"] == 0 and data["outcomes"] == 0, data
     assert data["fresh_requests"] >= 1, data  # the same loop on fresh scans does switch
-    assert any("decision skipped: scan 0.8 s old (> 0.5 s)" in line for line in data["logs"]), data["logs"]
+    assert any("decision skipped: scan 0.8" in line for line in data["logs"]), data["logs"]
