@@ -71,4 +71,4 @@ def test_without_ros1_the_commands_say_what_to_install(tmp_path) -> None:
     assert done.returncode == 2, done.stdout + done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ctxnav ros1: rospy, rosgraph, genpy"), done.stderr
-    assert "apt-get install --no-install-recommends ros-core python3-rospy" in lines[0]
+    assert "apt-get install --no-install-recommends python3-rosmaster python3-rospy" in lines[0]

@@ -23,5 +23,6 @@ def require_rospy() -> None:
     missing = missing_packages()
     if missing:
         raise Ros1Error(f"ctxnav ros1: {', '.join(missing)} not importable (apt-get install --no-install-recommends "
-                        "ros-core python3-rospy python3-dynamic-reconfigure python3-sensor-msgs python3-nav-msgs "
-                        "python3-diagnostic-msgs python3-tf2-msgs, or source a ROS 1 distribution; see docs/live.md)")
+                        "python3-rosmaster python3-rospy python3-dynamic-reconfigure python3-sensor-msgs "
+                        "python3-nav-msgs python3-geometry-msgs python3-diagnostic-msgs python3-tf2-msgs, or source "
+                        "a ROS 1 distribution; see docs/live.md)")

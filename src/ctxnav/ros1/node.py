@@ -98,6 +98,27 @@ def connect_master(wait_s: float) -> None:
             time.sleep(0.1)
 
 
+def warm_up(core: LiveCore) -> None:
+    """Run the core's observers once on made-up records, so numba's compiled code is loaded before messages queue.
+
+    A separate suite with the core's settings: the core's own observers (whose performance window keeps
+    history) never see these records.
+    """
+    import numpy as np
+
+    from ctxnav.live import OCCUPANCY_GRID, CostmapInput, OdometryInput, PlanInput, ScanInput
+    from ctxnav.observe.suite import ObserverSuite
+
+    ranges = np.full(360, 2.0, dtype=np.float32)
+    scan = ScanInput(0, ranges, -np.pi, 2 * np.pi / 360, 0.1, 10.0).to_scan()
+    for cells, resolution in ((500, 0.01), (100, 0.05)):
+        grid = CostmapInput(0, np.zeros(cells * cells, np.int8), cells, cells, resolution, -2.5, -2.5,
+                            encoding=OCCUPANCY_GRID).to_costmap()
+        plan = PlanInput(0, np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])).to_plan()
+        ObserverSuite(core.suite.settings).observe(0.0, OdometryInput(0, 0.0, 0.0, 0.0).to_state(), scan, plan,
+                                                   grid)
+
+
 def same_value(a: Any, b: ParameterValue) -> bool:
     """Return whether a server's answer ``a`` is the requested value ``b`` (floats up to rounding)."""
     if isinstance(b, bool | str) or isinstance(a, bool | str):
@@ -407,6 +428,7 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
         stop["now"] = True
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    warm_up(core)
     rospy.init_node(settings.node_name, disable_signals=True)
     live: LiveNode | None = None
     try:
