@@ -575,6 +575,7 @@ def ros1_node(
                                                                       "follows /clock")] = False,
     reorder_window: Annotated[float, typer.Option("--reorder-window", min=0.0, help="seconds each message is held "
                                                   "to reach the core in stamp order (0: as it arrives)")] = 0.03,
+    node_name: Annotated[str, typer.Option("--node-name", help="ROS node name (one per master)")] = "ctxnav",
     robot: RobotOption = None,
     out: LiveOutOption = None,
 ) -> None:
@@ -600,7 +601,7 @@ def ros1_node(
     require_rospy()
     settings = NodeSettings(scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
                             plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
-                            use_sim_time=use_sim_time, reorder_window_s=reorder_window)
+                            use_sim_time=use_sim_time, reorder_window_s=reorder_window, node_name=node_name)
     live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
     if out is not None:
         write_outputs(out, live)

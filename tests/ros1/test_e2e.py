@@ -52,7 +52,7 @@ def test_mros_qm_adapts_the_sim_through_dynamic_reconfigure(tmp_path: Path) -> N
     logs = tmp_path / "logs"
     logs.mkdir()
     argv = ros1_script({
-        "sim": cli("ros1", "sim", str(scenario), "--config", CONFIGS[0], "--rate", "3", "--out", str(run_dir),
+        "sim": cli("ros1", "sim", str(scenario), "--config", CONFIGS[0], "--rate", "4", "--out", str(run_dir),
                    "--record", str(bag), "--wait", "60"),
         "node": cli("ros1", "node", "--system", "mros_qm", "--models", str(models), "--use-sim-time",
                     "--wait", str(MISSION_TIMEOUT_S), "--out", str(node_dir)),
