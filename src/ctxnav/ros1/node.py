@@ -32,13 +32,15 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
+
+from pydantic import Field
 
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
 from ctxnav.live.reconfig_map import ParameterValue
 from ctxnav.live.reorder import ReorderBuffer
+from ctxnav.live.settings import NodeSettings as BaseNodeSettings
 from ctxnav.ros1 import Ros1Error
 from ctxnav.ros2.node import APPLIED, REFUSED, TIMEOUT, safest_fallback
 
@@ -49,23 +51,14 @@ TYPES = {"scan": "sensor_msgs/LaserScan", "odom": "nav_msgs/Odometry", "costmap"
          "plan": "nav_msgs/Path"}
 
 
-@dataclass(frozen=True)
-class NodeSettings:
+class NodeSettings(BaseNodeSettings):
     """Topics, waits and timeouts of the live node (defaults: move_base's topics)."""
 
-    scan_topic: str = "/scan"
-    odom_topic: str = "/odom"
-    costmap_topic: str = "/move_base/local_costmap/costmap"
-    plan_topic: str = "/move_base/NavfnROS/plan"
-    wait_s: float = 10.0  # for the master, the first message of every topic and the servers
-    set_timeout_s: float = 2.0  # for one reconfiguration (configuration wait + update)
-    reorder_window_s: float = 0.03  # records held this long to be pushed in stamp order (ctxnav.live.reorder)
-    use_sim_time: bool = False
-    metrics_topic: str = "/ctxnav/metrics"
-    adaptation_topic: str = "/ctxnav/adaptation"
-    node_name: str = "ctxnav"
-    topic_options: dict[str, str] = field(default_factory=lambda: {
-        "scan": "--scan-topic", "odom": "--odom-topic", "costmap": "--costmap-topic", "plan": "--plan-topic"})
+    costmap_topic: str = Field("/move_base/local_costmap/costmap", min_length=1)
+    plan_topic: str = Field("/move_base/NavfnROS/plan", min_length=1)
+    wait_s: float = Field(10.0, gt=0.0)  # for the master, the first message of every topic and the servers
+    set_timeout_s: float = Field(2.0, gt=0.0)  # for one reconfiguration (configuration wait + update)
+    reorder_window_s: float = Field(0.03, ge=0.0)  # records held this long to be pushed in stamp order
 
 
 def master_uri() -> str:

@@ -24,11 +24,13 @@ import math
 import threading
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
+from pydantic import Field
+
 from ctxnav.live.reconfig_map import ParameterValue, ReconfigurationMap
+from ctxnav.live.settings import SimRobotSettings as BaseSimRobotSettings
 from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.mission import SwitchRequest
 from ctxnav.nav.planner import GlobalPlan
@@ -164,19 +166,11 @@ def config_type(values: Mapping[str, ParameterValue]) -> SimpleNamespace:
                            level={k: 0 for k in values}, type=types, all_level=0)
 
 
-@dataclass
-class SimRobotSettings:
-    """Topics and pacing of the simulated ROS 1 robot (defaults: move_base's)."""
+class SimRobotSettings(BaseSimRobotSettings):
+    """Topics and pacing of the simulated ROS 1 robot (defaults: move_base's topics)."""
 
-    rate: float = 1.0
-    scan_topic: str = "/scan"
-    odom_topic: str = "/odom"
-    costmap_topic: str = "/move_base/local_costmap/costmap"
-    plan_topic: str = "/move_base/NavfnROS/plan"
-    # costmap_2d's publish_frequency of the local costmap (configs/nav/paper.yaml: 10 Hz); 0: every cycle
-    costmap_period_s: float = 0.1
-    record: Any = None  # a bag path
-    extra: dict[str, Any] = field(default_factory=dict)
+    costmap_topic: str = Field("/move_base/local_costmap/costmap", min_length=1)
+    plan_topic: str = Field("/move_base/NavfnROS/plan", min_length=1)
 
 
 class SimRobot:

@@ -24,34 +24,16 @@ import signal
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
+from ctxnav.live.settings import NodeSettings
 from ctxnav.ros2 import Ros2Error
 
 NS = 1_000_000_000
 TICK_PERIOD_S = 0.1
 APPLIED, REFUSED, TIMEOUT = "applied", "refused", "timeout"
-
-
-@dataclass(frozen=True)
-class NodeSettings:
-    """Topics, waits and timeouts of the live node."""
-
-    scan_topic: str = "/scan"
-    odom_topic: str = "/odom"
-    costmap_topic: str = "/local_costmap/costmap"
-    plan_topic: str = "/plan"
-    wait_s: float = 10.0  # for the first message of every topic and the parameter services
-    set_timeout_s: float = 2.0  # for one set_parameters_atomically call
-    use_sim_time: bool = False
-    metrics_topic: str = "/ctxnav/metrics"
-    adaptation_topic: str = "/ctxnav/adaptation"
-    node_name: str = "ctxnav"
-    topic_options: dict[str, str] = field(default_factory=lambda: {
-        "scan": "--scan-topic", "odom": "--odom-topic", "costmap": "--costmap-topic", "plan": "--plan-topic"})
 
 
 def safest_fallback(knowledge: KnowledgeBase | None, candidates: list[str], refused: set[str]) -> str | None:

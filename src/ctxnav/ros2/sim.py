@@ -21,10 +21,11 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from ctxnav.live.reconfig_map import ParameterValue, ReconfigurationMap
+from ctxnav.live.settings import SimRobotSettings
 from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.mission import SwitchRequest
 from ctxnav.nav.planner import GlobalPlan
@@ -116,21 +117,6 @@ class ControllerParameters:
         self.applied.append(Applied(config, accepted, self._clock(), t))
         previous, self.running = self.running, config
         return SwitchRequest(config, f"{self.node} parameters set", {"from_parameters": True, "previous": previous})
-
-
-@dataclass
-class SimRobotSettings:
-    """Topics and pacing of the simulated ROS 2 robot."""
-
-    rate: float = 1.0
-    scan_topic: str = "/scan"
-    odom_topic: str = "/odom"
-    costmap_topic: str = "/local_costmap/costmap"
-    plan_topic: str = "/plan"
-    # costmap_2d's publish_frequency of the local costmap (configs/nav/paper.yaml: 10 Hz); 0: every cycle
-    costmap_period_s: float = 0.1
-    record: Any = None  # a bag directory path (MCAP)
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class SimRobot:
