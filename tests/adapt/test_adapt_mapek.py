@@ -124,13 +124,42 @@ def test_no_switch_back_once_the_environment_is_benign_again() -> None:
     assert switches == [(1.0, "mid")] and config == "mid"
 
 
-def test_picks_the_safest_when_no_design_meets_the_nfr() -> None:
+SAFEST = MetacontrollerSettings(no_candidate="safest")
+
+
+def test_mros_adapts_nothing_when_no_design_meets_the_nfr() -> None:
     mc = Metacontroller(kb(), models=line_models())
+    # od 0.9: fast 0 (clipped), mid 0.1, safe 0.55 -> all below 0.6: MROS finds no function design
+    switches, _ = drive(mc, lambda t: metrics(od=0.9), "fast", 3.0)
+    assert switches == []
+    assert mc.grounding is not None and mc.grounding.status is GroundingStatus.IN_ERROR
+    decision = mc.analyze_and_plan(3.0)
+    assert decision.in_error and decision.chosen is None and decision.rule is None
+
+
+def test_picks_the_safest_when_no_design_meets_the_nfr_with_ctxnavs_rule() -> None:
+    mc = Metacontroller(kb(), models=line_models(), settings=SAFEST)
     # od 0.9: fast 0 (clipped), mid 0.1, safe 0.55 -> all below 0.6
     switches, _ = drive(mc, lambda t: metrics(od=0.9), "fast", 1.0)
     assert switches == [(1.0, "safe")]
     assert mc.adaptations[0].rule == "safest"
     assert mc.adaptations[0].predicted_from["safety"] == 0.0
+
+
+def test_a_blocked_robot_walks_the_designs_that_meet_the_nfr_then_stays() -> None:
+    # in contact every design measures safety 0: each is logged in turn (MROS' fd_error_log); by their
+    # estimates fast, mid and safe all meet 0.6, so the walk is fast -> mid -> safe, then no design is left
+    mc = Metacontroller(kb(), models=None)
+    switches, _ = drive(mc, lambda t: metrics(safety=0.0), "fast", 6.0)
+    assert switches == [(1.0, "mid"), (2.0, "safe")]
+    # with the models only the designs predicted to meet 0.6 in this environment are candidates
+    mc = Metacontroller(kb(), models=line_models())
+    switches, _ = drive(mc, lambda t: metrics(safety=0.0, od=0.3), "fast", 6.0)
+    assert switches == [(1.0, "mid"), (2.0, "safe")]
+    mc = Metacontroller(kb(), models=line_models())
+    # od 0.45: fast 0.1, mid 0.55, safe 0.775 -> safe alone is a candidate; once it is logged nothing is left
+    switches, _ = drive(mc, lambda t: metrics(safety=0.0, od=0.45), "fast", 6.0)
+    assert switches == [(1.0, "safe")]
 
 
 def test_running_safest_design_in_error_keeps_running_without_request() -> None:
@@ -179,7 +208,8 @@ def test_measured_violation_excludes_the_running_design_even_if_predicted_fine()
 
 def test_performance_nfr_restricts_the_candidates() -> None:
     knowledge = kb(nfrs=(NFR("safety", 0.6), NFR("performance", 0.5)))
-    mc = Metacontroller(knowledge, models=line_models())
+    assert drive(Metacontroller(knowledge, models=line_models()), lambda t: metrics(od=0.45), "fast", 1.0)[0] == []
+    mc = Metacontroller(knowledge, models=line_models(), settings=SAFEST)
     # od 0.45: fast 0.1, mid 0.55, safe 0.775 -> only safe meets safety, but safe's performance 0.3 < 0.5
     switches, _ = drive(mc, lambda t: metrics(od=0.45), "fast", 1.0)
     assert switches == [(1.0, "safe")]
@@ -333,7 +363,7 @@ def test_settings_forbid_unknown_fields() -> None:
 
 
 def reference_choice(estimates: Mapping[str, Mapping[str, float]], predicted: Mapping[str, float],
-                     running: str, measured_safety: float, nfr: float) -> str | None:
+                     running: str, measured_safety: float, nfr: float, no_candidate: str) -> str | None:
     """Return the design the spec prescribes, written out plainly (the oracle of the fast loop)."""
     measured_error = measured_safety < nfr
     if not (measured_error or predicted[running] < nfr):
@@ -342,6 +372,8 @@ def reference_choice(estimates: Mapping[str, Mapping[str, float]], predicted: Ma
     if candidates:
         best = max(estimates[c]["performance"] for c in candidates)
         return next(c for c in candidates if estimates[c]["performance"] == best)
+    if no_candidate == "keep":
+        return None
     pool = [c for c in estimates if not (measured_error and c == running)]
     top = max((predicted[c], estimates[c]["performance"]) for c in pool)
     return next(c for c in pool if (predicted[c], estimates[c]["performance"]) == top)
@@ -351,20 +383,22 @@ def reference_choice(estimates: Mapping[str, Mapping[str, float]], predicted: Ma
 @given(slopes=st.lists(st.sampled_from([0.0, 0.5, 1.0, 1.5, 2.0, 3.0]), min_size=4, max_size=4),
        perfs=st.lists(st.sampled_from([0.2, 0.4, 0.6, 0.8]), min_size=4, max_size=4),
        od=st.sampled_from([0.05, 0.2, 0.35, 0.5]), measured=st.sampled_from([0.3, 0.59, 0.6, 1.0]),
-       running=st.integers(0, 3))
+       running=st.integers(0, 3), no_candidate=st.sampled_from(["keep", "safest"]))
 def test_plan_matches_the_plain_reference(slopes: list[float], perfs: list[float], od: float, measured: float,
-                                          running: int) -> None:
+                                          running: int, no_candidate: str) -> None:
     names = ["a", "b", "c", "d"]
     estimates = {n: {"safety": 0.7, "performance": p} for n, p in zip(names, perfs, strict=True)}
     models = {n: LineModel(s) for n, s in zip(names, slopes, strict=True)}
-    mc = Metacontroller(KnowledgeBase.from_estimates(estimates), models=models)
+    mc = Metacontroller(KnowledgeBase.from_estimates(estimates), models=models,
+                        settings=MetacontrollerSettings(no_candidate=no_candidate))
     for k in range(21):
         mc.on_cycle(k * DT, metrics(safety=measured, od=od), names[running])
     decision = mc.analyze_and_plan(1.0)
     # the oracle starts from the smoothed inputs so that it checks Analyze + Plan, not float rounding
     od_mean = decision.environment["od_front_1m"]
     predicted = {n: min(1.0, max(0.0, 1.0 - s * od_mean)) for n, s in zip(names, slopes, strict=True)}
-    expected = reference_choice(estimates, predicted, names[running], decision.measured["safety"], 0.6)
+    expected = reference_choice(estimates, predicted, names[running], decision.measured["safety"], 0.6,
+                                no_candidate)
     assert decision.chosen == expected
 
 

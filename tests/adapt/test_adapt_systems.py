@@ -37,7 +37,7 @@ def test_start_configurations() -> None:
 
 
 @pytest.mark.parametrize(("system", "message"), [
-    ("mros-qm", r"unknown system 'mros-qm' \(valid: fixed:<config>, mros, mros_qm\)"),
+    ("mros-qm", r"unknown system 'mros-qm' \(valid: fixed:<config>, mros, mros_qm, random, oracle\)"),
     ("", "unknown system ''"),
     ("fixed:", "system 'fixed:': missing configuration after 'fixed:'"),
     ("MROS", "unknown system 'MROS'")])

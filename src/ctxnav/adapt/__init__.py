@@ -23,7 +23,15 @@ from ctxnav.adapt.mapek import (
     SafetyPredictor,
     Violation,
 )
-from ctxnav.adapt.systems import make_supervisor, parse_system, start_config, system_label
+from ctxnav.adapt.systems import (
+    HindsightRun,
+    RandomDesigns,
+    make_supervisor,
+    oracle_choice,
+    parse_system,
+    start_config,
+    system_label,
+)
 
 __all__ = [
     "NFR",
@@ -36,15 +44,18 @@ __all__ = [
     "FunctionDesign",
     "FunctionGrounding",
     "GroundingStatus",
+    "HindsightRun",
     "KnowledgeBase",
     "Metacontroller",
     "MetacontrollerSettings",
     "Objective",
     "QualityAttribute",
+    "RandomDesigns",
     "SafetyPredictor",
     "Violation",
     "load_knowledge",
     "make_supervisor",
+    "oracle_choice",
     "parse_system",
     "read_estimates",
     "start_config",

@@ -9,21 +9,26 @@ Semantics, cycle by cycle (``on_cycle`` is called every 50 ms control cycle):
 - **Monitor** every ``monitor_period_s`` (0.1 s = 10 Hz, first sample at the first cycle): the observer
   column of every quality attribute and every quality-model feature is pushed into a moving average of
   the last ``smoothing_samples`` samples (non-finite samples are skipped).
-- **Analyze** every ``reasoning_period_s`` (1 s), first one period after the first cycle. The objective is
-  in error when a smoothed measured QA value is below its NFR, or (with models) when the predicted safety
-  of the running design in the current (smoothed) environment is below a safety NFR. A QA with no finite
-  sample yet is not judged. A measured violation puts the running design in the error log (MROS'
-  ``fd_error_log``): it is excluded from the Plan for ``error_memory_s`` (default: the rest of the
-  mission), because its static estimates evidently do not hold here.
+- **Analyze** every ``reasoning_period_s`` (1 s; the paper's protocol ran 0.6 s), first one period after the
+  first cycle. The objective is in error when a smoothed measured QA value is below its NFR, or (with models)
+  when the predicted safety of the running design in the current (smoothed) environment is below a safety
+  NFR. A QA with no finite sample yet is not judged. A measured violation puts the running design in the
+  error log (MROS' ``fd_error_log``): it is excluded from the Plan for ``error_memory_s`` (default: the rest
+  of the mission), because its static estimates evidently do not hold here.
 - **Plan** only when the objective is in error. Expected QA values of a design: the model prediction for
   safety (with models and a known environment), the static campaign estimate otherwise. Among the designs
   not in the error log whose expected values meet every NFR, pick the highest utility (static estimate of
   ``knowledge.utility``, i.e. performance); ties go to the first in knowledge-base order. If none meets
-  them, pick the safest (highest expected safety, then utility, then order) among the designs not in the
+  them, MROS finds no function design and adapts nothing: the running design keeps running in error
+  (``no_candidate="keep"``, the default). ``no_candidate="safest"`` (ctxnav's own rule, off by default)
+  instead picks the safest (highest expected safety, then utility, then order) among the designs not in the
   error log, or among all designs when every one is logged.
-- **Execute** only when the chosen design differs from the running one: log an ``ExecutedAdaptation`` and return
-  a ``SwitchRequest`` with ``delay_s = reconfiguration_delay_s``. A design that is in error but is still
-  the best choice keeps running (status ``in_error``, no request).
+- **Execute** only when the chosen design differs from the running one: log an ``ExecutedAdaptation`` and
+  return a ``SwitchRequest`` for the configured executor: ``hot`` (``delay_s = reconfiguration_delay_s``)
+  or ``relaunch`` (move_base restarted, ``delay_s = relaunch_s``). MROS executes synchronously: while an
+  execution that holds the robot lasts, the loop neither monitors nor reasons; when it is over the new
+  design's grounding starts and the next Analyze is one reasoning period later. A design that is in error
+  but is still the best choice keeps running (status ``in_error``, no request).
 
 Missing models (a design without one, unless ``allow_partial_models``) or a model that raises or returns
 a non-number switch the metacontroller to static estimates for the rest of the mission, with one
@@ -39,12 +44,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ctxnav.adapt.errors import AdaptError
 from ctxnav.adapt.knowledge import SAFETY, FunctionGrounding, GroundingStatus, KnowledgeBase
 from ctxnav.adapt.monitor import Monitor, PeriodicTimer
-from ctxnav.nav.mission import SwitchRequest
+from ctxnav.nav.mission import EXECUTORS, HOT, RELAUNCH, SwitchRequest
 
 MEASURED = "measured"
 PREDICTED = "predicted"
@@ -52,6 +57,12 @@ SOURCE_MODELS = "models"
 SOURCE_ESTIMATES = "estimates"
 RULE_UTILITY = "utility"
 RULE_SAFEST = "safest"
+NO_CANDIDATE_KEEP = "keep"  # MROS: no function design meets the NFRs, so nothing is adapted
+NO_CANDIDATE_SAFEST = "safest"  # ctxnav's own rule: switch to the safest design left
+# what the paper's MROS set-up ran: a 0.6 s reasoning period; each switch killed move_base, slept 2 s and
+# started it again (the launch took up to 6 s more), so 2 s is the part every relaunch took
+PAPER_REASONING_PERIOD_S = 0.6
+DEFAULT_RELAUNCH_S = 2.0
 
 
 class SafetyPredictor(Protocol):
@@ -72,8 +83,32 @@ class MetacontrollerSettings(BaseModel):
     reasoning_period_s: float = Field(default=1.0, gt=0, allow_inf_nan=False)
     monitor_period_s: float = Field(default=0.1, gt=0, allow_inf_nan=False)
     smoothing_samples: int = Field(default=5, ge=1)
-    reconfiguration_delay_s: float = Field(default=0.0, ge=0, allow_inf_nan=False)
+    reconfiguration_delay_s: float = Field(default=0.0, ge=0, allow_inf_nan=False)  # hot: robot held this long
     error_memory_s: float | None = Field(default=None, ge=0, allow_inf_nan=False)  # None: rest of mission
+    executor: str = HOT  # HOT swaps the planner in place; RELAUNCH restarts move_base as the paper's MROS did
+    relaunch_s: float = Field(default=DEFAULT_RELAUNCH_S, ge=0, allow_inf_nan=False)  # robot held per relaunch
+    no_candidate: str = NO_CANDIDATE_KEEP  # what the Plan does when no design left meets the NFRs
+
+    @field_validator("executor")
+    @classmethod
+    def _known_executor(cls, value: str) -> str:
+        """Refuse an executor other than hot or relaunch."""
+        if value not in EXECUTORS:
+            raise ValueError(f"unknown executor '{value}' (valid: {', '.join(EXECUTORS)})")
+        return value
+
+    @field_validator("no_candidate")
+    @classmethod
+    def _known_rule(cls, value: str) -> str:
+        """Refuse a no-candidate rule other than keep or safest."""
+        if value not in (NO_CANDIDATE_KEEP, NO_CANDIDATE_SAFEST):
+            raise ValueError(f"unknown no_candidate rule '{value}' (valid: {NO_CANDIDATE_KEEP}, {NO_CANDIDATE_SAFEST})")
+        return value
+
+    @property
+    def execution_s(self) -> float:
+        """Return how long one switch holds the robot with this executor."""
+        return self.relaunch_s if self.executor == RELAUNCH else self.reconfiguration_delay_s
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,8 +134,8 @@ class Decision:
     measured: Mapping[str, float]  # smoothed measured QA values of the running design (finite ones)
     environment: Mapping[str, float]  # smoothed model inputs; empty without models
     source: str  # SOURCE_MODELS when safety came from the models, else SOURCE_ESTIMATES
-    chosen: str | None  # None when the objective is not in error (no Plan)
-    rule: str | None  # RULE_UTILITY or RULE_SAFEST when a Plan ran
+    chosen: str | None  # None when the objective is not in error (no Plan) or no design was found
+    rule: str | None  # RULE_UTILITY or RULE_SAFEST when a Plan chose a design
     expected_running: Mapping[str, float]
     expected_chosen: Mapping[str, float]
 
@@ -192,6 +227,7 @@ class Metacontroller:
         self._running = -1
         self._error_log: dict[int, float] = {}  # design index -> time of its last measured violation
         self._adaptations: list[ExecutedAdaptation] = []
+        self._busy_until = -math.inf  # an execution holding the robot lasts until then
 
     def summary_info(self) -> dict[str, Any]:
         """Return what the run's summary records about the models (used, fallback, designs without one)."""
@@ -228,6 +264,12 @@ class Metacontroller:
         Raises:
             AdaptError: ``current_config`` is not a design of the knowledge base.
         """
+        if t < self._busy_until - 1e-9:
+            return None  # the executor is still running: MROS reasons again when it returns
+        if self._busy_until > -math.inf:
+            self._busy_until = -math.inf
+            self._reasoning = PeriodicTimer(self.settings.reasoning_period_s,
+                                            first_delay_s=self.settings.reasoning_period_s)
         if self._grounding is None or current_config != self._grounding.design.config:
             self._ground(t, current_config)
         self._monitor.sample(t, metrics)
@@ -257,9 +299,16 @@ class Metacontroller:
                             source=decision.source, predicted_from=decision.expected_running,
                             predicted_to=decision.expected_chosen, measured=decision.measured,
                             environment=decision.environment)
+        return self._execute(record)
+
+    def _execute(self, record: ExecutedAdaptation) -> SwitchRequest:
+        """Log an adaptation and return its switch request; an execution holding the robot blocks the loop."""
         self._adaptations.append(record)
-        return SwitchRequest(to_config=decision.chosen, reason=record.reason, details=record.to_dict(),
-                             delay_s=self.settings.reconfiguration_delay_s)
+        hold = self.settings.execution_s
+        if hold > 0.0:
+            self._busy_until = record.t + hold
+        return SwitchRequest(to_config=record.to_config, reason=record.reason, details=record.to_dict(),
+                             delay_s=hold, executor=self.settings.executor)
 
     def analyze_and_plan(self, t: float) -> Decision:
         """Diagnose the objective on the smoothed observations and, if it is in error, choose a design.
@@ -308,16 +357,18 @@ class Metacontroller:
                 ok = [other_ok[i] and safety[i] >= smin for i in range(len(safety))]
             else:
                 ok = self._static_ok
-            chosen, rule = self._plan(safety, ok, excluded)
-            chosen_config = self._designs[chosen].config
-            expected_chosen = self._expected(chosen, safety)
+            picked = self._plan(safety, ok, excluded)
+            if picked is not None:
+                chosen, rule = picked
+                chosen_config = self._designs[chosen].config
+                expected_chosen = self._expected(chosen, safety)
         return Decision(running=self._designs[running].config, violations=tuple(violations), measured=measured,
                         environment=environment, source=source, chosen=chosen_config, rule=rule,
                         expected_running=self._expected(running, safety), expected_chosen=expected_chosen)
 
     def _plan(self, safety: tuple[float, ...] | list[float], ok: tuple[bool, ...] | list[bool],
-              excluded: set[int]) -> tuple[int, str]:
-        """Return the index of the chosen design and the rule that chose it."""
+              excluded: set[int]) -> tuple[int, str] | None:
+        """Return the index of the chosen design and the rule that chose it, or None (MROS: no design found)."""
         utility = self._utility
         best = -1
         for i, fine in enumerate(ok):
@@ -325,6 +376,8 @@ class Metacontroller:
                 best = i
         if best >= 0:
             return best, RULE_UTILITY
+        if self.settings.no_candidate == NO_CANDIDATE_KEEP:
+            return None
         pool = [i for i in range(len(ok)) if i not in excluded] or range(len(ok))
         # max keeps the first of equal keys, so ties go to knowledge-base order
         return max(pool, key=lambda i: (safety[i], utility[i])), RULE_SAFEST

@@ -1,4 +1,16 @@
-"""The mission runner: start to goal with the 20 Hz control loop, recovery, outcomes and hot swaps."""
+"""The mission runner: start to goal with the 20 Hz control loop, recovery, outcomes and configuration switches.
+
+A switch is executed in one of two ways (``SwitchRequest.executor``):
+
+- ``hot``: the new local planner takes over between two control cycles with the plan it inherits; move_base
+  keeps running (its costmaps, plan and recovery state stay). ``delay_s`` > 0 additionally holds the robot
+  still that long and re-sends the goal when it is over.
+- ``relaunch``: as the paper's MROS executor did on ROS 1, move_base is killed and started again with the
+  new configuration. The robot gets no command for ``delay_s`` (the relaunch time); while move_base is down
+  nothing updates its costmaps. When it is back, it starts with a fresh local planner, fresh local and
+  global costmaps (static map only: obstacles must be observed again), no plan and a fresh state machine
+  that takes the goal afresh (PLANNING, recovery list from its start).
+"""
 
 from __future__ import annotations
 
@@ -33,14 +45,27 @@ class StepObserver(Protocol):
         ...
 
 
+HOT = "hot"
+RELAUNCH = "relaunch"
+EXECUTORS = (HOT, RELAUNCH)
+
+
 @dataclass(frozen=True, slots=True)
 class SwitchRequest:
-    """A supervisor's request to hot-swap the local planner configuration before the next cycle."""
+    """A supervisor's request to switch the local planner configuration before the next cycle."""
 
     to_config: str
     reason: str
     details: Mapping[str, Any] = field(default_factory=dict)
-    delay_s: float = 0.0  # robot held still this long after the swap (ROS 1 move_base relaunch); 0 = hot swap
+    delay_s: float = 0.0  # robot held still this long after the switch (the relaunch time with RELAUNCH)
+    executor: str = HOT  # HOT: swap the planner in the running move_base; RELAUNCH: restart move_base
+
+    def __post_init__(self) -> None:
+        """Refuse an unknown executor or a negative or non-finite hold."""
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"unknown executor {self.executor!r} (valid: {', '.join(EXECUTORS)})")
+        if not (math.isfinite(self.delay_s) and self.delay_s >= 0.0):
+            raise ValueError(f"delay_s must be a finite number >= 0, got {self.delay_s!r}")
 
 
 class Supervisor(Protocol):
@@ -64,11 +89,14 @@ class Adaptation:
     to_config: str
     reason: str
     details: Mapping[str, Any] = field(default_factory=dict)
+    executor: str = HOT
+    execution_s: float = 0.0  # how long the robot was held still for this switch
 
     def to_dict(self) -> dict[str, Any]:
         """Return the record as plain data for summary.json."""
         return {"t": round(self.t, 3), "from": self.from_config, "to": self.to_config, "reason": self.reason,
-                **{k: _plain(v) for k, v in self.details.items()}}
+                **{k: _plain(v) for k, v in self.details.items()}, "executor": self.executor,
+                "execution_s": round(self.execution_s, 6)}
 
 
 def _plain(value: Any) -> Any:
@@ -256,11 +284,25 @@ class MissionRunner:
         machine = MoveBase(s.move_base, s.recovery_list(local_cm.footprint.circumscribed_radius_m),
                            make_plan=make_plan, compute_velocity=compute_velocity, start_recovery=start_recovery)
         machine.start(0.0, state.pose)
+        machines = [machine]  # one per move_base process (a relaunch starts a new one)
+
+        def relaunch_move_base(t: float, pose: Any) -> tuple[LocalCostmap, GlobalCostmap, MoveBase]:
+            """Start move_base again: fresh costmaps, no plan, a reset planner, a new machine taking the goal."""
+            local, global_ = self._costmaps()
+            now["plan"] = None
+            now["planner"].reset()
+            fresh = MoveBase(s.move_base, s.recovery_list(local.footprint.circumscribed_radius_m),
+                             make_plan=make_plan, compute_velocity=compute_velocity, start_recovery=start_recovery)
+            fresh.start(t, pose)
+            machines.append(fresh)
+            return local, global_, fresh
+
         last_global_t = -math.inf
         rows: list[dict[str, Any]] = []
         adaptations: list[Adaptation] = []
         used = [current]
         hold_until = -1.0
+        relaunching = False  # move_base is down for a relaunch until hold_until
         contacts: list[ContactEvent] = []
         contact_start: tuple[float, float, float] | None = None
         outcome: Outcome | None = None
@@ -284,11 +326,15 @@ class MissionRunner:
                 outcome = "reached"
             elif truncated:
                 outcome = "timeout"
-            local_cm.update(pose, obs.scan)
-            if t - last_global_t >= s.global_costmap_period_s - 1e-9:
-                # the scan marks the global costmap now; its costs are recomputed when the planner reads them
-                global_cm.sense(pose, obs.scan)
-                last_global_t = t
+            if relaunching and t >= hold_until - 1e-9:
+                relaunching = False
+                local_cm, global_cm, machine = relaunch_move_base(t, pose)
+            if not relaunching:  # while move_base is down nothing updates its costmaps
+                local_cm.update(pose, obs.scan)
+                if t - last_global_t >= s.global_costmap_period_s - 1e-9:
+                    # the scan marks the global costmap now; its costs are recomputed when the planner reads them
+                    global_cm.sense(pose, obs.scan)
+                    last_global_t = t
             metrics = (observer.observe(t, state, obs.scan, now["plan"], local_cm.costmap, contact=touching)
                        if observer else {})
             if cycle % s.log_every_n_cycles == 0 or outcome is not None:
@@ -302,16 +348,25 @@ class MissionRunner:
                 if request is not None and request.to_config != current:
                     new_planner = self.planner_for(request.to_config)
                     new_planner.reset()
-                    if now["plan"] is not None:
+                    relaunch = request.executor == RELAUNCH
+                    if now["plan"] is not None and not relaunch:
                         new_planner.set_plan(now["plan"])
-                    adaptations.append(Adaptation(t, current, request.to_config, request.reason, request.details))
+                    adaptations.append(Adaptation(t, current, request.to_config, request.reason, request.details,
+                                                  request.executor, request.delay_s))
                     current, planner = request.to_config, new_planner
                     now["planner"] = planner
                     if current not in used:
                         used.append(current)
                     hold_until = t + request.delay_s
-                    if request.delay_s > 0.0:
-                        # a relaunched move_base takes the goal afresh when it is back
+                    if relaunch and request.delay_s > 0.0:
+                        relaunching = True
+                    elif relaunch:  # an instant relaunch: move_base is back for this cycle
+                        local_cm, global_cm, machine = relaunch_move_base(t, pose)
+                        local_cm.update(pose, obs.scan)
+                        global_cm.sense(pose, obs.scan)
+                        last_global_t = t
+                    elif request.delay_s > 0.0:
+                        # the goal is re-sent when the hold is over
                         machine.start(hold_until, pose)
             if t < hold_until - 1e-9:
                 cmd = Twist()
@@ -334,8 +389,8 @@ class MissionRunner:
                                          contact_start[2]))
         contact_time = sum(e.duration_s for e in contacts)
         return MissionResult(outcome=outcome, time_s=obs.t, rows=rows, adaptations=adaptations,
-                             recoveries=list(machine.recoveries_run), configs_used=used,
-                             obstacles=info["obstacles"], replans=machine.plans, contacts=contacts,
+                             recoveries=[r for m in machines for r in m.recoveries_run], configs_used=used,
+                             obstacles=info["obstacles"], replans=sum(m.plans for m in machines), contacts=contacts,
                              contact_time_s=round(contact_time, 6))
 
 
