@@ -292,17 +292,37 @@ def robots(
     console.print(table)
 
 
+ExecutorOption = Annotated[str, typer.Option(
+    "--executor", callback=one_of("hot", "relaunch"),
+    help="how a switch is executed: hot (the planner swapped in the running move_base) or relaunch (move_base "
+         "restarted as the paper's MROS did: robot held, fresh planner and costmaps)")]
+RelaunchOption = Annotated[float | None, typer.Option(
+    "--relaunch-time", callback=finite_at_least(0.0, unit=" s"),
+    help="seconds the robot is held per relaunch (default 2: the relaunch script's fixed sleep)")]
+ProtocolOption = Annotated[str, typer.Option(
+    "--protocol", callback=one_of("paper", "seeded"),
+    help="paper: one layout per mission for every system and run, 5 runs (1-4 averaged), relaunch executor, "
+         "0.6 s reasoning, paper-family models; seeded: run k on seed 100+k, every run averaged, hot swap, 1 s "
+         "reasoning (docs/protocol.md)")]
+
+
 @app.command("run")
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML")],
     out: Annotated[Path, typer.Option("--out", help="run directory to write")],
     config: Annotated[str | None, typer.Option("--config", help="local-planner configuration name")] = None,
-    system: Annotated[str | None, typer.Option("--system", help="fixed:<config> | mros | mros_qm")] = None,
+    system: Annotated[str | None, typer.Option("--system", help="fixed:<config> | mros | mros_qm | random | "
+                                                                "oracle")] = None,
     models: Annotated[Path | None, typer.Option("--models", help="models directory (estimates, models)")] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="seed of obstacles and sensor noise")] = 0,
     config_file: Annotated[list[Path] | None, typer.Option("--config-file", help="extra configurations")] = None,
     delay: Annotated[float, typer.Option("--reconfiguration-delay", callback=finite_at_least(0.0, unit=" s"),
-                                         help="seconds stopped per switch")] = 0.0,
+                                         help="seconds stopped per hot switch")] = 0.0,
+    executor: ExecutorOption = "hot",
+    relaunch_time: RelaunchOption = None,
+    reasoning_period: Annotated[float, typer.Option(
+        "--reasoning-period", callback=finite_at_least(0.0, strict=True, unit=" s"),
+        help="seconds between two Analyze+Plan steps (the paper's protocol: 0.6)")] = 1.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
     stop_on_contact: Annotated[bool, typer.Option("--stop-on-contact",
@@ -325,17 +345,34 @@ def run(
     configurations = load_configurations(config_file or ())
     factory = None
     if system is not None:
+        from ctxnav.adapt.mapek import DEFAULT_RELAUNCH_S
         from ctxnav.adapt.systems import parse_system, start_config
-        from ctxnav.experiments.experiment import ExperimentJob, supervisor_factory
+        from ctxnav.experiments.experiment import (
+            ExperimentJob,
+            check_knowledge,
+            load_knowledge_models,
+            run_oracle,
+            supervisor_factory,
+        )
 
         parse_system(system)
         config = start_config(system)
         if system != f"fixed:{config}" and models is None:
             raise OptionError(f"--system {system}: needs --models DIR (give the directory ctxnav train wrote)")
+        if models is not None and system != f"fixed:{config}":
+            check_knowledge(models, [system])
+        if system == "oracle" and models is not None:
+            summary = run_oracle(sc, out, seed=seed, models_dir=models, robot=description, nav_settings=settings,
+                                 configurations=configurations)
+            console.print(f"oracle chose [bold]{escape(summary['oracle']['chosen'])}[/]: {summary['outcome']} in "
+                          f"{summary['time_to_completion_s']:.1f} s · avg safety {summary['avg_safety']:.3f} → "
+                          f"{escape(str(out))}")
+            return
         job = ExperimentJob(0, system, seed, str(scenario), str(models) if models else None, str(out), delay,
-                            allow_partial_models=allow_partial_models)
+                            allow_partial_models=allow_partial_models, executor=executor,
+                            reasoning_period_s=reasoning_period,
+                            relaunch_s=DEFAULT_RELAUNCH_S if relaunch_time is None else relaunch_time)
         if system == "mros_qm" and models is not None:
-            from ctxnav.experiments.experiment import load_knowledge_models
             from ctxnav.models import load_estimates
 
             load_knowledge_models(models, list(load_estimates(models)), allow_partial=allow_partial_models, warn=warn)
@@ -602,26 +639,36 @@ def train(
 def experiment(
     models: Annotated[Path, typer.Option("--models", help="models directory")],
     out: Annotated[Path, typer.Option("--out", help="experiment directory (resumes if it exists)")],
-    runs: Annotated[int, typer.Option("--runs", min=1, help="seeded runs per mission and system")] = 4,
+    runs: Annotated[int | None, typer.Option("--runs", min=1, help="runs per mission and system (default: 5 with "
+                                                                   "--protocol paper, 4 with seeded)")] = None,
     quick: Annotated[bool, typer.Option("--quick", help="2 runs per mission and system")] = False,
+    protocol: ProtocolOption = "seeded",
+    systems: Annotated[str, typer.Option(
+        "--systems", help="comma-separated systems (fixed:<config>, mros, mros_qm, random, oracle); default the "
+                          "paper's four and both baselines")] = "fixed:dwa_v2_a1_b0,fixed:dwa_v1_a0_b0,mros,mros_qm,"
+                                                                "random,oracle",
+    relaunch_time: RelaunchOption = None,
     workers: WorkersOption = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
     delay: Annotated[float, typer.Option("--reconfiguration-delay", callback=finite_at_least(0.0, unit=" s"),
-                                         help="seconds stopped per switch")] = 0.0,
+                                         help="seconds stopped per hot switch (seeded protocol)")] = 0.0,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
     allow_partial_models: PartialModelsOption = False,
 ) -> None:
-    """Compare S0, S1, MROS and MROS_qm on store missions 1-3."""
+    """Compare S0, S1, MROS, MROS_qm and the random and oracle baselines on store missions 1-3."""
     from ctxnav.data.backends import make_backend
     from ctxnav.data.rundir import resolve_stack
     from ctxnav.experiments.experiment import run_experiment
 
     resolve_stack(robot, tuple(nav_settings or ()))
-    result = run_experiment(out, models_dir=models, runs=2 if quick else runs,
+    chosen = tuple(s.strip() for s in systems.split(",") if s.strip())
+    if not chosen:
+        raise OptionError("--systems: no system given (give e.g. mros,mros_qm)")
+    result = run_experiment(out, models_dir=models, runs=2 if quick else runs, systems=chosen,
                             backend=make_backend(backend, workers=workers, warn=warn), reconfiguration_delay_s=delay,
                             warn=warn, robot=robot, nav_settings=tuple(nav_settings or ()),
-                            allow_partial_models=allow_partial_models)
+                            allow_partial_models=allow_partial_models, protocol=protocol, relaunch_s=relaunch_time)
     console.print((out / "results.md").read_text(), markup=False)
     console.print(f"{len(result.results)} runs in {result.wall_time_s:.0f} s → {out}", markup=False)
     if result.failures:
@@ -635,17 +682,19 @@ def reproduce(
     quick: Annotated[bool, typer.Option("--quick", help="reduced sizes (the demo: about 10 min on 2 cores)")] = False,
     workers: WorkersOption = None,
     backend: Annotated[str, typer.Option("--backend", help="local | ray | serial")] = "local",
+    relaunch_time: RelaunchOption = None,
     robot: RobotOption = None,
     nav_settings: NavSettingsOption = None,
 ) -> None:
-    """The whole paper: collect → analyze → train → experiment → report.md."""
+    """The whole paper: collect → analyze → train → experiment (both protocols) → report.md."""
     from ctxnav.data.backends import make_backend
     from ctxnav.data.rundir import resolve_stack
     from ctxnav.experiments.reproduce import ReproduceSettings
     from ctxnav.experiments.reproduce import reproduce as run_reproduce
 
     resolve_stack(robot, tuple(nav_settings or ()))
-    settings = ReproduceSettings.make(quick, robot=robot, nav_settings=tuple(nav_settings or ()))
+    settings = ReproduceSettings.make(quick, robot=robot, nav_settings=tuple(nav_settings or ()),
+                                      relaunch_s=relaunch_time)
     path = run_reproduce(out, settings, backend=make_backend(backend, workers=workers, warn=warn),
                          say=lambda m: console.print(m, highlight=False, markup=False))
     console.print(path.read_text(), markup=False)

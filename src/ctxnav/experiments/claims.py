@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -65,6 +70,126 @@ def experiment_claims(summary: pd.DataFrame) -> list[Claim]:
     claims.append(Claim("MROS_qm completes every mission faster than S0", faster, ", ".join(
         f"M{m}: MROS_qm {ttc[m]['MROS_qm']:.1f} s vs S0 {ttc[m]['S0']:.1f} s" for m in missions)))
     return claims
+
+
+PAPER_FOUR = ("S0", "S1", "MROS", "MROS_qm")
+RAW = "raw"
+POSTPROCESSED = "postprocessed"
+# metric of each variant: the raw figures, or the paper's post-processing (execution windows dropped)
+_VARIANT_METRICS = {RAW: ("avg_safety", "time_below_threshold_s", "time_to_completion_s"),
+                    POSTPROCESSED: ("pp_avg_safety", "pp_time_below_threshold_s", "pp_time_to_completion_s")}
+
+
+def _table(summary: pd.DataFrame, metric: str) -> dict[int, dict[str, float]]:
+    """Return mission -> system -> mean of ``metric``."""
+    out: dict[int, dict[str, float]] = {}
+    column = f"{metric}_mean"
+    if column not in summary:
+        return out
+    for r in summary.itertuples():
+        out.setdefault(int(r.mission), {})[str(r.system)] = float(getattr(r, column))
+    return out
+
+
+def _r(value: float, digits: int = 4) -> float | None:
+    """Return a rounded number, or None for a missing or infinite one (JSON has neither)."""
+    return round(value, digits) if isinstance(value, float | int) and math.isfinite(value) else None
+
+
+def protocol_claims(summary: pd.DataFrame, protocol: str) -> list[dict[str, Any]]:
+    """Return the paper's experiment claims on one protocol's summary, per mission, as plain records.
+
+    Each record is ``{protocol, variant, mission, claim, holds, values}``; ``holds`` is None when a system
+    the claim needs was not run, ``mission`` is ``"all"`` for a claim across missions. The paper protocol's
+    claims are judged on the raw figures and, separately, on the paper's post-processed ones.
+    """
+    variants = [RAW] + ([POSTPROCESSED] if protocol == "paper" and "pp_avg_safety_mean" in summary else [])
+    out: list[dict[str, Any]] = []
+    for variant in variants:
+        safety_m, below_m, ttc_m = _VARIANT_METRICS[variant]
+        safety, below, ttc = _table(summary, safety_m), _table(summary, below_m), _table(summary, ttc_m)
+
+        def add(mission: int | str, claim: str, holds: bool | None, values: Mapping[str, Any],
+                variant: str = variant) -> None:
+            out.append({"protocol": protocol, "variant": variant, "mission": mission, "claim": claim,
+                        "holds": holds, "values": {k: _r(v) if isinstance(v, float) else v for k, v in values.items()}})
+
+        missions = sorted(safety)
+        for m in missions:
+            have = set(safety[m])
+            four = {s: safety[m][s] for s in PAPER_FOUR if s in have}
+            complete = set(PAPER_FOUR) <= have
+            top = max(four, key=four.get) if complete else None
+            add(m, "MROS_qm has the highest average safety", top == "MROS_qm" if complete else None, four)
+            low = {s: below[m][s] for s in PAPER_FOUR if s in below.get(m, {})}
+            least = min(low, key=low.get) if complete else None
+            add(m, "MROS_qm spends the least time under the safety threshold",
+                least == "MROS_qm" if complete else None, low)
+            times = {s: ttc[m][s] for s in PAPER_FOUR if s in ttc.get(m, {})}
+            add(m, "S1 completes the mission fastest", min(times, key=times.get) == "S1" if complete else None, times)
+            if {"S1", "MROS_qm"} <= have:
+                qm, s1 = below[m]["MROS_qm"], below[m]["S1"]
+                ratio = s1 / qm if qm > 0 else math.inf
+                add(m, "S1 spends 2.5-3x more time under the threshold than MROS_qm", 2.5 <= ratio <= 3.0,
+                    {"ratio": ratio, "S1": s1, "MROS_qm": qm, "at_least_2x": ratio >= 2.0})
+            if {"S0", "MROS_qm"} <= have:
+                add(m, "MROS_qm completes the mission faster than S0", ttc[m]["MROS_qm"] < ttc[m]["S0"],
+                    {"MROS_qm": ttc[m]["MROS_qm"], "S0": ttc[m]["S0"]})
+            if m == 1 and {"MROS", "MROS_qm"} <= have:
+                add(m, "MROS_qm completes mission 1 faster than MROS", ttc[m]["MROS_qm"] < ttc[m]["MROS"],
+                    {"MROS_qm": ttc[m]["MROS_qm"], "MROS": ttc[m]["MROS"]})
+            if {"S1", "MROS_qm", "oracle"} <= have:
+                gain = safety[m]["oracle"] - safety[m]["S1"]
+                cut = below[m]["S1"] - below[m]["oracle"]
+                values = {"MROS_qm": safety[m]["MROS_qm"], "S1": safety[m]["S1"], "oracle": safety[m]["oracle"],
+                          "share_of_safety_gain": (safety[m]["MROS_qm"] - safety[m]["S1"]) / gain if gain else math.nan,
+                          "share_of_time_below_cut": (below[m]["S1"] - below[m]["MROS_qm"]) / cut if cut else math.nan}
+                if "random" in have:
+                    values["random"] = safety[m]["random"]
+                # ctxnav's own check, not the paper's: does MROS_qm beat chance at choosing designs?
+                add(m, "(baseline) MROS_qm is safer on average than the random baseline",
+                    safety[m]["MROS_qm"] > safety[m]["random"] if "random" in have else None, values)
+        pairs = [m for m in missions if {"MROS", "MROS_qm"} <= set(ttc.get(m, {}))]
+        if len(pairs) == 3:
+            slower = [m for m in pairs if ttc[m]["MROS_qm"] > ttc[m]["MROS"]]
+            add("all", "MROS_qm is slower than MROS in two of the three missions", len(slower) == 2,
+                {"slower_in": slower, **{f"M{m}": {"MROS_qm": _r(ttc[m]["MROS_qm"]), "MROS": _r(ttc[m]["MROS"])}
+                                        for m in pairs}})
+    return out
+
+
+def write_claims(path: str | Path, claims: list[dict[str, Any]]) -> None:
+    """Write the claims as a JSON list (atomically)."""
+    from ctxnav.data.atomic import write_text
+
+    write_text(Path(path), json.dumps(claims, indent=1, sort_keys=True) + "\n")
+
+
+def claims_by_protocol_markdown(claims: list[dict[str, Any]]) -> list[str]:
+    """Return one Markdown table of claims per protocol and variant, with the numbers behind each."""
+    mark = {True: "holds", False: "**fails**", None: "undetermined"}
+    lines: list[str] = []
+    groups = dict.fromkeys((c["protocol"], c["variant"]) for c in claims)
+    for protocol, variant in groups:
+        title = f"{protocol} protocol" + (", post-processed as the paper did" if variant == POSTPROCESSED else "")
+        lines += [f"**{title}**", "", "| mission | claim | ours | numbers |", "|---|---|---|---|"]
+        for c in claims:
+            if (c["protocol"], c["variant"]) == (protocol, variant):
+                numbers = ", ".join(f"{k} {_fmt(v)}" for k, v in c["values"].items())
+                lines.append(f"| {c['mission']} | {c['claim']} | {mark[c['holds']]} | {numbers} |")
+        lines.append("")
+    return lines
+
+
+def _fmt(value: Any) -> str:
+    """Return a claim value for a table cell."""
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    if value is None:
+        return "–"
+    if isinstance(value, dict):
+        return "(" + ", ".join(f"{k} {_fmt(v)}" for k, v in value.items()) + ")"
+    return str(value)
 
 
 def _fastest(values: dict[str, float]) -> str:

@@ -11,7 +11,8 @@ import pandas as pd
 
 from ctxnav.data.backends import Backend
 from ctxnav.data.campaign import CampaignSpec, quick_spec
-from ctxnav.experiments.claims import analysis_claims, claims_markdown, experiment_claims, model_claims
+from ctxnav.experiments.claims import analysis_claims, claims_by_protocol_markdown, claims_markdown, model_claims
+from ctxnav.experiments.experiment import ALL_SYSTEMS, PAPER_SYSTEMS
 
 
 @dataclass(frozen=True)
@@ -24,63 +25,92 @@ class ReproduceSettings:
     missions: tuple[int, ...] = (1, 2, 3)
     robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
     nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
+    paper_runs: int = 5  # the paper protocol's runs (run 0 dropped)
+    paper_systems: tuple[str, ...] = ALL_SYSTEMS
+    # the oracle needs every design's run on every layout: 16 runs per seeded layout, left out of --quick
+    seeded_systems: tuple[str, ...] = ALL_SYSTEMS
+    relaunch_s: float | None = None  # None: the paper protocol's default relaunch time
 
     @classmethod
-    def make(cls, quick: bool, *, robot: str | None = None, nav_settings: tuple[str, ...] = ()) -> ReproduceSettings:
+    def make(cls, quick: bool, *, robot: str | None = None, nav_settings: tuple[str, ...] = (),
+             relaunch_s: float | None = None) -> ReproduceSettings:
         """Return the full paper-size settings or the quick ones."""
         campaign = (quick_spec() if quick else CampaignSpec()).model_copy(
             update={"robot": robot, "nav_settings": list(nav_settings)})
         return cls(campaign=campaign, experiment_runs=2 if quick else 4, quick=quick, robot=robot,
-                   nav_settings=tuple(nav_settings))
+                   nav_settings=tuple(nav_settings),
+                   seeded_systems=(*PAPER_SYSTEMS, "random") if quick else ALL_SYSTEMS, relaunch_s=relaunch_s)
 
 
 def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Backend | None = None,
               progress: bool = True, say: Callable[[str], None] = print) -> Path:
-    """Run every stage into ``out_dir/{data,analysis,models,experiment}`` and write ``out_dir/report.md``.
+    """Run every stage into ``out_dir/{data,analysis,models,models_paper,experiment}`` and write ``report.md``.
+
+    The experiment runs both protocols: the paper's on the paper-family models (``models_paper``), the
+    seeded one on the CV-chosen models (``models``).
 
     Raises:
         OutputDirError: ``out_dir`` or a stage's directory is something ctxnav did not write (checked first).
+        ExperimentError: a bad relaunch time (checked first).
     """
     from ctxnav.data import load
     from ctxnav.data.analysis import analyze, write_report
     from ctxnav.data.collect import collect
     from ctxnav.data.outdir import check_output_dir, prepare_output_dir
-    from ctxnav.experiments.experiment import run_experiment
+    from ctxnav.experiments.experiment import PAPER, SEEDED, ExperimentPlan, protocol_settings, run_plans
     from ctxnav.models import train_models
+    from ctxnav.models.estimators import PAPER_FAMILY
+    from ctxnav.models.training import DEFAULT_FEATURES
 
+    paper = protocol_settings(PAPER, runs=settings.paper_runs, relaunch_s=settings.relaunch_s)
+    seeded = protocol_settings(SEEDED, runs=settings.experiment_runs)
     root = prepare_output_dir(out_dir, "reproduce")
     for sub, kind in (("data", "campaign"), ("analysis", "analysis"), ("models", "models"),
-                      ("experiment", "experiment")):
+                      ("models_paper", "models"), ("experiment", "experiment")):
         check_output_dir(root / sub, kind)  # refuse a stage's directory now, not after the stages before it
     timings: dict[str, float] = {}
-    t = time.perf_counter()
+    cpu: dict[str, float] = {}
+    t, c = time.perf_counter(), _cpu_s()
     say("1/4 collect: every configuration through the corridors and the store")
     report = collect(root / "data", settings.campaign, backend=backend, progress=progress, warn=say)
-    timings["collect"] = time.perf_counter() - t
-    t = time.perf_counter()
+    timings["collect"], cpu["collect"] = time.perf_counter() - t, _cpu_s() - c
+    t, c = time.perf_counter(), _cpu_s()
     say("2/4 analyze: correlations of the environment metrics with safety and performance")
     corridor = load(root / "data", env_prefix="corridor")
     analysis = analyze(corridor)
     write_report(analysis, root / "analysis")
-    timings["analyze"] = time.perf_counter() - t
-    t = time.perf_counter()
-    say(f"3/4 train: safety models on {analysis.best_narrowness} and {analysis.best_density}")
+    timings["analyze"], cpu["analyze"] = time.perf_counter() - t, _cpu_s() - c
+    t, c = time.perf_counter(), _cpu_s()
+    say(f"3/4 train: safety models on {analysis.best_narrowness} and {analysis.best_density} (CV-chosen family), "
+        f"and the paper's family on {DEFAULT_FEATURES[0]} and {DEFAULT_FEATURES[1]}")
     frame = load(root / "data")
     training = train_models(frame, root / "models", features=(analysis.best_narrowness, analysis.best_density),
                             progress=progress)
-    timings["train"] = time.perf_counter() - t
-    t = time.perf_counter()
-    say("4/4 experiment: store missions × S0, S1, MROS, MROS_qm")
-    exp = run_experiment(root / "experiment", models_dir=root / "models", runs=settings.experiment_runs,
-                         missions=settings.missions, backend=backend, progress=progress, warn=say,
-                         robot=settings.robot, nav_settings=settings.nav_settings)
-    timings["experiment"] = time.perf_counter() - t
+    train_models(frame, root / "models_paper", features=DEFAULT_FEATURES, families=(PAPER_FAMILY,),
+                 progress=progress)
+    timings["train"], cpu["train"] = time.perf_counter() - t, _cpu_s() - c
+    t, c = time.perf_counter(), _cpu_s()
+    say("4/4 experiment: store missions, paper protocol and seeded protocol")
+    plans = [ExperimentPlan(paper, str(root / "models_paper"), settings.paper_systems),
+             ExperimentPlan(seeded, str(root / "models"), settings.seeded_systems)]
+    exp = run_plans(root / "experiment", plans, missions=settings.missions, backend=backend, progress=progress,
+                    warn=say, robot=settings.robot, nav_settings=settings.nav_settings)
+    timings["experiment"], cpu["experiment"] = time.perf_counter() - t, _cpu_s() - c
     scores = pd.read_csv(root / "models" / "scores.csv")
+    paper_scores = pd.read_csv(root / "models_paper" / "scores.csv")
     path = write_reproduce_report(root, settings, analysis.best_narrowness, analysis.best_density, scores,
-                                  exp.summary, timings, report.failed + len(exp.failures),
-                                  getattr(training, "chosen", None))
+                                  exp.claims, timings, report.failed + len(exp.failures),
+                                  getattr(training, "chosen", None), paper_scores=paper_scores, cpu=cpu)
     say(f"wrote {path}")
     return path
+
+
+def _cpu_s() -> float:
+    """Return the CPU time of this process and its finished children (the pool's workers), s."""
+    import os
+
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def validation_markdown(scores: pd.DataFrame) -> list[str]:
@@ -123,26 +153,37 @@ def _fmt(value: object, digits: int) -> str:
 
 
 def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str, best_od: str, scores: pd.DataFrame,
-                           summary: pd.DataFrame, timings: dict[str, float], failures: int, chosen=None) -> Path:
-    """Write report.md: each of the paper's claims and whether our results support it, with numbers."""
+                           claims: list, timings: dict[str, float], failures: int, chosen=None, *,
+                           paper_scores: pd.DataFrame | None = None, cpu: dict[str, float] | None = None) -> Path:
+    """Write report.md: each of the paper's claims per protocol, and whether our results support it, with numbers."""
     spec = settings.campaign
     n_env = len(spec.corridors.widths) * len(spec.corridors.clutters) * spec.corridors.instances
+    cpu_line = ("CPU time (this process and its workers): " + ", ".join(f"{k} {v:.0f} s" for k, v in cpu.items())
+                + f" (total {sum(cpu.values()):.0f} s).") if cpu else ""
     lines = [
         "# ctxnav reproduction of *Context-based navigation for ground mobile robot in semi-structured indoor "
         "environment*", "",
         f"Mode: **{'quick' if settings.quick else 'full'}** — {n_env} corridor environment datasets, "
-        f"{spec.store.seeds} store seed(s) per mission for validation, {settings.experiment_runs} experiment runs "
-        f"per mission and system. Failed runs: {failures}.", "",
+        f"{spec.store.seeds} store seed(s) per mission for validation; experiment: paper protocol "
+        f"{settings.paper_runs} runs per mission and system (runs 1-{settings.paper_runs - 1} averaged), seeded "
+        f"protocol {settings.experiment_runs} runs per mission and system. Failed runs: {failures}.", "",
         "Wall time per stage: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items())
-        + f" (total {sum(timings.values()):.0f} s).", "",
+        + f" (total {sum(timings.values()):.0f} s).", "", *([cpu_line, ""] if cpu_line else []),
         "## Environment metrics (paper §III-B)", "", *claims_markdown(analysis_claims(best_n, best_od)), "",
         "Details: `analysis/correlations.md`, heat maps `analysis/heatmap_safety.png`.", "",
-        "## Quality models (paper §IV-B)", "", *claims_markdown(model_claims(scores)), "",
+        "## Quality models (paper §IV-B)", "",
+        "CV-chosen families (the seeded protocol's models, `models/`):", "", *claims_markdown(model_claims(scores)), "",
     ]
     lines += validation_markdown(scores)
-    lines += ["Details: `models/report.md`.", "", "## Experiment (paper §V)", "",
-              *claims_markdown(experiment_claims(summary)), "",
-              "Table: `experiment/results.md`; figure: `experiment/figure.png`.", ""]
+    if paper_scores is not None:
+        lines += ["The paper's family (the paper protocol's models, `models_paper/`):", "",
+                  *claims_markdown(model_claims(paper_scores)), "", *validation_markdown(paper_scores)]
+    lines += ["Details: `models/report.md`, `models_paper/report.md`.", "", "## Experiment (paper §V)", "",
+              "Each claim per protocol (`docs/protocol.md`); the same as data in `experiment/claims.json`. The "
+              "post-processed variant is the paper's own: relaunch windows dropped, the held time subtracted.", "",
+              *claims_by_protocol_markdown(claims),
+              "Table: `experiment/results.md`; figures: `experiment/figure_paper.png`, `experiment/figure_seeded.png`; "
+              "the oracle's hindsight runs: `experiment/hindsight.csv`.", ""]
     results_md = root / "experiment" / "results.md"
     if results_md.exists():
         lines += results_md.read_text().splitlines()[2:]
