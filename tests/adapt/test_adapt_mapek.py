@@ -424,3 +424,40 @@ def test_without_partial_models_a_missing_model_falls_back_for_every_design() ->
     with pytest.warns(RuntimeWarning, match="no quality model for mid"):
         mc = Metacontroller(kb(), models=models)
     assert mc.summary_info()["designs_without_model"] == ["fast", "mid", "safe"]
+
+
+def test_relaunch_executor_holds_the_loop_for_the_relaunch_time() -> None:
+    settings = MetacontrollerSettings(executor="relaunch", relaunch_s=2.0, reasoning_period_s=0.6)
+    mc = Metacontroller(kb(), settings=settings)
+    requests = []
+    config = "fast"
+    for k in range(round(6.0 / DT) + 1):
+        t = k * DT
+        request = mc.on_cycle(t, metrics(safety=0.5), config)
+        if request is not None:
+            requests.append((round(t, 6), request))
+            config = request.to_config
+    # fast fails at 0.6 s; the relaunch runs to 2.6 s, mid's grounding starts then and is judged one period
+    # later (3.2 s); safe is then the only design left, and after its relaunch (to 5.2 s) fails at 5.8 s
+    assert [(t, r.to_config) for t, r in requests] == [(0.6, "mid"), (3.2, "safe")]
+    assert all(r.executor == "relaunch" and r.delay_s == 2.0 for _, r in requests)
+    assert mc.grounding is not None and mc.grounding.design.config == "safe"
+    assert mc.grounding.since_s == pytest.approx(5.2)
+    assert mc.grounding.status is GroundingStatus.IN_ERROR
+
+
+def test_a_hot_swap_without_a_hold_keeps_reasoning_at_its_period() -> None:
+    switches, _ = drive(Metacontroller(kb(), settings=MetacontrollerSettings(reasoning_period_s=0.6)),
+                        lambda t: metrics(safety=0.5), "fast", 2.0)
+    assert switches == [(0.6, "mid"), (1.2, "safe")]
+
+
+def test_executor_and_relaunch_time_are_checked() -> None:
+    with pytest.raises(ValidationError, match="unknown executor 'warp'"):
+        MetacontrollerSettings(executor="warp")
+    with pytest.raises(ValidationError, match="greater than or equal to 0"):
+        MetacontrollerSettings(relaunch_s=-1.0)
+    with pytest.raises(ValidationError, match="unknown no_candidate rule"):
+        MetacontrollerSettings(no_candidate="first")
+    assert MetacontrollerSettings(executor="relaunch", relaunch_s=3.0).execution_s == 3.0
+    assert MetacontrollerSettings(reconfiguration_delay_s=1.5).execution_s == 1.5

@@ -162,3 +162,66 @@ def test_the_robot_description_shapes_the_costmaps():
     assert local.footprint == padded and global_.footprint == padded
     boxer_local, _ = MissionRunner(room(), CONFIGS)._costmaps()
     assert boxer_local.footprint.inscribed_radius_m == pytest.approx(0.23)
+
+
+class CostmapSpy:
+    """An observer recording, per cycle, which costmap object it saw, a copy of its cells and the plan's presence."""
+
+    def __init__(self) -> None:
+        self.seen: list[tuple[float, int, np.ndarray, bool]] = []
+
+    def observe(self, t, state, scan, plan, local_costmap, *, contact=False):
+        self.seen.append((t, id(local_costmap), local_costmap.costs.copy(), plan is not None))
+        return {}
+
+
+class RelaunchAt(SwitchAt):
+    """A supervisor asking once for a relaunch with the new configuration."""
+
+    def on_cycle(self, t, metrics, current):
+        request = super().on_cycle(t, metrics, current)
+        return None if request is None else SwitchRequest(request.to_config, "test", delay_s=self.delay_s,
+                                                          executor="relaunch")
+
+
+def test_relaunch_holds_the_robot_and_restarts_move_base_afresh():
+    spy = CostmapSpy()
+    result = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=RelaunchAt(1.0, "dwa_v2_a1_b0",
+                                                                                             delay_s=2.0),
+                                               observer=spy)
+    assert result.outcome == "reached"
+    [swap] = result.adaptations
+    assert swap.executor == "relaunch" and swap.execution_s == 2.0
+    assert swap.to_dict()["execution_s"] == 2.0
+    # zero commands from the switch at 1.0 s to 3.0 s: stopped once the base has braked (its acceleration limit)
+    held = [r for r in result.rows if 2.0 <= r["t"] < 3.0 - 1e-9]
+    assert held and max(abs(r["v"]) for r in held) < 1e-9 and max(abs(r["w"]) for r in held) < 1e-9
+    ids = {round(t, 2): (k, cells, has_plan) for t, k, cells, has_plan in spy.seen}
+    before, during, back = ids[0.95], ids[2.5], ids[3.0]
+    # while move_base is down its costmap is the last one, not updated; when it is back it is a new costmap
+    assert during[0] == before[0] and np.array_equal(ids[1.05][1], during[1])
+    assert back[0] != before[0]
+    # the relaunched move_base has no plan in its first cycle and plans at once
+    assert not back[2] and ids[3.05][2]
+    assert next(r["nav_state"] for r in result.rows if r["t"] == pytest.approx(3.0)) == "planning"
+    fast = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=SwitchAt(1.0, "dwa_v2_a1_b0"))
+    assert result.time_s > fast.time_s + 1.5
+
+
+def test_an_instant_relaunch_restarts_in_the_same_cycle_and_a_hot_swap_keeps_the_costmap():
+    spy = CostmapSpy()
+    MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=RelaunchAt(1.0, "dwa_v2_a1_b0"),
+                                       observer=spy)
+    ids = {round(t, 2): k for t, k, _, _ in spy.seen}
+    assert ids[1.05] != ids[1.0] and ids[1.1] == ids[1.05]
+    spy = CostmapSpy()
+    MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=SwitchAt(1.0, "dwa_v2_a1_b0"),
+                                       observer=spy)
+    assert len({k for _, k, _, _ in spy.seen}) == 1
+
+
+def test_a_switch_request_refuses_an_unknown_executor_or_a_negative_hold():
+    with pytest.raises(ValueError, match="unknown executor 'warp'"):
+        SwitchRequest("x", "r", executor="warp")
+    with pytest.raises(ValueError, match="delay_s"):
+        SwitchRequest("x", "r", delay_s=-1.0)
