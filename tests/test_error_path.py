@@ -64,6 +64,10 @@ def build_sandbox(root: Path) -> None:
     (broken / "estimates.json").write_bytes((models / "estimates.json").read_bytes())
     (broken / f"{DWA}.json").write_text("{not json")
     (root / "models_empty").mkdir()
+    nostart = root / "models_nostart"  # a knowledge base without the design the adaptive systems start with
+    nostart.mkdir()
+    write_estimates(nostart / "estimates.json",
+                    {"dwa_v2_a1_b0": QualityEstimate("dwa_v2_a1_b0", 0.8, 0.7, 40.0, 4, 4)}, source="test")
     (root / "data_empty").mkdir()
     run = root / "earlier_run"  # an earlier ctxnav run that a failed command must leave whole
     run.mkdir()
@@ -107,6 +111,14 @@ CASES: list[tuple[str, list[str], str]] = [
      "--reconfiguration-delay: "),
     ("run-delay-negative", ["run", S, "--config", DWA, "--reconfiguration-delay", "-1", "--out", "r"],
      "--reconfiguration-delay: "),
+    ("run-executor-unknown", ["run", S, "--system", "mros", "--models", "models_nomodel", "--executor", "warp",
+                              "--out", "r"], "--executor: 'warp' is not one of hot, relaunch"),
+    ("run-relaunch-negative", ["run", S, "--system", "mros", "--models", "models_nomodel", "--executor", "relaunch",
+                               "--relaunch-time", "-2", "--out", "r"], "--relaunch-time: "),
+    ("run-reasoning-period-0", ["run", S, "--system", "mros", "--models", "models_nomodel", "--reasoning-period", "0",
+                                "--out", "r"], "--reasoning-period: "),
+    ("run-kb-without-start-design", ["run", S, "--system", "random", "--models", "models_nostart", "--out", "r"],
+     "models_nostart/estimates.json: the knowledge base has no design 'dwa_v1_a0_b0'"),
     ("run-unknown-option", ["run", S, "--config", DWA, "--out", "r", "--frob"], "--frob: "),
     ("run-missing-out", ["run", S, "--config", DWA], "--out: is required"),
     ("run-missing-scenario-arg", ["run"], "SCENARIO: is required"),
@@ -176,6 +188,7 @@ CASES: list[tuple[str, list[str], str]] = [
     ("train-features-one", ["train", "data_empty", "--out", "m", "--features", "narrowness_1m"], "--features: "),
     ("train-seed-negative", ["train", "data_empty", "--out", "m", "--seed", "-1"], "--seed: "),
     ("train-out-user-dir", ["train", "data_empty", "--out", "keep"], "keep: holds files"),
+    ("train-family-unknown", ["train", "data_empty", "--out", "m", "--family", "warp"], "--family: 'warp' is not one"),
     ("train-analysis-missing", ["train", "data_empty", "--out", "m", "--analysis", "noanalysis"], "noanalysis"),
     # experiment, reproduce
     ("experiment-models-missing", ["experiment", "--models", "nomodels", "--out", "e"], "nomodels: "),
@@ -192,6 +205,18 @@ CASES: list[tuple[str, list[str], str]] = [
      "unknown backend 'warp'"),
     ("experiment-nav-bad", ["experiment", "--models", "models_nomodel", "--out", "e", "--nav-settings",
                             "nav_wobst.yaml"], "nav_wobst.yaml: "),
+    ("experiment-protocol-unknown", ["experiment", "--models", "models_nomodel", "--out", "e", "--protocol", "warp"],
+     "--protocol: 'warp' is not one of paper, seeded"),
+    ("experiment-relaunch-negative", ["experiment", "--models", "models_nomodel", "--out", "e", "--protocol",
+                                      "paper", "--relaunch-time", "-1"], "--relaunch-time: "),
+    ("experiment-paper-one-run", ["experiment", "--models", "models_nomodel", "--out", "e", "--protocol", "paper",
+                                  "--runs", "1"], "--runs: the paper protocol averages runs 1-0"),
+    ("experiment-kb-without-start-design", ["experiment", "--models", "models_nostart", "--out", "e"],
+     "models_nostart/estimates.json: the knowledge base has no design 'dwa_v1_a0_b0'"),
+    ("experiment-system-unknown", ["experiment", "--models", "models_nomodel", "--out", "e", "--systems",
+                                   "mros,warp"], "unknown system 'warp'"),
+    ("reproduce-relaunch-negative", ["reproduce", "--quick", "--out", "p", "--relaunch-time", "-0.5"],
+     "--relaunch-time: "),
     ("reproduce-workers-0", ["reproduce", "--quick", "--out", "p", "--workers", "0"], "--workers: "),
     ("reproduce-out-dot", ["reproduce", "--quick", "--out", "."], ".: is the current directory"),
     ("reproduce-out-user-dir", ["reproduce", "--quick", "--out", "keep"], "keep: holds files"),
