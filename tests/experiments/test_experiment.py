@@ -86,10 +86,10 @@ def test_both_protocols_with_the_baselines_in_one_directory(tmp_path):
                        warn=lambda _m: None)
     runs = sorted(p.name for p in (tmp_path / "e" / "runs").iterdir())
     # the paper protocol: one directory per deterministic system on its layout, one per run of random
+    # (the fixed runs depend on the seed alone: the paper protocol's layout is the seeded protocol's run 0)
     assert runs == ["m2__fixed-dwa_v1_a0_b0__s100", "m2__fixed-dwa_v2_a1_b0__s100", "m2__mros_qm__s100",
-                    "m2__random__s100", "paper__m2__fixed-dwa_v1_a0_b0__layout100",
-                    "paper__m2__fixed-dwa_v2_a1_b0__layout100", "paper__m2__mros_qm__layout100",
-                    "paper__m2__random__layout100__r0", "paper__m2__random__layout100__r1"]
+                    "m2__random__s100", "paper__m2__mros_qm__layout100", "paper__m2__random__layout100__r0",
+                    "paper__m2__random__layout100__r1"]
     res = result.results
     assert sorted(res[res["protocol"] == "paper"]["run"]) == [0] * 4 + [1] * 4
     qm = json.loads((tmp_path / "e" / "runs" / "paper__m2__mros_qm__layout100" / "summary.json").read_text())

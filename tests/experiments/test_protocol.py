@@ -37,6 +37,9 @@ def test_run_directories_one_per_layout_for_deterministic_systems():
         "paper__m1__random__layout100__r3"
     assert ExperimentJob(2, "fixed:dwa_v1_a0_b0", 101, "s.yaml", None, "o", run=1).run_id == \
         "m2__fixed-dwa_v1_a0_b0__s101"
+    # a fixed run depends on its seed alone: the paper protocol's is the seeded protocol's run on that seed
+    assert ExperimentJob(2, "fixed:dwa_v1_a0_b0", 100, "s.yaml", None, "o", protocol="paper", run=4).run_id == \
+        "m2__fixed-dwa_v1_a0_b0__s100"
 
 
 def test_postprocessing_drops_the_execution_windows_and_subtracts_the_held_time():

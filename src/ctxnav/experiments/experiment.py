@@ -122,10 +122,11 @@ class ExperimentJob:
     @property
     def run_id(self) -> str:
         """Directory name of the run (one directory serves every run of a deterministic system on one layout)."""
-        from ctxnav.adapt.systems import is_stochastic
+        from ctxnav.adapt.systems import is_stochastic, parse_system
 
         name = self.system.replace(":", "-")
-        if self.protocol == SEEDED:
+        # a fixed configuration's run depends on the seed alone, so both protocols share it
+        if self.protocol == SEEDED or parse_system(self.system).kind == "fixed":
             return f"m{self.mission}__{name}__s{self.seed}"
         suffix = f"__r{self.run}" if is_stochastic(self.system) else ""
         return f"{self.protocol}__m{self.mission}__{name}__layout{self.seed}{suffix}"
@@ -246,7 +247,7 @@ def _with_fingerprints(jobs: Sequence[ExperimentJob]) -> list[ExperimentJob]:
     """Return the jobs with the digest of their inputs: models, configurations, robot, nav settings, scenario."""
     from dataclasses import replace
 
-    from ctxnav.adapt.systems import is_stochastic
+    from ctxnav.adapt.systems import is_stochastic, parse_system
     from ctxnav.data.rundir import file_digest, inputs_fingerprint, resolve_stack
     from ctxnav.nav.configs import load_configurations
 
@@ -264,7 +265,9 @@ def _with_fingerprints(jobs: Sequence[ExperimentJob]) -> list[ExperimentJob]:
         parts: tuple[Any, ...] = (
             job.system, job.seed, job.reconfiguration_delay_s, job.allow_partial_models, models[job.models_dir],
             configurations, robot.model_dump(mode="json"), repr(nav), scenarios[job.scenario_path])
-        if (job.protocol, job.executor, job.reasoning_period_s) != (SEEDED, "hot", 1.0) or is_stochastic(job.system):
+        supervised = parse_system(job.system).kind != "fixed"
+        if supervised and ((job.protocol, job.executor, job.reasoning_period_s) != (SEEDED, "hot", 1.0)
+                           or is_stochastic(job.system)):
             # the seeded runs of the paper's systems keep their earlier digests (a resume does not rerun them)
             parts += (job.protocol, job.run if is_stochastic(job.system) else 0, job.executor,
                       job.reasoning_period_s, job.relaunch_s if job.executor == "relaunch" else None)
@@ -283,8 +286,8 @@ def execute_experiment_job(job: ExperimentJob) -> dict[str, Any]:
         scenario = cached_scenario(job.scenario_path)
         robot, nav = resolve_stack(job.robot, job.nav_settings)
         keys = {"mission": job.mission, "system_label": system_label(job.system)}
-        if job.protocol != SEEDED:
-            keys.update(protocol=job.protocol, run=job.run)
+        if job.protocol != SEEDED and not job.system.startswith("fixed:"):
+            keys.update(protocol=job.protocol, run=job.run)  # a fixed run serves both protocols: no keys
         request = RunRequest(scenario=scenario, config=start_config(job.system), seed=job.seed, system=job.system,
                              keys=keys,
                              robot=robot, nav_settings=nav, fingerprint=job.fingerprint or None)
