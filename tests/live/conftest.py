@@ -63,7 +63,9 @@ class Recorder:
 def strict_supervisor():
     """Return an mros metacontroller whose requirement the start design violates."""
     kb = KnowledgeBase.from_estimates(ESTIMATES, nfrs=STRICT)
-    return make_supervisor("mros", knowledge=kb, start_config=START, settings=MetacontrollerSettings())
+    # no design can meet safety 1.5: ctxnav's safest-design rule (not MROS's keep) makes the mission adapt
+    return make_supervisor("mros", knowledge=kb, start_config=START,
+                           settings=MetacontrollerSettings(no_candidate="safest"))
 
 
 @dataclass(frozen=True, eq=False)
