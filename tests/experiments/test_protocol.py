@@ -105,3 +105,27 @@ def test_a_claim_whose_systems_were_not_run_is_undetermined():
     assert claims["MROS_qm has the highest average safety"]["holds"] is None
     ratio = claims["S1 spends 2.5-3x more time under the threshold than MROS_qm"]
     assert ratio["holds"] is False and ratio["values"]["ratio"] is None  # infinite: no time below at all
+
+
+def test_run_oracle_runs_every_design_and_keeps_the_one_chosen_in_hindsight(tmp_path):
+    from typer.testing import CliRunner
+
+    from ctxnav.cli import app
+    from ctxnav.models.estimates import QualityEstimate, write_estimates
+    from tests.helpers import ROOM_SCENARIO, write_room_scenario
+
+    scenario = write_room_scenario(tmp_path, ROOM_SCENARIO)
+    models = tmp_path / "m"
+    models.mkdir()
+    write_estimates(models / "estimates.json", {c: QualityEstimate(c, 0.7, p, 30.0, 4, 4) for c, p in
+                                                (("dwa_v1_a0_b0", 0.9), ("dwa_v2_a1_b0", 0.6))}, source="test")
+    result = CliRunner().invoke(app, ["run", str(scenario), "--system", "oracle", "--models", str(models),
+                                      "--out", str(tmp_path / "r")])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    oracle = summary["oracle"]
+    assert set(oracle["candidates"]) == {"dwa_v1_a0_b0", "dwa_v2_a1_b0"}
+    # in an empty room both reach the goal cleanly: the one with the higher measured average safety wins
+    best = max(oracle["candidates"], key=lambda c: oracle["candidates"][c]["safety"])
+    assert oracle["chosen"] == best == summary["config"] and summary["system"] == "oracle"
+    assert summary["avg_safety"] == pytest.approx(oracle["candidates"][best]["safety"], abs=1e-6)
