@@ -400,7 +400,7 @@ def run_plans(out_dir: str | Path, plans: Sequence[ExperimentPlan], *, missions:
         models_dir = plan.models_dir
         if models_dir is not None and not Path(models_dir).is_dir():
             raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
-        if models_dir is not None and models_dir not in designs:
+        if models_dir is not None:
             designs[models_dir] = check_knowledge(models_dir, plan.systems)
     check_output_dir(out_dir, "experiment")  # refuse a directory we may not write before reading the models
     for plan in plans:
@@ -607,17 +607,6 @@ def _result_fields(s: Mapping[str, Any]) -> dict[str, Any]:
             "min_safety": s["min_safety"], "time_below_threshold_s": s["time_below_threshold_s"],
             "adaptations": len(s["adaptations"]), "contacts": int(s.get("contacts", s.get("collisions", 0))),
             **{k: s[k] for k in ("execution_s", *PP_METRICS)}}
-
-
-def collect_results(root: Path, jobs: Sequence[ExperimentJob]) -> pd.DataFrame:
-    """Return one row per finished run of ``jobs`` with the result columns (no oracle rows)."""
-    by_protocol: dict[str, ProtocolSettings] = {}
-    slots = []
-    for job in jobs:
-        if job.protocol not in by_protocol:
-            by_protocol[job.protocol] = protocol_settings(job.protocol, runs=max(2, job.run + 1))
-        slots.append(_Slot(by_protocol[job.protocol], job.mission, job.run, job.system, job))
-    return collect_slots(root, slots, {})[0].drop(columns="averaged")
 
 
 def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
