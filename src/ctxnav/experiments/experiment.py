@@ -400,9 +400,10 @@ def run_plans(out_dir: str | Path, plans: Sequence[ExperimentPlan], *, missions:
         models_dir = plan.models_dir
         if models_dir is not None and not Path(models_dir).is_dir():
             raise ExperimentError(f"{models_dir}: models directory not found (run ctxnav train first)")
-        if models_dir is not None:
-            designs[models_dir] = check_knowledge(models_dir, plan.systems)
     check_output_dir(out_dir, "experiment")  # refuse a directory we may not write before reading the models
+    for plan in plans:
+        if plan.models_dir is not None:
+            designs[plan.models_dir] = check_knowledge(plan.models_dir, plan.systems)
     for plan in plans:
         if plan.models_dir is not None and "mros_qm" in plan.systems:
             # before any run: every mros_qm run would otherwise find the same broken file
