@@ -9,14 +9,15 @@ import pytest
 
 from ctxnav.data.backends import LocalBackend
 from ctxnav.data.campaign import CampaignSpec, CorridorMatrix, StoreMatrix
+from ctxnav.experiments.experiment import PAPER_SYSTEMS
 from ctxnav.experiments.reproduce import ReproduceSettings, reproduce
 
 TINY = ReproduceSettings(
     campaign=CampaignSpec(configs=["dwa_v1_a0_b0", "dwa_v2_a1_b0", "teb_v1_a0_b0", "teb_v2_a1_b1"],
                           corridors=CorridorMatrix(widths=[4.0, 3.0], clutters=[8.0], instances=2),
                           store=StoreMatrix(missions=[1], seeds=1)),
-    experiment_runs=1, quick=True, missions=(1,), paper_runs=2,
-    seeded_systems=("fixed:dwa_v2_a1_b0", "fixed:dwa_v1_a0_b0", "mros", "mros_qm"))
+    experiment_runs=1, quick=True, missions=(1,), paper_runs=2, paper_systems=PAPER_SYSTEMS,
+    seeded_systems=PAPER_SYSTEMS)  # the baselines have their own test (test_experiment.py)
 
 
 @pytest.mark.slow
@@ -26,7 +27,7 @@ def test_reduced_reproduction_writes_every_stage(tmp_path):
                 "analysis/heatmap_safety.png", "analysis/analysis.json", "models/scores.csv", "models/estimates.json",
                 "models/report.md", "models_paper/scores.csv", "experiment/results.csv", "experiment/summary.csv",
                 "experiment/figure.png", "experiment/figure_paper.png", "experiment/figure_seeded.png",
-                "experiment/results.md", "experiment/claims.json", "experiment/hindsight.csv"):
+                "experiment/results.md", "experiment/claims.json"):
         assert (tmp_path / rel).stat().st_size > 0, rel
     for config in TINY.campaign.configs:
         assert (tmp_path / "models" / f"{config}.json").exists()
@@ -39,8 +40,8 @@ def test_reduced_reproduction_writes_every_stage(tmp_path):
     results = pd.read_csv(tmp_path / "experiment" / "results.csv")
     assert list(results.columns)[:4] == ["protocol", "run", "mission", "system"]
     assert sorted(results[results["protocol"] == "seeded"]["system"]) == ["MROS", "MROS_qm", "S0", "S1"]
-    assert set(results[results["protocol"] == "paper"]["system"]) == {"MROS", "MROS_qm", "S0", "S1", "random",
-                                                                      "oracle"}
+    paper = results[results["protocol"] == "paper"]
+    assert sorted(paper["system"]) == ["MROS", "MROS", "MROS_qm", "MROS_qm", "S0", "S0", "S1", "S1"]  # runs 0, 1
     claims = json.loads((tmp_path / "experiment" / "claims.json").read_text())
     assert {c["protocol"] for c in claims} == {"paper", "seeded"}
     text = report.read_text()
