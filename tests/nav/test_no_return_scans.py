@@ -11,7 +11,6 @@ that is what makes the other cases meaningful.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -90,9 +89,9 @@ def blind_mission(tmp_path: Path, config: str, mode: str, *, inf_is_invalid: boo
     scenario = load_scenario(write_room_scenario(tmp_path, SCENARIO, box_room(8.0, 2.0)))
     settings = load_nav_settings()  # the paper's settings: inf_is_invalid true in both costmaps
     if not inf_is_invalid:
-        settings = dataclasses.replace(
-            settings, local_costmap=settings.local_costmap.model_copy(update={"inf_is_invalid": False}),
-            global_costmap=settings.global_costmap.model_copy(update={"inf_is_invalid": False}))
+        settings = settings.model_copy(update={
+            "local_costmap": settings.local_costmap.model_copy(update={"inf_is_invalid": False}),
+            "global_costmap": settings.global_costmap.model_copy(update={"inf_is_invalid": False})})
     runner = MissionRunner(scenario, load_configurations(), settings=settings,
                            sim_wrapper=lambda sim: ScanFault(FixedObstacles(sim), after_s=FAULT_AFTER_S, mode=mode))
     probe = FaceProbe()

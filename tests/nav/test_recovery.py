@@ -40,7 +40,8 @@ def _lethal_at(local: LocalCostmap, x: float, y: float) -> bool:
 
 
 def _clear(local: LocalCostmap, reset_distance: float, names: tuple[str, ...]) -> RecoveryRun:
-    spec = RecoverySpec("conservative_reset", CLEAR_TYPE, ClearCostmapSettings(reset_distance, names))
+    spec = RecoverySpec("conservative_reset", CLEAR_TYPE,
+                        ClearCostmapSettings(reset_distance_m=reset_distance, layer_names=names))
     run = RecoveryRun(spec, lambda: Pose(0.0, 0.0, 0.0), local_costmap=local, global_costmap=None, footprint=FP)
     local.update(Pose(0.0, 0.0, 0.0), None)
     return run

@@ -28,7 +28,7 @@ CIRC = BOXER.polygon.circumscribed_radius_m
 def _room_sim(start: tuple[float, float, float], robot: RobotDescription = BOXER,
               obstacles: list[Obstacle] | None = None) -> Simulator:
     spec = ScenarioFile(version=1, name="room", map="m.yaml", start=start, goal=(1.0, 2.0, 0.0))
-    sim = Simulator(Scenario(spec=spec, grid_map=box_room()), SimSettings(robot))
+    sim = Simulator(Scenario(spec=spec, grid_map=box_room()), SimSettings(robot=robot))
     sim.reset(seed=0, options={"obstacles": obstacles or []})
     return sim
 

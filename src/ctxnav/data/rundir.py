@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import hashlib
 import json
 import math
@@ -66,7 +65,7 @@ class RunRequest:
 def inputs_fingerprint(*parts: Any) -> str:
     """Return a digest of a run's inputs (configuration parameters, robot, nav settings, scenario, models, ...).
 
-    Parts are JSON-serialised (anything else by ``repr``, which for the frozen settings dataclasses is
+    Parts are JSON-serialised (anything else by ``repr``, which for the frozen settings models is
     their values), so equal inputs give equal digests in every process.
     """
     import hashlib
@@ -115,7 +114,7 @@ def _resolve_stack(robot: str | None, nav_settings: tuple[str, ...], stop_on_con
 
     settings = load_nav_settings(list(nav_settings))
     if stop_on_contact:
-        settings = dataclasses.replace(settings, stop_on_contact=True)
+        settings = settings.model_copy(update={"stop_on_contact": True})
     return resolve_robot(robot), settings
 
 

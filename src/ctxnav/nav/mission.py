@@ -21,6 +21,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from ctxnav.nav.configs import PlannerConfiguration, get_configuration, make_planner
 from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, GlobalCostmapSettings, LocalCostmap, LocalCostmapSettings
 from ctxnav.nav.errors import PlannerError
@@ -106,43 +108,44 @@ def _plain(value: Any) -> Any:
     return value
 
 
-@dataclass(frozen=True)
-class MissionSettings:
+class MissionSettings(BaseModel):
     """Navigation-stack settings of a mission: move_base, both costmaps, the global planner, recoveries.
 
     The defaults are the paper's ROS set-up (``configs/nav/paper.yaml``; ``ctxnav.nav.settings`` builds
     this from a nav-stack YAML in ROS's namespaces).
     """
 
-    move_base: MoveBaseParams = field(default_factory=MoveBaseParams)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, arbitrary_types_allowed=True)
+
+    move_base: MoveBaseParams = Field(default_factory=MoveBaseParams)
     # the local costmap carries the static map as in the paper (resampled to its resolution when the map's
     # cells are a whole multiple of it; otherwise it is lidar-only)
-    local_costmap: LocalCostmapSettings = field(default_factory=lambda: LocalCostmapSettings(use_static_layer=True))
-    global_costmap: GlobalCostmapSettings = field(default_factory=GlobalCostmapSettings)
-    global_planner: GlobalPlannerSettings = field(default_factory=GlobalPlannerSettings)
-    global_costmap_period_s: float = 0.2  # global costmap update_frequency 5 Hz
+    local_costmap: LocalCostmapSettings = Field(default_factory=lambda: LocalCostmapSettings(use_static_layer=True))
+    global_costmap: GlobalCostmapSettings = Field(default_factory=GlobalCostmapSettings)
+    global_planner: GlobalPlannerSettings = Field(default_factory=GlobalPlannerSettings)
+    global_costmap_period_s: float = Field(0.2, gt=0.0)  # global costmap update_frequency 5 Hz
     # None: move_base's default list (conservative reset, rotate, aggressive reset, rotate)
     recovery_behaviors: tuple[RecoverySpec, ...] | None = None
-    conservative_reset_dist_m: float = 3.0
+    conservative_reset_dist_m: float = Field(3.0, ge=0.0)
     clearing_rotation_allowed: bool = True
     clearable_layers: tuple[str, ...] = ("obstacles",)  # clear_costmap_recovery's layer_names
     # planner kind ("dwa", "teb") -> parameters overriding every configuration's of that kind
     # (the DWAPlannerROS / TebLocalPlannerROS sections of a nav-stack YAML)
-    planner_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    planner_overrides: Mapping[str, Mapping[str, Any]] = Field(default_factory=dict)
     # the costmaps' own footprint parameter (None: the robot description's polygon)
     costmap_footprint: tuple[tuple[float, float], ...] | None = None
-    log_every_n_cycles: int = 1  # 20 Hz control -> 20 Hz time series
+    log_every_n_cycles: int = Field(1, ge=1)  # 20 Hz control -> 20 Hz time series
     stop_on_contact: bool = False  # end the mission at the first contact (outcome "contact")
     # deviation from move_base (off): replan at once when the plan ahead crosses an inscribed cell
     replan_when_plan_blocked: bool = False
-    plan_block_lookahead_m: float = 2.0
+    plan_block_lookahead_m: float = Field(2.0, gt=0.0)
 
     def recovery_list(self, circumscribed_radius_m: float) -> tuple[RecoverySpec, ...]:
         """Return the recovery behaviours to run, in order."""
         if self.recovery_behaviors is not None:
             # a clear without its own reset_distance other than the conservative one: move_base's 4 × circumscribed
-            return tuple(dataclasses.replace(r, clear=dataclasses.replace(
-                r.clear, reset_distance_m=4.0 * circumscribed_radius_m)) if r.clear.reset_distance_m < 0 else r
+            return tuple(dataclasses.replace(r, clear=r.clear.model_copy(
+                update={"reset_distance_m": 4.0 * circumscribed_radius_m})) if r.clear.reset_distance_m is None else r
                 for r in self.recovery_behaviors)
         return default_recoveries(conservative_reset_dist_m=self.conservative_reset_dist_m,
                                   circumscribed_radius_m=circumscribed_radius_m,
@@ -205,7 +208,7 @@ class MissionRunner:
         self.configurations = configurations
         self.settings = settings or MissionSettings()
         self.robot = robot or (sim_config.robot if sim_config is not None else default_robot())
-        sim = Simulator(scenario, dataclasses.replace(sim_config or SimSettings(), robot=self.robot))
+        sim = Simulator(scenario, (sim_config or SimSettings()).model_copy(update={"robot": self.robot}))
         self.sim = sim_wrapper(sim) if sim_wrapper is not None else sim
         self._planners: dict[str, LocalPlanner] = {}
         self._global_template: GlobalCostmap | None = None

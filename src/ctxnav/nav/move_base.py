@@ -24,6 +24,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from ctxnav.nav.recovery import RecoveryRun, RecoverySpec
 from ctxnav.sim.robot import Twist
 from ctxnav.world.geometry import Pose
@@ -47,18 +49,19 @@ class RecoveryTrigger(Enum):
     OSCILLATION = "oscillation"
 
 
-@dataclass(frozen=True, slots=True)
-class MoveBaseParams:
+class MoveBaseParams(BaseModel):
     """move_base parameters: the paper's (ROS defaults, but ``planner_frequency`` 1 Hz; watchdog off)."""
 
-    controller_frequency_hz: float = 20.0
-    planner_frequency_hz: float = 1.0
-    planner_patience_s: float = 5.0
-    controller_patience_s: float = 15.0
-    oscillation_timeout_s: float = 0.0
-    oscillation_distance_m: float = 0.5
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    controller_frequency_hz: float = Field(20.0, gt=0.0)
+    planner_frequency_hz: float = Field(1.0, ge=0.0)  # 0: plan only when the goal is new or the controller fails
+    planner_patience_s: float = Field(5.0, ge=0.0)
+    controller_patience_s: float = Field(15.0, ge=0.0)
+    oscillation_timeout_s: float = Field(0.0, ge=0.0)  # 0: watchdog off
+    oscillation_distance_m: float = Field(0.5, ge=0.0)
     recovery_behavior_enabled: bool = True
-    max_planning_retries: int = -1  # -1: unlimited, bounded by the patience only
+    max_planning_retries: int = Field(-1, ge=-1)  # -1: unlimited, bounded by the patience only
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numba as nb
+from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.nav.costmap import Costmap2D
 from ctxnav.sim.robot import Twist
@@ -64,23 +65,26 @@ def footprint_cost(costmap: Costmap2D, pose: Pose, footprint: Footprint) -> int:
                              footprint.vertices, pose.x, pose.y, pose.yaw))
 
 
-@dataclass(frozen=True, slots=True)
-class ClearCostmapSettings:
+class ClearCostmapSettings(BaseModel):
     """``clear_costmap_recovery`` parameters of one behaviour."""
 
-    reset_distance_m: float = 3.0
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    # None: move_base's default for a reset without its own distance, 4 × the circumscribed radius
+    reset_distance_m: float | None = Field(3.0, ge=0.0)
     layer_names: tuple[str, ...] = ("obstacles",)
 
 
-@dataclass(frozen=True, slots=True)
-class RotateSettings:
+class RotateSettings(BaseModel):
     """``rotate_recovery`` parameters (its defaults: it reads ``TrajectoryPlannerROS/acc_lim_th``, 3.2)."""
 
-    sim_granularity_rad: float = 0.017
-    acc_lim_theta: float = 3.2
-    max_rotational_vel: float = 1.0
-    min_in_place_rotational_vel: float = 0.4
-    yaw_goal_tolerance_rad: float = 0.10
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    sim_granularity_rad: float = Field(0.017, gt=0.0)
+    acc_lim_theta: float = Field(3.2, gt=0.0)
+    max_rotational_vel: float = Field(1.0, gt=0.0)
+    min_in_place_rotational_vel: float = Field(0.4, ge=0.0)
+    yaw_goal_tolerance_rad: float = Field(0.10, gt=0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,9 +109,10 @@ def default_recoveries(*, conservative_reset_dist_m: float = 3.0, circumscribed_
 
     The aggressive reset keeps the square of side 4 × the circumscribed radius around the robot.
     """
-    cons = RecoverySpec("conservative_reset", CLEAR_TYPE, ClearCostmapSettings(conservative_reset_dist_m, layer_names))
-    aggr = RecoverySpec("aggressive_reset", CLEAR_TYPE,
-                        ClearCostmapSettings(4.0 * circumscribed_radius_m, layer_names))
+    cons = RecoverySpec("conservative_reset", CLEAR_TYPE, ClearCostmapSettings(
+        reset_distance_m=conservative_reset_dist_m, layer_names=layer_names))
+    aggr = RecoverySpec("aggressive_reset", CLEAR_TYPE, ClearCostmapSettings(
+        reset_distance_m=4.0 * circumscribed_radius_m, layer_names=layer_names))
     rotate = RecoverySpec("rotate_recovery", ROTATE_TYPE)
     if clearing_rotation_allowed:
         return (cons, rotate, aggr, rotate)

@@ -544,9 +544,10 @@ def _recoveries(merged: Mapping[str, Any], mb: MoveBaseSection, rotate: RotateSe
                 raise _fail(origin, f"{e.name}.invert_area_to_clear", "only false is supported", fallback)
             # move_base's default list gives the aggressive reset 4 × the circumscribed radius (None here)
             distance = sec.reset_distance
-            if distance is None:
-                distance = mb.conservative_reset_dist if e.name == "conservative_reset" else -1.0
-            out.append(RecoverySpec(e.name, e.type, clear=ClearCostmapSettings(distance, tuple(sec.layer_names))))
+            if distance is None and e.name == "conservative_reset":
+                distance = mb.conservative_reset_dist
+            out.append(RecoverySpec(e.name, e.type, clear=ClearCostmapSettings(
+                reset_distance_m=distance, layer_names=tuple(sec.layer_names))))
         else:
             sec = _validate(RotateSection, merged.get(e.name), e.name, origin, fallback)
             out.append(RecoverySpec(e.name, e.type, rotate=RotateSettings(

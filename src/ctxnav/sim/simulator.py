@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numba as nb
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.sim.collision import collides, footprint_contact
 from ctxnav.sim.lidar import Lidar, LidarSpec, Scan, StaticRayGrid, pack_obstacles
@@ -40,15 +41,16 @@ class Observation:
         return self.state.pose
 
 
-@dataclass(frozen=True)
-class SimSettings:
+class SimSettings(BaseModel):
     """Simulator settings: the robot (footprint, lidar, limits), the step, and the lidar's noise."""
 
-    robot: RobotDescription = field(default_factory=default_robot)
-    dt_s: float = DT_S
-    lidar_noise_std_m: float = 0.0
-    lidar_dropout_prob: float = 0.0
-    sweep_step_m: float = SWEEP_STEP_M
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    robot: RobotDescription = Field(default_factory=default_robot)
+    dt_s: float = Field(DT_S, gt=0.0)
+    lidar_noise_std_m: float = Field(0.0, ge=0.0)
+    lidar_dropout_prob: float = Field(0.0, ge=0.0, le=1.0)
+    sweep_step_m: float = Field(SWEEP_STEP_M, gt=0.0)
 
     @property
     def lidar(self) -> LidarSpec:
