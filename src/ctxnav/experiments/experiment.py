@@ -8,10 +8,11 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from ctxnav.data.backends import Backend, LocalBackend
@@ -37,8 +38,7 @@ METRICS = ("time_to_completion_s", "avg_safety", "min_safety", "time_below_thres
 PP_METRICS = ("pp_time_to_completion_s", "pp_avg_safety", "pp_time_below_threshold_s")
 
 
-@dataclass(frozen=True, slots=True)
-class ProtocolSettings:
+class ProtocolSettings(BaseModel):
     """How an experiment is run: layouts, runs, which runs are averaged, and how MROS executes.
 
     ``paper``: one obstacle layout per mission (seed ``LAYOUT_SEED``) shared by every system and run, 5
@@ -47,12 +47,14 @@ class ProtocolSettings:
     swap, a 1 s reasoning period. ``docs/protocol.md`` describes both.
     """
 
-    name: str
-    runs: int
-    executor: str
-    reasoning_period_s: float
-    relaunch_s: float = 2.0
-    reconfiguration_delay_s: float = 0.0
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    name: Literal["paper", "seeded"]
+    runs: int = Field(ge=1)
+    executor: Literal["hot", "relaunch"]
+    reasoning_period_s: float = Field(gt=0.0)
+    relaunch_s: float = Field(2.0, ge=0.0)
+    reconfiguration_delay_s: float = Field(0.0, ge=0.0)
 
     @property
     def shared_layout(self) -> bool:
@@ -88,12 +90,14 @@ def protocol_settings(name: str, *, runs: int | None = None, relaunch_s: float |
         if n < 2:
             raise ExperimentError(f"--runs: the paper protocol averages runs 1-{n - 1} and drops run 0, so it needs "
                                   f"at least 2 runs, got {n} (give --runs 2 or more, or omit it for 5)")
-        return ProtocolSettings(PAPER, n, "relaunch", PAPER_REASONING_PERIOD_S, relaunch, reconfiguration_delay_s)
+        return ProtocolSettings(name=PAPER, runs=n, executor="relaunch", reasoning_period_s=PAPER_REASONING_PERIOD_S,
+                                relaunch_s=relaunch, reconfiguration_delay_s=reconfiguration_delay_s)
     if name == SEEDED:
         n = 4 if runs is None else runs
         if n < 1:
             raise ExperimentError(f"--runs: {n} is less than 1 (give at least one run)")
-        return ProtocolSettings(SEEDED, n, "hot", 1.0, relaunch, reconfiguration_delay_s)
+        return ProtocolSettings(name=SEEDED, runs=n, executor="hot", reasoning_period_s=1.0, relaunch_s=relaunch,
+                                reconfiguration_delay_s=reconfiguration_delay_s)
     raise ExperimentError(f"--protocol: unknown protocol '{name}' (valid: {', '.join(PROTOCOLS)})")
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.data.backends import Backend
 from ctxnav.data.campaign import CampaignSpec, quick_spec
@@ -15,21 +15,22 @@ from ctxnav.experiments.claims import analysis_claims, claims_by_protocol_markdo
 from ctxnav.experiments.experiment import ALL_SYSTEMS, PAPER_SYSTEMS
 
 
-@dataclass(frozen=True)
-class ReproduceSettings:
+class ReproduceSettings(BaseModel):
     """Sizes of the reproduction (quick: the demo / CI size)."""
 
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
     campaign: CampaignSpec
-    experiment_runs: int
+    experiment_runs: int = Field(ge=1)
     quick: bool
     missions: tuple[int, ...] = (1, 2, 3)
     robot: str | None = None  # a packaged robot's name or a robot YAML (None: the Boxer)
     nav_settings: tuple[str, ...] = ()  # nav-stack YAMLs merged in order (none: paper.yaml)
-    paper_runs: int = 5  # the paper protocol's runs (run 0 dropped)
+    paper_runs: int = Field(5, ge=2)  # the paper protocol's runs (run 0 dropped)
     paper_systems: tuple[str, ...] = ALL_SYSTEMS
     # the oracle needs every design's run on every layout: 16 runs per seeded layout, left out of --quick
     seeded_systems: tuple[str, ...] = ALL_SYSTEMS
-    relaunch_s: float | None = None  # None: the paper protocol's default relaunch time
+    relaunch_s: float | None = None  # None: the paper protocol's default (checked by protocol_settings)
 
     @classmethod
     def make(cls, quick: bool, *, robot: str | None = None, nav_settings: tuple[str, ...] = (),
