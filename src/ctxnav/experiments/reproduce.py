@@ -13,6 +13,7 @@ from ctxnav.data.backends import Backend
 from ctxnav.data.campaign import CampaignSpec, quick_spec
 from ctxnav.experiments.claims import analysis_claims, claims_by_protocol_markdown, claims_markdown, model_claims
 from ctxnav.experiments.experiment import ALL_SYSTEMS, PAPER_SYSTEMS
+from ctxnav.experiments.paper_results import paper_comparison_markdown
 
 
 class ReproduceSettings(BaseModel):
@@ -185,6 +186,18 @@ def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str,
               *claims_by_protocol_markdown(claims),
               "Table: `experiment/results.md`; figures: `experiment/figure_paper.png`, `experiment/figure_seeded.png`; "
               "the oracle's hindsight runs: `experiment/hindsight.csv`.", ""]
+    summary_csv = root / "experiment" / "summary.csv"
+    if summary_csv.exists():
+        summary = pd.read_csv(summary_csv)
+        protocols = list(dict.fromkeys(summary["protocol"])) if "protocol" in summary else ["seeded"]
+        lines += ["## The paper's experiment beside ours", "",
+                  "The paper's figures are the means of its Gazebo runs 1-4; ours the means of each protocol's "
+                  "averaged runs (`experiment/summary.csv`).", ""]
+        for protocol in protocols:
+            lines += [f"**{protocol} protocol**", "", *paper_comparison_markdown(summary, protocol), ""]
+            if protocol == "paper":
+                lines += ["**paper protocol, post-processed as the paper did**", "",
+                          *paper_comparison_markdown(summary, protocol, prefix="pp_"), ""]
     results_md = root / "experiment" / "results.md"
     if results_md.exists():
         lines += results_md.read_text().splitlines()[2:]
