@@ -16,15 +16,15 @@ from ctxnav.world.corridor import write_corridor
 from ctxnav.world.geometry import Pose
 from ctxnav.world.scenario import load_scenario
 
-SPEC = LidarSpec()
+LIDAR = LidarSpec()
 
 
 def test_perpendicular_beams_of_the_default_lidar() -> None:
-    assert perpendicular_beams(SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.beams) == (600, 120)
+    assert perpendicular_beams(LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.beams) == (600, 120)
 
 
 def test_perpendicular_beams_of_a_clockwise_scan() -> None:
-    assert perpendicular_beams(-SPEC.angle_min_rad, -SPEC.angle_increment_rad, SPEC.beams) == (120, 600)
+    assert perpendicular_beams(-LIDAR.angle_min_rad, -LIDAR.angle_increment_rad, LIDAR.beams) == (120, 600)
 
 
 def test_perpendicular_beams_pick_the_nearest_beam() -> None:
@@ -73,7 +73,7 @@ def test_perpendicular_distances_read_left_and_right() -> None:
     ranges = np.full(720, 5.0)
     ranges[600] = 0.7
     ranges[120] = np.nan
-    scan = Scan(ranges, SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.range_min_m, SPEC.range_max_m)
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
     assert perpendicular_distances(scan) == (0.7, math.inf)
 
 

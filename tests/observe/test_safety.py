@@ -14,7 +14,7 @@ from ctxnav.observe.safety import braking_distance, footprint_clearance, footpri
 from ctxnav.sim.lidar import LidarSpec, Scan
 from ctxnav.world.robot import LidarDescription, RobotDescription, default_robot
 
-SPEC = LidarSpec()
+LIDAR = LidarSpec()
 # the Boxer: nose 0.525 m ahead of base_link, tail 0.22 m behind, 0.275 m to each side; lidar 0.44 m ahead
 FOOTPRINT = default_robot()
 AHEAD, LEFT, DIAG_LEFT, BACK_RIGHT = 360, 600, 480, 0  # beams at 0°, +90°, +45°, -135°
@@ -22,10 +22,10 @@ AHEAD, LEFT, DIAG_LEFT, BACK_RIGHT = 360, 600, 480, 0  # beams at 0°, +90°, +4
 
 def scan_with(beams: dict[int, float]) -> Scan:
     """Return a 720-beam scan with no return except the given beams."""
-    ranges = np.full(SPEC.beams, np.inf)
+    ranges = np.full(LIDAR.beams, np.inf)
     for i, r in beams.items():
         ranges[i] = r
-    return Scan(ranges, SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.range_min_m, SPEC.range_max_m)
+    return Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
 
 
 def test_braking_distance_is_v_squared_over_two_a() -> None:
@@ -124,7 +124,7 @@ def test_clearance_ignores_nan_and_out_of_range_readings() -> None:
 
 
 def test_clearance_rejects_two_dimensional_ranges() -> None:
-    scan = Scan(np.ones((2, 360)), SPEC.angle_min_rad, SPEC.angle_increment_rad, 0.05, 25.0)
+    scan = Scan(np.ones((2, 360)), LIDAR.angle_min_rad, LIDAR.angle_increment_rad, 0.05, 25.0)
     with pytest.raises(ObserverError, match="1-D"):
         footprint_clearance(scan, FOOTPRINT)
 
@@ -143,7 +143,7 @@ def test_clearance_matches_the_numpy_oracle(seed: int, overrides: dict[int, floa
     ranges[rng.random(720) < 0.5] = np.inf
     for i, r in overrides.items():
         ranges[i] = r
-    scan = Scan(ranges, SPEC.angle_min_rad, SPEC.angle_increment_rad, SPEC.range_min_m, SPEC.range_max_m)
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
     rear = rear_share * length
     footprint = ((-rear, -width / 2), (length - rear, -width / 2), (length - rear, width / 2), (-rear, width / 2))
     robot = RobotDescription(name="r", footprint=footprint, lidar=LidarDescription(pose=(lx, ly, lyaw)))

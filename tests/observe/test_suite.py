@@ -1,4 +1,4 @@
-"""ObserverSuite: the SPEC §11 columns, one call per control step, live on the simulator."""
+"""ObserverSuite: every observer column, one call per control step, live on the simulator."""
 
 from __future__ import annotations
 
