@@ -35,13 +35,14 @@ CHILD = textwrap.dedent(f'''
 
     rosgraph.Master("/ctxnav").setParam("/use_sim_time", True)
     rospy.init_node("ctxnav", disable_signals=True)
-    # a requirement no design meets: every fresh decision would switch
+    # a requirement no design meets, with the safest-design rule (MROS itself would adapt nothing): every
+    # fresh decision switches
     kb = KnowledgeBase.from_estimates({{"dwa_v1_a0_b0": {{"safety": 0.6, "performance": 1.0}},
                                        "dwa_v2_a1_b0": {{"safety": 0.9, "performance": 0.5}}}},
                                       nfrs=(NFR("safety", 1.5),))
     core = LiveCore(start_config="dwa_v1_a0_b0", reconfiguration_map=load_reconfiguration_map("move_base"),
                     supervisor=make_supervisor("mros", knowledge=kb, start_config="dwa_v1_a0_b0",
-                                               settings=MetacontrollerSettings()))
+                                               settings=MetacontrollerSettings(no_candidate="safest")))
     logs = []
     live = LiveNode(core, NodeSettings(reorder_window_s=0.0), knowledge=kb, log=logs.append)
     pubs = {{"clock": rospy.Publisher("/clock", c.Clock, queue_size=10),
