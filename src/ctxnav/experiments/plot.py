@@ -13,7 +13,8 @@ import pandas as pd
 
 PANELS = (("avg_safety", "Average safety level"), ("time_below_threshold_s", "Time under safety threshold 0.6 [s]"),
           ("time_to_completion_s", "Time to completion [s]"))
-COLORS = {"S0": "tab:blue", "S1": "tab:orange", "MROS": "tab:green", "MROS_qm": "tab:red"}
+COLORS = {"S0": "tab:blue", "S1": "tab:orange", "MROS": "tab:green", "MROS_qm": "tab:red", "random": "tab:gray",
+          "oracle": "tab:purple"}
 
 
 def save_experiment_figure(summary: pd.DataFrame, results: pd.DataFrame, out: str | Path) -> Path:
