@@ -315,11 +315,13 @@ class SeenObstacleAudit(ObservationWrapper):
         self._mark(obs)
         return obs, reward, terminated, truncated, info
 
-    def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _cell_key(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         # one int64 per cell: world cells are never negative-indexed by more than 2**30
-        i = np.floor(x / self.cell_m).astype(np.int64) + (1 << 30)
-        j = np.floor(y / self.cell_m).astype(np.int64) + (1 << 30)
-        return (i << 32) | j
+        return ((i.astype(np.int64) + (1 << 30)) << 32) | (j.astype(np.int64) + (1 << 30))
+
+    def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return self._cell_key(np.floor(x / self.cell_m), np.floor(y / self.cell_m))
 
     def _mark(self, obs: Observation) -> None:
         scan = obs.scan
@@ -345,11 +347,10 @@ class SeenObstacleAudit(ObservationWrapper):
         hi = poly.max(axis=0) + reach
         xs = np.arange(math.floor(lo[0] / self.cell_m), math.floor(hi[0] / self.cell_m) + 1)
         ys = np.arange(math.floor(lo[1] / self.cell_m), math.floor(hi[1] / self.cell_m) + 1)
-        for i in xs:
-            for j in ys:
-                key = ((int(i) + (1 << 30)) << 32) | (int(j) + (1 << 30))
-                if key in self._seen:
-                    cx, cy = (i + 0.5) * self.cell_m, (j + 0.5) * self.cell_m
-                    if point_polygon_distance(poly, cx, cy) <= reach + 0.5 * math.sqrt(2) * self.cell_m:
-                        return True
+        ii, jj = np.meshgrid(xs, ys, indexing="ij")
+        for i, j, key in zip(ii.ravel(), jj.ravel(), self._cell_key(ii, jj).ravel().tolist(), strict=True):
+            if key in self._seen:
+                cx, cy = (i + 0.5) * self.cell_m, (j + 0.5) * self.cell_m
+                if point_polygon_distance(poly, cx, cy) <= reach + 0.5 * math.sqrt(2) * self.cell_m:
+                    return True
         return False
