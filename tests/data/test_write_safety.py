@@ -217,7 +217,9 @@ def test_train_removes_model_files_it_did_not_write(tmp_path):
 
 def _sleepy_job(pids_dir: str, job: int) -> dict:
     open(os.path.join(pids_dir, str(os.getpid())), "w").close()
-    time.sleep(0.2 if len(os.listdir(pids_dir)) == 1 else 60)
+    # job 0 ends at once, the others would hold their worker for a minute; chosen by job, not by how many pid
+    # files a worker sees, because two workers starting together can both see two and both sleep
+    time.sleep(0.2 if job == 0 else 60)
     return {"ok": True}
 
 
