@@ -41,9 +41,8 @@ CHILD = textwrap.dedent('''
     # dwa_v2_a1_b0's parameters with a maximum speed no configuration has: the server keeps its own
     params = dict(move_base.resolve("dwa_v2_a1_b0").parameters.parameters, max_vel_x=5.0)
     core.running = "dwa_v2_a1_b0"  # what the core assumes once it has emitted the switch
-    live._queue.append((ReconfigurationRequest(0, 1.0, "dwa_v2_a1_b0", "dwa_v1_a0_b0", "/move_base/DWAPlannerROS",
-                                               params, "safety", 0, 1), False))
-    live._send_next()
+    live.send([ReconfigurationRequest(0, 1.0, "dwa_v2_a1_b0", "dwa_v1_a0_b0", "/move_base/DWAPlannerROS",
+                                      params, "safety", 0, 1)])
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(live.outcomes) < 3:
         time.sleep(0.02)

@@ -24,13 +24,11 @@ request and outcome), and with ``out`` the rows, requests and log written when t
 
 from __future__ import annotations
 
-import math
 import os
 import queue
 import signal
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -38,15 +36,15 @@ from pydantic import Field
 
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
-from ctxnav.live.reconfig_map import ParameterValue
+from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, Reconfigurer, same_value
 from ctxnav.live.reorder import ReorderBuffer
 from ctxnav.live.settings import NodeSettings as BaseNodeSettings
 from ctxnav.ros1 import Ros1Error
-from ctxnav.ros2.node import APPLIED, REFUSED, TIMEOUT, safest_fallback
 
+__all__ = ["APPLIED", "REFUSED", "TIMEOUT", "LiveNode", "NodeSettings", "connect_master", "run_node", "same_value",
+           "warm_up"]
 NS = 1_000_000_000
 TICK_PERIOD_S = 0.1
-_REL_TOL = 1e-9
 TYPES = {"scan": "sensor_msgs/LaserScan", "odom": "nav_msgs/Odometry", "costmap": "nav_msgs/OccupancyGrid",
          "plan": "nav_msgs/Path"}
 
@@ -112,14 +110,13 @@ def warm_up(core: LiveCore) -> None:
                                                    grid)
 
 
-def same_value(a: Any, b: ParameterValue) -> bool:
-    """Return whether a server's answer ``a`` is the requested value ``b`` (floats up to rounding)."""
-    if isinstance(b, bool | str) or isinstance(a, bool | str):
-        return type(a) is type(b) and a == b
-    try:
-        return math.isclose(float(a), float(b), rel_tol=_REL_TOL, abs_tol=1e-12)
-    except (TypeError, ValueError):
-        return False
+class _SetCall:
+    """One dynamic_reconfigure call in a worker thread (rospy's service call blocks); ``outcome`` once answered."""
+
+    def __init__(self, thread: threading.Thread) -> None:
+        """Hold the thread, not started yet."""
+        self.thread = thread
+        self.outcome: tuple[str, str] | None = None
 
 
 class LiveNode:
@@ -148,11 +145,11 @@ class LiveNode:
         self.pub_metrics = rospy.Publisher(settings.metrics_topic, DiagnosticArray, queue_size=50)
         self.pub_adaptation = rospy.Publisher(settings.adaptation_topic, String, queue_size=50)
         self._clients: dict[str, Any] = {}
-        self._queue: deque[tuple[ReconfigurationRequest, bool]] = deque()  # (request, is a fallback)
-        self._inflight: tuple[ReconfigurationRequest, bool, dict[str, Any], float, float] | None = None
-        self.refused: set[str] = set()
-        self.confirmed = core.running  # the last configuration the robot applied (or started with)
-        self.outcomes: list[dict[str, Any]] = []
+        # move_base can load either planner kind: the fallback may change it
+        self.sets = Reconfigurer(core, knowledge, start=self._start, on_sent=lambda f: f.handle.thread.start(),
+                                 publish=lambda o: self.pub_adaptation.publish(convert.json_msg(o)), log=self.log,
+                                 same_kind=False)
+        self.outcomes = self.sets.outcomes
         self.rows: list[dict[str, Any]] = []
         self.log_lines: list[str] = []
         self.dropped = 0
@@ -225,9 +222,21 @@ class LiveNode:
         for row in out.rows:
             self.rows.append(row)
             self.pub_metrics.publish(self._c.diagnostics_msg(row, int(row["stamp_ns"])))
-        for request in out.requests:
-            self._queue.append((request, False))
-        self._send_next()
+        self.sets.send(out.requests)
+
+    def send(self, requests: tuple[ReconfigurationRequest, ...] | list[ReconfigurationRequest]) -> None:
+        """Queue the core's requests for the robot, in order; send the first if none is in flight."""
+        self.sets.send(requests)
+
+    @property
+    def refused(self) -> set[str]:
+        """The configurations the robot refused in this run."""
+        return self.sets.refused
+
+    @property
+    def confirmed(self) -> str:
+        """The last configuration the robot applied (or started with)."""
+        return self.sets.confirmed
 
     # --- reconfiguration ----------------------------------------------------------------------------
 
@@ -297,74 +306,25 @@ class LiveNode:
             return set()
         return {mapping.resolve(c).parameters.node for c in mapping.configs}
 
-    def _send_next(self) -> None:
-        if self._inflight is not None or not self._queue:
-            return
-        request, fallback = self._queue.popleft()
-        result: dict[str, Any] = {}
-
+    def _start(self, request: ReconfigurationRequest) -> _SetCall:
+        """Return the call of one set in a worker thread (started once it is in flight)."""
         def work() -> None:
             try:
-                result["outcome"] = self.apply(request)
+                call.outcome = self.apply(request)
             except Exception as err:  # anything the client raises is the robot's answer, reported as such
-                result["outcome"] = (REFUSED, f"{type(err).__name__}: {err}")
+                call.outcome = (REFUSED, f"{type(err).__name__}: {err}")
 
-        thread = threading.Thread(target=work, name=f"ctxnav-set-{request.node}", daemon=True)
-        self._inflight = (request, fallback, result, time.monotonic(), time.perf_counter())
-        thread.start()
+        call = _SetCall(threading.Thread(target=work, name=f"ctxnav-set-{request.node}", daemon=True))
+        return call
 
     def _check_inflight(self) -> None:
-        if self._inflight is None:
+        inflight: InFlight | None = self.sets.inflight
+        if inflight is None:
             return
-        request, fallback, result, started, sent = self._inflight
-        if "outcome" in result:
-            self._inflight = None
-            outcome, reason = result["outcome"]
-            self._finish(request, fallback, outcome, reason, (time.perf_counter() - sent) * 1e3)
-        elif time.monotonic() - started >= self.settings.set_timeout_s + 0.5:
-            self._inflight = None  # the thread may still hang in the service call; its answer is ignored
-            self._finish(request, fallback, TIMEOUT, f"no answer within {self.settings.set_timeout_s:g} s",
-                         (time.perf_counter() - sent) * 1e3)
-
-    def _finish(self, request: ReconfigurationRequest, fallback: bool, result: str, reason: str, ms: float) -> None:
-        """Record one set's outcome; on a refusal, tell the core what runs and fall back."""
-        if result == APPLIED:
-            if request.step == request.steps - 1:
-                self.confirmed = request.config
-                self.core.set_running(request.config)
-            where = f" ({reason})" if reason else ""
-            self.log(f"t={request.t:.3f} s: {request.node}: {len(request.parameters)} parameters of "
-                     f"{request.config} applied in {ms:.1f} ms{where}")
-        else:
-            self.refused.add(request.config)
-            self._queue = deque(q for q in self._queue if q[0].config != request.config)
-            self.log(f"t={request.t:.3f} s: {request.node}: set for {request.config} {result}: {reason}; "
-                     f"the robot runs {self.confirmed}")
-            self.core.set_running(self.confirmed)
-            if not fallback:
-                self._fall_back(request)
-        outcome = {**request.to_dict(), "result": result, "robot_reason": reason, "ms": round(ms, 3),
-                   "fallback": fallback, "running": self.core.running}
-        self.outcomes.append(outcome)
-        self.pub_adaptation.publish(self._c.json_msg(outcome))
-        self._send_next()
-
-    def _fall_back(self, refused: ReconfigurationRequest) -> None:
-        """Queue the safest design the robot has not refused (move_base can load either planner kind)."""
-        mapping = self.core.reconfiguration_map
-        if mapping is None:
-            return
-        choice = safest_fallback(self.knowledge, list(mapping.configs), self.refused)
-        if choice is None or choice == self.confirmed:
-            self.log(f"t={refused.t:.3f} s: fallback: no safer design left to apply; keeping {self.confirmed}")
-            return
-        self.log(f"t={refused.t:.3f} s: fallback: {choice} (highest static safety of the designs the robot has "
-                 "not refused)")
-        steps = mapping.steps(choice, self.confirmed)
-        for i, step in enumerate(steps):
-            self._queue.append((ReconfigurationRequest(refused.stamp_ns, refused.t, choice, self.confirmed, step.node,
-                                                       step.parameters, f"fallback after {refused.config} was refused",
-                                                       i, len(steps)), True))
+        if inflight.handle.outcome is not None:
+            self.sets.complete(inflight.request, *inflight.handle.outcome)
+        else:  # the thread may still hang in the service call; its answer is ignored
+            self.sets.time_out(self.settings.set_timeout_s + 0.5, self.settings.set_timeout_s)
 
     # --- start-up -----------------------------------------------------------------------------------
 

@@ -19,35 +19,20 @@ request: the request, ``result`` = applied | refused | timeout, the robot's ``re
 
 from __future__ import annotations
 
-import json
 import signal
 import time
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
+from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, Reconfigurer, safest_fallback
 from ctxnav.live.settings import NodeSettings
 from ctxnav.ros2 import Ros2Error
 
+__all__ = ["APPLIED", "REFUSED", "TIMEOUT", "LiveNode", "NodeSettings", "run_node", "safest_fallback"]
 NS = 1_000_000_000
 TICK_PERIOD_S = 0.1
-APPLIED, REFUSED, TIMEOUT = "applied", "refused", "timeout"
-
-
-def safest_fallback(knowledge: KnowledgeBase | None, candidates: list[str], refused: set[str]) -> str | None:
-    """Return the candidate with the highest static safety estimate not refused yet (ties: the first)."""
-    if knowledge is None:
-        return None
-    best: tuple[float, str] | None = None
-    for config in candidates:
-        if config in refused or config not in knowledge.configs:
-            continue
-        safety = knowledge.design(config).estimates.get("safety")
-        if safety is not None and (best is None or safety > best[0]):
-            best = (float(safety), config)
-    return best[1] if best else None
 
 
 class LiveNode:
@@ -85,14 +70,13 @@ class LiveNode:
             self.node.create_subscription(msg_type, topic, self._callback(key, to_record), qos)
         self.pub_metrics = self.node.create_publisher(DiagnosticArray, settings.metrics_topic, 10)
         self.pub_adaptation = self.node.create_publisher(String, settings.adaptation_topic, 10)
-        self._string = String
         self.node.create_timer(TICK_PERIOD_S, self._tick)
         self._clients: dict[str, Any] = {}
-        self._queue: deque[tuple[ReconfigurationRequest, bool]] = deque()  # (request, is a fallback)
-        self._inflight: tuple[ReconfigurationRequest, bool, Any, float, float] | None = None
-        self.refused: set[str] = set()
-        self.confirmed = core.running  # the last configuration the robot applied (or started with)
-        self.outcomes: list[dict[str, Any]] = []
+        # a Nav2 controller plugin cannot change kind: the fallback keeps the running one's
+        self.sets = Reconfigurer(core, knowledge, start=self._start, on_sent=self._on_sent,
+                                 publish=lambda o: self.pub_adaptation.publish(convert.json_msg(o)), log=self.log,
+                                 same_kind=True, cancel=lambda future: future.cancel())
+        self.outcomes = self.sets.outcomes
         self.dropped = 0  # malformed messages
 
     def log(self, line: str) -> None:
@@ -125,13 +109,21 @@ class LiveNode:
         for row in out.rows:
             self.rows.append(row)
             self.pub_metrics.publish(self._convert.diagnostics_msg(row, int(row["stamp_ns"])))
-        self.send(out.requests)
+        self.sets.send(out.requests)
 
     def send(self, requests: tuple[ReconfigurationRequest, ...] | list[ReconfigurationRequest]) -> None:
         """Queue the core's requests for the robot, in order; send the first if none is in flight."""
-        for request in requests:
-            self._queue.append((request, False))
-        self._send_next()
+        self.sets.send(requests)
+
+    @property
+    def refused(self) -> set[str]:
+        """The configurations the robot refused in this run."""
+        return self.sets.refused
+
+    @property
+    def confirmed(self) -> str:
+        """The last configuration the robot applied (or started with)."""
+        return self.sets.confirmed
 
     # --- parameter sets ---------------------------------------------------------------------------
 
@@ -151,81 +143,29 @@ class LiveNode:
                 return node
         return None
 
-    def _send_next(self) -> None:
+    def _start(self, request: ReconfigurationRequest) -> Any:
+        """Send one set to ``<node>/set_parameters_atomically``; return its future."""
         from rcl_interfaces.srv import SetParametersAtomically
 
-        if self._inflight is not None or not self._queue:
-            return
-        request, fallback = self._queue.popleft()
         msg = SetParametersAtomically.Request(parameters=[
             self._convert.parameter_msg(k, v) for k, v in request.parameters.items()])
-        future = self._client(request.node).call_async(msg)
-        self._inflight = (request, fallback, future, time.monotonic(), time.perf_counter())
-        future.add_done_callback(lambda f, r=request: self._done(r, f))
+        return self._client(request.node).call_async(msg)
+
+    def _on_sent(self, inflight: InFlight) -> None:
+        inflight.handle.add_done_callback(lambda f, r=inflight.request: self._done(r, f))
 
     def _done(self, request: ReconfigurationRequest, future: Any) -> None:
-        if self._inflight is None or self._inflight[0] is not request:
-            return  # timed out already
-        _, fallback, _, _, sent = self._inflight
-        self._inflight = None
+        inflight = self.sets.inflight
+        if inflight is None or inflight.request is not request:
+            return  # timed out already (a cancelled future has no result to read)
         result = future.result().result if future.result() is not None else None
         if result is not None and result.successful:
-            self._finish(request, fallback, APPLIED, "", (time.perf_counter() - sent) * 1e3)
+            self.sets.complete(request, APPLIED, "")
         else:
-            self._finish(request, fallback, REFUSED, result.reason if result is not None else "no response",
-                         (time.perf_counter() - sent) * 1e3)
+            self.sets.complete(request, REFUSED, result.reason if result is not None else "no response")
 
     def _check_timeout(self) -> None:
-        if self._inflight is None:
-            return
-        request, fallback, future, started, sent = self._inflight
-        if time.monotonic() - started >= self.settings.set_timeout_s:
-            self._inflight = None
-            future.cancel()
-            self._finish(request, fallback, TIMEOUT, f"no answer within {self.settings.set_timeout_s:g} s",
-                         (time.perf_counter() - sent) * 1e3)
-
-    def _finish(self, request: ReconfigurationRequest, fallback: bool, result: str, reason: str, ms: float) -> None:
-        """Record one set's outcome; on a refusal, tell the core what runs and fall back."""
-        if result == APPLIED:
-            if request.step == request.steps - 1:
-                self.confirmed = request.config
-                self.core.set_running(request.config)
-            self.log(f"t={request.t:.3f} s: {request.node}: {len(request.parameters)} parameters of "
-                     f"{request.config} applied in {ms:.1f} ms")
-        else:
-            self.refused.add(request.config)
-            # the steps after a refused one belong to the same switch: drop them
-            self._queue = deque(q for q in self._queue if q[0].config != request.config)
-            self.log(f"t={request.t:.3f} s: {request.node}: set for {request.config} {result}: {reason}; "
-                     f"the robot runs {self.confirmed}")
-            self.core.set_running(self.confirmed)
-            if not fallback:
-                self._fall_back(request)
-        outcome = {**request.to_dict(), "result": result, "robot_reason": reason, "ms": round(ms, 3),
-                   "fallback": fallback, "running": self.core.running}
-        self.outcomes.append(outcome)
-        self.pub_adaptation.publish(self._string(data=json.dumps(outcome, sort_keys=True, allow_nan=True)))
-        self._send_next()
-
-    def _fall_back(self, refused: ReconfigurationRequest) -> None:
-        """Queue the safest design of the running planner kind the robot has not refused."""
-        mapping = self.core.reconfiguration_map
-        if mapping is None:
-            return
-        kind = mapping.resolve(self.confirmed).planner
-        candidates = [c for c in mapping.configs if mapping.resolve(c).planner == kind]
-        choice = safest_fallback(self.knowledge, candidates, self.refused)
-        if choice is None or choice == self.confirmed:
-            self.log(f"t={refused.t:.3f} s: fallback: no safer design left to apply; keeping {self.confirmed}")
-            return
-        self.log(f"t={refused.t:.3f} s: fallback: {choice} (highest static safety of the {kind} designs the robot "
-                 "has not refused)")
-        steps = mapping.steps(choice, self.confirmed)
-        for i, step in enumerate(steps):
-            self._queue.append((ReconfigurationRequest(refused.stamp_ns, refused.t, choice, self.confirmed, step.node,
-                                                       step.parameters, f"fallback after {refused.config} was refused",
-                                                       i, len(steps)), True))
+        self.sets.time_out(self.settings.set_timeout_s, self.settings.set_timeout_s)
 
     # --- running ----------------------------------------------------------------------------------
 
