@@ -27,7 +27,6 @@ from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
 
-
 Fields = dict[str, Callable[[], Any]]  # a field's name -> its default's factory
 
 
