@@ -7,6 +7,7 @@ import json
 import math
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -475,6 +476,110 @@ def write_outputs(out: Path, live: Any) -> None:
     write_node_outputs(out, live)
 
 
+@dataclass(frozen=True)
+class Middleware:
+    """What the ros1 and ros2 commands differ in, besides their options (one body runs both)."""
+
+    name: str  # ros1 | ros2: the package under ctxnav and the commands' prefix
+    require: Callable[[], None]  # raises the one-line error saying what is missing
+    # ROS 2 says what is missing first; ROS 1 checks every option before its Python is made importable
+    require_first: bool
+    node_counts: Callable[[Any], str]  # what the node's stop line counts before "N applied"
+    bag_in_summary: bool  # the sim's line names the bag it recorded
+
+
+def _require_rclpy() -> None:
+    from ctxnav.ros2 import require_rclpy
+
+    require_rclpy()
+
+
+def _require_rospy() -> None:
+    from ctxnav.ros1 import require_rospy
+
+    require_rospy()
+
+
+ROS2 = Middleware("ros2", _require_rclpy, True, lambda live: f"{len(live.outcomes)} parameter sets", False)
+ROS1 = Middleware("ros1", _require_rospy, False,
+                  lambda live: f"{len(live.rows)} rows, {len(live.outcomes)} reconfigurations", True)
+
+
+def run_live_node(mw: Middleware, *, system: str, models: Path | None, kb: Path | None, map_file: str,
+                  robot: str | None, out: Path | None, settings: dict[str, Any]) -> None:
+    """Run the live node of ``mw`` (``ctxnav ros1 node``, ``ctxnav ros2 node``) with these node settings."""
+    import importlib
+
+    from ctxnav.live import build_live_core
+    from ctxnav.observe import ObserverSettings
+    from ctxnav.world.robot import resolve_robot
+
+    if out is not None:
+        check_out_dir(out)
+    if mw.require_first:
+        mw.require()
+    knowledge = None
+    if kb is not None:
+        from ctxnav.adapt.knowledge import load_knowledge
+
+        knowledge = load_knowledge(kb)
+    core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, knowledge=knowledge,
+                           observer_settings=ObserverSettings(robot=resolve_robot(robot)))
+    if knowledge is None and core.supervisor is not None:
+        knowledge = getattr(core.supervisor, "knowledge", None)
+    if not mw.require_first:
+        mw.require()
+    node = importlib.import_module(f"ctxnav.{mw.name}.node")
+    live = node.run_node(core, node.NodeSettings(**settings), knowledge=knowledge,
+                         log=lambda m: console.print(m, highlight=False))
+    if out is not None:
+        write_outputs(out, live)
+    applied = sum(1 for o in live.outcomes if o["result"] == "applied")
+    console.print(f"ctxnav {mw.name} node: stopped; {mw.node_counts(live)}, {applied} applied, "
+                  f"running {live.core.running}" + (f" → {out}" if out is not None else ""))
+
+
+def run_sim_robot(mw: Middleware, *, scenario: Path, config: str, out: Path | None, seed: int, map_file: str,
+                  robot: str | None, nav_settings: list[str] | None, record: Path | None, settings: dict[str, Any],
+                  extra: dict[str, Any]) -> None:
+    """Run a mission as the robot of ``mw`` (``ctxnav ros1 sim``, ``ctxnav ros2 sim``); ``extra`` goes to run_sim."""
+    import importlib
+
+    from ctxnav.data.outdir import check_output_dir
+    from ctxnav.data.rundir import resolve_stack
+    from ctxnav.live import load_reconfiguration_map
+    from ctxnav.live.record import check_record_path
+    from ctxnav.nav.configs import get_configuration, load_configurations
+    from ctxnav.world.scenario import load_scenario
+
+    try:
+        sim = importlib.import_module(f"ctxnav.{mw.name}.sim")  # imports no ROS
+        if out is not None:
+            check_output_dir(out, "run")
+        if record is not None:
+            check_record_path(record)
+        if mw.require_first:
+            mw.require()
+        sc = load_scenario(scenario)
+        description, stack = resolve_stack(robot, tuple(nav_settings or ()))
+        get_configuration(config, load_configurations())
+        mapping = load_reconfiguration_map(map_file)
+        mapping.resolve(config)
+        if not mw.require_first:
+            mw.require()
+        summary = sim.run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
+                              nav_settings=stack, log=lambda m: console.print(m, highlight=False),
+                              settings=sim.SimRobotSettings(**settings, record=record), **extra)
+    except KeyboardInterrupt:
+        err_console.print(f"ctxnav {mw.name} sim: stopped before the mission ended (nothing written)")
+        raise typer.Exit(130) from None
+    applied = ", ".join(f"{a['config']} at t={a['t']:g} s" for a in summary["applied"]) or "none"
+    console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · "
+                  f"{len(summary['adaptations'])} adaptations (applied: {applied})"
+                  + (f" → {out}" if out is not None else "")
+                  + (f" · bag {escape(str(record))}" if mw.bag_in_summary and record is not None else ""))
+
+
 # topic options of the ros2 commands (defaults as Nav2)
 Ros2ScanTopic = Annotated[str, typer.Option("--scan-topic", help="sensor_msgs/LaserScan topic")]
 Ros2OdomTopic = Annotated[str, typer.Option("--odom-topic", help="nav_msgs/Odometry topic")]
@@ -503,34 +608,10 @@ def ros2_node(
     out: LiveOutOption = None,
 ) -> None:
     """Run the observers and the metacontroller as a ROS 2 node; set the robot's parameters on a switch."""
-    from ctxnav.live import build_live_core
-    from ctxnav.observe import ObserverSettings
-    from ctxnav.ros2 import require_rclpy
-    from ctxnav.world.robot import resolve_robot
-
-    if out is not None:
-        check_out_dir(out)
-    require_rclpy()
-    from ctxnav.ros2.node import NodeSettings, run_node
-
-    knowledge = None
-    if kb is not None:
-        from ctxnav.adapt.knowledge import load_knowledge
-
-        knowledge = load_knowledge(kb)
-    core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, knowledge=knowledge,
-                           observer_settings=ObserverSettings(robot=resolve_robot(robot)))
-    if knowledge is None and core.supervisor is not None:
-        knowledge = getattr(core.supervisor, "knowledge", None)
-    settings = NodeSettings(scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
-                            plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
-                            use_sim_time=use_sim_time)
-    live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
-    if out is not None:
-        write_outputs(out, live)
-    applied = sum(1 for o in live.outcomes if o["result"] == "applied")
-    console.print(f"ctxnav ros2 node: stopped; {len(live.outcomes)} parameter sets, {applied} applied, "
-                  f"running {live.core.running}" + (f" → {out}" if out is not None else ""))
+    run_live_node(ROS2, system=system, models=models, kb=kb, map_file=map_file, robot=robot, out=out,
+                  settings={"scan_topic": scan_topic, "odom_topic": odom_topic, "costmap_topic": costmap_topic,
+                            "plan_topic": plan_topic, "wait_s": wait, "set_timeout_s": set_timeout,
+                            "use_sim_time": use_sim_time})
 
 
 @ros2_app.command("sim")
@@ -551,39 +632,10 @@ def ros2_sim(
     record: RecordOption = None,
 ) -> None:
     """Run a mission as a ROS 2 robot at wall-clock pace; its controller_server takes parameter sets."""
-    from ctxnav.data.outdir import check_output_dir
-    from ctxnav.data.rundir import resolve_stack
-    from ctxnav.live import load_reconfiguration_map
-    from ctxnav.live.record import check_record_path
-    from ctxnav.nav.configs import get_configuration, load_configurations
-    from ctxnav.ros2 import require_rclpy
-    from ctxnav.world.scenario import load_scenario
-
-    try:
-        if out is not None:
-            check_output_dir(out, "run")
-        if record is not None:
-            check_record_path(record)
-        require_rclpy()
-        from ctxnav.ros2.sim import SimRobotSettings, run_sim
-
-        sc = load_scenario(scenario)
-        description, settings = resolve_stack(robot, tuple(nav_settings or ()))
-        get_configuration(config, load_configurations())
-        mapping = load_reconfiguration_map(map_file)
-        mapping.resolve(config)
-        summary = run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
-                          nav_settings=settings, log=lambda m: console.print(m, highlight=False),
-                          settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,
-                                                    costmap_topic=costmap_topic, plan_topic=plan_topic,
-                                                    record=record))
-    except KeyboardInterrupt:
-        err_console.print("ctxnav ros2 sim: stopped before the mission ended (nothing written)")
-        raise typer.Exit(130) from None
-    applied = ", ".join(f"{a['config']} at t={a['t']:g} s" for a in summary["applied"]) or "none"
-    console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · "
-                  f"{len(summary['adaptations'])} adaptations (applied: {applied})"
-                  + (f" → {out}" if out is not None else ""))
+    run_sim_robot(ROS2, scenario=scenario, config=config, out=out, seed=seed, map_file=map_file, robot=robot,
+                  nav_settings=nav_settings, record=record, extra={},
+                  settings={"rate": rate, "scan_topic": scan_topic, "odom_topic": odom_topic,
+                            "costmap_topic": costmap_topic, "plan_topic": plan_topic})
 
 
 # topic options of the ros1 commands (defaults as move_base)
@@ -617,34 +669,11 @@ def ros1_node(
     out: LiveOutOption = None,
 ) -> None:
     """Run the observers and the metacontroller as a ROS 1 node; reconfigure move_base on a switch."""
-    from ctxnav.live import build_live_core
-    from ctxnav.observe import ObserverSettings
-    from ctxnav.ros1 import require_rospy
-    from ctxnav.ros1.node import NodeSettings, run_node
-    from ctxnav.world.robot import resolve_robot
-
-    # every option is checked before ROS 1's Python is made importable in this process
-    if out is not None:
-        check_out_dir(out)
-    knowledge = None
-    if kb is not None:
-        from ctxnav.adapt.knowledge import load_knowledge
-
-        knowledge = load_knowledge(kb)
-    core = build_live_core(system, models_dir=models, reconfiguration_map=map_file, knowledge=knowledge,
-                           observer_settings=ObserverSettings(robot=resolve_robot(robot)))
-    if knowledge is None and core.supervisor is not None:
-        knowledge = getattr(core.supervisor, "knowledge", None)
-    require_rospy()
-    settings = NodeSettings(scan_topic=scan_topic, odom_topic=odom_topic, costmap_topic=costmap_topic,
-                            plan_topic=plan_topic, wait_s=wait, set_timeout_s=set_timeout,
-                            use_sim_time=use_sim_time, reorder_window_s=reorder_window, node_name=node_name)
-    live = run_node(core, settings, knowledge=knowledge, log=lambda m: console.print(m, highlight=False))
-    if out is not None:
-        write_outputs(out, live)
-    applied = sum(1 for o in live.outcomes if o["result"] == "applied")
-    console.print(f"ctxnav ros1 node: stopped; {len(live.rows)} rows, {len(live.outcomes)} reconfigurations, "
-                  f"{applied} applied, running {live.core.running}" + (f" → {out}" if out is not None else ""))
+    run_live_node(ROS1, system=system, models=models, kb=kb, map_file=map_file, robot=robot, out=out,
+                  settings={"scan_topic": scan_topic, "odom_topic": odom_topic, "costmap_topic": costmap_topic,
+                            "plan_topic": plan_topic, "wait_s": wait, "set_timeout_s": set_timeout,
+                            "use_sim_time": use_sim_time, "reorder_window_s": reorder_window,
+                            "node_name": node_name})
 
 
 @ros1_app.command("sim")
@@ -666,41 +695,10 @@ def ros1_sim(
     record: RecordOption = None,
 ) -> None:
     """Run a mission as a ROS 1 robot at wall-clock pace; its move_base stand-in takes dynamic_reconfigure sets."""
-    from ctxnav.data.outdir import check_output_dir
-    from ctxnav.data.rundir import resolve_stack
-    from ctxnav.live import load_reconfiguration_map
-    from ctxnav.live.record import check_record_path
-    from ctxnav.nav.configs import get_configuration, load_configurations
-    from ctxnav.ros1 import require_rospy
-    from ctxnav.world.scenario import load_scenario
-
-    try:
-        from ctxnav.ros1.sim import SimRobotSettings, run_sim
-
-        # every option is checked before ROS 1's Python is made importable in this process
-        if out is not None:
-            check_output_dir(out, "run")
-        if record is not None:
-            check_record_path(record)
-        sc = load_scenario(scenario)
-        description, settings = resolve_stack(robot, tuple(nav_settings or ()))
-        get_configuration(config, load_configurations())
-        mapping = load_reconfiguration_map(map_file)
-        mapping.resolve(config)
-        require_rospy()
-        summary = run_sim(sc, config, seed=seed, out=out, reconfiguration_map=mapping, robot=description,
-                          nav_settings=settings, wait_s=wait, log=lambda m: console.print(m, highlight=False),
-                          settings=SimRobotSettings(rate=rate, scan_topic=scan_topic, odom_topic=odom_topic,
-                                                    costmap_topic=costmap_topic, plan_topic=plan_topic,
-                                                    record=record))
-    except KeyboardInterrupt:
-        err_console.print("ctxnav ros1 sim: stopped before the mission ended (nothing written)")
-        raise typer.Exit(130) from None
-    applied = ", ".join(f"{a['config']} at t={a['t']:g} s" for a in summary["applied"]) or "none"
-    console.print(f"[bold]{summary['outcome']}[/] in {summary['time_to_completion_s']:.1f} s · "
-                  f"{len(summary['adaptations'])} adaptations (applied: {applied})"
-                  + (f" → {out}" if out is not None else "")
-                  + (f" · bag {escape(str(record))}" if record is not None else ""))
+    run_sim_robot(ROS1, scenario=scenario, config=config, out=out, seed=seed, map_file=map_file, robot=robot,
+                  nav_settings=nav_settings, record=record, extra={"wait_s": wait},
+                  settings={"rate": rate, "scan_topic": scan_topic, "odom_topic": odom_topic,
+                            "costmap_topic": costmap_topic, "plan_topic": plan_topic})
 
 
 @app.command("collect")
