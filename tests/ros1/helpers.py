@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import random
 import shutil
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
-from tests.ros2.helpers import can_isolate, namespace_script
+from tests.live.transports import can_isolate, child_result, namespace_script
 
 ROSMASTER = "rosmaster"
 
@@ -36,3 +39,11 @@ def ros1_script(commands: dict[str, list[str]], out_dir: Path, *, master: bool =
                "ROS_HOME": str(out_dir / "ros_home"), "ROS_LOG_DIR": str(out_dir / "ros_log")}
     procs = {"master": [ROSMASTER, "--core", "-p", str(port), "-w", "2"]} if master else {}
     return namespace_script({**procs, **commands}, out_dir, exports, daemons=("master", *daemons))
+
+
+def ros1_child(code: str, out_dir: Path, timeout_s: float = 180.0) -> dict[str, Any]:
+    """Run the Python ``code`` next to its own rosmaster; return the JSON of its ``RESULT`` line."""
+    script = out_dir / "child.py"
+    script.write_text(code)
+    subprocess.run(ros1_script({"child": [sys.executable, str(script)]}, out_dir), timeout=timeout_s, check=True)
+    return child_result((out_dir / "child.log").read_text())

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.live.transports import cli
 from tests.ros1.helpers import ros1_missing, ros1_script
-from tests.ros2.helpers import cli
 
 pytestmark = pytest.mark.ros1
 NODE = ("ros1", "node", "--system", "fixed:dwa_v1_a0_b0")

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import ast
-import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from tests.ros2.helpers import env
+from tests.live.transports import child_result, env
 
 pytestmark = pytest.mark.ros1
 CHECKS = Path(__file__).with_name("convert_checks.py")
@@ -26,9 +25,7 @@ def results() -> dict[str, str]:
     if missing:
         pytest.skip(f"ROS 1 Python not installed: {', '.join(missing)} (apt-get install python3-rospy ...)")
     done = subprocess.run([sys.executable, str(CHECKS)], capture_output=True, text=True, timeout=180, env=env())
-    lines = [x for x in done.stdout.splitlines() if x.startswith("RESULT ")]
-    assert lines, done.stdout + done.stderr
-    return json.loads(lines[-1].removeprefix("RESULT "))
+    return child_result(done.stdout + done.stderr)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from tests.ros2.helpers import env
+from tests.live.transports import env
 
 pytestmark = pytest.mark.ros1
 

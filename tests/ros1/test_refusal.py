@@ -3,15 +3,12 @@ node falls back to the safest design, switching move_base's planner kind if it m
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
 
-from tests.ros1.helpers import ros1_missing, ros1_script
+from tests.ros1.helpers import ros1_child, ros1_missing
 
 pytestmark = pytest.mark.ros1
 
@@ -59,13 +56,7 @@ def test_refused_set_falls_back_to_the_safest_design(tmp_path: Path) -> None:
     reason = ros1_missing()
     if reason:
         pytest.skip(reason)
-    script = tmp_path / "child.py"
-    script.write_text(CHILD)
-    subprocess.run(ros1_script({"child": [sys.executable, str(script)]}, tmp_path), timeout=180, check=True)
-    out = (tmp_path / "child.log").read_text()
-    lines = [x for x in out.splitlines() if x.startswith("RESULT ")]
-    assert lines, out
-    data = json.loads(lines[-1].removeprefix("RESULT "))
+    data = ros1_child(CHILD, tmp_path)
     (dwa, _, dwa_result, dwa_fallback, why), *fallback = data["outcomes"]
     assert (dwa, dwa_result, dwa_fallback) == ("dwa_v2_a1_b0", "refused", False)
     assert "the server kept max_vel_x=0.8 (asked 5.0)" in why

@@ -3,16 +3,13 @@ the same loop on fresh scans does."""
 
 from __future__ import annotations
 
-import json
 import re
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
 
-from tests.ros1.helpers import ros1_missing, ros1_script
+from tests.ros1.helpers import ros1_child, ros1_missing
 
 pytestmark = pytest.mark.ros1
 LAG_S = 0.8  # the lidar's stamps trail odometry, costmap and /clock by this much (limit 0.5 s)
@@ -83,13 +80,7 @@ def test_scans_older_than_half_a_second_never_adapt(tmp_path: Path) -> None:
     reason = ros1_missing()
     if reason:
         pytest.skip(reason)
-    script = tmp_path / "child.py"
-    script.write_text(CHILD)
-    subprocess.run(ros1_script({"child": [sys.executable, str(script)]}, tmp_path), timeout=180, check=True)
-    out = (tmp_path / "child.log").read_text()
-    lines = [x for x in out.splitlines() if x.startswith("RESULT ")]
-    assert lines, out
-    data = json.loads(lines[-1].removeprefix("RESULT "))
+    data = ros1_child(CHILD, tmp_path)
     # rows are computed and published, but every reasoning slot (1 s) is skipped with the reason
     assert data["rows"] > 20 and data["skipped"] >= 2, data
     # the scan's age against the newest stamp: the lag, or one cycle more when the next odometry came first

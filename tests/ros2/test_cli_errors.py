@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy is not installed (pip install 'ctxnav[ros2]')")
 
 from ctxnav.world.store import write_store
-from tests.ros2.helpers import can_isolate, cli, env, namespace_script
+from tests.live.transports import can_isolate, cli, env, namespace_script
 
 pytestmark = pytest.mark.ros2
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import textwrap
@@ -12,7 +11,7 @@ import pytest
 
 pytest.importorskip("rclpy", reason="rclpy is not installed (pip install 'ctxnav[ros2]')")
 
-from tests.ros2.helpers import ROOT, can_isolate, cli, env, namespace_script
+from tests.live.transports import ROOT, can_isolate, child_result, cli, env, namespace_script
 
 pytestmark = pytest.mark.ros2
 
@@ -62,9 +61,8 @@ def test_refused_set_falls_back_to_the_safest_applicable_design(tmp_path: Path) 
     done = subprocess.run(["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", sys.executable,
                            str(script)], capture_output=True, text=True, timeout=120, cwd=ROOT,
                           env={**env(), "ROS_DOMAIN_ID": "17"})
-    lines = [x for x in done.stdout.splitlines() if x.startswith("RESULT ")]
-    assert done.returncode == 0 and lines, done.stdout + done.stderr
-    data = json.loads(lines[-1].removeprefix("RESULT "))
+    assert done.returncode == 0, done.stdout + done.stderr
+    data = child_result(done.stdout + done.stderr)
     (teb, teb_result, teb_fallback, why), (safe, safe_result, safe_fallback, _) = data["outcomes"]
     assert (teb, teb_result, teb_fallback) == ("teb_v2_a1_b1", "refused", False)
     assert "undeclared parameter" in why  # rclpy refuses it before our callback, as Nav2 does
