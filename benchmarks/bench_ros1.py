@@ -8,15 +8,14 @@ bound); against ``ObserverSuite.observe`` alone on the same inputs, the two time
 ``ros1_reconfigure_ms``: the simulated robot runs store mission 1 with dwa_v1_a0_b0 at wall-clock pace
 (20 Hz control cycles) in a thread; a dynamic_reconfigure client in the same process sends
 ``/move_base/DWAPlannerROS`` the 13 parameters of another dwa configuration, alternating between two, and
-the figure is the time from the call to the swap of the local planner between two control cycles. The
-baseline is the same call with the running configuration's parameters, from the call to the answer
-(accepted, no swap). A rosmaster on a random loopback port serves both; everything runs inside
-``unshare -n`` when it can (loopback only).
+the figure is the time from the call to the swap of the local planner between two control cycles
+(``swap_timing``, shared with bench_ros2). The baseline is the same call with the running configuration's
+parameters, from the call to the answer (accepted, no swap). A rosmaster on a random loopback port serves
+both; everything runs inside ``unshare -n`` when it can (loopback only).
 """
 
 from __future__ import annotations
 
-import json
 import os
 import random
 import shutil
@@ -24,13 +23,13 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
+from swap_timing import run_child, start_mission, stop_mission, swap_figure, time_swaps, wait_first_cycle
+
 START, OTHER = "dwa_v1_a0_b0", "dwa_v2_a1_b0"
 NODE = "/move_base/DWAPlannerROS"
-GAP_S = 0.25  # between requests: several control cycles, so each request waits for a fresh one
 
 
 def measure_scan(repeats: int) -> dict[str, float]:
@@ -107,22 +106,18 @@ def measure_reconfigure(samples: int) -> dict[str, list[float]]:
     master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     try:
-        return _reconfigure(samples, Path(tmp))
+        return _reconfigure(samples)
     finally:
         master.terminate()
         master.wait(timeout=10)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _reconfigure(samples: int, tmp: Path) -> dict[str, list[float]]:
+def _reconfigure(samples: int) -> dict[str, list[float]]:
     from ctxnav.live import load_reconfiguration_map
-    from ctxnav.nav.configs import load_configurations
-    from ctxnav.nav.mission import MissionRunner
     from ctxnav.observe import ObserverSuite
     from ctxnav.ros1.node import connect_master
     from ctxnav.ros1.sim import MoveBaseParameters, SimRobot
-    from ctxnav.world.scenario import load_scenario
-    from ctxnav.world.store import write_store
 
     connect_master(30.0)
     import rospy
@@ -132,56 +127,23 @@ def _reconfigure(samples: int, tmp: Path) -> dict[str, list[float]]:
     mapping = load_reconfiguration_map("move_base")
     parameters = MoveBaseParameters(mapping, START)
     robot = SimRobot(parameters, ObserverSuite(), log=lambda line: None)
-    scenario = load_scenario(write_store(tmp / "store", 1))
-    runner = MissionRunner(scenario, load_configurations())
-    errors: list[BaseException] = []
-
-    def mission() -> None:
-        try:
-            runner.run(START, seed=0, observer=robot, supervisor=robot)
-        except KeyboardInterrupt:
-            pass
-        except BaseException as err:  # reported by the main thread
-            errors.append(err)
-
-    thread = threading.Thread(target=mission, daemon=True)
-    thread.start()
+    thread, errors = start_mission(robot, START)
     client = Client(NODE, timeout=30.0)
     for get in (client.get_configuration, client.get_parameter_descriptions, client.get_group_descriptions):
         if get(timeout=30.0) is None:
             raise RuntimeError(f"{NODE}: no configuration within 30 s")
-    while robot._wall0 is None and not errors:  # the first control cycle (numba-compiled stack) has run
-        time.sleep(0.05)
+    wait_first_cycle(robot, errors)
 
-    def call(config: str) -> tuple[float, float]:
+    def call(config: str) -> tuple[float, float, bool]:
         params = dict(mapping.resolve(config).parameters.parameters)
         sent = time.perf_counter()
         client.update_configuration(params)
-        return sent, time.perf_counter()
+        return sent, time.perf_counter(), True
 
-    switch_ms, round_trip_ms = [], []
-    target = OTHER
-    for _ in range(samples):
-        if errors or not thread.is_alive():
-            break
-        before = len(parameters.applied)
-        sent, _ = call(target)
-        deadline = time.perf_counter() + 2.0
-        while len(parameters.applied) == before and time.perf_counter() < deadline:
-            time.sleep(0.0005)
-        if len(parameters.applied) > before:
-            switch_ms.append((parameters.applied[-1].applied_wall_s - sent) * 1e3)
-            target = START if target == OTHER else OTHER
-        time.sleep(GAP_S)
-        sent, answered = call(parameters.running)
-        round_trip_ms.append((answered - sent) * 1e3)
-        time.sleep(GAP_S)
-    robot.stop_requested = True
-    thread.join(timeout=10.0)
-    if errors:
-        raise errors[0]
+    times = time_swaps(call, parameters, thread, errors, samples, START, OTHER)
+    stop_mission(robot, thread, errors)
     rospy.signal_shutdown("bench done")
-    return {"switch_ms": switch_ms, "round_trip_ms": round_trip_ms}
+    return times
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -195,22 +157,10 @@ def run(quick: bool = False) -> list[dict]:
     code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_ros1; "
             f"print('RESULT ' + json.dumps({{**bench_ros1.measure_scan({repeats}), "
             f"**bench_ros1.measure_reconfigure({samples})}}))")
-    isolated = shutil.which("unshare") is not None and shutil.which("ip") is not None and subprocess.run(
-        ["unshare", "-n", "true"], capture_output=True).returncode == 0
-    argv = (["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "bash", sys.executable, "-c", code]
-            if isolated else [sys.executable, "-c", code])
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=900)
-    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
-    if done.returncode != 0 or not lines:
-        raise RuntimeError(f"bench_ros1 child failed ({done.returncode}): {done.stderr[-2000:]}")
-    data = json.loads(lines[-1].removeprefix("RESULT "))
-    switch, base = data["switch_ms"], data["round_trip_ms"]
-    switch_med, base_med = statistics.median(switch), statistics.median(base)
+    data, isolated = run_child("bench_ros1", code, timeout_s=900)
     scan_ms, observe_ms = data["scan_s"] * 1e3, data["observe_s"] * 1e3
     return [result("ros1_scan_ms", scan_ms, "ms", baseline="ObserverSuite.observe alone",
                    baseline_value=round(observe_ms, 4), ratio=round(scan_ms / observe_ms, 2), budget_ms=2.0,
                    costmap="500x500 @ 0.01 m", system="mros_qm", configurations=16),
-            result("ros1_reconfigure_ms", switch_med, "ms", baseline="update_configuration round trip",
-                   baseline_value=round(base_med, 3), ratio=round(switch_med / base_med, 2), target_ms=60.0,
-                   samples=len(switch), p90_ms=round(sorted(switch)[int(0.9 * (len(switch) - 1))], 3),
-                   max_ms=round(max(switch), 3), isolated=isolated, parameters=13, rate=1.0)]
+            swap_figure("ros1_reconfigure_ms", data, baseline="update_configuration round trip", isolated=isolated,
+                        parameters=13)]
