@@ -35,8 +35,9 @@ from typing import Any
 from pydantic import Field
 
 from ctxnav.adapt.knowledge import KnowledgeBase
-from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
-from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, Reconfigurer, same_value
+from ctxnav.live import LiveCore, LiveError, ReconfigurationRequest
+from ctxnav.live.node import LiveNodeBase, silent_topic_line
+from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, same_value
 from ctxnav.live.reorder import ReorderBuffer
 from ctxnav.live.settings import NodeSettings as BaseNodeSettings
 from ctxnav.ros1 import Ros1Error
@@ -119,7 +120,7 @@ class _SetCall:
         self.outcome: tuple[str, str] | None = None
 
 
-class LiveNode:
+class LiveNode(LiveNodeBase):
     """rospy node around a ``LiveCore``: records in, dynamic_reconfigure sets and metrics out."""
 
     def __init__(self, core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
@@ -131,11 +132,14 @@ class LiveNode:
 
         from ctxnav.ros1 import convert
 
-        self.core, self.settings, self.knowledge, self._log = core, settings, knowledge, log
-        self._c = convert
-        self.received: dict[str, int] = {"scan": 0, "odom": 0, "costmap": 0, "plan": 0}
+        # move_base can load either planner kind: the fallback may change it
+        super().__init__(core, settings, convert, knowledge=knowledge, log=log, start=self._start,
+                         on_sent=lambda f: f.handle.thread.start(), same_kind=False)
+        self.settings: NodeSettings = settings
         self.records: queue.Queue[Any] = queue.Queue()  # (topic key, record or error, arrival s)
         self.reorder = ReorderBuffer(settings.reorder_window_s)
+        self.per_record_ms: list[float] = []
+        self._clients: dict[str, Any] = {}
         for key, cls, topic, to_record in (
                 ("scan", convert.NumpyLaserScan, settings.scan_topic, convert.scan_record),
                 ("odom", convert.Odometry, settings.odom_topic, convert.odom_record),
@@ -144,21 +148,6 @@ class LiveNode:
             rospy.Subscriber(topic, cls, self._callback(key, to_record), queue_size=20, tcp_nodelay=True)
         self.pub_metrics = rospy.Publisher(settings.metrics_topic, DiagnosticArray, queue_size=50)
         self.pub_adaptation = rospy.Publisher(settings.adaptation_topic, String, queue_size=50)
-        self._clients: dict[str, Any] = {}
-        # move_base can load either planner kind: the fallback may change it
-        self.sets = Reconfigurer(core, knowledge, start=self._start, on_sent=lambda f: f.handle.thread.start(),
-                                 publish=lambda o: self.pub_adaptation.publish(convert.json_msg(o)), log=self.log,
-                                 same_kind=False)
-        self.outcomes = self.sets.outcomes
-        self.rows: list[dict[str, Any]] = []
-        self.log_lines: list[str] = []
-        self.dropped = 0
-        self.per_record_ms: list[float] = []
-
-    def log(self, line: str) -> None:
-        """Print a line and keep it for the log file."""
-        self.log_lines.append(line)
-        self._log(line)
 
     # --- inputs (rospy threads) ---------------------------------------------------------------------
 
@@ -202,10 +191,6 @@ class LiveNode:
             if key == "scan":
                 self.per_record_ms.append((time.perf_counter() - started) * 1e3)
 
-    def _drop(self, key: str, err: Exception) -> None:
-        self.dropped += 1
-        self.log(f"{getattr(self.settings, key + '_topic')}: message dropped: {err}")
-
     def tick(self) -> None:
         """Advance the core to the node's clock; finish or time out the set in flight."""
         import rospy
@@ -215,28 +200,6 @@ class LiveNode:
         if now_ns > 0:
             self._handle(self.core.tick(now_ns))
         self._check_inflight()
-
-    def _handle(self, out: LiveOutput) -> None:
-        for line in out.log:
-            self.log(line)
-        for row in out.rows:
-            self.rows.append(row)
-            self.pub_metrics.publish(self._c.diagnostics_msg(row, int(row["stamp_ns"])))
-        self.sets.send(out.requests)
-
-    def send(self, requests: tuple[ReconfigurationRequest, ...] | list[ReconfigurationRequest]) -> None:
-        """Queue the core's requests for the robot, in order; send the first if none is in flight."""
-        self.sets.send(requests)
-
-    @property
-    def refused(self) -> set[str]:
-        """The configurations the robot refused in this run."""
-        return self.sets.refused
-
-    @property
-    def confirmed(self) -> str:
-        """The last configuration the robot applied (or started with)."""
-        return self.sets.confirmed
 
     # --- reconfiguration ----------------------------------------------------------------------------
 
@@ -391,10 +354,8 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
             time.sleep(0.05)
         silent = [k for k, n in live.received.items() if n == 0]
         if silent and not stop["now"]:
-            key = silent[0]
-            raise Ros1Error(f"{settings.topic_options[key]} {getattr(settings, f'{key}_topic')}: "
-                            f"{live.silence_reason(key)} within {settings.wait_s:g} s at ROS_MASTER_URI="
-                            f"{master_uri()} (is the robot running? see rostopic list)")
+            raise Ros1Error(silent_topic_line(settings, silent[0], live.silence_reason(silent[0]),
+                                              f"at ROS_MASTER_URI={master_uri()}", "rostopic list"))
         if core.supervisor is not None and not stop["now"]:
             live.expect_servers(max(deadline, time.monotonic() + 1.0))
         if stop["now"]:

@@ -25,8 +25,9 @@ from collections.abc import Callable
 from typing import Any
 
 from ctxnav.adapt.knowledge import KnowledgeBase
-from ctxnav.live import LiveCore, LiveError, LiveOutput, ReconfigurationRequest
-from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, Reconfigurer, safest_fallback
+from ctxnav.live import LiveCore, LiveError, ReconfigurationRequest
+from ctxnav.live.node import LiveNodeBase, silent_topic_line
+from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, safest_fallback
 from ctxnav.live.settings import NodeSettings
 from ctxnav.ros2 import Ros2Error
 
@@ -35,7 +36,7 @@ NS = 1_000_000_000
 TICK_PERIOD_S = 0.1
 
 
-class LiveNode:
+class LiveNode(LiveNodeBase):
     """rclpy node around a ``LiveCore``: records in, parameter sets and metrics out."""
 
     def __init__(self, core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase | None = None,
@@ -51,15 +52,14 @@ class LiveNode:
 
         from ctxnav.ros2 import convert
 
-        self.core, self.settings, self.knowledge, self._print = core, settings, knowledge, log
-        self.rows: list[dict[str, Any]] = []  # every row published, for --out
-        self.log_lines: list[str] = []
-        self._convert = convert
+        # a Nav2 controller plugin cannot change kind: the fallback keeps the running one's
+        super().__init__(core, settings, convert, knowledge=knowledge, log=log, start=self._start,
+                         on_sent=self._on_sent, cancel=lambda future: future.cancel(), same_kind=True)
+        self._clients: dict[str, Any] = {}
         self.node = rclpy.create_node(settings.node_name, parameter_overrides=[
             Parameter("use_sim_time", Parameter.Type.BOOL, settings.use_sim_time)])
         reliable = QoSProfile(depth=5, reliability=QoSReliabilityPolicy.RELIABLE)
         best_effort = qos_profile_sensor_data
-        self.received: dict[str, int] = {"scan": 0, "odom": 0, "costmap": 0, "plan": 0}
         self._types = {"scan": "sensor_msgs/msg/LaserScan", "odom": "nav_msgs/msg/Odometry",
                        "costmap": "nav_msgs/msg/OccupancyGrid", "plan": "nav_msgs/msg/Path"}
         for key, msg_type, topic, qos, to_record in (
@@ -71,18 +71,6 @@ class LiveNode:
         self.pub_metrics = self.node.create_publisher(DiagnosticArray, settings.metrics_topic, 10)
         self.pub_adaptation = self.node.create_publisher(String, settings.adaptation_topic, 10)
         self.node.create_timer(TICK_PERIOD_S, self._tick)
-        self._clients: dict[str, Any] = {}
-        # a Nav2 controller plugin cannot change kind: the fallback keeps the running one's
-        self.sets = Reconfigurer(core, knowledge, start=self._start, on_sent=self._on_sent,
-                                 publish=lambda o: self.pub_adaptation.publish(convert.json_msg(o)), log=self.log,
-                                 same_kind=True, cancel=lambda future: future.cancel())
-        self.outcomes = self.sets.outcomes
-        self.dropped = 0  # malformed messages
-
-    def log(self, line: str) -> None:
-        """Print a line and keep it for the log file."""
-        self.log_lines.append(line)
-        self._print(line)
 
     # --- inputs ---------------------------------------------------------------------------------
 
@@ -93,8 +81,7 @@ class LiveNode:
                 record = to_record(msg)
                 self._handle(self.core.push(record))
             except LiveError as err:  # a malformed message is dropped and said, the node goes on
-                self.dropped += 1
-                self.log(f"{getattr(self.settings, key + '_topic')}: message dropped: {err}")
+                self._drop(key, err)
         return callback
 
     def _tick(self) -> None:
@@ -102,28 +89,6 @@ class LiveNode:
         if now > 0:
             self._handle(self.core.tick(now))
         self._check_timeout()
-
-    def _handle(self, out: LiveOutput) -> None:
-        for line in out.log:
-            self.log(line)
-        for row in out.rows:
-            self.rows.append(row)
-            self.pub_metrics.publish(self._convert.diagnostics_msg(row, int(row["stamp_ns"])))
-        self.sets.send(out.requests)
-
-    def send(self, requests: tuple[ReconfigurationRequest, ...] | list[ReconfigurationRequest]) -> None:
-        """Queue the core's requests for the robot, in order; send the first if none is in flight."""
-        self.sets.send(requests)
-
-    @property
-    def refused(self) -> set[str]:
-        """The configurations the robot refused in this run."""
-        return self.sets.refused
-
-    @property
-    def confirmed(self) -> str:
-        """The last configuration the robot applied (or started with)."""
-        return self.sets.confirmed
 
     # --- parameter sets ---------------------------------------------------------------------------
 
@@ -148,7 +113,7 @@ class LiveNode:
         from rcl_interfaces.srv import SetParametersAtomically
 
         msg = SetParametersAtomically.Request(parameters=[
-            self._convert.parameter_msg(k, v) for k, v in request.parameters.items()])
+            self.convert.parameter_msg(k, v) for k, v in request.parameters.items()])
         return self._client(request.node).call_async(msg)
 
     def _on_sent(self, inflight: InFlight) -> None:
@@ -220,11 +185,8 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
         deadline = time.monotonic() + settings.wait_s
         silent = live.wait_for_topics(executor, deadline, lambda: stop["now"])
         if silent and not stop["now"]:
-            key = silent[0]
-            topic = getattr(settings, f"{key}_topic")
-            peers = live.silence_reason(key)
-            raise Ros2Error(f"{settings.topic_options[key]} {topic}: {peers} within {settings.wait_s:g} s on "
-                            f"ROS_DOMAIN_ID={domain} (is the robot running? see ros2 topic list)")
+            raise Ros2Error(silent_topic_line(settings, silent[0], live.silence_reason(silent[0]),
+                                              f"on ROS_DOMAIN_ID={domain}", "ros2 topic list"))
         if core.supervisor is not None and core.reconfiguration_map is not None and not stop["now"]:
             mapping = core.reconfiguration_map
             nodes = sorted({s.node for c in mapping.configs for s in mapping.steps(c, None)})
