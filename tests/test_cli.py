@@ -217,3 +217,12 @@ def test_collect_resumes_in_its_own_campaign_directory(tmp_path):
                                      "--backend", "serial"])
         assert result.exit_code == 0, result.output
     assert json.loads((tmp_path / "data" / ".ctxnav").read_text()) == {"kind": "campaign", "version": 1}
+
+
+def test_python_dash_m_ctxnav_is_the_command_line():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "ctxnav", "configs"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "dwa_v1_a0_b0" in out.stdout and "teb_v2_a1_b1" in out.stdout
