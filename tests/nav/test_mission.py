@@ -165,13 +165,28 @@ def test_the_robot_description_shapes_the_costmaps():
 
 
 class CostmapSpy:
-    """An observer recording, per cycle, which costmap object it saw, a copy of its cells and the plan's presence."""
+    """An observer recording, per cycle, the publication it saw, which move_base ran and whether a plan existed.
 
-    def __init__(self) -> None:
-        self.seen: list[tuple[float, int, np.ndarray, bool]] = []
+    It also watches the runner's move_base processes (each relaunch builds fresh costmaps) and notes whether
+    the publication equals the running move_base's live local costmap at that moment.
+    """
+
+    def __init__(self, runner: MissionRunner) -> None:
+        self.seen: dict[float, tuple[object, int, bool, bool]] = {}
+        self.made: list = []
+        build = runner._costmaps
+
+        def costmaps():
+            pair = build()
+            self.made.append(pair[0])
+            return pair
+
+        runner._costmaps = costmaps
 
     def observe(self, t, state, scan, plan, local_costmap, *, contact=False):
-        self.seen.append((t, id(local_costmap), local_costmap.costs.copy(), plan is not None))
+        live = self.made[-1].costmap.costs
+        self.seen[round(t, 2)] = (local_costmap, len(self.made), np.array_equal(local_costmap.costs, live),
+                                  plan is not None)
         return {}
 
 
@@ -185,10 +200,9 @@ class RelaunchAt(SwitchAt):
 
 
 def test_relaunch_holds_the_robot_and_restarts_move_base_afresh():
-    spy = CostmapSpy()
-    result = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=RelaunchAt(1.0, "dwa_v2_a1_b0",
-                                                                                             delay_s=2.0),
-                                               observer=spy)
+    runner = MissionRunner(room(), CONFIGS)
+    spy = CostmapSpy(runner)
+    result = runner.run("dwa_v1_a0_b0", seed=0, supervisor=RelaunchAt(1.0, "dwa_v2_a1_b0", delay_s=2.0), observer=spy)
     assert result.outcome == "reached"
     [swap] = result.adaptations
     assert swap.executor == "relaunch" and swap.execution_s == 2.0
@@ -196,28 +210,38 @@ def test_relaunch_holds_the_robot_and_restarts_move_base_afresh():
     # zero commands from the switch at 1.0 s to 3.0 s: stopped once the base has braked (its acceleration limit)
     held = [r for r in result.rows if 2.0 <= r["t"] < 3.0 - 1e-9]
     assert held and max(abs(r["v"]) for r in held) < 1e-9 and max(abs(r["w"]) for r in held) < 1e-9
-    ids = {round(t, 2): (k, cells, has_plan) for t, k, cells, has_plan in spy.seen}
-    before, during, back = ids[0.95], ids[2.5], ids[3.0]
-    # while move_base is down its costmap is the last one, not updated; when it is back it is a new costmap
-    assert during[0] == before[0] and np.array_equal(ids[1.05][1], during[1])
-    assert back[0] != before[0]
+    seen = spy.seen
+    # the switch's cycle published its update; while move_base is down nothing is updated nor published
+    last = seen[1.0][0]
+    assert last.stamp_s == pytest.approx(1.0) and seen[1.0][2]
+    assert all(seen[round(1.05 + 0.05 * k, 2)][0] is last for k in range(39))
+    # back, the new move_base's fresh costmap publishes on its first update
+    back = seen[3.0]
+    assert back[1] == 2 and spy.made[1] is not spy.made[0]
+    assert back[0] is not last and back[0].stamp_s == pytest.approx(3.0) and back[2]
     # the relaunched move_base has no plan in its first cycle and plans at once
-    assert not back[2] and ids[3.05][2]
+    assert not back[3] and seen[3.05][3]
     assert next(r["nav_state"] for r in result.rows if r["t"] == pytest.approx(3.0)) == "planning"
     fast = MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=SwitchAt(1.0, "dwa_v2_a1_b0"))
     assert result.time_s > fast.time_s + 1.5
 
 
 def test_an_instant_relaunch_restarts_in_the_same_cycle_and_a_hot_swap_keeps_the_costmap():
-    spy = CostmapSpy()
-    MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=RelaunchAt(1.0, "dwa_v2_a1_b0"),
-                                       observer=spy)
-    ids = {round(t, 2): k for t, k, _, _ in spy.seen}
-    assert ids[1.05] != ids[1.0] and ids[1.1] == ids[1.05]
-    spy = CostmapSpy()
-    MissionRunner(room(), CONFIGS).run("dwa_v1_a0_b0", seed=0, supervisor=SwitchAt(1.0, "dwa_v2_a1_b0"),
-                                       observer=spy)
-    assert len({k for _, k, _, _ in spy.seen}) == 1
+    runner = MissionRunner(room(), CONFIGS)
+    spy = CostmapSpy(runner)
+    runner.run("dwa_v1_a0_b0", seed=0, supervisor=RelaunchAt(1.0, "dwa_v2_a1_b0"), observer=spy)
+    seen = spy.seen
+    # the new move_base starts in the switch's cycle and its first update publishes at once (stamp 1.0)
+    assert seen[1.0][1] == 1 and seen[1.05][1] == 2
+    assert seen[1.05][0] is not seen[1.0][0] and seen[1.05][0].stamp_s == pytest.approx(1.0)
+    assert seen[1.1][0].stamp_s == pytest.approx(1.1)
+    runner = MissionRunner(room(), CONFIGS)
+    spy = CostmapSpy(runner)
+    runner.run("dwa_v1_a0_b0", seed=0, supervisor=SwitchAt(1.0, "dwa_v2_a1_b0"), observer=spy)
+    # one move_base throughout, publishing every 0.1 s and nothing more at the swap
+    assert len(spy.made) == 1
+    stamps = sorted({round(pub.stamp_s, 6) for pub, _, _, _ in spy.seen.values()})
+    assert stamps == [round(0.1 * k, 6) for k in range(len(stamps))]
 
 
 def test_a_switch_request_refuses_an_unknown_executor_or_a_negative_hold():

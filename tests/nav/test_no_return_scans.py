@@ -88,6 +88,8 @@ def blind_mission(tmp_path: Path, config: str, mode: str, *, inf_is_invalid: boo
     """Run the corridor mission with the scan fault from FAULT_AFTER_S; return runner, result and probe."""
     scenario = load_scenario(write_room_scenario(tmp_path, SCENARIO, box_room(8.0, 2.0)))
     settings = load_nav_settings()  # the paper's settings: inf_is_invalid true in both costmaps
+    # the probe reads every update of the local costmap, not the 10 Hz publications a subscriber sees
+    settings = settings.model_copy(update={"local_costmap_publish_period_s": 0.0})
     if not inf_is_invalid:
         settings = settings.model_copy(update={
             "local_costmap": settings.local_costmap.model_copy(update={"inf_is_invalid": False}),

@@ -10,6 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from ctxnav.nav.costmap import LETHAL, Costmap2D
+from ctxnav.nav.costmap_publisher import PublishedCostmap
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe import ObserverError, ObserverSettings, ObserverSuite
 from ctxnav.observe.density import obstacle_density_numpy
@@ -84,6 +85,38 @@ def test_one_step_by_hand() -> None:
     m2 = suite.observe(0.05, RobotState(Pose(5.02, 0.0, 0.0), v=0.4), scan, plan_along_x(), costmap)
     assert m2["performance"] == pytest.approx(0.02 / 0.05)
     assert m2["safety"] == 1.0  # d_brake = 0.16 m < 0.615 m
+
+
+def test_a_publication_holds_its_densities_until_the_next_and_a_plain_costmap_does_not() -> None:
+    ranges = np.full(LIDAR.beams, 3.0)
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
+    costs = np.zeros((100, 100), np.uint8)
+    costs[:, 50:] = LETHAL  # x > 5 m occupied
+    live = Costmap2D(costs, 0.05, 2.5, -2.5)
+    first = PublishedCostmap.snapshot(live, 0.0)
+    suite = ObserverSuite(EXACT)
+    at_5 = suite.observe(0.0, RobotState(Pose(5.0, 0.0, 0.0), v=0.5), scan, plan_along_x(), first)
+    assert at_5["od_1m"] == 0.5 and at_5["od_front_1m"] == 1.0
+    # the robot moves 0.5 m back; the subscriber still holds the publication's values (computed at x = 5 m)
+    back = RobotState(Pose(4.5, 0.0, 0.0), v=0.5)
+    held = suite.observe(0.05, back, scan, plan_along_x(), first)
+    assert all(held[c] == at_5[c] for c in held if c.startswith("od_"))
+    assert held["performance"] != at_5["performance"]  # the rest is this step's
+    # the live costmap changes in place: the publication does not, a plain costmap is read as it stands
+    live.costs[:, :] = 0
+    again = suite.observe(0.1, back, scan, plan_along_x(), first)
+    assert all(again[c] == at_5[c] for c in again if c.startswith("od_"))
+    assert suite.observe(0.15, back, scan, plan_along_x(), live)["od_4m"] == 0.0
+    # the next publication: its density at the pose of the call that first sees it
+    second = PublishedCostmap(costs.copy(), 0.05, 2.5, -2.5, 0.2)
+    fresh = suite.observe(0.2, back, scan, plan_along_x(), second)
+    assert fresh["od_1m"] == 0.0 and fresh["od_4m"] == 0.0
+    costs[:, 45:] = LETHAL  # x > 4.75 m: what a third publication carries
+    third = PublishedCostmap(costs.copy(), 0.05, 2.5, -2.5, 0.3)
+    assert suite.observe(0.3, back, scan, plan_along_x(), third)["od_1m"] == pytest.approx(0.25)
+    # a new run forgets the held values
+    suite.reset()
+    assert suite.observe(0.0, RobotState(Pose(5.0, 0.0, 0.0)), scan, plan_along_x(), third)["od_1m"] == 0.75
 
 
 def test_reset_clears_performance() -> None:

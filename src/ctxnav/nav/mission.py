@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ctxnav.nav.configs import PlannerConfiguration, get_configuration, make_planner
 from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, GlobalCostmapSettings, LocalCostmap, LocalCostmapSettings
+from ctxnav.nav.costmap_publisher import CostmapPublisher
 from ctxnav.nav.errors import PlannerError
 from ctxnav.nav.global_planner import GlobalPlanner, GlobalPlannerSettings, plan_is_blocked
 from ctxnav.nav.move_base import MoveBase, MoveBaseParams, NavState
@@ -39,7 +40,12 @@ from ctxnav.world.scenario import Scenario
 
 
 class StepObserver(Protocol):
-    """Computes metrics (safety, narrowness, ...) every control cycle; implemented by ``ctxnav.observe``."""
+    """Computes metrics (safety, narrowness, ...) every control cycle; implemented by ``ctxnav.observe``.
+
+    ``local_costmap`` is the local costmap as last published (a ``PublishedCostmap``, the same object
+    until the next publication at ``MissionSettings.local_costmap_publish_period_s``), as a node subscribed
+    to the costmap topic sees it; the other inputs are this cycle's.
+    """
 
     def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
                 local_costmap: Costmap2D, *, contact: bool = False) -> Mapping[str, float]:
@@ -124,6 +130,9 @@ class MissionSettings(BaseModel):
     global_costmap: GlobalCostmapSettings = Field(default_factory=GlobalCostmapSettings)
     global_planner: GlobalPlannerSettings = Field(default_factory=GlobalPlannerSettings)
     global_costmap_period_s: float = Field(0.2, gt=0.0)  # global costmap update_frequency 5 Hz
+    # local costmap publish_frequency 10 Hz: the observers see the costmap as last published
+    # (0: every update; see ctxnav.nav.costmap_publisher)
+    local_costmap_publish_period_s: float = Field(0.1, ge=0.0)
     # None: move_base's default list (conservative reset, rotate, aggressive reset, rotate)
     recovery_behaviors: tuple[RecoverySpec, ...] | None = None
     conservative_reset_dist_m: float = Field(3.0, ge=0.0)
@@ -192,8 +201,8 @@ class MissionResult:
 class MissionRunner:
     """Drive a robot from start to goal through a scenario with the ROS-style stack.
 
-    Every control cycle: lidar scan (from the simulator step), local costmap update, global costmap
-    sensing at its update rate, observers, supervisor (which may hot-swap the local planner between two
+    Every control cycle: lidar scan (from the simulator step), local costmap update (published to the
+    observer at its publish rate), global costmap sensing at its update rate, observers, supervisor (which may hot-swap the local planner between two
     cycles), one cycle of the move_base machine (``ctxnav.nav.move_base``), simulator step. A contact
     does not end the mission (unless ``stop_on_contact``): it is logged and the mission goes on until
     the goal, the timeout or an abort.
@@ -250,6 +259,8 @@ class MissionRunner:
         goal = scenario.goal
         dt = self.sim.config.dt_s
         local_cm, global_cm = self._costmaps()
+        # the local costmap's topic, for the observer only (a publisher without subscribers changes nothing)
+        publisher = CostmapPublisher(s.local_costmap_publish_period_s) if observer is not None else None
         # an obstacle spawned next to the goal must not make replanning fail
         global_planner = GlobalPlanner(s.global_planner.model_copy(
             update={"goal_tolerance_m": min(0.5, scenario.spec.goal_tolerance)}))
@@ -292,6 +303,8 @@ class MissionRunner:
         def relaunch_move_base(t: float, pose: Any) -> tuple[LocalCostmap, GlobalCostmap, MoveBase]:
             """Start move_base again: fresh costmaps, no plan, a reset planner, a new machine taking the goal."""
             local, global_ = self._costmaps()
+            if publisher is not None:
+                publisher.restart()  # a new Costmap2DROS publishes on its first update
             now["plan"] = None
             now["planner"].reset()
             fresh = MoveBase(s.move_base, s.recovery_list(local.footprint.circumscribed_radius_m),
@@ -332,14 +345,18 @@ class MissionRunner:
             if relaunching and t >= hold_until - 1e-9:
                 relaunching = False
                 local_cm, global_cm, machine = relaunch_move_base(t, pose)
-            if not relaunching:  # while move_base is down nothing updates its costmaps
+            if not relaunching:  # while move_base is down nothing updates (nor publishes) its costmaps
                 local_cm.update(pose, obs.scan)
+                if publisher is not None:
+                    publisher.updated(t, local_cm.costmap)
                 if t - last_global_t >= s.global_costmap_period_s - 1e-9:
                     # the scan marks the global costmap now; its costs are recomputed when the planner reads them
                     global_cm.sense(pose, obs.scan)
                     last_global_t = t
-            metrics = (observer.observe(t, state, obs.scan, now["plan"], local_cm.costmap, contact=touching)
-                       if observer else {})
+            metrics: Mapping[str, float] = {}
+            if observer is not None:
+                assert publisher is not None and publisher.latest is not None  # the first update publishes
+                metrics = observer.observe(t, state, obs.scan, now["plan"], publisher.latest, contact=touching)
             if cycle % s.log_every_n_cycles == 0 or outcome is not None:
                 rows.append({"t": round(t, 4), "x": pose.x, "y": pose.y, "yaw": pose.yaw, "v": state.v,
                              "w": state.w, "config": current, **metrics, "contact": touching,
@@ -366,6 +383,8 @@ class MissionRunner:
                     elif relaunch:  # an instant relaunch: move_base is back for this cycle
                         local_cm, global_cm, machine = relaunch_move_base(t, pose)
                         local_cm.update(pose, obs.scan)
+                        if publisher is not None:
+                            publisher.updated(t, local_cm.costmap)
                         global_cm.sense(pose, obs.scan)
                         last_global_t = t
                     elif request.delay_s > 0.0:

@@ -14,7 +14,9 @@ translates field by field. ``obstacle_range`` and ``raytrace_range`` are looked 
 source upwards, as costmap_2d's ``searchParam`` does.
 
 Unknown keys and values ROS rejects raise :class:`NavSettingsError` naming the file and the dotted key.
-Parameters that only matter to a real robot (frames, topics, publish rates) are accepted and unused.
+Parameters that only matter to a real robot (frames, topics, the global costmap's publish rate) are accepted
+and unused; the local costmap's ``publish_frequency`` sets what the observers see
+(``MissionSettings.local_costmap_publish_period_s``).
 """
 
 from __future__ import annotations
@@ -440,6 +442,8 @@ def _build(merged: Mapping[str, Any], origin: Mapping[str, Path], fallback: Path
         local_costmap=local_cfg, global_costmap=global_cfg,
         global_planner=GlobalPlannerSettings(allow_unknown=navfn.allow_unknown),
         global_costmap_period_s=1.0 / glob.update_frequency if glob.update_frequency > 0 else 0.0,
+        # what the observers see; publish_frequency 0 (costmap_2d: never) publishes every update here
+        local_costmap_publish_period_s=1.0 / local.publish_frequency if local.publish_frequency > 0 else 0.0,
         recovery_behaviors=recoveries, conservative_reset_dist_m=mb.conservative_reset_dist,
         clearing_rotation_allowed=mb.clearing_rotation_allowed, planner_overrides=overrides,
         costmap_footprint=_footprint(local, "local_costmap", origin, fallback))

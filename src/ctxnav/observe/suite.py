@@ -13,6 +13,12 @@ Two modes (``ObserverSettings.mode``) decide what the plain columns (``d_obs``, 
 The exact values are always recorded as well, in the same columns with the suffix ``_exact``
 (``d_obs_exact``, ``safety_exact``, ...); in exact mode they equal the plain columns. Every window sits
 on ``base_link`` (the state's pose, on the Boxer's axle) in both modes. See ``docs/observers.md``.
+
+Rates: safety, narrowness and performance are computed on every call (every control step, every scan).
+The obstacle densities follow the local costmap's topic, as the paper's density node subscribed to it: on a
+``PublishedCostmap`` (what ``MissionRunner``, ``ctxnav.live`` and ``observe-bag`` pass) they are computed
+once per publication, at the pose of the first call that sees it, and the calls that pass the same
+publication again repeat those values; on a plain ``Costmap2D`` they are computed on every call.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ctxnav.nav.costmap import Costmap2D
+from ctxnav.nav.costmap_publisher import PublishedCostmap
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.density import DensitySampler, DensityWindow
 from ctxnav.observe.narrowness import PAPER_WIDTH_M, beam_distance, paper_beam_distance, perpendicular_beams
@@ -97,7 +104,7 @@ class ObserverSettings(BaseModel):
 
 
 class ObserverSuite:
-    """Compute every metric once per control step (implements ``ctxnav.nav.mission.StepObserver``)."""
+    """Compute the metrics of a control step (implements ``ctxnav.nav.mission.StepObserver``; rates: module doc)."""
 
     def __init__(self, settings: ObserverSettings | None = None) -> None:
         """Prepare the observers for ``settings`` (defaults: the paper's)."""
@@ -118,6 +125,9 @@ class ObserverSuite:
         self._beam_key: tuple[float, float, int] | None = None
         self._beams = (0, 0)
         self._sampler: DensitySampler | None = None
+        # the publication the held densities were computed on (kept, so its identity cannot be reused)
+        self._held_costmap: PublishedCostmap | None = None
+        self._held_od: tuple[list[float], list[float]] = ([], [])
         for window_s in (st.performance_window_s, st.performance_short_window_s):
             check_window(window_s, st.v_max)
         # one projection onto the plan per step feeds both performance windows
@@ -127,8 +137,10 @@ class ObserverSuite:
         self._inv_width = 1.0 / st.narrowness_width_m
 
     def reset(self) -> None:
-        """Forget the performance history (start of a new run)."""
+        """Forget the performance history and the held densities (start of a new run)."""
         self._progress.reset()
+        self._held_costmap = None
+        self._held_od = ([], [])
         for p in self._perf:
             p.reset()
 
@@ -156,7 +168,8 @@ class ObserverSuite:
             state: robot pose (world frame) and measured velocity (``v`` forward m/s).
             scan: the lidar scan of this step (REP 117 ranges, lidar at the robot's lidar mount pose).
             plan: the global plan being followed, or None before the first plan.
-            local_costmap: the local costmap (uint8 costmap_2d costs or int8 OccupancyGrid values).
+            local_costmap: the local costmap (uint8 costmap_2d costs or int8 OccupancyGrid values); a
+                ``PublishedCostmap`` seen before gives the densities held since its first call.
             contact: the footprint touches an obstacle this step (safety is then 0).
 
         Returns:
@@ -214,14 +227,14 @@ class ObserverSuite:
             narrow = narrow_exact
         out.update(zip(self._narrow_names, narrow, strict=True))
 
-        sampler = self._density_sampler(local_costmap.resolution)
-        costs, ox, oy = local_costmap.costs, local_costmap.origin_x, local_costmap.origin_y
-        if paper:
-            yaw_b = round(pose.yaw / self._yaw_bin) * self._yaw_bin
-            exact_arr, paper_arr = sampler.densities_pair(costs, ox, oy, x, y, pose.yaw, yaw_b)
-            od_exact, od = exact_arr.tolist(), paper_arr.tolist()
+        if local_costmap is self._held_costmap:
+            # the publication of an earlier call: a subscriber's values until the next one
+            od, od_exact = self._held_od
         else:
-            od = od_exact = sampler.densities(costs, ox, oy, x, y, pose.yaw).tolist()
+            od, od_exact = self._densities(local_costmap, x, y, pose.yaw)
+            if isinstance(local_costmap, PublishedCostmap):
+                self._held_costmap = local_costmap
+                self._held_od = (od, od_exact)
         out.update(zip(self._od_names, od, strict=True))
 
         out["d_obs_exact"] = d_exact
@@ -229,3 +242,14 @@ class ObserverSuite:
         out.update(zip(self._narrow_exact_names, narrow_exact, strict=True))
         out.update(zip(self._od_exact_names, od_exact, strict=True))
         return out
+
+    def _densities(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> tuple[list[float], list[float]]:
+        """Return the plain and the exact obstacle densities of the windows at (x, y, yaw)."""
+        sampler = self._density_sampler(costmap.resolution)
+        costs, ox, oy = costmap.costs, costmap.origin_x, costmap.origin_y
+        if self._paper:
+            yaw_b = round(yaw / self._yaw_bin) * self._yaw_bin
+            exact_arr, paper_arr = sampler.densities_pair(costs, ox, oy, x, y, yaw, yaw_b)
+            return paper_arr.tolist(), exact_arr.tolist()
+        od = sampler.densities(costs, ox, oy, x, y, yaw).tolist()
+        return od, od
