@@ -202,10 +202,10 @@ class MissionRunner:
     """Drive a robot from start to goal through a scenario with the ROS-style stack.
 
     Every control cycle: lidar scan (from the simulator step), local costmap update (published to the
-    observer at its publish rate), global costmap sensing at its update rate, observers, supervisor (which may hot-swap the local planner between two
-    cycles), one cycle of the move_base machine (``ctxnav.nav.move_base``), simulator step. A contact
-    does not end the mission (unless ``stop_on_contact``): it is logged and the mission goes on until
-    the goal, the timeout or an abort.
+    observer at its publish rate), global costmap sensing at its update rate, observers, supervisor
+    (which may hot-swap the local planner between two cycles), one cycle of the move_base machine
+    (``ctxnav.nav.move_base``), simulator step. A contact does not end the mission (unless
+    ``stop_on_contact``): it is logged and the mission goes on until the goal, the timeout or an abort.
     """
 
     def __init__(self, scenario: Scenario, configurations: Mapping[str, PlannerConfiguration], *,
