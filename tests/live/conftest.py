@@ -43,6 +43,7 @@ class Cycle:
     origin: tuple[float, float]
     metrics: dict[str, float]
     contact: bool
+    published: bool  # the mission published a new local costmap in this cycle (what a subscriber receives)
 
 
 class Recorder:
@@ -51,12 +52,14 @@ class Recorder:
     def __init__(self) -> None:
         self.suite = ObserverSuite()
         self.cycles: list[Cycle] = []
+        self._last = None
 
     def observe(self, t, state, scan, plan, local_costmap, *, contact=False):
         metrics = self.suite.observe(t, state, scan, plan, local_costmap, contact=contact)
+        published, self._last = local_costmap is not self._last, local_costmap
         self.cycles.append(Cycle(len(self.cycles), t, state, scan, plan, local_costmap.costs.copy(),
                                  local_costmap.resolution, (local_costmap.origin_x, local_costmap.origin_y),
-                                 dict(metrics), contact))
+                                 dict(metrics), contact, published))
         return metrics
 
 
@@ -92,8 +95,11 @@ def stamp(c: Cycle) -> int:
     return BASE_NS + c.k * STEP_NS
 
 
-def cycle_records(cycles: list[Cycle], *, costmap_every: int = 1) -> list:
-    """Return the mission as live records, in the order a bag of it holds them (scan first)."""
+def cycle_records(cycles: list[Cycle], *, costmap_every: int | None = None) -> list:
+    """Return the mission as live records, in the order a bag of it holds them (scan first).
+
+    The costmap goes with the cycles where the mission published it (None), or with every n-th cycle.
+    """
     recs: list = []
     last_plan = None
     for c in cycles:
@@ -101,7 +107,7 @@ def cycle_records(cycles: list[Cycle], *, costmap_every: int = 1) -> list:
         recs.append(ScanInput(s, c.scan.ranges, c.scan.angle_min_rad, c.scan.angle_increment_rad, c.scan.range_min_m,
                               c.scan.range_max_m))
         recs.append(OdometryInput(s, c.state.pose.x, c.state.pose.y, c.state.pose.yaw, c.state.v, c.state.w))
-        if c.k % costmap_every == 0:
+        if (c.published if costmap_every is None else c.k % costmap_every == 0):
             recs.append(CostmapInput(s, c.costs.ravel(), c.costs.shape[1], c.costs.shape[0], c.resolution,
                                      c.origin[0], c.origin[1], encoding=COSTMAP_2D))
         if c.plan is not None and c.plan is not last_plan:

@@ -16,6 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 from scipy import ndimage
 
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, Costmap2D
+from ctxnav.nav.costmap_publisher import PublishedCostmap
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe import BagError, ObserverSuite, observe_bag
 from ctxnav.sim.lidar import Scan
@@ -94,16 +95,21 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> list[Step]:
 
 
 def live_rows(steps: list[Step]) -> pd.DataFrame:
-    """Return what ObserverSuite gives live, with the latest costmap and plan, for scans that have both."""
+    """Return what ObserverSuite gives live, with the latest costmap and plan, for scans that have both.
+
+    Each costmap message is one publication (its densities held until the next), as a subscriber sees it.
+    """
     suite = ObserverSuite()
     costmap = plan = None
     rows = []
     for s in steps:
-        costmap = s.costmap or costmap
+        if s.costmap is not None:
+            grid = to_occupancy_grid(s.costmap)
+            costmap = PublishedCostmap(grid.costs, grid.resolution, grid.origin_x, grid.origin_y, s.t)
         plan = s.plan or plan
         if costmap is None or plan is None:
             continue
-        m = suite.observe(s.t, s.state, s.scan, plan, to_occupancy_grid(costmap))
+        m = suite.observe(s.t, s.state, s.scan, plan, costmap)
         rows.append({"t": s.t, "x": s.state.pose.x, "y": s.state.pose.y, "yaw": s.state.pose.yaw,
                      "v": s.state.v, "w": s.state.w, **m})
     return pd.DataFrame(rows)

@@ -13,6 +13,10 @@ Semantics:
   costmap and plan stamped at or before the scan. Records with the scan's own stamp count as before, as
   in ``observe-bag``; so a replay of a bag gives ``observe-bag``'s rows. Scans before all three other
   inputs have arrived, and scans older than the last observed one, give no row.
+- **Rates.** A costmap message is converted once, when it arrives; its obstacle densities are computed on
+  the first row that uses it and held on the later rows until the next message (the paper's density node
+  subscribed to the costmap topic; ``ctxnav.observe.suite``). Every row computes the scan's observers
+  (safety, narrowness) and performance afresh.
 - **Adaptation.** For a fresh row the MAPE-K loop (the ``Supervisor``: monitor every cycle at its own
   rate, reason at its period) sees the row's metrics; a switch it executes becomes the map's
   ``ReconfigurationRequest``\\ s. A row whose scan is older than ``scan_max_age_s`` or whose costmap is older
@@ -35,6 +39,7 @@ from ctxnav.adapt.monitor import PeriodicTimer
 from ctxnav.live.errors import LiveError
 from ctxnav.live.reconfig_map import ParameterValue, ReconfigurationMap
 from ctxnav.live.records import CostmapInput, InputRecord, OdometryInput, PlanInput, ScanInput
+from ctxnav.nav.costmap_publisher import PublishedCostmap
 from ctxnav.nav.mission import Supervisor
 from ctxnav.observe.errors import ObserverError
 from ctxnav.observe.suite import ObserverSettings, ObserverSuite
@@ -202,7 +207,10 @@ class LiveCore:
         elif isinstance(record, OdometryInput):
             self._odom.add(record.stamp_ns, record.to_state())
         elif isinstance(record, CostmapInput):
-            self._costmap.add(record.stamp_ns, record.to_costmap())
+            # one message, one publication: the suite computes its densities once and holds them
+            grid = record.to_costmap()
+            self._costmap.add(record.stamp_ns, PublishedCostmap(grid.costs, grid.resolution, grid.origin_x,
+                                                                grid.origin_y, record.stamp_ns / NS))
         elif isinstance(record, PlanInput):
             self._plan.add(record.stamp_ns, record.to_plan())
         else:

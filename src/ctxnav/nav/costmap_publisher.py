@@ -30,6 +30,7 @@ class PublishedCostmap(Costmap2D):
     def __init__(self, costs: np.ndarray, resolution: float, origin_x: float, origin_y: float,
                  stamp_s: float) -> None:
         """Wrap ``costs`` as published (not copied: the caller hands over an array nobody writes any more)."""
+        costs = costs.view()  # a read-only view: the caller's own array keeps its flags
         costs.flags.writeable = False
         super().__init__(costs, resolution, origin_x, origin_y)
         self.stamp_s = float(stamp_s)

@@ -3,7 +3,8 @@
 Messages are read with ``rosbags`` (no ROS install). Time base: the bag's record timestamps; ``t`` is
 seconds since the bag's first message. One row per scan, using the latest odometry, costmap and plan
 recorded at or before the scan (messages recorded in the same nanosecond count as "before"); scans
-before all four topics have arrived are dropped.
+before all four topics have arrived are dropped. The obstacle densities of a costmap message are computed
+on the first row that uses it and held until the next message, as ``ctxnav.live`` does.
 
 Frames: there is no tf lookup. The odometry pose, the costmap and the plan are taken to be in one frame
 (true in simulation and when map→odom is the identity); the local costmap's own frame is normally the
@@ -23,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from ctxnav.nav.costmap import Costmap2D
+from ctxnav.nav.costmap_publisher import PublishedCostmap
 from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.errors import BagError, ObserverError
 from ctxnav.observe.suite import ObserverSettings, ObserverSuite
@@ -87,6 +89,12 @@ def costmap_from_msg(msg: Any) -> Costmap2D:
         raise ObserverError(f"costmap resolution must be > 0 m, got {info.resolution}")
     return Costmap2D(data.reshape(height, width), resolution_from_msg(info.resolution), float(info.origin.position.x),
                      float(info.origin.position.y))
+
+
+def _published_from_msg(msg: Any) -> PublishedCostmap:
+    """Convert a nav_msgs/OccupancyGrid into the publication the observers hold (stamped by its header)."""
+    grid = costmap_from_msg(msg)
+    return PublishedCostmap(grid.costs, grid.resolution, grid.origin_x, grid.origin_y, _stamp_s(msg.header))
 
 
 def plan_from_msg(msg: Any) -> GlobalPlan | None:
@@ -224,7 +232,7 @@ def _rows(path: Path, reader: Any, suite: ObserverSuite, scan_topic: str, odom_t
           costmap_topic: str, plan_topic: str) -> list[tuple]:
     """Return one row per scan that has odometry, a costmap and a plan at or before it."""
     latest = {odom_topic: _Latest(odom_topic, state_from_msg),
-              costmap_topic: _Latest(costmap_topic, costmap_from_msg),
+              costmap_topic: _Latest(costmap_topic, _published_from_msg),
               plan_topic: _Latest(plan_topic, plan_from_msg)}
     odom, grid, plan = latest[odom_topic], latest[costmap_topic], latest[plan_topic]
     connections = [c for c in reader.connections if c.topic in latest or c.topic == scan_topic]
