@@ -1,14 +1,21 @@
-"""Live core per scan: record conversion + observers + MAPE-K loop, against the observer suite alone.
+"""Live core per scan at the paper's rates: record conversion + observers + MAPE-K loop, against the suite alone.
 
-Each scan comes with its odometry and a 5 x 5 m local costmap at the paper's 0.01 m (500 x 500 cells,
-nav_msgs/OccupancyGrid values), so the figure holds the costmap conversion of a costmap published with
-every scan (an upper bound: costmap_2d publishes at 10 Hz, below the 20 Hz scans). The loop is mros_qm
-over the paper's 16 configurations with per-configuration models (monitor every 0.1 s, reasoning every
-1 s). The baseline is ``ObserverSuite.observe`` on the same inputs, as ``MissionRunner`` calls it.
+Scans and odometry come at 20 Hz, a 5 x 5 m local costmap at the paper's 0.01 m (500 x 500 cells,
+nav_msgs/OccupancyGrid values) at 10 Hz, costmap_2d's publish rate: every second scan is the first to see a
+new costmap and computes its obstacle densities, the others hold them. One timed call is one 50 ms instant:
+its records and the row they complete. ``live_scan_ms`` is the median over all instants, with the 90th
+percentile, the mean and the median of the instants that hold the densities (``holding_scans_ms``); half
+the instants compute densities, so the median sits at the edge of their cluster and the 90th percentile in
+it. ``live_costmap_ms`` is the median over the instants that compute densities. The loop is mros_qm over
+the paper's 16 configurations with per-configuration models (monitor every 0.1 s, reasoning every 1 s).
+The baseline is ``ObserverSuite.observe`` on the same inputs at the same rates (one ``PublishedCostmap``
+per costmap message), as ``MissionRunner`` calls it.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +24,7 @@ from ctxnav.adapt import KnowledgeBase, MetacontrollerSettings, make_supervisor
 from ctxnav.live import CostmapInput, LiveCore, OdometryInput, PlanInput, ScanInput, load_reconfiguration_map
 from ctxnav.nav.configs import load_configurations
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, to_occupancy_grid_values
+from ctxnav.nav.costmap_publisher import PublishedCostmap
 from ctxnav.observe import ObserverSuite
 from ctxnav.sim.lidar import LidarSpec
 
@@ -24,6 +32,7 @@ STEP_NS = 50_000_000
 T0 = 1_700_000_000_000_000_000
 CELLS = 500
 RESOLUTION = 0.01
+COSTMAP_EVERY = 2  # costmaps at 10 Hz, scans at 20 Hz
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,9 +87,15 @@ def live_core() -> LiveCore:
                     reconfiguration_map=load_reconfiguration_map("move_base"), time_origin_ns=T0)
 
 
+def _quantiles(samples: list[float]) -> tuple[float, float]:
+    """Return the median and the 90th percentile of ``samples``, in ms."""
+    arr = np.asarray(samples) * 1e3
+    return float(np.percentile(arr, 50)), float(np.percentile(arr, 90))
+
+
 def run(quick: bool = False) -> list[dict]:
-    """Measure one scan through the live core against ``ObserverSuite.observe`` alone."""
-    from harness import median_seconds, result
+    """Measure the live core per scan and per costmap against ``ObserverSuite.observe`` alone."""
+    from harness import result
 
     steps = scenes()
     xs = np.linspace(0.0, 30.0, 601)
@@ -89,7 +104,8 @@ def run(quick: bool = False) -> list[dict]:
     core.push(PlanInput(T0, plan_poses))
     clock = {"k": 0, "rows": 0}
 
-    def live() -> None:
+    def live() -> bool:
+        """Push one instant's records; return whether the row it completes is a costmap's first."""
         k = clock["k"] = clock["k"] + 1
         s = steps[k % len(steps)]
         stamp = T0 + k * STEP_NS
@@ -97,25 +113,59 @@ def run(quick: bool = False) -> list[dict]:
         out = core.push(ScanInput(stamp, s.scan.ranges, s.scan.angle_min_rad, s.scan.angle_increment_rad,
                                   s.scan.range_min_m, s.scan.range_max_m))
         core.push(OdometryInput(stamp, s.odom.x_m, s.odom.y_m, s.odom.yaw_rad, s.odom.v_mps, s.odom.w_radps))
-        core.push(CostmapInput(stamp, s.costmap.data, CELLS, CELLS, RESOLUTION, s.costmap.origin_x_m,
-                               s.costmap.origin_y_m))
+        if k % COSTMAP_EVERY == 0:
+            core.push(CostmapInput(stamp, s.costmap.data, CELLS, CELLS, RESOLUTION, s.costmap.origin_x_m,
+                                   s.costmap.origin_y_m))
         clock["rows"] += len(out.rows)
+        return (k - 1) % COSTMAP_EVERY == 0  # the previous scan, observed now, saw the costmap of its instant
 
     suite = ObserverSuite()
-    converted = [(st.scan.to_scan(), st.odom.to_state(), st.costmap.to_costmap()) for st in steps]
     plan = PlanInput(T0, plan_poses).to_plan()
+    converted = []
+    for st in steps:
+        grid = st.costmap.to_costmap()
+        converted.append((st.scan.to_scan(), st.odom.to_state(),
+                          PublishedCostmap(grid.costs, grid.resolution, grid.origin_x, grid.origin_y, 0.0)))
     base_clock = {"k": 0}
 
-    def baseline() -> None:
+    def baseline() -> bool:
+        """Observe one scan with the costmap as last published; return whether it is a new publication."""
         k = base_clock["k"] = base_clock["k"] + 1
-        scan, state, costmap = converted[k % len(converted)]
+        scan, state, _ = converted[k % len(converted)]
+        fresh = k % COSTMAP_EVERY == 0
+        costmap = converted[(k - k % COSTMAP_EVERY) % len(converted)][2]
         suite.observe(0.05 * k, state, scan, plan, costmap)
+        return fresh
 
     repeats = 300 if quick else 3000
-    live_s = median_seconds(live, repeats=repeats, warmup=50)
-    base_s = median_seconds(baseline, repeats=repeats, warmup=50)
+    live_all, live_cm, live_rest = _timed(live, repeats)
+    base_all, base_cm, _ = _timed(baseline, repeats)
     assert clock["rows"] >= repeats, "every scan must give a row"
-    return [result("live_scan_ms", live_s * 1e3, "ms", baseline="ObserverSuite.observe alone",
-                   baseline_value=round(base_s * 1e3, 4), ratio=round(live_s / base_s, 2), budget_ms=2.0,
+    p50, p90 = _quantiles(live_all)
+    b50, b90 = _quantiles(base_all)
+    c50, _ = _quantiles(live_cm)
+    bc50, _ = _quantiles(base_cm)
+    rates = {"scan_hz": 20, "costmap_hz": 20 // COSTMAP_EVERY}
+    return [result("live_scan_ms", p50, "ms", baseline="ObserverSuite.observe alone, same inputs and rates",
+                   baseline_value=round(b50, 4), ratio=round(p50 / b50, 2), p90_ms=round(p90, 4),
+                   baseline_p90_ms=round(b90, 4), mean_ms=round(float(np.mean(live_all)) * 1e3, 4),
+                   holding_scans_ms=round(_quantiles(live_rest)[0], 4), budget_ms=2.0, **rates,
                    costmap=f"{CELLS}x{CELLS} @ {RESOLUTION} m", system="mros_qm", configurations=16,
-                   switches=len([r for r in core.requests_sent if r.step == 0]))]
+                   switches=len([r for r in core.requests_sent if r.step == 0])),
+            result("live_costmap_ms", c50, "ms", baseline="ObserverSuite.observe alone on a new publication",
+                   baseline_value=round(bc50, 4), ratio=round(c50 / bc50, 2), **rates,
+                   note="instants whose row is the first on a new costmap (densities computed)")]
+
+
+def _timed(fn: Callable[[], bool], repeats: int, warmup: int = 50) -> tuple[list[float], list[float], list[float]]:
+    """Return the wall seconds of ``repeats`` calls of ``fn`` after ``warmup``: all, those it flagged, the others."""
+    for _ in range(warmup):
+        fn()
+    every, flagged, others = [], [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        mark = fn()
+        dt = time.perf_counter() - t0
+        every.append(dt)
+        (flagged if mark else others).append(dt)
+    return every, flagged, others

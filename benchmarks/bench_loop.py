@@ -1,9 +1,12 @@
-"""Closed-loop real-time factor: simulated seconds per wall second, everything every 50 ms step.
+"""Closed-loop real-time factor: simulated seconds per wall second of a store mission, at the paper's rates.
 
 A store mission (mission 3) with lidar, local + global costmap updates, replanning at 1 Hz, the local
-planner and all observers every control cycle, with the local costmap at the paper's 0.01 m
-(``loop_rtf_dwa``, ``loop_rtf_teb``) and at 0.05 m (``..._005``). The baseline in the same run is the
-same loop without observers; the observers' share is their own wall time summed inside the loop.
+planner every 50 ms control cycle and the observers at the paper's rates: safety, narrowness and
+performance every cycle, the obstacle densities once per local costmap publication (publish_frequency
+10 Hz, every second cycle; held in between, as the paper's subscriber did), with the local costmap at the
+paper's 0.01 m (``loop_rtf_dwa``, ``loop_rtf_teb``) and at 0.05 m (``..._005``). The baseline in the same
+run is the same loop without observers; the observers' share is their own wall time summed inside the
+loop (``observer_us_per_step``, per control cycle); ``cpu_us_per_step`` is the process's CPU time.
 """
 
 from __future__ import annotations
@@ -76,6 +79,7 @@ def run(quick: bool = False) -> list[dict]:
         # timed inside the loop: the difference of two medians of whole missions is too noisy on a shared machine
         observer_us = statistics.median(r[3] for r in full) * 1e6
         figures.append(result(name, rtf, "x real time", config=config, target=target, local_resolution_m=res,
+                              costmap_publish_period_s=settings.local_costmap_publish_period_s,
                               step_us=round(step_us, 1), cpu_us_per_step=round(cpu_us, 1),
                               baseline="same loop without observers",
                               baseline_value=round(bare_rtf, 1), ratio=round(rtf / bare_rtf, 3),
