@@ -12,16 +12,14 @@ from hypothesis import strategies as st
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.observe.density import (
     _BS,
-    _SBS,
     DensitySampler,
     DensityWindow,
-    block_classes,
-    block_classes_pair,
+    block_sats,
+    block_sats_pair,
     lattice_counts,
-    lattice_counts_blocks,
+    lattice_counts_sat,
     obstacle_density,
     obstacle_density_numpy,
-    super_classes,
 )
 from ctxnav.observe.errors import ObserverError
 
@@ -30,14 +28,25 @@ WINDOWS = ([DensityWindow(s) for s in (1.0, 2.0, 3.0, 4.0)]
            + [DensityWindow(1.0, forward=True), DensityWindow(2.0, forward=True)])
 
 
-def classified(costs: np.ndarray, unknown: int) -> tuple[np.ndarray, np.ndarray]:
-    """Return the block and super-block classes of a grid (the work arrays of ``lattice_counts_blocks``)."""
+def tables(costs: np.ndarray, unknown: int) -> np.ndarray:
+    """Return the block-class summed-area tables of a grid (the work array of ``lattice_counts_sat``)."""
     rows, cols = costs.shape
-    blocks = np.zeros((-(-rows >> _BS), -(-cols >> _BS)), dtype=np.uint8)
-    supers = np.zeros((-(-rows >> _SBS), -(-cols >> _SBS)), dtype=np.uint8)
-    block_classes(costs, unknown, blocks)
-    super_classes(blocks, supers)
-    return blocks, supers
+    sats = np.zeros((2, -(-rows >> _BS) + 1, -(-cols >> _BS) + 1), dtype=np.int32)
+    block_sats(costs, unknown, sats)
+    return sats
+
+
+def sat_and_plain(costs: np.ndarray, unknown: int, sampler: DensitySampler, x: float, y: float,
+                  yaw: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return the counts of the shared lattice by ``lattice_counts_sat`` and by ``lattice_counts``."""
+    la = sampler._lattices[0]
+    a = np.zeros(la.boxes.shape[0], dtype=np.int64)
+    b = a.copy()
+    lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
+                   np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
+    lattice_counts_sat(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
+                       la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, tables(costs, unknown))
+    return b, a
 
 
 def rolling(fill: int = 0, dtype: type = np.uint8) -> Costmap2D:
@@ -202,8 +211,8 @@ def test_sampler_matches_the_numpy_oracle(seed: int, x: float, y: float, yaw: fl
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.int8])
 @pytest.mark.parametrize("seed", range(6))
-def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) -> None:
-    """The block-skipping kernel (large lattices) counts exactly the samples the plain kernel counts."""
+def test_uniform_block_runs_count_as_the_plain_lookup(seed: int, dtype: type) -> None:
+    """The summed-area kernel (large lattices) counts exactly the samples the plain kernel counts."""
     rng = np.random.default_rng(seed)
     rows, cols = 237, 301  # not multiples of the block side
     costs = np.zeros((rows, cols), dtype=dtype)
@@ -216,25 +225,18 @@ def test_block_skipping_counts_equal_the_plain_lookup(seed: int, dtype: type) ->
     unknown = -1 if dtype == np.int8 else NO_INFORMATION
     sampler = DensitySampler([DensityWindow(s) for s in (0.5, 1.0, 2.0)] + [DensityWindow(1.0, forward=True)],
                              0.01)
-    la = sampler._lattices[0]
-    blocks, supers = classified(costs, unknown)
     for yaw in [0.0, math.pi / 2, -math.pi, *rng.uniform(-math.pi, math.pi, 8)]:
         x, y = rng.uniform(-0.5, 3.5), rng.uniform(-0.5, 2.9)  # windows crossing the grid's edges too
-        a = np.zeros(la.boxes.shape[0], dtype=np.int64)
-        b = a.copy()
-        lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
-                       np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
-        lattice_counts_blocks(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                              la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks, supers)
-        assert np.array_equal(a, b)
+        fast, plain = sat_and_plain(costs, unknown, sampler, x, y, yaw)
+        assert np.array_equal(fast, plain)
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(-math.pi, math.pi), st.floats(-0.6, 3.6), st.floats(-0.6, 3.0),
-       st.sampled_from([0.0, 0.02, 0.3]))
-def test_block_runs_count_as_the_plain_lookup_anywhere(seed: int, yaw: float, x: float, y: float,
-                                                       noise: float) -> None:
-    """Runs through pure and mixed blocks, box edges inside runs, windows off the grid: the plain counts."""
+       st.sampled_from([0.0, 0.02, 0.3]), st.sampled_from([NO_INFORMATION, 0]))
+def test_uniform_block_runs_count_as_the_plain_lookup_anywhere(seed: int, yaw: float, x: float, y: float,
+                                                               noise: float, unknown: int) -> None:
+    """Runs through pure and mixed blocks, halved runs, box edges, windows off the grid: the plain counts."""
     rng = np.random.default_rng(seed)
     rows, cols = 213, 289
     costs = np.zeros((rows, cols), dtype=np.uint8)
@@ -245,41 +247,65 @@ def test_block_runs_count_as_the_plain_lookup_anywhere(seed: int, yaw: float, x:
     sampler = DensitySampler([DensityWindow(s) for s in (0.38, 1.0, 2.5)] + [DensityWindow(1.0, forward=True)],
                              0.01)
     assert sampler.shared_lattice
-    la = sampler._lattices[0]
-    blocks, supers = classified(costs, NO_INFORMATION)
-    a = np.zeros(la.boxes.shape[0], dtype=np.int64)
-    b = a.copy()
-    lattice_counts(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                   la.boxes, np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
-    lattice_counts_blocks(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                          la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks, supers)
-    assert np.array_equal(a, b)
+    fast, plain = sat_and_plain(costs, unknown, sampler, x, y, yaw)
+    assert np.array_equal(fast, plain)
 
 
-def test_super_blocks_take_their_blocks_class_only_when_all_share_it() -> None:
-    # 150 x 140 cells: super-blocks of 64 (the last ones clipped to 22 rows, 12 columns), blocks of 16
-    costs = np.zeros((150, 140), dtype=np.uint8)
-    costs[0:64, 64:128] = LETHAL  # super-block (0, 1) all occupied
-    costs[64:128, 0:64] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
-    costs[70, 70] = 1  # (1, 1): one occupied cell makes it mixed
-    costs[128:150, 128:140] = INSCRIBED  # (2, 2): the clipped corner, all occupied
-    blocks, supers = classified(costs, NO_INFORMATION)
-    assert supers.shape == (3, 3) and blocks.shape == (10, 9)
-    assert supers.tolist() == [[0, 1, 0], [0, 2, 0], [0, 0, 1]]
-    assert blocks[70 >> _BS, 70 >> _BS] == 2
-    _, paper = classified(costs, 0)  # the paper's density counts unknown cells
-    assert paper[1, 0] == 1
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-0.8, 0.8), st.floats(-0.8, 0.8), st.floats(-math.pi, math.pi),
+       st.sampled_from([0.0, 0.05, 0.3]))
+def test_the_paper_resolution_matches_the_numpy_oracle(seed: int, x: float, y: float, yaw: float,
+                                                       noise: float) -> None:
+    """At 0.01 m (the summed-area kernel, both modes in one pass) against direct numpy sampling."""
+    rng = np.random.default_rng(seed)
+    costs = np.zeros((500, 500), dtype=np.uint8)
+    for _ in range(int(rng.integers(0, 12))):  # shelves: uniform rectangles
+        r0, c0 = rng.integers(0, 500), rng.integers(0, 500)
+        costs[r0:r0 + rng.integers(5, 200), c0:c0 + rng.integers(5, 200)] = rng.choice([LETHAL, INSCRIBED, 255])
+    costs[rng.random((500, 500)) < noise] = LETHAL
+    cm = Costmap2D(costs, 0.01, -2.5 + 0.0013, -2.5 - 0.0007)
+    sampler = DensitySampler(WINDOWS, 0.01)
+    exact, paper = sampler.densities_pair(costs, cm.origin_x, cm.origin_y, x, y, yaw, round(yaw / 0.1) * 0.1)
+    counted = Costmap2D(np.where(costs == NO_INFORMATION, LETHAL, costs).astype(np.uint8), 0.01, cm.origin_x,
+                        cm.origin_y)  # the paper's density counts unknown cells
+    for k, w in enumerate(WINDOWS):
+        samples = round(w.size_m / 0.01) ** 2
+        # the two evaluate the sample positions in a different order: a sample on a cell edge may differ
+        oracle = obstacle_density_numpy(cm, x, y, yaw, w.size_m, forward=w.forward)
+        assert abs(exact[k] - oracle) <= 2.0 / samples
+        oracle = obstacle_density_numpy(counted, x, y, round(yaw / 0.1) * 0.1, w.size_m, forward=w.forward)
+        assert abs(paper[k] - oracle) <= 2.0 / samples
 
 
-def test_one_pass_classifies_the_blocks_as_two() -> None:
+def test_the_tables_count_the_free_and_the_occupied_blocks() -> None:
+    # 40 x 50 cells: blocks of 16, the last row of blocks clipped to 8 rows, the last column to 2 columns
+    costs = np.zeros((40, 50), dtype=np.uint8)
+    costs[0:16, 16:32] = LETHAL  # block (0, 1) all occupied
+    costs[16:32, 0:16] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
+    costs[20, 20] = 1  # (1, 1): one occupied cell makes it mixed
+    costs[32:40, 48:50] = INSCRIBED  # (2, 3): the clipped corner, all occupied
+    sats = tables(costs, NO_INFORMATION)
+    assert sats.shape == (2, 4, 5)
+    free = np.array([[1, 0, 1, 1], [1, 2, 1, 1], [1, 1, 1, 0]])  # classes by hand, 1 where the class holds
+    full = np.array([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]])
+    for k, cls in enumerate((free, full)):
+        expected = np.zeros((4, 5), dtype=np.int64)
+        expected[1:, 1:] = (cls == 1).cumsum(0).cumsum(1)
+        assert np.array_equal(sats[k], expected)
+    paper = tables(costs, 0)  # the paper's density counts unknown cells: block (1, 0) is occupied
+    assert paper[1, 2, 1] - paper[1, 1, 1] == 1
+
+
+def test_one_pass_makes_the_tables_of_both_unknown_values() -> None:
     rng = np.random.default_rng(3)
     costs = rng.choice(np.array([0, 0, 0, 1, 254, 255], dtype=np.uint8), size=(97, 131))
     costs[10:60, 20:90] = 0
     costs[60:97, 0:64] = 255
-    a, b = np.zeros((7, 9), dtype=np.uint8), np.zeros((7, 9), dtype=np.uint8)
-    block_classes_pair(costs, NO_INFORMATION, 0, a, b)
-    assert np.array_equal(a, classified(costs, NO_INFORMATION)[0])
-    assert np.array_equal(b, classified(costs, 0)[0])
+    a, b = np.zeros((2, 8, 10), dtype=np.int32), np.zeros((2, 8, 10), dtype=np.int32)
+    block_sats_pair(costs, NO_INFORMATION, 0, a, b)
+    assert np.array_equal(a, tables(costs, NO_INFORMATION))
+    assert np.array_equal(b, tables(costs, 0))
+    assert a[0, -1, -1] > b[0, -1, -1]  # unknown blocks are free for one, occupied for the other
 
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.int8])
@@ -299,25 +325,19 @@ def test_the_pair_of_densities_equals_the_two_calls(dtype: type) -> None:
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_runs_through_occupied_super_blocks_count_as_the_plain_lookup(seed: int) -> None:
-    """Large uniform regions (whole super-blocks free or occupied) with noisy edges: the plain counts."""
+def test_runs_through_large_uniform_regions_count_as_the_plain_lookup(seed: int) -> None:
+    """Large uniform regions (whole rows of blocks free or occupied) with noisy edges: the plain counts."""
     rng = np.random.default_rng(seed)
     rows, cols = 420, 410
     costs = np.zeros((rows, cols), dtype=np.uint8)
     costs[30:230, 40:300] = LETHAL
     costs[260:400, 200:410] = 7
-    noisy = costs[:, :130]  # noise on the left only: free super-blocks remain on the right
+    noisy = costs[:, :130]  # noise on the left only: free blocks remain on the right
     noisy[rng.random(noisy.shape) < 0.002] = LETHAL
     sampler = DensitySampler(WINDOWS, 0.01)
-    la = sampler._lattices[0]
-    blocks, supers = classified(costs, NO_INFORMATION)
-    assert (supers == 1).any() and (supers == 0).any()
-    for yaw in rng.uniform(-math.pi, math.pi, 6):
+    sats = tables(costs, NO_INFORMATION)
+    assert sats[0, -1, -1] > 0 and sats[1, -1, -1] > 0
+    for yaw in [0.0, math.pi / 2, *rng.uniform(-math.pi, math.pi, 6)]:
         x, y = rng.uniform(0.5, 3.5), rng.uniform(0.5, 3.5)
-        a = np.zeros(la.boxes.shape[0], dtype=np.int64)
-        b = a.copy()
-        lattice_counts(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                       la.boxes, np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
-        lattice_counts_blocks(costs, NO_INFORMATION, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx,
-                              la.ny, la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, blocks, supers)
-        assert np.array_equal(a, b)
+        fast, plain = sat_and_plain(costs, NO_INFORMATION, sampler, x, y, yaw)
+        assert np.array_equal(fast, plain)

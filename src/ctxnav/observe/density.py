@@ -14,9 +14,10 @@ same number of samples, so OD is comparable between steps.
 
 When the windows share one lattice (every edge at a multiple of the resolution from the others, the
 default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled once and each window is
-read from per-row prefix sums. On large lattices (0.01 m) runs of samples inside 64 x 64-cell super-blocks
-or 16 x 16-cell blocks that are all free or all occupied are counted without looking each sample up (same
-samples, same answer); the paper's and the exact densities of a step classify the blocks in one pass.
+read from per-row prefix sums. On large lattices (0.01 m) a run of samples whose cells span a rectangle of
+16 x 16-cell blocks that are all free or all occupied (summed-area tables over the block classes tell) is
+counted without looking each sample up (same samples, same answer); the paper's and the exact densities of
+a step classify the blocks in one pass over the grid.
 """
 
 from __future__ import annotations
@@ -146,24 +147,28 @@ def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x:
                 out[k] += prefix[boxes[k, 1]] - prefix[boxes[k, 0]]
 
 
-_BS = 4  # log2 of the side, in cells, of the blocks of ``lattice_counts_blocks``
-_SBS = 6  # log2 of the side, in cells, of its super-blocks (4 x 4 blocks)
-_BLOCKS_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
+_BS = 4  # log2 of the side, in cells, of the blocks of ``lattice_counts_sat``
+_SPLIT_MIN = 32  # a mixed run of at most this many samples is looked up sample by sample, not halved
+_SAT_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
+_STACK = 64  # runs pending in ``lattice_counts_sat`` (depth first: the halvings of one box-edge span)
 
 
 @nb.njit(cache=True)
-def block_classes(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
-    """Class of each block of cells: 0 all free, 1 all occupied, 2 mixed (edge blocks clipped)."""
-    block_classes_pair(costs, unknown, unknown, out, out)
+def block_sats(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
+    """Summed-area tables of the grid's all-free (``out[0]``) and all-occupied (``out[1]``) blocks of 16 x 16 cells.
+
+    ``out`` is int32 (2, nbr + 1, nbc + 1) with nbr = ceil(rows / 16), nbc = ceil(cols / 16); edge blocks
+    are clipped to the grid. ``out[k, r, c]`` counts the blocks of class k in block rows < r and columns < c.
+    """
+    block_sats_pair(costs, unknown, unknown, out, out)
 
 
 @nb.njit(cache=True)
-def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray,
-                       out_b: np.ndarray) -> None:
-    """``block_classes`` of one grid for two "unknown" values in one pass (``out_b`` may be ``out_a``)."""
+def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray, out_b: np.ndarray) -> None:
+    """``block_sats`` of one grid for two "unknown" values in one pass over it (``out_b`` may be ``out_a``)."""
     rows, cols = costs.shape
-    nbr = out_a.shape[0]
-    nbc = out_a.shape[1]
+    nbr = out_a.shape[1] - 1
+    nbc = out_a.shape[2] - 1
     b = 1 << _BS
     # the constants in the grid's own type, so that the comparisons stay 8-bit and vectorise
     typed = np.empty(3, dtype=costs.dtype)
@@ -173,8 +178,12 @@ def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a:
     zero = typed[0]
     ua = typed[1]
     ub = typed[2]
-    sum_a = np.zeros(cols, dtype=np.uint8)
+    sum_a = np.zeros(cols, dtype=np.uint8)  # per column: occupied cells in this block row (<= 16)
     sum_b = np.zeros(cols, dtype=np.uint8)
+    for k in range(2):
+        for bc in range(nbc + 1):
+            out_a[k, 0, bc] = 0
+            out_b[k, 0, bc] = 0
     for br in range(nbr):
         sum_a[:] = 0
         sum_b[:] = 0
@@ -187,6 +196,10 @@ def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a:
                 positive = v > zero
                 sum_a[c] += np.uint8(positive & (v != ua))
                 sum_b[c] += np.uint8(positive & (v != ub))
+        for k in range(2):
+            out_a[k, br + 1, 0] = 0
+            out_b[k, br + 1, 0] = 0
+        free_a = full_a = free_b = full_b = 0  # blocks of each class so far in this block row
         for bc in range(nbc):
             c0 = bc * b
             c1 = min(cols, c0 + b)
@@ -196,53 +209,41 @@ def block_classes_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a:
                 acc_a += sum_a[c]
                 acc_b += sum_b[c]
             n = (r1 - r0) * (c1 - c0)
-            out_a[br, bc] = 0 if acc_a == 0 else (1 if acc_a == n else 2)
-            out_b[br, bc] = 0 if acc_b == 0 else (1 if acc_b == n else 2)
+            free_a += acc_a == 0
+            full_a += acc_a == n
+            free_b += acc_b == 0
+            full_b += acc_b == n
+            out_a[0, br + 1, bc + 1] = out_a[0, br, bc + 1] + free_a
+            out_a[1, br + 1, bc + 1] = out_a[1, br, bc + 1] + full_a
+            out_b[0, br + 1, bc + 1] = out_b[0, br, bc + 1] + free_b
+            out_b[1, br + 1, bc + 1] = out_b[1, br, bc + 1] + full_b
 
 
 @nb.njit(cache=True)
-def super_classes(blocks: np.ndarray, out: np.ndarray) -> None:
-    """Class of each super-block (4 x 4 blocks, edge ones clipped): its blocks' class when they all share one."""
-    nbr, nbc = blocks.shape
-    k = 1 << (_SBS - _BS)
-    for sr in range(out.shape[0]):
-        for sc in range(out.shape[1]):
-            first = blocks[sr * k, sc * k]
-            cls = first
-            for br in range(sr * k, min(nbr, sr * k + k)):
-                for bc in range(sc * k, min(nbc, sc * k + k)):
-                    if blocks[br, bc] != first:
-                        cls = 2
-            out[sr, sc] = cls
+def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
+                       x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
+                       boxes: np.ndarray, prefix: np.ndarray, out: np.ndarray, sats: np.ndarray) -> None:
+    """``lattice_counts`` with the same samples and answer, counting runs of samples in uniform blocks at once.
 
-
-@nb.njit(cache=True)
-def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
-                          x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
-                          boxes: np.ndarray, prefix: np.ndarray, out: np.ndarray, blocks: np.ndarray,
-                          supers: np.ndarray) -> None:
-    """``lattice_counts`` with the same samples and answer, skipping runs of samples in uniform blocks.
-
-    ``blocks`` (uint8, ceil(rows / 16) x ceil(cols / 16)) holds the grid's ``block_classes`` and ``supers``
-    (ceil(rows / 64) x ceil(cols / 64)) their ``super_classes``: a run is as long as the uniform super-block,
-    else the block, the sample lies in allows. A sample's grid
-    coordinates are monotone in its index along a lattice row, so when the first and the last sample of a
-    run lie in one all-free or all-occupied block, every sample between does too: the run is counted
-    without looking its cells up. Samples in mixed blocks are looked up one by one, as in ``lattice_counts``.
-    The running count is kept only at the boxes' edges (``prefix`` holds it per distinct edge), not per sample.
+    ``sats`` holds the grid's ``block_sats``. Each lattice row is cut at the boxes' edges; a run of samples
+    is counted in one step when the blocks of its first and last samples span a rectangle of blocks that are
+    all free or all occupied. A sample's grid coordinates are monotone in its index along a lattice row, so
+    every sample between lies in that rectangle: same samples, same answer. Otherwise the run is halved
+    (depth first), and a run of at most ``_SPLIT_MIN`` samples, or one whose rectangle holds no uniform
+    block, is looked up sample by sample as in ``lattice_counts``; so is a run with an end off the grid.
+    ``prefix`` (at least as long as the distinct box edges) holds the running count at each edge.
     """
     rows, cols = costs.shape
     flat = costs.ravel()
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / resolution
+    # lattice steps expressed in cell units of the world grid
     di_x = c * step * inv
     di_y = s * step * inv
     f_cols = float(cols)
     f_rows = float(rows)
     n_boxes = boxes.shape[0]
-    inv_x = 1.0 / abs(di_x) if di_x != 0.0 else 0.0
-    inv_y = 1.0 / abs(di_y) if di_y != 0.0 else 0.0
     for k in range(n_boxes):
         out[k] = 0
     # the distinct box edges along a lattice row, ascending, and each box's two of them
@@ -250,72 +251,68 @@ def lattice_counts_blocks(costs: np.ndarray, unknown: int, resolution: float, or
     n_edges = edges.size
     lo = np.searchsorted(edges, boxes[:, 0])
     hi = np.searchsorted(edges, boxes[:, 1])
+    run_a = np.empty(_STACK, dtype=np.int64)
+    run_b = np.empty(_STACK, dtype=np.int64)
+    free = sats[0]
+    full = sats[1]
     for j in range(ny):
         v = y0 + (j + 0.5) * step
         u = x0 + 0.5 * step
         gx0 = (x + c * u - s * v - origin_x) * inv
         gy0 = (y + s * u + c * v - origin_y) * inv
         acc = 0
-        i = 0
-        p = 0  # prefix[q] = occupied samples before index edges[q], for q < p
-        while i < nx:
-            while p < n_edges and edges[p] <= i:
-                prefix[p] = acc
-                p += 1
-            gx = gx0 + i * di_x
-            gy = gy0 + i * di_y
-            inside = (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows)
-            if not inside:
-                i += 1
-                continue
-            ix = int(gx)
-            iy = int(gy)
-            cls = supers[iy >> _SBS, ix >> _SBS]
-            sh = _SBS
-            if cls == 2:
-                cls = blocks[iy >> _BS, ix >> _BS]
-                sh = _BS
-            # the last sample still inside this (super-)block (monotone in i, so the ends decide); a reciprocal
-            # may undershoot by one sample, which only ends the run early
-            bx0 = float((ix >> sh) << sh)
-            by0 = float((iy >> sh) << sh)
-            bx1 = min(bx0 + (1 << sh), f_cols)
-            by1 = min(by0 + (1 << sh), f_rows)
-            room = float(nx - 1 - i)
-            if di_x > 0.0:
-                room = min(room, (bx1 - gx) * inv_x)
-            elif di_x < 0.0:
-                room = min(room, (gx - bx0) * inv_x)
-            if di_y > 0.0:
-                room = min(room, (by1 - gy) * inv_y)
-            elif di_y < 0.0:
-                room = min(room, (gy - by0) * inv_y)
-            e = i + int(room)
-            while e > i:
-                ex = gx0 + e * di_x
-                ey = gy0 + e * di_y
-                if (ex >= bx0) & (ex < bx1) & (ey >= by0) & (ey < by1):
-                    break
-                e -= 1
-            if cls == 2:
-                # a mixed block: every sample looked up, as in lattice_counts
-                for t in range(i, e + 1):
-                    if p < n_edges and edges[p] == t:
-                        prefix[p] = acc
-                        p += 1
-                    val = flat[int(gy0 + t * di_y) * cols + int(gx0 + t * di_x)]
-                    acc += (val > 0) & (val != unknown)
-                i = e + 1
-                continue
-            # edges inside the run (edges[p] > i: the ones at i are recorded)
-            while p < n_edges and edges[p] <= e:
-                prefix[p] = acc + cls * (edges[p] - i)
-                p += 1
-            acc += cls * (e + 1 - i)
-            i = e + 1
-        while p < n_edges:
-            prefix[p] = acc
-            p += 1
+        prefix[0] = 0
+        for q in range(n_edges - 1):
+            run_a[0] = edges[q]
+            run_b[0] = edges[q + 1]
+            sp = 1
+            while sp > 0:
+                sp -= 1
+                a = run_a[sp]  # samples [a, b)
+                b = run_b[sp]
+                ax = gx0 + a * di_x
+                ay = gy0 + a * di_y
+                ex = gx0 + (b - 1) * di_x
+                ey = gy0 + (b - 1) * di_y
+                if not ((ax >= 0.0) & (ax < f_cols) & (ay >= 0.0) & (ay < f_rows)
+                        & (ex >= 0.0) & (ex < f_cols) & (ey >= 0.0) & (ey < f_rows)):
+                    # an end off the grid: those samples count as free, the others are looked up
+                    for t in range(a, b):
+                        gx = gx0 + t * di_x
+                        gy = gy0 + t * di_y
+                        if (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows):
+                            val = flat[int(gy) * cols + int(gx)]
+                            acc += (val > 0) & (val != unknown)
+                    continue
+                # non-negative, so truncation is floor (the cells of lattice_counts)
+                bx0 = int(ax) >> _BS
+                by0 = int(ay) >> _BS
+                bx1 = int(ex) >> _BS
+                by1 = int(ey) >> _BS
+                if bx0 > bx1:
+                    bx0, bx1 = bx1, bx0
+                if by0 > by1:
+                    by0, by1 = by1, by0
+                area = (bx1 - bx0 + 1) * (by1 - by0 + 1)
+                n_free = free[by1 + 1, bx1 + 1] - free[by0, bx1 + 1] - free[by1 + 1, bx0] + free[by0, bx0]
+                if n_free == area:
+                    continue
+                n_full = full[by1 + 1, bx1 + 1] - full[by0, bx1 + 1] - full[by1 + 1, bx0] + full[by0, bx0]
+                if n_full == area:
+                    acc += b - a
+                    continue
+                if b - a <= _SPLIT_MIN or (n_free == 0 and n_full == 0):
+                    for t in range(a, b):
+                        val = flat[int(gy0 + t * di_y) * cols + int(gx0 + t * di_x)]
+                        acc += (val > 0) & (val != unknown)
+                    continue
+                m = (a + b) >> 1
+                run_a[sp] = m  # the second half waits; the first is taken next
+                run_b[sp] = b
+                run_a[sp + 1] = a
+                run_b[sp + 1] = m
+                sp += 2
+            prefix[q + 1] = acc
         for k in range(n_boxes):
             if boxes[k, 2] <= j < boxes[k, 3]:
                 out[k] += prefix[hi[k]] - prefix[lo[k]]
@@ -358,8 +355,8 @@ class DensitySampler:
             for (i0, i1, j0, j1), k in zip(la.boxes, la.members, strict=True):
                 totals[k] = (i1 - i0) * (j1 - j0)
         self._totals = totals
-        # block and super-block classes (exact, then paper), sized to the grid on first use
-        self._blocks: tuple[np.ndarray, ...] = ()
+        # summed-area tables of the block classes (exact, then paper), sized to the grid on first use
+        self._sats: tuple[np.ndarray, ...] = ()
 
     @property
     def shared_lattice(self) -> bool:
@@ -370,14 +367,12 @@ class DensitySampler:
         """Return the number of samples of each window (the denominators)."""
         return self._totals.copy()
 
-    def _block_grids(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Return two sets of (block classes, super-block classes) work arrays for a grid of ``shape`` (rows, cols)."""
-        want = (-(-shape[0] >> _BS), -(-shape[1] >> _BS))
-        if not self._blocks or self._blocks[0].shape != want:
-            supers = (-(-shape[0] >> _SBS), -(-shape[1] >> _SBS))
-            self._blocks = (np.zeros(want, dtype=np.uint8), np.zeros(supers, dtype=np.uint8),
-                            np.zeros(want, dtype=np.uint8), np.zeros(supers, dtype=np.uint8))
-        return self._blocks
+    def _sat_grids(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Return two ``block_sats`` work arrays for a grid of ``shape`` (rows, cols)."""
+        want = (2, -(-shape[0] >> _BS) + 1, -(-shape[1] >> _BS) + 1)
+        if not self._sats or self._sats[0].shape != want:
+            self._sats = (np.zeros(want, dtype=np.int32), np.zeros(want, dtype=np.int32))
+        return self._sats[0], self._sats[1]
 
     def _grid(self, costs: np.ndarray, count_unknown: bool) -> tuple[np.ndarray, int]:
         """Return the grid to sample and the value that is not occupied besides 0."""
@@ -389,17 +384,17 @@ class DensitySampler:
             return costs.view(np.uint8), 0
         return costs, unknown
 
-    def _uses_blocks(self) -> bool:
-        """Whether the windows are counted by ``lattice_counts_blocks`` (one large shared lattice)."""
-        return len(self._lattices) == 1 and self._lattices[0].nx * self._lattices[0].ny >= _BLOCKS_MIN_SAMPLES
+    def _uses_sats(self) -> bool:
+        """Whether the windows are counted by ``lattice_counts_sat`` (one large shared lattice)."""
+        return len(self._lattices) == 1 and self._lattices[0].nx * self._lattices[0].ny >= _SAT_MIN_SAMPLES
 
-    def _block_counts(self, costs: np.ndarray, unknown: int, origin_x: float, origin_y: float, x: float, y: float,
-                      yaw: float, blocks: np.ndarray, supers: np.ndarray) -> np.ndarray:
-        """Return the densities of the shared lattice from the grid's block classes."""
+    def _sat_counts(self, costs: np.ndarray, unknown: int, origin_x: float, origin_y: float, x: float, y: float,
+                    yaw: float, sats: np.ndarray) -> np.ndarray:
+        """Return the densities of the shared lattice from the grid's block-class tables."""
         la = self._lattices[0]
         counts = self._counts[0]
-        lattice_counts_blocks(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
-                              la.step, la.nx, la.ny, la.boxes, self._prefixes[0], counts, blocks, supers)
+        lattice_counts_sat(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
+                           la.step, la.nx, la.ny, la.boxes, self._prefixes[0], counts, sats)
         return counts / self._totals
 
     def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
@@ -423,11 +418,10 @@ class DensitySampler:
             ObserverError: if the grid is not 2-D uint8/int8.
         """
         costs, unknown = self._grid(costs, count_unknown)
-        if self._uses_blocks():
-            blocks, supers, _, _ = self._block_grids(costs.shape)
-            block_classes(costs, unknown, blocks)
-            super_classes(blocks, supers)
-            return self._block_counts(costs, unknown, origin_x, origin_y, x, y, yaw, blocks, supers)
+        if self._uses_sats():
+            sats, _ = self._sat_grids(costs.shape)
+            block_sats(costs, unknown, sats)
+            return self._sat_counts(costs, unknown, origin_x, origin_y, x, y, yaw, sats)
         if len(self._lattices) == 1:
             # the shared lattice holds the windows in order: its counts are the numerators as they are
             la = self._lattices[0]
@@ -454,15 +448,13 @@ class DensitySampler:
         Raises:
             ObserverError: if the grid is not 2-D uint8/int8.
         """
-        if not (self._uses_blocks() and costs.ndim == 2 and costs.dtype == np.uint8):
+        if not (self._uses_sats() and costs.ndim == 2 and costs.dtype == np.uint8):
             return (self.densities(costs, origin_x, origin_y, x, y, yaw),
                     self.densities(costs, origin_x, origin_y, x, y, paper_yaw, count_unknown=True))
-        blocks, supers, paper_blocks, paper_supers = self._block_grids(costs.shape)
-        block_classes_pair(costs, NO_INFORMATION, 0, blocks, paper_blocks)
-        super_classes(blocks, supers)
-        super_classes(paper_blocks, paper_supers)
-        return (self._block_counts(costs, NO_INFORMATION, origin_x, origin_y, x, y, yaw, blocks, supers),
-                self._block_counts(costs, 0, origin_x, origin_y, x, y, paper_yaw, paper_blocks, paper_supers))
+        sats, paper_sats = self._sat_grids(costs.shape)
+        block_sats_pair(costs, NO_INFORMATION, 0, sats, paper_sats)
+        return (self._sat_counts(costs, NO_INFORMATION, origin_x, origin_y, x, y, yaw, sats),
+                self._sat_counts(costs, 0, origin_x, origin_y, x, y, paper_yaw, paper_sats))
 
     def densities_in(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> np.ndarray:
         """Return the window densities on a ``Costmap2D`` (its costs uint8, or int8 0..100).
