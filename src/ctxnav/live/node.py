@@ -18,6 +18,30 @@ from ctxnav.live.settings import NodeSettings
 from ctxnav.live.simrobot import Publisher
 
 
+def warm_up(core: LiveCore) -> None:
+    """Run the core's observers once on made-up records, so numba's compiled code is loaded before messages queue.
+
+    A separate suite with the core's settings: the core's own observers (whose performance window keeps
+    history) never see these records. The costmaps are publications, as the core makes of every message:
+    numba compiles read-only arrays separately, so a writable one would warm up the wrong code.
+    """
+    import numpy as np
+
+    from ctxnav.live.records import OCCUPANCY_GRID, CostmapInput, OdometryInput, PlanInput, ScanInput
+    from ctxnav.nav.costmap_publisher import PublishedCostmap
+    from ctxnav.observe.suite import ObserverSuite
+
+    ranges = np.full(360, 2.0, dtype=np.float32)
+    scan = ScanInput(0, ranges, -np.pi, 2 * np.pi / 360, 0.1, 10.0).to_scan()
+    for cells, resolution in ((500, 0.01), (100, 0.05)):
+        grid = CostmapInput(0, np.zeros(cells * cells, np.int8), cells, cells, resolution, -2.5, -2.5,
+                            encoding=OCCUPANCY_GRID).to_costmap()
+        published = PublishedCostmap(grid.costs, grid.resolution, grid.origin_x, grid.origin_y, 0.0)
+        plan = PlanInput(0, np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])).to_plan()
+        ObserverSuite(core.suite.settings).observe(0.0, OdometryInput(0, 0.0, 0.0, 0.0).to_state(), scan, plan,
+                                                   published)
+
+
 class LiveNodeBase:
     """A ROS node around a ``LiveCore``: records in, parameter sets and metrics out."""
 

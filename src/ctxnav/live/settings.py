@@ -39,6 +39,4 @@ class SimRobotSettings(BaseModel):
     odom_topic: str = Field("/odom", min_length=1)
     costmap_topic: str = Field("/local_costmap/costmap", min_length=1)
     plan_topic: str = Field("/plan", min_length=1)
-    # costmap_2d's publish_frequency of the local costmap (configs/nav/paper.yaml: 10 Hz); 0: every cycle
-    costmap_period_s: float = Field(0.1, ge=0.0)
     record: Path | None = None  # where to write the mission's bag

@@ -3,7 +3,8 @@
 The mission runs as ``ctxnav run`` runs it (``MissionRunner``: 20 Hz control cycles, move_base's state
 machine, hot swaps between cycles), paced at wall clock × ``rate``. Every control cycle the robot publishes
 ``/clock`` (sim time, from 0), the scan, the odometry, ``/tf`` (odom → base_link, when the transport has
-it), the local costmap (every ``costmap_period_s`` of sim time, as costmap_2d's publish loop) and the
+it), the local costmap (when the mission's costmap publisher publishes it: the local costmap's
+``publish_frequency`` of the nav settings, ``configs/nav/paper.yaml``: 10 Hz) and the
 global plan (at its own stamp: when the global planner made it), all stamped with the sim time of the
 cycle; with ``record`` every message also goes into a bag at that stamp. A transport's robot subclasses
 ``SimRobotBase`` with its publishers, how it waits and how it serialises.
@@ -64,7 +65,7 @@ class SimRobotBase:
         """Hold the robot's parameters and the observers (the mission's, once it runs: ``suite`` is replaced)."""
         self.parameters, self.suite, self.settings = parameters, suite, settings
         self._wall0: float | None = None
-        self._next_costmap_t: float | None = None
+        self._last_costmap: Costmap2D | None = None  # the publication last put on the topic
         self.stop_requested = False
 
     def wait_until(self, wall_s: float) -> None:
@@ -78,21 +79,16 @@ class SimRobotBase:
     def serve(self) -> None:
         """Serve the parameter requests waiting (nothing when the middleware's threads serve them)."""
 
-    def costmap_due(self, t: float) -> bool:
-        """Return whether the local costmap is published in the cycle at ``t``.
+    def costmap_due(self, local_costmap: Costmap2D) -> bool:
+        """Return whether the costmap handed to the observer is a new publication (publish it on the topic).
 
-        The first cycle publishes; then one cycle per ``settings.costmap_period_s`` of sim time, as
-        costmap_2d's publish loop does at ``publish_frequency`` (it publishes the costmap of the latest update).
+        The mission hands its observer the local costmap as last published, one object per publication, so
+        the topic carries exactly the mission's publications and what a subscriber sees is what the
+        mission's own observers saw.
         """
-        period = self.settings.costmap_period_s
-        if period <= 0.0:
-            return True
-        if self._next_costmap_t is not None and t < self._next_costmap_t - 1e-9:
+        if local_costmap is self._last_costmap:
             return False
-        nxt = t if self._next_costmap_t is None else self._next_costmap_t
-        while nxt <= t + 1e-9:
-            nxt += period
-        self._next_costmap_t = nxt
+        self._last_costmap = local_costmap
         return True
 
     # --- StepObserver -----------------------------------------------------------------------------
@@ -112,7 +108,7 @@ class SimRobotBase:
                     (self.pub_odom, s.odom_topic, c.odom_msg(state, stamp)),
                     *(((self.pub_tf, "/tf", c.tf_msg(state, stamp)),) if self.pub_tf is not None else ()),
                     *(((self.pub_costmap, s.costmap_topic, c.costmap_msg(local_costmap, stamp)),)
-                      if self.costmap_due(t) else ()),
+                      if self.costmap_due(local_costmap) else ()),
                     (self.pub_plan, s.plan_topic,
                      c.plan_msg(plan, round(plan.stamp_s * NS) if plan is not None else stamp))]
         for pub, topic, msg in messages:

@@ -36,7 +36,7 @@ from pydantic import Field
 
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, ReconfigurationRequest
-from ctxnav.live.node import LiveNodeBase, silent_topic_line
+from ctxnav.live.node import LiveNodeBase, silent_topic_line, warm_up
 from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, same_value
 from ctxnav.live.reorder import ReorderBuffer
 from ctxnav.live.settings import NodeSettings as BaseNodeSettings
@@ -88,27 +88,6 @@ def connect_master(wait_s: float) -> None:
                 raise Ros1Error(f"ROS_MASTER_URI={master_uri()}: no master within {wait_s:g} s (start roscore, "
                                 "or point ROS_MASTER_URI at the robot's master)") from None
             time.sleep(0.1)
-
-
-def warm_up(core: LiveCore) -> None:
-    """Run the core's observers once on made-up records, so numba's compiled code is loaded before messages queue.
-
-    A separate suite with the core's settings: the core's own observers (whose performance window keeps
-    history) never see these records.
-    """
-    import numpy as np
-
-    from ctxnav.live import OCCUPANCY_GRID, CostmapInput, OdometryInput, PlanInput, ScanInput
-    from ctxnav.observe.suite import ObserverSuite
-
-    ranges = np.full(360, 2.0, dtype=np.float32)
-    scan = ScanInput(0, ranges, -np.pi, 2 * np.pi / 360, 0.1, 10.0).to_scan()
-    for cells, resolution in ((500, 0.01), (100, 0.05)):
-        grid = CostmapInput(0, np.zeros(cells * cells, np.int8), cells, cells, resolution, -2.5, -2.5,
-                            encoding=OCCUPANCY_GRID).to_costmap()
-        plan = PlanInput(0, np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])).to_plan()
-        ObserverSuite(core.suite.settings).observe(0.0, OdometryInput(0, 0.0, 0.0, 0.0).to_state(), scan, plan,
-                                                   grid)
 
 
 class _SetCall:

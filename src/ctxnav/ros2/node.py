@@ -26,7 +26,7 @@ from typing import Any
 
 from ctxnav.adapt.knowledge import KnowledgeBase
 from ctxnav.live import LiveCore, LiveError, ReconfigurationRequest
-from ctxnav.live.node import LiveNodeBase, silent_topic_line
+from ctxnav.live.node import LiveNodeBase, silent_topic_line, warm_up
 from ctxnav.live.reconfigure import APPLIED, REFUSED, TIMEOUT, InFlight, safest_fallback
 from ctxnav.live.settings import NodeSettings
 from ctxnav.ros2 import Ros2Error
@@ -174,6 +174,7 @@ def run_node(core: LiveCore, settings: NodeSettings, *, knowledge: KnowledgeBase
     def on_signal(signum: int, frame: Any) -> None:
         stop["now"] = True
 
+    warm_up(core)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     live = None
