@@ -502,3 +502,44 @@ def test_shift_grid_moves_cells_and_fills_the_uncovered_ones(seed: int, rows: in
                 want[r, c] = grid[r + drow, c + dcol]
     shift_grid(grid, dcol, drow, 7)
     assert np.array_equal(grid, want)
+
+
+def test_a_stamp_is_binary_exactly_when_the_inflation_radius_stays_inside_the_inscribed_radius() -> None:
+    # 0.2 m at 0.01 m against the Boxer's 0.23 m: every cell within 20 cells is 253, the centre 254
+    kernel = inflation_kernel(0.01, 0.2, 0.23, 10.0)
+    half = costmap._kernel_half_widths(kernel, 20)
+    assert costmap._kernel_is_binary(kernel, 20, half)
+    assert half[20] == 20 and half[0] == 0
+    # 0.2 m against 0.09 m: the costs decay beyond the inscribed radius
+    kernel = inflation_kernel(0.01, 0.2, 0.09, 10.0)
+    assert not costmap._kernel_is_binary(kernel, 20, costmap._kernel_half_widths(kernel, 20))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), density=st.floats(0.0, 0.3), window=st.tuples(
+    st.integers(0, 29), st.integers(0, 29), st.integers(1, 30), st.integers(1, 30)), use_static=st.booleans())
+def test_binary_stamping_equals_stamping_every_source_cell(seed, density, window, use_static) -> None:
+    rng = np.random.default_rng(seed)
+    master = np.where(rng.random((30, 30)) < density, LETHAL, 0).astype(np.uint8)
+    master[rng.random((30, 30)) < 0.05] = NO_INFORMATION
+    if density > 0.1:
+        master[5:12, 3:20] = LETHAL  # a block with an interior that is no source
+    static = (rng.random((30, 30)) < 0.5).astype(np.uint8) * (master == LETHAL) if use_static else \
+        np.zeros((30, 30), dtype=np.uint8)
+    kernel = inflation_kernel(0.05, 0.2, 0.23, 10.0)  # radius 4 cells, binary
+    r0, c0 = window[0], window[1]
+    r1, c1 = min(r0 + window[2], 30), min(c0 + window[3], 30)
+    out = np.zeros((30, 30), dtype=np.uint8)
+    costmap._stamp_sources(master, 0, 30, 0, 30, r0, r1, c0, c1, kernel, 4, static, use_static, out)
+    want = np.zeros((30, 30), dtype=np.uint8)
+    lethal = np.pad(master == LETHAL, 1, constant_values=True)
+    for r, c in zip(*np.nonzero(master == LETHAL), strict=True):
+        border = not (lethal[r, c + 1] and lethal[r + 2, c + 1] and lethal[r + 1, c] and lethal[r + 1, c + 2])
+        if not border or static[r, c]:
+            continue
+        for dr in range(-4, 5):
+            for dc in range(-4, 5):
+                rr, cc = r + dr, c + dc
+                if r0 <= rr < r1 and c0 <= cc < c1:
+                    want[rr, cc] = max(want[rr, cc], kernel[4 + dr, 4 + dc])
+    np.testing.assert_array_equal(out, want)

@@ -196,13 +196,18 @@ def _static_map(seed: int) -> OccupancyMap:
     return OccupancyMap(data=data, resolution=0.05, origin=(-1.5, -1.5, 0.0))
 
 
-@pytest.mark.parametrize(("inf_is_invalid", "with_map"), [(True, False), (False, False), (True, True)])
+# an inflation radius of 0.08 m lies below the padded footprint's 0.09 m inscribed radius: every inflated
+# cell is 253, the binary stamp's case (the paper's 0.2 m against the Boxer's 0.23 m)
+@pytest.mark.parametrize(("inf_is_invalid", "with_map", "inflation_m"),
+                         [(True, False, 0.2), (False, False, 0.2), (True, True, 0.2), (True, False, 0.08),
+                          (True, True, 0.08)])
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(drive=_drive(), map_seed=st.integers(0, 5))
-def test_local_costmap_equals_full_grid_reference(drive, map_seed, inf_is_invalid, with_map) -> None:
+def test_local_costmap_equals_full_grid_reference(drive, map_seed, inf_is_invalid, with_map, inflation_m) -> None:
     static = _static_map(map_seed) if with_map else None
     cfg = LocalCostmapSettings(width_m=SIDE, height_m=SIDE, resolution=RES, obstacle_range_m=1.0,
-                             raytrace_range_m=1.2, inf_is_invalid=inf_is_invalid, use_static_layer=with_map)
+                             raytrace_range_m=1.2, inf_is_invalid=inf_is_invalid, use_static_layer=with_map,
+                             inflation_radius_m=inflation_m)
     fast = LocalCostmap(cfg, footprint=_FOOTPRINT, static_map=static)
     ref = _Reference(cfg, _FOOTPRINT, static)
     for pose, scan in drive:

@@ -1741,6 +1741,55 @@ def _stamp_run(out, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius, half):
                 dst[j] = max(dst[j], src[j])
 
 
+@nb.njit(cache=True, inline="always")
+def _stamp_run_binary(out, r, ca, cb, wr0, wr1, wc0, wc1, centre, radius, half):
+    """``_stamp_run`` for a binary stamp (``_kernel_is_binary``): one span per kernel row, no stamp reads.
+
+    Kernel row k covers columns ca - half[k] .. cb + half[k] with 253 (its left tail, middle and right
+    tail are one contiguous span); the centre row's middle (the run itself) then takes ``centre``.
+    """
+    i0 = max(r - radius, wr0)
+    i1 = min(r + radius + 1, wr1)
+    for i in range(i0, i1):
+        hw = half[i - r + radius]
+        if hw < 0:
+            continue
+        j0 = max(ca - hw, wc0)
+        j1 = min(cb + hw + 1, wc1)
+        if j1 > j0:
+            dst = out[i, j0:j1]
+            for j in range(dst.size):
+                dst[j] = max(dst[j], np.uint8(253))
+        if i == r:
+            m0 = max(ca, wc0)
+            m1 = min(cb + 1, wc1)
+            if m1 > m0:
+                mid = out[i, m0:m1]
+                for j in range(mid.size):
+                    mid[j] = max(mid[j], centre)
+
+
+@nb.njit(cache=True)
+def _kernel_is_binary(kernel, radius, half):
+    """Return whether every nonzero stamp entry but the centre is 253 and each row's are one span around the centre.
+
+    So it is when the inflation radius does not exceed the inscribed radius: the inflation is then a
+    dilation by a disk, and ``_stamp_run_binary`` stamps it.
+    """
+    for k in range(kernel.shape[0]):
+        hw = half[k]
+        for d in range(-radius, radius + 1):
+            v = kernel[k, radius + d]
+            if k == radius and d == 0:
+                continue
+            if abs(d) <= hw:
+                if v != 253:
+                    return False
+            elif v != 0:
+                return False
+    return True
+
+
 @nb.njit(cache=True)
 def _kernel_half_widths(kernel, radius):
     """Return, per kernel row, the largest column offset with a nonzero entry (-1: the row is all zero)."""
@@ -1761,37 +1810,86 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
     master-aligned ``static_lethal`` are skipped, their inflation being precomputed. Sources are taken
     as horizontal runs (walls along rows cost one stamp per run, not per cell).
     """
-    rows, cols = master.shape
     half = _kernel_half_widths(kernel, radius)
+    binary = _kernel_is_binary(kernel, radius, half)
+    centre = kernel[radius, radius]
+    flags = np.empty(max(sc1 - sc0, 0), dtype=np.uint8)
     for r in range(sr0, sr1):
         mrow = master[r, sc0:sc1]
         # a vectorised maximum first: most rows of a window hold no source at all
         top = np.uint8(0)
         if use_static:
+            # branch-free (the flags are 0 or 1): a select here mispredicts along walls and does not vectorise
             srow = static_lethal[r, sc0:sc1]
             for j in range(mrow.size):
-                top = max(top, mrow[j] if srow[j] == 0 else np.uint8(0))
+                top = max(top, np.uint8(mrow[j] & ~(srow[j] * np.uint8(255))))
         else:
             for j in range(mrow.size):
                 top = max(top, mrow[j])
         if top < 254:
             continue
+        _source_flags(master, r, sc0, sc1, static_lethal, use_static, flags)
         start = -1
-        for c in range(sc0, sc1):
-            source = master[r, c] == 254 and not (use_static and static_lethal[r, c] != 0)
-            # a cell surrounded by lethal cells is never the nearest obstacle of a free cell
-            if source and not ((r > 0 and master[r - 1, c] != 254) or (r + 1 < rows and master[r + 1, c] != 254)
-                               or (c > 0 and master[r, c - 1] != 254)
-                               or (c + 1 < cols and master[r, c + 1] != 254)):
-                source = False
-            if source:
+        for j in range(flags.size):
+            if flags[j] != 0:
                 if start < 0:
-                    start = c
+                    start = sc0 + j
             elif start >= 0:
-                _stamp_run(out, r, start, c - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
+                if binary:
+                    _stamp_run_binary(out, r, start, sc0 + j - 1, wr0, wr1, wc0, wc1, centre, radius, half)
+                else:
+                    _stamp_run(out, r, start, sc0 + j - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
                 start = -1
         if start >= 0:
-            _stamp_run(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
+            if binary:
+                _stamp_run_binary(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, centre, radius, half)
+            else:
+                _stamp_run(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
+
+
+@nb.njit(cache=True, inline="always")
+def _source_flags(master, r, sc0, sc1, static_lethal, use_static, flags):
+    """Set flags[j] = 1 where master[r, sc0 + j] is a source of ``_stamp_sources``, else 0.
+
+    A source is lethal, not static (with ``use_static``) and has a non-lethal 4-neighbour in the grid (a
+    cell surrounded by lethal cells is never the nearest obstacle of a free cell); a neighbour off the
+    grid counts as lethal. Branch-free over the row's interior, so that it vectorises.
+    """
+    rows, cols = master.shape
+    mrow = master[r]
+    up = master[r - 1 if r > 0 else r]  # off the grid: the cell itself, lethal wherever it matters
+    dn = master[r + 1 if r + 1 < rows else r]
+    lethal = np.uint8(254)
+    # the interior columns have both row neighbours in the grid
+    j_lo = 1 if sc0 == 0 else 0
+    j_hi = flags.size - 1 if sc1 == cols else flags.size
+    # row slices indexed from 0, so that no index can wrap and LLVM vectorises the loop
+    a = sc0 + j_lo
+    b = sc0 + j_hi
+    m = mrow[a:b]
+    u = up[a:b]
+    d = dn[a:b]
+    left = mrow[a - 1:b - 1]
+    right = mrow[a + 1:b + 1]
+    out = flags[j_lo:j_hi]
+    if use_static:
+        srow = static_lethal[r, a:b]
+        for j in range(out.size):
+            out[j] = (np.uint8(m[j] == lethal) & np.uint8(srow[j] == 0)
+                      & (np.uint8(u[j] != lethal) | np.uint8(d[j] != lethal) | np.uint8(left[j] != lethal)
+                         | np.uint8(right[j] != lethal)))
+    else:
+        for j in range(out.size):
+            out[j] = (np.uint8(m[j] == lethal)
+                      & (np.uint8(u[j] != lethal) | np.uint8(d[j] != lethal) | np.uint8(left[j] != lethal)
+                         | np.uint8(right[j] != lethal)))
+    for j in (0, flags.size - 1):
+        if j_lo <= j < j_hi or j < 0:
+            continue
+        c = sc0 + j
+        flags[j] = (mrow[c] == lethal and not (use_static and static_lethal[r, c] != 0)
+                    and ((up[c] != lethal) or (dn[c] != lethal) or (c > 0 and mrow[c - 1] != lethal)
+                         or (c + 1 < cols and mrow[c + 1] != lethal)))
 
 
 @nb.njit(cache=True)
