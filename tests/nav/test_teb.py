@@ -686,3 +686,52 @@ def test_feasibility_is_checked_with_the_padded_robot_polygon() -> None:
     small = TEBPlanner(TEBParams(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
     assert boxer._infeasible(band, costmap) == "the band's first poses collide with lethal cells"
     assert small._infeasible(band, costmap) == ""
+
+
+def _local_goal_index_numpy(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float, robot: np.ndarray,
+                            costmap: Costmap2D, field: DistanceField, half_width: float) -> tuple[int, int]:
+    """The plain numpy local-goal search (``tk.local_goal_index``'s reference)."""
+    xy = poses[:, :2]
+    window = np.searchsorted(s, s[i0] + lookahead + 1.0, side="right")
+    d = np.hypot(xy[i0:window, 0] - robot[0], xy[i0:window, 1] - robot[1])
+    i0 = i0 + int(np.argmin(d))
+    res = costmap.resolution
+    cutoff = 0.85 * 0.5 * min(costmap.size_x, costmap.size_y) * res
+    end = np.searchsorted(s, s[i0] + lookahead, side="right")
+    cand = xy[i0:end]
+    near = np.hypot(cand[:, 0] - robot[0], cand[:, 1] - robot[1]) <= cutoff
+    inside = ((cand[:, 0] > costmap.origin_x) & (cand[:, 0] < costmap.origin_x + costmap.size_x * res)
+              & (cand[:, 1] > costmap.origin_y) & (cand[:, 1] < costmap.origin_y + costmap.size_y * res))
+    ok = near & inside
+    bad = np.flatnonzero(~ok[1:])
+    last = int(bad[0] if bad.size else ok.size - 1) if ok.size else 0
+    clear = field.values_at(cand[1:last + 1]) >= half_width
+    free = np.flatnonzero(clear)
+    if free.size and not clear[-1]:
+        last = int(free[-1]) + 1
+    return i0, i0 + last
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 120), i0_share=st.floats(0.0, 1.0),
+       lookahead=st.sampled_from([0.0, 0.5, 1.5, 3.0]), step=st.sampled_from([0.0, 0.02, 0.05, 0.2]),
+       lazy=st.booleans())
+def test_compiled_local_goal_search_equals_the_numpy_search(seed, n, i0_share, lookahead, step, lazy) -> None:
+    rng = np.random.default_rng(seed)
+    heading = np.cumsum(rng.normal(0.0, 0.3, n))
+    xy = np.cumsum(np.column_stack([np.cos(heading), np.sin(heading)]) * step * rng.random((n, 1)), axis=0)
+    poses = np.column_stack([xy, heading])
+    seg = np.hypot(np.diff(poses[:, 0]), np.diff(poses[:, 1]))
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    costs = np.where(rng.random((60, 60)) < 0.05, LETHAL, 0).astype(np.uint8)
+    costmap = Costmap2D(costs, 0.05, -1.5 + rng.normal(0, 0.3), -1.5 + rng.normal(0, 0.3))
+    field = DistanceField.from_costmap(costmap)
+    if lazy:  # the field of the 0.01 m costmap: rows computed when first sampled
+        field = DistanceField(tk.lazy_distance_field(costs == LETHAL, 0.05), costmap.origin_x, costmap.origin_y, 0.05)
+    robot = np.array([rng.normal(0, 0.3), rng.normal(0, 0.3), 0.0])
+    i0 = int(i0_share * (n - 1))
+    cutoff = 0.85 * 0.5 * 60 * 0.05
+    got = tk.local_goal_index(poses, s, i0, lookahead, robot[0], robot[1], cutoff, costmap.origin_x,
+                              costmap.origin_x + 60 * 0.05, costmap.origin_y, costmap.origin_y + 60 * 0.05, 0.1,
+                              field.grid, field.origin_x, field.origin_y, field.resolution)
+    assert got == _local_goal_index_numpy(poses, s, i0, lookahead, robot, costmap, field, 0.1)

@@ -684,27 +684,15 @@ class TEBPlanner:
         stays inside the local costmap (and within 85 % of its half size of the robot, as teb).
         """
         assert self._plan is not None
-        xy, s = self._plan.poses[:, :2], self._plan_s
-        i0 = self._plan_index
-        window = np.searchsorted(s, s[i0] + self.config.max_global_plan_lookahead_dist + 1.0, side="right")
-        d = np.hypot(xy[i0:window, 0] - robot[0], xy[i0:window, 1] - robot[1])
-        self._plan_index = i0 = i0 + int(np.argmin(d))
         res = costmap.resolution
         cutoff = LOCAL_GOAL_CUTOFF * 0.5 * min(costmap.size_x, costmap.size_y) * res
-        end = np.searchsorted(s, s[i0] + self.config.max_global_plan_lookahead_dist, side="right")
-        cand = xy[i0:end]
-        near = np.hypot(cand[:, 0] - robot[0], cand[:, 1] - robot[1]) <= cutoff
-        inside = ((cand[:, 0] > costmap.origin_x) & (cand[:, 0] < costmap.origin_x + costmap.size_x * res)
-                  & (cand[:, 1] > costmap.origin_y) & (cand[:, 1] < costmap.origin_y + costmap.size_y * res))
-        ok = near & inside
-        bad = np.flatnonzero(~ok[1:])
-        last = int(bad[0] if bad.size else ok.size - 1) if ok.size else 0
-        # a goal inside an obstacle cannot be reached: pull it back along the plan to free space
-        clear = field.values_at(cand[1:last + 1]) >= self._half_width
-        free = np.flatnonzero(clear)
-        if free.size and not clear[-1]:
-            last = int(free[-1]) + 1
-        return i0 + last
+        # one compiled call: the numpy version's dozen small array operations cost more than the search
+        self._plan_index, goal = tk.local_goal_index(
+            self._plan.poses, self._plan_s, self._plan_index, float(self.config.max_global_plan_lookahead_dist),
+            float(robot[0]), float(robot[1]), cutoff, costmap.origin_x, costmap.origin_x + costmap.size_x * res,
+            costmap.origin_y, costmap.origin_y + costmap.size_y * res, self._half_width, field.grid,
+            field.origin_x, field.origin_y, field.resolution)
+        return goal
 
     def _goal_pose(self, idx: int) -> np.ndarray:
         """Return the band's goal: the plan pose, heading along the plan unless it is the final pose."""

@@ -972,6 +972,65 @@ def sample_points(field: np.ndarray, ox: float, oy: float, res: float, pts: np.n
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def _search_right(s: np.ndarray, value: float) -> int:
+    """Return ``np.searchsorted(s, value, side="right")`` of a nondecreasing array: the first index past ``value``."""
+    lo = 0
+    hi = s.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if value < s[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@nb.njit(cache=True)
+def local_goal_index(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float, rx: float, ry: float,
+                     cutoff: float, x_lo: float, x_hi: float, y_lo: float, y_hi: float, half_width: float,
+                     field: np.ndarray, ox: float, oy: float, res: float) -> tuple[int, int]:
+    """Return (progress index, goal index) of ``TEBPlanner._local_goal_index`` on a plan's poses and arc lengths.
+
+    The progress index moves to the nearest plan pose within ``lookahead`` + 1 m along the plan; the goal is
+    the last pose after it within ``lookahead`` whose run from the progress index stays within ``cutoff`` of
+    the robot (rx, ry) and strictly inside (x_lo, x_hi) × (y_lo, y_hi), pulled back to the pose after the
+    last one whose field value is at least ``half_width``. The field is sampled at the same points as the
+    plain version, so a lazy field computes the same rows.
+    """
+    window = _search_right(s, s[i0] + lookahead + 1.0)
+    best = np.inf
+    arg = 0
+    for i in range(i0, window):
+        d = math.hypot(poses[i, 0] - rx, poses[i, 1] - ry)
+        if d < best:  # the first of the nearest, as np.argmin
+            best = d
+            arg = i - i0
+    i0 = i0 + arg
+    end = _search_right(s, s[i0] + lookahead)
+    size = end - i0
+    last = size - 1 if size > 0 else 0
+    for j in range(1, size):
+        x = poses[i0 + j, 0]
+        y = poses[i0 + j, 1]
+        near = math.hypot(x - rx, y - ry) <= cutoff
+        inside = x > x_lo and x < x_hi and y > y_lo and y < y_hi
+        if not (near and inside):
+            last = j - 1
+            break
+    # a goal inside an obstacle cannot be reached: pull it back along the plan to free space
+    free = -1
+    clear_last = True
+    for j in range(1, last + 1):
+        clear = sample_field(field, ox, oy, res, float(poses[i0 + j, 0]), float(poses[i0 + j, 1]))[0] >= half_width
+        if clear:
+            free = j - 1
+        clear_last = clear
+    if free >= 0 and not clear_last:
+        last = free + 1
+    return i0, i0 + last
+
+
 @nb.njit(cache=True)
 def band_min_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarray, ox: float, oy: float,
                        res: float, step_m: float) -> float:
