@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from ctxnav.nav.configs import load_configurations, planner_config
@@ -27,6 +29,7 @@ from ctxnav.nav.dwa.generator import (
     samples,
     velocity_samples,
 )
+from ctxnav.nav.dwa.planner import _transformed_span
 from ctxnav.nav.dwa.scorer import CODE_ALL_REJECTED, CODE_OK
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
@@ -397,3 +400,38 @@ def test_plan_is_cut_to_half_the_window_and_pruned():
     assert local[-1, 0] > 2.5 >= local[-2, 0]                           # the first point beyond 2.5 m is kept
     # prunePlan erases as many points from the front of the stored plan as from the local one (30: -2.5 .. -1.05)
     assert planner._start == 30
+
+
+def _transformed_numpy(pts: np.ndarray, start: int, x: float, y: float, thr: float, prune: bool
+                       ) -> tuple[np.ndarray, int]:
+    """The plain numpy transformGlobalPlan + prunePlan (``_transformed_span``'s reference)."""
+    n = pts.shape[0]
+    d2 = (pts[start:, 0] - x) ** 2 + (pts[start:, 1] - y) ** 2
+    inside = np.flatnonzero(d2 <= thr * thr)
+    if inside.size == 0:
+        return np.zeros((0, 2)), start
+    first = int(inside[0])
+    beyond = np.flatnonzero(d2[first:] > thr * thr)
+    last = first + int(beyond[0]) if beyond.size else n - start - 1
+    local = pts[start + first:start + last + 1]
+    if prune:
+        near = np.flatnonzero(d2[first:last + 1] < 1.0)
+        erased = int(near[0]) if near.size else local.shape[0]
+        start += erased
+        local = local[erased:]
+    return local, start
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 80), start_share=st.floats(0.0, 1.0),
+       thr=st.sampled_from([0.3, 1.0, 2.5]), prune=st.booleans())
+def test_compiled_plan_transform_equals_the_numpy_transform(seed, n, start_share, thr, prune) -> None:
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(rng.normal(0.0, 0.3, (n, 2)), axis=0)
+    start = int(start_share * (n - 1))
+    x, y = rng.normal(0.0, 1.5, 2)
+    lo, hi, new_start = _transformed_span(pts, start, x, y, thr * thr, prune, 1.0)
+    want, want_start = _transformed_numpy(pts, start, x, y, thr, prune)
+    got = pts[lo:hi] if lo >= 0 else np.zeros((0, 2))
+    np.testing.assert_array_equal(got, want)
+    assert new_start == want_start

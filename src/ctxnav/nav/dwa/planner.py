@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -30,6 +31,45 @@ DEFAULT_FOOTPRINT_PADDING = 0.01
 # prunePlan's fixed bound: points are dropped up to the first one closer than 1 m
 _PRUNE_DIST_SQ = 1.0
 
+
+@numba.njit(cache=True)
+def _transformed_span(pts: np.ndarray, start: int, x: float, y: float, thr_sq: float, prune: bool,
+                      prune_dist_sq: float) -> tuple[int, int, int]:
+    """Return (lo, hi, new start): the local plan is pts[lo:hi] (transformGlobalPlan, then prunePlan); lo -1: none.
+
+    From the stored plan's start: the first point within the threshold, up to and including the first point
+    beyond it after that (ROS's loop tests the previous point); pruning erases the points before the first
+    one within 1 m, from the local plan and as many from the front of the stored plan.
+    """
+    n = pts.shape[0]
+    first = -1
+    for i in range(start, n):
+        dx = pts[i, 0] - x
+        dy = pts[i, 1] - y
+        if dx * dx + dy * dy <= thr_sq:
+            first = i
+            break
+    if first < 0:
+        return -1, -1, start
+    last = n - 1
+    for i in range(first, n):
+        dx = pts[i, 0] - x
+        dy = pts[i, 1] - y
+        if dx * dx + dy * dy > thr_sq:
+            last = i
+            break
+    lo = first
+    if prune:
+        erased = last + 1 - first
+        for i in range(first, last + 1):
+            dx = pts[i, 0] - x
+            dy = pts[i, 1] - y
+            if dx * dx + dy * dy < prune_dist_sq:
+                erased = i - first
+                break
+        start += erased
+        lo += erased
+    return lo, last + 1, start
 
 class DWAParams(BaseModel):
     """dwa_local_planner parameters: ROS names, ``DWAPlanner.cfg`` (and local_planner_limits) defaults and ranges.
@@ -230,24 +270,12 @@ class DWAPlanner:
     def _local_plan(self, x: float, y: float, costmap: Costmap2D) -> np.ndarray:
         """Return the plan near the robot (transformGlobalPlan) and prune the stored plan (prunePlan)."""
         pts = self._plan_xy
-        n = pts.shape[0]
         thr = max(costmap.size_x * costmap.resolution / 2.0, costmap.size_y * costmap.resolution / 2.0)
-        d2 = (pts[self._start:, 0] - x) ** 2 + (pts[self._start:, 1] - y) ** 2
-        inside = np.flatnonzero(d2 <= thr * thr)
-        if inside.size == 0:
+        lo, hi, start = _transformed_span(pts, self._start, x, y, thr * thr, self.config.prune_plan, _PRUNE_DIST_SQ)
+        if lo < 0:
             return np.zeros((0, 2), dtype=np.float64)
-        first = int(inside[0])
-        beyond = np.flatnonzero(d2[first:] > thr * thr)
-        # the first point beyond the threshold is kept too, as ROS's loop tests the previous point
-        last = first + int(beyond[0]) if beyond.size else n - self._start - 1
-        local = pts[self._start + first:self._start + last + 1]
-        if self.config.prune_plan:
-            near = np.flatnonzero(d2[first:last + 1] < _PRUNE_DIST_SQ)
-            erased = int(near[0]) if near.size else local.shape[0]
-            # ROS erases as many points from the front of the stored plan as from the local one
-            self._start += erased
-            local = local[erased:]
-        return np.ascontiguousarray(local)
+        self._start = start
+        return np.ascontiguousarray(pts[lo:hi])
 
     def _run(self, costmap: Costmap2D, local: np.ndarray, x: float, y: float, yaw: float, v: float, w: float,
              gp: GeneratorParams, flags: OscillationFlags) -> tuple[int, float, float, float, np.ndarray]:
