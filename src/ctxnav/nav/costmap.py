@@ -351,6 +351,7 @@ class ObstacleLayer:
         self.hidden = np.zeros((1, 1), dtype=np.uint8)
         self._lines = np.zeros((0, 4), dtype=np.int64)
         self._scratch = np.zeros(0, dtype=np.uint8)
+        self._marked = np.zeros(0, dtype=np.uint8)
         self._log = np.zeros(0, dtype=np.int64)
 
     def match_size(self, master: Costmap2D) -> None:
@@ -411,6 +412,7 @@ class ObstacleLayer:
             self._lines = np.zeros((ranges.size, 4), dtype=np.int64)
         if self._scratch.size != self.grid.size:
             self._scratch = np.zeros(self.grid.size, dtype=np.uint8)
+            self._marked = np.zeros(self.grid.size, dtype=np.uint8)
             self._log = np.zeros(self.grid.size, dtype=np.int64)
         flat = self.grid.reshape(-1)
         words = flat[:flat.size - flat.size % 8].view(np.uint64)
@@ -418,7 +420,7 @@ class ObstacleLayer:
                             math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
-                            self.inf_is_invalid, keep, self._lines, self._scratch, self._log, changed,
+                            self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
                             self.hidden.reshape(-1), self.hidden.size == self.grid.size)
         return self._changes()
 
@@ -1467,7 +1469,7 @@ def _on_line(cx, cy, x0, y0, x1, y1, end):
 @nb.njit(cache=True)
 def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
-                        keep_dist, lines, scratch, log, changed, hidden, use_hidden):
+                        keep_dist, lines, scratch, log, marked, changed, hidden, use_hidden):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
 
     A cell is cleared when it is on some valid beam's line (clearing only sets cells free and precedes all
@@ -1476,12 +1478,22 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
     within that angle of the cell's bearing are tested, each in O(1). ``changed`` grows only by cells
     whose final value differs from the value before the scan and, with ``use_hidden``, whose flat
     ``hidden`` flag is 0 (cells under a static lethal cell: the master reads 254 there whatever this layer holds).
+    A lethal cell that a return of this scan marks is not tested (it ends lethal either way); ``marked`` is a
+    zero flat uint8 workspace of the grid's size, left zero.
     """
     rows, cols = grid.shape
     n = ranges.size
     inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
     flat = grid.reshape(-1)
     count = 0
+    # the cells this scan marks: a lethal one among them ends lethal whether a beam clears it or not
+    marks = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        idx = _marked_index(ranges[i], cos_a[i], sin_a[i], cos_yaw, sin_yaw, sx, sy, origin_x, origin_y, res, rows,
+                            cols, range_min, range_max, obstacle_range, inf_is_invalid)
+        marks[i] = idx
+        if idx >= 0:
+            marked[idx] = 1
     if inside:
         _beam_lines(origin_x, origin_y, res, rows, cols, sx, sy, cos_yaw, sin_yaw, cos_a, sin_a, ranges, range_min,
                     range_max, raytrace_range, inf_is_invalid, lines)
@@ -1513,7 +1525,7 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
                 continue
             for idx in range(b_lo, b_hi):
                 v = flat[idx]
-                if v == 0:
+                if v == 0 or (v == 254 and marked[idx] != 0):
                     continue
                 r = idx // cols
                 c = idx - r * cols
@@ -1558,11 +1570,13 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
                     count += 1
                     flat[idx] = 0
     for i in range(n):
-        idx = _marked_index(ranges[i], cos_a[i], sin_a[i], cos_yaw, sin_yaw, sx, sy, origin_x, origin_y, res, rows,
-                            cols, range_min, range_max, obstacle_range, inf_is_invalid)
+        idx = marks[i]
+        if idx < 0:
+            continue
+        marked[idx] = 0
         y1 = idx // cols
         x1 = idx - y1 * cols
-        if idx >= 0 and grid[y1, x1] != 254:
+        if grid[y1, x1] != 254:
             grid[y1, x1] = 254
             if scratch[idx] != 254 and not (use_hidden and hidden[idx] != 0):
                 _note(changed, idx, cols)
