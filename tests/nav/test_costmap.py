@@ -530,7 +530,7 @@ def test_binary_stamping_equals_stamping_every_source_cell(seed, density, window
     r0, c0 = window[0], window[1]
     r1, c1 = min(r0 + window[2], 30), min(c0 + window[3], 30)
     out = np.zeros((30, 30), dtype=np.uint8)
-    costmap._stamp_sources(master, 0, 30, 0, 30, r0, r1, c0, c1, kernel, 4, static, use_static, out)
+    costmap._stamp_sources(master, 0, 30, 0, 30, r0, r1, c0, c1, kernel, 4, static, 0, 0, use_static, out)
     want = np.zeros((30, 30), dtype=np.uint8)
     lethal = np.pad(master == LETHAL, 1, constant_values=True)
     for r, c in zip(*np.nonzero(master == LETHAL), strict=True):
@@ -543,3 +543,29 @@ def test_binary_stamping_equals_stamping_every_source_cell(seed, density, window
                 if r0 <= rr < r1 and c0 <= cc < c1:
                     want[rr, cc] = max(want[rr, cc], kernel[4 + dr, 4 + dc])
     np.testing.assert_array_equal(out, want)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), moves=st.lists(st.tuples(st.integers(-70, 70), st.integers(-70, 70)),
+                                                   min_size=1, max_size=8))
+def test_the_static_mask_is_the_map_s_lethal_cells_under_the_window_wherever_it_moves(seed, moves) -> None:
+    rng = np.random.default_rng(seed)
+    data = np.where(rng.random((40, 30)) < 0.2, OCCUPIED, FREE).astype(np.int8)
+    static = StaticLayer(OccupancyMap(data=data, resolution=0.05, origin=(0.0, 0.0, 0.0)))
+    inflation = InflationLayer(inflation_radius_m=0.2, inscribed_radius_m=0.23)
+    inflation.set_static_sources(static)
+    master = Costmap2D(np.zeros((12, 16), dtype=np.uint8), 0.05, 0.3, 0.5)  # cell (0, 0) on map cell (10, 6)
+    inflation.match_size(master)
+    dcol, drow = 6, 10
+    lethal = data == OCCUPIED
+    for mc, mr in moves:  # the window also leaves the map, far enough to rebuild the padded mask
+        inflation.update_origin(master, mc, mr)
+        dcol, drow = dcol + mc, drow + mr
+        mask, m_r, m_c = inflation.static_mask()
+        assert m_r >= 0 and m_c >= 0 and m_r + 12 <= mask.shape[0] and m_c + 16 <= mask.shape[1]
+        want = np.zeros((12, 16), dtype=np.uint8)
+        for r in range(12):
+            for c in range(16):
+                if 0 <= r + drow < 40 and 0 <= c + dcol < 30:
+                    want[r, c] = lethal[r + drow, c + dcol]
+        np.testing.assert_array_equal(mask[m_r:m_r + 12, m_c:m_c + 16], want)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple, Protocol, TypeVar, runtime_checkable
 
 import numba as nb
@@ -347,8 +347,9 @@ class ObstacleLayer:
         # True: trace every beam cell by cell as costmap_2d does (the exactness reference of the fast path, and
         # the method when unknown space is tracked: every unknown cell is then one a beam may clear)
         self.reference = track_unknown_space
-        # master-aligned flags of cells whose master cost this layer cannot change (static lethal cells)
-        self.hidden = np.zeros((1, 1), dtype=np.uint8)
+        # (mask, drow, dcol) of the cells whose master cost this layer cannot change (static lethal cells: master
+        # cell (r, c) is one when mask[r + drow, c + dcol] is 1); None: no such cells
+        self.hidden_mask: Callable[[], tuple[np.ndarray, int, int]] | None = None
         self._lines = np.zeros((0, 4), dtype=np.int64)
         self._scratch = np.zeros(0, dtype=np.uint8)
         self._marked = np.zeros(0, dtype=np.uint8)
@@ -421,7 +422,8 @@ class ObstacleLayer:
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                             self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
-                            self.hidden.reshape(-1), self.hidden.size == self.grid.size)
+                            *(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
+                            self.hidden_mask is not None)
         return self._changes()
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
@@ -508,7 +510,11 @@ class InflationLayer:
         self._static: StaticLayer | None = None
         self._static_raw = np.zeros((1, 1), dtype=np.uint8)  # map cells
         self._static_lethal = np.zeros((1, 1), dtype=np.uint8)  # map cells
-        self._lethal_win = np.zeros((1, 1), dtype=np.uint8)  # the mask, master-aligned
+        # the static lethal mask on a zero margin around the map, so that it is read in place under any window
+        # position (no master-aligned copy to shift with the window); map cell (0, 0) is at self._pad
+        self._lethal_pad = np.zeros((1, 1), dtype=np.uint8)
+        self._pad = (0, 0)
+        self._window = (0, 0)  # the master's (rows, cols)
         self._offset = (0, 0)
 
     def set_static_sources(self, static: StaticLayer) -> None:
@@ -520,7 +526,7 @@ class InflationLayer:
         raw = np.zeros(static.costs.shape, dtype=np.uint8)
         rows, cols = raw.shape
         _stamp_sources(static.costs, 0, rows, 0, cols, 0, rows, 0, cols, kernel, kernel.shape[0] // 2,
-                       self._lethal_win, False, raw)
+                       _DUMMY, 0, 0, False, raw)
         self._static_raw = raw
 
     def match_size(self, master: Costmap2D) -> None:
@@ -532,24 +538,47 @@ class InflationLayer:
         if self._static is not None:
             s = self._static
             self._offset = _grid_offset(master, s.origin_x, s.origin_y, s.resolution, self.name)
-            self._lethal_win = np.zeros(master.costs.shape, dtype=np.uint8)
-            self._refresh_static_window()
+            self._window = master.costs.shape
+            self._lethal_pad = np.zeros((1, 1), dtype=np.uint8)
+            self._cover_window()
 
     def update_origin(self, master: Costmap2D, dcol: int, drow: int) -> None:
         """Follow the moved window."""
         self._offset = (self._offset[0] + dcol, self._offset[1] + drow)
         if self._static is not None:
-            # shift the mask and copy only the strips that entered the window
-            shift_grid(self._lethal_win, dcol, drow, 0)
-            for box in entered_strips(self._lethal_win.shape, dcol, drow):
-                self._refresh_static_window(box)
+            self._cover_window()
 
-    def _refresh_static_window(self, box: CellBounds | None = None) -> None:
-        """Copy the static lethal mask under (part of) the master window (the static inflation is read in place)."""
-        rows, cols = self._lethal_win.shape
-        b = box or CellBounds(0, 0, cols, rows)
+    def _cover_window(self) -> None:
+        """Make the padded static lethal mask cover the master window (rebuilt, with a margin, when it does not)."""
+        rows, cols = self._window
         dcol, drow = self._offset
-        _copy_window(self._lethal_win, self._static_lethal, b.row0, b.row1, b.col0, b.col1, drow, dcol, 0)
+        pr, pc = self._pad
+        prows, pcols = self._lethal_pad.shape
+        if drow + pr >= 0 and drow + pr + rows <= prows and dcol + pc >= 0 and dcol + pc + cols <= pcols:
+            return
+        mrows, mcols = self._static_lethal.shape
+        # a rolling window gets a margin of one window, so that it can leave the map without a rebuild every
+        # move; a window that is the map itself (the global costmap) none
+        rolling = (rows, cols) != (mrows, mcols) or drow != 0 or dcol != 0
+        margin_r = rows if rolling else 0
+        margin_c = cols if rolling else 0
+        r_lo = min(0, drow) - margin_r
+        r_hi = max(mrows, drow + rows) + margin_r
+        c_lo = min(0, dcol) - margin_c
+        c_hi = max(mcols, dcol + cols) + margin_c
+        pad = np.zeros((r_hi - r_lo, c_hi - c_lo), dtype=np.uint8)
+        pad[-r_lo:-r_lo + mrows, -c_lo:-c_lo + mcols] = self._static_lethal
+        self._lethal_pad = pad
+        self._pad = (-r_lo, -c_lo)
+
+    def static_mask(self) -> tuple[np.ndarray, int, int]:
+        """Return (mask, drow, dcol): master cell (r, c) is static lethal when mask[r + drow, c + dcol] is 1.
+
+        Without static sources: a 1 × 1 zero mask (no master cell may be read in it).
+        """
+        if self._static is None:
+            return _DUMMY, 0, 0
+        return self._lethal_pad, self._offset[1] + self._pad[0], self._offset[0] + self._pad[1]
 
     def update_bounds(self, robot: Pose, scan: Scan | None, bounds: CellBounds) -> CellBounds:
         """Grow ``bounds`` by the inflation radius: costs change that far from any changed cell."""
@@ -557,8 +586,9 @@ class InflationLayer:
 
     def update_costs(self, master: Costmap2D, bounds: CellBounds) -> None:
         """Inflate the master inside ``bounds`` from the lethal cells within one radius of it."""
+        mask, m_r, m_c = self.static_mask()
         _inflate_window(master.costs, bounds.row0, bounds.row1, bounds.col0, bounds.col1, self.kernel,
-                        self.cell_radius, self._static_raw, self._offset[1], self._offset[0], self._lethal_win,
+                        self.cell_radius, self._static_raw, self._offset[1], self._offset[0], mask, m_r, m_c,
                         self._static is not None,
                         self.inflate_unknown, self._scratch)
 
@@ -705,8 +735,8 @@ def _merge_windows(boxes, size_x, size_y, margin):
 
 @nb.njit(cache=True)
 def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
-                obstacle, has_inflation, kernel, radius, static_raw, i_off_r, i_off_c, lethal_win, use_static,
-                inflate_unknown, scratch):
+                obstacle, has_inflation, kernel, radius, static_raw, i_off_r, i_off_c, lethal_mask, l_off_r, l_off_c,
+                use_static, inflate_unknown, scratch):
     """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass)."""
     for w in range(windows.shape[0]):
         c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
@@ -720,8 +750,8 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     if has_inflation:
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
-            _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, i_off_r, i_off_c, lethal_win,
-                            use_static, inflate_unknown, scratch)
+            _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, i_off_r, i_off_c, lethal_mask,
+                            l_off_r, l_off_c, use_static, inflate_unknown, scratch)
 
 
 def _merged(boxes: list[CellBounds]) -> list[CellBounds]:
@@ -770,8 +800,8 @@ class LayeredCostmap:
             if isinstance(layer, ObstacleLayer):
                 layer.tile_cells = max(8, self._grow)
                 if static_inflation is not None and layer.combination_is_max:
-                    # the inflation layer keeps this mask aligned with the window (shifted in place)
-                    layer.hidden = static_inflation._lethal_win
+                    # cells under static lethal cells: the master reads 254 there whatever this layer holds
+                    layer.hidden_mask = static_inflation.static_mask
         self._full_pending = True
         self._extra: list[CellBounds] = []  # changed cells: recomputed with their inflation radius around
         self._exact: list[CellBounds] = []  # cells to compute, their neighbours unchanged
@@ -896,7 +926,7 @@ class LayeredCostmap:
                     inflation.cell_radius if inflation else 0,
                     inflation._static_raw if inflation else dummy,
                     inflation._offset[1] if inflation else 0, inflation._offset[0] if inflation else 0,
-                    inflation._lethal_win if inflation else dummy,
+                    *(inflation.static_mask() if inflation else (dummy, 0, 0)),
                     bool(inflation is not None and inflation._static is not None),
                     bool(inflation.inflate_unknown) if inflation else False,
                     inflation._scratch if inflation else dummy)
@@ -1469,15 +1499,16 @@ def _on_line(cx, cy, x0, y0, x1, y1, end):
 @nb.njit(cache=True)
 def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
-                        keep_dist, lines, scratch, log, marked, changed, hidden, use_hidden):
+                        keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
 
     A cell is cleared when it is on some valid beam's line (clearing only sets cells free and precedes all
     marking, so the order of beams does not matter). A cell on a beam's line lies within 1.21 cells of the
     beam (half a cell of Bresenham rounding, 0.71 for the cell centres at both ends), so only the beams
     within that angle of the cell's bearing are tested, each in O(1). ``changed`` grows only by cells
-    whose final value differs from the value before the scan and, with ``use_hidden``, whose flat
-    ``hidden`` flag is 0 (cells under a static lethal cell: the master reads 254 there whatever this layer holds).
+    whose final value differs from the value before the scan and, with ``use_hidden``, whose flag
+    ``hidden[r + h_off_r, c + h_off_c]`` is 0 (cells under a static lethal cell: the master reads 254 there
+    whatever this layer holds).
     A lethal cell that a return of this scan marks is not tested (it ends lethal either way); ``marked`` is a
     zero flat uint8 workspace of the grid's size, left zero.
     """
@@ -1578,11 +1609,12 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
         x1 = idx - y1 * cols
         if grid[y1, x1] != 254:
             grid[y1, x1] = 254
-            if scratch[idx] != 254 and not (use_hidden and hidden[idx] != 0):
+            if scratch[idx] != 254 and not (use_hidden and hidden[y1 + h_off_r, x1 + h_off_c] != 0):
                 _note(changed, idx, cols)
     for j in range(count):
         idx = log[j]
-        if flat[idx] != scratch[idx] and not (use_hidden and hidden[idx] != 0):
+        r = idx // cols
+        if flat[idx] != scratch[idx] and not (use_hidden and hidden[r + h_off_r, idx - r * cols + h_off_c] != 0):
             _note(changed, idx, cols)
         scratch[idx] = 0
 
@@ -1817,11 +1849,12 @@ def _kernel_half_widths(kernel, radius):
 
 
 @nb.njit(cache=True)
-def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, static_lethal, use_static, out):
+def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, static_lethal, l_off_r, l_off_c,
+                   use_static, out):
     """Max the kernel into out[W] around each lethal master cell of S that borders a non-lethal cell.
 
-    S is [sr0, sr1) × [sc0, sc1), W is [wr0, wr1) × [wc0, wc1); with ``use_static`` cells set in the
-    master-aligned ``static_lethal`` are skipped, their inflation being precomputed. Sources are taken
+    S is [sr0, sr1) × [sc0, sc1), W is [wr0, wr1) × [wc0, wc1); with ``use_static`` cells whose flag
+    ``static_lethal[r + l_off_r, c + l_off_c]`` is 1 are skipped, their inflation being precomputed. Sources are taken
     as horizontal runs (walls along rows cost one stamp per run, not per cell).
     """
     half = _kernel_half_widths(kernel, radius)
@@ -1834,7 +1867,7 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
         top = np.uint8(0)
         if use_static:
             # branch-free (the flags are 0 or 1): a select here mispredicts along walls and does not vectorise
-            srow = static_lethal[r, sc0:sc1]
+            srow = static_lethal[r + l_off_r, sc0 + l_off_c:sc1 + l_off_c]
             for j in range(mrow.size):
                 top = max(top, np.uint8(mrow[j] & ~(srow[j] * np.uint8(255))))
         else:
@@ -1842,7 +1875,7 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
                 top = max(top, mrow[j])
         if top < 254:
             continue
-        _source_flags(master, r, sc0, sc1, static_lethal, use_static, flags)
+        _source_flags(master, r, sc0, sc1, static_lethal, l_off_r, l_off_c, use_static, flags)
         start = -1
         for j in range(flags.size):
             if flags[j] != 0:
@@ -1862,7 +1895,7 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
 
 
 @nb.njit(cache=True, inline="always")
-def _source_flags(master, r, sc0, sc1, static_lethal, use_static, flags):
+def _source_flags(master, r, sc0, sc1, static_lethal, l_off_r, l_off_c, use_static, flags):
     """Set flags[j] = 1 where master[r, sc0 + j] is a source of ``_stamp_sources``, else 0.
 
     A source is lethal, not static (with ``use_static``) and has a non-lethal 4-neighbour in the grid (a
@@ -1887,7 +1920,7 @@ def _source_flags(master, r, sc0, sc1, static_lethal, use_static, flags):
     right = mrow[a + 1:b + 1]
     out = flags[j_lo:j_hi]
     if use_static:
-        srow = static_lethal[r, a:b]
+        srow = static_lethal[r + l_off_r, a + l_off_c:b + l_off_c]
         for j in range(out.size):
             out[j] = (np.uint8(m[j] == lethal) & np.uint8(srow[j] == 0)
                       & (np.uint8(u[j] != lethal) | np.uint8(d[j] != lethal) | np.uint8(left[j] != lethal)
@@ -1901,18 +1934,19 @@ def _source_flags(master, r, sc0, sc1, static_lethal, use_static, flags):
         if j_lo <= j < j_hi or j < 0:
             continue
         c = sc0 + j
-        flags[j] = (mrow[c] == lethal and not (use_static and static_lethal[r, c] != 0)
+        flags[j] = (mrow[c] == lethal and not (use_static and static_lethal[r + l_off_r, c + l_off_c] != 0)
                     and ((up[c] != lethal) or (dn[c] != lethal) or (c > 0 and mrow[c - 1] != lethal)
                          or (c + 1 < cols and mrow[c + 1] != lethal)))
 
 
 @nb.njit(cache=True)
-def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, off_r, off_c, static_lethal, use_static,
-                    inflate_unknown, scratch):
+def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, off_r, off_c, static_lethal, l_off_r,
+                    l_off_c, use_static, inflate_unknown, scratch):
     """Inflate master[r0:r1, c0:c1] from the lethal cells within ``radius`` cells of that window.
 
     ``static_raw`` is the precomputed inflation of the static cells in map cells (master cell + (off_r,
-    off_c); 0 off the map), ``static_lethal`` their mask, master-aligned (both used when ``use_static``).
+    off_c); 0 off the map), ``static_lethal`` their mask (master cell + (l_off_r, l_off_c)), both used when
+    ``use_static``.
     """
     rows, cols = master.shape
     if use_static:
@@ -1921,7 +1955,8 @@ def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, off_r, o
         for r in range(r0, r1):
             _fill(scratch[r, c0:c1], 0)
     _stamp_sources(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
-                   min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, static_lethal, use_static, scratch)
+                   min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, static_lethal, l_off_r, l_off_c, use_static,
+                   scratch)
     unknown_floor = 1 if inflate_unknown else 253
     for r in range(r0, r1):
         mrow = master[r, c0:c1]
