@@ -761,10 +761,12 @@ def train(
         help="cv: the best of linear, polynomial and random_forest by grouped CV on every logged step; paper: "
              "the paper's PolynomialFeatures(5) + LinearRegression on 100 ms bins of successful runs, GroupKFold "
              "over run groups; or one of the CV families alone")] = "cv",
+    workers: WorkersOption = None,
 ) -> None:
     """Train one safety model per configuration; score on held-out corridors and the store."""
     from ctxnav.data import load
     from ctxnav.data.analysis import read_picks
+    from ctxnav.data.backends import worker_count
     from ctxnav.data.outdir import check_output_dir
     from ctxnav.models import train_models
 
@@ -780,7 +782,8 @@ def train(
     from ctxnav.models.estimators import FAMILIES
 
     families = FAMILIES if family == "cv" else (family,)
-    train_models(load(data), out, features=chosen, seed=seed, families=families)
+    train_models(load(data), out, features=chosen, seed=seed, families=families,
+                 workers=worker_count(workers, warn=warn))
     console.print(f"models on {chosen[0]} and {chosen[1]} → {out} (scores.csv, report.md)", markup=False)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field
 
-from ctxnav.data.backends import Backend
+from ctxnav.data.backends import Backend, SerialBackend
 from ctxnav.data.campaign import CampaignSpec, quick_spec
 from ctxnav.experiments.claims import analysis_claims, claims_by_protocol_markdown, claims_markdown, model_claims
 from ctxnav.experiments.experiment import ALL_SYSTEMS, PAPER_SYSTEMS
@@ -86,10 +86,11 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
     say(f"3/4 train: safety models on {analysis.best_narrowness} and {analysis.best_density} (CV-chosen family), "
         f"and the paper's family on {DEFAULT_FEATURES[0]} and {DEFAULT_FEATURES[1]}")
     frame = load(root / "data")
+    workers = _train_workers(backend)
     training = train_models(frame, root / "models", features=(analysis.best_narrowness, analysis.best_density),
-                            progress=progress)
+                            progress=progress, workers=workers)
     train_models(frame, root / "models_paper", features=DEFAULT_FEATURES, families=(PAPER_FAMILY,),
-                 progress=progress)
+                 progress=progress, workers=workers)
     timings["train"], cpu["train"] = time.perf_counter() - t, _cpu_s() - c
     t, c = time.perf_counter(), _cpu_s()
     say("4/4 experiment: store missions, paper protocol and seeded protocol")
@@ -105,6 +106,14 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
                                   getattr(training, "chosen", None), paper_scores=paper_scores, cpu=cpu)
     say(f"wrote {path}")
     return path
+
+
+def _train_workers(backend: Backend | None) -> int | None:
+    """Return the training stage's worker count: the backend's (serial: 1; none given: every core)."""
+    if isinstance(backend, SerialBackend):
+        return 1
+    # training runs on this machine's processes: a Ray backend's count (if any) caps it as a local one does
+    return getattr(backend, "workers", None)
 
 
 def _cpu_s() -> float:

@@ -28,6 +28,7 @@ import pandas as pd
 from sklearn.metrics import mean_squared_error, r2_score
 from threadpoolctl import threadpool_limits
 
+from ctxnav.data.backends import LocalBackend
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.models.errors import TrainingDataError
 from ctxnav.models.estimates import QualityEstimate, compute_estimates, write_estimates
@@ -525,6 +526,7 @@ def fit_quality_models(
     n_splits: int = 5,
     n_test: int | None = None,
     progress: bool = False,
+    workers: int | None = None,
 ) -> TrainingResult:
     """Train one safety model per configuration in memory (no files written).
 
@@ -536,6 +538,9 @@ def fit_quality_models(
         n_splits: Repetitions of the dataset split.
         n_test: Test datasets per split; default one fifth of the datasets (4 of 20).
         progress: Show a progress bar.
+        workers: Worker processes, one configuration each at a time (default: every core, lowered to the
+            cores and memory available as ``ctxnav.data.backends.worker_count`` does); 1 trains in this
+            process. The results do not depend on it.
 
     Returns:
         The result with ``out_dir`` None.
@@ -543,6 +548,7 @@ def fit_quality_models(
     Raises:
         TrainingDataError: If columns are missing, values non-finite, a family unknown, or there are no
             corridor runs.
+        DatasetError: ``workers`` is below 1.
     """
     features = (str(features[0]), str(features[1])) if len(features) == 2 else tuple(features)
     families = list(families)
@@ -568,22 +574,38 @@ def fit_quality_models(
     if pool.empty:
         raise TrainingDataError("training data: no successful corridor run (outcome reached, no contact)")
     configs = sorted(pool["config"].unique())
-    outcomes: dict[str, ConfigOutcome] = {}
+    n_workers = min(LocalBackend(workers).workers, len(configs))  # checks ``workers``; never more than configs
+
+    def job_of(config: str) -> _ConfigJob:
+        return _ConfigJob(
+            config=config,
+            pool=pool[pool["config"] == config].reset_index(drop=True),
+            validation=samples[is_validation & (samples["config"] == config)].reset_index(drop=True),
+            features=features,  # type: ignore[arg-type]
+            seed=seed,
+            families=tuple(families),
+            n_splits=n_splits,
+            n_test=n_test,
+            sampling=sampling,
+        )
+
+    finished: dict[str, ConfigOutcome] = {}
+    steps = len(families) * n_splits  # progress steps of one configuration
     # Small least-squares problems: threaded BLAS only adds contention on a shared 2-core machine.
-    with threadpool_limits(limits=1), _progress(progress, total=len(configs) * len(families) * n_splits) as advance:
-        for config in configs:
-            outcomes[config] = _train_config(
-                config,
-                pool[pool["config"] == config].reset_index(drop=True),
-                samples[is_validation & (samples["config"] == config)].reset_index(drop=True),
-                features=features,  # type: ignore[arg-type]
-                seed=seed,
-                families=families,
-                n_splits=n_splits,
-                n_test=n_test,
-                on_split=advance,
-                sampling=sampling,
-            )
+    with threadpool_limits(limits=1), _progress(progress, total=len(configs) * steps) as advance:
+        if n_workers == 1:
+            for config in configs:  # one configuration's rows at a time
+                finished[config] = _run_config_job(job_of(config), on_split=advance)
+        else:
+            def on_done(record: dict[str, Any]) -> None:
+                finished[record["config"]] = record["outcome"]
+                for _ in range(steps if advance is not None else 0):
+                    advance()  # type: ignore[misc]
+
+            # each job carries only its configuration's rows; a fit depends on nothing but its job (its
+            # seeds are derived from ``seed`` and the split index), so the pool's order changes no output
+            LocalBackend(n_workers).run(_config_job, [job_of(config) for config in configs], on_done)
+    outcomes = {config: finished[config] for config in configs}  # sorted order, not the order they finished
     return TrainingResult(
         models={c: build_model(o.document) for c, o in outcomes.items()},
         outcomes=outcomes,
@@ -593,6 +615,35 @@ def fit_quality_models(
         seed=seed,
         sampling=sampling,
     )
+
+
+@dataclass(frozen=True)
+class _ConfigJob:
+    """One configuration's training work: its rows and the protocol's options (sent to a worker)."""
+
+    config: str
+    pool: pd.DataFrame
+    validation: pd.DataFrame
+    features: tuple[str, str]
+    seed: int
+    families: tuple[str, ...]
+    n_splits: int
+    n_test: int | None
+    sampling: str
+
+
+def _run_config_job(job: _ConfigJob, *, on_split: Callable[[], None] | None = None) -> ConfigOutcome:
+    """Train one configuration of a job."""
+    return _train_config(job.config, job.pool, job.validation, features=job.features, seed=job.seed,
+                         families=list(job.families), n_splits=job.n_splits, n_test=job.n_test, on_split=on_split,
+                         sampling=job.sampling)
+
+
+def _config_job(job: _ConfigJob) -> dict[str, Any]:
+    """Pool job function: train one configuration and return its record (``config``, ``outcome``)."""
+    # a worker started by spawn inherits no limit; the fits must run as in the serial path
+    with threadpool_limits(limits=1):
+        return {"config": job.config, "outcome": _run_config_job(job)}
 
 
 def _paper_samples(frame: pd.DataFrame, features: tuple[str, str]) -> pd.DataFrame:
@@ -683,6 +734,7 @@ def train_models(
     n_splits: int = 5,
     n_test: int | None = None,
     progress: bool = False,
+    workers: int | None = None,
 ) -> TrainingResult:
     """Train one safety model per configuration and write everything to ``out_dir``.
 
@@ -697,6 +749,8 @@ def train_models(
         n_splits: Repetitions of the dataset split (paper: 5).
         n_test: Test datasets per split; default one fifth of the datasets (paper: 4 of 20).
         progress: Show a progress bar.
+        workers: Worker processes (default: every core, lowered to the cores and memory available; 1: this
+            process); the files do not depend on it.
 
     Returns:
         The training result with ``out_dir`` set.
@@ -707,7 +761,8 @@ def train_models(
     """
     check_output_dir(out_dir, "models")
     result = fit_quality_models(
-        df, features=features, seed=seed, families=families, n_splits=n_splits, n_test=n_test, progress=progress
+        df, features=features, seed=seed, families=families, n_splits=n_splits, n_test=n_test, progress=progress,
+        workers=workers,
     )
     return write_outputs(result, out_dir)
 
