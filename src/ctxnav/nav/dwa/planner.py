@@ -19,7 +19,15 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from ctxnav.nav.costmap import Costmap2D
 from ctxnav.nav.dwa.critics import CriticParams, OscillationFlags, new_map
 from ctxnav.nav.dwa.generator import GeneratorParams
-from ctxnav.nav.dwa.scorer import CODE_NO_SAMPLES, CODE_OK, D_FILTERED, D_OSCILLATION, D_REJECTED, D_SAMPLES, dwa_cycle
+from ctxnav.nav.dwa.scorer import (
+    CODE_NO_SAMPLES,
+    CODE_OK,
+    D_FILTERED,
+    D_OSCILLATION,
+    D_REJECTED,
+    D_SAMPLES,
+    dwa_cycle_plain,
+)
 from ctxnav.nav.planner import GlobalPlan, PlannerStatus, VelocityCommand
 from ctxnav.sim.robot import RobotState, Twist
 from ctxnav.world.robot import RobotDescription, default_robot
@@ -189,6 +197,7 @@ class DWAPlanner:
         self.robot = robot or default_robot()
         self.footprint = footprint_vertices(self.robot, footprint_padding)
         self._gp = config.generator_params()
+        self._cp_plain: tuple[float, tuple] = (math.nan, ())  # (resolution, critic parameters as a plain tuple)
         self._sim_period = 1.0 / config.controller_frequency
         self._plan: GlobalPlan | None = None
         self._plan_xy = np.zeros((0, 2), dtype=np.float64)
@@ -285,9 +294,11 @@ class DWAPlanner:
         if self._workspace is None or self._ws_size != size:
             self._workspace = new_map(size) + new_map(size) + new_map(size)
             self._ws_size = size
-        cp = self.config.critic_params(costmap.resolution)
-        return dwa_cycle(costs, costmap.resolution, costmap.origin_x, costmap.origin_y, local, x, y, yaw, v, w, gp,
-                         cp, flags, self.footprint, *self._workspace)
+        # plain tuples: numba types them in its compiled fast path, named tuples field by field in Python
+        if self._cp_plain[0] != costmap.resolution:
+            self._cp_plain = (costmap.resolution, tuple(self.config.critic_params(costmap.resolution)))
+        return dwa_cycle_plain(costs, costmap.resolution, costmap.origin_x, costmap.origin_y, local, x, y, yaw, v, w,
+                               tuple(gp), self._cp_plain[1], tuple(flags), self.footprint, *self._workspace)
 
     def _check_trajectory(self, costmap: Costmap2D, local: np.ndarray, x: float, y: float, yaw: float, v: float,
                           w: float, v_cmd: float, w_cmd: float) -> bool:

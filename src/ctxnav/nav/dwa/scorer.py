@@ -38,7 +38,7 @@ from ctxnav.nav.dwa.critics import (
 from ctxnav.nav.dwa.generator import GeneratorParams, rollout_steps, sample_passes_filters, samples
 
 __all__ = ["CODE_ALL_REJECTED", "CODE_NO_SAMPLES", "CODE_OK", "D_FILTERED", "D_OSCILLATION", "D_REJECTED",
-           "D_SAMPLES", "D_SCORED", "N_DIAG", "dwa_cycle"]
+           "D_SAMPLES", "D_SCORED", "N_DIAG", "dwa_cycle", "dwa_cycle_plain"]
 
 CODE_OK = 0
 CODE_NO_SAMPLES = 1  # the generator or the oscillation critic dropped every sample
@@ -329,3 +329,19 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     if best < 0:
         return CODE_ALL_REJECTED, 0.0, 0.0, -1.0, diag
     return CODE_OK, sv[best], sw[best], best_cost, diag
+
+
+@numba.njit(cache=True)
+def dwa_cycle_plain(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.ndarray, x: float, y: float,
+                    yaw: float, v0: float, w0: float, gp: tuple, cp: tuple, flags: tuple, verts: np.ndarray,
+                    path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
+                    goal_q: np.ndarray, goal_ht: np.ndarray, front_d: np.ndarray, front_q: np.ndarray,
+                    front_ht: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
+    """Run :func:`dwa_cycle` with its three parameter sets given as plain tuples (the named tuples' fields).
+
+    Why: numba types a named-tuple argument field by field in Python on every call (~50-180 us for the three),
+    a plain tuple in its compiled fast path; the named tuples are rebuilt here, so the kernel is the same.
+    """
+    return dwa_cycle(costs, res, ox, oy, plan_xy, x, y, yaw, v0, w0, GeneratorParams(*gp), CriticParams(*cp),
+                     OscillationFlags(*flags), verts, path_d, path_q, path_ht, goal_d, goal_q, goal_ht, front_d,
+                     front_q, front_ht)
