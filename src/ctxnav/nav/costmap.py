@@ -504,8 +504,7 @@ class InflationLayer:
         self.inscribed_radius_m = float(inscribed_radius_m)
         self.cost_scaling_factor = float(cost_scaling_factor)
         self.inflate_unknown = inflate_unknown
-        self.kernel = np.zeros((1, 1), dtype=np.uint8)
-        self.cell_radius = 0
+        self._set_kernel(np.zeros((1, 1), dtype=np.uint8))
         self._scratch = np.zeros((0, 0), dtype=np.uint8)
         self._static: StaticLayer | None = None
         self._static_raw = np.zeros((1, 1), dtype=np.uint8)  # map cells
@@ -529,11 +528,17 @@ class InflationLayer:
                        _DUMMY, 0, 0, False, raw)
         self._static_raw = raw
 
+    def _set_kernel(self, kernel: np.ndarray) -> None:
+        """Take a stamp with its row half widths and binary flag (computed once here, not in every costs pass)."""
+        self.kernel = kernel
+        self.cell_radius = kernel.shape[0] // 2
+        self._half = _kernel_half_widths(kernel, self.cell_radius)
+        self._binary = bool(_kernel_is_binary(kernel, self.cell_radius, self._half))
+
     def match_size(self, master: Costmap2D) -> None:
         """Build the stamp for the master's resolution and locate the master on the static grid."""
-        self.kernel = inflation_kernel(master.resolution, self.inflation_radius_m, self.inscribed_radius_m,
-                                       self.cost_scaling_factor)
-        self.cell_radius = self.kernel.shape[0] // 2
+        self._set_kernel(inflation_kernel(master.resolution, self.inflation_radius_m, self.inscribed_radius_m,
+                                          self.cost_scaling_factor))
         self._scratch = np.zeros(master.costs.shape, dtype=np.uint8)
         if self._static is not None:
             s = self._static
@@ -588,15 +593,16 @@ class InflationLayer:
         """Inflate the master inside ``bounds`` from the lethal cells within one radius of it."""
         mask, m_r, m_c = self.static_mask()
         _inflate_window(master.costs, bounds.row0, bounds.row1, bounds.col0, bounds.col1, self.kernel,
-                        self.cell_radius, self._static_raw, self._offset[1], self._offset[0], mask, m_r, m_c,
-                        self._static is not None,
-                        self.inflate_unknown, self._scratch)
+                        self.cell_radius, self._half, self._binary, self._static_raw, self._offset[1],
+                        self._offset[0], mask, m_r, m_c, self._static is not None, self.inflate_unknown,
+                        self._scratch)
 
     def reset(self) -> None:
         """Nothing sensed to forget."""
 
 
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
+_NO_HALF = np.full(1, -1, dtype=np.int64)  # the half widths of a costs pass without inflation
 
 
 @nb.njit(cache=True)
@@ -735,8 +741,8 @@ def _merge_windows(boxes, size_x, size_y, margin):
 
 @nb.njit(cache=True)
 def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
-                obstacle, has_inflation, kernel, radius, static_raw, i_off_r, i_off_c, lethal_mask, l_off_r, l_off_c,
-                use_static, inflate_unknown, scratch):
+                obstacle, has_inflation, kernel, radius, half, binary, static_raw, i_off_r, i_off_c, lethal_mask,
+                l_off_r, l_off_c, use_static, inflate_unknown, scratch):
     """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass)."""
     for w in range(windows.shape[0]):
         c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
@@ -750,8 +756,8 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     if has_inflation:
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
-            _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, i_off_r, i_off_c, lethal_mask,
-                            l_off_r, l_off_c, use_static, inflate_unknown, scratch)
+            _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, i_off_r, i_off_c,
+                            lethal_mask, l_off_r, l_off_c, use_static, inflate_unknown, scratch)
 
 
 def _merged(boxes: list[CellBounds]) -> list[CellBounds]:
@@ -924,6 +930,7 @@ class LayeredCostmap:
                     obstacle is not None, obstacle.grid if obstacle else dummy,
                     inflation is not None, inflation.kernel if inflation else dummy,
                     inflation.cell_radius if inflation else 0,
+                    inflation._half if inflation else _NO_HALF, inflation._binary if inflation else False,
                     inflation._static_raw if inflation else dummy,
                     inflation._offset[1] if inflation else 0, inflation._offset[0] if inflation else 0,
                     *(inflation.static_mask() if inflation else (dummy, 0, 0)),
@@ -1858,7 +1865,14 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
     as horizontal runs (walls along rows cost one stamp per run, not per cell).
     """
     half = _kernel_half_widths(kernel, radius)
-    binary = _kernel_is_binary(kernel, radius, half)
+    _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, half,
+                          _kernel_is_binary(kernel, radius, half), static_lethal, l_off_r, l_off_c, use_static, out)
+
+
+@nb.njit(cache=True)
+def _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, half, binary,
+                          static_lethal, l_off_r, l_off_c, use_static, out):
+    """``_stamp_sources`` given the stamp's row half widths and binary flag (``_kernel_half_widths``, ...)."""
     centre = kernel[radius, radius]
     flags = np.empty(max(sc1 - sc0, 0), dtype=np.uint8)
     for r in range(sr0, sr1):
@@ -1940,13 +1954,13 @@ def _source_flags(master, r, sc0, sc1, static_lethal, l_off_r, l_off_c, use_stat
 
 
 @nb.njit(cache=True)
-def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, off_r, off_c, static_lethal, l_off_r,
-                    l_off_c, use_static, inflate_unknown, scratch):
+def _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, off_r, off_c, static_lethal,
+                    l_off_r, l_off_c, use_static, inflate_unknown, scratch):
     """Inflate master[r0:r1, c0:c1] from the lethal cells within ``radius`` cells of that window.
 
     ``static_raw`` is the precomputed inflation of the static cells in map cells (master cell + (off_r,
     off_c); 0 off the map), ``static_lethal`` their mask (master cell + (l_off_r, l_off_c)), both used when
-    ``use_static``.
+    ``use_static``; ``half`` and ``binary`` describe the stamp (``_kernel_half_widths``, ``_kernel_is_binary``).
     """
     rows, cols = master.shape
     if use_static:
@@ -1954,9 +1968,9 @@ def _inflate_window(master, r0, r1, c0, c1, kernel, radius, static_raw, off_r, o
     else:
         for r in range(r0, r1):
             _fill(scratch[r, c0:c1], 0)
-    _stamp_sources(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
-                   min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, static_lethal, l_off_r, l_off_c, use_static,
-                   scratch)
+    _stamp_sources_shaped(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
+                          min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, half, binary, static_lethal,
+                          l_off_r, l_off_c, use_static, scratch)
     unknown_floor = 1 if inflate_unknown else 253
     for r in range(r0, r1):
         mrow = master[r, c0:c1]
