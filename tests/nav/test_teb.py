@@ -735,3 +735,13 @@ def test_compiled_local_goal_search_equals_the_numpy_search(seed, n, i0_share, l
                               costmap.origin_x + 60 * 0.05, costmap.origin_y, costmap.origin_y + 60 * 0.05, 0.1,
                               field.grid, field.origin_x, field.origin_y, field.resolution)
     assert got == _local_goal_index_numpy(poses, s, i0, lookahead, robot, costmap, field, 0.1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.sampled_from([0.0, -1.5, 3.0e300, math.inf, -math.inf, math.nan]), min_size=0, max_size=12),
+       st.booleans())
+def test_all_finite_is_numpys_isfinite_all(values, strided):
+    a = np.array(values, dtype=np.float64)
+    if strided:
+        a = np.column_stack([a, a, np.zeros_like(a)])[:, :2]  # a non-contiguous 2-D view, as a plan's x, y
+    assert tk.all_finite(a) == bool(np.isfinite(a).all())

@@ -592,7 +592,7 @@ class TEBPlanner:
         """
         if plan is not self._plan:
             self.set_plan(plan)
-        if len(plan) == 0 or not np.isfinite(plan.poses).all():
+        if len(plan) == 0 or not tk.all_finite(plan.poses):
             return self._fail("the global plan is empty or not finite")
         cfg = self.config
         robot = state.pose.as_array()
@@ -751,7 +751,7 @@ class TEBPlanner:
 
     def _infeasible(self, band: TEBBand, costmap: Costmap2D) -> str:
         """Return why the band cannot be followed ('' when it can)."""
-        if not (np.isfinite(band.poses).all() and np.isfinite(band.dts).all()):
+        if not (tk.all_finite(band.poses) and tk.all_finite(band.dts)):
             return "the band is not finite"
         inscribed, circumscribed = self._feasibility_radii
         step = max(inscribed, costmap.resolution)

@@ -1032,6 +1032,15 @@ def local_goal_index(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float
 
 
 @nb.njit(cache=True)
+def all_finite(values: np.ndarray) -> bool:
+    """Return ``np.isfinite(values).all()`` without the temporary boolean array (one compiled pass, stops early)."""
+    for v in values.flat:  # noqa: SIM110 - numba compiles no generator expression inside all()
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@nb.njit(cache=True)
 def band_min_clearance(poses: np.ndarray, footprint: np.ndarray, field: np.ndarray, ox: float, oy: float,
                        res: float, step_m: float) -> float:
     """Return the smallest footprint-model distance along the band after pose 0 (poses interpolated)."""
