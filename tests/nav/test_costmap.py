@@ -7,7 +7,7 @@ import math
 import numba as nb
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
@@ -548,6 +548,7 @@ def test_binary_stamping_equals_stamping_every_source_cell(seed, density, window
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 10_000), moves=st.lists(st.tuples(st.integers(-70, 70), st.integers(-70, 70)),
                                                    min_size=1, max_size=8))
+@example(seed=0, moves=[(20_000_000, -20_000_000), (-20_000_000, 20_000_000)])  # an odometry jump and back
 def test_the_static_mask_is_the_map_s_lethal_cells_under_the_window_wherever_it_moves(seed, moves) -> None:
     rng = np.random.default_rng(seed)
     data = np.where(rng.random((40, 30)) < 0.2, OCCUPIED, FREE).astype(np.int8)
@@ -563,9 +564,12 @@ def test_the_static_mask_is_the_map_s_lethal_cells_under_the_window_wherever_it_
         dcol, drow = dcol + mc, drow + mr
         mask, m_r, m_c = inflation.static_mask()
         assert m_r >= 0 and m_c >= 0 and m_r + 12 <= mask.shape[0] and m_c + 16 <= mask.shape[1]
+        # bounded by the map and three windows on each side, however far the window went (a jump of 10^6 m
+        # once asked for 317 GiB)
+        assert mask.size <= (40 + 6 * 12) * (30 + 6 * 16)
         want = np.zeros((12, 16), dtype=np.uint8)
-        for r in range(12):
-            for c in range(16):
-                if 0 <= r + drow < 40 and 0 <= c + dcol < 30:
-                    want[r, c] = lethal[r + drow, c + dcol]
+        rows = np.arange(12)[:, None] + drow
+        cols = np.arange(16)[None, :] + dcol
+        inside = (rows >= 0) & (rows < 40) & (cols >= 0) & (cols < 30)
+        want[inside] = lethal[np.clip(rows, 0, 39), np.clip(cols, 0, 29)][inside]
         np.testing.assert_array_equal(mask[m_r:m_r + 12, m_c:m_c + 16], want)

@@ -567,12 +567,17 @@ class InflationLayer:
         rolling = (rows, cols) != (mrows, mcols) or drow != 0 or dcol != 0
         margin_r = rows if rolling else 0
         margin_c = cols if rolling else 0
-        r_lo = min(0, drow) - margin_r
-        r_hi = max(mrows, drow + rows) + margin_r
-        c_lo = min(0, dcol) - margin_c
-        c_hi = max(mcols, dcol + cols) + margin_c
+        r_lo, r_hi = drow - margin_r, drow + rows + margin_r
+        c_lo, c_hi = dcol - margin_c, dcol + cols + margin_c
+        if r_lo < mrows and r_hi > 0 and c_lo < mcols and c_hi > 0:
+            # near the map: the map and the window with its margin, so that moves along the map rarely rebuild
+            r_lo, r_hi, c_lo, c_hi = min(0, r_lo), max(mrows, r_hi), min(0, c_lo), max(mcols, c_hi)
+        # else far off the map (an odometry jump): the window and its margin alone, all free; a union with the
+        # map would be as large as the jump (10^6 m asked for 317 GiB)
         pad = np.zeros((r_hi - r_lo, c_hi - c_lo), dtype=np.uint8)
-        pad[-r_lo:-r_lo + mrows, -c_lo:-c_lo + mcols] = self._static_lethal
+        i0, i1, j0, j1 = max(0, r_lo), min(mrows, r_hi), max(0, c_lo), min(mcols, c_hi)
+        if i0 < i1 and j0 < j1:
+            pad[i0 - r_lo:i1 - r_lo, j0 - c_lo:j1 - c_lo] = self._static_lethal[i0:i1, j0:j1]
         self._lethal_pad = pad
         self._pad = (-r_lo, -c_lo)
 
