@@ -36,3 +36,20 @@ goal_tolerance: 0.5
 timeout_s: 30
 obstacles: []
 """
+
+
+def record_local_costmaps(runner) -> list:
+    """Make ``runner`` note the local costmap of every move_base it starts (each relaunch builds fresh ones).
+
+    Returns the list it appends to: its last item is the running move_base's local costmap.
+    """
+    made: list = []
+    build = runner._costmaps
+
+    def costmaps():
+        pair = build()
+        made.append(pair[0])
+        return pair
+
+    runner._costmaps = costmaps
+    return made

@@ -13,7 +13,7 @@ from ctxnav.nav.move_base import MoveBaseParams
 from ctxnav.nav.planner import PlannerStatus, VelocityCommand
 from ctxnav.sim.robot import Twist
 from ctxnav.world.scenario import Scenario, ScenarioFile, SpawnArea
-from tests.helpers import box_room
+from tests.helpers import box_room, record_local_costmaps
 
 CONFIGS = load_configurations()
 
@@ -173,15 +173,7 @@ class CostmapSpy:
 
     def __init__(self, runner: MissionRunner) -> None:
         self.seen: dict[float, tuple[object, int, bool, bool]] = {}
-        self.made: list = []
-        build = runner._costmaps
-
-        def costmaps():
-            pair = build()
-            self.made.append(pair[0])
-            return pair
-
-        runner._costmaps = costmaps
+        self.made = record_local_costmaps(runner)
 
     def observe(self, t, state, scan, plan, local_costmap, *, contact=False):
         live = self.made[-1].costmap.costs

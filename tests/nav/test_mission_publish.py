@@ -13,7 +13,7 @@ from ctxnav.nav.settings import load_nav_settings
 from ctxnav.observe import ObserverSuite
 from ctxnav.sim.lidar import LidarSpec, Scan
 from ctxnav.world.scenario import Scenario, ScenarioFile
-from tests.helpers import box_room
+from tests.helpers import box_room, record_local_costmaps
 
 CONFIGS = load_configurations()
 DT = 0.05
@@ -85,15 +85,7 @@ class Twin:
     def __init__(self, runner: MissionRunner) -> None:
         self.suite, self.per_step = ObserverSuite(), ObserverSuite()
         self.rows: list[tuple[float, object, object, dict, dict]] = []
-        self.made: list = []
-        build = runner._costmaps
-
-        def costmaps():
-            pair = build()
-            self.made.append(pair[0])
-            return pair
-
-        runner._costmaps = costmaps
+        self.made = record_local_costmaps(runner)
 
     def observe(self, t, state, scan, plan, local_costmap, *, contact=False):
         metrics = self.suite.observe(t, state, scan, plan, local_costmap, contact=contact)
