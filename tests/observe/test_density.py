@@ -45,7 +45,7 @@ def sat_and_plain(costs: np.ndarray, unknown: int, sampler: DensitySampler, x: f
     lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
                    np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
     lattice_counts_sat(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                       la.boxes, np.zeros(la.nx + 1, dtype=np.int64), b, tables(costs, unknown))
+                       la.boxes, b, tables(costs, unknown))
     return b, a
 
 

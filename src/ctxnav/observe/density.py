@@ -14,10 +14,10 @@ same number of samples, so OD is comparable between steps.
 
 When the windows share one lattice (every edge at a multiple of the resolution from the others, the
 default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled once and each window is
-read from per-row prefix sums. On large lattices (0.01 m) a run of samples whose cells span a rectangle of
-16 x 16-cell blocks that are all free or all occupied (summed-area tables over the block classes tell) is
-counted without looking each sample up (same samples, same answer); the paper's and the exact densities of
-a step classify the blocks in one pass over the grid.
+read from per-row prefix sums. On large lattices (0.01 m) a rectangle of samples whose cells span a
+rectangle of 16 x 16-cell blocks that are all free or all occupied (summed-area tables over the block
+classes tell) is counted without looking each sample up (same samples, same answer); the paper's and the
+exact densities of a step classify the blocks in one pass over the grid.
 """
 
 from __future__ import annotations
@@ -148,9 +148,9 @@ def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x:
 
 
 _BS = 4  # log2 of the side, in cells, of the blocks of ``lattice_counts_sat``
-_SPLIT_MIN = 32  # a mixed run of at most this many samples is looked up sample by sample, not halved
+_LEAF = 64  # a mixed rectangle of at most this many samples is looked up sample by sample, not halved
 _SAT_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
-_STACK = 64  # runs pending in ``lattice_counts_sat`` (depth first: the halvings of one box-edge span)
+_STACK = 96  # rectangles pending in ``lattice_counts_sat`` (depth first: one more per halving, log2 of the samples)
 
 
 @nb.njit(cache=True)
@@ -222,16 +222,17 @@ def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np
 @nb.njit(cache=True)
 def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
                        x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
-                       boxes: np.ndarray, prefix: np.ndarray, out: np.ndarray, sats: np.ndarray) -> None:
-    """``lattice_counts`` with the same samples and answer, counting runs of samples in uniform blocks at once.
+                       boxes: np.ndarray, out: np.ndarray, sats: np.ndarray) -> None:
+    """``lattice_counts`` with the same samples and answer, counting rectangles of samples in uniform blocks at once.
 
-    ``sats`` holds the grid's ``block_sats``. Each lattice row is cut at the boxes' edges; a run of samples
-    is counted in one step when the blocks of its first and last samples span a rectangle of blocks that are
-    all free or all occupied. A sample's grid coordinates are monotone in its index along a lattice row, so
-    every sample between lies in that rectangle: same samples, same answer. Otherwise the run is halved
-    (depth first), and a run of at most ``_SPLIT_MIN`` samples, or one whose rectangle holds no uniform
-    block, is looked up sample by sample as in ``lattice_counts``; so is a run with an end off the grid.
-    ``prefix`` (at least as long as the distinct box edges) holds the running count at each edge.
+    ``sats`` holds the grid's ``block_sats``. The lattice is cut at the boxes' edges into rectangles of
+    samples; a rectangle is counted in one step when the blocks of its four corner samples span a rectangle
+    of blocks that are all free or all occupied. A sample's grid coordinates are computed as in
+    ``lattice_counts`` and are monotone in its column and in its row index (each rounding step is), so every
+    sample of the rectangle lies between its corners: same samples, same answer. Otherwise the rectangle is
+    halved across its longer side (depth first), and one of at most ``_LEAF`` samples, or one whose blocks
+    hold no uniform block (nor then can its halves'), is looked up sample by sample as in
+    ``lattice_counts``; so is a small rectangle with a corner off the grid.
     """
     rows, cols = costs.shape
     flat = costs.ravel()
@@ -244,78 +245,122 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
     f_cols = float(cols)
     f_rows = float(rows)
     n_boxes = boxes.shape[0]
-    for k in range(n_boxes):
-        out[k] = 0
-    # the distinct box edges along a lattice row, ascending, and each box's two of them
-    edges = np.unique(boxes[:, :2])
-    n_edges = edges.size
-    lo = np.searchsorted(edges, boxes[:, 0])
-    hi = np.searchsorted(edges, boxes[:, 1])
-    run_a = np.empty(_STACK, dtype=np.int64)
-    run_b = np.empty(_STACK, dtype=np.int64)
-    free = sats[0]
-    full = sats[1]
+    # each lattice row's first sample, by the expressions of lattice_counts (the same cells)
+    row_x = np.empty(ny)
+    row_y = np.empty(ny)
+    u = x0 + 0.5 * step
     for j in range(ny):
         v = y0 + (j + 0.5) * step
-        u = x0 + 0.5 * step
-        gx0 = (x + c * u - s * v - origin_x) * inv
-        gy0 = (y + s * u + c * v - origin_y) * inv
-        acc = 0
-        prefix[0] = 0
-        for q in range(n_edges - 1):
-            run_a[0] = edges[q]
-            run_b[0] = edges[q + 1]
+        row_x[j] = (x + c * u - s * v - origin_x) * inv
+        row_y[j] = (y + s * u + c * v - origin_y) * inv
+    # the distinct box edges along a row (x) and a column (y), ascending, and each box's four of them
+    edges_x = np.unique(boxes[:, :2])
+    edges_y = np.unique(boxes[:, 2:])
+    n_x = edges_x.size - 1
+    n_y = edges_y.size - 1
+    free = sats[0]
+    full = sats[1]
+    cut = np.zeros(n_y * n_x, dtype=np.int64)  # each cut rectangle's count
+    stack = np.empty((_STACK, 4), dtype=np.int64)
+    for p in range(n_y):
+        for q in range(n_x):
+            stack[0, 0] = edges_x[q]  # samples [i0, i1) x [j0, j1)
+            stack[0, 1] = edges_x[q + 1]
+            stack[0, 2] = edges_y[p]
+            stack[0, 3] = edges_y[p + 1]
             sp = 1
+            acc = 0
             while sp > 0:
                 sp -= 1
-                a = run_a[sp]  # samples [a, b)
-                b = run_b[sp]
-                ax = gx0 + a * di_x
-                ay = gy0 + a * di_y
-                ex = gx0 + (b - 1) * di_x
-                ey = gy0 + (b - 1) * di_y
-                if not ((ax >= 0.0) & (ax < f_cols) & (ay >= 0.0) & (ay < f_rows)
-                        & (ex >= 0.0) & (ex < f_cols) & (ey >= 0.0) & (ey < f_rows)):
-                    # an end off the grid: those samples count as free, the others are looked up
-                    for t in range(a, b):
-                        gx = gx0 + t * di_x
-                        gy = gy0 + t * di_y
-                        if (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows):
-                            val = flat[int(gy) * cols + int(gx)]
-                            acc += (val > 0) & (val != unknown)
+                i0 = stack[sp, 0]
+                i1 = stack[sp, 1]
+                j0 = stack[sp, 2]
+                j1 = stack[sp, 3]
+                area = (i1 - i0) * (j1 - j0)
+                # the corner samples' grid coordinates bound every sample's (monotone in i and in j)
+                ax = row_x[j0] + i0 * di_x
+                bx = row_x[j0] + (i1 - 1) * di_x
+                cx = row_x[j1 - 1] + i0 * di_x
+                dx = row_x[j1 - 1] + (i1 - 1) * di_x
+                ay = row_y[j0] + i0 * di_y
+                by = row_y[j0] + (i1 - 1) * di_y
+                cy = row_y[j1 - 1] + i0 * di_y
+                dy = row_y[j1 - 1] + (i1 - 1) * di_y
+                lo_x = min(min(ax, bx), min(cx, dx))
+                hi_x = max(max(ax, bx), max(cx, dx))
+                lo_y = min(min(ay, by), min(cy, dy))
+                hi_y = max(max(ay, by), max(cy, dy))
+                inside = (lo_x >= 0.0) & (hi_x < f_cols) & (lo_y >= 0.0) & (hi_y < f_rows)
+                look_up = False
+                if inside:
+                    # non-negative, so truncation is floor (the cells of lattice_counts)
+                    bx0 = int(lo_x) >> _BS
+                    by0 = int(lo_y) >> _BS
+                    bx1 = int(hi_x) >> _BS
+                    by1 = int(hi_y) >> _BS
+                    blocks = (bx1 - bx0 + 1) * (by1 - by0 + 1)
+                    n_free = free[by1 + 1, bx1 + 1] - free[by0, bx1 + 1] - free[by1 + 1, bx0] + free[by0, bx0]
+                    if n_free == blocks:
+                        continue
+                    n_full = full[by1 + 1, bx1 + 1] - full[by0, bx1 + 1] - full[by1 + 1, bx0] + full[by0, bx0]
+                    if n_full == blocks:
+                        acc += area
+                        continue
+                    # the halves' blocks are among these: with no uniform block here, halving cannot find one
+                    look_up = area <= _LEAF or (n_free == 0 and n_full == 0)
+                elif (hi_x < 0.0) | (lo_x >= f_cols) | (hi_y < 0.0) | (lo_y >= f_rows):
+                    continue  # wholly off the grid: free
+                else:
+                    look_up = area <= _LEAF
+                if look_up:
+                    for j in range(j0, j1):
+                        gxr = row_x[j]
+                        gyr = row_y[j]
+                        if inside:
+                            for t in range(i0, i1):
+                                val = flat[int(gyr + t * di_y) * cols + int(gxr + t * di_x)]
+                                acc += (val > 0) & (val != unknown)
+                        else:
+                            for t in range(i0, i1):
+                                gx = gxr + t * di_x
+                                gy = gyr + t * di_y
+                                if (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows):
+                                    val = flat[int(gy) * cols + int(gx)]
+                                    acc += (val > 0) & (val != unknown)
                     continue
-                # non-negative, so truncation is floor (the cells of lattice_counts)
-                bx0 = int(ax) >> _BS
-                by0 = int(ay) >> _BS
-                bx1 = int(ex) >> _BS
-                by1 = int(ey) >> _BS
-                if bx0 > bx1:
-                    bx0, bx1 = bx1, bx0
-                if by0 > by1:
-                    by0, by1 = by1, by0
-                area = (bx1 - bx0 + 1) * (by1 - by0 + 1)
-                n_free = free[by1 + 1, bx1 + 1] - free[by0, bx1 + 1] - free[by1 + 1, bx0] + free[by0, bx0]
-                if n_free == area:
-                    continue
-                n_full = full[by1 + 1, bx1 + 1] - full[by0, bx1 + 1] - full[by1 + 1, bx0] + full[by0, bx0]
-                if n_full == area:
-                    acc += b - a
-                    continue
-                if b - a <= _SPLIT_MIN or (n_free == 0 and n_full == 0):
-                    for t in range(a, b):
-                        val = flat[int(gy0 + t * di_y) * cols + int(gx0 + t * di_x)]
-                        acc += (val > 0) & (val != unknown)
-                    continue
-                m = (a + b) >> 1
-                run_a[sp] = m  # the second half waits; the first is taken next
-                run_b[sp] = b
-                run_a[sp + 1] = a
-                run_b[sp + 1] = m
+                # halve across the longer side; the first half is taken next
+                if i1 - i0 >= j1 - j0:
+                    m = (i0 + i1) >> 1
+                    stack[sp, 0] = m
+                    stack[sp, 1] = i1
+                    stack[sp, 2] = j0
+                    stack[sp, 3] = j1
+                    stack[sp + 1, 0] = i0
+                    stack[sp + 1, 1] = m
+                    stack[sp + 1, 2] = j0
+                    stack[sp + 1, 3] = j1
+                else:
+                    m = (j0 + j1) >> 1
+                    stack[sp, 0] = i0
+                    stack[sp, 1] = i1
+                    stack[sp, 2] = m
+                    stack[sp, 3] = j1
+                    stack[sp + 1, 0] = i0
+                    stack[sp + 1, 1] = i1
+                    stack[sp + 1, 2] = j0
+                    stack[sp + 1, 3] = m
                 sp += 2
-            prefix[q + 1] = acc
-        for k in range(n_boxes):
-            if boxes[k, 2] <= j < boxes[k, 3]:
-                out[k] += prefix[hi[k]] - prefix[lo[k]]
+            cut[p * n_x + q] = acc
+    lo_i = np.searchsorted(edges_x, boxes[:, 0])
+    hi_i = np.searchsorted(edges_x, boxes[:, 1])
+    lo_j = np.searchsorted(edges_y, boxes[:, 2])
+    hi_j = np.searchsorted(edges_y, boxes[:, 3])
+    for k in range(n_boxes):
+        total = 0
+        for p in range(lo_j[k], hi_j[k]):
+            for q in range(lo_i[k], hi_i[k]):
+                total += cut[p * n_x + q]
+        out[k] = total
 
 
 def _unknown_value(costs: np.ndarray) -> int:
@@ -394,7 +439,7 @@ class DensitySampler:
         la = self._lattices[0]
         counts = self._counts[0]
         lattice_counts_sat(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
-                           la.step, la.nx, la.ny, la.boxes, self._prefixes[0], counts, sats)
+                           la.step, la.nx, la.ny, la.boxes, counts, sats)
         return counts / self._totals
 
     def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
