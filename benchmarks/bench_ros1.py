@@ -19,82 +19,49 @@ from __future__ import annotations
 import os
 import random
 import shutil
-import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+import scan_timing
 from swap_timing import run_child, start_mission, stop_mission, swap_figure, time_swaps, wait_first_cycle
 
 START, OTHER = "dwa_v1_a0_b0", "dwa_v2_a1_b0"
 NODE = "/move_base/DWAPlannerROS"
 
 
-def measure_scan(repeats: int) -> dict[str, float]:
-    """Return the medians (s) of one scan through deserialisation + conversion + core, and of the observers."""
+def wire_format() -> scan_timing.WireFormat:
+    """Return the ROS 1 wire format of ``scan_timing``: genpy messages, their bytes, the node's conversions."""
     import numpy as np
 
-    sys.path.insert(0, str(Path(__file__).parent))
-    from bench_live import CELLS, RESOLUTION, STEP_NS, T0, live_core, scenes
-    from ctxnav.live import PlanInput
-    from ctxnav.observe import ObserverSuite
+    from bench_live import CELLS, RESOLUTION
     from ctxnav.ros1 import convert as c
 
-    steps = scenes()
-    xs = np.linspace(0.0, 30.0, 601)
-    plan_poses = np.column_stack([xs, np.zeros_like(xs), np.zeros_like(xs)])
-    wire = []
-    for s in steps:
-        grid = s.costmap.to_costmap()
+    def encode(step: object) -> tuple[bytes, bytes, bytes]:
+        grid = step.costmap.to_costmap()
         # the wire costmap holds the OccupancyGrid values as they are (no second translation)
         msg = c.NumpyOccupancyGrid(header=c.Header(), data=np.asarray(grid.costs, np.int8).ravel())
         msg.info.width = msg.info.height = CELLS
         msg.info.resolution, msg.info.origin.position.x = RESOLUTION, grid.origin_x
         msg.info.origin.position.y, msg.info.origin.orientation.w = grid.origin_y, 1.0
-        wire.append((c.serialize(c.scan_msg(s.scan.to_scan(), 0)), c.serialize(c.odom_msg(s.odom.to_state(), 0)),
-                     c.serialize(msg)))
-    core = live_core()
-    core.push(PlanInput(T0, plan_poses))
-    clock = {"k": 0, "rows": 0}
+        return (c.serialize(c.scan_msg(step.scan.to_scan(), 0)), c.serialize(c.odom_msg(step.odom.to_state(), 0)),
+                c.serialize(msg))
 
-    def live() -> None:
-        k = clock["k"] = clock["k"] + 1
-        scan_b, odom_b, grid_b = wire[k % len(wire)]
-        stamp = T0 + k * STEP_NS
-        scan, odom, grid = (c.NumpyLaserScan().deserialize(scan_b), c.Odometry().deserialize(odom_b),
-                            c.NumpyOccupancyGrid().deserialize(grid_b))
-        for m in (scan, odom, grid):
+    def decode(wire: tuple[bytes, bytes, bytes], stamp: int) -> tuple[object, object, object]:
+        scan_b, odom_b, grid_b = wire
+        msgs = (c.NumpyLaserScan().deserialize(scan_b), c.Odometry().deserialize(odom_b),
+                c.NumpyOccupancyGrid().deserialize(grid_b))
+        for m in msgs:
             m.header.stamp = c.time_msg(stamp)
-        out = core.push(c.scan_record(scan))
-        core.push(c.odom_record(odom))
-        core.push(c.costmap_record(grid))
-        clock["rows"] += len(out.rows)
+        return msgs
 
-    suite = ObserverSuite()
-    converted = [(st.scan.to_scan(), st.odom.to_state(), st.costmap.to_costmap()) for st in steps]
-    plan = PlanInput(T0, plan_poses).to_plan()
-    base = {"k": 0}
+    return scan_timing.WireFormat(encode, decode, c.scan_record, c.odom_record, c.costmap_record)
 
-    def baseline() -> None:
-        k = base["k"] = base["k"] + 1
-        scan, state, costmap = converted[k % len(converted)]
-        suite.observe(0.05 * k, state, scan, plan, costmap)
 
-    for _ in range(50):
-        live()
-        baseline()
-    live_t, base_t = [], []
-    for _ in range(repeats):  # interleaved: both see the same load of a shared machine
-        t0 = time.perf_counter()
-        live()
-        t1 = time.perf_counter()
-        baseline()
-        live_t.append(t1 - t0)
-        base_t.append(time.perf_counter() - t1)
-    assert clock["rows"] >= repeats, "every scan must give a row"
-    return {"scan_s": statistics.median(live_t), "observe_s": statistics.median(base_t)}
+def measure_scan(repeats: int) -> dict[str, float]:
+    """Return the medians (s) of one scan through deserialisation + conversion + core, and of the observers."""
+    return scan_timing.measure_scan(wire_format(), repeats)
 
 
 def measure_reconfigure(samples: int) -> dict[str, list[float]]:
@@ -150,17 +117,12 @@ def run(quick: bool = False) -> list[dict]:
     """Measure a scan through the ROS 1 node, and request → applied in the sim against a bare round trip."""
     from ctxnav.ros1 import require_rospy
 
-    from harness import result
-
     require_rospy()  # in this process only to say what is missing; the measurements run in a child
     samples, repeats = (10, 300) if quick else (30, 3000)
     code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_ros1; "
             f"print('RESULT ' + json.dumps({{**bench_ros1.measure_scan({repeats}), "
             f"**bench_ros1.measure_reconfigure({samples})}}))")
     data, isolated = run_child("bench_ros1", code, timeout_s=900)
-    scan_ms, observe_ms = data["scan_s"] * 1e3, data["observe_s"] * 1e3
-    return [result("ros1_scan_ms", scan_ms, "ms", baseline="ObserverSuite.observe alone",
-                   baseline_value=round(observe_ms, 4), ratio=round(scan_ms / observe_ms, 2), budget_ms=2.0,
-                   costmap="500x500 @ 0.01 m", system="mros_qm", configurations=16),
+    return [scan_timing.scan_figure("ros1_scan_ms", data),
             swap_figure("ros1_reconfigure_ms", data, baseline="update_configuration round trip", isolated=isolated,
                         parameters=13)]

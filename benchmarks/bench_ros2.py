@@ -1,5 +1,11 @@
-"""ROS 2: a reconfiguration request to the switch applied in ``ctxnav ros2 sim``, against a bare parameter round trip.
+"""ROS 2: one scan through the live node, and a reconfiguration request to the switch applied in ``ctxnav ros2 sim``.
 
+``ros2_scan_ms``: a scan, its odometry and a 500 × 500 local costmap at 0.01 m as CDR bytes
+(``rclpy.serialization``), deserialised into rosidl's message classes, converted to records and pushed
+through the live core running mros_qm over the 16 configurations (``scan_timing``, shared with bench_ros1);
+against ``ObserverSuite.observe`` alone on the same inputs, the two timed alternately.
+
+``ros2_reconfigure_ms``: a reconfiguration request to the switch applied, against a bare parameter round trip.
 The simulated robot runs store mission 1 with dwa_v1_a0_b0 at wall-clock pace (20 Hz control cycles) in a
 thread (``swap_timing``, shared with bench_ros1); a client node in the same process sends
 ``/controller_server/set_parameters_atomically`` with the 16 Nav2 parameters of another dwa configuration,
@@ -16,9 +22,44 @@ import os
 import random
 from pathlib import Path
 
+import scan_timing
 from swap_timing import run_child, start_mission, stop_mission, swap_figure, time_swaps, wait_first_cycle
 
 START, OTHER = "dwa_v1_a0_b0", "dwa_v2_a1_b0"
+
+
+def wire_format() -> scan_timing.WireFormat:
+    """Return the ROS 2 wire format of ``scan_timing``: rosidl messages, CDR bytes and the node's record conversions."""
+    import array
+
+    import numpy as np
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from ctxnav.ros2 import convert as c
+
+    def encode(step: object) -> tuple[bytes, bytes, bytes]:
+        record = step.costmap
+        # the wire costmap holds the OccupancyGrid values as they are (no second translation)
+        grid = c.OccupancyGrid(data=array.array("b", np.asarray(record.data, np.int8).tobytes()))
+        grid.info.width, grid.info.height, grid.info.resolution = record.width, record.height, record.resolution_m
+        grid.info.origin.position.x, grid.info.origin.position.y = record.origin_x_m, record.origin_y_m
+        grid.info.origin.orientation.w = 1.0
+        return (serialize_message(c.scan_msg(step.scan.to_scan(), 0)),
+                serialize_message(c.odom_msg(step.odom.to_state(), 0)), serialize_message(grid))
+
+    def decode(wire: tuple[bytes, bytes, bytes], stamp: int) -> tuple[object, object, object]:
+        msgs = (deserialize_message(wire[0], c.LaserScan), deserialize_message(wire[1], c.Odometry),
+                deserialize_message(wire[2], c.OccupancyGrid))
+        for m in msgs:
+            m.header.stamp = c.time_msg(stamp)
+        return msgs
+
+    return scan_timing.WireFormat(encode, decode, c.scan_record, c.odom_record, c.costmap_record)
+
+
+def measure_scan(repeats: int) -> dict[str, float]:
+    """Return the medians (s) of one scan through deserialisation + conversion + core, and of the observers."""
+    return scan_timing.measure_scan(wire_format(), repeats)
 
 
 def measure(samples: int) -> dict[str, object]:
@@ -66,14 +107,15 @@ def measure(samples: int) -> dict[str, object]:
 
 
 def run(quick: bool = False) -> list[dict]:
-    """Measure request → applied in the sim against a bare set_parameters_atomically round trip."""
+    """Measure a scan through the ROS 2 node, and request → applied in the sim against a bare round trip."""
     from ctxnav.ros2 import require_rclpy
 
     require_rclpy()
-    samples = 10 if quick else 30
+    samples, repeats = (10, 300) if quick else (30, 3000)
     code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_ros2; "
-            f"print('RESULT ' + json.dumps(bench_ros2.measure({samples})))")
+            f"print('RESULT ' + json.dumps({{**bench_ros2.measure_scan({repeats}), **bench_ros2.measure({samples})}}))")
     env = {**os.environ, "ROS_DOMAIN_ID": str(random.randint(1, 200))}
-    data, isolated = run_child("bench_ros2", code, env=env, timeout_s=600)
-    return [swap_figure("ros2_reconfigure_ms", data, baseline="set_parameters_atomically round trip",
+    data, isolated = run_child("bench_ros2", code, env=env, timeout_s=900)
+    return [scan_timing.scan_figure("ros2_scan_ms", data),
+            swap_figure("ros2_reconfigure_ms", data, baseline="set_parameters_atomically round trip",
                         isolated=isolated, parameters=16)]
