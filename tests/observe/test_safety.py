@@ -150,3 +150,24 @@ def test_clearance_matches_the_numpy_oracle(seed: int, overrides: dict[int, floa
     expected = footprint_clearance_numpy(scan, robot)
     got = footprint_clearance(scan, robot)
     assert got == pytest.approx(expected, abs=1e-9) or (math.isinf(got) and math.isinf(expected))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 9), st.floats(0.1, 0.6), st.floats(-0.3, 0.3),
+       st.floats(-math.pi, math.pi))
+def test_clearance_of_any_star_shaped_footprint_matches_the_numpy_oracle(seed: int, corners: int, radius: float,
+                                                                       lx: float, lyaw: float) -> None:
+    """The bounding-box shortcut skips only returns that cannot be nearer, whatever the footprint's shape."""
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2 * math.pi, corners))
+    if np.diff(np.r_[angles, angles[0] + 2 * math.pi]).max() >= math.pi:  # keep the centre inside
+        angles = np.linspace(0.0, 2 * math.pi, corners, endpoint=False) + angles[0]
+    radii = radius * rng.uniform(0.3, 1.0, corners)  # concave for most draws
+    footprint = tuple((float(r * math.cos(a)), float(r * math.sin(a))) for r, a in zip(radii, angles, strict=True))
+    ranges = rng.uniform(0.0, 3.0, 720)
+    ranges[rng.random(720) < 0.3] = np.inf
+    scan = Scan(ranges, LIDAR.angle_min_rad, LIDAR.angle_increment_rad, LIDAR.range_min_m, LIDAR.range_max_m)
+    robot = RobotDescription(name="r", footprint=footprint, lidar=LidarDescription(pose=(lx, 0.0, lyaw)))
+    expected = footprint_clearance_numpy(scan, robot)
+    got = footprint_clearance(scan, robot)
+    assert got == pytest.approx(expected, abs=1e-9) or (math.isinf(got) and math.isinf(expected))

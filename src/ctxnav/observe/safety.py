@@ -43,6 +43,7 @@ from ctxnav.sim.lidar import Scan
 from ctxnav.world.footprint import point_polygon_distance
 from ctxnav.world.robot import RobotDescription
 
+_BOX_MARGIN_M = 1e-9  # far above the rounding of a box distance, far below any distance that matters
 _REANCHOR_BEAMS = 32  # re-evaluate cos/sin exactly this often; the rotation recurrence drifts ~1 ulp per beam
 
 
@@ -117,6 +118,13 @@ def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, ran
     reach = 0.0
     for k in range(polygon.shape[0]):
         reach = max(reach, math.hypot(polygon[k, 0] - lidar_x, polygon[k, 1] - lidar_y))
+    # the polygon lies in its bounding box, so a return's distance to the box bounds its distance to the
+    # polygon from below (for a rectangular footprint it is that distance): only returns whose box distance
+    # could beat the best so far need the polygon (the margin keeps a rounding difference from skipping a tie)
+    x_lo = polygon[:, 0].min()
+    x_hi = polygon[:, 0].max()
+    y_lo = polygon[:, 1].min()
+    y_hi = polygon[:, 1].max()
     cm = math.cos(lidar_yaw)
     sm = math.sin(lidar_yaw)
     ci = math.cos(angle_inc)
@@ -139,7 +147,13 @@ def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, ran
             continue
         qx = r * c
         qy = r * s
-        d = point_polygon_distance(polygon, lidar_x + cm * qx - sm * qy, lidar_y + sm * qx + cm * qy)
+        px = lidar_x + cm * qx - sm * qy
+        py = lidar_y + sm * qx + cm * qy
+        ex = max(x_lo - px, 0.0, px - x_hi)
+        ey = max(y_lo - py, 0.0, py - y_hi)
+        if math.sqrt(ex * ex + ey * ey) - _BOX_MARGIN_M >= best:
+            continue
+        d = point_polygon_distance(polygon, px, py)
         if d <= 0.0:
             return 0.0
         if d < best:
