@@ -573,3 +573,57 @@ def test_the_static_mask_is_the_map_s_lethal_cells_under_the_window_wherever_it_
         inside = (rows >= 0) & (rows < 40) & (cols >= 0) & (cols < 30)
         want[inside] = lethal[np.clip(rows, 0, 39), np.clip(cols, 0, 29)][inside]
         np.testing.assert_array_equal(mask[m_r:m_r + 12, m_c:m_c + 16], want)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(ex=st.floats(-600.0, 600.0), ey=st.floats(-600.0, 600.0), yaw=st.floats(-20.0, 20.0),
+       beams=st.sampled_from([(720, 1.5 * math.pi), (360, 2.0 * math.pi), (1081, math.pi), (7, 0.2)]))
+def test_the_raytrace_s_fast_candidate_beams_hold_the_exact_ones(ex, ey, yaw, beams) -> None:
+    n, fov = beams
+    inc = fov / n
+    mid = -0.5 * fov + 0.5 * (n - 1) * inc
+    k0, k1 = costmap._candidate_beams(ex, ey, yaw, mid, inc, n)
+    e0, e1 = costmap._candidate_beams_exact(ex, ey, yaw, mid, inc, n)
+    assert k0 <= e0 and k1 >= e1
+    # and not many more: the error bound widens the range by a fraction of a beam
+    assert (k1 - k0) - (e1 - e0) <= 2 + 0.1 * (e1 - e0)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(y=st.floats(-1e4, 1e4), x=st.floats(-1e4, 1e4))
+def test_fast_atan2_is_within_its_error_bound(y, x) -> None:
+    # the raytrace asks only off the sensor's cell (x = y = 0 never); on the negative x axis both ends of (-pi, pi]
+    err = abs(costmap._fast_atan2(y, x) - math.atan2(y, x))
+    assert (x == 0.0 and y == 0.0) or err <= 2e-6 or abs(err - 2.0 * math.pi) <= 2e-6
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), x=st.floats(-0.5, 3.0), y=st.floats(-0.5, 3.0), yaw=st.floats(-4.0, 4.0),
+       res=st.sampled_from([0.01, 0.03, 0.05]), density=st.sampled_from([0.0, 0.002, 0.3]))
+def test_footprint_clearing_frees_exactly_the_convex_fill_cells(seed, x, y, yaw, res, density) -> None:
+    from ctxnav.world.footprint import convex_fill_cells, transform_polygon
+    from ctxnav.world.robot import default_robot
+
+    vertices = np.ascontiguousarray(default_robot().polygon.padded(0.01).vertices)
+    rng = np.random.default_rng(seed)
+    shape = (int(2.5 / res), int(3.0 / res))
+    grid = np.where(rng.random(shape) < density, LETHAL, 0).astype(np.uint8)
+    want = grid.copy()
+    want_changed = np.array([-1, -1, -1, -1])  # cmin, rmin, cmax, rmax over the cells that change
+    poly = transform_polygon(vertices, x, y, yaw)
+    on_grid = all(px >= 0.0 and py >= 0.0 and int(px / res) < shape[1] and int(py / res) < shape[0]
+                  for px, py in poly)
+    if on_grid:
+        for c, r in convex_fill_cells(poly, 0.0, 0.0, res):
+            if 0 <= r < shape[0] and 0 <= c < shape[1] and want[r, c] != 0:
+                want[r, c] = 0
+                want_changed = np.array([c, r, c, r]) if want_changed[2] < 0 else np.array(
+                    [min(want_changed[0], c), min(want_changed[1], r), max(want_changed[2], c),
+                     max(want_changed[3], r)])
+    tile = max(shape) + 1  # one tile: its window is the union of the changed cells
+    changed = np.array([tile, 1, 1 << 62, 1 << 62, -1, -1], dtype=np.int64)
+    costmap._clear_polygon(grid, vertices, x, y, yaw, 0.0, 0.0, res, changed)
+    np.testing.assert_array_equal(grid, want)
+    assert (changed[4] < 0) == (want_changed[2] < 0)
+    if want_changed[2] >= 0:
+        assert changed[2:].tolist() == want_changed.tolist()

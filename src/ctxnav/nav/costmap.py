@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ctxnav.nav.errors import ConfigError
 from ctxnav.sim.lidar import Scan
 from ctxnav.validation import first_error
-from ctxnav.world.footprint import Footprint, convex_fill_cells, transform_polygon
+from ctxnav.world.footprint import Footprint, outline_cells, transform_polygon
 from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import UNKNOWN, OccupancyMap
 
@@ -392,6 +392,11 @@ class ObstacleLayer:
 
     def mark_and_clear(self, scan: Scan, x: float, y: float, yaw: float) -> CellBounds:
         """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the changed cells."""
+        self._sense(scan, x, y, yaw, self._start_changes())
+        return self._changes()
+
+    def _sense(self, scan: Scan, x: float, y: float, yaw: float, changed: np.ndarray) -> None:
+        """Raytrace and mark one scan taken from the sensor pose (x, y, yaw) into the change record ``changed``."""
         master = self._master
         if master is None:
             raise ConfigError(f"{self.name}: layer used before match_size")
@@ -400,7 +405,6 @@ class ObstacleLayer:
         if key != self._trig_key:
             angles = scan.angles()
             self._cos, self._sin, self._trig_key = np.cos(angles), np.sin(angles), key
-        changed = self._start_changes()
         keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
         ranges = np.asarray(ranges, dtype=np.float64)
         if self.reference:
@@ -408,36 +412,37 @@ class ObstacleLayer:
                            math.sin(yaw), self._cos, self._sin, ranges, float(scan.range_min_m),
                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                            self.inf_is_invalid, keep, changed)
-            return self._changes()
+            return
         if self._lines.shape[0] != ranges.size:
             self._lines = np.zeros((ranges.size, 4), dtype=np.int64)
         if self._scratch.size != self.grid.size:
             self._scratch = np.zeros(self.grid.size, dtype=np.uint8)
             self._marked = np.zeros(self.grid.size, dtype=np.uint8)
             self._log = np.zeros(self.grid.size, dtype=np.int64)
-        flat = self.grid.reshape(-1)
-        words = flat[:flat.size - flat.size % 8].view(np.uint64)
-        _raytrace_scan_fast(self.grid, words, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
+        _raytrace_scan_fast(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
                             math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                             self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
                             *(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
                             self.hidden_mask is not None)
-        return self._changes()
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
         """Set FREE the cells under the footprint at the robot pose (costmap_2d ``setConvexPolygonCost``).
 
         As costmap_2d, nothing is cleared when a footprint vertex lies off the grid.
         """
-        master = self._master
-        if master is None or self.footprint is None:
+        if self._master is None or self.footprint is None:
             return NO_BOUNDS
-        changed = self._start_changes()
+        self._clear_footprint(robot, self._start_changes())
+        return self._changes()
+
+    def _clear_footprint(self, robot: Pose, changed: np.ndarray) -> None:
+        """``clear_footprint`` into the change record ``changed`` (the layer has a master and a footprint)."""
+        master = self._master
+        assert master is not None and self.footprint is not None
         _clear_polygon(self.grid, self.footprint.vertices, robot.x, robot.y, robot.yaw, master.origin_x,
                        master.origin_y, master.resolution, changed)
-        return self._changes()
 
     def clear_outside(self, robot: Pose, reset_distance_m: float) -> CellBounds:
         """Reset every cell outside the square of side ``reset_distance_m`` centred on the robot to unknown.
@@ -467,12 +472,17 @@ class ObstacleLayer:
         out = bounds.union(self._pending)
         self._changed_boxes = [] if self._pending.empty else [np.array([self._pending], dtype=np.int64)]
         self._pending = NO_BOUNDS
+        clear = self.footprint_clearing_enabled and self._master is not None and self.footprint is not None
+        if scan is None and not clear:
+            return out
+        # one change record for the scan and the footprint: each tile's window covers the changes of both
+        changed = self._start_changes()
         if scan is not None:
             origin = getattr(scan, "origin", None) or robot
-            out = out.union(self.mark_and_clear(scan, origin.x, origin.y, origin.yaw))
-        if self.footprint_clearing_enabled:
-            out = out.union(self.clear_footprint(robot))
-        return out
+            self._sense(scan, origin.x, origin.y, origin.yaw, changed)
+        if clear:
+            self._clear_footprint(robot, changed)
+        return out.union(self._changes())
 
     def update_costs(self, master: Costmap2D, bounds: CellBounds) -> None:
         """Combine the sensed cells into the master by maximum (unknown cells never overwrite)."""
@@ -1508,8 +1518,77 @@ def _on_line(cx, cy, x0, y0, x1, y1, end):
     return m == (da // 2 + i * db) // da
 
 
+# odd polynomial t·P(t²) of atan on [0, 1] (least squares on Chebyshev nodes), off by at most 1.8e-6 rad
+_ATAN_COEFFS = (0.9999798340122583, -0.3326554827323519, 0.1936703161404245, -0.11665111632322349,
+                0.0528234878499181, -0.011770499896161399)
+# the bound the candidate beams allow for that error (fifty times it)
+_ATAN_SLACK = 1e-4
+
+
+@nb.njit(cache=True, inline="always")
+def _fast_atan2(y, x):
+    """Return atan2(y, x) within 1.8e-6 rad (``_ATAN_COEFFS``): a few multiplications instead of libm's call."""
+    ax = abs(x)
+    ay = abs(y)
+    if ax == 0.0 and ay == 0.0:
+        return 0.0
+    swap = ay > ax
+    t = ax / ay if swap else ay / ax
+    t2 = t * t
+    c0, c1, c2, c3, c4, c5 = _ATAN_COEFFS
+    a = t * (c0 + t2 * (c1 + t2 * (c2 + t2 * (c3 + t2 * (c4 + t2 * c5)))))
+    if swap:
+        a = 0.5 * math.pi - a
+    if x < 0.0:
+        a = math.pi - a
+    return -a if y < 0.0 else a
+
+
+@nb.njit(cache=True, inline="always")
+def _candidate_beams_exact(ex, ey, yaw, mid_angle, angle_inc, n):
+    """Return the beams (k0, k1) whose lines may hold the cell at (ex, ey) cells from the sensor (libm's functions).
+
+    Every beam when the cell is within 3 cells of the sensor, else the beams within asin(1.5 / d) of its
+    bearing, plus one beam (``_raytrace_scan_fast``); k0 < 0 or k1 >= n wrap in a full-circle scan.
+    """
+    d = math.hypot(ex, ey)
+    if d <= 3.0:
+        return 0, n - 1
+    two_pi = 2.0 * math.pi
+    # bearing relative to the middle beam, in [-pi, pi)
+    rel = math.atan2(ey, ex) - yaw - mid_angle
+    rel -= two_pi * math.floor((rel + math.pi) / two_pi)
+    half = math.asin(min(1.0, 1.5 / d)) / angle_inc + 1.0
+    centre = rel / angle_inc + 0.5 * (n - 1)
+    return int(math.floor(centre - half)), int(math.ceil(centre + half))
+
+
+@nb.njit(cache=True, inline="always")
+def _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n):
+    """Return beams (k0, k1) that include every beam of ``_candidate_beams_exact``, without its libm calls.
+
+    The bearing comes from ``_fast_atan2`` and the range is widened by its error bound; asin(x) is bounded
+    by x / sqrt(1 - x²). Near the bearing's wrap at ±pi, where the two bearings could wrap apart, and near
+    3 cells, the exact range is taken. Extra beams are only tested (``_on_line``), so the cleared cells are
+    the same.
+    """
+    d2 = ex * ex + ey * ey
+    if d2 <= 9.0 + 1e-6:
+        return _candidate_beams_exact(ex, ey, yaw, mid_angle, angle_inc, n)
+    two_pi = 2.0 * math.pi
+    rel = _fast_atan2(ey, ex) - yaw - mid_angle
+    turns = (rel + math.pi) / two_pi
+    frac = turns - math.floor(turns)
+    if frac < 1e-3 or frac > 1.0 - 1e-3:
+        return _candidate_beams_exact(ex, ey, yaw, mid_angle, angle_inc, n)
+    rel -= two_pi * math.floor(turns)
+    half = (1.5 / math.sqrt(d2 - 2.25) + _ATAN_SLACK) / angle_inc + 1.0
+    centre = rel / angle_inc + 0.5 * (n - 1)
+    return int(math.floor(centre - half)), int(math.ceil(centre + half))
+
+
 @nb.njit(cache=True)
-def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
+def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
                         keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
@@ -1528,6 +1607,7 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
     n = ranges.size
     inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
     flat = grid.reshape(-1)
+    words = flat[:flat.size - flat.size % 8].view(np.uint64)
     count = 0
     # the cells this scan marks: a lethal one among them ends lethal whether a beam clears it or not
     marks = np.empty(n, dtype=np.int64)
@@ -1576,18 +1656,7 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
                     continue
                 ex = c + 0.5 - px
                 ey = r + 0.5 - py
-                d = math.hypot(ex, ey)
-                if d <= 3.0:
-                    k0 = 0
-                    k1 = n - 1
-                else:
-                    # bearing relative to the middle beam, in [-pi, pi)
-                    rel = math.atan2(ey, ex) - yaw - mid_angle
-                    rel -= two_pi * math.floor((rel + math.pi) / two_pi)
-                    half = math.asin(min(1.0, 1.5 / d)) / angle_inc + 1.0
-                    centre = rel / angle_inc + 0.5 * (n - 1)
-                    k0 = int(math.floor(centre - half))
-                    k1 = int(math.ceil(centre + half))
+                k0, k1 = _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n)
                 hit = False
                 for kk in range(k0, k1 + 1):
                     k = kk
@@ -1641,19 +1710,53 @@ def _clear_polygon(grid, vertices, x, y, yaw, origin_x, origin_y, res, changed):
             return
         if int((poly[i, 0] - origin_x) / res) >= cols or int((poly[i, 1] - origin_y) / res) >= rows:
             return
-    _set_cells(grid, convex_fill_cells(poly, origin_x, origin_y, res), 0, changed)
+    _fill_convex(grid, outline_cells(poly, origin_x, origin_y, res), 0, changed)
 
 
 @nb.njit(cache=True)
-def _set_cells(grid, cells, value, changed):
-    """Set the (col, row) cells to ``value`` (cells off the grid skipped), growing ``changed``."""
+def _fill_convex(grid, outline, value, changed):
+    """Set ``value`` in the cells ``convex_fill_cells`` gives for an outline (off the grid skipped); grow ``changed``.
+
+    Each column between the outline's leftmost and rightmost cell, from its lowest to its highest outline
+    cell, is visited row by row and only cells of another value are written (most are already free).
+    """
     rows, cols = grid.shape
-    for k in range(cells.shape[0]):
-        c = cells[k, 0]
-        r = cells[k, 1]
-        if c >= 0 and r >= 0 and c < cols and r < rows and grid[r, c] != value:
-            _note(changed, r * cols + c, cols)
-            grid[r, c] = value
+    c_lo = outline[0, 0]
+    c_hi = outline[0, 0]
+    for k in range(outline.shape[0]):
+        c_lo = min(c_lo, outline[k, 0])
+        c_hi = max(c_hi, outline[k, 0])
+    width = c_hi - c_lo + 1
+    lo = np.full(width, np.iinfo(np.int64).max, dtype=np.int64)
+    hi = np.full(width, np.iinfo(np.int64).min, dtype=np.int64)
+    r_lo = np.iinfo(np.int64).max
+    r_hi = np.iinfo(np.int64).min
+    for k in range(outline.shape[0]):
+        i = outline[k, 0] - c_lo
+        r = outline[k, 1]
+        lo[i] = min(lo[i], r)
+        hi[i] = max(hi[i], r)
+        r_lo = min(r_lo, r)
+        r_hi = max(r_hi, r)
+    # the grid's rows in order (a row's cells are contiguous); the cells off the grid skipped
+    i0 = max(0, -c_lo)
+    i1 = min(width, cols - c_lo)
+    for r in range(max(r_lo, 0), min(r_hi + 1, rows)):
+        grow = grid[r]
+        if value == 0 and i1 > i0:
+            # a vectorised look first: the cells under the robot are mostly free already
+            span = grow[c_lo + i0:c_lo + i1]
+            top = span[0]
+            for j in range(span.size):
+                top = max(top, span[j])
+            if top == 0:
+                continue
+        for i in range(i0, i1):
+            if lo[i] <= r and r <= hi[i]:
+                c = c_lo + i
+                if grow[c] != value:
+                    _note(changed, r * cols + c, cols)
+                    grow[c] = value
 
 
 @nb.njit(cache=True)
@@ -1692,27 +1795,51 @@ def shift_grid(grid: np.ndarray, dcol: int, drow: int, fill: int) -> None:
     if not grid.flags.c_contiguous:
         raise ValueError("shift_grid needs a C-contiguous grid")
     # one flat copy moves every row; the cells that wrapped across a row end are refilled
-    _shift_flat(grid.reshape(-1), drow * cols + dcol, fill)
-    for box in entered_strips(grid.shape, dcol, drow):
-        grid[box.row0:box.row1, box.col0:box.col1] = fill
+    k = drow * cols + dcol
+    if k != 0:
+        _move_flat(grid, k)
+    _fill_entered(grid, dcol, drow, fill)
 
 
-def _shift_flat(flat: np.ndarray, k: int, fill: int) -> None:
-    """Set new[i] = old[i + k] in place for a contiguous 1-D array (uncovered cells ``fill``) with one memmove.
+def _move_flat(grid: np.ndarray, k: int) -> None:
+    """Set new[i] = old[i + k] in place over a C-contiguous array read flat, with one memmove (|k| < size).
 
     numpy copies an overlapping source to a temporary first: a fresh grid-sized buffer every shift.
     """
-    n = flat.size
-    if k == 0:
-        return
-    base = flat.ctypes.data
-    size = flat.itemsize
+    base = grid.ctypes.data
+    size = grid.itemsize
+    n = grid.size
     if k > 0:
         ctypes.memmove(base, base + k * size, (n - k) * size)
-        flat[n - k:] = fill
     else:
         ctypes.memmove(base - k * size, base, (n + k) * size)
-        flat[:-k] = fill
+
+
+@nb.njit(cache=True)
+def _fill_entered(grid, dcol, drow, fill):
+    """Set ``fill`` in the cells uncovered by a flat move of (dcol, drow) cells: the flat ends, the entered strips.
+
+    One compiled call for what ``entered_strips`` lists (and the flat move's tail or head, which those
+    strips hold but for the cells that wrapped across a row end).
+    """
+    rows, cols = grid.shape
+    flat = grid.reshape(-1)
+    n = flat.size
+    k = drow * cols + dcol
+    if k > 0:
+        _fill(flat[n - k:], fill)
+    elif k < 0:
+        _fill(flat[:-k], fill)
+    if drow > 0:
+        _fill(flat[max(rows - drow, 0) * cols:], fill)
+    elif drow < 0:
+        _fill(flat[:min(-drow, rows) * cols], fill)
+    if dcol > 0:
+        for r in range(rows):
+            _fill(grid[r, max(cols - dcol, 0):], fill)
+    elif dcol < 0:
+        for r in range(rows):
+            _fill(grid[r, :min(-dcol, cols)], fill)
 
 
 def entered_strips(shape: tuple[int, int], dcol: int, drow: int) -> list[CellBounds]:
