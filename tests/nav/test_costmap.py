@@ -621,9 +621,33 @@ def test_footprint_clearing_frees_exactly_the_convex_fill_cells(seed, x, y, yaw,
                     [min(want_changed[0], c), min(want_changed[1], r), max(want_changed[2], c),
                      max(want_changed[3], r)])
     tile = max(shape) + 1  # one tile: its window is the union of the changed cells
-    changed = np.array([tile, 1, 1 << 62, 1 << 62, -1, -1], dtype=np.int64)
+    changed = costmap._new_change_record(shape[0], shape[1], tile)
     costmap._clear_polygon(grid, vertices, x, y, yaw, 0.0, 0.0, res, changed)
     np.testing.assert_array_equal(grid, want)
-    assert (changed[4] < 0) == (want_changed[2] < 0)
-    if want_changed[2] >= 0:
-        assert changed[2:].tolist() == want_changed.tolist()
+    hit = costmap._hit_tiles(changed)
+    if want_changed[2] < 0:
+        assert hit.shape == (0, 4)
+    else:
+        assert hit.tolist() == [[want_changed[0], want_changed[1], want_changed[2] + 1, want_changed[3] + 1]]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), tile=st.integers(1, 9), rounds=st.integers(1, 3))
+def test_a_change_record_lists_each_changed_tile_s_window_and_resets_to_unchanged(seed, tile, rounds) -> None:
+    rng = np.random.default_rng(seed)
+    rows, cols = int(rng.integers(1, 30)), int(rng.integers(1, 30))
+    changed = costmap._new_change_record(rows, cols, tile)
+    fresh = changed.copy()
+    for _ in range(rounds):
+        cells = rng.integers(0, rows * cols, int(rng.integers(0, 40)))
+        for idx in cells:
+            costmap._note(changed, int(idx), cols)
+        want = {}
+        for idx in cells:
+            r, c = divmod(int(idx), cols)
+            key = (r // tile) * -(-cols // tile) + c // tile
+            c0, r0, c1, r1 = want.get(key, (c, r, c + 1, r + 1))
+            want[key] = (min(c0, c), min(r0, r), max(c1, c + 1), max(r1, r + 1))
+        assert costmap._hit_tiles(changed).tolist() == [list(want[k]) for k in sorted(want)]
+        costmap._reset_tiles(changed)
+        np.testing.assert_array_equal(changed[:4 + 4 * int(changed[2])], fresh[:4 + 4 * int(fresh[2])])

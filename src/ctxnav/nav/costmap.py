@@ -338,7 +338,8 @@ class ObstacleLayer:
         self._trig_key: tuple[int, float, float] | None = None
         self._cos = np.zeros(0)
         self._sin = np.zeros(0)
-        self._changed = np.zeros(2, dtype=np.int64)
+        self._changed = np.zeros(0, dtype=np.int64)  # the change record of the bounds pass (_new_change_record)
+        self._changed_key: tuple[int, int, int] | None = None  # its (rows, cols, tile)
         self._pending = NO_BOUNDS
         # changes are tracked per square tile of this many cells, so that scattered changes stay small windows
         self.tile_cells = 32
@@ -366,16 +367,14 @@ class ObstacleLayer:
         self._pending = NO_BOUNDS
 
     def _start_changes(self) -> np.ndarray:
-        rows, cols = self.grid.shape
-        t = self.tile_cells
-        tx = -(-cols // t)
-        ty = -(-rows // t)
-        changed = self._changed
-        if changed.size != 2 + 4 * tx * ty or changed[0] != t:
-            changed = self._changed = np.zeros(2 + 4 * tx * ty, dtype=np.int64)
-            changed[0], changed[1] = t, tx
-        _reset_tiles(changed)
-        return changed
+        """Return the layer's change record (``_new_change_record``) with every tile unchanged."""
+        key = (*self.grid.shape, self.tile_cells)
+        if key != self._changed_key:
+            self._changed = _new_change_record(*key)
+            self._changed_key = key
+        else:
+            _reset_tiles(self._changed)
+        return self._changed
 
     @property
     def changed_windows(self) -> list[CellBounds]:
@@ -653,32 +652,48 @@ def _leaving_runs(grid, col0, row0, col1, row1, along_rows, gap):
     return out[:k].copy()
 
 
+def _new_change_record(rows: int, cols: int, tile: int) -> np.ndarray:
+    """Return a change record of a grid of ``rows`` × ``cols`` cells in square tiles of ``tile`` cells, all unchanged.
+
+    int64 ``[tile, tiles_x, tiles, touched, (cmin, rmin, cmax, rmax) per tile, touched tile indices]``:
+    ``_note`` grows a tile's window (cmax < 0: unchanged) and lists the tile when it first changes, so that
+    resetting and listing the changed tiles visit only those (the global costmap has 40 000 tiles).
+    """
+    tx = -(-cols // tile)
+    n = tx * -(-rows // tile)
+    changed = np.empty(4 + 5 * n, dtype=np.int64)
+    changed[0], changed[1], changed[2], changed[3] = tile, tx, n, 0
+    boxes = changed[4:4 + 4 * n].reshape(n, 4)
+    boxes[:, :2] = 1 << 62
+    boxes[:, 2:] = -1
+    return changed
+
+
 @nb.njit(cache=True)
 def _reset_tiles(changed):
-    """Mark every tile of a change record ``[tile, tiles_x, (c0, r0, c1, r1) per tile]`` unchanged."""
-    for k in range(2, changed.size, 4):
+    """Mark every tile of a change record (``_new_change_record``) unchanged: those it lists as touched."""
+    n = changed[2]
+    for i in range(changed[3]):
+        k = 4 + 4 * changed[4 + 4 * n + i]
         changed[k] = 1 << 62
         changed[k + 1] = 1 << 62
         changed[k + 2] = -1
         changed[k + 3] = -1
+    changed[3] = 0
 
 
 @nb.njit(cache=True)
 def _hit_tiles(changed):
     """Return the half-open windows (c0, r0, c1, r1) of the changed tiles of a change record, in tile order."""
-    n = 0
-    for k in range(2, changed.size, 4):
-        if changed[k + 2] >= 0:
-            n += 1
-    out = np.empty((n, 4), dtype=np.int64)
-    i = 0
-    for k in range(2, changed.size, 4):
-        if changed[k + 2] >= 0:
-            out[i, 0] = changed[k]
-            out[i, 1] = changed[k + 1]
-            out[i, 2] = changed[k + 2] + 1
-            out[i, 3] = changed[k + 3] + 1
-            i += 1
+    n = changed[2]
+    tiles = np.sort(changed[4 + 4 * n:4 + 4 * n + changed[3]])
+    out = np.empty((tiles.size, 4), dtype=np.int64)
+    for i in range(tiles.size):
+        k = 4 + 4 * tiles[i]
+        out[i, 0] = changed[k]
+        out[i, 1] = changed[k + 1]
+        out[i, 2] = changed[k + 2] + 1
+        out[i, 3] = changed[k + 3] + 1
     return out
 
 
@@ -1313,12 +1328,16 @@ _NO_RETURN_EPS = 1e-4  # costmap_2d's laserScanValidInfCallback puts +inf return
 def _note(changed, idx, cols):
     """Grow the changed window of the cell's tile by the cell at flat index ``idx``.
 
-    ``changed``: tile side, tiles per row, then (cmin, rmin, cmax, rmax) per tile (cmax < 0: unchanged).
+    ``changed``: a change record (``_new_change_record``); a tile changed for the first time is listed.
     """
     r = idx // cols
     c = idx - r * cols
     t = changed[0]
-    k = 2 + 4 * ((r // t) * changed[1] + c // t)
+    tile = (r // t) * changed[1] + c // t
+    k = 4 + 4 * tile
+    if changed[k + 2] < 0:
+        changed[4 + 4 * changed[2] + changed[3]] = tile
+        changed[3] += 1
     changed[k] = min(changed[k], c)
     changed[k + 1] = min(changed[k + 1], r)
     changed[k + 2] = max(changed[k + 2], c)
@@ -1587,6 +1606,32 @@ def _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n):
     return int(math.floor(centre - half)), int(math.ceil(centre + half))
 
 
+@nb.njit(cache=True, inline="always")
+def _beam_clears(c, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0, keep_dist, cos_yaw, sin_yaw, cos_a,
+                 sin_a):
+    """Return whether cell (c, r) of value ``v`` is on a valid beam's line that clears it (``_raytrace_scan_fast``)."""
+    ex = c + 0.5 - px
+    ey = r + 0.5 - py
+    k0, k1 = _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n)
+    for kk in range(k0, k1 + 1):
+        k = kk
+        if k < 0 or k >= n:
+            # a full-circle scan wraps around
+            k = kk % n
+            if abs(angle_inc * n - 2.0 * math.pi) > 1e-6:
+                continue
+        if lines[k, 3] == 0:
+            continue
+        if _on_line(c, r, x0, y0, lines[k, 0], lines[k, 1], lines[k, 2]):
+            if keep_dist >= 0.0 and v == 254:
+                ux = cos_yaw * cos_a[k] - sin_yaw * sin_a[k]
+                uy = sin_yaw * cos_a[k] + cos_yaw * sin_a[k]
+                if abs(ex * uy - ey * ux) > keep_dist:
+                    continue
+            return True
+    return False
+
+
 @nb.njit(cache=True)
 def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
@@ -1629,58 +1674,34 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         r_hi = min(rows, y0 + reach + 1)
         c_lo = max(0, x0 - reach)
         c_hi = min(cols, x0 + reach + 1)
-        two_pi = 2.0 * math.pi
         mid_angle = angle_min + 0.5 * (n - 1) * angle_inc
-        # occupied cells are few: find them eight bytes at a time
-        w_lo = (r_lo * cols) // 8
-        w_hi = min((r_hi * cols + 7) // 8, words.size)
-        tail_lo = words.size * 8
-        for w in range(w_lo, w_hi + 1):
-            if w < w_hi:
-                if words[w] == 0:
-                    continue
-                b_lo = w * 8
-                b_hi = b_lo + 8
-            elif tail_lo < flat.size:
-                b_lo = tail_lo
-                b_hi = flat.size
-            else:
-                continue
-            for idx in range(b_lo, b_hi):
-                v = flat[idx]
-                if v == 0 or (v == 254 and marked[idx] != 0):
-                    continue
-                r = idx // cols
-                c = idx - r * cols
-                if r < r_lo or r >= r_hi or c < c_lo or c >= c_hi:
-                    continue
-                ex = c + 0.5 - px
-                ey = r + 0.5 - py
-                k0, k1 = _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n)
-                hit = False
-                for kk in range(k0, k1 + 1):
-                    k = kk
-                    if k < 0 or k >= n:
-                        # a full-circle scan wraps around
-                        k = kk % n
-                        if abs(angle_inc * n - two_pi) > 1e-6:
-                            continue
-                    if lines[k, 3] == 0:
+        # occupied cells are few: find them eight bytes at a time, row by row within reach of the sensor (in
+        # flat order, as the whole band was scanned before); the bytes past the last whole word one by one
+        n_words = words.size
+        for r in range(r_lo, r_hi):
+            a = r * cols + c_lo
+            b = r * cols + c_hi
+            w = a // 8
+            while w * 8 < b:
+                if w < n_words:
+                    if words[w] == 0:
+                        w += 1
                         continue
-                    if _on_line(c, r, x0, y0, lines[k, 0], lines[k, 1], lines[k, 2]):
-                        if keep_dist >= 0.0 and v == 254:
-                            ux = cos_yaw * cos_a[k] - sin_yaw * sin_a[k]
-                            uy = sin_yaw * cos_a[k] + cos_yaw * sin_a[k]
-                            if abs(ex * uy - ey * ux) > keep_dist:
-                                continue
-                        hit = True
-                        break
-                if hit:
-                    idx = r * cols + c
-                    scratch[idx] = v
-                    log[count] = idx
-                    count += 1
-                    flat[idx] = 0
+                    i_hi = min(w * 8 + 8, b)
+                else:
+                    i_hi = b
+                i_lo = max(w * 8, a)
+                w += 1
+                for idx in range(i_lo, i_hi):
+                    v = flat[idx]
+                    if v == 0 or (v == 254 and marked[idx] != 0):
+                        continue
+                    if _beam_clears(idx - r * cols, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0,
+                                    keep_dist, cos_yaw, sin_yaw, cos_a, sin_a):
+                        scratch[idx] = v
+                        log[count] = idx
+                        count += 1
+                        flat[idx] = 0
     for i in range(n):
         idx = marks[i]
         if idx < 0:
