@@ -651,3 +651,24 @@ def test_a_change_record_lists_each_changed_tile_s_window_and_resets_to_unchange
         assert costmap._hit_tiles(changed).tolist() == [list(want[k]) for k in sorted(want)]
         costmap._reset_tiles(changed)
         np.testing.assert_array_equal(changed[:4 + 4 * int(changed[2])], fresh[:4 + 4 * int(fresh[2])])
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), dcol=st.integers(-40, 40), drow=st.integers(-40, 40),
+       density=st.floats(0.0, 0.2), gap=st.integers(1, 9))
+def test_the_compiled_move_windows_equal_the_strips_and_runs_they_replace(seed, dcol, drow, density, gap) -> None:
+    from ctxnav.nav.costmap import _entered_windows, _leaving_runs, _leaving_windows, entered_strips
+
+    rng = np.random.default_rng(seed)
+    rows, cols = 23, 31
+    grid = np.where(rng.random((rows, cols)) < density, LETHAL, 0).astype(np.uint8)
+    assert _entered_windows(rows, cols, dcol, drow).tolist() == [list(b) for b in entered_strips((rows, cols), dcol,
+                                                                                                   drow)]
+    want = []
+    for strip in entered_strips((rows, cols), -dcol, -drow):
+        for c0, r0, c1, r1 in _leaving_runs(grid, *strip, strip.col1 - strip.col0 < cols, gap).tolist():
+            moved = CellBounds(c0, r0, c1, r1).shifted(-dcol, -drow)
+            a0 = min(max(moved.col0, 0), cols - 1)
+            b0 = min(max(moved.row0, 0), rows - 1)
+            want.append([a0, b0, max(min(moved.col1, cols), a0 + 1), max(min(moved.row1, rows), b0 + 1)])
+    assert _leaving_windows(grid, dcol, drow, gap).tolist() == want

@@ -670,6 +670,55 @@ def _new_change_record(rows: int, cols: int, tile: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def _entered_windows(rows, cols, dcol, drow):
+    """Return ``entered_strips`` as windows (k, 4) of (col0, row0, col1, row1)."""
+    out = np.empty((2, 4), dtype=np.int64)
+    k = 0
+    if drow > 0:
+        out[k] = (0, max(rows - drow, 0), cols, rows)
+        k += 1
+    elif drow < 0:
+        out[k] = (0, 0, cols, min(-drow, rows))
+        k += 1
+    if dcol > 0:
+        out[k] = (max(cols - dcol, 0), 0, cols, rows)
+        k += 1
+    elif dcol < 0:
+        out[k] = (0, 0, min(-dcol, cols), rows)
+        k += 1
+    return out[:k].copy()
+
+
+@nb.njit(cache=True)
+def _leaving_windows(grid, dcol, drow, gap):
+    """Return the windows (k, 4) next to the lethal cells of ``grid`` that a move by (dcol, drow) cells drops.
+
+    The runs of ``_leaving_runs`` along each edge the cells leave across, moved to the new cell
+    coordinates and clamped to at least one cell inside the grid (``LayeredCostmap.move_origin``).
+    """
+    rows, cols = grid.shape
+    strips = _entered_windows(rows, cols, -dcol, -drow)
+    n = 0
+    parts = [np.empty((0, 4), dtype=np.int64) for _ in range(strips.shape[0])]
+    for i in range(strips.shape[0]):
+        c0, r0, c1, r1 = strips[i, 0], strips[i, 1], strips[i, 2], strips[i, 3]
+        parts[i] = _leaving_runs(grid, c0, r0, c1, r1, c1 - c0 < cols, gap)
+        n += parts[i].shape[0]
+    out = np.empty((n, 4), dtype=np.int64)
+    k = 0
+    for part in parts:
+        for j in range(part.shape[0]):
+            c0 = min(max(part[j, 0] - dcol, 0), cols - 1)
+            r0 = min(max(part[j, 1] - drow, 0), rows - 1)
+            out[k, 0] = c0
+            out[k, 1] = r0
+            out[k, 2] = max(min(part[j, 2] - dcol, cols), c0 + 1)
+            out[k, 3] = max(min(part[j, 3] - drow, rows), r0 + 1)
+            k += 1
+    return out
+
+
+@nb.njit(cache=True)
 def _reset_tiles(changed):
     """Mark every tile of a change record (``_new_change_record``) unchanged: those it lists as touched."""
     n = changed[2]
@@ -830,6 +879,7 @@ class LayeredCostmap:
         for layer in self.layers:
             layer.match_size(master)
         self._inflation = tuple(layer for layer in self.layers if isinstance(layer, InflationLayer))
+        self._obstacles = tuple(layer for layer in self.layers if isinstance(layer, ObstacleLayer))
         self._grow = max((layer.cell_radius for layer in self._inflation), default=0)
         static_inflation = next((x for x in self._inflation if x._static is not None), None)
         for layer in self.layers:
@@ -839,8 +889,9 @@ class LayeredCostmap:
                     # cells under static lethal cells: the master reads 254 there whatever this layer holds
                     layer.hidden_mask = static_inflation.static_mask
         self._full_pending = True
-        self._extra: list[CellBounds] = []  # changed cells: recomputed with their inflation radius around
-        self._exact: list[CellBounds] = []  # cells to compute, their neighbours unchanged
+        # windows (k, 4) of (col0, row0, col1, row1), arrays rather than objects: they are built every move
+        self._extra: list[np.ndarray] = []  # changed cells: recomputed with their inflation radius around
+        self._exact: list[np.ndarray] = []  # cells to compute, their neighbours unchanged
         self._pending = _NO_WINDOWS  # merged windows (col0, row0, col1, row1) of the next costs pass
         self._last_windows = _NO_WINDOWS
         kinds = [type(layer) for layer in self.layers]
@@ -863,7 +914,7 @@ class LayeredCostmap:
     def add_changed(self, bounds: CellBounds) -> None:
         """Recompute the cells around ``bounds`` at the next update (a layer changed outside a bounds pass)."""
         if not bounds.empty:
-            self._extra.append(bounds)
+            self._extra.append(np.array([bounds], dtype=np.int64))
 
     def move_origin(self, origin_x: float, origin_y: float, dcol: int, drow: int) -> None:
         """Move the master origin by (dcol, drow) cells to (origin_x, origin_y) and tell the layers.
@@ -874,44 +925,34 @@ class LayeredCostmap:
         obstacle-layer lethal cells left the window across it.
         """
         master = self.master
-        rows, cols = master.costs.shape
-        # the lethal obstacle cells about to leave, as runs along the edge they leave across (old cell coordinates)
-        left: list[CellBounds] = []
-        for layer in self.layers:
-            if isinstance(layer, ObstacleLayer):
-                for strip in entered_strips((rows, cols), -dcol, -drow):
-                    left.extend(CellBounds(*row) for row in _leaving_runs(
-                        layer.grid, *strip, strip.col1 - strip.col0 < cols, 2 * self._grow + 1).tolist())
+        # the cells next to where lethal obstacle cells leave, in the new cell coordinates
+        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1) for layer in self._obstacles]
         master.origin_x = origin_x
         master.origin_y = origin_y
-        pending = [CellBounds(*row) for row in self._pending.tolist()]
+        pending = self._pending
         self._pending = _NO_WINDOWS
         shift_grid(master.costs, dcol, drow, self.default_value)
         for layer in self.layers:
             layer.update_origin(master, dcol, drow)
-        # windows from before the move, in the new cell coordinates (clipped later)
-        self._extra = [b.shifted(-dcol, -drow) for b in self._extra + pending]
-        self._exact = [b.shifted(-dcol, -drow) for b in self._exact]
-        self._exact += entered_strips((rows, cols), dcol, drow)
-        for strip in left:
-            # the cells next to where the obstacles left; grown by the inflation radius in the bounds pass
-            moved = strip.shifted(-dcol, -drow)
-            c0 = min(max(moved.col0, 0), cols - 1)
-            r0 = min(max(moved.row0, 0), rows - 1)
-            c1 = max(min(moved.col1, cols), c0 + 1)
-            r1 = max(min(moved.row1, rows), r0 + 1)
-            self._extra.append(CellBounds(c0, r0, c1, r1))
+        # windows from before the move, in the new cell coordinates (clipped later; an empty one stays empty)
+        offset = np.array([-dcol, -drow, -dcol, -drow], dtype=np.int64)
+        self._extra = [b + offset for b in self._extra]
+        if pending.shape[0]:
+            self._extra.append(pending + offset)
+        self._exact = [b + offset for b in self._exact]
+        self._exact.append(_entered_windows(*master.costs.shape, dcol, drow))
+        # grown by the inflation radius in the bounds pass
+        self._extra += [w for w in left if w.shape[0]]
 
     def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
         """Run the bounds pass (the layers take the scan), add its windows to the pending ones; return their union."""
         master = self.master
-        boxes = self._extra
+        # windows as (k, 4) arrays, in the order of the layers (no per-window objects on this path)
+        parts = self._extra
         self._extra = []
         if self._full_pending:
-            boxes.append(CellBounds.full(master))
+            parts.append(np.array([CellBounds.full(master)], dtype=np.int64))
             self._full_pending = False
-        # windows as (k, 4) arrays, in the order of the layers (no per-window objects on this path)
-        parts = [np.array(boxes, dtype=np.int64).reshape(-1, 4)] if boxes else []
         for layer in self.layers:
             if isinstance(layer, InflationLayer):
                 continue
@@ -926,10 +967,9 @@ class LayeredCostmap:
             elif not changed.empty:
                 parts.append(np.array([changed], dtype=np.int64))
         grown = _grown_boxes(np.concatenate(parts) if parts else _NO_WINDOWS, self._grow)
-        exact = np.array(self._exact, dtype=np.int64).reshape(-1, 4)
+        self._pending = _merge_windows(np.concatenate((grown, *self._exact, self._pending)), master.size_x,
+                                       master.size_y, self._grow)
         self._exact = []
-        self._pending = _merge_windows(np.concatenate((grown, exact, self._pending)), master.size_x, master.size_y,
-                                       self._grow)
         return CellBounds(*_boxes_union(self._pending)) if self._pending.shape[0] else NO_BOUNDS
 
     def update_costs(self) -> CellBounds:
