@@ -573,3 +573,102 @@ def test_the_static_mask_is_the_map_s_lethal_cells_under_the_window_wherever_it_
         inside = (rows >= 0) & (rows < 40) & (cols >= 0) & (cols < 30)
         want[inside] = lethal[np.clip(rows, 0, 39), np.clip(cols, 0, 29)][inside]
         np.testing.assert_array_equal(mask[m_r:m_r + 12, m_c:m_c + 16], want)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(ex=st.floats(-600.0, 600.0), ey=st.floats(-600.0, 600.0), yaw=st.floats(-20.0, 20.0),
+       beams=st.sampled_from([(720, 1.5 * math.pi), (360, 2.0 * math.pi), (1081, math.pi), (7, 0.2)]))
+def test_the_raytrace_s_fast_candidate_beams_hold_the_exact_ones(ex, ey, yaw, beams) -> None:
+    n, fov = beams
+    inc = fov / n
+    mid = -0.5 * fov + 0.5 * (n - 1) * inc
+    k0, k1 = costmap._candidate_beams(ex, ey, yaw, mid, inc, n)
+    e0, e1 = costmap._candidate_beams_exact(ex, ey, yaw, mid, inc, n)
+    assert k0 <= e0 and k1 >= e1
+    # and not many more: the error bound widens the range by a fraction of a beam
+    assert (k1 - k0) - (e1 - e0) <= 2 + 0.1 * (e1 - e0)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(y=st.floats(-1e4, 1e4), x=st.floats(-1e4, 1e4))
+def test_fast_atan2_is_within_its_error_bound(y, x) -> None:
+    # the raytrace asks only off the sensor's cell (x = y = 0 never); on the negative x axis both ends of (-pi, pi]
+    err = abs(costmap._fast_atan2(y, x) - math.atan2(y, x))
+    assert (x == 0.0 and y == 0.0) or err <= 2e-6 or abs(err - 2.0 * math.pi) <= 2e-6
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), x=st.floats(-0.5, 3.0), y=st.floats(-0.5, 3.0), yaw=st.floats(-4.0, 4.0),
+       res=st.sampled_from([0.01, 0.03, 0.05]), density=st.sampled_from([0.0, 0.002, 0.3]))
+def test_footprint_clearing_frees_exactly_the_convex_fill_cells(seed, x, y, yaw, res, density) -> None:
+    from ctxnav.world.footprint import convex_fill_cells, transform_polygon
+    from ctxnav.world.robot import default_robot
+
+    vertices = np.ascontiguousarray(default_robot().polygon.padded(0.01).vertices)
+    rng = np.random.default_rng(seed)
+    shape = (int(2.5 / res), int(3.0 / res))
+    grid = np.where(rng.random(shape) < density, LETHAL, 0).astype(np.uint8)
+    want = grid.copy()
+    want_changed = np.array([-1, -1, -1, -1])  # cmin, rmin, cmax, rmax over the cells that change
+    poly = transform_polygon(vertices, x, y, yaw)
+    on_grid = all(px >= 0.0 and py >= 0.0 and int(px / res) < shape[1] and int(py / res) < shape[0]
+                  for px, py in poly)
+    if on_grid:
+        for c, r in convex_fill_cells(poly, 0.0, 0.0, res):
+            if 0 <= r < shape[0] and 0 <= c < shape[1] and want[r, c] != 0:
+                want[r, c] = 0
+                want_changed = np.array([c, r, c, r]) if want_changed[2] < 0 else np.array(
+                    [min(want_changed[0], c), min(want_changed[1], r), max(want_changed[2], c),
+                     max(want_changed[3], r)])
+    tile = max(shape) + 1  # one tile: its window is the union of the changed cells
+    changed = costmap._new_change_record(shape[0], shape[1], tile)
+    costmap._clear_polygon(grid, vertices, x, y, yaw, 0.0, 0.0, res, changed)
+    np.testing.assert_array_equal(grid, want)
+    hit = costmap._hit_tiles(changed)
+    if want_changed[2] < 0:
+        assert hit.shape == (0, 4)
+    else:
+        assert hit.tolist() == [[want_changed[0], want_changed[1], want_changed[2] + 1, want_changed[3] + 1]]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), tile=st.integers(1, 9), rounds=st.integers(1, 3))
+def test_a_change_record_lists_each_changed_tile_s_window_and_resets_to_unchanged(seed, tile, rounds) -> None:
+    rng = np.random.default_rng(seed)
+    rows, cols = int(rng.integers(1, 30)), int(rng.integers(1, 30))
+    changed = costmap._new_change_record(rows, cols, tile)
+    fresh = changed.copy()
+    for _ in range(rounds):
+        cells = rng.integers(0, rows * cols, int(rng.integers(0, 40)))
+        for idx in cells:
+            costmap._note(changed, int(idx), cols)
+        want = {}
+        for idx in cells:
+            r, c = divmod(int(idx), cols)
+            key = (r // tile) * -(-cols // tile) + c // tile
+            c0, r0, c1, r1 = want.get(key, (c, r, c + 1, r + 1))
+            want[key] = (min(c0, c), min(r0, r), max(c1, c + 1), max(r1, r + 1))
+        assert costmap._hit_tiles(changed).tolist() == [list(want[k]) for k in sorted(want)]
+        costmap._reset_tiles(changed)
+        np.testing.assert_array_equal(changed[:4 + 4 * int(changed[2])], fresh[:4 + 4 * int(fresh[2])])
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), dcol=st.integers(-40, 40), drow=st.integers(-40, 40),
+       density=st.floats(0.0, 0.2), gap=st.integers(1, 9))
+def test_the_compiled_move_windows_equal_the_strips_and_runs_they_replace(seed, dcol, drow, density, gap) -> None:
+    from ctxnav.nav.costmap import _entered_windows, _leaving_runs, _leaving_windows, entered_strips
+
+    rng = np.random.default_rng(seed)
+    rows, cols = 23, 31
+    grid = np.where(rng.random((rows, cols)) < density, LETHAL, 0).astype(np.uint8)
+    assert _entered_windows(rows, cols, dcol, drow).tolist() == [list(b) for b in entered_strips((rows, cols), dcol,
+                                                                                                   drow)]
+    want = []
+    for strip in entered_strips((rows, cols), -dcol, -drow):
+        for c0, r0, c1, r1 in _leaving_runs(grid, *strip, strip.col1 - strip.col0 < cols, gap).tolist():
+            moved = CellBounds(c0, r0, c1, r1).shifted(-dcol, -drow)
+            a0 = min(max(moved.col0, 0), cols - 1)
+            b0 = min(max(moved.row0, 0), rows - 1)
+            want.append([a0, b0, max(min(moved.col1, cols), a0 + 1), max(min(moved.row1, rows), b0 + 1)])
+    assert _leaving_windows(grid, dcol, drow, gap).tolist() == want

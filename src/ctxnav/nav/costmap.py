@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ctxnav.nav.errors import ConfigError
 from ctxnav.sim.lidar import Scan
 from ctxnav.validation import first_error
-from ctxnav.world.footprint import Footprint, convex_fill_cells, transform_polygon
+from ctxnav.world.footprint import Footprint, outline_cells, transform_polygon
 from ctxnav.world.geometry import Pose
 from ctxnav.world.occupancy import UNKNOWN, OccupancyMap
 
@@ -338,7 +338,8 @@ class ObstacleLayer:
         self._trig_key: tuple[int, float, float] | None = None
         self._cos = np.zeros(0)
         self._sin = np.zeros(0)
-        self._changed = np.zeros(2, dtype=np.int64)
+        self._changed = np.zeros(0, dtype=np.int64)  # the change record of the bounds pass (_new_change_record)
+        self._changed_key: tuple[int, int, int] | None = None  # its (rows, cols, tile)
         self._pending = NO_BOUNDS
         # changes are tracked per square tile of this many cells, so that scattered changes stay small windows
         self.tile_cells = 32
@@ -366,16 +367,14 @@ class ObstacleLayer:
         self._pending = NO_BOUNDS
 
     def _start_changes(self) -> np.ndarray:
-        rows, cols = self.grid.shape
-        t = self.tile_cells
-        tx = -(-cols // t)
-        ty = -(-rows // t)
-        changed = self._changed
-        if changed.size != 2 + 4 * tx * ty or changed[0] != t:
-            changed = self._changed = np.zeros(2 + 4 * tx * ty, dtype=np.int64)
-            changed[0], changed[1] = t, tx
-        _reset_tiles(changed)
-        return changed
+        """Return the layer's change record (``_new_change_record``) with every tile unchanged."""
+        key = (*self.grid.shape, self.tile_cells)
+        if key != self._changed_key:
+            self._changed = _new_change_record(*key)
+            self._changed_key = key
+        else:
+            _reset_tiles(self._changed)
+        return self._changed
 
     @property
     def changed_windows(self) -> list[CellBounds]:
@@ -392,6 +391,11 @@ class ObstacleLayer:
 
     def mark_and_clear(self, scan: Scan, x: float, y: float, yaw: float) -> CellBounds:
         """Raytrace and mark one scan taken from the sensor pose (x, y, yaw); return the changed cells."""
+        self._sense(scan, x, y, yaw, self._start_changes())
+        return self._changes()
+
+    def _sense(self, scan: Scan, x: float, y: float, yaw: float, changed: np.ndarray) -> None:
+        """Raytrace and mark one scan taken from the sensor pose (x, y, yaw) into the change record ``changed``."""
         master = self._master
         if master is None:
             raise ConfigError(f"{self.name}: layer used before match_size")
@@ -400,7 +404,6 @@ class ObstacleLayer:
         if key != self._trig_key:
             angles = scan.angles()
             self._cos, self._sin, self._trig_key = np.cos(angles), np.sin(angles), key
-        changed = self._start_changes()
         keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
         ranges = np.asarray(ranges, dtype=np.float64)
         if self.reference:
@@ -408,36 +411,37 @@ class ObstacleLayer:
                            math.sin(yaw), self._cos, self._sin, ranges, float(scan.range_min_m),
                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                            self.inf_is_invalid, keep, changed)
-            return self._changes()
+            return
         if self._lines.shape[0] != ranges.size:
             self._lines = np.zeros((ranges.size, 4), dtype=np.int64)
         if self._scratch.size != self.grid.size:
             self._scratch = np.zeros(self.grid.size, dtype=np.uint8)
             self._marked = np.zeros(self.grid.size, dtype=np.uint8)
             self._log = np.zeros(self.grid.size, dtype=np.int64)
-        flat = self.grid.reshape(-1)
-        words = flat[:flat.size - flat.size % 8].view(np.uint64)
-        _raytrace_scan_fast(self.grid, words, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
+        _raytrace_scan_fast(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
                             math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                             self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
                             *(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
                             self.hidden_mask is not None)
-        return self._changes()
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
         """Set FREE the cells under the footprint at the robot pose (costmap_2d ``setConvexPolygonCost``).
 
         As costmap_2d, nothing is cleared when a footprint vertex lies off the grid.
         """
-        master = self._master
-        if master is None or self.footprint is None:
+        if self._master is None or self.footprint is None:
             return NO_BOUNDS
-        changed = self._start_changes()
+        self._clear_footprint(robot, self._start_changes())
+        return self._changes()
+
+    def _clear_footprint(self, robot: Pose, changed: np.ndarray) -> None:
+        """``clear_footprint`` into the change record ``changed`` (the layer has a master and a footprint)."""
+        master = self._master
+        assert master is not None and self.footprint is not None
         _clear_polygon(self.grid, self.footprint.vertices, robot.x, robot.y, robot.yaw, master.origin_x,
                        master.origin_y, master.resolution, changed)
-        return self._changes()
 
     def clear_outside(self, robot: Pose, reset_distance_m: float) -> CellBounds:
         """Reset every cell outside the square of side ``reset_distance_m`` centred on the robot to unknown.
@@ -467,12 +471,17 @@ class ObstacleLayer:
         out = bounds.union(self._pending)
         self._changed_boxes = [] if self._pending.empty else [np.array([self._pending], dtype=np.int64)]
         self._pending = NO_BOUNDS
+        clear = self.footprint_clearing_enabled and self._master is not None and self.footprint is not None
+        if scan is None and not clear:
+            return out
+        # one change record for the scan and the footprint: each tile's window covers the changes of both
+        changed = self._start_changes()
         if scan is not None:
             origin = getattr(scan, "origin", None) or robot
-            out = out.union(self.mark_and_clear(scan, origin.x, origin.y, origin.yaw))
-        if self.footprint_clearing_enabled:
-            out = out.union(self.clear_footprint(robot))
-        return out
+            self._sense(scan, origin.x, origin.y, origin.yaw, changed)
+        if clear:
+            self._clear_footprint(robot, changed)
+        return out.union(self._changes())
 
     def update_costs(self, master: Costmap2D, bounds: CellBounds) -> None:
         """Combine the sensed cells into the master by maximum (unknown cells never overwrite)."""
@@ -643,32 +652,97 @@ def _leaving_runs(grid, col0, row0, col1, row1, along_rows, gap):
     return out[:k].copy()
 
 
+def _new_change_record(rows: int, cols: int, tile: int) -> np.ndarray:
+    """Return a change record of a grid of ``rows`` × ``cols`` cells in square tiles of ``tile`` cells, all unchanged.
+
+    int64 ``[tile, tiles_x, tiles, touched, (cmin, rmin, cmax, rmax) per tile, touched tile indices]``:
+    ``_note`` grows a tile's window (cmax < 0: unchanged) and lists the tile when it first changes, so that
+    resetting and listing the changed tiles visit only those (the global costmap has 40 000 tiles).
+    """
+    tx = -(-cols // tile)
+    n = tx * -(-rows // tile)
+    changed = np.empty(4 + 5 * n, dtype=np.int64)
+    changed[0], changed[1], changed[2], changed[3] = tile, tx, n, 0
+    boxes = changed[4:4 + 4 * n].reshape(n, 4)
+    boxes[:, :2] = 1 << 62
+    boxes[:, 2:] = -1
+    return changed
+
+
+@nb.njit(cache=True)
+def _entered_windows(rows, cols, dcol, drow):
+    """Return ``entered_strips`` as windows (k, 4) of (col0, row0, col1, row1)."""
+    out = np.empty((2, 4), dtype=np.int64)
+    k = 0
+    if drow > 0:
+        out[k] = (0, max(rows - drow, 0), cols, rows)
+        k += 1
+    elif drow < 0:
+        out[k] = (0, 0, cols, min(-drow, rows))
+        k += 1
+    if dcol > 0:
+        out[k] = (max(cols - dcol, 0), 0, cols, rows)
+        k += 1
+    elif dcol < 0:
+        out[k] = (0, 0, min(-dcol, cols), rows)
+        k += 1
+    return out[:k].copy()
+
+
+@nb.njit(cache=True)
+def _leaving_windows(grid, dcol, drow, gap):
+    """Return the windows (k, 4) next to the lethal cells of ``grid`` that a move by (dcol, drow) cells drops.
+
+    The runs of ``_leaving_runs`` along each edge the cells leave across, moved to the new cell
+    coordinates and clamped to at least one cell inside the grid (``LayeredCostmap.move_origin``).
+    """
+    rows, cols = grid.shape
+    strips = _entered_windows(rows, cols, -dcol, -drow)
+    n = 0
+    parts = [np.empty((0, 4), dtype=np.int64) for _ in range(strips.shape[0])]
+    for i in range(strips.shape[0]):
+        c0, r0, c1, r1 = strips[i, 0], strips[i, 1], strips[i, 2], strips[i, 3]
+        parts[i] = _leaving_runs(grid, c0, r0, c1, r1, c1 - c0 < cols, gap)
+        n += parts[i].shape[0]
+    out = np.empty((n, 4), dtype=np.int64)
+    k = 0
+    for part in parts:
+        for j in range(part.shape[0]):
+            c0 = min(max(part[j, 0] - dcol, 0), cols - 1)
+            r0 = min(max(part[j, 1] - drow, 0), rows - 1)
+            out[k, 0] = c0
+            out[k, 1] = r0
+            out[k, 2] = max(min(part[j, 2] - dcol, cols), c0 + 1)
+            out[k, 3] = max(min(part[j, 3] - drow, rows), r0 + 1)
+            k += 1
+    return out
+
+
 @nb.njit(cache=True)
 def _reset_tiles(changed):
-    """Mark every tile of a change record ``[tile, tiles_x, (c0, r0, c1, r1) per tile]`` unchanged."""
-    for k in range(2, changed.size, 4):
+    """Mark every tile of a change record (``_new_change_record``) unchanged: those it lists as touched."""
+    n = changed[2]
+    for i in range(changed[3]):
+        k = 4 + 4 * changed[4 + 4 * n + i]
         changed[k] = 1 << 62
         changed[k + 1] = 1 << 62
         changed[k + 2] = -1
         changed[k + 3] = -1
+    changed[3] = 0
 
 
 @nb.njit(cache=True)
 def _hit_tiles(changed):
     """Return the half-open windows (c0, r0, c1, r1) of the changed tiles of a change record, in tile order."""
-    n = 0
-    for k in range(2, changed.size, 4):
-        if changed[k + 2] >= 0:
-            n += 1
-    out = np.empty((n, 4), dtype=np.int64)
-    i = 0
-    for k in range(2, changed.size, 4):
-        if changed[k + 2] >= 0:
-            out[i, 0] = changed[k]
-            out[i, 1] = changed[k + 1]
-            out[i, 2] = changed[k + 2] + 1
-            out[i, 3] = changed[k + 3] + 1
-            i += 1
+    n = changed[2]
+    tiles = np.sort(changed[4 + 4 * n:4 + 4 * n + changed[3]])
+    out = np.empty((tiles.size, 4), dtype=np.int64)
+    for i in range(tiles.size):
+        k = 4 + 4 * tiles[i]
+        out[i, 0] = changed[k]
+        out[i, 1] = changed[k + 1]
+        out[i, 2] = changed[k + 2] + 1
+        out[i, 3] = changed[k + 3] + 1
     return out
 
 
@@ -805,6 +879,7 @@ class LayeredCostmap:
         for layer in self.layers:
             layer.match_size(master)
         self._inflation = tuple(layer for layer in self.layers if isinstance(layer, InflationLayer))
+        self._obstacles = tuple(layer for layer in self.layers if isinstance(layer, ObstacleLayer))
         self._grow = max((layer.cell_radius for layer in self._inflation), default=0)
         static_inflation = next((x for x in self._inflation if x._static is not None), None)
         for layer in self.layers:
@@ -814,8 +889,9 @@ class LayeredCostmap:
                     # cells under static lethal cells: the master reads 254 there whatever this layer holds
                     layer.hidden_mask = static_inflation.static_mask
         self._full_pending = True
-        self._extra: list[CellBounds] = []  # changed cells: recomputed with their inflation radius around
-        self._exact: list[CellBounds] = []  # cells to compute, their neighbours unchanged
+        # windows (k, 4) of (col0, row0, col1, row1), arrays rather than objects: they are built every move
+        self._extra: list[np.ndarray] = []  # changed cells: recomputed with their inflation radius around
+        self._exact: list[np.ndarray] = []  # cells to compute, their neighbours unchanged
         self._pending = _NO_WINDOWS  # merged windows (col0, row0, col1, row1) of the next costs pass
         self._last_windows = _NO_WINDOWS
         kinds = [type(layer) for layer in self.layers]
@@ -838,7 +914,7 @@ class LayeredCostmap:
     def add_changed(self, bounds: CellBounds) -> None:
         """Recompute the cells around ``bounds`` at the next update (a layer changed outside a bounds pass)."""
         if not bounds.empty:
-            self._extra.append(bounds)
+            self._extra.append(np.array([bounds], dtype=np.int64))
 
     def move_origin(self, origin_x: float, origin_y: float, dcol: int, drow: int) -> None:
         """Move the master origin by (dcol, drow) cells to (origin_x, origin_y) and tell the layers.
@@ -849,44 +925,34 @@ class LayeredCostmap:
         obstacle-layer lethal cells left the window across it.
         """
         master = self.master
-        rows, cols = master.costs.shape
-        # the lethal obstacle cells about to leave, as runs along the edge they leave across (old cell coordinates)
-        left: list[CellBounds] = []
-        for layer in self.layers:
-            if isinstance(layer, ObstacleLayer):
-                for strip in entered_strips((rows, cols), -dcol, -drow):
-                    left.extend(CellBounds(*row) for row in _leaving_runs(
-                        layer.grid, *strip, strip.col1 - strip.col0 < cols, 2 * self._grow + 1).tolist())
+        # the cells next to where lethal obstacle cells leave, in the new cell coordinates
+        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1) for layer in self._obstacles]
         master.origin_x = origin_x
         master.origin_y = origin_y
-        pending = [CellBounds(*row) for row in self._pending.tolist()]
+        pending = self._pending
         self._pending = _NO_WINDOWS
         shift_grid(master.costs, dcol, drow, self.default_value)
         for layer in self.layers:
             layer.update_origin(master, dcol, drow)
-        # windows from before the move, in the new cell coordinates (clipped later)
-        self._extra = [b.shifted(-dcol, -drow) for b in self._extra + pending]
-        self._exact = [b.shifted(-dcol, -drow) for b in self._exact]
-        self._exact += entered_strips((rows, cols), dcol, drow)
-        for strip in left:
-            # the cells next to where the obstacles left; grown by the inflation radius in the bounds pass
-            moved = strip.shifted(-dcol, -drow)
-            c0 = min(max(moved.col0, 0), cols - 1)
-            r0 = min(max(moved.row0, 0), rows - 1)
-            c1 = max(min(moved.col1, cols), c0 + 1)
-            r1 = max(min(moved.row1, rows), r0 + 1)
-            self._extra.append(CellBounds(c0, r0, c1, r1))
+        # windows from before the move, in the new cell coordinates (clipped later; an empty one stays empty)
+        offset = np.array([-dcol, -drow, -dcol, -drow], dtype=np.int64)
+        self._extra = [b + offset for b in self._extra]
+        if pending.shape[0]:
+            self._extra.append(pending + offset)
+        self._exact = [b + offset for b in self._exact]
+        self._exact.append(_entered_windows(*master.costs.shape, dcol, drow))
+        # grown by the inflation radius in the bounds pass
+        self._extra += [w for w in left if w.shape[0]]
 
     def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
         """Run the bounds pass (the layers take the scan), add its windows to the pending ones; return their union."""
         master = self.master
-        boxes = self._extra
+        # windows as (k, 4) arrays, in the order of the layers (no per-window objects on this path)
+        parts = self._extra
         self._extra = []
         if self._full_pending:
-            boxes.append(CellBounds.full(master))
+            parts.append(np.array([CellBounds.full(master)], dtype=np.int64))
             self._full_pending = False
-        # windows as (k, 4) arrays, in the order of the layers (no per-window objects on this path)
-        parts = [np.array(boxes, dtype=np.int64).reshape(-1, 4)] if boxes else []
         for layer in self.layers:
             if isinstance(layer, InflationLayer):
                 continue
@@ -901,10 +967,9 @@ class LayeredCostmap:
             elif not changed.empty:
                 parts.append(np.array([changed], dtype=np.int64))
         grown = _grown_boxes(np.concatenate(parts) if parts else _NO_WINDOWS, self._grow)
-        exact = np.array(self._exact, dtype=np.int64).reshape(-1, 4)
+        self._pending = _merge_windows(np.concatenate((grown, *self._exact, self._pending)), master.size_x,
+                                       master.size_y, self._grow)
         self._exact = []
-        self._pending = _merge_windows(np.concatenate((grown, exact, self._pending)), master.size_x, master.size_y,
-                                       self._grow)
         return CellBounds(*_boxes_union(self._pending)) if self._pending.shape[0] else NO_BOUNDS
 
     def update_costs(self) -> CellBounds:
@@ -1303,12 +1368,16 @@ _NO_RETURN_EPS = 1e-4  # costmap_2d's laserScanValidInfCallback puts +inf return
 def _note(changed, idx, cols):
     """Grow the changed window of the cell's tile by the cell at flat index ``idx``.
 
-    ``changed``: tile side, tiles per row, then (cmin, rmin, cmax, rmax) per tile (cmax < 0: unchanged).
+    ``changed``: a change record (``_new_change_record``); a tile changed for the first time is listed.
     """
     r = idx // cols
     c = idx - r * cols
     t = changed[0]
-    k = 2 + 4 * ((r // t) * changed[1] + c // t)
+    tile = (r // t) * changed[1] + c // t
+    k = 4 + 4 * tile
+    if changed[k + 2] < 0:
+        changed[4 + 4 * changed[2] + changed[3]] = tile
+        changed[3] += 1
     changed[k] = min(changed[k], c)
     changed[k + 1] = min(changed[k + 1], r)
     changed[k + 2] = max(changed[k + 2], c)
@@ -1508,8 +1577,103 @@ def _on_line(cx, cy, x0, y0, x1, y1, end):
     return m == (da // 2 + i * db) // da
 
 
+# odd polynomial t·P(t²) of atan on [0, 1] (least squares on Chebyshev nodes), off by at most 1.8e-6 rad
+_ATAN_COEFFS = (0.9999798340122583, -0.3326554827323519, 0.1936703161404245, -0.11665111632322349,
+                0.0528234878499181, -0.011770499896161399)
+# the bound the candidate beams allow for that error (fifty times it)
+_ATAN_SLACK = 1e-4
+
+
+@nb.njit(cache=True, inline="always")
+def _fast_atan2(y, x):
+    """Return atan2(y, x) within 1.8e-6 rad (``_ATAN_COEFFS``): a few multiplications instead of libm's call."""
+    ax = abs(x)
+    ay = abs(y)
+    if ax == 0.0 and ay == 0.0:
+        return 0.0
+    swap = ay > ax
+    t = ax / ay if swap else ay / ax
+    t2 = t * t
+    c0, c1, c2, c3, c4, c5 = _ATAN_COEFFS
+    a = t * (c0 + t2 * (c1 + t2 * (c2 + t2 * (c3 + t2 * (c4 + t2 * c5)))))
+    if swap:
+        a = 0.5 * math.pi - a
+    if x < 0.0:
+        a = math.pi - a
+    return -a if y < 0.0 else a
+
+
+@nb.njit(cache=True, inline="always")
+def _candidate_beams_exact(ex, ey, yaw, mid_angle, angle_inc, n):
+    """Return the beams (k0, k1) whose lines may hold the cell at (ex, ey) cells from the sensor (libm's functions).
+
+    Every beam when the cell is within 3 cells of the sensor, else the beams within asin(1.5 / d) of its
+    bearing, plus one beam (``_raytrace_scan_fast``); k0 < 0 or k1 >= n wrap in a full-circle scan.
+    """
+    d = math.hypot(ex, ey)
+    if d <= 3.0:
+        return 0, n - 1
+    two_pi = 2.0 * math.pi
+    # bearing relative to the middle beam, in [-pi, pi)
+    rel = math.atan2(ey, ex) - yaw - mid_angle
+    rel -= two_pi * math.floor((rel + math.pi) / two_pi)
+    half = math.asin(min(1.0, 1.5 / d)) / angle_inc + 1.0
+    centre = rel / angle_inc + 0.5 * (n - 1)
+    return int(math.floor(centre - half)), int(math.ceil(centre + half))
+
+
+@nb.njit(cache=True, inline="always")
+def _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n):
+    """Return beams (k0, k1) that include every beam of ``_candidate_beams_exact``, without its libm calls.
+
+    The bearing comes from ``_fast_atan2`` and the range is widened by its error bound; asin(x) is bounded
+    by x / sqrt(1 - x²). Near the bearing's wrap at ±pi, where the two bearings could wrap apart, and near
+    3 cells, the exact range is taken. Extra beams are only tested (``_on_line``), so the cleared cells are
+    the same.
+    """
+    d2 = ex * ex + ey * ey
+    if d2 <= 9.0 + 1e-6:
+        return _candidate_beams_exact(ex, ey, yaw, mid_angle, angle_inc, n)
+    two_pi = 2.0 * math.pi
+    rel = _fast_atan2(ey, ex) - yaw - mid_angle
+    turns = (rel + math.pi) / two_pi
+    frac = turns - math.floor(turns)
+    if frac < 1e-3 or frac > 1.0 - 1e-3:
+        return _candidate_beams_exact(ex, ey, yaw, mid_angle, angle_inc, n)
+    rel -= two_pi * math.floor(turns)
+    half = (1.5 / math.sqrt(d2 - 2.25) + _ATAN_SLACK) / angle_inc + 1.0
+    centre = rel / angle_inc + 0.5 * (n - 1)
+    return int(math.floor(centre - half)), int(math.ceil(centre + half))
+
+
+@nb.njit(cache=True, inline="always")
+def _beam_clears(c, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0, keep_dist, cos_yaw, sin_yaw, cos_a,
+                 sin_a):
+    """Return whether cell (c, r) of value ``v`` is on a valid beam's line that clears it (``_raytrace_scan_fast``)."""
+    ex = c + 0.5 - px
+    ey = r + 0.5 - py
+    k0, k1 = _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n)
+    for kk in range(k0, k1 + 1):
+        k = kk
+        if k < 0 or k >= n:
+            # a full-circle scan wraps around
+            k = kk % n
+            if abs(angle_inc * n - 2.0 * math.pi) > 1e-6:
+                continue
+        if lines[k, 3] == 0:
+            continue
+        if _on_line(c, r, x0, y0, lines[k, 0], lines[k, 1], lines[k, 2]):
+            if keep_dist >= 0.0 and v == 254:
+                ux = cos_yaw * cos_a[k] - sin_yaw * sin_a[k]
+                uy = sin_yaw * cos_a[k] + cos_yaw * sin_a[k]
+                if abs(ex * uy - ey * ux) > keep_dist:
+                    continue
+            return True
+    return False
+
+
 @nb.njit(cache=True)
-def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
+def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
                         keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
@@ -1528,6 +1692,7 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
     n = ranges.size
     inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
     flat = grid.reshape(-1)
+    words = flat[:flat.size - flat.size % 8].view(np.uint64)
     count = 0
     # the cells this scan marks: a lethal one among them ends lethal whether a beam clears it or not
     marks = np.empty(n, dtype=np.int64)
@@ -1549,69 +1714,34 @@ def _raytrace_scan_fast(grid, words, origin_x, origin_y, res, sx, sy, yaw, cos_y
         r_hi = min(rows, y0 + reach + 1)
         c_lo = max(0, x0 - reach)
         c_hi = min(cols, x0 + reach + 1)
-        two_pi = 2.0 * math.pi
         mid_angle = angle_min + 0.5 * (n - 1) * angle_inc
-        # occupied cells are few: find them eight bytes at a time
-        w_lo = (r_lo * cols) // 8
-        w_hi = min((r_hi * cols + 7) // 8, words.size)
-        tail_lo = words.size * 8
-        for w in range(w_lo, w_hi + 1):
-            if w < w_hi:
-                if words[w] == 0:
-                    continue
-                b_lo = w * 8
-                b_hi = b_lo + 8
-            elif tail_lo < flat.size:
-                b_lo = tail_lo
-                b_hi = flat.size
-            else:
-                continue
-            for idx in range(b_lo, b_hi):
-                v = flat[idx]
-                if v == 0 or (v == 254 and marked[idx] != 0):
-                    continue
-                r = idx // cols
-                c = idx - r * cols
-                if r < r_lo or r >= r_hi or c < c_lo or c >= c_hi:
-                    continue
-                ex = c + 0.5 - px
-                ey = r + 0.5 - py
-                d = math.hypot(ex, ey)
-                if d <= 3.0:
-                    k0 = 0
-                    k1 = n - 1
-                else:
-                    # bearing relative to the middle beam, in [-pi, pi)
-                    rel = math.atan2(ey, ex) - yaw - mid_angle
-                    rel -= two_pi * math.floor((rel + math.pi) / two_pi)
-                    half = math.asin(min(1.0, 1.5 / d)) / angle_inc + 1.0
-                    centre = rel / angle_inc + 0.5 * (n - 1)
-                    k0 = int(math.floor(centre - half))
-                    k1 = int(math.ceil(centre + half))
-                hit = False
-                for kk in range(k0, k1 + 1):
-                    k = kk
-                    if k < 0 or k >= n:
-                        # a full-circle scan wraps around
-                        k = kk % n
-                        if abs(angle_inc * n - two_pi) > 1e-6:
-                            continue
-                    if lines[k, 3] == 0:
+        # occupied cells are few: find them eight bytes at a time, row by row within reach of the sensor (in
+        # flat order, as the whole band was scanned before); the bytes past the last whole word one by one
+        n_words = words.size
+        for r in range(r_lo, r_hi):
+            a = r * cols + c_lo
+            b = r * cols + c_hi
+            w = a // 8
+            while w * 8 < b:
+                if w < n_words:
+                    if words[w] == 0:
+                        w += 1
                         continue
-                    if _on_line(c, r, x0, y0, lines[k, 0], lines[k, 1], lines[k, 2]):
-                        if keep_dist >= 0.0 and v == 254:
-                            ux = cos_yaw * cos_a[k] - sin_yaw * sin_a[k]
-                            uy = sin_yaw * cos_a[k] + cos_yaw * sin_a[k]
-                            if abs(ex * uy - ey * ux) > keep_dist:
-                                continue
-                        hit = True
-                        break
-                if hit:
-                    idx = r * cols + c
-                    scratch[idx] = v
-                    log[count] = idx
-                    count += 1
-                    flat[idx] = 0
+                    i_hi = min(w * 8 + 8, b)
+                else:
+                    i_hi = b
+                i_lo = max(w * 8, a)
+                w += 1
+                for idx in range(i_lo, i_hi):
+                    v = flat[idx]
+                    if v == 0 or (v == 254 and marked[idx] != 0):
+                        continue
+                    if _beam_clears(idx - r * cols, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0,
+                                    keep_dist, cos_yaw, sin_yaw, cos_a, sin_a):
+                        scratch[idx] = v
+                        log[count] = idx
+                        count += 1
+                        flat[idx] = 0
     for i in range(n):
         idx = marks[i]
         if idx < 0:
@@ -1641,19 +1771,53 @@ def _clear_polygon(grid, vertices, x, y, yaw, origin_x, origin_y, res, changed):
             return
         if int((poly[i, 0] - origin_x) / res) >= cols or int((poly[i, 1] - origin_y) / res) >= rows:
             return
-    _set_cells(grid, convex_fill_cells(poly, origin_x, origin_y, res), 0, changed)
+    _fill_convex(grid, outline_cells(poly, origin_x, origin_y, res), 0, changed)
 
 
 @nb.njit(cache=True)
-def _set_cells(grid, cells, value, changed):
-    """Set the (col, row) cells to ``value`` (cells off the grid skipped), growing ``changed``."""
+def _fill_convex(grid, outline, value, changed):
+    """Set ``value`` in the cells ``convex_fill_cells`` gives for an outline (off the grid skipped); grow ``changed``.
+
+    Each column between the outline's leftmost and rightmost cell, from its lowest to its highest outline
+    cell, is visited row by row and only cells of another value are written (most are already free).
+    """
     rows, cols = grid.shape
-    for k in range(cells.shape[0]):
-        c = cells[k, 0]
-        r = cells[k, 1]
-        if c >= 0 and r >= 0 and c < cols and r < rows and grid[r, c] != value:
-            _note(changed, r * cols + c, cols)
-            grid[r, c] = value
+    c_lo = outline[0, 0]
+    c_hi = outline[0, 0]
+    for k in range(outline.shape[0]):
+        c_lo = min(c_lo, outline[k, 0])
+        c_hi = max(c_hi, outline[k, 0])
+    width = c_hi - c_lo + 1
+    lo = np.full(width, np.iinfo(np.int64).max, dtype=np.int64)
+    hi = np.full(width, np.iinfo(np.int64).min, dtype=np.int64)
+    r_lo = np.iinfo(np.int64).max
+    r_hi = np.iinfo(np.int64).min
+    for k in range(outline.shape[0]):
+        i = outline[k, 0] - c_lo
+        r = outline[k, 1]
+        lo[i] = min(lo[i], r)
+        hi[i] = max(hi[i], r)
+        r_lo = min(r_lo, r)
+        r_hi = max(r_hi, r)
+    # the grid's rows in order (a row's cells are contiguous); the cells off the grid skipped
+    i0 = max(0, -c_lo)
+    i1 = min(width, cols - c_lo)
+    for r in range(max(r_lo, 0), min(r_hi + 1, rows)):
+        grow = grid[r]
+        if value == 0 and i1 > i0:
+            # a vectorised look first: the cells under the robot are mostly free already
+            span = grow[c_lo + i0:c_lo + i1]
+            top = span[0]
+            for j in range(span.size):
+                top = max(top, span[j])
+            if top == 0:
+                continue
+        for i in range(i0, i1):
+            if lo[i] <= r and r <= hi[i]:
+                c = c_lo + i
+                if grow[c] != value:
+                    _note(changed, r * cols + c, cols)
+                    grow[c] = value
 
 
 @nb.njit(cache=True)
@@ -1692,27 +1856,51 @@ def shift_grid(grid: np.ndarray, dcol: int, drow: int, fill: int) -> None:
     if not grid.flags.c_contiguous:
         raise ValueError("shift_grid needs a C-contiguous grid")
     # one flat copy moves every row; the cells that wrapped across a row end are refilled
-    _shift_flat(grid.reshape(-1), drow * cols + dcol, fill)
-    for box in entered_strips(grid.shape, dcol, drow):
-        grid[box.row0:box.row1, box.col0:box.col1] = fill
+    k = drow * cols + dcol
+    if k != 0:
+        _move_flat(grid, k)
+    _fill_entered(grid, dcol, drow, fill)
 
 
-def _shift_flat(flat: np.ndarray, k: int, fill: int) -> None:
-    """Set new[i] = old[i + k] in place for a contiguous 1-D array (uncovered cells ``fill``) with one memmove.
+def _move_flat(grid: np.ndarray, k: int) -> None:
+    """Set new[i] = old[i + k] in place over a C-contiguous array read flat, with one memmove (|k| < size).
 
     numpy copies an overlapping source to a temporary first: a fresh grid-sized buffer every shift.
     """
-    n = flat.size
-    if k == 0:
-        return
-    base = flat.ctypes.data
-    size = flat.itemsize
+    base = grid.ctypes.data
+    size = grid.itemsize
+    n = grid.size
     if k > 0:
         ctypes.memmove(base, base + k * size, (n - k) * size)
-        flat[n - k:] = fill
     else:
         ctypes.memmove(base - k * size, base, (n + k) * size)
-        flat[:-k] = fill
+
+
+@nb.njit(cache=True)
+def _fill_entered(grid, dcol, drow, fill):
+    """Set ``fill`` in the cells uncovered by a flat move of (dcol, drow) cells: the flat ends, the entered strips.
+
+    One compiled call for what ``entered_strips`` lists (and the flat move's tail or head, which those
+    strips hold but for the cells that wrapped across a row end).
+    """
+    rows, cols = grid.shape
+    flat = grid.reshape(-1)
+    n = flat.size
+    k = drow * cols + dcol
+    if k > 0:
+        _fill(flat[n - k:], fill)
+    elif k < 0:
+        _fill(flat[:-k], fill)
+    if drow > 0:
+        _fill(flat[max(rows - drow, 0) * cols:], fill)
+    elif drow < 0:
+        _fill(flat[:min(-drow, rows) * cols], fill)
+    if dcol > 0:
+        for r in range(rows):
+            _fill(grid[r, max(cols - dcol, 0):], fill)
+    elif dcol < 0:
+        for r in range(rows):
+            _fill(grid[r, :min(-dcol, cols)], fill)
 
 
 def entered_strips(shape: tuple[int, int], dcol: int, drow: int) -> list[CellBounds]:
