@@ -14,10 +14,19 @@ from ctxnav.nav.configs import load_configurations, planner_config
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.nav.dwa import DWAParams, DWAPlanner
 from ctxnav.nav.dwa.critics import (
+    UNSET,
     CriticParams,
+    _blocked,
+    _monotone_path,
+    clear_map,
+    exact_value,
+    exact_value_reach,
     footprint_cost,
     footprint_scale,
     line_cost,
+    map_value,
+    monotone_reach,
+    new_map,
     outline_cost,
     vertex_cost,
 )
@@ -35,6 +44,7 @@ from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import default_robot
+from tests.reference.dwa_reference import bfs_map
 
 
 def replication(name: str = "dwa_v1_a1_b0", **changes) -> DWAParams:
@@ -435,3 +445,71 @@ def test_compiled_plan_transform_equals_the_numpy_transform(seed, n, start_share
     got = pts[lo:hi] if lo >= 0 else np.zeros((0, 2))
     np.testing.assert_array_equal(got, want)
     assert new_start == want_start
+
+
+# --- lazy distance maps against the plain computations
+
+
+def _grid(seed: int, ny: int, nx: int, blocked_share: float) -> np.ndarray:
+    """Return a random costmap of free, inflated, inscribed, lethal and unknown cells."""
+    rng = np.random.default_rng(seed)
+    b = blocked_share
+    return rng.choice(np.array([0, 0, 90, INSCRIBED, LETHAL, NO_INFORMATION], dtype=np.uint8), size=(ny, nx),
+                      p=[0.5 - b / 2, 0.5 - b / 2, 0.0, b / 3, b / 3, b / 3])
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10**6), ny=st.integers(1, 40), nx=st.integers(1, 40),
+       blocked=st.sampled_from([0.0, 0.05, 0.2, 0.45]), corners=st.lists(st.floats(0.0, 1.0), min_size=6,
+                                                                          max_size=6))
+def test_monotone_reach_is_the_staircase_scan_of_every_cell(seed, ny, nx, blocked, corners) -> None:
+    """The reach table over a box holds _monotone_path from the seed to each of its cells."""
+    flat = _grid(seed, ny, nx, blocked).ravel()
+    sc, sr = int(corners[0] * (nx - 1)), int(corners[1] * (ny - 1))
+    c_lo, c_hi = sorted((int(corners[2] * (nx - 1)), int(corners[3] * (nx - 1))))
+    r_lo, r_hi = sorted((int(corners[4] * (ny - 1)), int(corners[5] * (ny - 1))))
+    c_lo, c_hi, r_lo, r_hi = min(c_lo, sc), max(c_hi, sc), min(r_lo, sr), max(r_hi, sr)
+    reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
+    assert reach.shape == (r_hi - r_lo + 1, c_hi - c_lo + 1)
+    for r in range(r_lo, r_hi + 1):
+        for c in range(c_lo, c_hi + 1):
+            assert reach[r - r_lo, c - c_lo] == _monotone_path(flat, nx, sc, sr, c, r), (c, r)
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10**6), ny=st.integers(1, 30), nx=st.integers(1, 30),
+       blocked=st.sampled_from([0.0, 0.1, 0.3, 0.5]), n_seeds=st.integers(1, 6), reach_after=st.integers(0, 5))
+def test_lazy_map_values_are_the_full_bfs(seed, ny, nx, blocked, n_seeds, reach_after) -> None:
+    """Every lazy read (map_value, exact_value, exact_value_reach) is MapGrid's full BFS value; reuse clears."""
+    costs = _grid(seed, ny, nx, blocked)
+    flat = costs.ravel()
+    rng = np.random.default_rng(seed + 1)
+    dist, queue, ht = new_map(nx * ny)
+    for _ in range(2):  # the second round reuses the map after clear_map
+        clear_map(dist, queue, ht, nx, ny)
+        assert (dist == UNSET).all()
+        cells = rng.choice(nx * ny, size=min(n_seeds, nx * ny), replace=False)
+        one = n_seeds == 1
+        for idx in cells:
+            if dist[idx] != 0:
+                dist[idx] = 0
+                queue[ht[1]] = idx
+                ht[1] += 1
+        ref = bfs_map(costs, [(int(i % nx), int(i // nx)) for i in cells])
+        scols = np.array([i % nx for i in cells], dtype=np.int64)
+        srows = np.array([i // nx for i in cells], dtype=np.int64)
+        reach = monotone_reach(flat, nx, int(scols[0]), int(srows[0]), 0, nx - 1, 0, ny - 1)
+        for j, idx in enumerate(rng.permutation(nx * ny)):
+            kind = j % 3
+            if kind == 0:
+                v = map_value(dist, queue, ht, flat, nx, ny, idx)
+            elif kind == 1 or not one or j < reach_after:
+                v = exact_value(dist, queue, ht, flat, nx, ny, idx, scols, srows)
+            else:
+                v = exact_value_reach(dist, queue, ht, flat, nx, ny, idx, int(scols[0]), int(srows[0]), reach, 0, 0)
+            assert v == ref[idx // nx, idx % nx], (idx, v)
+
+
+def test_blocked_costs_are_inscribed_lethal_and_unknown() -> None:
+    """The wave's cost test (one comparison) blocks exactly INSCRIBED, LETHAL and NO_INFORMATION."""
+    assert [c for c in range(256) if _blocked(np.uint8(c))] == [INSCRIBED, LETHAL, NO_INFORMATION]

@@ -27,8 +27,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["CriticParams", "adjusted_plan", "footprint_cost", "line_cost", "map_value", "new_map", "outline_cost",
-           "seed_local_goal", "seed_plan", "settle", "vertex_cost"]
+__all__ = ["CriticParams", "adjusted_plan", "exact_value_reach", "footprint_cost", "line_cost", "map_value",
+           "monotone_reach", "new_map", "outline_cost", "seed_local_goal", "seed_plan", "settle", "vertex_cost"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -484,6 +484,61 @@ def _monotone_path(flat: np.ndarray, nx: int, sc: int, sr: int, ec: int, er: int
         if not any_row:
             return False
     return reach[width - 1]
+
+
+@numba.njit(cache=True)
+def monotone_reach(flat: np.ndarray, nx: int, sc: int, sr: int, c_lo: int, c_hi: int, r_lo: int,
+                   r_hi: int) -> np.ndarray:
+    """Return :func:`_monotone_path` from seed (sc, sr) to every cell of the box [r_lo, r_hi] × [c_lo, c_hi] at once.
+
+    The box holds the seed; ``out[row - r_lo, col - c_lo]``. Each quadrant about the seed is swept as
+    :func:`_monotone_path` sweeps its rectangle (a cell is reached from the reached cell before it in its row
+    or column, towards the seed), so every cell gets that function's answer; the seed's own row and column
+    are swept by two quadrants, which agree (a cell there depends on that row or column alone).
+    """
+    out = np.zeros((r_hi - r_lo + 1, c_hi - c_lo + 1), dtype=np.bool_)
+    reach = np.empty(c_hi - c_lo + 1, dtype=np.bool_)
+    for dr in (-1, 1):
+        height = (sr - r_lo if dr < 0 else r_hi - sr) + 1
+        for dc in (-1, 1):
+            width = (sc - c_lo if dc < 0 else c_hi - sc) + 1
+            reach[:width] = False
+            for j in range(height):
+                r = sr + j * dr
+                base = r * nx
+                any_row = False
+                for i in range(width):
+                    c = sc + i * dc
+                    if j == 0 and i == 0:
+                        ok = True
+                    else:
+                        ok = (reach[i] or (i > 0 and reach[i - 1])) and not _blocked(flat[base + c])
+                    reach[i] = ok
+                    if ok:
+                        out[r - r_lo, c - c_lo] = True
+                        any_row = True
+                if not any_row:
+                    break  # no cell of a later row can be reached either
+    return out
+
+
+@numba.njit(cache=True)
+def exact_value_reach(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+                      idx: int, sc: int, sr: int, reach: np.ndarray, r_lo: int, c_lo: int) -> int:
+    """Return :func:`exact_value` for a map with one target (sc, sr), the staircase read from its reach table.
+
+    ``reach`` is :func:`monotone_reach` from the target over a box with corner (r_lo, c_lo) holding ``idx``.
+    """
+    v = dist[idx]
+    if v != UNSET:
+        return v
+    if _blocked(flat[idx]):
+        return map_value(dist, queue, ht, flat, nx, ny, idx)
+    col = idx % nx
+    row = idx // nx
+    if reach[row - r_lo, col - c_lo]:
+        return abs(sc - col) + abs(sr - row)
+    return settle(dist, queue, ht, flat, nx, ny, idx)
 
 
 @numba.njit(cache=True)

@@ -17,17 +17,20 @@ import numba
 import numpy as np
 
 from ctxnav.nav.dwa.critics import (
+    UNSET,
     CriticParams,
     OscillationFlags,
     _blocked,
     adjusted_plan,
     clear_map,
     exact_value,
+    exact_value_reach,
     footprint_cost,
     footprint_scale,
     free_link,
     local_goal_cell,
     map_value,
+    monotone_reach,
     oscillation_rejects,
     outline_cost,
     seed_local_goal,
@@ -49,6 +52,9 @@ N_DIAG = 5
 # relative slack of the lower-bound pruning, so that a bound summed in another order than the total never prunes
 # a sample whose total ties the best
 _SLACK = 1e-9
+# staircase scans a one-target map answers one by one before it builds its reach table over every alive
+# sample's cell: a cycle that scores a few samples pays what it did, one that scores many reads the table
+_SCANS_BEFORE_TABLE = 3
 
 
 @numba.njit(cache=True)
@@ -60,6 +66,39 @@ def _manhattan_min(col: int, row: int, seed_cols: np.ndarray, seed_rows: np.ndar
         if d < best:
             best = d
     return float(best)
+
+
+@numba.njit(cache=True)
+def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+                      idx: int, tcols: np.ndarray, trows: np.ndarray, queries: np.ndarray, alive: np.ndarray,
+                      reach: np.ndarray, box: np.ndarray) -> tuple[int, np.ndarray]:
+    """Return (exact_value of a cell, the reach table) for the goal or goal_front map (at most one target).
+
+    The first few cells that need a staircase scan get one each; then one table from the target over the
+    box of every alive sample's query cell (``queries``) answers the rest (the same answers, one scan). ``box``
+    holds [row low, col low, scans so far]; an empty ``reach`` is not built yet.
+    """
+    if tcols.shape[0] != 1 or dist[idx] != UNSET or _blocked(flat[idx]):
+        return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
+    if box[2] < _SCANS_BEFORE_TABLE:
+        box[2] += 1
+        return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
+    sc = tcols[0]
+    sr = trows[0]
+    if reach.shape[0] == 0:
+        c_lo = c_hi = sc
+        r_lo = r_hi = sr
+        for k in range(queries.shape[0]):
+            q = queries[k]
+            if alive[k] and q >= 0:
+                c_lo = min(c_lo, q % nx)
+                c_hi = max(c_hi, q % nx)
+                r_lo = min(r_lo, q // nx)
+                r_hi = max(r_hi, q // nx)
+        reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
+        box[0] = r_lo
+        box[1] = c_lo
+    return exact_value_reach(dist, queue, ht, flat, nx, ny, idx, sc, sr, reach, box[0], box[1]), reach
 
 
 @numba.njit(cache=True)
@@ -231,6 +270,13 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     order = np.argsort(bound, kind="mergesort")
     vcells = np.empty((n_max, verts.shape[0], 2), dtype=np.int64)
     start_cost = -100  # the current pose's footprint cost, once needed
+    ends = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        ends[k] = cells[k, steps[k] - 1] if alive[k] else -1
+    goal_reach = np.zeros((0, 0), dtype=np.bool_)
+    goal_box = np.zeros(3, dtype=np.int64)
+    front_reach = np.zeros((0, 0), dtype=np.bool_)
+    front_box = np.zeros(3, dtype=np.int64)
     best = -1
     best_cost = np.inf
     for oi in range(m):
@@ -247,7 +293,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         pa = 0.0
         go = 0.0
         if gdist != 0.0:
-            gf = float(exact_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols, front_rows))
+            value, front_reach = _one_target_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols,
+                                                   front_rows, nose_cell, alive, front_reach, front_box)
+            gf = float(value)
         if align != 0.0:
             al = float(exact_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k], seed_cols, seed_rows))
         if pdist != 0.0:
@@ -256,7 +304,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                 diag[D_REJECTED] += 1
                 continue
         if gdist != 0.0:
-            go = float(exact_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows))
+            value, goal_reach = _one_target_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows, ends,
+                                                  alive, goal_reach, goal_box)
+            go = float(value)
             if go >= obstacle:
                 diag[D_REJECTED] += 1
                 continue
