@@ -271,28 +271,25 @@ def adjusted_plan(plan_xy: np.ndarray, res: float) -> np.ndarray:
 
 @numba.njit(cache=True)
 def new_map(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return an empty lazy map: distances (all unset), BFS queue, [head, tail]."""
-    return np.full(size, UNSET, dtype=np.int32), np.empty(size, dtype=np.int32), np.zeros(2, dtype=np.int64)
+    """Return an empty lazy map: distances (all unset), BFS queue, [head, tail, obstacle cells marked].
+
+    The queue holds the queued cells from the front and the blocked cells the wave marked from the back (a
+    cell is set once, so the two never meet), which is all :func:`clear_map` has to reset.
+    """
+    return np.full(size, UNSET, dtype=np.int32), np.empty(size, dtype=np.int32), np.zeros(3, dtype=np.int64)
 
 
 @numba.njit(cache=True)
 def clear_map(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, nx: int, ny: int) -> None:
-    """Reset a lazy map to unset, touching only the cells its wave touched."""
+    """Reset a lazy map to unset, touching only the cells its wave set (queued or marked as obstacles)."""
     size = nx * ny
-    for i in range(ht[0]):
-        idx = queue[i]
-        if idx % nx > 0:
-            dist[idx - 1] = UNSET
-        if idx % nx < nx - 1:
-            dist[idx + 1] = UNSET
-        if idx >= nx:
-            dist[idx - nx] = UNSET
-        if idx + nx < size:
-            dist[idx + nx] = UNSET
     for i in range(ht[1]):
         dist[queue[i]] = UNSET
+    for i in range(ht[2]):
+        dist[queue[size - 1 - i]] = UNSET
     ht[0] = 0
     ht[1] = 0
+    ht[2] = 0
 
 
 @numba.njit(cache=True)
@@ -358,44 +355,73 @@ def settle(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray
     """Grow the wave until cell ``idx`` is touched or the wave ends; return its map value.
 
     The wave is MapGrid::computeTargetDistance: left, right, down, up; a blocked neighbour takes the obstacle
-    value and stops there, a free one the current distance + 1.
+    value and stops there (and is noted at the back of the queue for :func:`clear_map`), a free one the
+    current distance + 1.
     """
     size = nx * ny
     obstacle = size
     head = ht[0]
     tail = ht[1]
+    back = size - 1 - ht[2]  # the next free slot at the back of the queue
+    inv_nx = 1.0 / nx
     while dist[idx] == UNSET and head < tail:
         cur = queue[head]
         head += 1
         d = dist[cur] + 1
-        col = cur % nx
-        for k in range(4):
-            if k == 0:
-                if col == 0:
-                    continue
-                nb = cur - 1
-            elif k == 1:
-                if col == nx - 1:
-                    continue
-                nb = cur + 1
-            elif k == 2:
-                if cur < nx:
-                    continue
-                nb = cur - nx
-            else:
-                if cur + nx >= size:
-                    continue
-                nb = cur + nx
-            if dist[nb] != UNSET:
-                continue
-            if _blocked(flat[nb]):
-                dist[nb] = obstacle
-            else:
-                dist[nb] = d
-                queue[tail] = nb
-                tail += 1
+        # the column without an integer division (the wave's hot spot): the float quotient is off by at most one
+        col = cur - int(cur * inv_nx) * nx
+        if col < 0:
+            col += nx
+        elif col >= nx:
+            col -= nx
+        # left, right, down, up, written out (a loop over the four costs the wave about a tenth)
+        if col > 0:
+            nb = cur - 1
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
+        if col < nx - 1:
+            nb = cur + 1
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
+        if cur >= nx:
+            nb = cur - nx
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
+        if cur + nx < size:
+            nb = cur + nx
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
     ht[0] = head
     ht[1] = tail
+    ht[2] = size - 1 - back
     if dist[idx] == UNSET:
         return size + 1
     return dist[idx]
