@@ -114,3 +114,32 @@ def test_kernel_picks_the_oracles_sample_with_20x20_samples(seed, name):
     cfg = planner_config(load_configurations()[name]).model_copy(update={"vx_samples": 20, "vth_samples": 20})
     costmap, plan, x, y, yaw, v, w = random_scene(seed, 0.05, 5.0)
     assert_same_choice(DWAPlanner(cfg), costmap, plan, x, y, yaw, v, w, OscillationFlags(False, False, False, False))
+
+
+def beside_a_shelf(seed: int, res: float, gap: float) -> tuple:
+    """Return (costmap, plan, x, y, yaw, v, w): the robot along a shelf face ``gap`` m from its side (can touch it)."""
+    rng = np.random.default_rng(seed)
+    size_m = 2.5
+    n = int(round(size_m / res))
+    ox, oy = -0.5 * size_m, -0.5 * size_m
+    ys = oy + (np.arange(n) + 0.5) * res
+    lethal = np.zeros((n, n), dtype=bool)
+    lethal[ys >= 0.285 + gap, :] = True             # the shelf face above the robot's left side
+    costs = inflate(lethal, res, 0.22, 0.2 if rng.random() < 0.5 else 0.4)
+    yaw = float(rng.uniform(-0.15, 0.15))
+    xs = np.arange(-0.2, 3.0, 0.05)
+    plan = np.column_stack([xs, np.full_like(xs, float(rng.uniform(-0.3, 0.1)))])
+    return (Costmap2D(costs, res, ox, oy), plan, 0.0, 0.0, yaw, float(rng.uniform(0.0, 0.8)),
+            float(rng.uniform(-0.5, 0.5)))
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10**6), name=st.sampled_from(NAMES), gap=st.floats(-0.02, 0.3),
+       apply_footprint_scaling=st.booleans(), res=st.sampled_from([0.05, 0.02]))
+def test_kernel_picks_the_oracles_sample_beside_a_shelf(seed, name, gap, apply_footprint_scaling, res):
+    # the start pose's footprint in the inscribed band or on the shelf: the kernel bounds (or rejects) every
+    # unscaled sample by it
+    cfg = planner_config(load_configurations()[name]).model_copy(
+        update={"apply_footprint_scaling": apply_footprint_scaling})
+    costmap, plan, x, y, yaw, v, w = beside_a_shelf(seed, res, gap)
+    assert_same_choice(DWAPlanner(cfg), costmap, plan, x, y, yaw, v, w, OscillationFlags(False, False, False, False))

@@ -3,10 +3,11 @@
 ROS scores the samples in order (v outer, ω inner) with the critics in order, skips critics of scale 0,
 rejects on a negative critic, stops a sample once its partial sum exceeds the best so far, and keeps the
 first of the lowest totals. :func:`dwa_cycle` picks exactly that sample with less work: it computes a lower
-bound of every sample's total first (the obstacle critic's centre cells, the Manhattan distance to the BFS
-targets, which no 4-connected distance can beat) and scores the samples exactly in order of increasing bound,
-stopping once no bound can beat the best total; each exact total is summed in ROS's critic order, so ties
-and rounding are ROS's. The distance maps grow only as far as the scored samples need (``critics.settle``).
+bound of every sample's total first (the obstacle critic's centre cells and the current pose's footprint,
+where every rollout starts; the Manhattan distance to the BFS targets, which no 4-connected distance can
+beat) and scores the samples exactly in order of increasing bound, stopping once no bound can beat the best
+total; each exact total is summed in ROS's critic order, so ties and rounding are ROS's. The distance maps
+grow only as far as the scored samples need (``critics.settle``).
 """
 
 from __future__ import annotations
@@ -204,6 +205,10 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     obs_lb = np.zeros(m)
     check_map = occ != 0.0 or pdist != 0.0 or gdist != 0.0
     check_nose = gdist != 0.0 or align != 0.0
+    # every rollout starts at the current pose, so its footprint cost (unscaled) is a point of every unscaled
+    # sample's obstacle cost: a lower bound of them all (near shelves at 0.01 m it is INSCRIBED, which the
+    # centre cells alone rarely show); computed once, only where the obstacle critic counts
+    start_cost = footprint_cost(costs, res, ox, oy, x, y, yaw, verts) if occ != 0.0 else -100
     for k in range(m):
         if not alive[k]:
             continue
@@ -246,8 +251,16 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             diag[D_REJECTED] += 1
             continue
         # lower bound of the total
-        obs_lb[k] = centre_max
-        lb = occ * centre_max + twirl * abs(w)
+        lb_obs = centre_max
+        if occ != 0.0 and not (cp.apply_footprint_scaling and footprint_scale(v, cp) != 1.0):
+            if start_cost < 0:
+                # the obstacle critic rejects the first point of this sample whatever comes before it
+                alive[k] = False
+                diag[D_REJECTED] += 1
+                continue
+            lb_obs = max(lb_obs, start_cost)
+        obs_lb[k] = lb_obs
+        lb = occ * lb_obs + twirl * abs(w)
         e = cells[k, n - 1]
         if e >= 0:
             ecol = e % nx
@@ -269,7 +282,6 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     # --- exact scores in order of increasing bound
     order = np.argsort(bound, kind="mergesort")
     vcells = np.empty((n_max, verts.shape[0], 2), dtype=np.int64)
-    start_cost = -100  # the current pose's footprint cost, once needed
     ends = np.empty(m, dtype=np.int64)
     for k in range(m):
         ends[k] = cells[k, steps[k] - 1] if alive[k] else -1
@@ -323,7 +335,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         if occ != 0.0:
             scale = footprint_scale(sv[k], cp) if cp.apply_footprint_scaling else 1.0
             fverts = verts * scale if scale != 1.0 else verts
-            worst = 0
+            worst = int(obs_lb[k])  # the centre cells and the start pose: part of the max either way
             rejected = False
             loses = False
             # first the vertex and centre cells of every point (a few reads per point): a lethal/unknown vertex
@@ -344,13 +356,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             # rejection do not depend on the order)
             for j in range(n if not (rejected or loses) else 0):
                 i = 0 if j == 0 else n - j
-                if i == 0 and scale == 1.0:
-                    if start_cost == -100:
-                        start_cost = footprint_cost(costs, res, ox, oy, x, y, yaw, verts)
-                    f = start_cost
-                else:
-                    # footprint_cost from the vertex cells of the pass above (the same cells)
-                    f = outline_cost(costs, vcells[i], flat[cells[k, i]])
+                # the start pose's cost is known; elsewhere footprint_cost from the vertex cells of the pass above
+                f = start_cost if i == 0 and scale == 1.0 else outline_cost(costs, vcells[i], flat[cells[k, i]])
                 if f < 0:
                     rejected = True
                     break
