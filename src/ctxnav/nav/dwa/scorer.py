@@ -238,13 +238,16 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                 if _blocked(c) and ((pdist != 0.0 and path_d[idx] != 0) or (gdist != 0.0 and goal_d[idx] != 0)):
                     ok = False
                     break
+            # one cosine and sine per point for the nose and the step (the same values either way)
+            cos_t = math.cos(ct)
+            sin_t = math.sin(ct)
             if check_nose:
-                ncol, _ = world_to_map(cx + fpd * math.cos(ct), cy + fpd * math.sin(ct), ox, oy, res, nx, ny)
+                ncol, _ = world_to_map(cx + fpd * cos_t, cy + fpd * sin_t, ox, oy, res, nx, ny)
                 if ncol < 0:
                     ok = False
                     break
-            cx += v * math.cos(ct) * dt
-            cy += v * math.sin(ct) * dt
+            cx += v * cos_t * dt
+            cy += v * sin_t * dt
             ct += w * dt
         if not ok:
             alive[k] = False
