@@ -39,7 +39,7 @@ from ctxnav.nav.dwa.generator import (
     velocity_samples,
 )
 from ctxnav.nav.dwa.planner import _transformed_span
-from ctxnav.nav.dwa.scorer import CODE_ALL_REJECTED, CODE_OK
+from ctxnav.nav.dwa.scorer import CODE_ALL_REJECTED, CODE_OK, _manhattan_min, _manhattan_min_sorted
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
@@ -513,3 +513,14 @@ def test_lazy_map_values_are_the_full_bfs(seed, ny, nx, blocked, n_seeds, reach_
 def test_blocked_costs_are_inscribed_lethal_and_unknown() -> None:
     """The wave's cost test (one comparison) blocks exactly INSCRIBED, LETHAL and NO_INFORMATION."""
     assert [c for c in range(256) if _blocked(np.uint8(c))] == [INSCRIBED, LETHAL, NO_INFORMATION]
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(seeds=st.lists(st.tuples(st.integers(0, 60), st.integers(0, 60)), min_size=0, max_size=40),
+       col=st.integers(-5, 65), row=st.integers(-5, 65))
+def test_sorted_manhattan_bound_is_the_plain_minimum(seeds, col, row) -> None:
+    """The scorer's column-sorted Manhattan bound equals the minimum over every seed."""
+    cols = np.array([c for c, _ in seeds], dtype=np.int64)
+    rows = np.array([r for _, r in seeds], dtype=np.int64)
+    order = np.argsort(cols, kind="mergesort")
+    assert _manhattan_min_sorted(col, row, cols[order], rows[order]) == _manhattan_min(col, row, cols, rows)

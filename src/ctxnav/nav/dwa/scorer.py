@@ -70,6 +70,31 @@ def _manhattan_min(col: int, row: int, seed_cols: np.ndarray, seed_rows: np.ndar
 
 
 @numba.njit(cache=True)
+def _manhattan_min_sorted(col: int, row: int, cols: np.ndarray, rows: np.ndarray) -> float:
+    """Return :func:`_manhattan_min` from seeds sorted by column, looking only at columns that can still win.
+
+    From the query's column outwards on both sides; a seed whose column alone is as far as the best so far
+    cannot beat it, nor can any seed beyond it.
+    """
+    n = cols.shape[0]
+    best = 1 << 60
+    j = np.searchsorted(cols, col)
+    i = j
+    while i < n and cols[i] - col < best:
+        d = cols[i] - col + abs(rows[i] - row)
+        if d < best:
+            best = d
+        i += 1
+    i = j - 1
+    while i >= 0 and col - cols[i] < best:
+        d = col - cols[i] + abs(rows[i] - row)
+        if d < best:
+            best = d
+        i -= 1
+    return float(best)
+
+
+@numba.njit(cache=True)
 def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
                       idx: int, tcols: np.ndarray, trows: np.ndarray, queries: np.ndarray, alive: np.ndarray,
                       reach: np.ndarray, box: np.ndarray) -> tuple[int, np.ndarray]:
@@ -166,6 +191,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     for i in range(n_seeds):
         seed_cols[i] = path_q[i] % nx
         seed_rows[i] = path_q[i] // nx
+    by_col = np.argsort(seed_cols, kind="mergesort")
+    sorted_cols = seed_cols[by_col]
+    sorted_rows = seed_rows[by_col]
     goal_cell = local_goal_cell(costs, res, ox, oy, adjusted)
     seed_local_goal(goal_d, goal_q, goal_ht, goal_cell)
     front_cell = local_goal_cell(costs, res, ox, oy, adjusted_plan(front, res))
@@ -269,7 +297,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             ecol = e % nx
             erow = e // nx
             if pdist != 0.0:
-                lb += pdist * _manhattan_min(ecol, erow, seed_cols, seed_rows)
+                lb += pdist * _manhattan_min_sorted(ecol, erow, sorted_cols, sorted_rows)
             if gdist != 0.0 and goal_cell >= 0:
                 lb += gdist * float(abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow))
         if check_nose:
@@ -277,7 +305,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                                       py[k, n - 1] + fpd * math.sin(pth[k, n - 1]), ox, oy, res, nx, ny)
             nose_cell[k] = nrow * nx + ncol
             if align != 0.0:
-                lb += align * _manhattan_min(ncol, nrow, seed_cols, seed_rows)
+                lb += align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
             if gdist != 0.0 and front_cell >= 0:
                 lb += gdist * float(abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow))
         bound[k] = lb
