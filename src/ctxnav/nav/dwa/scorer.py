@@ -197,7 +197,12 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     goal_cell = local_goal_cell(costs, res, ox, oy, adjusted)
     seed_local_goal(goal_d, goal_q, goal_ht, goal_cell)
     front_cell = local_goal_cell(costs, res, ox, oy, adjusted_plan(front, res))
-    seed_local_goal(front_d, front_q, front_ht, front_cell)
+    if front_cell >= 0 and front_cell == goal_cell:
+        # the same single target on the same costmap: the goal_front map is the goal map (one wave for both;
+        # at 0.01 m the forward point usually leaves the window where the plan does)
+        front_d, front_q, front_ht = goal_d, goal_q, goal_ht
+    else:
+        seed_local_goal(front_d, front_q, front_ht, front_cell)
     n_goal = 1 if goal_cell >= 0 else 0
     goal_cols = np.full(n_goal, goal_cell % nx, dtype=np.int64)
     goal_rows = np.full(n_goal, goal_cell // nx, dtype=np.int64)
