@@ -27,8 +27,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["CriticParams", "adjusted_plan", "footprint_cost", "line_cost", "map_value", "new_map", "outline_cost",
-           "seed_local_goal", "seed_plan", "settle", "vertex_cost"]
+__all__ = ["CriticParams", "adjusted_plan", "exact_value_reach", "footprint_cost", "line_cost", "map_value",
+           "monotone_reach", "new_map", "outline_cost", "seed_local_goal", "seed_plan", "settle", "vertex_cost"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -271,28 +271,25 @@ def adjusted_plan(plan_xy: np.ndarray, res: float) -> np.ndarray:
 
 @numba.njit(cache=True)
 def new_map(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return an empty lazy map: distances (all unset), BFS queue, [head, tail]."""
-    return np.full(size, UNSET, dtype=np.int32), np.empty(size, dtype=np.int32), np.zeros(2, dtype=np.int64)
+    """Return an empty lazy map: distances (all unset), BFS queue, [head, tail, obstacle cells marked].
+
+    The queue holds the queued cells from the front and the blocked cells the wave marked from the back (a
+    cell is set once, so the two never meet), which is all :func:`clear_map` has to reset.
+    """
+    return np.full(size, UNSET, dtype=np.int32), np.empty(size, dtype=np.int32), np.zeros(3, dtype=np.int64)
 
 
 @numba.njit(cache=True)
 def clear_map(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, nx: int, ny: int) -> None:
-    """Reset a lazy map to unset, touching only the cells its wave touched."""
+    """Reset a lazy map to unset, touching only the cells its wave set (queued or marked as obstacles)."""
     size = nx * ny
-    for i in range(ht[0]):
-        idx = queue[i]
-        if idx % nx > 0:
-            dist[idx - 1] = UNSET
-        if idx % nx < nx - 1:
-            dist[idx + 1] = UNSET
-        if idx >= nx:
-            dist[idx - nx] = UNSET
-        if idx + nx < size:
-            dist[idx + nx] = UNSET
     for i in range(ht[1]):
         dist[queue[i]] = UNSET
+    for i in range(ht[2]):
+        dist[queue[size - 1 - i]] = UNSET
     ht[0] = 0
     ht[1] = 0
+    ht[2] = 0
 
 
 @numba.njit(cache=True)
@@ -358,44 +355,73 @@ def settle(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray
     """Grow the wave until cell ``idx`` is touched or the wave ends; return its map value.
 
     The wave is MapGrid::computeTargetDistance: left, right, down, up; a blocked neighbour takes the obstacle
-    value and stops there, a free one the current distance + 1.
+    value and stops there (and is noted at the back of the queue for :func:`clear_map`), a free one the
+    current distance + 1.
     """
     size = nx * ny
     obstacle = size
     head = ht[0]
     tail = ht[1]
+    back = size - 1 - ht[2]  # the next free slot at the back of the queue
+    inv_nx = 1.0 / nx
     while dist[idx] == UNSET and head < tail:
         cur = queue[head]
         head += 1
         d = dist[cur] + 1
-        col = cur % nx
-        for k in range(4):
-            if k == 0:
-                if col == 0:
-                    continue
-                nb = cur - 1
-            elif k == 1:
-                if col == nx - 1:
-                    continue
-                nb = cur + 1
-            elif k == 2:
-                if cur < nx:
-                    continue
-                nb = cur - nx
-            else:
-                if cur + nx >= size:
-                    continue
-                nb = cur + nx
-            if dist[nb] != UNSET:
-                continue
-            if _blocked(flat[nb]):
-                dist[nb] = obstacle
-            else:
-                dist[nb] = d
-                queue[tail] = nb
-                tail += 1
+        # the column without an integer division (the wave's hot spot): the float quotient is off by at most one
+        col = cur - int(cur * inv_nx) * nx
+        if col < 0:
+            col += nx
+        elif col >= nx:
+            col -= nx
+        # left, right, down, up, written out (a loop over the four costs the wave about a tenth)
+        if col > 0:
+            nb = cur - 1
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
+        if col < nx - 1:
+            nb = cur + 1
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
+        if cur >= nx:
+            nb = cur - nx
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
+        if cur + nx < size:
+            nb = cur + nx
+            if dist[nb] == UNSET:
+                if _blocked(flat[nb]):
+                    dist[nb] = obstacle
+                    queue[back] = nb
+                    back -= 1
+                else:
+                    dist[nb] = d
+                    queue[tail] = nb
+                    tail += 1
     ht[0] = head
     ht[1] = tail
+    ht[2] = size - 1 - back
     if dist[idx] == UNSET:
         return size + 1
     return dist[idx]
@@ -484,6 +510,61 @@ def _monotone_path(flat: np.ndarray, nx: int, sc: int, sr: int, ec: int, er: int
         if not any_row:
             return False
     return reach[width - 1]
+
+
+@numba.njit(cache=True)
+def monotone_reach(flat: np.ndarray, nx: int, sc: int, sr: int, c_lo: int, c_hi: int, r_lo: int,
+                   r_hi: int) -> np.ndarray:
+    """Return :func:`_monotone_path` from seed (sc, sr) to every cell of the box [r_lo, r_hi] × [c_lo, c_hi] at once.
+
+    The box holds the seed; ``out[row - r_lo, col - c_lo]``. Each quadrant about the seed is swept as
+    :func:`_monotone_path` sweeps its rectangle (a cell is reached from the reached cell before it in its row
+    or column, towards the seed), so every cell gets that function's answer; the seed's own row and column
+    are swept by two quadrants, which agree (a cell there depends on that row or column alone).
+    """
+    out = np.zeros((r_hi - r_lo + 1, c_hi - c_lo + 1), dtype=np.bool_)
+    reach = np.empty(c_hi - c_lo + 1, dtype=np.bool_)
+    for dr in (-1, 1):
+        height = (sr - r_lo if dr < 0 else r_hi - sr) + 1
+        for dc in (-1, 1):
+            width = (sc - c_lo if dc < 0 else c_hi - sc) + 1
+            reach[:width] = False
+            for j in range(height):
+                r = sr + j * dr
+                base = r * nx
+                any_row = False
+                for i in range(width):
+                    c = sc + i * dc
+                    if j == 0 and i == 0:
+                        ok = True
+                    else:
+                        ok = (reach[i] or (i > 0 and reach[i - 1])) and not _blocked(flat[base + c])
+                    reach[i] = ok
+                    if ok:
+                        out[r - r_lo, c - c_lo] = True
+                        any_row = True
+                if not any_row:
+                    break  # no cell of a later row can be reached either
+    return out
+
+
+@numba.njit(cache=True)
+def exact_value_reach(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+                      idx: int, sc: int, sr: int, reach: np.ndarray, r_lo: int, c_lo: int) -> int:
+    """Return :func:`exact_value` for a map with one target (sc, sr), the staircase read from its reach table.
+
+    ``reach`` is :func:`monotone_reach` from the target over a box with corner (r_lo, c_lo) holding ``idx``.
+    """
+    v = dist[idx]
+    if v != UNSET:
+        return v
+    if _blocked(flat[idx]):
+        return map_value(dist, queue, ht, flat, nx, ny, idx)
+    col = idx % nx
+    row = idx // nx
+    if reach[row - r_lo, col - c_lo]:
+        return abs(sc - col) + abs(sr - row)
+    return settle(dist, queue, ht, flat, nx, ny, idx)
 
 
 @numba.njit(cache=True)

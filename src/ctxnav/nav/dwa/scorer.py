@@ -3,10 +3,11 @@
 ROS scores the samples in order (v outer, ω inner) with the critics in order, skips critics of scale 0,
 rejects on a negative critic, stops a sample once its partial sum exceeds the best so far, and keeps the
 first of the lowest totals. :func:`dwa_cycle` picks exactly that sample with less work: it computes a lower
-bound of every sample's total first (the obstacle critic's centre cells, the Manhattan distance to the BFS
-targets, which no 4-connected distance can beat) and scores the samples exactly in order of increasing bound,
-stopping once no bound can beat the best total; each exact total is summed in ROS's critic order, so ties
-and rounding are ROS's. The distance maps grow only as far as the scored samples need (``critics.settle``).
+bound of every sample's total first (the obstacle critic's centre cells and the current pose's footprint,
+where every rollout starts; the Manhattan distance to the BFS targets, which no 4-connected distance can
+beat) and scores the samples exactly in order of increasing bound, stopping once no bound can beat the best
+total; each exact total is summed in ROS's critic order, so ties and rounding are ROS's. The distance maps
+grow only as far as the scored samples need (``critics.settle``).
 """
 
 from __future__ import annotations
@@ -17,17 +18,20 @@ import numba
 import numpy as np
 
 from ctxnav.nav.dwa.critics import (
+    UNSET,
     CriticParams,
     OscillationFlags,
     _blocked,
     adjusted_plan,
     clear_map,
     exact_value,
+    exact_value_reach,
     footprint_cost,
     footprint_scale,
     free_link,
     local_goal_cell,
     map_value,
+    monotone_reach,
     oscillation_rejects,
     outline_cost,
     seed_local_goal,
@@ -49,6 +53,9 @@ N_DIAG = 5
 # relative slack of the lower-bound pruning, so that a bound summed in another order than the total never prunes
 # a sample whose total ties the best
 _SLACK = 1e-9
+# staircase scans a one-target map answers one by one before it builds its reach table over every alive
+# sample's cell: a cycle that scores a few samples pays what it did, one that scores many reads the table
+_SCANS_BEFORE_TABLE = 3
 
 
 @numba.njit(cache=True)
@@ -60,6 +67,64 @@ def _manhattan_min(col: int, row: int, seed_cols: np.ndarray, seed_rows: np.ndar
         if d < best:
             best = d
     return float(best)
+
+
+@numba.njit(cache=True)
+def _manhattan_min_sorted(col: int, row: int, cols: np.ndarray, rows: np.ndarray) -> float:
+    """Return :func:`_manhattan_min` from seeds sorted by column, looking only at columns that can still win.
+
+    From the query's column outwards on both sides; a seed whose column alone is as far as the best so far
+    cannot beat it, nor can any seed beyond it.
+    """
+    n = cols.shape[0]
+    best = 1 << 60
+    j = np.searchsorted(cols, col)
+    i = j
+    while i < n and cols[i] - col < best:
+        d = cols[i] - col + abs(rows[i] - row)
+        if d < best:
+            best = d
+        i += 1
+    i = j - 1
+    while i >= 0 and col - cols[i] < best:
+        d = col - cols[i] + abs(rows[i] - row)
+        if d < best:
+            best = d
+        i -= 1
+    return float(best)
+
+
+@numba.njit(cache=True)
+def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
+                      idx: int, tcols: np.ndarray, trows: np.ndarray, queries: np.ndarray, alive: np.ndarray,
+                      reach: np.ndarray, box: np.ndarray) -> tuple[int, np.ndarray]:
+    """Return (exact_value of a cell, the reach table) for the goal or goal_front map (at most one target).
+
+    The first few cells that need a staircase scan get one each; then one table from the target over the
+    box of every alive sample's query cell (``queries``) answers the rest (the same answers, one scan). ``box``
+    holds [row low, col low, scans so far]; an empty ``reach`` is not built yet.
+    """
+    if tcols.shape[0] != 1 or dist[idx] != UNSET or _blocked(flat[idx]):
+        return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
+    if box[2] < _SCANS_BEFORE_TABLE:
+        box[2] += 1
+        return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
+    sc = tcols[0]
+    sr = trows[0]
+    if reach.shape[0] == 0:
+        c_lo = c_hi = sc
+        r_lo = r_hi = sr
+        for k in range(queries.shape[0]):
+            q = queries[k]
+            if alive[k] and q >= 0:
+                c_lo = min(c_lo, q % nx)
+                c_hi = max(c_hi, q % nx)
+                r_lo = min(r_lo, q // nx)
+                r_hi = max(r_hi, q // nx)
+        reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
+        box[0] = r_lo
+        box[1] = c_lo
+    return exact_value_reach(dist, queue, ht, flat, nx, ny, idx, sc, sr, reach, box[0], box[1]), reach
 
 
 @numba.njit(cache=True)
@@ -126,10 +191,18 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     for i in range(n_seeds):
         seed_cols[i] = path_q[i] % nx
         seed_rows[i] = path_q[i] // nx
+    by_col = np.argsort(seed_cols, kind="mergesort")
+    sorted_cols = seed_cols[by_col]
+    sorted_rows = seed_rows[by_col]
     goal_cell = local_goal_cell(costs, res, ox, oy, adjusted)
     seed_local_goal(goal_d, goal_q, goal_ht, goal_cell)
     front_cell = local_goal_cell(costs, res, ox, oy, adjusted_plan(front, res))
-    seed_local_goal(front_d, front_q, front_ht, front_cell)
+    if front_cell >= 0 and front_cell == goal_cell:
+        # the same single target on the same costmap: the goal_front map is the goal map (one wave for both;
+        # at 0.01 m the forward point usually leaves the window where the plan does)
+        front_d, front_q, front_ht = goal_d, goal_q, goal_ht
+    else:
+        seed_local_goal(front_d, front_q, front_ht, front_cell)
     n_goal = 1 if goal_cell >= 0 else 0
     goal_cols = np.full(n_goal, goal_cell % nx, dtype=np.int64)
     goal_rows = np.full(n_goal, goal_cell // nx, dtype=np.int64)
@@ -165,6 +238,10 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     obs_lb = np.zeros(m)
     check_map = occ != 0.0 or pdist != 0.0 or gdist != 0.0
     check_nose = gdist != 0.0 or align != 0.0
+    # every rollout starts at the current pose, so its footprint cost (unscaled) is a point of every unscaled
+    # sample's obstacle cost: a lower bound of them all (near shelves at 0.01 m it is INSCRIBED, which the
+    # centre cells alone rarely show); computed once, only where the obstacle critic counts
+    start_cost = footprint_cost(costs, res, ox, oy, x, y, yaw, verts) if occ != 0.0 else -100
     for k in range(m):
         if not alive[k]:
             continue
@@ -194,27 +271,38 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                 if _blocked(c) and ((pdist != 0.0 and path_d[idx] != 0) or (gdist != 0.0 and goal_d[idx] != 0)):
                     ok = False
                     break
+            # one cosine and sine per point for the nose and the step (the same values either way)
+            cos_t = math.cos(ct)
+            sin_t = math.sin(ct)
             if check_nose:
-                ncol, _ = world_to_map(cx + fpd * math.cos(ct), cy + fpd * math.sin(ct), ox, oy, res, nx, ny)
+                ncol, _ = world_to_map(cx + fpd * cos_t, cy + fpd * sin_t, ox, oy, res, nx, ny)
                 if ncol < 0:
                     ok = False
                     break
-            cx += v * math.cos(ct) * dt
-            cy += v * math.sin(ct) * dt
+            cx += v * cos_t * dt
+            cy += v * sin_t * dt
             ct += w * dt
         if not ok:
             alive[k] = False
             diag[D_REJECTED] += 1
             continue
         # lower bound of the total
-        obs_lb[k] = centre_max
-        lb = occ * centre_max + twirl * abs(w)
+        lb_obs = centre_max
+        if occ != 0.0 and not (cp.apply_footprint_scaling and footprint_scale(v, cp) != 1.0):
+            if start_cost < 0:
+                # the obstacle critic rejects the first point of this sample whatever comes before it
+                alive[k] = False
+                diag[D_REJECTED] += 1
+                continue
+            lb_obs = max(lb_obs, start_cost)
+        obs_lb[k] = lb_obs
+        lb = occ * lb_obs + twirl * abs(w)
         e = cells[k, n - 1]
         if e >= 0:
             ecol = e % nx
             erow = e // nx
             if pdist != 0.0:
-                lb += pdist * _manhattan_min(ecol, erow, seed_cols, seed_rows)
+                lb += pdist * _manhattan_min_sorted(ecol, erow, sorted_cols, sorted_rows)
             if gdist != 0.0 and goal_cell >= 0:
                 lb += gdist * float(abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow))
         if check_nose:
@@ -222,7 +310,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                                       py[k, n - 1] + fpd * math.sin(pth[k, n - 1]), ox, oy, res, nx, ny)
             nose_cell[k] = nrow * nx + ncol
             if align != 0.0:
-                lb += align * _manhattan_min(ncol, nrow, seed_cols, seed_rows)
+                lb += align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
             if gdist != 0.0 and front_cell >= 0:
                 lb += gdist * float(abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow))
         bound[k] = lb
@@ -230,7 +318,13 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     # --- exact scores in order of increasing bound
     order = np.argsort(bound, kind="mergesort")
     vcells = np.empty((n_max, verts.shape[0], 2), dtype=np.int64)
-    start_cost = -100  # the current pose's footprint cost, once needed
+    ends = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        ends[k] = cells[k, steps[k] - 1] if alive[k] else -1
+    goal_reach = np.zeros((0, 0), dtype=np.bool_)
+    goal_box = np.zeros(3, dtype=np.int64)
+    front_reach = np.zeros((0, 0), dtype=np.bool_)
+    front_box = np.zeros(3, dtype=np.int64)
     best = -1
     best_cost = np.inf
     for oi in range(m):
@@ -247,7 +341,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         pa = 0.0
         go = 0.0
         if gdist != 0.0:
-            gf = float(exact_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols, front_rows))
+            value, front_reach = _one_target_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols,
+                                                   front_rows, nose_cell, alive, front_reach, front_box)
+            gf = float(value)
         if align != 0.0:
             al = float(exact_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k], seed_cols, seed_rows))
         if pdist != 0.0:
@@ -256,7 +352,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                 diag[D_REJECTED] += 1
                 continue
         if gdist != 0.0:
-            go = float(exact_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows))
+            value, goal_reach = _one_target_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows, ends,
+                                                  alive, goal_reach, goal_box)
+            go = float(value)
             if go >= obstacle:
                 diag[D_REJECTED] += 1
                 continue
@@ -273,7 +371,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         if occ != 0.0:
             scale = footprint_scale(sv[k], cp) if cp.apply_footprint_scaling else 1.0
             fverts = verts * scale if scale != 1.0 else verts
-            worst = 0
+            worst = int(obs_lb[k])  # the centre cells and the start pose: part of the max either way
             rejected = False
             loses = False
             # first the vertex and centre cells of every point (a few reads per point): a lethal/unknown vertex
@@ -294,13 +392,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             # rejection do not depend on the order)
             for j in range(n if not (rejected or loses) else 0):
                 i = 0 if j == 0 else n - j
-                if i == 0 and scale == 1.0:
-                    if start_cost == -100:
-                        start_cost = footprint_cost(costs, res, ox, oy, x, y, yaw, verts)
-                    f = start_cost
-                else:
-                    # footprint_cost from the vertex cells of the pass above (the same cells)
-                    f = outline_cost(costs, vcells[i], flat[cells[k, i]])
+                # the start pose's cost is known; elsewhere footprint_cost from the vertex cells of the pass above
+                f = start_cost if i == 0 and scale == 1.0 else outline_cost(costs, vcells[i], flat[cells[k, i]])
                 if f < 0:
                     rejected = True
                     break
