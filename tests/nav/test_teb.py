@@ -225,23 +225,48 @@ def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, col
     assert np.array_equal(tk.complete_field(lazy, res).view(np.int64), eager.view(np.int64))
     if cols < 2:
         return  # a one-column field is filled at once
-    pending, out_b = np.empty((rows, cols)), np.empty((rows, cols))
-    found = tk._rim_columns(mask, pending)
-    assert found == tk._rim_column_sweeps(mask, out_b)
-    # a pending row starts with NaN and keeps 2 · column distance + lethal per cell in the second half of its bytes
-    code = pending.view(np.int32)[:, cols:].astype(np.int64)
-    assert np.isnan(pending[:, 0]).all() or not found
-    assert not found or np.array_equal(code & 1, mask.astype(np.int64))
-    out_a = code >> 1
-    none = out_a == tk._NO_RIM
-    assert not found or (np.array_equal(out_a[~none].astype(float) ** 2, out_b[~none]) and (out_b[none] >= 1e20).all())
+    # the auxiliary planes: every row's lethal runs and every column's rim cells (lethal with a free 4-neighbour)
+    field = tk.lazy_distance_field(mask, res)
+    aux = field[1:].reshape(-1).view(np.int32)
+    head, row_runs = tk._aux_head(rows, cols), tk._row_runs(cols)
+    runs = {(r, int(aux[head + 2 * k]), int(aux[head + 2 * k + 1]))
+            for r in range(rows) for k in range(aux[row_runs + r], aux[row_runs + r + 1])}
+    padded = np.pad(mask, 1).astype(np.int8)
+    starts = np.argwhere(np.diff(padded[1:-1], axis=1) == 1)
+    ends = np.argwhere(np.diff(padded[1:-1], axis=1) == -1)
+    assert runs == {(int(r), int(a), int(b)) for (r, a), (_, b) in zip(starts, ends, strict=True)}
+    rim = np.array([[tk._is_rim(mask, r, c, rows, cols) for c in range(cols)] for r in range(rows)], dtype=bool)
+    if not rim.any():
+        return  # filled at once
+    listed = [int(c) for c in aux[tk._rim_columns(rows, cols):tk._rim_columns(rows, cols) + aux[1]]]
+    assert listed == [c for c in range(cols) if rim[:, c].any()]
+    for c in range(cols):
+        column = aux[aux[0] + aux[2 + c]:aux[0] + aux[3 + c]]
+        assert column.tolist() == np.flatnonzero(rim[:, c]).tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(1, 20), st.integers(2, 90), st.sampled_from([0.0, 0.02, 0.3, 0.9, 1.0]),
+       st.integers(0, 253))
+def test_lazy_field_of_costs_equals_the_eager_field_of_the_lethal_cells(seed: int, rows: int, cols: int,
+                                                                        density: float, other: int) -> None:
+    # wide rows: the run search reads aligned eight-cell words, all lethal, all free or mixed; other costs are free
+    rng = np.random.default_rng(seed)
+    costs = np.where(rng.random((rows, cols)) < 0.5, np.uint8(other), np.uint8(0)).astype(np.uint8)
+    blocks = rng.random((rows, cols // 8 + 1)) < density
+    costs[np.repeat(blocks, 8, axis=1)[:, :cols]] = LETHAL
+    costs[rng.random((rows, cols)) < 0.5 * density] = LETHAL
+    costs[rng.random((rows, cols)) < 0.05] = 255
+    eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+    field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(rows, cols), np.nan))
+    assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
 
 
 def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     # the planner's buffers hold the last cycle's values: a new field must not read any of them
     first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)
     second = add_disc(empty_costmap(), -0.4, -0.1, 0.2)
-    buffer = np.empty(first.costs.shape)
+    buffer = np.empty(tk.lazy_field_shape(*first.costs.shape))
     DistanceField.from_costmap(first, buffer).values  # noqa: B018 (fills the buffer)
     reused = DistanceField.from_costmap(second, buffer)
     assert reused.at(0.3, 0.4) == DistanceField.from_costmap(second).at(0.3, 0.4)

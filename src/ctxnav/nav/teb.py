@@ -270,7 +270,7 @@ class DistanceField:
     """A signed distance field in metres on the cells of a costmap (see ``teb_kernels``).
 
     ``grid`` is what the kernels take as ``field``: a (rows, cols) value array, or (``from_costmap`` on a grid of
-    at least ``LAZY_FIELD_MIN_CELLS``) a lazy field, one (1, rows, cols) array whose rows are computed when
+    at least ``LAZY_FIELD_MIN_CELLS``) a lazy field, one (planes, rows, cols) array whose rows are computed when
     first sampled, with the same values (``values`` computes every row).
     """
 
@@ -283,15 +283,15 @@ class DistanceField:
     def from_costmap(cls, costmap: Costmap2D, buffer: np.ndarray | None = None) -> DistanceField:
         """Build the field of the costmap's lethal cells (inflated and unknown cells are free, as in TEB).
 
-        ``buffer``: a float64 array of the costmap's shape to hold the field (it is valid until the buffer is
-        reused); a new one by default.
+        ``buffer``: a float64 array of shape ``teb_kernels.lazy_field_shape(rows, cols)`` to hold the field (it is
+        valid until the buffer is reused); a new one by default (or when its shape is not that).
         """
-        lethal = np.ascontiguousarray(costmap.costs == LETHAL)
-        if buffer is None or buffer.shape != lethal.shape:
-            grid = tk.lazy_distance_field(lethal, costmap.resolution)
-        else:
-            grid = tk.lazy_distance_field_into(lethal, costmap.resolution, buffer)
-        if lethal.size < LAZY_FIELD_MIN_CELLS:
+        costs = np.ascontiguousarray(costmap.costs, dtype=np.uint8)
+        shape = tk.lazy_field_shape(*costs.shape)
+        if buffer is None or buffer.shape != shape:
+            buffer = np.empty(shape)
+        grid = tk.lazy_field_of_costs(costs, LETHAL, costmap.resolution, buffer)
+        if costs.size < LAZY_FIELD_MIN_CELLS:
             # a small grid costs less to fill than the lazy field's checks cost the optimiser
             grid = tk.complete_field(grid, costmap.resolution)
         return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
@@ -599,7 +599,7 @@ class TEBPlanner:
         final = plan.poses[-1]
         if math.hypot(final[0] - robot[0], final[1] - robot[1]) <= cfg.xy_goal_tolerance:
             return self._at_goal(robot, final)
-        shape = local_costmap.costs.shape
+        shape = tk.lazy_field_shape(*local_costmap.costs.shape)
         if self._field_buffer is None or self._field_buffer.shape != shape:
             self._field_buffer = np.empty(shape)
         # this cycle's field lives in the planner's buffers (no field is kept past the cycle)

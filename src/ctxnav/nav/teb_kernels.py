@@ -155,132 +155,311 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
     return out
 
 
-_NO_RIM = 1 << 29  # column distance of a column without a rim cell (2 · it + 1 still fits an int32)
+# --- the lazy field -------------------------------------------------------------------------------------
+# A lazy field is one float64 array of shape (planes, rows, cols): plane 0 holds the values, a row not
+# computed yet starts with NaN; the planes after it, read as int32 (``_aux``), hold what a row needs: the rim
+# cells by column and the lethal runs by row, laid out as
+#   aux[0], aux[1]                 start S of the rim lists, number m of columns with a rim
+#   aux[2 + c], aux[3 + c]         the rim list of column c is aux[S + aux[2 + c]:S + aux[3 + c]] (rows ascending)
+#   aux[_row_runs(cols) + r], + 1  the lethal runs of row r are pairs [a, b) at _aux_head(rows, cols) + 2 · k
+#   aux[_rim_columns(rows, cols) + j]  the j-th column with a rim (ascending)
+#   aux[_cursors(rows, cols) + j]  where the j-th rim column's list was last searched (rows nearby are read together)
+_LETHAL_BYTES_LO = np.uint64(0x0101010101010101)
+_LETHAL_BYTES_HI = np.uint64(0x8080808080808080)
+
+
+@nb.njit(cache=True, inline="always")
+def _row_runs(cols: int) -> int:
+    """Return the int32 index of the run offsets by row in a lazy field's auxiliary planes."""
+    return cols + 3
+
+
+@nb.njit(cache=True, inline="always")
+def _rim_columns(rows: int, cols: int) -> int:
+    """Return the int32 index of the list of columns with a rim."""
+    return cols + rows + 4
+
+
+@nb.njit(cache=True, inline="always")
+def _cursors(rows: int, cols: int) -> int:
+    """Return the int32 index of the rim columns' search cursors."""
+    return 2 * cols + rows + 4
+
+
+@nb.njit(cache=True, inline="always")
+def _aux_head(rows: int, cols: int) -> int:
+    """Return the int32 index of the first lethal run."""
+    return 3 * cols + rows + 4
 
 
 @nb.njit(cache=True)
-def _pending_codes(row: np.ndarray) -> np.ndarray:
-    """Return the int32 codes (2 · column distance + lethal) a pending row keeps in the second half of its bytes."""
-    cols = row.shape[0]
-    return row.view(np.int32)[cols:]
+def lazy_field_shape(rows: int, cols: int) -> tuple[int, int, int]:
+    """Return the shape of the float64 array a lazy field of a rows × cols grid lives in.
 
-
-@nb.njit(cache=True)
-def _rim_columns(lethal: np.ndarray, out: np.ndarray) -> bool:
-    """Write every row of float64 ``out`` (at least 2 columns) as a pending row; return whether a rim cell exists.
-
-    A pending row keeps, in the second half of its bytes, one int32 per cell: 2 · the distance in cells along
-    the column to the nearest rim cell (``_NO_RIM``: none; the distance whose square ``_rim_column_sweeps``
-    writes) + the cell's lethal flag; its first value is NaN (a computed value never is). The loops are
-    branch-free so that they vectorise over a row.
+    A row of ``cols`` cells with ``L`` lethal cells in ``R`` runs keeps ``2R`` run ends and at most ``L`` rim
+    cells: ``L + 2R`` is at most ``1.5 · (cols + 1)``, since ``R ≤ L`` and ``R ≤ cols − L + 1``.
     """
-    rows, cols = lethal.shape
-    m = lethal.view(np.uint8)
-    last = np.full(cols, -1, dtype=np.int32)
-    rim = np.zeros(cols, dtype=np.uint8)
-    found = 0
+    need = _aux_head(rows, cols) + rows * ((3 * cols + 3) // 2)
+    per_plane = max(2 * rows * cols, 1)
+    return 1 + (need + per_plane - 1) // per_plane, rows, cols
+
+
+@nb.njit(cache=True, inline="always")
+def _run_bytes(flat: np.ndarray, i0: int, i1: int, base: int, value: np.uint8, start: int, aux: np.ndarray,
+               at: int, runs: int, cells: int) -> tuple[int, int, int]:
+    """Extend the runs of ``value`` over the cells ``flat[i0:i1]`` of the row starting at ``base``, one at a time.
+
+    ``start`` is the column of the open run (-1: none); runs that end are written as pairs at ``aux[at]``.
+    Returns (start, runs, cells).
+    """
+    for i in range(i0, i1):
+        if flat[i] == value:
+            if start < 0:
+                start = i - base
+        elif start >= 0:
+            aux[at + 2 * runs] = start
+            aux[at + 2 * runs + 1] = i - base
+            runs += 1
+            cells += i - base - start
+            start = -1
+    return start, runs, cells
+
+
+@nb.njit(cache=True)
+def _lethal_runs(costs: np.ndarray, lethal: int, aux: np.ndarray) -> int:
+    """Write the runs of ``lethal`` cells of every row of the uint8 grid into ``aux``; return the number of cells.
+
+    The aligned eight-cell words inside a row are tested at once (a word whose bytes XOR the lethal value are
+    all zero is all lethal, one with no zero byte holds none): the grid is mostly free and its obstacles are
+    solid, so only the words at run ends are read cell by cell.
+    """
+    rows, cols = costs.shape
+    n = rows * cols
+    flat = costs.reshape(n)
+    words = flat[:n // 8 * 8].view(np.uint64)
+    pattern = np.uint64(lethal) * _LETHAL_BYTES_LO
+    value = np.uint8(lethal)
+    roff = _row_runs(cols)
+    head = _aux_head(rows, cols)
+    runs = 0
+    cells = 0
+    aux[roff] = 0
     for r in range(rows):
-        row = m[r]
-        up = m[r - 1 if r > 0 else r]
-        dn = m[r + 1 if r < rows - 1 else r]
-        # a missing neighbour off the grid counts as the cell itself, as in _is_rim
-        rim[0] = row[0] & (1 - (up[0] & dn[0] & row[1]))
-        for c in range(1, cols - 1):
-            rim[c] = row[c] & (1 - (up[c] & dn[c] & row[c - 1] & row[c + 1]))
-        rim[cols - 1] = row[cols - 1] & (1 - (up[cols - 1] & dn[cols - 1] & row[cols - 2]))
-        grow = _pending_codes(out[r])
-        acc = 0
-        for c in range(cols):
-            k = np.int32(r) if rim[c] != 0 else last[c]
-            last[c] = k
-            grow[c] = np.int32(r) - k if k >= 0 else np.int32(_NO_RIM)
-            acc |= rim[c]
-        found |= acc
-    if found == 0:
-        return False
-    last[:] = -1
-    for r in range(rows - 1, -1, -1):
-        grow = _pending_codes(out[r])
-        lrow = m[r]
-        for c in range(cols):
-            v = grow[c]
-            k = np.int32(r) if v == 0 else last[c]
-            last[c] = k
-            w = k - np.int32(r) if k >= 0 else np.int32(_NO_RIM)
-            grow[c] = np.int32(2 * min(v, w) + lrow[c])
-        out[r, 0] = np.nan
-    return True
+        base = r * cols
+        end = base + cols
+        w0 = (base + 7) >> 3  # the words [w0, w1) lie inside the row
+        w1 = max(end >> 3, w0)
+        start, runs, cells = _run_bytes(flat, base, min(8 * w0, end), base, value, -1, aux, head, runs, cells)
+        w = w0
+        while w < w1:
+            if start < 0:
+                t = words[w] ^ pattern
+                if ((t - _LETHAL_BYTES_LO) & ~t & _LETHAL_BYTES_HI) == 0:
+                    w += 1
+                    continue
+            elif words[w] == pattern:
+                w += 1
+                continue
+            start, runs, cells = _run_bytes(flat, 8 * w, 8 * w + 8, base, value, start, aux, head, runs, cells)
+            w += 1
+        if 8 * w0 < end:
+            start, runs, cells = _run_bytes(flat, 8 * w1, end, base, value, start, aux, head, runs, cells)
+        if start >= 0:
+            aux[head + 2 * runs] = start
+            aux[head + 2 * runs + 1] = cols
+            runs += 1
+            cells += cols - start
+        aux[roff + r + 1] = runs
+    return cells
+
+
+@nb.njit(cache=True)
+def _rim_lists(aux: np.ndarray, rows: int, cols: int, cells: int) -> int:
+    """Write the rim cells of the lethal runs in ``aux`` as per-column lists of rows; return how many there are.
+
+    A cell of a run is inside (not rim) when its left and right neighbours are in the run and the cells above
+    and below are lethal (a neighbour off the grid counts as the cell itself, as in ``_is_rim``): the rim of
+    a run is the run minus its intersection with the runs of the rows above and below.
+    """
+    roff = _row_runs(cols)
+    head = _aux_head(rows, cols)
+    rim_r = np.empty(max(cells, 1), dtype=np.int32)
+    rim_c = np.empty(max(cells, 1), dtype=np.int32)
+    nrim = 0
+    for r in range(rows):
+        up = r - 1 if r > 0 else r
+        dn = r + 1 if r < rows - 1 else r
+        pu, eu = aux[roff + up], aux[roff + up + 1]
+        pd, ed = aux[roff + dn], aux[roff + dn + 1]
+        for k in range(aux[roff + r], aux[roff + r + 1]):
+            a = aux[head + 2 * k]
+            b = aux[head + 2 * k + 1]
+            ia = a + 1 if a > 0 else a
+            ib = b - 1 if b < cols else b
+            while pu < eu and aux[head + 2 * pu + 1] <= ia:
+                pu += 1
+            while pd < ed and aux[head + 2 * pd + 1] <= ia:
+                pd += 1
+            iu, jd = pu, pd
+            x = a  # the cells [a, x) are decided
+            while iu < eu and jd < ed:
+                su, tu = aux[head + 2 * iu], aux[head + 2 * iu + 1]
+                sd, td = aux[head + 2 * jd], aux[head + 2 * jd + 1]
+                lo = max(max(su, sd), ia)
+                if lo >= ib:
+                    break
+                hi = min(min(tu, td), ib)
+                if lo < hi:
+                    for c in range(x, lo):
+                        rim_r[nrim] = r
+                        rim_c[nrim] = c
+                        nrim += 1
+                    x = hi
+                if tu <= td:
+                    iu += 1
+                else:
+                    jd += 1
+            for c in range(x, b):
+                rim_r[nrim] = r
+                rim_c[nrim] = c
+                nrim += 1
+    # counting sort by column (stable: each column's rows stay ascending)
+    start = head + 2 * aux[roff + rows]
+    aux[0] = start
+    for c in range(cols + 1):
+        aux[2 + c] = 0
+    for j in range(nrim):
+        aux[3 + rim_c[j]] += 1
+    for c in range(cols):
+        aux[3 + c] += aux[2 + c]
+    fill = np.empty(cols, dtype=np.int32)
+    for c in range(cols):
+        fill[c] = aux[2 + c]
+    for j in range(nrim):
+        c = rim_c[j]
+        aux[start + fill[c]] = rim_r[j]
+        fill[c] += 1
+    listed = _rim_columns(rows, cols)
+    cursors = _cursors(rows, cols)
+    m = 0
+    for c in range(cols):
+        if aux[3 + c] > aux[2 + c]:
+            aux[listed + m] = c
+            aux[cursors + m] = start + aux[2 + c]
+            m += 1
+    aux[1] = m
+    return nrim
+
+
+def _aux(field: np.ndarray) -> np.ndarray:
+    """Return a lazy field's auxiliary planes as one int32 array."""
+    return field[1:].reshape(-1).view(np.int32)
+
+
+@overload(_aux, inline="always")
+def _aux_impl(field):
+    return lambda field: field[1:].reshape(-1).view(np.int32)
+
+
+@nb.njit(cache=True)
+def lazy_field_of_costs(costs: np.ndarray, lethal: int, resolution: float, out: np.ndarray) -> np.ndarray:
+    """Return ``signed_distance_field(costs == lethal, resolution)`` as a lazy field in ``out`` (rows computed later).
+
+    ``costs`` is a C-contiguous uint8 grid, ``out`` a float64 array of ``lazy_field_shape`` (reused each cycle:
+    fresh pages cost more than the field); the field is ``out`` itself and lives there until it is reused. The
+    grid is read once to find the rows' lethal runs and their rim cells (the grid is mostly free, the rims
+    are few); a row's values are computed the first time ``sample_field`` reads the row (a planning cycle
+    reads the rows near its bands only). Every value read equals the eager field's (``complete_field``
+    fills the rest); ``resolution`` must be the one the kernels are given.
+    """
+    rows, cols = costs.shape
+    values = out[0]
+    if cols < 2 or rows < 1:
+        # the run search reads eight cells at a time along a row: a one-column grid is filled at once
+        values[:, :] = signed_distance_field(costs == lethal, resolution)
+        return out
+    aux = _aux(out)
+    cells = _lethal_runs(costs, lethal, aux)
+    if cells == 0 or _rim_lists(aux, rows, cols, cells) == 0:
+        # no obstacle, or the whole grid is lethal (no free cell to measure depth from)
+        values[:, :] = -FAR_M if cells > 0 else FAR_M
+        return out
+    for r in range(rows):
+        values[r, 0] = np.nan
+    return out
 
 
 @nb.njit(cache=True)
 def lazy_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
-    """Return ``signed_distance_field(lethal, resolution)`` as a field whose rows are computed when first sampled.
+    """Return ``signed_distance_field(lethal, resolution)`` as a lazy field (``lazy_field_of_costs``) of a boolean mask.
 
-    The column sweeps run now; a row's parabola envelope runs the first time ``sample_field`` reads the row
-    (a planning cycle reads the rows near its bands only). The field is one float64 array of shape
-    (1, rows, cols), which the kernels take where they take an eager (rows, cols) field (the extra axis tells
-    them at compile time to check rows): a row not computed yet starts with NaN and keeps its column
-    distances in its own bytes, which ``sample_field`` replaces by the row's values at the first read. Every
-    value read equals the eager field's (``complete_field`` fills the rest); ``resolution`` must be the one
-    the kernels are given.
+    The kernels take the lazy field, a float64 array of shape ``lazy_field_shape(rows, cols)``, where they take
+    an eager (rows, cols) field (the extra axis tells them at compile time to check rows).
     """
     rows, cols = lethal.shape
-    return lazy_distance_field_into(lethal, resolution, np.empty((rows, cols)))
-
-
-@nb.njit(cache=True)
-def lazy_distance_field_into(lethal: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
-    """``lazy_distance_field`` in the caller's (rows, cols) float64 ``out`` (reused each cycle: fresh pages cost
-    more than the sweeps); the field, a (1, rows, cols) view of ``out``, lives there until it is reused."""
-    rows, cols = lethal.shape
-    if cols < 2:
-        # a pending row needs two values' room: a one-column grid is filled at once
-        out[:, :] = signed_distance_field(lethal, resolution)
-    elif not _rim_columns(lethal, out):
-        out[:, :] = -FAR_M if lethal.any() else FAR_M
-    return out.reshape(1, rows, cols)
+    mask = np.ascontiguousarray(lethal).view(np.uint8)
+    return lazy_field_of_costs(mask, 1, resolution, np.empty(lazy_field_shape(rows, cols)))
 
 
 @nb.njit(cache=True)
 def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Compute row ``r`` of a lazy field: the lower envelope of the parabolas of the columns that have a rim.
 
-    The same float operations on the same parabolas as ``_edt_1d`` (columns without a rim only add
-    parabolas that never reach the grid), so the row equals the eager field's bit for bit. The row is
-    written in place over its codes: value ``q`` covers the codes of cells ``2q - cols`` and ``2q - cols + 1``,
-    both read by then, and cell ``q``'s code is read just before.
+    A column's parabola has the height of the squared distance along the column from row ``r`` to the
+    column's nearest rim cell; the same float operations on the same parabolas as ``_edt_1d`` (columns without
+    a rim only add parabolas that never reach the grid), so the row equals the eager field's bit for bit.
     """
     far_sq = (FAR_M / resolution) ** 2
-    cols = field.shape[1]
-    orow = field[r]
-    code = _pending_codes(orow)
+    rows, cols = field.shape[1], field.shape[2]
+    orow = field[0, r]
+    aux = _aux(field)
+    start = aux[0]
+    m = aux[1]
+    listed = _rim_columns(rows, cols)
+    cursors = _cursors(rows, cols)
+    # the squared distance along each rim column to its nearest rim cell: the search starts where the column's
+    # last search ended (the rows of a cycle lie close together, so it moves a step or two)
+    heights = np.empty(m)
+    for j in range(m):
+        q = aux[listed + j]
+        lo = start + aux[2 + q]
+        hi = start + aux[3 + q]
+        a = aux[cursors + j]
+        while a < hi and aux[a] < r:
+            a += 1
+        while a > lo and aux[a - 1] >= r:
+            a -= 1
+        aux[cursors + j] = a
+        dq = rows + cols  # farther than any rim of the grid
+        if a < hi:
+            dq = aux[a] - r
+        if a > lo:
+            dq = min(dq, r - aux[a - 1])
+        heights[j] = float(dq) * float(dq)
     v = np.empty(cols, dtype=np.int64)
     fv = np.empty(cols)
     z = np.empty(cols + 1)
     k = -1
-    for q in range(cols):
-        dq = code[q] >> 1
-        if dq >= _NO_RIM:
-            continue
-        fq = float(dq) * float(dq)
-        a = fq + q * q
+    for j in range(m):
+        q = aux[listed + j]
+        aq = heights[j] + q * q
         if k < 0:
             k = 0
             v[0] = q
-            fv[0] = a
+            fv[0] = aq
             z[0] = -1e30
             continue
-        s = (a - fv[k]) / (2.0 * (q - v[k]))
+        s = (aq - fv[k]) / (2.0 * (q - v[k]))
         while s <= z[k]:
             k -= 1
-            s = (a - fv[k]) / (2.0 * (q - v[k]))
+            s = (aq - fv[k]) / (2.0 * (q - v[k]))
         k += 1
         v[k] = q
-        fv[k] = a
+        fv[k] = aq
         z[k] = s
     if k < 0:
         for c in range(cols):
-            orow[c] = -FAR_M if code[c] & 1 else FAR_M
+            orow[c] = FAR_M
     else:
         z[k + 1] = 1e30
         j = 0
@@ -289,19 +468,24 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
                 j += 1
             e = q - v[j]
             d = e * e + (fv[j] - v[j] * v[j])
-            dist = FAR_M if d >= far_sq else math.sqrt(d) * resolution
-            orow[q] = -dist if code[q] & 1 else dist
+            orow[q] = FAR_M if d >= far_sq else math.sqrt(d) * resolution
+    # lethal cells read minus their distance (depth below the rim)
+    roff = _row_runs(cols)
+    head = _aux_head(rows, cols)
+    for k2 in range(aux[roff + r], aux[roff + r + 1]):
+        for c in range(aux[head + 2 * k2], aux[head + 2 * k2 + 1]):
+            orow[c] = -orow[c]
 
 
 def field_values(field: np.ndarray) -> np.ndarray:
-    """Return the (rows, cols) values of a field: an eager field itself, a lazy field's only plane."""
+    """Return the (rows, cols) values of a field: an eager field itself, a lazy field's first plane."""
     return field if field.ndim == 2 else field[0]
 
 
 def ensure_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Make row ``r`` of a field readable (compute it if it is still pending; an eager field has none)."""
     if field.ndim == 3 and field[0, r, 0] != field[0, r, 0]:
-        _lazy_row(field[0], r, resolution)
+        _lazy_row(field, r, resolution)
 
 
 @overload(field_values, inline="always")
@@ -317,9 +501,8 @@ def _ensure_row_impl(field, r, resolution):
         return lambda field, r, resolution: None
 
     def impl(field, r, resolution):
-        values = field[0]
-        if values[r, 0] != values[r, 0]:
-            _lazy_row(values, r, resolution)
+        if field[0, r, 0] != field[0, r, 0]:
+            _lazy_row(field, r, resolution)
     return impl
 
 
