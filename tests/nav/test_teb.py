@@ -770,3 +770,28 @@ def test_all_finite_is_numpys_isfinite_all(values, strided):
     if strided:
         a = np.column_stack([a, a, np.zeros_like(a)])[:, :2]  # a non-contiguous 2-D view, as a plan's x, y
     assert tk.all_finite(a) == bool(np.isfinite(a).all())
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), res=st.sampled_from([0.01, 0.05, 0.1]), density=st.floats(0.0, 0.3),
+       shape=st.sampled_from(["robot", "square", "notch", "sliver"]))
+def test_row_span_polygon_test_equals_the_box_scan(seed: int, res: float, density: float, shape: str) -> None:
+    # the feasibility check tests only the cells near the polygon's span of each row: the same answer as testing
+    # every lethal cell of the circumscribed box, for convex and concave outlines, on and off the grid
+    rng = np.random.default_rng(seed)
+    polygon = {"robot": Footprint.rectangle(0.57, 0.765).padded(0.01).vertices,
+               "square": np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]),
+               "notch": np.array([[-0.3, -0.2], [0.3, -0.2], [0.3, 0.2], [0.0, 0.02], [-0.3, 0.2]]),
+               "sliver": np.array([[-0.4, 0.0], [0.4, 0.0], [0.4, 0.004]])}[shape]
+    polygon = np.ascontiguousarray(polygon, dtype=np.float64)
+    reach = float(np.hypot(polygon[:, 0], polygon[:, 1]).max())
+    n = int(round(2.0 / res))
+    costs = np.where(rng.random((n, n)) < density, np.uint8(LETHAL), np.uint8(0)).astype(np.uint8)
+    costs[rng.random((n, n)) < 0.1] = 253
+    for _ in range(30):
+        x, y = rng.uniform(-1.3, 1.3, 2)
+        if rng.random() < 0.3:  # a pose on a cell centre or corner: centres on the outline
+            x, y = np.round(np.array([x, y]) / (0.5 * res)) * 0.5 * res
+        yaw = float(rng.choice([0.0, 0.5 * math.pi, math.pi, -0.25 * math.pi, rng.uniform(-math.pi, math.pi)]))
+        expect = tk.polygon_hits_lethal(costs, -1.0, -1.0, res, x, y, yaw, polygon, reach, LETHAL)
+        assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL) == expect

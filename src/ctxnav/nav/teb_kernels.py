@@ -1127,6 +1127,71 @@ def polygon_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: 
 
 
 @nb.njit(cache=True)
+def polygon_hits_lethal_rows(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
+                             polygon: np.ndarray, lethal: int) -> bool:
+    """Return ``polygon_hits_lethal`` at (x, y, yaw), testing only the cells near the polygon's span of each row.
+
+    A cell centre inside the polygon lies between the leftmost and rightmost points of the outline on its
+    row's centre line, and one within ``res`` of the outline within ``res`` of a point of an edge whose
+    height is within ``res`` of the line; so the cells outside that span widened by ``res`` are outside the
+    polygon by more than ``res`` and the plain test (run on every other lethal cell) rejects them.
+    """
+    rows, cols = costs.shape
+    n = polygon.shape[0]
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    vx = np.empty(n)
+    vy = np.empty(n)
+    y_lo = 1e300
+    y_hi = -1e300
+    for i in range(n):
+        vx[i] = x + c * polygon[i, 0] - s * polygon[i, 1]
+        vy[i] = y + s * polygon[i, 0] + c * polygon[i, 1]
+        y_lo = min(y_lo, vy[i])
+        y_hi = max(y_hi, vy[i])
+    m = res
+    r0 = max(int(math.floor((y_lo - m - oy) / res - 0.5)), 0)
+    r1 = min(int(math.ceil((y_hi + m - oy) / res - 0.5)), rows - 1)
+    for r in range(r0, r1 + 1):
+        yc = oy + (r + 0.5) * res
+        lo_y = yc - m
+        hi_y = yc + m
+        x_lo = 1e300
+        x_hi = -1e300
+        for i in range(n):
+            j = i + 1 if i + 1 < n else 0
+            ay, by = vy[i], vy[j]
+            if min(ay, by) > hi_y or max(ay, by) < lo_y:
+                continue
+            ax, bx = vx[i], vx[j]
+            dy = by - ay
+            if abs(dy) <= 1e-12:
+                x_lo = min(x_lo, min(ax, bx))
+                x_hi = max(x_hi, max(ax, bx))
+                continue
+            # the part of the edge inside the strip lo_y..hi_y
+            t0 = min(max((lo_y - ay) / dy, 0.0), 1.0)
+            t1 = min(max((hi_y - ay) / dy, 0.0), 1.0)
+            xa = ax + t0 * (bx - ax)
+            xb = ax + t1 * (bx - ax)
+            x_lo = min(x_lo, min(xa, xb))
+            x_hi = max(x_hi, max(xa, xb))
+        if x_lo > x_hi:
+            continue
+        c0 = max(int(math.floor((x_lo - m - ox) / res - 0.5)), 0)
+        c1 = min(int(math.ceil((x_hi + m - ox) / res - 0.5)), cols - 1)
+        wy = yc - y
+        for col in range(c0, c1 + 1):
+            if costs[r, col] != lethal:
+                continue
+            wx = ox + (col + 0.5) * res - x
+            # the cell centre in the robot frame (as polygon_hits_lethal)
+            if point_polygon_distance(polygon, c * wx + s * wy, -s * wx + c * wy) <= 0.0:
+                return True
+    return False
+
+
+@nb.njit(cache=True)
 def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy: float, res: float,
                   polygon: np.ndarray, reach: float, step_m: float, lethal: int) -> bool:
     """Return whether the footprint polygon hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
@@ -1140,8 +1205,7 @@ def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy
         # pose 0 is the robot itself: only points after it are checked
         for j in range(1, k + 1):
             f = j / k
-            if polygon_hits_lethal(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth, polygon, reach,
-                                   lethal):
+            if polygon_hits_lethal_rows(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth, polygon, lethal):
                 return True
     return False
 
