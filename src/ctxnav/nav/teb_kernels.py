@@ -164,6 +164,8 @@ def signed_distance_field(lethal: np.ndarray, resolution: float) -> np.ndarray:
 #   aux[_row_runs(cols) + r], + 1  the lethal runs of row r are pairs [a, b) at _aux_head(rows, cols) + 2 · k
 #   aux[_rim_columns(rows, cols) + j]  the j-th column with a rim (ascending)
 #   aux[_cursors(rows, cols) + j]  where the j-th rim column's list was last searched (rows nearby are read together)
+#   aux[_brackets(rows, cols) + j], aux[_brackets(rows, cols) + cols + j]  the rim rows p < r <= n around the row r
+#                                  of that search (-_FAR_ROW / _FAR_ROW: none)
 _LETHAL_BYTES_LO = np.uint64(0x0101010101010101)
 _LETHAL_BYTES_HI = np.uint64(0x8080808080808080)
 
@@ -187,9 +189,18 @@ def _cursors(rows: int, cols: int) -> int:
 
 
 @nb.njit(cache=True, inline="always")
+def _brackets(rows: int, cols: int) -> int:
+    """Return the int32 index of the rim columns' rim rows above and below their last search."""
+    return 3 * cols + rows + 4
+
+
+@nb.njit(cache=True, inline="always")
 def _aux_head(rows: int, cols: int) -> int:
     """Return the int32 index of the first lethal run."""
-    return 3 * cols + rows + 4
+    return 5 * cols + rows + 4
+
+
+_FAR_ROW = 1 << 29  # a missing rim row above or below (farther than any grid row; differences fit an int32)
 
 
 @nb.njit(cache=True)
@@ -341,11 +352,15 @@ def _rim_lists(aux: np.ndarray, rows: int, cols: int, cells: int) -> int:
         fill[c] += 1
     listed = _rim_columns(rows, cols)
     cursors = _cursors(rows, cols)
+    brackets = _brackets(rows, cols)
     m = 0
     for c in range(cols):
         if aux[3 + c] > aux[2 + c]:
             aux[listed + m] = c
             aux[cursors + m] = start + aux[2 + c]
+            # an empty bracket: the first row read searches the list
+            aux[brackets + m] = _FAR_ROW
+            aux[brackets + cols + m] = -_FAR_ROW
             m += 1
     aux[1] = m
     return nrim
@@ -417,10 +432,13 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     m = aux[1]
     listed = _rim_columns(rows, cols)
     cursors = _cursors(rows, cols)
-    # the squared distance along each rim column to its nearest rim cell: the search starts where the column's
-    # last search ended (the rows of a cycle lie close together, so it moves a step or two)
-    heights = np.empty(m)
+    above = _brackets(rows, cols)
+    below = above + cols
+    # each rim column's nearest rim rows above and below: the rows of a cycle lie close together, so the last
+    # search's bracket usually holds; otherwise the search moves on from where it ended, a step or two
     for j in range(m):
+        if r > aux[above + j] and r <= aux[below + j]:
+            continue
         q = aux[listed + j]
         lo = start + aux[2 + q]
         hi = start + aux[3 + q]
@@ -430,11 +448,12 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
         while a > lo and aux[a - 1] >= r:
             a -= 1
         aux[cursors + j] = a
-        dq = rows + cols  # farther than any rim of the grid
-        if a < hi:
-            dq = aux[a] - r
-        if a > lo:
-            dq = min(dq, r - aux[a - 1])
+        aux[above + j] = aux[a - 1] if a > lo else -_FAR_ROW
+        aux[below + j] = aux[a] if a < hi else _FAR_ROW
+    # the squared distance along each rim column to its nearest rim cell (a branch-free loop)
+    heights = np.empty(m)
+    for j in range(m):
+        dq = min(aux[below + j] - r, r - aux[above + j])
         heights[j] = float(dq) * float(dq)
     v = np.empty(cols, dtype=np.int64)
     fv = np.empty(cols)
@@ -467,7 +486,10 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
             while z[j + 1] < q:
                 j += 1
             e = q - v[j]
-            d = e * e + (fv[j] - v[j] * v[j])
+            orow[q] = e * e + (fv[j] - v[j] * v[j])
+        # the square roots in a loop of their own, which vectorises
+        for q in range(cols):
+            d = orow[q]
             orow[q] = FAR_M if d >= far_sq else math.sqrt(d) * resolution
     # lethal cells read minus their distance (depth below the rim)
     roff = _row_runs(cols)
