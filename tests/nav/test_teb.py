@@ -33,6 +33,7 @@ from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
 from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import RobotDescription, default_robot
+from tests.reference.teb_reference import build_rows_plain
 
 PAPER = {"max_vel_x": 0.8, "max_vel_theta": 1.0, "acc_lim_x": 1.0, "acc_lim_theta": 1.0,
          "min_obstacle_dist": 0.3, "inflation_dist": 0.4, "weight_obstacle": 50.0}
@@ -795,3 +796,35 @@ def test_row_span_polygon_test_equals_the_box_scan(seed: int, res: float, densit
         yaw = float(rng.choice([0.0, 0.5 * math.pi, math.pi, -0.25 * math.pi, rng.uniform(-math.pi, math.pi)]))
         expect = tk.polygon_hits_lethal(costs, -1.0, -1.0, res, x, y, yaw, polygon, reach, LETHAL)
         assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL) == expect
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(2, 14), n_via=st.integers(0, 3), lazy=st.booleans(),
+       goal_acc=st.booleans(), model=st.sampled_from(["line", "polygon", "point"]))
+def test_penalty_rows_equal_the_plain_rows_bit_for_bit(seed: int, n: int, n_via: int, lazy: bool, goal_acc: bool,
+                                                      model: str) -> None:
+    # build_rows computes each segment's speed and turn rate and each pose's heading cosine and sine once: every
+    # residual, start index and derivative is the plain rows' (bands near obstacles, hinges active)
+    rng = np.random.default_rng(seed)
+    cfg = TEBParams(**PAPER, footprint_model=TEBFootprintModel(type=model))
+    costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))
+    for _ in range(4):
+        add_disc(costmap, rng.uniform(-0.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.3))
+    res = costmap.resolution
+    field = tk.lazy_field_of_costs(costmap.costs, LETHAL, res, np.empty(tk.lazy_field_shape(*costmap.costs.shape)))
+    if not lazy:
+        field = tk.complete_field(field, res)
+    x = random_band(rng, n=n)
+    params = make_params(cfg, start_v=rng.uniform(-0.2, 0.8), start_w=rng.uniform(-1, 1), goal_acc=goal_acc)
+    fp = footprint_model_points(cfg.footprint_model, RECT)
+    via = rng.uniform(-0.5, 2.0, (n_via, 2))
+    via_pose = tk.attach_via(unpack_band(x)[0], via)
+    bounds = rng.uniform(0.1, 0.5, n)
+    out = []
+    for build in (tk.build_rows, build_rows_plain):
+        mmax = tk.count_rows(n, n_via)
+        R, S, J = np.full(mmax, np.nan), np.zeros(mmax, dtype=np.int64), np.full((mmax, tk.WINDOW), np.nan)
+        m = build(x, n, params, fp, field, costmap.origin_x, costmap.origin_y, res, via, via_pose, bounds, R, S, J)
+        out.append((m, R[:m].view(np.int64).copy(), S[:m].copy(), J[:m].view(np.int64).copy()))
+    (m, R, S, J), (m0, R0, S0, J0) = out
+    assert m == m0 and np.array_equal(R, R0) and np.array_equal(S, S0) and np.array_equal(J, J0)

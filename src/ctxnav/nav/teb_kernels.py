@@ -688,7 +688,23 @@ def _pose_distance(footprint: np.ndarray, reach: float, far: float, field: np.nd
     centre = sample_field(field, fox, foy, fres, px, py)[0]
     if centre - reach - 2.0 * fres >= far:
         return far, 0.0, 0.0, 0.0
-    c, sn = math.cos(th), math.sin(th)
+    return _footprint_distance(footprint, field, fox, foy, fres, px, py, math.cos(th), math.sin(th))
+
+
+@nb.njit(cache=True, inline="always")
+def _pose_distance_cs(footprint: np.ndarray, reach: float, far: float, field: np.ndarray, fox: float, foy: float,
+                      fres: float, px: float, py: float, c: float, sn: float) -> tuple[float, float, float, float]:
+    """Return ``_pose_distance`` at a pose whose heading's cosine ``c`` and sine ``sn`` are known."""
+    centre = sample_field(field, fox, foy, fres, px, py)[0]
+    if centre - reach - 2.0 * fres >= far:
+        return far, 0.0, 0.0, 0.0
+    return _footprint_distance(footprint, field, fox, foy, fres, px, py, c, sn)
+
+
+@nb.njit(cache=True, inline="always")
+def _footprint_distance(footprint: np.ndarray, field: np.ndarray, fox: float, foy: float, fres: float, px: float,
+                        py: float, c: float, sn: float) -> tuple[float, float, float, float]:
+    """Return the smallest field(point) − radius over the footprint model at a pose, and its gradient."""
     best = 1e30
     bgx = 0.0
     bgy = 0.0
@@ -738,22 +754,40 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
     h = np.zeros(WINDOW)
     eps = p[P_EPS]
     m = 0
+    # every segment's speed and turn rate with their derivatives (as _velocity and _omega write them into a
+    # zeroed window) and every pose's heading cosine and sine, computed once: the velocity, acceleration,
+    # kinematics and obstacle rows read them several times each
+    seg = max(n - 1, 0)
+    vel = np.empty(seg)
+    omg = np.empty(seg)
+    dvel = np.zeros((seg, 7))
+    domg = np.zeros((seg, 7))
+    for i in range(seg):
+        vel[i] = _velocity(x, 4 * i, dvel[i], 0)
+        omg[i] = _omega(x, 4 * i, domg[i], 0)
+    cos_t = np.empty(n)
+    sin_t = np.empty(n)
+    for i in range(n):
+        cos_t[i] = math.cos(x[4 * i + 2])
+        sin_t[i] = math.sin(x[4 * i + 2])
     for i in range(n - 1):
         s = 4 * i
         # velocity limits
         g[:] = 0.0
-        v = _velocity(x, s, g, 0)
+        g[:7] = dvel[i]
+        v = vel[i]
         e, de = _hinge_interval(v, -p[P_MAX_VEL_X_BACKWARDS], p[P_MAX_VEL_X], eps)
         m = _emit(R, S, J, m, s, p[P_W_VEL_X], e, de, g)
         g[:] = 0.0
-        w = _omega(x, s, g, 0)
+        g[:7] = domg[i]
+        w = omg[i]
         e, de = _hinge_interval(w, -p[P_MAX_VEL_THETA], p[P_MAX_VEL_THETA], eps)
         m = _emit(R, S, J, m, s, p[P_W_VEL_THETA], e, de, g)
         # non-holonomic kinematics and forward drive
-        xa, ya, ta, xb, yb, tb = x[s], x[s + 1], x[s + 2], x[s + 4], x[s + 5], x[s + 6]
+        xa, ya, xb, yb = x[s], x[s + 1], x[s + 4], x[s + 5]
         dx = xb - xa
         dy = yb - ya
-        ca, sa, cb, sb = math.cos(ta), math.sin(ta), math.cos(tb), math.sin(tb)
+        ca, sa, cb, sb = cos_t[i], sin_t[i], cos_t[i + 1], sin_t[i + 1]
         g[:] = 0.0
         f = (ca + cb) * dy - (sa + sb) * dx
         g[0] = sa + sb
@@ -786,12 +820,16 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
             g[:] = 0.0
             h[:] = 0.0
             if angular == 0:
-                v1 = _velocity(x, s, h, 0)
-                v2 = _velocity(x, s + 4, g, 4)
+                v1 = vel[i - 1]
+                h[:7] = dvel[i - 1]
+                v2 = vel[i]
+                g[4:] = dvel[i]
                 lim, wgt = p[P_ACC_LIM_X], p[P_W_ACC_X]
             else:
-                v1 = _omega(x, s, h, 0)
-                v2 = _omega(x, s + 4, g, 4)
+                v1 = omg[i - 1]
+                h[:7] = domg[i - 1]
+                v2 = omg[i]
+                g[4:] = domg[i]
                 lim, wgt = p[P_ACC_LIM_THETA], p[P_W_ACC_THETA]
             acc = 2.0 * (v2 - v1) / t_sum
             for k in range(WINDOW):
@@ -807,7 +845,8 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
         g[:] = 0.0
         if p[P_START_ACC] > 0.0:
             dt = x[3]
-            v2 = _omega(x, 0, g, 0) if angular else _velocity(x, 0, g, 0)
+            g[:7] = domg[0] if angular else dvel[0]
+            v2 = omg[0] if angular else vel[0]
             v1 = p[P_START_W] if angular else p[P_START_V]
             acc = (v2 - v1) / dt
             for k in range(WINDOW):
@@ -821,7 +860,8 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
         s = 4 * (n - 2)
         if p[P_GOAL_ACC] > 0.0:
             dt = x[s + 3]
-            v1 = _omega(x, s, g, 0) if angular else _velocity(x, s, g, 0)
+            g[:7] = domg[n - 2] if angular else dvel[n - 2]
+            v1 = omg[n - 2] if angular else vel[n - 2]
             acc = -v1 / dt
             for k in range(WINDOW):
                 g[k] = -g[k] / dt
@@ -839,7 +879,8 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
         far = max(far, obstacle_bound[i])
     for i in range(1, n - 1):
         s = 4 * i
-        best, bgx, bgy, bgt = _pose_distance(footprint, reach, far, field, fox, foy, fres, x[s], x[s + 1], x[s + 2])
+        best, bgx, bgy, bgt = _pose_distance_cs(footprint, reach, far, field, fox, foy, fres, x[s], x[s + 1],
+                                                cos_t[i], sin_t[i])
         g[:] = 0.0
         g[0] = bgx
         g[1] = bgy
