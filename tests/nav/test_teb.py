@@ -710,8 +710,9 @@ def test_feasibility_is_checked_with_the_padded_robot_polygon() -> None:
     band = TEBBand(np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]]), np.array([0.3, 0.3]))
     boxer = TEBPlanner(TEBParams(**PAPER), default_robot())
     small = TEBPlanner(TEBParams(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
-    assert boxer._infeasible(band, costmap) == "the band's first poses collide with lethal cells"
-    assert small._infeasible(band, costmap) == ""
+    field = DistanceField.from_costmap(costmap)
+    assert boxer._infeasible(band, costmap, field) == "the band's first poses collide with lethal cells"
+    assert small._infeasible(band, costmap, field) == ""
 
 
 def _local_goal_index_numpy(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float, robot: np.ndarray,
@@ -777,8 +778,9 @@ def test_all_finite_is_numpys_isfinite_all(values, strided):
 @given(seed=st.integers(0, 2 ** 31 - 1), res=st.sampled_from([0.01, 0.05, 0.1]), density=st.floats(0.0, 0.3),
        shape=st.sampled_from(["robot", "square", "notch", "sliver"]))
 def test_row_span_polygon_test_equals_the_box_scan(seed: int, res: float, density: float, shape: str) -> None:
-    # the feasibility check tests only the cells near the polygon's span of each row: the same answer as testing
-    # every lethal cell of the circumscribed box, for convex and concave outlines, on and off the grid
+    # the feasibility check tests only the cells near the polygon's span of each row (read from the costs or from
+    # the lazy field's lethal runs): the same answer as testing every lethal cell of the circumscribed box, for
+    # convex and concave outlines, on and off the grid
     rng = np.random.default_rng(seed)
     polygon = {"robot": Footprint.rectangle(0.57, 0.765).padded(0.01).vertices,
                "square": np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]),
@@ -789,13 +791,17 @@ def test_row_span_polygon_test_equals_the_box_scan(seed: int, res: float, densit
     n = int(round(2.0 / res))
     costs = np.where(rng.random((n, n)) < density, np.uint8(LETHAL), np.uint8(0)).astype(np.uint8)
     costs[rng.random((n, n)) < 0.1] = 253
+    lazy = tk.lazy_field_of_costs(costs, LETHAL, res, np.empty(tk.lazy_field_shape(n, n)))
+    eager = tk.complete_field(lazy.copy(), res)
     for _ in range(30):
         x, y = rng.uniform(-1.3, 1.3, 2)
         if rng.random() < 0.3:  # a pose on a cell centre or corner: centres on the outline
             x, y = np.round(np.array([x, y]) / (0.5 * res)) * 0.5 * res
         yaw = float(rng.choice([0.0, 0.5 * math.pi, math.pi, -0.25 * math.pi, rng.uniform(-math.pi, math.pi)]))
         expect = tk.polygon_hits_lethal(costs, -1.0, -1.0, res, x, y, yaw, polygon, reach, LETHAL)
-        assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL) == expect
+        assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL, eager) == expect
+        # the lazy field's lethal runs list the same cells
+        assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL, lazy) == expect
 
 
 @settings(max_examples=60, deadline=None)

@@ -660,7 +660,7 @@ class TEBPlanner:
                  costmap: Costmap2D, *, warm: bool = False) -> tuple[TEBBand, float, float, str]:
         """Optimise one initial band; return (band, cost, clearance along it, why infeasible or '')."""
         band, cost = self._optimize(band, state, field, via, goal_acc=goal_acc, warm=warm)
-        reason = self._infeasible(band, costmap)
+        reason = self._infeasible(band, costmap, field)
         clearance = field.band_clearance(band, self._footprint) if not reason else -math.inf
         return band, cost, clearance, reason
 
@@ -749,15 +749,15 @@ class TEBPlanner:
             first)
         return TEBBand(poses, dts), float(cost)
 
-    def _infeasible(self, band: TEBBand, costmap: Costmap2D) -> str:
-        """Return why the band cannot be followed ('' when it can)."""
+    def _infeasible(self, band: TEBBand, costmap: Costmap2D, field: DistanceField) -> str:
+        """Return why the band cannot be followed ('' when it can); ``field`` is the costmap's."""
         if not (tk.all_finite(band.poses) and tk.all_finite(band.dts)):
             return "the band is not finite"
         inscribed, circumscribed = self._feasibility_radii
         step = max(inscribed, costmap.resolution)
         if tk.band_collides(band.poses, self.config.feasibility_check_no_poses, costmap.costs, costmap.origin_x,
                             costmap.origin_y, costmap.resolution, self._feasibility_polygon.vertices, circumscribed,
-                            step, LETHAL):
+                            step, LETHAL, field.grid):
             return "the band's first poses collide with lethal cells"
         v, w = band_command(band)
         if abs(v) < 1e-3 and abs(w) < 1e-3:

@@ -1191,15 +1191,21 @@ def polygon_hits_lethal(costs: np.ndarray, ox: float, oy: float, res: float, x: 
 
 @nb.njit(cache=True)
 def polygon_hits_lethal_rows(costs: np.ndarray, ox: float, oy: float, res: float, x: float, y: float, yaw: float,
-                             polygon: np.ndarray, lethal: int) -> bool:
+                             polygon: np.ndarray, lethal: int, field: np.ndarray) -> bool:
     """Return ``polygon_hits_lethal`` at (x, y, yaw), testing only the cells near the polygon's span of each row.
 
     A cell centre inside the polygon lies between the leftmost and rightmost points of the outline on its
     row's centre line, and one within ``res`` of the outline within ``res`` of a point of an edge whose
     height is within ``res`` of the line; so the cells outside that span widened by ``res`` are outside the
-    polygon by more than ``res`` and the plain test (run on every other lethal cell) rejects them.
+    polygon by more than ``res`` and the plain test (run on every other lethal cell) rejects them. ``field``
+    is the distance field of ``costs == lethal``: a lazy field's lethal runs give the span's lethal cells
+    without reading the others (an eager field: the span's cells are read).
     """
     rows, cols = costs.shape
+    lazy = field.ndim == 3
+    aux = _aux(field) if lazy else np.empty(0, dtype=np.int32)
+    roff = _row_runs(cols)
+    head = _aux_head(rows, cols)
     n = polygon.shape[0]
     c = math.cos(yaw)
     s = math.sin(yaw)
@@ -1244,6 +1250,15 @@ def polygon_hits_lethal_rows(costs: np.ndarray, ox: float, oy: float, res: float
         c0 = max(int(math.floor((x_lo - m - ox) / res - 0.5)), 0)
         c1 = min(int(math.ceil((x_hi + m - ox) / res - 0.5)), cols - 1)
         wy = yc - y
+        if lazy:
+            for k in range(aux[roff + r], aux[roff + r + 1]):
+                a = max(aux[head + 2 * k], c0)
+                b = min(aux[head + 2 * k + 1], c1 + 1)
+                for col in range(a, b):
+                    wx = ox + (col + 0.5) * res - x
+                    if point_polygon_distance(polygon, c * wx + s * wy, -s * wx + c * wy) <= 0.0:
+                        return True
+            continue
         for col in range(c0, c1 + 1):
             if costs[r, col] != lethal:
                 continue
@@ -1256,8 +1271,11 @@ def polygon_hits_lethal_rows(costs: np.ndarray, ox: float, oy: float, res: float
 
 @nb.njit(cache=True)
 def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy: float, res: float,
-                  polygon: np.ndarray, reach: float, step_m: float, lethal: int) -> bool:
-    """Return whether the footprint polygon hits a lethal cell along poses 1..upto (interpolated every ``step_m``)."""
+                  polygon: np.ndarray, reach: float, step_m: float, lethal: int, field: np.ndarray) -> bool:
+    """Return whether the footprint polygon hits a lethal cell along poses 1..upto (interpolated every ``step_m``).
+
+    ``field`` is the distance field of ``costs == lethal`` (``polygon_hits_lethal_rows``).
+    """
     last = min(upto, poses.shape[0] - 1)
     for i in range(1, last + 1):
         x0, y0, t0 = poses[i - 1, 0], poses[i - 1, 1], poses[i - 1, 2]
@@ -1268,7 +1286,8 @@ def band_collides(poses: np.ndarray, upto: int, costs: np.ndarray, ox: float, oy
         # pose 0 is the robot itself: only points after it are checked
         for j in range(1, k + 1):
             f = j / k
-            if polygon_hits_lethal_rows(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth, polygon, lethal):
+            if polygon_hits_lethal_rows(costs, ox, oy, res, x0 + f * dx, y0 + f * dy, t0 + f * dth, polygon, lethal,
+                                        field):
                 return True
     return False
 
