@@ -33,6 +33,7 @@ from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
 from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import RobotDescription, default_robot
+from tests.reference.teb_reference import build_rows_plain
 
 PAPER = {"max_vel_x": 0.8, "max_vel_theta": 1.0, "acc_lim_x": 1.0, "acc_lim_theta": 1.0,
          "min_obstacle_dist": 0.3, "inflation_dist": 0.4, "weight_obstacle": 50.0}
@@ -225,23 +226,48 @@ def test_lazy_field_equals_the_eager_field_bit_for_bit(seed: int, rows: int, col
     assert np.array_equal(tk.complete_field(lazy, res).view(np.int64), eager.view(np.int64))
     if cols < 2:
         return  # a one-column field is filled at once
-    pending, out_b = np.empty((rows, cols)), np.empty((rows, cols))
-    found = tk._rim_columns(mask, pending)
-    assert found == tk._rim_column_sweeps(mask, out_b)
-    # a pending row starts with NaN and keeps 2 · column distance + lethal per cell in the second half of its bytes
-    code = pending.view(np.int32)[:, cols:].astype(np.int64)
-    assert np.isnan(pending[:, 0]).all() or not found
-    assert not found or np.array_equal(code & 1, mask.astype(np.int64))
-    out_a = code >> 1
-    none = out_a == tk._NO_RIM
-    assert not found or (np.array_equal(out_a[~none].astype(float) ** 2, out_b[~none]) and (out_b[none] >= 1e20).all())
+    # the auxiliary planes: every row's lethal runs and every column's rim cells (lethal with a free 4-neighbour)
+    field = tk.lazy_distance_field(mask, res)
+    aux = field[1:].reshape(-1).view(np.int32)
+    head, row_runs = tk._aux_head(rows, cols), tk._row_runs(cols)
+    runs = {(r, int(aux[head + 2 * k]), int(aux[head + 2 * k + 1]))
+            for r in range(rows) for k in range(aux[row_runs + r], aux[row_runs + r + 1])}
+    padded = np.pad(mask, 1).astype(np.int8)
+    starts = np.argwhere(np.diff(padded[1:-1], axis=1) == 1)
+    ends = np.argwhere(np.diff(padded[1:-1], axis=1) == -1)
+    assert runs == {(int(r), int(a), int(b)) for (r, a), (_, b) in zip(starts, ends, strict=True)}
+    rim = np.array([[tk._is_rim(mask, r, c, rows, cols) for c in range(cols)] for r in range(rows)], dtype=bool)
+    if not rim.any():
+        return  # filled at once
+    listed = [int(c) for c in aux[tk._rim_columns(rows, cols):tk._rim_columns(rows, cols) + aux[1]]]
+    assert listed == [c for c in range(cols) if rim[:, c].any()]
+    for c in range(cols):
+        column = aux[aux[0] + aux[2 + c]:aux[0] + aux[3 + c]]
+        assert column.tolist() == np.flatnonzero(rim[:, c]).tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(1, 20), st.integers(2, 90), st.sampled_from([0.0, 0.02, 0.3, 0.9, 1.0]),
+       st.integers(0, 253))
+def test_lazy_field_of_costs_equals_the_eager_field_of_the_lethal_cells(seed: int, rows: int, cols: int,
+                                                                        density: float, other: int) -> None:
+    # wide rows: the run search reads aligned eight-cell words, all lethal, all free or mixed; other costs are free
+    rng = np.random.default_rng(seed)
+    costs = np.where(rng.random((rows, cols)) < 0.5, np.uint8(other), np.uint8(0)).astype(np.uint8)
+    blocks = rng.random((rows, cols // 8 + 1)) < density
+    costs[np.repeat(blocks, 8, axis=1)[:, :cols]] = LETHAL
+    costs[rng.random((rows, cols)) < 0.5 * density] = LETHAL
+    costs[rng.random((rows, cols)) < 0.05] = 255
+    eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+    field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(rows, cols), np.nan))
+    assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
 
 
 def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     # the planner's buffers hold the last cycle's values: a new field must not read any of them
     first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)
     second = add_disc(empty_costmap(), -0.4, -0.1, 0.2)
-    buffer = np.empty(first.costs.shape)
+    buffer = np.empty(tk.lazy_field_shape(*first.costs.shape))
     DistanceField.from_costmap(first, buffer).values  # noqa: B018 (fills the buffer)
     reused = DistanceField.from_costmap(second, buffer)
     assert reused.at(0.3, 0.4) == DistanceField.from_costmap(second).at(0.3, 0.4)
@@ -684,8 +710,9 @@ def test_feasibility_is_checked_with_the_padded_robot_polygon() -> None:
     band = TEBBand(np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]]), np.array([0.3, 0.3]))
     boxer = TEBPlanner(TEBParams(**PAPER), default_robot())
     small = TEBPlanner(TEBParams(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
-    assert boxer._infeasible(band, costmap) == "the band's first poses collide with lethal cells"
-    assert small._infeasible(band, costmap) == ""
+    field = DistanceField.from_costmap(costmap)
+    assert boxer._infeasible(band, costmap, field) == "the band's first poses collide with lethal cells"
+    assert small._infeasible(band, costmap, field) == ""
 
 
 def _local_goal_index_numpy(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float, robot: np.ndarray,
@@ -745,3 +772,65 @@ def test_all_finite_is_numpys_isfinite_all(values, strided):
     if strided:
         a = np.column_stack([a, a, np.zeros_like(a)])[:, :2]  # a non-contiguous 2-D view, as a plan's x, y
     assert tk.all_finite(a) == bool(np.isfinite(a).all())
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), res=st.sampled_from([0.01, 0.05, 0.1]), density=st.floats(0.0, 0.3),
+       shape=st.sampled_from(["robot", "square", "notch", "sliver"]))
+def test_row_span_polygon_test_equals_the_box_scan(seed: int, res: float, density: float, shape: str) -> None:
+    # the feasibility check tests only the cells near the polygon's span of each row (read from the costs or from
+    # the lazy field's lethal runs): the same answer as testing every lethal cell of the circumscribed box, for
+    # convex and concave outlines, on and off the grid
+    rng = np.random.default_rng(seed)
+    polygon = {"robot": Footprint.rectangle(0.57, 0.765).padded(0.01).vertices,
+               "square": np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]),
+               "notch": np.array([[-0.3, -0.2], [0.3, -0.2], [0.3, 0.2], [0.0, 0.02], [-0.3, 0.2]]),
+               "sliver": np.array([[-0.4, 0.0], [0.4, 0.0], [0.4, 0.004]])}[shape]
+    polygon = np.ascontiguousarray(polygon, dtype=np.float64)
+    reach = float(np.hypot(polygon[:, 0], polygon[:, 1]).max())
+    n = int(round(2.0 / res))
+    costs = np.where(rng.random((n, n)) < density, np.uint8(LETHAL), np.uint8(0)).astype(np.uint8)
+    costs[rng.random((n, n)) < 0.1] = 253
+    lazy = tk.lazy_field_of_costs(costs, LETHAL, res, np.empty(tk.lazy_field_shape(n, n)))
+    eager = tk.complete_field(lazy.copy(), res)
+    for _ in range(30):
+        x, y = rng.uniform(-1.3, 1.3, 2)
+        if rng.random() < 0.3:  # a pose on a cell centre or corner: centres on the outline
+            x, y = np.round(np.array([x, y]) / (0.5 * res)) * 0.5 * res
+        yaw = float(rng.choice([0.0, 0.5 * math.pi, math.pi, -0.25 * math.pi, rng.uniform(-math.pi, math.pi)]))
+        expect = tk.polygon_hits_lethal(costs, -1.0, -1.0, res, x, y, yaw, polygon, reach, LETHAL)
+        assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL, eager) == expect
+        # the lazy field's lethal runs list the same cells
+        assert tk.polygon_hits_lethal_rows(costs, -1.0, -1.0, res, x, y, yaw, polygon, LETHAL, lazy) == expect
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(2, 14), n_via=st.integers(0, 3), lazy=st.booleans(),
+       goal_acc=st.booleans(), model=st.sampled_from(["line", "polygon", "point"]))
+def test_penalty_rows_equal_the_plain_rows_bit_for_bit(seed: int, n: int, n_via: int, lazy: bool, goal_acc: bool,
+                                                      model: str) -> None:
+    # build_rows computes each segment's speed and turn rate and each pose's heading cosine and sine once: every
+    # residual, start index and derivative is the plain rows' (bands near obstacles, hinges active)
+    rng = np.random.default_rng(seed)
+    cfg = TEBParams(**PAPER, footprint_model=TEBFootprintModel(type=model))
+    costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))
+    for _ in range(4):
+        add_disc(costmap, rng.uniform(-0.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.3))
+    res = costmap.resolution
+    field = tk.lazy_field_of_costs(costmap.costs, LETHAL, res, np.empty(tk.lazy_field_shape(*costmap.costs.shape)))
+    if not lazy:
+        field = tk.complete_field(field, res)
+    x = random_band(rng, n=n)
+    params = make_params(cfg, start_v=rng.uniform(-0.2, 0.8), start_w=rng.uniform(-1, 1), goal_acc=goal_acc)
+    fp = footprint_model_points(cfg.footprint_model, RECT)
+    via = rng.uniform(-0.5, 2.0, (n_via, 2))
+    via_pose = tk.attach_via(unpack_band(x)[0], via)
+    bounds = rng.uniform(0.1, 0.5, n)
+    out = []
+    for build in (tk.build_rows, build_rows_plain):
+        mmax = tk.count_rows(n, n_via)
+        R, S, J = np.full(mmax, np.nan), np.zeros(mmax, dtype=np.int64), np.full((mmax, tk.WINDOW), np.nan)
+        m = build(x, n, params, fp, field, costmap.origin_x, costmap.origin_y, res, via, via_pose, bounds, R, S, J)
+        out.append((m, R[:m].view(np.int64).copy(), S[:m].copy(), J[:m].view(np.int64).copy()))
+    (m, R, S, J), (m0, R0, S0, J0) = out
+    assert m == m0 and np.array_equal(R, R0) and np.array_equal(S, S0) and np.array_equal(J, J0)
