@@ -287,13 +287,15 @@ class DistanceField:
         valid until the buffer is reused); a new one by default (or when its shape is not that).
         """
         costs = np.ascontiguousarray(costmap.costs, dtype=np.uint8)
+        if costs.size < LAZY_FIELD_MIN_CELLS:
+            # a small grid costs less to fill than the lazy field's checks cost the optimiser; the eager column
+            # sweeps fill a whole grid faster than the lazy field's rim lists (about 20 % at 100 x 100)
+            grid = tk.signed_distance_field(costs == LETHAL, costmap.resolution)
+            return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
         shape = tk.lazy_field_shape(*costs.shape)
         if buffer is None or buffer.shape != shape:
             buffer = np.empty(shape)
         grid = tk.lazy_field_of_costs(costs, LETHAL, costmap.resolution, buffer)
-        if costs.size < LAZY_FIELD_MIN_CELLS:
-            # a small grid costs less to fill than the lazy field's checks cost the optimiser
-            grid = tk.complete_field(grid, costmap.resolution)
         return cls(grid, costmap.origin_x, costmap.origin_y, costmap.resolution)
 
     @property
