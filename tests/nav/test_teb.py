@@ -15,6 +15,7 @@ from ctxnav.nav import teb_kernels as tk
 from ctxnav.nav.costmap import LETHAL, Costmap2D
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.nav.teb import (
+    LAZY_FIELD_MIN_CELLS,
     BandProblem,
     DistanceField,
     TEBBand,
@@ -272,6 +273,22 @@ def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     reused = DistanceField.from_costmap(second, buffer)
     assert reused.at(0.3, 0.4) == DistanceField.from_costmap(second).at(0.3, 0.4)
     assert np.array_equal(reused.values, tk.signed_distance_field(second.costs == LETHAL, second.resolution))
+
+
+@pytest.mark.parametrize("cells", [60, 400])  # under and over the lazy field's threshold (100 000 cells)
+def test_a_costmap_field_on_either_side_of_the_lazy_threshold_is_the_eager_field(cells: int) -> None:
+    # small grids take the eager sweeps, large ones the lazy rim lists: the same field bit for bit
+    costs = np.zeros((cells, cells), dtype=np.uint8)
+    rng = np.random.default_rng(cells)
+    costs[rng.random(costs.shape) < 0.01] = LETHAL
+    costs[cells // 4: cells // 3, 5: cells - 5] = LETHAL
+    costs[rng.random(costs.shape) < 0.05] = 253  # inscribed and unknown cells are free for TEB
+    costs[rng.random(costs.shape) < 0.02] = 255
+    costmap = Costmap2D(costs, 0.01, -1.0, -1.0)
+    field = DistanceField.from_costmap(costmap)
+    assert (field.grid.ndim == 3) == (costs.size >= LAZY_FIELD_MIN_CELLS)
+    eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+    assert np.array_equal(field.values.view(np.int64), eager.view(np.int64))
 
 
 def test_lazy_field_of_a_store_costmap_equals_the_eager_field() -> None:
