@@ -32,31 +32,13 @@ NODE = "/move_base/DWAPlannerROS"
 
 
 def wire_format() -> scan_timing.WireFormat:
-    """Return the ROS 1 wire format of ``scan_timing``: genpy messages, their bytes, the node's conversions."""
-    import numpy as np
-
-    from bench_live import CELLS, RESOLUTION
+    """Return the ROS 1 wire format of ``scan_timing``: genpy messages and their bytes."""
     from ctxnav.ros1 import convert as c
 
-    def encode(step: object) -> tuple[bytes, bytes, bytes]:
-        grid = step.costmap.to_costmap()
-        # the wire costmap holds the OccupancyGrid values as they are (no second translation)
-        msg = c.NumpyOccupancyGrid(header=c.Header(), data=np.asarray(grid.costs, np.int8).ravel())
-        msg.info.width = msg.info.height = CELLS
-        msg.info.resolution, msg.info.origin.position.x = RESOLUTION, grid.origin_x
-        msg.info.origin.position.y, msg.info.origin.orientation.w = grid.origin_y, 1.0
-        return (c.serialize(c.scan_msg(step.scan.to_scan(), 0)), c.serialize(c.odom_msg(step.odom.to_state(), 0)),
-                c.serialize(msg))
-
-    def decode(wire: tuple[bytes, bytes, bytes], stamp: int) -> tuple[object, object, object]:
-        scan_b, odom_b, grid_b = wire
-        msgs = (c.NumpyLaserScan().deserialize(scan_b), c.Odometry().deserialize(odom_b),
-                c.NumpyOccupancyGrid().deserialize(grid_b))
-        for m in msgs:
-            m.header.stamp = c.time_msg(stamp)
-        return msgs
-
-    return scan_timing.WireFormat(encode, decode, c.scan_record, c.odom_record, c.costmap_record)
+    return scan_timing.WireFormat(
+        c, lambda cells: c.NumpyOccupancyGrid(header=c.Header(), data=cells), c.serialize,
+        (lambda b: c.NumpyLaserScan().deserialize(b), lambda b: c.Odometry().deserialize(b),
+         lambda b: c.NumpyOccupancyGrid().deserialize(b)))
 
 
 def measure_scan(repeats: int) -> dict[str, float]:

@@ -29,32 +29,17 @@ START, OTHER = "dwa_v1_a0_b0", "dwa_v2_a1_b0"
 
 
 def wire_format() -> scan_timing.WireFormat:
-    """Return the ROS 2 wire format of ``scan_timing``: rosidl messages, CDR bytes and the node's record conversions."""
+    """Return the ROS 2 wire format of ``scan_timing``: rosidl messages and their CDR bytes."""
     import array
 
-    import numpy as np
     from rclpy.serialization import deserialize_message, serialize_message
 
     from ctxnav.ros2 import convert as c
 
-    def encode(step: object) -> tuple[bytes, bytes, bytes]:
-        record = step.costmap
-        # the wire costmap holds the OccupancyGrid values as they are (no second translation)
-        grid = c.OccupancyGrid(data=array.array("b", np.asarray(record.data, np.int8).tobytes()))
-        grid.info.width, grid.info.height, grid.info.resolution = record.width, record.height, record.resolution_m
-        grid.info.origin.position.x, grid.info.origin.position.y = record.origin_x_m, record.origin_y_m
-        grid.info.origin.orientation.w = 1.0
-        return (serialize_message(c.scan_msg(step.scan.to_scan(), 0)),
-                serialize_message(c.odom_msg(step.odom.to_state(), 0)), serialize_message(grid))
-
-    def decode(wire: tuple[bytes, bytes, bytes], stamp: int) -> tuple[object, object, object]:
-        msgs = (deserialize_message(wire[0], c.LaserScan), deserialize_message(wire[1], c.Odometry),
-                deserialize_message(wire[2], c.OccupancyGrid))
-        for m in msgs:
-            m.header.stamp = c.time_msg(stamp)
-        return msgs
-
-    return scan_timing.WireFormat(encode, decode, c.scan_record, c.odom_record, c.costmap_record)
+    return scan_timing.WireFormat(
+        c, lambda cells: c.OccupancyGrid(data=array.array("b", cells.tobytes())), serialize_message,
+        (lambda b: deserialize_message(b, c.LaserScan), lambda b: deserialize_message(b, c.Odometry),
+         lambda b: deserialize_message(b, c.OccupancyGrid)))
 
 
 def measure_scan(repeats: int) -> dict[str, float]:

@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -21,13 +22,33 @@ import numpy as np
 
 @dataclass(frozen=True)
 class WireFormat:
-    """A middleware's bytes and records: encode a step to bytes, decode bytes to stamped messages."""
+    """A ROS's messages and their bytes: its ``convert`` module, its OccupancyGrid, (de)serialisation."""
 
-    encode: Callable[[Any], tuple[bytes, bytes, bytes]]  # bench_live step -> (scan, odom, grid) bytes
-    decode: Callable[[tuple[bytes, bytes, bytes], int], tuple[Any, Any, Any]]  # bytes, stamp ns -> messages
-    scan_record: Callable[[Any], Any]
-    odom_record: Callable[[Any], Any]
-    costmap_record: Callable[[Any], Any]
+    convert: ModuleType  # ctxnav.ros1.convert or ctxnav.ros2.convert (the same functions)
+    occupancy_grid: Callable[[np.ndarray], Any]  # int8 cell values -> an OccupancyGrid message holding them
+    serialize: Callable[[Any], bytes]
+    deserialize: tuple[Callable[[bytes], Any], Callable[[bytes], Any], Callable[[bytes], Any]]  # scan, odom, grid
+
+    def encode(self, step: Any) -> tuple[bytes, bytes, bytes]:
+        """Return the scan, odometry and costmap bytes of one ``bench_live`` step."""
+        c = self.convert
+        record = step.costmap
+        # the wire costmap holds the OccupancyGrid values as they are (no second translation)
+        grid = self.occupancy_grid(np.asarray(record.data, np.int8).ravel())
+        info = grid.info
+        info.width, info.height, info.resolution = record.width, record.height, record.resolution_m
+        info.origin.position.x, info.origin.position.y = record.origin_x_m, record.origin_y_m
+        info.origin.orientation.w = 1.0
+        return (self.serialize(c.scan_msg(step.scan.to_scan(), 0)),
+                self.serialize(c.odom_msg(step.odom.to_state(), 0)), self.serialize(grid))
+
+    def records(self, wire: tuple[bytes, bytes, bytes], stamp_ns: int) -> tuple[Any, Any, Any]:
+        """Deserialise a step's bytes, stamp the messages and return the node's records of them."""
+        c = self.convert
+        scan, odom, grid = (read(data) for read, data in zip(self.deserialize, wire, strict=True))
+        for msg in (scan, odom, grid):
+            msg.header.stamp = c.time_msg(stamp_ns)
+        return c.scan_record(scan), c.odom_record(odom), c.costmap_record(grid)
 
 
 def measure_scan(wire_format: WireFormat, repeats: int) -> dict[str, float]:
@@ -47,10 +68,10 @@ def measure_scan(wire_format: WireFormat, repeats: int) -> dict[str, float]:
 
     def live() -> None:
         k = clock["k"] = clock["k"] + 1
-        scan, odom, grid = wire_format.decode(wire[k % len(wire)], T0 + k * STEP_NS)
-        out = core.push(wire_format.scan_record(scan))
-        core.push(wire_format.odom_record(odom))
-        core.push(wire_format.costmap_record(grid))
+        scan, odom, grid = wire_format.records(wire[k % len(wire)], T0 + k * STEP_NS)
+        out = core.push(scan)
+        core.push(odom)
+        core.push(grid)
         clock["rows"] += len(out.rows)
 
     suite = ObserverSuite()

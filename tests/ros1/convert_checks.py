@@ -147,26 +147,13 @@ def check_bag_of_genpy_bytes_reads_as_observe_bag_reads_it() -> None:
     np.testing.assert_array_equal(got[2].data, [0, 100])
 
 
-def _benchmarks() -> None:
+def check_the_scan_benchmark_sends_its_inputs_unchanged() -> None:
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # this script runs outside pytest
+    from tests.live.wire_checks import assert_sends_inputs_unchanged, benchmark_module
 
-
-def check_the_scan_benchmark_sends_its_inputs_unchanged() -> None:
-    _benchmarks()
-    import bench_ros1
-    from bench_live import scenes
-
-    fmt = bench_ros1.wire_format()
-    for step in scenes(2):
-        scan, odom, grid = fmt.decode(fmt.encode(step), 123)
-        records = fmt.scan_record(scan), fmt.odom_record(odom), fmt.costmap_record(grid)
-        assert [r.stamp_ns for r in records] == [123, 123, 123]
-        np.testing.assert_array_equal(records[0].ranges, step.scan.ranges)
-        assert (records[1].x_m, records[1].y_m) == (step.odom.x_m, step.odom.y_m)
-        np.testing.assert_array_equal(records[2].data, step.costmap.data)
-        assert (records[2].width, records[2].origin_x_m) == (step.costmap.width, step.costmap.origin_x_m)
+    assert_sends_inputs_unchanged(benchmark_module("bench_ros1").wire_format())
 
 
 def main() -> None:

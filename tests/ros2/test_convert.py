@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +16,7 @@ from ctxnav.ros2 import convert
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
+from tests.live.wire_checks import assert_sends_inputs_unchanged, benchmark_module
 
 pytestmark = pytest.mark.ros2
 
@@ -95,16 +94,4 @@ def test_parameter_values_keep_their_ros_type(value: object, kind: int, field: s
 
 def test_the_scan_benchmark_sends_its_inputs_unchanged() -> None:
     """``bench_ros2``'s CDR round trip gives the records it was built from (the per-scan timing's inputs)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-    import bench_ros2
-    from bench_live import scenes
-
-    fmt = bench_ros2.wire_format()
-    for step in scenes(2):
-        scan, odom, grid = fmt.decode(fmt.encode(step), 123)
-        records = fmt.scan_record(scan), fmt.odom_record(odom), fmt.costmap_record(grid)
-        assert [r.stamp_ns for r in records] == [123, 123, 123]
-        np.testing.assert_array_equal(records[0].ranges, step.scan.ranges)
-        assert (records[1].x_m, records[1].y_m) == (step.odom.x_m, step.odom.y_m)
-        np.testing.assert_array_equal(records[2].data, step.costmap.data)
-        assert (records[2].width, records[2].origin_x_m) == (step.costmap.width, step.costmap.origin_x_m)
+    assert_sends_inputs_unchanged(benchmark_module("bench_ros2").wire_format())
