@@ -219,6 +219,15 @@ def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np
             out_b[1, br + 1, bc + 1] = out_b[1, br, bc + 1] + full_b
 
 
+@nb.njit(cache=True, inline="always")
+def _put_rect(stack: np.ndarray, k: int, i0: int, i1: int, j0: int, j1: int) -> None:
+    """Write the rectangle of samples [i0, i1) x [j0, j1) into slot ``k`` of ``lattice_counts_sat``'s stack."""
+    stack[k, 0] = i0
+    stack[k, 1] = i1
+    stack[k, 2] = j0
+    stack[k, 3] = j1
+
+
 @nb.njit(cache=True)
 def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
                        x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
@@ -264,10 +273,7 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
     stack = np.empty((_STACK, 4), dtype=np.int64)
     for p in range(n_y):
         for q in range(n_x):
-            stack[0, 0] = edges_x[q]  # samples [i0, i1) x [j0, j1)
-            stack[0, 1] = edges_x[q + 1]
-            stack[0, 2] = edges_y[p]
-            stack[0, 3] = edges_y[p + 1]
+            _put_rect(stack, 0, edges_x[q], edges_x[q + 1], edges_y[p], edges_y[p + 1])
             sp = 1
             acc = 0
             while sp > 0:
@@ -331,24 +337,12 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
                 # halve across the longer side; the first half is taken next
                 if i1 - i0 >= j1 - j0:
                     m = (i0 + i1) >> 1
-                    stack[sp, 0] = m
-                    stack[sp, 1] = i1
-                    stack[sp, 2] = j0
-                    stack[sp, 3] = j1
-                    stack[sp + 1, 0] = i0
-                    stack[sp + 1, 1] = m
-                    stack[sp + 1, 2] = j0
-                    stack[sp + 1, 3] = j1
+                    _put_rect(stack, sp, m, i1, j0, j1)
+                    _put_rect(stack, sp + 1, i0, m, j0, j1)
                 else:
                     m = (j0 + j1) >> 1
-                    stack[sp, 0] = i0
-                    stack[sp, 1] = i1
-                    stack[sp, 2] = m
-                    stack[sp, 3] = j1
-                    stack[sp + 1, 0] = i0
-                    stack[sp + 1, 1] = i1
-                    stack[sp + 1, 2] = j0
-                    stack[sp + 1, 3] = m
+                    _put_rect(stack, sp, i0, i1, m, j1)
+                    _put_rect(stack, sp + 1, i0, i1, j0, m)
                 sp += 2
             cut[p * n_x + q] = acc
     lo_i = np.searchsorted(edges_x, boxes[:, 0])
