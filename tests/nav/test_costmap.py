@@ -230,10 +230,13 @@ def test_bresenham_matches_costmap_2d_error_term() -> None:
         fast = np.full((40, 40), 254, np.uint8)
         slow = fast.copy()
         # without the keep distance every visited cell is cleared, exactly as costmap_2d does
-        _clear_line(fast.reshape(-1), 40, x0, y0, x1, y1, 1e9, x0 + 0.5, y0 + 0.5, 1.0, 0.0, -1.0,
-                    np.array([1, 40] + [0] * (4 * 40 * 40)))
+        changed = costmap._new_change_record(40, 40, 1)
+        _clear_line(fast.reshape(-1), 40, x0, y0, x1, y1, 1e9, x0 + 0.5, y0 + 0.5, 1.0, 0.0, -1.0, changed)
         reference(slow, x0, y0, x1, y1)
         assert np.array_equal(fast, slow), (x0, y0, x1, y1)
+        # with one-cell tiles the record lists exactly the cleared cells
+        listed = changed[4 + 4 * 1600:4 + 4 * 1600 + changed[3]]
+        assert sorted(listed) == list(np.flatnonzero(fast.reshape(-1) == 0)), (x0, y0, x1, y1)
 
 
 def test_keep_grazed_obstacles_keeps_a_corner_a_central_beam_clears() -> None:
@@ -242,11 +245,11 @@ def test_keep_grazed_obstacles_keeps_a_corner_a_central_beam_clears() -> None:
     ux, uy = math.cos(angle), math.sin(angle)
     grid = np.zeros((5, 40), np.uint8)
     grid[1, 10] = 254
-    _clear_line(grid.reshape(-1), 40, 0, 0, 20, 1, 1e9, 0.5, 0.5, ux, uy, 0.35, np.array([1, 40] + [0] * 800))
+    _clear_line(grid.reshape(-1), 40, 0, 0, 20, 1, 1e9, 0.5, 0.5, ux, uy, 0.35, costmap._new_change_record(5, 40, 1))
     # the beam passes (10.5, 1.0): 0.5 cells from the centre (10.5, 1.5) -> the mark survives
     assert grid[1, 10] == 254
     grid[0, 5] = 254  # the beam passes 0.25 cells from this centre (5.5, 0.5 + 0.25)
-    _clear_line(grid.reshape(-1), 40, 0, 0, 20, 1, 1e9, 0.5, 0.5, ux, uy, 0.35, np.array([1, 40] + [0] * 800))
+    _clear_line(grid.reshape(-1), 40, 0, 0, 20, 1, 1e9, 0.5, 0.5, ux, uy, 0.35, costmap._new_change_record(5, 40, 1))
     assert grid[0, 5] == 0
 
 
