@@ -34,7 +34,7 @@ from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
 from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import RobotDescription, default_robot
-from tests.reference.teb_reference import build_rows_plain
+from tests.reference.teb_reference import banded_cholesky_solve_plain, build_rows_plain, lm_optimize_plain
 
 PAPER = {"max_vel_x": 0.8, "max_vel_theta": 1.0, "acc_lim_x": 1.0, "acc_lim_theta": 1.0,
          "min_obstacle_dist": 0.3, "inflation_dist": 0.4, "weight_obstacle": 50.0}
@@ -392,6 +392,73 @@ def test_banded_cholesky_matches_dense_solve() -> None:
     assert tk.banded_cholesky_solve(band, 0.5, rhs, np.zeros_like(band), out)
     assert np.allclose(out, np.linalg.solve(dense + 0.5 * np.eye(nvar), rhs))
     assert not tk.banded_cholesky_solve(-band, 0.0, rhs, np.zeros_like(band), out)
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), nvar=st.integers(1, 60), damping=st.sampled_from([0.0, 1e-9, 1e-3, 0.5, 1e3]),
+       definite=st.floats(-0.5, 2.0), fixed=st.booleans(), density=st.sampled_from([0.1, 0.3, 0.6, 1.0]))
+def test_banded_cholesky_equals_the_plain_solve_bit_for_bit(seed: int, nvar: int, damping: float, definite: float,
+                                                             fixed: bool, density: float) -> None:
+    # the factor entries take off their products as each factor entry is found, and a row's entries left of its
+    # first nonzero entry are not computed: the same subtractions in the same order as one inner product per
+    # entry, so the same bits, and the same refusals (sparse to full bands, matrices from clearly to barely to not
+    # positive definite, with identity rows as the fixed variables get)
+    rng = np.random.default_rng(seed)
+    bw = tk.BANDWIDTH
+    a = np.triu(np.tril(rng.normal(size=(nvar, nvar)) * (rng.random((nvar, nvar)) < density), bw), -bw)
+    dense = np.triu(np.tril(a @ a.T, bw), -bw) + definite * nvar * np.eye(nvar)
+    band = np.zeros((nvar, bw + 1))
+    for k in range(min(bw + 1, nvar)):
+        band[:nvar - k, k] = np.diagonal(dense, -k)
+    if fixed:
+        band[:min(3, nvar)] = 0.0
+        band[:min(3, nvar), 0] = 1.0
+    rhs = rng.normal(size=nvar)
+    out = []
+    for solve in (tk.banded_cholesky_solve, banded_cholesky_solve_plain):
+        L, x = np.zeros_like(band), np.full(nvar, np.nan)
+        ok = solve(band, damping, rhs, L, x)
+        out.append((ok, L.view(np.int64).copy(), x.view(np.int64).copy()))
+    (ok, L, x), (ok0, L0, x0) = out
+    assert ok == ok0
+    if ok:
+        assert np.array_equal(L, L0) and np.array_equal(x, x0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(3, 14), n_via=st.integers(0, 3), lazy=st.booleans(),
+       iterations=st.integers(1, 8), weight=st.sampled_from([1.0, 50.0, 400.0]),
+       model=st.sampled_from(["line", "point"]))
+def test_lm_equals_the_plain_lm_bit_for_bit(seed: int, n: int, n_via: int, lazy: bool, iterations: int, weight: float,
+                                           model: str) -> None:
+    # trials go into a second set of rows and are rejected on their motion rows when those already cost as much as
+    # the band: every step, damping change and the final band and cost are the plain LM's (bands near obstacles,
+    # fast and turning so that trials get rejected)
+    rng = np.random.default_rng(seed)
+    cfg = TEBParams(**{**PAPER, "weight_obstacle": weight}, footprint_model=TEBFootprintModel(type=model))
+    costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))
+    for _ in range(4):
+        add_disc(costmap, rng.uniform(-0.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.3))
+    res = costmap.resolution
+    field = tk.lazy_field_of_costs(costmap.costs, LETHAL, res, np.empty(tk.lazy_field_shape(*costmap.costs.shape)))
+    if not lazy:
+        field = tk.complete_field(field, res)
+    x0 = random_band(rng, n=n, speed=rng.uniform(0.5, 3.0))
+    params = make_params(cfg, start_v=rng.uniform(-0.2, 0.8), start_w=rng.uniform(-1, 1), goal_acc=bool(seed % 2))
+    fp = footprint_model_points(cfg.footprint_model, RECT)
+    via = rng.uniform(-0.5, 2.0, (n_via, 2))
+    via_pose = tk.attach_via(unpack_band(x0)[0], via)
+    bounds = rng.uniform(0.1, 0.5, n)
+    fixed = np.zeros(x0.size, dtype=np.bool_)
+    fixed[:3] = fixed[-3:] = True
+    out = []
+    for lm in (tk.lm_optimize, lm_optimize_plain):
+        x = x0.copy()
+        cost = lm(x, n, fixed, params, fp, field, costmap.origin_x, costmap.origin_y, res, via, via_pose, bounds,
+                  iterations)
+        out.append((np.float64(cost).view(np.int64), x.view(np.int64).copy()))
+    (cost, x), (cost0, xp) = out
+    assert cost == cost0 and np.array_equal(x, xp)
 
 
 def test_normal_equations_match_dense_jacobian() -> None:

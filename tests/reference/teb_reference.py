@@ -1,7 +1,10 @@
-"""The plain TEB penalty rows: the oracle of ``ctxnav.nav.teb_kernels.build_rows``.
+"""The plain TEB kernels: the oracles of ``ctxnav.nav.teb_kernels.build_rows``, ``lm_optimize`` and
+``banded_cholesky_solve``.
 
 ``build_rows`` computes every segment's speed and turn rate and every pose's heading cosine and sine once per
-call; this is the same penalty code as it was before that, each row computing what it needs itself.
+call; ``build_rows_plain`` is the same penalty code as it was before that, each row computing what it needs itself.
+``lm_optimize_plain`` builds every trial's rows in full into the one set of rows (and rebuilds the band's rows
+after a failed iteration); ``banded_cholesky_solve_plain`` computes each factor entry as one inner product.
 """
 
 from __future__ import annotations
@@ -12,8 +15,11 @@ import numba as nb
 import numpy as np
 
 from ctxnav.nav.teb_kernels import (
+    CONVERGED_REL,
+    MAX_TRIALS,
     P_ACC_LIM_THETA,
     P_ACC_LIM_X,
+    P_DT_MIN,
     P_EPS,
     P_GOAL_ACC,
     P_INFLATION_DIST,
@@ -35,11 +41,15 @@ from ctxnav.nav.teb_kernels import (
     P_W_VEL_X,
     P_W_VIAPOINT,
     WINDOW,
+    _clamp_dts,
     _emit,
     _hinge_interval,
     _omega,
     _pose_distance,
     _velocity,
+    accumulate_normal,
+    build_rows,
+    count_rows,
     footprint_reach,
     wrap,
 )
@@ -203,3 +213,111 @@ def build_rows_plain(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray
     return m
 
 
+@nb.njit
+def banded_cholesky_solve_plain(H: np.ndarray, damping: float, rhs: np.ndarray, L: np.ndarray,
+                          out: np.ndarray) -> bool:
+    """Solve (H + damping·I) out = rhs as ``banded_cholesky_solve`` did: each factor entry one inner product."""
+    nvar, width = H.shape
+    bw = width - 1
+    # L[i, k] = chol[i, i - k]
+    for i in range(nvar):
+        lo = max(0, i - bw)
+        for j in range(lo, i + 1):
+            a = H[j, i - j]
+            if i == j:
+                a += damping
+            kmin = max(lo, j - bw)
+            for k in range(kmin, j):
+                a -= L[i, i - k] * L[j, j - k]
+            if i == j:
+                if a <= 0.0 or not np.isfinite(a):
+                    return False
+                L[i, 0] = math.sqrt(a)
+            else:
+                L[i, i - j] = a / L[j, 0]
+    for i in range(nvar):
+        a = rhs[i]
+        for k in range(max(0, i - bw), i):
+            a -= L[i, i - k] * out[k]
+        out[i] = a / L[i, 0]
+    for i in range(nvar - 1, -1, -1):
+        a = out[i]
+        for k in range(i + 1, min(nvar, i + bw + 1)):
+            a -= L[k, k - i] * out[k]
+        out[i] = a / L[i, 0]
+    return True
+
+
+@nb.njit
+def lm_optimize_plain(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footprint: np.ndarray,
+                field: np.ndarray, fox: float, foy: float, fres: float, via: np.ndarray, via_pose: np.ndarray,
+                obstacle_bound: np.ndarray, iterations: int) -> float:
+    """Run ``iterations`` LM steps on ``x`` in place as ``lm_optimize`` did: each trial builds all rows in one set."""
+    nvar = x.size
+    mmax = count_rows(n, via.shape[0])
+    R = np.zeros(mmax)
+    S = np.zeros(mmax, dtype=np.int64)
+    J = np.zeros((mmax, WINDOW))
+    H = np.zeros((nvar, WINDOW))
+    grad = np.zeros(nvar)
+    L = np.zeros((nvar, WINDOW))
+    step = np.zeros(nvar)
+    trial = np.empty(nvar)
+    neg = np.empty(nvar)
+    dt_min = p[P_DT_MIN]
+    m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
+    cost = 0.0
+    lam = -1.0
+    nu = 2.0
+    for _ in range(iterations):
+        cost = accumulate_normal(R, S, J, m, fixed, H, grad)
+        if lam < 0.0:
+            hmax = 0.0
+            for i in range(nvar):
+                hmax = max(hmax, H[i, 0])
+            lam = 1e-5 * max(hmax, 1e-6)
+        for i in range(nvar):
+            neg[i] = -grad[i]
+        improved = False
+        converged = False
+        for _trial in range(MAX_TRIALS):
+            if not banded_cholesky_solve_plain(H, lam, neg, L, step):
+                lam *= nu
+                nu *= 2.0
+                continue
+            for i in range(nvar):
+                trial[i] = x[i] + step[i]
+            _clamp_dts(trial, n, dt_min)
+            m_new = build_rows(trial, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound,
+                               R, S, J)
+            new_cost = 0.0
+            for row in range(m_new):
+                new_cost += R[row] * R[row]
+            predicted = 0.0
+            for i in range(nvar):
+                predicted += step[i] * (lam * step[i] - grad[i])
+            if predicted <= CONVERGED_REL * cost:
+                # even the model promises (almost) nothing: the band is at its optimum
+                break
+            if np.isfinite(new_cost) and new_cost < cost and predicted > 0.0:
+                rho = (cost - new_cost) / predicted
+                converged = cost - new_cost <= CONVERGED_REL * cost
+                x[:] = trial
+                cost = new_cost
+                m = m_new
+                lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+                improved = True
+                break
+            lam *= nu
+            nu *= 2.0
+        if improved and converged:
+            # a warm-started band is usually at its optimum already: further steps would not move it
+            break
+        if not improved:
+            # rows currently hold the last rejected trial: restore them for the caller's next pass
+            m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
+            break
+    for i in range(n):
+        x[4 * i + 2] = wrap(x[4 * i + 2])
+    return cost

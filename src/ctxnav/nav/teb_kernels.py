@@ -748,7 +748,22 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
     the obstacle distance of a pose is the minimum over them of field(point) − radius (teb's meaning:
     distance from the model's boundary). ``obstacle_bound[i]`` is the distance below which pose ``i``
     is penalised (``min_obstacle_dist + penalty_epsilon`` unless a passage is narrower, see teb.py).
-    ``via[k]`` is attracted by pose ``via_pose[k]``.
+    ``via[k]`` is attracted by pose ``via_pose[k]``. The rows are the motion rows (``motion_rows``) followed by
+    the obstacle and via-point rows (``obstacle_rows``).
+    """
+    cos_t = np.empty(n)
+    sin_t = np.empty(n)
+    m = motion_rows(x, n, p, R, S, J, cos_t, sin_t)
+    return obstacle_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J, m,
+                         cos_t, sin_t)
+
+
+@nb.njit(cache=True)
+def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarray, J: np.ndarray,
+                cos_t: np.ndarray, sin_t: np.ndarray) -> int:
+    """Fill the first rows of ``build_rows`` (speeds, kinematics, time, accelerations); return how many.
+
+    Writes every pose's heading cosine and sine into ``cos_t`` and ``sin_t`` (``obstacle_rows`` reads them).
     """
     g = np.zeros(WINDOW)
     h = np.zeros(WINDOW)
@@ -765,8 +780,6 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
     for i in range(seg):
         vel[i] = _velocity(x, 4 * i, dvel[i], 0)
         omg[i] = _omega(x, 4 * i, domg[i], 0)
-    cos_t = np.empty(n)
-    sin_t = np.empty(n)
     for i in range(n):
         cos_t[i] = math.cos(x[4 * i + 2])
         sin_t[i] = math.sin(x[4 * i + 2])
@@ -870,6 +883,18 @@ def build_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, fiel
             m = _emit(R, S, J, m, s, wgt, e, de, g)
         else:
             m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+    return m
+
+
+@nb.njit(cache=True)
+def obstacle_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, field: np.ndarray, fox: float,
+                  foy: float, fres: float, via: np.ndarray, via_pose: np.ndarray, obstacle_bound: np.ndarray,
+                  R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, cos_t: np.ndarray, sin_t: np.ndarray) -> int:
+    """Fill the obstacle and via-point rows of ``build_rows`` from row ``m`` on; return the number of rows.
+
+    ``cos_t`` and ``sin_t`` hold the poses' heading cosines and sines (``motion_rows``).
+    """
+    g = np.zeros(WINDOW)
     # obstacles: minimum distance and inflation, measured from the footprint model's boundary
     min_d = p[P_MIN_OBSTACLE_DIST]
     infl = p[P_INFLATION_DIST]
@@ -969,22 +994,33 @@ def banded_cholesky_solve(H: np.ndarray, damping: float, rhs: np.ndarray, L: np.
     """
     nvar, width = H.shape
     bw = width - 1
-    # L[i, k] = chol[i, i - k]
+    # L[i, k] = chol[i, i - k]; row i's entries start as A's and take off chol[i, k] · chol[j, k] for k = lo, lo + 1,
+    # ... as each chol[i, k] is found: the same subtractions in the same order as one inner product per entry
+    # (chol[i, j] = (A[i, j] − Σ_{lo ≤ k < j} chol[i, k] · chol[j, k]) / chol[j, j]). The factor has no entry
+    # left of A's first nonzero entry of the row (+0.0 exactly: nothing but +0.0 products is taken off +0.0), so
+    # its products, ±0.0, are not taken off (they leave every entry as it is: no entry is ever -0.0, and the
+    # entries of a row that passed are finite: a non-finite one makes its row's diagonal fail). Half the
+    # variables' rows start well inside the band: an inactive acceleration hinge couples nothing.
+    acc = np.empty(width)
     for i in range(nvar):
         lo = max(0, i - bw)
-        for j in range(lo, i + 1):
-            a = H[j, i - j]
-            if i == j:
-                a += damping
-            kmin = max(lo, j - bw)
-            for k in range(kmin, j):
-                a -= L[i, i - k] * L[j, j - k]
-            if i == j:
-                if a <= 0.0 or not np.isfinite(a):
-                    return False
-                L[i, 0] = math.sqrt(a)
-            else:
-                L[i, i - j] = a / L[j, 0]
+        first = lo
+        while first < i and H[first, i - first] == 0.0 and math.copysign(1.0, H[first, i - first]) > 0.0:
+            first += 1
+        for j in range(lo, first):
+            L[i, i - j] = 0.0
+        for j in range(first, i + 1):
+            acc[i - j] = H[j, i - j]
+        acc[0] += damping
+        for k in range(first, i):
+            lik = acc[i - k] / L[k, 0]
+            L[i, i - k] = lik
+            for j in range(k + 1, i + 1):
+                acc[i - j] -= lik * L[j, j - k]
+        a = acc[0]
+        if a <= 0.0 or not np.isfinite(a):
+            return False
+        L[i, 0] = math.sqrt(a)
     for i in range(nvar):
         a = rhs[i]
         for k in range(max(0, i - bw), i):
@@ -1015,12 +1051,22 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
     Damping follows Nielsen's rule (as g2o's Levenberg solver): shrink after a good step, double
     (and double the factor) after each rejected trial, at most ``MAX_TRIALS`` trials per iteration. Stops early once
     a step lowers the cost by less than ``CONVERGED_REL`` of it.
+
+    A trial's rows go into a second set, which becomes the band's on acceptance, so a rejected trial leaves the
+    band's rows in place; a trial whose motion rows alone cost at least the band's is rejected without its
+    obstacle rows (the rows after them only add squares). Same steps as building every trial in full
+    (``tests/reference/teb_reference.py``).
     """
     nvar = x.size
     mmax = count_rows(n, via.shape[0])
     R = np.zeros(mmax)
     S = np.zeros(mmax, dtype=np.int64)
     J = np.zeros((mmax, WINDOW))
+    R_trial = np.zeros(mmax)
+    S_trial = np.zeros(mmax, dtype=np.int64)
+    J_trial = np.zeros((mmax, WINDOW))
+    cos_t = np.empty(n)
+    sin_t = np.empty(n)
     H = np.zeros((nvar, WINDOW))
     grad = np.zeros(nvar)
     L = np.zeros((nvar, WINDOW))
@@ -1048,38 +1094,46 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
                 lam *= nu
                 nu *= 2.0
                 continue
-            for i in range(nvar):
-                trial[i] = x[i] + step[i]
-            _clamp_dts(trial, n, dt_min)
-            m_new = build_rows(trial, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound,
-                               R, S, J)
-            new_cost = 0.0
-            for row in range(m_new):
-                new_cost += R[row] * R[row]
             predicted = 0.0
             for i in range(nvar):
                 predicted += step[i] * (lam * step[i] - grad[i])
             if predicted <= CONVERGED_REL * cost:
-                # even the model promises (almost) nothing: the band is at its optimum
+                # even the model promises (almost) nothing: the band is at its optimum (its rows are not needed)
                 break
-            if np.isfinite(new_cost) and new_cost < cost and predicted > 0.0:
-                rho = (cost - new_cost) / predicted
-                converged = cost - new_cost <= CONVERGED_REL * cost
-                x[:] = trial
-                cost = new_cost
-                m = m_new
-                lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-                nu = 2.0
-                improved = True
-                break
+            for i in range(nvar):
+                trial[i] = x[i] + step[i]
+            _clamp_dts(trial, n, dt_min)
+            m_new = motion_rows(trial, n, p, R_trial, S_trial, J_trial, cos_t, sin_t)
+            new_cost = 0.0
+            for row in range(m_new):
+                new_cost += R_trial[row] * R_trial[row]
+            # (a NaN sum goes on: the full sum is NaN too and rejected below)
+            if not new_cost >= cost:
+                m_motion = m_new
+                m_new = obstacle_rows(trial, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound,
+                                      R_trial, S_trial, J_trial, m_new, cos_t, sin_t)
+                # the sum goes on in row order, as over the whole set
+                for row in range(m_motion, m_new):
+                    new_cost += R_trial[row] * R_trial[row]
+                if np.isfinite(new_cost) and new_cost < cost and predicted > 0.0:
+                    rho = (cost - new_cost) / predicted
+                    converged = cost - new_cost <= CONVERGED_REL * cost
+                    x[:] = trial
+                    cost = new_cost
+                    m = m_new
+                    R, R_trial = R_trial, R
+                    S, S_trial = S_trial, S
+                    J, J_trial = J_trial, J
+                    lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                    nu = 2.0
+                    improved = True
+                    break
             lam *= nu
             nu *= 2.0
         if improved and converged:
             # a warm-started band is usually at its optimum already: further steps would not move it
             break
         if not improved:
-            # rows currently hold the last rejected trial: restore them for the caller's next pass
-            m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
             break
     for i in range(n):
         x[4 * i + 2] = wrap(x[4 * i + 2])
