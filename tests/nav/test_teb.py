@@ -264,6 +264,22 @@ def test_lazy_field_of_costs_equals_the_eager_field_of_the_lethal_cells(seed: in
     assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
 
 
+@pytest.mark.parametrize("cols", [37, 64, 203])
+def test_a_lone_lethal_cell_anywhere_in_a_free_row_is_found(cols: int) -> None:
+    # free words are skipped four at a time: a lethal cell (or two) at any byte of any word of a block, rows
+    # starting at every alignment, gives the eager field
+    for row in range(3):
+        for c in range(cols):
+            for extra in (None, min(c + 9, cols - 1), min(c + 33, cols - 1)):
+                costs = np.full((3, cols), 17, dtype=np.uint8)
+                costs[row, c] = LETHAL
+                if extra is not None:
+                    costs[2 - row, extra] = LETHAL
+                eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+                field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(3, cols), np.nan))
+                assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
+
+
 def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     # the planner's buffers hold the last cycle's values: a new field must not read any of them
     first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)

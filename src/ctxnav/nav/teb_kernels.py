@@ -241,8 +241,8 @@ def _lethal_runs(costs: np.ndarray, lethal: int, aux: np.ndarray) -> int:
     """Write the runs of ``lethal`` cells of every row of the uint8 grid into ``aux``; return the number of cells.
 
     The aligned eight-cell words inside a row are tested at once (a word whose bytes XOR the lethal value are
-    all zero is all lethal, one with no zero byte holds none): the grid is mostly free and its obstacles are
-    solid, so only the words at run ends are read cell by cell.
+    all zero is all lethal, one with no zero byte holds none), outside runs four words at a time: the grid is
+    mostly free and its obstacles are solid, so only the words at run ends are read cell by cell.
     """
     rows, cols = costs.shape
     n = rows * cols
@@ -264,6 +264,19 @@ def _lethal_runs(costs: np.ndarray, lethal: int, aux: np.ndarray) -> int:
         w = w0
         while w < w1:
             if start < 0:
+                # four words at once while none holds a lethal cell (three quarters of a store grid's words)
+                while w + 4 <= w1:
+                    t0 = words[w] ^ pattern
+                    t1 = words[w + 1] ^ pattern
+                    t2 = words[w + 2] ^ pattern
+                    t3 = words[w + 3] ^ pattern
+                    some = (((t0 - _LETHAL_BYTES_LO) & ~t0) | ((t1 - _LETHAL_BYTES_LO) & ~t1)
+                            | ((t2 - _LETHAL_BYTES_LO) & ~t2) | ((t3 - _LETHAL_BYTES_LO) & ~t3))
+                    if (some & _LETHAL_BYTES_HI) != 0:
+                        break
+                    w += 4
+                if w >= w1:
+                    break
                 t = words[w] ^ pattern
                 if ((t - _LETHAL_BYTES_LO) & ~t & _LETHAL_BYTES_HI) == 0:
                     w += 1
@@ -630,11 +643,15 @@ def _hinge_interval(value: float, lower: float, upper: float, eps: float) -> tup
 @nb.njit(cache=True)
 def _velocity(x: np.ndarray, s: int, g: np.ndarray, off: int) -> float:
     """Return the signed speed of the segment whose window starts at ``x[s]``; add dv/dvar into ``g[off:]``."""
-    xa, ya, ta, dt, xb, yb = x[s], x[s + 1], x[s + 2], x[s + 3], x[s + 4], x[s + 5]
+    return _velocity_cs(x, s, g, off, math.cos(x[s + 2]), math.sin(x[s + 2]))
+
+
+@nb.njit(cache=True)
+def _velocity_cs(x: np.ndarray, s: int, g: np.ndarray, off: int, ca: float, sa: float) -> float:
+    """Return ``_velocity`` given the cosine ``ca`` and sine ``sa`` of the segment's start heading."""
+    xa, ya, dt, xb, yb = x[s], x[s + 1], x[s + 3], x[s + 4], x[s + 5]
     dx = xb - xa
     dy = yb - ya
-    ca = math.cos(ta)
-    sa = math.sin(ta)
     dist = math.sqrt(dx * dx + dy * dy)
     q = SIGMOID_GAIN * (dx * ca + dy * sa)
     sg = q / (1.0 + abs(q))
@@ -668,7 +685,13 @@ def _omega(x: np.ndarray, s: int, g: np.ndarray, off: int) -> float:
 def _emit(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, start: int, weight: float, err: float,
           derr: float, g: np.ndarray) -> int:
     """Store row ``m``: residual sqrt(weight)·err and its derivatives derr·g; return the next row index."""
-    sw = math.sqrt(weight)
+    return _emit_sw(R, S, J, m, start, math.sqrt(weight), err, derr, g)
+
+
+@nb.njit(cache=True)
+def _emit_sw(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, start: int, sw: float, err: float,
+             derr: float, g: np.ndarray) -> int:
+    """Store row ``m`` as ``_emit`` does, given the weight's square root ``sw`` (the rows take each root once)."""
     R[m] = sw * err
     S[m] = start
     for k in range(WINDOW):
@@ -768,6 +791,14 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
     g = np.zeros(WINDOW)
     h = np.zeros(WINDOW)
     eps = p[P_EPS]
+    # the weights' square roots, once (as _emit takes them row by row)
+    sw_vel_x = math.sqrt(p[P_W_VEL_X])
+    sw_vel_theta = math.sqrt(p[P_W_VEL_THETA])
+    sw_nh = math.sqrt(p[P_W_NH])
+    sw_forward = math.sqrt(p[P_W_FORWARD])
+    sw_time = math.sqrt(p[P_W_TIME])
+    sw_acc_x = math.sqrt(p[P_W_ACC_X])
+    sw_acc_theta = math.sqrt(p[P_W_ACC_THETA])
     m = 0
     # every segment's speed and turn rate with their derivatives (as _velocity and _omega write them into a
     # zeroed window) and every pose's heading cosine and sine, computed once: the velocity, acceleration,
@@ -777,12 +808,12 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
     omg = np.empty(seg)
     dvel = np.zeros((seg, 7))
     domg = np.zeros((seg, 7))
-    for i in range(seg):
-        vel[i] = _velocity(x, 4 * i, dvel[i], 0)
-        omg[i] = _omega(x, 4 * i, domg[i], 0)
     for i in range(n):
         cos_t[i] = math.cos(x[4 * i + 2])
         sin_t[i] = math.sin(x[4 * i + 2])
+    for i in range(seg):
+        vel[i] = _velocity_cs(x, 4 * i, dvel[i], 0, cos_t[i], sin_t[i])
+        omg[i] = _omega(x, 4 * i, domg[i], 0)
     for i in range(n - 1):
         s = 4 * i
         # velocity limits
@@ -790,12 +821,12 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
         g[:7] = dvel[i]
         v = vel[i]
         e, de = _hinge_interval(v, -p[P_MAX_VEL_X_BACKWARDS], p[P_MAX_VEL_X], eps)
-        m = _emit(R, S, J, m, s, p[P_W_VEL_X], e, de, g)
+        m = _emit_sw(R, S, J, m, s, sw_vel_x, e, de, g)
         g[:] = 0.0
         g[:7] = domg[i]
         w = omg[i]
         e, de = _hinge_interval(w, -p[P_MAX_VEL_THETA], p[P_MAX_VEL_THETA], eps)
-        m = _emit(R, S, J, m, s, p[P_W_VEL_THETA], e, de, g)
+        m = _emit_sw(R, S, J, m, s, sw_vel_theta, e, de, g)
         # non-holonomic kinematics and forward drive
         xa, ya, xb, yb = x[s], x[s + 1], x[s + 4], x[s + 5]
         dx = xb - xa
@@ -809,7 +840,7 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
         g[4] = -(sa + sb)
         g[5] = ca + cb
         g[6] = -sb * dy - cb * dx
-        m = _emit(R, S, J, m, s, p[P_W_NH], f, 1.0, g)
+        m = _emit_sw(R, S, J, m, s, sw_nh, f, 1.0, g)
         g[:] = 0.0
         proj = dx * ca + dy * sa
         if proj < 0.0:
@@ -818,13 +849,13 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
             g[2] = dx * sa - dy * ca
             g[4] = -ca
             g[5] = -sa
-            m = _emit(R, S, J, m, s, p[P_W_FORWARD], -proj, 1.0, g)
+            m = _emit_sw(R, S, J, m, s, sw_forward, -proj, 1.0, g)
         else:
-            m = _emit(R, S, J, m, s, p[P_W_FORWARD], 0.0, 0.0, g)
+            m = _emit_sw(R, S, J, m, s, sw_forward, 0.0, 0.0, g)
         # time optimality
         g[:] = 0.0
         g[0] = 1.0
-        m = _emit(R, S, J, m, s + 3, p[P_W_TIME], x[s + 3], 1.0, g)
+        m = _emit_sw(R, S, J, m, s + 3, sw_time, x[s + 3], 1.0, g)
     # accelerations between consecutive segments
     for i in range(1, n - 1):
         s = 4 * (i - 1)
@@ -837,24 +868,24 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
                 h[:7] = dvel[i - 1]
                 v2 = vel[i]
                 g[4:] = dvel[i]
-                lim, wgt = p[P_ACC_LIM_X], p[P_W_ACC_X]
+                lim, wgt = p[P_ACC_LIM_X], sw_acc_x
             else:
                 v1 = omg[i - 1]
                 h[:7] = domg[i - 1]
                 v2 = omg[i]
                 g[4:] = domg[i]
-                lim, wgt = p[P_ACC_LIM_THETA], p[P_W_ACC_THETA]
+                lim, wgt = p[P_ACC_LIM_THETA], sw_acc_theta
             acc = 2.0 * (v2 - v1) / t_sum
             for k in range(WINDOW):
                 g[k] = 2.0 * (g[k] - h[k]) / t_sum
             g[3] -= acc / t_sum
             g[7] -= acc / t_sum
             e, de = _hinge_interval(acc, -lim, lim, eps)
-            m = _emit(R, S, J, m, s, wgt, e, de, g)
+            m = _emit_sw(R, S, J, m, s, wgt, e, de, g)
     # acceleration from the measured start velocity and towards standstill at the goal
     for angular in range(2):
         lim = p[P_ACC_LIM_THETA] if angular else p[P_ACC_LIM_X]
-        wgt = p[P_W_ACC_THETA] if angular else p[P_W_ACC_X]
+        wgt = sw_acc_theta if angular else sw_acc_x
         g[:] = 0.0
         if p[P_START_ACC] > 0.0:
             dt = x[3]
@@ -866,9 +897,9 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
                 g[k] = g[k] / dt
             g[3] -= acc / dt
             e, de = _hinge_interval(acc, -lim, lim, eps)
-            m = _emit(R, S, J, m, 0, wgt, e, de, g)
+            m = _emit_sw(R, S, J, m, 0, wgt, e, de, g)
         else:
-            m = _emit(R, S, J, m, 0, 0.0, 0.0, 0.0, g)
+            m = _emit_sw(R, S, J, m, 0, 0.0, 0.0, 0.0, g)
         g[:] = 0.0
         s = 4 * (n - 2)
         if p[P_GOAL_ACC] > 0.0:
@@ -880,9 +911,9 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
                 g[k] = -g[k] / dt
             g[3] -= acc / dt
             e, de = _hinge_interval(acc, -lim, lim, eps)
-            m = _emit(R, S, J, m, s, wgt, e, de, g)
+            m = _emit_sw(R, S, J, m, s, wgt, e, de, g)
         else:
-            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+            m = _emit_sw(R, S, J, m, s, 0.0, 0.0, 0.0, g)
     return m
 
 
@@ -895,6 +926,9 @@ def obstacle_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, f
     ``cos_t`` and ``sin_t`` hold the poses' heading cosines and sines (``motion_rows``).
     """
     g = np.zeros(WINDOW)
+    sw_obstacle = math.sqrt(p[P_W_OBSTACLE])
+    sw_inflation = math.sqrt(p[P_W_INFLATION])
+    sw_via = math.sqrt(p[P_W_VIAPOINT])
     # obstacles: minimum distance and inflation, measured from the footprint model's boundary
     min_d = p[P_MIN_OBSTACLE_DIST]
     infl = p[P_INFLATION_DIST]
@@ -912,13 +946,13 @@ def obstacle_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, f
         g[2] = bgt
         bound = obstacle_bound[i]
         if best < bound:
-            m = _emit(R, S, J, m, s, p[P_W_OBSTACLE], bound - best, -1.0, g)
+            m = _emit_sw(R, S, J, m, s, sw_obstacle, bound - best, -1.0, g)
         else:
-            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+            m = _emit_sw(R, S, J, m, s, 0.0, 0.0, 0.0, g)
         if infl > min_d and best < infl:
-            m = _emit(R, S, J, m, s, p[P_W_INFLATION], infl - best, -1.0, g)
+            m = _emit_sw(R, S, J, m, s, sw_inflation, infl - best, -1.0, g)
         else:
-            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+            m = _emit_sw(R, S, J, m, s, 0.0, 0.0, 0.0, g)
     # segment midpoints: the obstacles of the local costmap are the lidar-lit rims only, so without these
     # rows two poses could sit on either side of a thin rim with the segment between them running through it
     for i in range(n - 1):
@@ -933,16 +967,16 @@ def obstacle_rows(x: np.ndarray, n: int, p: np.ndarray, footprint: np.ndarray, f
             g[0] = g[4] = 0.5 * bgx
             g[1] = g[5] = 0.5 * bgy
             g[2] = g[6] = 0.5 * bgt
-            m = _emit(R, S, J, m, s, p[P_W_OBSTACLE], bound - best, -1.0, g)
+            m = _emit_sw(R, S, J, m, s, sw_obstacle, bound - best, -1.0, g)
         else:
-            m = _emit(R, S, J, m, s, 0.0, 0.0, 0.0, g)
+            m = _emit_sw(R, S, J, m, s, 0.0, 0.0, 0.0, g)
     # via-points: squared distance to the attached pose
     for k in range(via.shape[0]):
         s = 4 * via_pose[k]
         for axis in range(2):
             g[:] = 0.0
             g[axis] = 1.0
-            m = _emit(R, S, J, m, s, p[P_W_VIAPOINT], x[s + axis] - via[k, axis], 1.0, g)
+            m = _emit_sw(R, S, J, m, s, sw_via, x[s + axis] - via[k, axis], 1.0, g)
     return m
 
 
