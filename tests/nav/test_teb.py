@@ -280,6 +280,27 @@ def test_a_lone_lethal_cell_anywhere_in_a_free_row_is_found(cols: int) -> None:
                 assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
 
 
+def test_a_grid_wider_than_the_exact_envelope_is_filled_at_once() -> None:
+    # past EXACT_ENVELOPE_CELLS the rows' integer envelope might part from _edt_1d's float one: the eager field
+    cols = tk.EXACT_ENVELOPE_CELLS + 3
+    costs = np.zeros((3, cols), dtype=np.uint8)
+    costs[1, ::97] = LETHAL
+    field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(3, cols), np.nan))
+    assert not np.isnan(field[0]).any()
+    assert np.array_equal(field[0].view(np.int64), tk.signed_distance_field(costs == LETHAL, 0.01).view(np.int64))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(1, 6), st.sampled_from([300, 501, 1024]), st.floats(0.0, 0.05))
+def test_wide_sparse_rows_equal_the_eager_field(seed: int, rows: int, cols: int, density: float) -> None:
+    # long envelopes of far apart rim columns (the rows' integer envelope against _edt_1d's float one)
+    rng = np.random.default_rng(seed)
+    costs = np.where(rng.random((rows, cols)) < density, np.uint8(LETHAL), np.uint8(0)).astype(np.uint8)
+    eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+    field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(rows, cols), np.nan))
+    assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
+
+
 def test_field_in_reused_buffers_equals_a_fresh_field() -> None:
     # the planner's buffers hold the last cycle's values: a new field must not read any of them
     first = add_disc(empty_costmap(), 0.5, 0.2, 0.3)

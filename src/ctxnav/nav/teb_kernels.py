@@ -201,6 +201,10 @@ def _aux_head(rows: int, cols: int) -> int:
 
 
 _FAR_ROW = 1 << 29  # a missing rim row above or below (farther than any grid row; differences fit an int32)
+# the largest rows and columns of a lazy field: up to there _edt_1d's float intersections, correctly rounded
+# rationals with denominators up to 2 · cols, are ordered as the rationals (they lie at least 1 / (2 · cols²)
+# apart, over a thousand ulps of the rows² + cols² they can reach), so the rows' integer envelope is the same
+EXACT_ENVELOPE_CELLS = 4096
 
 
 @nb.njit(cache=True)
@@ -402,8 +406,9 @@ def lazy_field_of_costs(costs: np.ndarray, lethal: int, resolution: float, out: 
     """
     rows, cols = costs.shape
     values = out[0]
-    if cols < 2 or rows < 1:
-        # the run search reads eight cells at a time along a row: a one-column grid is filled at once
+    if cols < 2 or rows < 1 or max(rows, cols) > EXACT_ENVELOPE_CELLS:
+        # the run search reads eight cells at a time along a row: a one-column grid is filled at once; so is a grid
+        # too large for the rows' integer envelope to be _edt_1d's float one (see _lazy_row)
         values[:, :] = signed_distance_field(costs == lethal, resolution)
         return out
     aux = _aux(out)
@@ -434,8 +439,9 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     """Compute row ``r`` of a lazy field: the lower envelope of the parabolas of the columns that have a rim.
 
     A column's parabola has the height of the squared distance along the column from row ``r`` to the
-    column's nearest rim cell; the same float operations on the same parabolas as ``_edt_1d`` (columns without
-    a rim only add parabolas that never reach the grid), so the row equals the eager field's bit for bit.
+    column's nearest rim cell; the same envelope of the same parabolas as ``_edt_1d`` (columns without a rim only
+    add parabolas that never reach the grid), in integers (exactly ``_edt_1d``'s float decisions on grids of up to
+    ``EXACT_ENVELOPE_CELLS`` rows and columns), so the row equals the eager field's bit for bit.
     """
     far_sq = (FAR_M / resolution) ** 2
     rows, cols = field.shape[1], field.shape[2]
@@ -463,43 +469,54 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
         aux[cursors + j] = a
         aux[above + j] = aux[a - 1] if a > lo else -_FAR_ROW
         aux[below + j] = aux[a] if a < hi else _FAR_ROW
-    # the squared distance along each rim column to its nearest rim cell (a branch-free loop)
-    heights = np.empty(m)
+    # the squared distance along each rim column to its nearest rim cell (a branch-free loop); a rim column has
+    # a rim row on at least one side, so it is at most rows²
+    heights = np.empty(m, dtype=np.int64)
     for j in range(m):
         dq = min(aux[below + j] - r, r - aux[above + j])
-        heights[j] = float(dq) * float(dq)
+        heights[j] = dq * dq
+    # the lower envelope in integers: every parabola height, apex and intersection numerator is an integer far
+    # below 2**53, so _edt_1d's float divisions are correctly rounded rationals whose order (intersections with
+    # denominators up to 2 · cols lie at least 1 / (4 · cols²) apart, or are equal and round equal) and whose
+    # place against the integer columns are the cross-multiplied integers' (no division on the chain); the
+    # values, integers below 2**53, are the same doubles
     v = np.empty(cols, dtype=np.int64)
-    fv = np.empty(cols)
-    z = np.empty(cols + 1)
+    fv = np.empty(cols, dtype=np.int64)
     k = -1
     for j in range(m):
-        q = aux[listed + j]
+        q = np.int64(aux[listed + j])
         aq = heights[j] + q * q
         if k < 0:
             k = 0
             v[0] = q
             fv[0] = aq
-            z[0] = -1e30
             continue
-        s = (aq - fv[k]) / (2.0 * (q - v[k]))
-        while s <= z[k]:
+        # _edt_1d's "while s <= z[k]": the new parabola meets v[k]'s at or before v[k] meets v[k - 1]'s
+        while k > 0 and (aq - fv[k]) * (v[k] - v[k - 1]) <= (fv[k] - fv[k - 1]) * (q - v[k]):
             k -= 1
-            s = (aq - fv[k]) / (2.0 * (q - v[k]))
         k += 1
         v[k] = q
         fv[k] = aq
-        z[k] = s
     if k < 0:
         for c in range(cols):
             orow[c] = FAR_M
     else:
-        z[k + 1] = 1e30
-        j = 0
-        for q in range(cols):
-            while z[j + 1] < q:
-                j += 1
-            e = q - v[j]
-            orow[q] = e * e + (fv[j] - v[j] * v[j])
+        # parabola j is the lowest on the columns q with z[j] < q <= z[j + 1], z[j] its intersection with
+        # parabola j - 1 (z[0] = -inf, z[k + 1] = +inf): q <= z[j + 1] is q <= floor(z[j + 1]); each parabola's
+        # columns in one loop of their own, which vectorises
+        q0 = 0
+        for j in range(k + 1):
+            if j < k:
+                q1 = (fv[j + 1] - fv[j]) // (2 * (v[j + 1] - v[j]))
+                q1 = min(max(q1, np.int64(-1)), np.int64(cols - 1))
+            else:
+                q1 = np.int64(cols - 1)
+            vj = v[j]
+            hj = fv[j] - vj * vj
+            for q in range(q0, q1 + 1):
+                e = q - vj
+                orow[q] = float(e * e + hj)
+            q0 = max(q0, q1 + 1)
         # the square roots in a loop of their own, which vectorises
         for q in range(cols):
             d = orow[q]
