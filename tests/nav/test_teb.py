@@ -34,7 +34,12 @@ from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
 from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import RobotDescription, default_robot
-from tests.reference.teb_reference import banded_cholesky_solve_plain, build_rows_plain, lm_optimize_plain
+from tests.reference.teb_reference import (
+    accumulate_normal_plain,
+    banded_cholesky_solve_plain,
+    build_rows_plain,
+    lm_optimize_plain,
+)
 
 PAPER = {"max_vel_x": 0.8, "max_vel_theta": 1.0, "acc_lim_x": 1.0, "acc_lim_theta": 1.0,
          "min_obstacle_dist": 0.3, "inflation_dist": 0.4, "weight_obstacle": 50.0}
@@ -496,6 +501,31 @@ def test_lm_equals_the_plain_lm_bit_for_bit(seed: int, n: int, n_via: int, lazy:
         out.append((np.float64(cost).view(np.int64), x.view(np.int64).copy()))
     (cost, x), (cost0, xp) = out
     assert cost == cost0 and np.array_equal(x, xp)
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), rows=st.integers(0, 60), n=st.integers(2, 14), zeros=st.floats(0.0, 0.9),
+       odd=st.sampled_from([None, math.inf, -math.inf, math.nan]))
+def test_normal_equations_equal_the_plain_sums_bit_for_bit(seed: int, rows: int, n: int, zeros: float,
+                                                           odd: float | None) -> None:
+    # only a row's nonzero derivatives of free variables are paired: the same sums in the same order (rows with
+    # zero residuals and zero derivatives, fixed first and last poses, now and then a non-finite derivative)
+    rng = np.random.default_rng(seed)
+    nvar = 4 * n - 1
+    R = rng.normal(size=rows) * (rng.random(rows) > 0.3)
+    S = rng.integers(0, nvar, rows)
+    J = rng.normal(size=(rows, tk.WINDOW)) * (rng.random((rows, tk.WINDOW)) > zeros)
+    if odd is not None and rows:
+        J[rng.integers(rows), rng.integers(tk.WINDOW)] = odd
+    fixed = np.zeros(nvar, dtype=np.bool_)
+    fixed[:3] = fixed[4 * (n - 1):] = True
+    out = []
+    for accumulate in (tk.accumulate_normal, accumulate_normal_plain):
+        H, g = np.full((nvar, tk.WINDOW), np.nan), np.full(nvar, np.nan)
+        cost = accumulate(R, S, J, rows, fixed, H, g)
+        out.append((np.float64(cost).view(np.int64), H.view(np.int64).copy(), g.view(np.int64).copy()))
+    (cost, H, g), (cost0, H0, g0) = out
+    assert cost == cost0 and np.array_equal(H, H0) and np.array_equal(g, g0)
 
 
 def test_normal_equations_match_dense_jacobian() -> None:

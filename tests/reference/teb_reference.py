@@ -1,8 +1,9 @@
-"""The plain TEB kernels: the oracles of ``ctxnav.nav.teb_kernels.build_rows``, ``lm_optimize`` and
-``banded_cholesky_solve``.
+"""The plain TEB kernels: the oracles of ``ctxnav.nav.teb_kernels.build_rows``, ``accumulate_normal``,
+``lm_optimize`` and ``banded_cholesky_solve``.
 
 ``build_rows`` computes every segment's speed and turn rate and every pose's heading cosine and sine once per
 call; ``build_rows_plain`` is the same penalty code as it was before that, each row computing what it needs itself.
+``accumulate_normal_plain`` adds every pair of a row's window to the normal matrix, zero or not;
 ``lm_optimize_plain`` builds every trial's rows in full into the one set of rows (and rebuilds the band's rows
 after a failed iteration); ``banded_cholesky_solve_plain`` computes each factor entry as one inner product.
 """
@@ -320,4 +321,40 @@ def lm_optimize_plain(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, f
             break
     for i in range(n):
         x[4 * i + 2] = wrap(x[4 * i + 2])
+    return cost
+
+
+@nb.njit
+def accumulate_normal_plain(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, fixed: np.ndarray,
+                      H: np.ndarray, grad: np.ndarray) -> float:
+    """Build ``H`` and ``grad`` as ``accumulate_normal`` did: every pair of a row's window, zero or not."""
+    nvar = grad.size
+    H[:, :] = 0.0
+    grad[:] = 0.0
+    cost = 0.0
+    for row in range(m):
+        r = R[row]
+        cost += r * r
+        if r == 0.0:
+            # an inactive hinge contributes nothing (its derivative is zero there too)
+            continue
+        s = S[row]
+        for a in range(WINDOW):
+            ia = s + a
+            if ia >= nvar or fixed[ia]:
+                continue
+            ja = J[row, a]
+            if ja == 0.0:
+                continue
+            grad[ia] += ja * r
+            for b in range(a + 1):
+                ib = s + b
+                if fixed[ib]:
+                    continue
+                H[ib, a - b] += ja * J[row, b]
+    for i in range(nvar):
+        if fixed[i]:
+            H[i, :] = 0.0
+            H[i, 0] = 1.0
+            grad[i] = 0.0
     return cost

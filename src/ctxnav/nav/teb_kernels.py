@@ -1008,6 +1008,8 @@ def accumulate_normal(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, fixed
     H[:, :] = 0.0
     grad[:] = 0.0
     cost = 0.0
+    idx = np.empty(WINDOW, dtype=np.int64)
+    val = np.empty(WINDOW)
     for row in range(m):
         r = R[row]
         cost += r * r
@@ -1015,6 +1017,10 @@ def accumulate_normal(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, fixed
             # an inactive hinge contributes nothing (its derivative is zero there too)
             continue
         s = S[row]
+        # the row's nonzero derivatives of free variables: a zero one only adds ±0.0 products to H, which leave
+        # it as it is (no entry of H is ever -0.0) while the nonzero ones are finite (else every pair as before)
+        nnz = 0
+        finite = True
         for a in range(WINDOW):
             ia = s + a
             if ia >= nvar or fixed[ia]:
@@ -1022,18 +1028,47 @@ def accumulate_normal(R: np.ndarray, S: np.ndarray, J: np.ndarray, m: int, fixed
             ja = J[row, a]
             if ja == 0.0:
                 continue
-            grad[ia] += ja * r
-            for b in range(a + 1):
-                ib = s + b
-                if fixed[ib]:
-                    continue
-                H[ib, a - b] += ja * J[row, b]
+            idx[nnz] = a
+            val[nnz] = ja
+            nnz += 1
+            finite = finite and np.isfinite(ja)
+        if not finite:
+            _accumulate_row(J, row, s, r, fixed, H, grad)
+            continue
+        # each pair adds to its own entry of H, in the same order row after row
+        for t in range(nnz):
+            a = idx[t]
+            ja = val[t]
+            grad[s + a] += ja * r
+            for u in range(t + 1):
+                b_ = idx[u]
+                H[s + b_, a - b_] += ja * val[u]
     for i in range(nvar):
         if fixed[i]:
             H[i, :] = 0.0
             H[i, 0] = 1.0
             grad[i] = 0.0
     return cost
+
+
+@nb.njit(cache=True)
+def _accumulate_row(J: np.ndarray, row: int, s: int, r: float, fixed: np.ndarray, H: np.ndarray,
+                    grad: np.ndarray) -> None:
+    """Add one row's products to ``H`` and ``grad`` pair by pair over its window (a row with a non-finite entry)."""
+    nvar = grad.size
+    for a in range(WINDOW):
+        ia = s + a
+        if ia >= nvar or fixed[ia]:
+            continue
+        ja = J[row, a]
+        if ja == 0.0:
+            continue
+        grad[ia] += ja * r
+        for b in range(a + 1):
+            ib = s + b
+            if fixed[ib]:
+                continue
+            H[ib, a - b] += ja * J[row, b]
 
 
 @nb.njit(cache=True)
