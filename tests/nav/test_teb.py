@@ -455,7 +455,11 @@ def test_banded_cholesky_equals_the_plain_solve_bit_for_bit(seed: int, nvar: int
     if fixed:
         band[:min(3, nvar)] = 0.0
         band[:min(3, nvar), 0] = 1.0
-    rhs = rng.normal(size=nvar)
+    # zero right-hand sides of either sign (a fixed variable's is -0.0) and now and then a non-finite one
+    rhs = rng.normal(size=nvar) * (rng.random(nvar) < density + 0.2)
+    rhs[rng.random(nvar) < 0.3] = -0.0
+    if seed % 7 == 0:
+        rhs[rng.integers(nvar)] = [math.inf, -math.inf, math.nan][seed % 3]
     out = []
     for solve in (tk.banded_cholesky_solve, banded_cholesky_solve_plain):
         L, x = np.zeros_like(band), np.full(nvar, np.nan)
