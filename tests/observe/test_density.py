@@ -277,13 +277,31 @@ def test_the_paper_resolution_matches_the_numpy_oracle(seed: int, x: float, y: f
         assert abs(paper[k] - oracle) <= 2.0 / samples
 
 
+def block_tables_numpy(costs: np.ndarray, unknown: int) -> np.ndarray:
+    """Return the block-class summed-area tables of a grid block by block in numpy (the plain computation)."""
+    side = 1 << _BS
+    rows, cols = costs.shape
+    nbr, nbc = -(-rows // side), -(-cols // side)
+    occupied = (costs > 0) & (costs != unknown)
+    classes = np.zeros((2, nbr, nbc), dtype=np.int64)
+    for br in range(nbr):
+        for bc in range(nbc):
+            block = occupied[br * side:(br + 1) * side, bc * side:(bc + 1) * side]
+            classes[0, br, bc] = not block.any()
+            classes[1, br, bc] = block.all()
+    out = np.zeros((2, nbr + 1, nbc + 1), dtype=np.int64)
+    out[:, 1:, 1:] = classes.cumsum(1).cumsum(2)
+    return out
+
+
 def test_the_tables_count_the_free_and_the_occupied_blocks() -> None:
-    # 40 x 50 cells: blocks of 16, the last row of blocks clipped to 8 rows, the last column to 2 columns
-    costs = np.zeros((40, 50), dtype=np.uint8)
-    costs[0:16, 16:32] = LETHAL  # block (0, 1) all occupied
-    costs[16:32, 0:16] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
-    costs[20, 20] = 1  # (1, 1): one occupied cell makes it mixed
-    costs[32:40, 48:50] = INSCRIBED  # (2, 3): the clipped corner, all occupied
+    # 20 x 26 cells: blocks of 8, the last row of blocks clipped to 4 rows, the last column to 2 columns
+    assert _BS == 3
+    costs = np.zeros((20, 26), dtype=np.uint8)
+    costs[0:8, 8:16] = LETHAL  # block (0, 1) all occupied
+    costs[8:16, 0:8] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
+    costs[10, 10] = 1  # (1, 1): one occupied cell makes it mixed
+    costs[16:20, 24:26] = INSCRIBED  # (2, 3): the clipped corner, all occupied
     sats = tables(costs, NO_INFORMATION)
     assert sats.shape == (2, 4, 5)
     free = np.array([[1, 0, 1, 1], [1, 2, 1, 1], [1, 1, 1, 0]])  # classes by hand, 1 where the class holds
@@ -296,12 +314,35 @@ def test_the_tables_count_the_free_and_the_occupied_blocks() -> None:
     assert paper[1, 2, 1] - paper[1, 1, 1] == 1
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 70), st.integers(1, 70), st.sampled_from([0.0, 0.01, 0.2]),
+       st.sampled_from([np.uint8, np.int8]))
+def test_the_tables_equal_the_plain_block_classes(seed: int, rows: int, cols: int, noise: float,
+                                                  dtype: type) -> None:
+    """The one-pass tables (8 column sums read as one word, clipped edge blocks) against numpy block by block."""
+    rng = np.random.default_rng(seed)
+    costs = np.zeros((rows, cols), dtype=dtype)
+    hi = 100 if dtype == np.int8 else 256
+    for _ in range(int(rng.integers(0, 6))):  # uniform rectangles: free, full and mixed blocks
+        r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+        costs[r0:r0 + rng.integers(1, 30), c0:c0 + rng.integers(1, 30)] = rng.integers(-1 if hi == 100 else 1, hi)
+    unknown = -1 if dtype == np.int8 else NO_INFORMATION
+    costs[rng.random((rows, cols)) < noise] = unknown
+    side = 1 << _BS
+    shape = (2, -(-rows // side) + 1, -(-cols // side) + 1)
+    a, b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
+    block_sats_pair(costs, unknown, 0, a, b)
+    assert np.array_equal(a, block_tables_numpy(costs, unknown))
+    assert np.array_equal(b, block_tables_numpy(costs, 0))
+
+
 def test_one_pass_makes_the_tables_of_both_unknown_values() -> None:
     rng = np.random.default_rng(3)
     costs = rng.choice(np.array([0, 0, 0, 1, 254, 255], dtype=np.uint8), size=(97, 131))
     costs[10:60, 20:90] = 0
     costs[60:97, 0:64] = 255
-    a, b = np.zeros((2, 8, 10), dtype=np.int32), np.zeros((2, 8, 10), dtype=np.int32)
+    shape = (2, -(-97 >> _BS) + 1, -(-131 >> _BS) + 1)
+    a, b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
     block_sats_pair(costs, NO_INFORMATION, 0, a, b)
     assert np.array_equal(a, tables(costs, NO_INFORMATION))
     assert np.array_equal(b, tables(costs, 0))

@@ -15,7 +15,7 @@ same number of samples, so OD is comparable between steps.
 When the windows share one lattice (every edge at a multiple of the resolution from the others, the
 default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled once and each window is
 read from per-row prefix sums. On large lattices (0.01 m) a rectangle of samples whose cells span a
-rectangle of 16 x 16-cell blocks that are all free or all occupied (summed-area tables over the block
+rectangle of 8 x 8-cell blocks that are all free or all occupied (summed-area tables over the block
 classes tell) is counted without looking each sample up (same samples, same answer); the paper's and the
 exact densities of a step classify the blocks in one pass over the grid.
 """
@@ -147,7 +147,9 @@ def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x:
                 out[k] += prefix[boxes[k, 1]] - prefix[boxes[k, 0]]
 
 
-_BS = 4  # log2 of the side, in cells, of the blocks of ``lattice_counts_sat``
+# log2 of the side, in cells, of the blocks of ``lattice_counts_sat``: 8 x 8 blocks find uniform ground closer to
+# the obstacles' edges than 16 x 16 (about a third fewer lookups), and a block's 8 column sums are one 64-bit word
+_BS = 3  # ``block_sats_pair`` reads 2**_BS column sums as one uint64: the side must stay 8
 _LEAF = 64  # a mixed rectangle of at most this many samples is looked up sample by sample, not halved
 _SAT_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
 _STACK = 96  # rectangles pending in ``lattice_counts_sat`` (depth first: one more per halving, log2 of the samples)
@@ -155,9 +157,9 @@ _STACK = 96  # rectangles pending in ``lattice_counts_sat`` (depth first: one mo
 
 @nb.njit(cache=True)
 def block_sats(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
-    """Summed-area tables of the grid's all-free (``out[0]``) and all-occupied (``out[1]``) blocks of 16 x 16 cells.
+    """Summed-area tables of the grid's all-free (``out[0]``) and all-occupied (``out[1]``) blocks of 8 x 8 cells.
 
-    ``out`` is int32 (2, nbr + 1, nbc + 1) with nbr = ceil(rows / 16), nbc = ceil(cols / 16); edge blocks
+    ``out`` is int32 (2, nbr + 1, nbc + 1) with nbr = ceil(rows / 8), nbc = ceil(cols / 8); edge blocks
     are clipped to the grid. ``out[k, r, c]`` counts the blocks of class k in block rows < r and columns < c.
     """
     block_sats_pair(costs, unknown, unknown, out, out)
@@ -178,8 +180,13 @@ def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np
     zero = typed[0]
     ua = typed[1]
     ub = typed[2]
-    sum_a = np.zeros(cols, dtype=np.uint8)  # per column: occupied cells in this block row (<= 16)
-    sum_b = np.zeros(cols, dtype=np.uint8)
+    # per column: occupied cells in this block row (<= 8); a block of 8 whole columns reads its 8 sums as one
+    # 64-bit word (0: all free, 8 rows x 0x0101...01: all occupied), the clipped last block column one by one
+    whole = cols >> _BS
+    sum_a = np.zeros(nbc * b, dtype=np.uint8)
+    sum_b = np.zeros(nbc * b, dtype=np.uint8)
+    words_a = sum_a.view(np.uint64)
+    words_b = sum_b.view(np.uint64)
     for k in range(2):
         for bc in range(nbc + 1):
             out_a[k, 0, bc] = 0
@@ -200,19 +207,29 @@ def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np
             out_a[k, br + 1, 0] = 0
             out_b[k, br + 1, 0] = 0
         free_a = full_a = free_b = full_b = 0  # blocks of each class so far in this block row
+        n_rows = r1 - r0
+        full_word = np.uint64(n_rows) * np.uint64(0x0101010101010101)
         for bc in range(nbc):
-            c0 = bc * b
-            c1 = min(cols, c0 + b)
-            acc_a = 0
-            acc_b = 0
-            for c in range(c0, c1):
-                acc_a += sum_a[c]
-                acc_b += sum_b[c]
-            n = (r1 - r0) * (c1 - c0)
-            free_a += acc_a == 0
-            full_a += acc_a == n
-            free_b += acc_b == 0
-            full_b += acc_b == n
+            if bc < whole:
+                wa = words_a[bc]
+                wb = words_b[bc]
+                free_a += wa == 0
+                full_a += wa == full_word
+                free_b += wb == 0
+                full_b += wb == full_word
+            else:
+                c0 = bc * b
+                c1 = min(cols, c0 + b)
+                acc_a = 0
+                acc_b = 0
+                for c in range(c0, c1):
+                    acc_a += sum_a[c]
+                    acc_b += sum_b[c]
+                n = n_rows * (c1 - c0)
+                free_a += acc_a == 0
+                full_a += acc_a == n
+                free_b += acc_b == 0
+                full_b += acc_b == n
             out_a[0, br + 1, bc + 1] = out_a[0, br, bc + 1] + free_a
             out_a[1, br + 1, bc + 1] = out_a[1, br, bc + 1] + full_a
             out_b[0, br + 1, bc + 1] = out_b[0, br, bc + 1] + free_b
