@@ -6,10 +6,18 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ctxnav.nav.costmap import LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.observe import ObserverSettings, ObserverSuite
-from ctxnav.observe.safety import paper_body_distance, paper_clearance, paper_safety
+from ctxnav.observe.safety import (
+    paper_body_distance,
+    paper_body_distances,
+    paper_clearance,
+    paper_clearance_of,
+    paper_safety,
+)
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
@@ -117,3 +125,19 @@ def test_exact_mode_feeds_the_plain_columns() -> None:
     settings = ObserverSettings(mode="exact")
     assert all(m[c] == m[f"{c}_exact"] for c in settings.mode_columns())
     assert m["d_obs"] == pytest.approx(0.065) and m["od_front_1m"] == 0.0
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 800), st.floats(-math.pi, 0.0), st.floats(-0.05, 0.05),
+       st.floats(0.0, 1.0))
+def test_the_body_table_gives_the_clearance_of_the_per_beam_model(seed: int, beams: int, angle_min: float,
+                                                                   angle_inc: float, special: float) -> None:
+    """The observer's table of the beams' body distances: ``paper_clearance`` bit for bit."""
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(-0.5, 30.0, beams)
+    pick = rng.random(beams) < special
+    ranges[pick] = rng.choice(np.array([np.inf, -np.inf, np.nan]), int(pick.sum()))
+    body = paper_body_distances(angle_min, angle_inc, beams)
+    assert np.array_equal(body, [paper_body_distance(angle_min + angle_inc * i) for i in range(beams)])
+    got = paper_clearance_of(ranges, body, 0.05)
+    assert np.float64(got).tobytes() == np.float64(paper_clearance(ranges, angle_min, angle_inc, 0.05)).tobytes()

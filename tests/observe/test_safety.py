@@ -10,8 +10,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ctxnav.observe.errors import ObserverError
-from ctxnav.observe.safety import braking_distance, footprint_clearance, footprint_clearance_numpy, safety
+from ctxnav.observe.safety import (
+    _BOX_MARGIN_M,
+    _REANCHOR_BEAMS,
+    braking_distance,
+    clearance_kernel,
+    footprint_clearance,
+    footprint_clearance_numpy,
+    safety,
+)
 from ctxnav.sim.lidar import LidarSpec, Scan
+from ctxnav.world.footprint import point_polygon_distance
 from ctxnav.world.robot import LidarDescription, RobotDescription, default_robot
 
 LIDAR = LidarSpec()
@@ -171,3 +180,66 @@ def test_clearance_of_any_star_shaped_footprint_matches_the_numpy_oracle(seed: i
     expected = footprint_clearance_numpy(scan, robot)
     got = footprint_clearance(scan, robot)
     assert got == pytest.approx(expected, abs=1e-9) or (math.isinf(got) and math.isinf(expected))
+
+
+def clearance_in_order(ranges: np.ndarray, angle_min: float, angle_inc: float, range_min: float, range_max: float,
+                       polygon: np.ndarray, lidar_x: float, lidar_y: float, lidar_yaw: float) -> float:
+    """The clearance scanned beam by beam in order, each pruned by the best so far (the kernel before groups)."""
+    best = math.inf
+    reach = max(math.hypot(px - lidar_x, py - lidar_y) for px, py in polygon)
+    x_lo, x_hi = polygon[:, 0].min(), polygon[:, 0].max()
+    y_lo, y_hi = polygon[:, 1].min(), polygon[:, 1].max()
+    cm, sm = math.cos(lidar_yaw), math.sin(lidar_yaw)
+    ci, si = math.cos(angle_inc), math.sin(angle_inc)
+    c, s = 1.0, 0.0
+    for i in range(ranges.shape[0]):
+        if i % _REANCHOR_BEAMS == 0:
+            a = angle_min + angle_inc * i
+            c, s = math.cos(a), math.sin(a)
+        else:
+            c, s = c * ci - s * si, s * ci + c * si
+        r = float(ranges[i])
+        if r == -math.inf:
+            r = range_min
+        elif not (range_min <= r <= range_max):
+            continue
+        if r - reach >= best:
+            continue
+        qx, qy = r * c, r * s
+        px = lidar_x + cm * qx - sm * qy
+        py = lidar_y + sm * qx + cm * qy
+        ex = max(x_lo - px, 0.0, px - x_hi)
+        ey = max(y_lo - py, 0.0, py - y_hi)
+        if math.sqrt(ex * ex + ey * ey) - _BOX_MARGIN_M >= best:
+            continue
+        d = point_polygon_distance(polygon, px, py)
+        if d <= 0.0:
+            return 0.0
+        best = min(best, d)
+    return best
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 800), st.sampled_from([0.0, 0.3, 0.9, 1.0]),
+       st.dictionaries(st.integers(0, 799), special, max_size=20), st.integers(3, 8), st.floats(-0.3, 0.5),
+       st.floats(-math.pi, math.pi), st.sampled_from([(0.05, 25.0), (0.5, 4.0), (3.0, 1.0)]))
+def test_clearance_by_nearest_group_first_equals_the_scan_in_order(
+        seed: int, beams: int, no_return: float, overrides: dict[int, float], corners: int, lx: float,
+        lyaw: float, interval: tuple[float, float]) -> None:
+    """Groups of beams visited nearest first, far groups skipped whole: the same value bit for bit."""
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(0.0, 6.0, beams)
+    ranges[rng.random(beams) < no_return] = np.inf
+    if beams and rng.random() < 0.3:  # equal ranges: ties between beams and between groups
+        ranges[:] = np.round(ranges, 1)
+    for i, r in overrides.items():
+        if i < beams:
+            ranges[i] = r
+    angles = np.linspace(0.0, 2 * math.pi, corners, endpoint=False) + rng.uniform(0.0, 1.0)
+    radii = rng.uniform(0.1, 0.6, corners)
+    polygon = np.ascontiguousarray([(r * math.cos(a), r * math.sin(a)) for r, a in zip(radii, angles, strict=True)])
+    angle_min, angle_inc = -rng.uniform(0.5, math.pi), rng.uniform(0.001, 0.05) * rng.choice([-1.0, 1.0])
+    range_min, range_max = interval
+    args = (ranges, angle_min, angle_inc, range_min, range_max, polygon, lx, 0.0, lyaw)
+    got, expected = clearance_kernel(*args), clearance_in_order(*args)
+    assert np.float64(got).tobytes() == np.float64(expected).tobytes()

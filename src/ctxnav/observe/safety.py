@@ -104,35 +104,19 @@ def scan_has_return(ranges: np.ndarray, range_min: float, range_max: float) -> b
 
 
 @nb.njit(cache=True)
-def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, range_min: float,
-                     range_max: float, polygon: np.ndarray, lidar_x: float, lidar_y: float,
-                     lidar_yaw: float) -> float:
-    """Return the distance from a footprint polygon to the nearest valid return (0 inside, inf if none).
+def _group_clearance(ranges: np.ndarray, g: int, angle_min: float, angle_inc: float, ci: float, si: float,
+                     range_min: float, range_max: float, polygon: np.ndarray, lidar_x: float, lidar_y: float,
+                     cm: float, sm: float, reach: float, box: tuple[float, float, float, float], best: float) -> float:
+    """Return ``min(best, d)`` over the valid returns of beam group ``g`` (``_REANCHOR_BEAMS`` beams), 0 inside.
 
-    ``polygon`` is about ``base_link``; the returns are in the lidar frame, mounted at
-    (``lidar_x``, ``lidar_y``, ``lidar_yaw``) about ``base_link``.
+    The beams' bearings start exactly at the group's first beam and turn by the rotation recurrence.
     """
-    best = math.inf
-    # every point of the polygon is within this distance of the lidar: a return farther than best + reach
-    # cannot be nearer than best
-    reach = 0.0
-    for k in range(polygon.shape[0]):
-        reach = max(reach, math.hypot(polygon[k, 0] - lidar_x, polygon[k, 1] - lidar_y))
-    # the polygon lies in its bounding box, so a return's distance to the box bounds its distance to the
-    # polygon from below (for a rectangular footprint it is that distance): only returns whose box distance
-    # could beat the best so far need the polygon (the margin keeps a rounding difference from skipping a tie)
-    x_lo = polygon[:, 0].min()
-    x_hi = polygon[:, 0].max()
-    y_lo = polygon[:, 1].min()
-    y_hi = polygon[:, 1].max()
-    cm = math.cos(lidar_yaw)
-    sm = math.sin(lidar_yaw)
-    ci = math.cos(angle_inc)
-    si = math.sin(angle_inc)
+    x_lo, x_hi, y_lo, y_hi = box
     c = 1.0
     s = 0.0
-    for i in range(ranges.shape[0]):
-        if i % _REANCHOR_BEAMS == 0:
+    i0 = g * _REANCHOR_BEAMS
+    for i in range(i0, min(ranges.shape[0], i0 + _REANCHOR_BEAMS)):
+        if i == i0:
             a = angle_min + angle_inc * i
             c = math.cos(a)
             s = math.sin(a)
@@ -158,6 +142,60 @@ def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, ran
             return 0.0
         if d < best:
             best = d
+    return best
+
+
+@nb.njit(cache=True)
+def clearance_kernel(ranges: np.ndarray, angle_min: float, angle_inc: float, range_min: float,
+                     range_max: float, polygon: np.ndarray, lidar_x: float, lidar_y: float,
+                     lidar_yaw: float) -> float:
+    """Return the distance from a footprint polygon to the nearest valid return (0 inside, inf if none).
+
+    ``polygon`` is about ``base_link``; the returns are in the lidar frame, mounted at
+    (``lidar_x``, ``lidar_y``, ``lidar_yaw``) about ``base_link``.
+    """
+    # every point of the polygon is within this distance of the lidar: a return farther than best + reach
+    # cannot be nearer than best
+    reach = 0.0
+    for k in range(polygon.shape[0]):
+        reach = max(reach, math.hypot(polygon[k, 0] - lidar_x, polygon[k, 1] - lidar_y))
+    # the polygon lies in its bounding box, so a return's distance to the box bounds its distance to the
+    # polygon from below (for a rectangular footprint it is that distance): only returns whose box distance
+    # could beat the best so far need the polygon (the margin keeps a rounding difference from skipping a tie)
+    box = (polygon[:, 0].min(), polygon[:, 0].max(), polygon[:, 1].min(), polygon[:, 1].max())
+    cm = math.cos(lidar_yaw)
+    sm = math.sin(lidar_yaw)
+    ci = math.cos(angle_inc)
+    si = math.sin(angle_inc)
+    # the nearest valid return of each group of beams (a group starts its bearings afresh, so it can be skipped
+    # whole): the group of the nearest return is scanned first, so the best starts small and the other groups
+    # are skipped whole or prune most of their beams; the minimum does not depend on the order of the groups
+    n_groups = -(-ranges.shape[0] // _REANCHOR_BEAMS)
+    if n_groups == 0:
+        return math.inf
+    near = np.empty(n_groups)
+    for g in range(n_groups):
+        m = math.inf
+        for i in range(g * _REANCHOR_BEAMS, min(ranges.shape[0], (g + 1) * _REANCHOR_BEAMS)):
+            r = ranges[i]
+            if r == -math.inf:
+                r = range_min
+            elif not (range_min <= r <= range_max):
+                continue
+            m = min(m, r)
+        near[g] = m
+    first = np.argmin(near)
+    best = math.inf
+    if near[first] == math.inf:
+        return best
+    for k in range(-1, n_groups):
+        g = first if k < 0 else k
+        if (k >= 0 and g == first) or near[g] - reach >= best:
+            continue  # every return of the group is at least as far as the best (as each beam's own test)
+        best = _group_clearance(ranges, g, angle_min, angle_inc, ci, si, range_min, range_max, polygon, lidar_x,
+                                lidar_y, cm, sm, reach, box, best)
+        if best <= 0.0:
+            return 0.0
     return best
 
 
@@ -189,6 +227,34 @@ def paper_clearance(ranges: np.ndarray, angle_min: float, angle_inc: float, rang
         if r == -math.inf:
             r = range_min
         d = r - paper_body_distance(angle_min + angle_inc * i)
+        if d < best:
+            best = d
+    return best
+
+
+@nb.njit(cache=True)
+def paper_body_distances(angle_min: float, angle_inc: float, beams: int) -> np.ndarray:
+    """Return ``d_robot(θ_i)`` of every beam ``θ_i = angle_min + i·angle_inc`` (the values ``paper_clearance`` uses)."""
+    out = np.empty(beams)
+    for i in range(beams):
+        out[i] = paper_body_distance(angle_min + angle_inc * i)
+    return out
+
+
+@nb.njit(cache=True)
+def paper_clearance_of(ranges: np.ndarray, body: np.ndarray, range_min: float) -> float:
+    """Return ``paper_clearance`` with the beams' body distances given (``paper_body_distances`` of the scan).
+
+    Why: the scan's geometry is fixed, so the observer computes the 720 cosines and sines once, not every step.
+    """
+    best = math.inf
+    for i in range(ranges.shape[0]):
+        r = ranges[i]
+        if math.isnan(r) or r == math.inf:
+            continue
+        if r == -math.inf:
+            r = range_min
+        d = r - body[i]
         if d < best:
             best = d
     return best

@@ -35,7 +35,14 @@ from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.density import DensitySampler, DensityWindow
 from ctxnav.observe.narrowness import PAPER_WIDTH_M, beam_distance, paper_beam_distance, perpendicular_beams
 from ctxnav.observe.performance import PlanProgress, ProgressWindow, check_window
-from ctxnav.observe.safety import clearance_kernel, paper_clearance, paper_safety, safety, scan_has_return
+from ctxnav.observe.safety import (
+    clearance_kernel,
+    paper_body_distances,
+    paper_clearance_of,
+    paper_safety,
+    safety,
+    scan_has_return,
+)
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
@@ -124,6 +131,8 @@ class ObserverSuite:
         self._perf_names = ("performance", f"performance_{st.performance_short_window_s:g}s")
         self._beam_key: tuple[float, float, int] | None = None
         self._beams = (0, 0)
+        self._body_key: tuple[float, float, int] | None = None
+        self._body = np.zeros(0)
         self._sampler: DensitySampler | None = None
         # the publication the held densities were computed on (kept, so its identity cannot be reused)
         self._held_costmap: PublishedCostmap | None = None
@@ -151,6 +160,14 @@ class ObserverSuite:
             self._beams = perpendicular_beams(*key)
             self._beam_key = key
         return self._beams
+
+    def _paper_body(self, scan: Scan) -> np.ndarray:
+        """Return the paper's body distance of every beam, recomputed only when the scan geometry changes."""
+        key = (scan.angle_min_rad, scan.angle_increment_rad, scan.ranges.shape[0])
+        if key != self._body_key:
+            self._body = paper_body_distances(*key)
+            self._body_key = key
+        return self._body
 
     def _density_sampler(self, resolution: float) -> DensitySampler:
         """Return the sampler for this costmap resolution, rebuilt only when the resolution changes."""
@@ -196,7 +213,7 @@ class ObserverSuite:
                                        self._polygon, lx, ly, lyaw)
             s_exact = 0.0 if contact else safety(state.v, d_exact, a_max)
             if paper:
-                d_obs = paper_clearance(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min)
+                d_obs = paper_clearance_of(ranges, self._paper_body(scan), r_min)
                 step_safety = 0.0 if contact else paper_safety(state.v, d_obs, a_max)
             valid = 1.0
         else:
