@@ -16,6 +16,8 @@ from ctxnav.observe.density import (
     DensityWindow,
     block_sats,
     block_sats_pair,
+    block_sats_window,
+    density_pair_counts,
     lattice_counts,
     lattice_counts_sat,
     obstacle_density,
@@ -382,3 +384,62 @@ def test_runs_through_large_uniform_regions_count_as_the_plain_lookup(seed: int)
         x, y = rng.uniform(0.5, 3.5), rng.uniform(0.5, 3.5)
         fast, plain = sat_and_plain(costs, NO_INFORMATION, sampler, x, y, yaw)
         assert np.array_equal(fast, plain)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 60), st.integers(1, 60), st.integers(0, 8), st.integers(0, 8),
+       st.integers(0, 8), st.integers(0, 8))
+def test_the_tables_of_a_window_of_blocks_answer_its_rectangles(seed: int, rows: int, cols: int, r0: int, r1: int,
+                                                                 c0: int, c1: int) -> None:
+    """Every rectangle of blocks inside the window: the free and the full counts of the whole grid's tables."""
+    rng = np.random.default_rng(seed)
+    costs = np.zeros((rows, cols), dtype=np.uint8)
+    for _ in range(int(rng.integers(0, 6))):
+        ra, ca = rng.integers(0, rows), rng.integers(0, cols)
+        costs[ra:ra + rng.integers(1, 30), ca:ca + rng.integers(1, 30)] = rng.choice([LETHAL, 1, NO_INFORMATION])
+    side = 1 << _BS
+    shape = (2, -(-rows // side) + 1, -(-cols // side) + 1)
+    br0, br1 = sorted((min(r0, shape[1] - 1), min(r1, shape[1] - 1)))
+    bc0, bc1 = sorted((min(c0, shape[2] - 1), min(c1, shape[2] - 1)))
+    whole_a, whole_b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
+    block_sats_pair(costs, NO_INFORMATION, 0, whole_a, whole_b)
+    a, b = np.full(shape, -7, dtype=np.int32), np.full(shape, -7, dtype=np.int32)  # stale entries stay stale
+    block_sats_window(costs, NO_INFORMATION, 0, a, b, br0, br1, bc0, bc1)
+
+    def count(t: np.ndarray, k: int, p0: int, p1: int, q0: int, q1: int) -> int:
+        return int(t[k, p1, q1] - t[k, p0, q1] - t[k, p1, q0] + t[k, p0, q0])
+
+    for p0 in range(br0, br1):
+        for p1 in range(p0 + 1, br1 + 1):
+            for q0 in range(bc0, bc1):
+                for q1 in range(q0 + 1, bc1 + 1):
+                    for k in range(2):
+                        assert count(a, k, p0, p1, q0, q1) == count(whole_a, k, p0, p1, q0, q1)
+                        assert count(b, k, p0, p1, q0, q1) == count(whole_b, k, p0, p1, q0, q1)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-math.pi, math.pi), st.floats(-0.4, 0.4),
+       st.floats(-3.0, 8.0), st.floats(-3.0, 7.0), st.sampled_from([0.0, 0.02, 0.3]))
+def test_the_pair_counts_of_the_lattices_blocks_equal_the_plain_lookups(seed: int, yaw: float, turn: float, x: float,
+                                                                        y: float, noise: float) -> None:
+    """Tables over only the two lattices' blocks (windows inside, across the edges, off the grid): the plain counts."""
+    rng = np.random.default_rng(seed)
+    rows, cols = 437, 523
+    costs = np.zeros((rows, cols), dtype=np.uint8)
+    for _ in range(int(rng.integers(0, 15))):
+        r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+        costs[r0:r0 + rng.integers(1, 150), c0:c0 + rng.integers(1, 150)] = rng.choice([LETHAL, 1, NO_INFORMATION])
+    costs[rng.random((rows, cols)) < noise] = rng.choice([LETHAL, NO_INFORMATION])
+    sampler = DensitySampler(WINDOWS, 0.01)
+    la = sampler._lattices[0]
+    sats = np.full((2, -(-rows >> _BS) + 1, -(-cols >> _BS) + 1), -3, dtype=np.int32)
+    paper_sats = sats.copy()
+    got, paper_got = np.zeros(len(WINDOWS), dtype=np.int64), np.zeros(len(WINDOWS), dtype=np.int64)
+    density_pair_counts(costs, 0.01, 0.0, 0.0, x, y, yaw, yaw + turn, la.x0, la.y0, la.step, la.nx, la.ny,
+                        la.boxes, got, paper_got, sats, paper_sats)
+    for angle, unknown, counts in ((yaw, NO_INFORMATION, got), (yaw + turn, 0, paper_got)):
+        plain = np.zeros(len(WINDOWS), dtype=np.int64)
+        lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, angle, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
+                       np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), plain)
+        assert np.array_equal(counts, plain)

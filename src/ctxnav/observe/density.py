@@ -168,9 +168,19 @@ def block_sats(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
 @nb.njit(cache=True)
 def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray, out_b: np.ndarray) -> None:
     """``block_sats`` of one grid for two "unknown" values in one pass over it (``out_b`` may be ``out_a``)."""
+    block_sats_window(costs, unknown_a, unknown_b, out_a, out_b, 0, out_a.shape[1] - 1, 0, out_a.shape[2] - 1)
+
+
+@nb.njit(cache=True)
+def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray, out_b: np.ndarray,
+                      br0: int, br1: int, bc0: int, bc1: int) -> None:
+    """``block_sats_pair`` valid for the rectangles of blocks within block rows [br0, br1) and columns [bc0, bc1).
+
+    Only those blocks are classified (the blocks outside count in neither class), so the tables answer a
+    rectangle of blocks inside the window as ``block_sats_pair`` does; their entries outside
+    ``[br0, br1] x [bc0, bc1]`` are left as they were.
+    """
     rows, cols = costs.shape
-    nbr = out_a.shape[1] - 1
-    nbc = out_a.shape[2] - 1
     b = 1 << _BS
     # the constants in the grid's own type, so that the comparisons stay 8-bit and vectorise
     typed = np.empty(3, dtype=costs.dtype)
@@ -183,33 +193,43 @@ def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np
     # per column: occupied cells in this block row (<= 8); a block of 8 whole columns reads its 8 sums as one
     # 64-bit word (0: all free, 8 rows x 0x0101...01: all occupied), the clipped last block column one by one
     whole = cols >> _BS
+    nbc = out_a.shape[2] - 1
     sum_a = np.zeros(nbc * b, dtype=np.uint8)
     sum_b = np.zeros(nbc * b, dtype=np.uint8)
     words_a = sum_a.view(np.uint64)
     words_b = sum_b.view(np.uint64)
+    if br0 >= br1 or bc0 >= bc1:
+        return
+    c_lo = bc0 * b
+    c_hi = min(cols, bc1 * b)
     for k in range(2):
-        for bc in range(nbc + 1):
-            out_a[k, 0, bc] = 0
-            out_b[k, 0, bc] = 0
-    for br in range(nbr):
-        sum_a[:] = 0
-        sum_b[:] = 0
+        for bc in range(bc0, bc1 + 1):
+            out_a[k, br0, bc] = 0
+            out_b[k, br0, bc] = 0
+    # the window's columns as slices indexed from 0: an index known to be non-negative needs no wraparound
+    # check, so the comparisons vectorise
+    span_a = sum_a[c_lo:c_hi]
+    span_b = sum_b[c_lo:c_hi]
+    width = c_hi - c_lo
+    for br in range(br0, br1):
+        span_a[:] = 0
+        span_b[:] = 0
         r0 = br * b
         r1 = min(rows, r0 + b)
         for r in range(r0, r1):
-            row = costs[r]
-            for c in range(cols):
+            row = costs[r, c_lo:c_hi]
+            for c in range(width):
                 v = row[c]
                 positive = v > zero
-                sum_a[c] += np.uint8(positive & (v != ua))
-                sum_b[c] += np.uint8(positive & (v != ub))
+                span_a[c] += np.uint8(positive & (v != ua))
+                span_b[c] += np.uint8(positive & (v != ub))
         for k in range(2):
-            out_a[k, br + 1, 0] = 0
-            out_b[k, br + 1, 0] = 0
+            out_a[k, br + 1, bc0] = 0
+            out_b[k, br + 1, bc0] = 0
         free_a = full_a = free_b = full_b = 0  # blocks of each class so far in this block row
         n_rows = r1 - r0
         full_word = np.uint64(n_rows) * np.uint64(0x0101010101010101)
-        for bc in range(nbc):
+        for bc in range(bc0, bc1):
             if bc < whole:
                 wa = words_a[bc]
                 wb = words_b[bc]
@@ -234,6 +254,44 @@ def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np
             out_a[1, br + 1, bc + 1] = out_a[1, br, bc + 1] + full_a
             out_b[0, br + 1, bc + 1] = out_b[0, br, bc + 1] + free_b
             out_b[1, br + 1, bc + 1] = out_b[1, br, bc + 1] + full_b
+
+
+@nb.njit(cache=True)
+def lattice_cell_bounds(resolution: float, origin_x: float, origin_y: float, x: float, y: float, yaw: float,
+                        x0: float, y0: float, step: float, nx: int, ny: int) -> tuple[float, float, float, float]:
+    """Return the least and greatest grid x and y (cell units) of a lattice's samples (``lattice_counts_sat``'s).
+
+    Its four corner samples by the same expressions: a sample's coordinates are monotone in its row and its
+    column, so the corners bound every sample.
+    """
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    inv = 1.0 / resolution
+    di_x = c * step * inv
+    di_y = s * step * inv
+    u = x0 + 0.5 * step
+    lo_x = lo_y = math.inf
+    hi_x = hi_y = -math.inf
+    for j in (0, ny - 1):
+        v = y0 + (j + 0.5) * step
+        row_x = (x + c * u - s * v - origin_x) * inv
+        row_y = (y + s * u + c * v - origin_y) * inv
+        for i in (0, nx - 1):
+            gx = row_x + i * di_x
+            gy = row_y + i * di_y
+            lo_x = min(lo_x, gx)
+            hi_x = max(hi_x, gx)
+            lo_y = min(lo_y, gy)
+            hi_y = max(hi_y, gy)
+    return lo_x, hi_x, lo_y, hi_y
+
+
+@nb.njit(cache=True)
+def _block_span(lo: float, hi: float, cells: int) -> tuple[int, int]:
+    """Return the blocks [b0, b1) that hold the cells in [0, cells) with a coordinate in [lo, hi] (may be empty)."""
+    if not (hi >= 0.0 and lo < cells):
+        return 0, 0
+    return int(max(lo, 0.0)) >> _BS, (int(min(hi, cells - 1.0)) >> _BS) + 1
 
 
 @nb.njit(cache=True, inline="always")
@@ -374,6 +432,28 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
         out[k] = total
 
 
+@nb.njit(cache=True)
+def density_pair_counts(costs: np.ndarray, resolution: float, origin_x: float, origin_y: float, x: float, y: float,
+                        yaw: float, paper_yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
+                        boxes: np.ndarray, out: np.ndarray, paper_out: np.ndarray, sats: np.ndarray,
+                        paper_sats: np.ndarray) -> None:
+    """Count a uint8 grid's exact (at ``yaw``) and paper (unknown counted, at ``paper_yaw``) samples of a lattice.
+
+    ``lattice_counts_sat`` twice, the block tables of both from one pass over only the blocks that the two
+    lattices' samples can fall in (``lattice_cell_bounds``); no rectangle of samples reaches beyond them.
+    """
+    rows, cols = costs.shape
+    a = lattice_cell_bounds(resolution, origin_x, origin_y, x, y, yaw, x0, y0, step, nx, ny)
+    p = lattice_cell_bounds(resolution, origin_x, origin_y, x, y, paper_yaw, x0, y0, step, nx, ny)
+    bc0, bc1 = _block_span(min(a[0], p[0]), max(a[1], p[1]), cols)
+    br0, br1 = _block_span(min(a[2], p[2]), max(a[3], p[3]), rows)
+    block_sats_window(costs, NO_INFORMATION, 0, sats, paper_sats, br0, br1, bc0, bc1)
+    lattice_counts_sat(costs, NO_INFORMATION, resolution, origin_x, origin_y, x, y, yaw, x0, y0, step, nx, ny,
+                       boxes, out, sats)
+    lattice_counts_sat(costs, 0, resolution, origin_x, origin_y, x, y, paper_yaw, x0, y0, step, nx, ny, boxes,
+                       paper_out, paper_sats)
+
+
 def _unknown_value(costs: np.ndarray) -> int:
     """Return the grid's "unknown" value (255 for costmap_2d uint8, -1 for OccupancyGrid int8)."""
     if costs.dtype == np.uint8:
@@ -406,6 +486,7 @@ class DensitySampler:
         self._cells = tuple(np.zeros(la.nx, dtype=np.int64) for la in self._lattices)
         self._prefixes = tuple(np.zeros(la.nx + 1, dtype=np.int64) for la in self._lattices)
         self._counts = tuple(np.zeros(la.boxes.shape[0], dtype=np.int64) for la in self._lattices)
+        self._pair_counts = (np.zeros(len(self.windows), dtype=np.int64), np.zeros(len(self.windows), dtype=np.int64))
         totals = np.zeros(len(self.windows))
         for la in self._lattices:
             for (i0, i1, j0, j1), k in zip(la.boxes, la.members, strict=True):
@@ -508,9 +589,11 @@ class DensitySampler:
             return (self.densities(costs, origin_x, origin_y, x, y, yaw),
                     self.densities(costs, origin_x, origin_y, x, y, paper_yaw, count_unknown=True))
         sats, paper_sats = self._sat_grids(costs.shape)
-        block_sats_pair(costs, NO_INFORMATION, 0, sats, paper_sats)
-        return (self._sat_counts(costs, NO_INFORMATION, origin_x, origin_y, x, y, yaw, sats),
-                self._sat_counts(costs, 0, origin_x, origin_y, x, y, paper_yaw, paper_sats))
+        la = self._lattices[0]
+        counts, paper_counts = self._pair_counts
+        density_pair_counts(costs, self.resolution, origin_x, origin_y, x, y, yaw, paper_yaw, la.x0, la.y0, la.step,
+                            la.nx, la.ny, la.boxes, counts, paper_counts, sats, paper_sats)
+        return counts / self._totals, paper_counts / self._totals
 
     def densities_in(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> np.ndarray:
         """Return the window densities on a ``Costmap2D`` (its costs uint8, or int8 0..100).
