@@ -12,11 +12,14 @@ from hypothesis import strategies as st
 from ctxnav.nav.costmap import LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.observe import ObserverSettings, ObserverSuite
 from ctxnav.observe.safety import (
+    clearance_kernel,
     paper_body_distance,
     paper_body_distances,
     paper_clearance,
     paper_clearance_of,
     paper_safety,
+    scan_clearances,
+    scan_has_return,
 )
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
@@ -141,3 +144,21 @@ def test_the_body_table_gives_the_clearance_of_the_per_beam_model(seed: int, bea
     assert np.array_equal(body, [paper_body_distance(angle_min + angle_inc * i) for i in range(beams)])
     got = paper_clearance_of(ranges, body, 0.05)
     assert np.float64(got).tobytes() == np.float64(paper_clearance(ranges, angle_min, angle_inc, 0.05)).tobytes()
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 400), st.floats(0.0, 1.0), st.booleans())
+def test_one_call_gives_the_three_scan_values(seed: int, beams: int, blind: float, paper: bool) -> None:
+    """``scan_clearances``: ``scan_has_return``, ``clearance_kernel`` and ``paper_clearance_of`` bit for bit."""
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(-0.5, 30.0, beams)
+    ranges[rng.random(beams) < blind] = rng.choice(np.array([np.inf, np.nan, 40.0]))
+    polygon = np.array([[0.525, -0.275], [0.525, 0.275], [-0.22, 0.275], [-0.22, -0.275]])
+    angle_min, angle_inc = -2.3, 0.0131
+    body = paper_body_distances(angle_min, angle_inc, beams) if paper else np.zeros(0)
+    valid, d_exact, d_paper = scan_clearances(ranges, angle_min, angle_inc, 0.05, 25.0, polygon, 0.44, 0.0, 0.1, body)
+    assert valid == scan_has_return(ranges, 0.05, 25.0)
+    exact = clearance_kernel(ranges, angle_min, angle_inc, 0.05, 25.0, polygon, 0.44, 0.0, 0.1) if valid else np.nan
+    plain = paper_clearance(ranges, angle_min, angle_inc, 0.05) if valid and paper else np.nan
+    assert np.float64(d_exact).tobytes() == np.float64(exact).tobytes()
+    assert np.float64(d_paper).tobytes() == np.float64(plain).tobytes()

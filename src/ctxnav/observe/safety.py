@@ -260,6 +260,24 @@ def paper_clearance_of(ranges: np.ndarray, body: np.ndarray, range_min: float) -
     return best
 
 
+@nb.njit(cache=True)
+def scan_clearances(ranges: np.ndarray, angle_min: float, angle_inc: float, range_min: float, range_max: float,
+                    polygon: np.ndarray, lidar_x: float, lidar_y: float, lidar_yaw: float,
+                    body: np.ndarray) -> tuple[bool, float, float]:
+    """Return ``scan_has_return``, ``clearance_kernel`` and ``paper_clearance_of`` (with ``body``) of one scan.
+
+    Both clearances are NaN on a scan without a return; the paper's is NaN too when ``body`` is empty
+    (exact mode). Why one call: the observer needs the three every step, and each compiled call costs its
+    argument checks.
+    """
+    if not scan_has_return(ranges, range_min, range_max):
+        return False, math.nan, math.nan
+    d_exact = clearance_kernel(ranges, angle_min, angle_inc, range_min, range_max, polygon, lidar_x, lidar_y,
+                               lidar_yaw)
+    d_paper = paper_clearance_of(ranges, body, range_min) if body.shape[0] > 0 else math.nan
+    return True, d_exact, d_paper
+
+
 def paper_safety(v_x: float, d_obs: float, a_max: float = 0.5) -> float:
     """Return the paper's safety ``min(1, d_obs / d_brake)`` with ``d_brake = v_x² / (2·a_max)``.
 

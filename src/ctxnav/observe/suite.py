@@ -35,14 +35,7 @@ from ctxnav.nav.planner import GlobalPlan
 from ctxnav.observe.density import DensitySampler, DensityWindow
 from ctxnav.observe.narrowness import PAPER_WIDTH_M, beam_distance, paper_beam_distance, perpendicular_beams
 from ctxnav.observe.performance import PlanProgress, ProgressWindow, check_window
-from ctxnav.observe.safety import (
-    clearance_kernel,
-    paper_body_distances,
-    paper_clearance_of,
-    paper_safety,
-    safety,
-    scan_has_return,
-)
+from ctxnav.observe.safety import paper_body_distances, paper_safety, safety, scan_clearances
 from ctxnav.sim.lidar import Scan
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.footprint import Footprint
@@ -122,17 +115,13 @@ class ObserverSuite:
         self._lidar_pose = st.robot.lidar.pose
         self._windows = st.density_windows()
         self._narrow_ranges = st.narrowness_ranges_m
-        self._narrow_names = tuple(f"narrowness_{r:g}m" for r in st.narrowness_ranges_m)
-        self._od_names = tuple(w.name for w in self._windows)
         self._paper = st.mode == "paper"
-        self._narrow_exact_names = tuple(f"{n}_exact" for n in self._narrow_names)
-        self._od_exact_names = tuple(f"{n}_exact" for n in self._od_names)
         self._yaw_bin = st.od_yaw_bin_rad
-        self._perf_names = ("performance", f"performance_{st.performance_short_window_s:g}s")
         self._beam_key: tuple[float, float, int] | None = None
         self._beams = (0, 0)
         self._body_key: tuple[float, float, int] | None = None
         self._body = np.zeros(0)
+        self._no_body = np.zeros(0)  # exact mode: no paper clearance
         self._sampler: DensitySampler | None = None
         # the publication the held densities were computed on (kept, so its identity cannot be reused)
         self._held_costmap: PublishedCostmap | None = None
@@ -208,26 +197,23 @@ class ObserverSuite:
         paper = self._paper
 
         lx, ly, lyaw = self._lidar_pose
-        if scan_has_return(ranges, r_min, r_max):
-            d_exact = clearance_kernel(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
-                                       self._polygon, lx, ly, lyaw)
+        body = self._paper_body(scan) if paper else self._no_body
+        valid, d_exact, d_obs = scan_clearances(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
+                                                self._polygon, lx, ly, lyaw, body)
+        if valid:
             s_exact = 0.0 if contact else safety(state.v, d_exact, a_max)
             if paper:
-                d_obs = paper_clearance_of(ranges, self._paper_body(scan), r_min)
                 step_safety = 0.0 if contact else paper_safety(state.v, d_obs, a_max)
-            valid = 1.0
         else:
             # a blind lidar is not an empty world: no clearance, no safety from this scan (both modes)
-            d_exact = d_obs = math.nan
             s_exact = step_safety = 0.0 if contact else math.nan
-            valid = 0.0
         if not paper:
             d_obs, step_safety = d_exact, s_exact
-        out: dict[str, float] = {"d_obs": d_obs, "safety": step_safety, "scan_valid": valid}
+        values = [d_obs, step_safety, 1.0 if valid else 0.0]
 
         start, advance = self._progress.step(t, x, y, plan)
-        out[self._perf_names[0]] = self._perf[0].record(t, start, advance)
-        out[self._perf_names[1]] = self._perf[1].record(t, start, advance)
+        values.append(self._perf[0].record(t, start, advance))
+        values.append(self._perf[1].record(t, start, advance))
 
         left, right = self._perpendicular(scan)
         r_left = float(ranges[left])
@@ -235,14 +221,16 @@ class ObserverSuite:
         d_left = beam_distance(r_left, r_min, r_max)
         d_right = beam_distance(r_right, r_min, r_max)
         inv_width = self._inv_width
-        narrow_exact = [(min(d_left, r) + min(d_right, r)) * inv_width for r in self._narrow_ranges]
+        # `b if b < a else a` is min(a, b), NaN included (min keeps the first unless the second is smaller)
+        narrow_exact = [((r if r < d_left else d_left) + (r if r < d_right else d_right)) * inv_width
+                        for r in self._narrow_ranges]
         if paper:
             p_left = paper_beam_distance(r_left, r_min)
             p_right = paper_beam_distance(r_right, r_min)
-            narrow = [(min(p_left, r) + min(p_right, r)) / PAPER_WIDTH_M for r in self._narrow_ranges]
+            values += [((r if r < p_left else p_left) + (r if r < p_right else p_right)) / PAPER_WIDTH_M
+                       for r in self._narrow_ranges]
         else:
-            narrow = narrow_exact
-        out.update(zip(self._narrow_names, narrow, strict=True))
+            values += narrow_exact
 
         if local_costmap is self._held_costmap:
             # the publication of an earlier call: a subscriber's values until the next one
@@ -252,13 +240,12 @@ class ObserverSuite:
             if isinstance(local_costmap, PublishedCostmap):
                 self._held_costmap = local_costmap
                 self._held_od = (od, od_exact)
-        out.update(zip(self._od_names, od, strict=True))
-
-        out["d_obs_exact"] = d_exact
-        out["safety_exact"] = s_exact
-        out.update(zip(self._narrow_exact_names, narrow_exact, strict=True))
-        out.update(zip(self._od_exact_names, od_exact, strict=True))
-        return out
+        values += od
+        values.append(d_exact)
+        values.append(s_exact)
+        values += narrow_exact
+        values += od_exact
+        return dict(zip(self.columns, values, strict=True))
 
     def _densities(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> tuple[list[float], list[float]]:
         """Return the plain and the exact obstacle densities of the windows at (x, y, yaw)."""
