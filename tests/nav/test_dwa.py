@@ -29,6 +29,7 @@ from ctxnav.nav.dwa.critics import (
     new_map,
     outline_cost,
     vertex_cost,
+    vertex_cost_at,
 )
 from ctxnav.nav.dwa.generator import (
     dynamic_window,
@@ -225,6 +226,23 @@ def test_footprint_cost_outline_centre_and_off_map():
     costs[r0, c0] = INSCRIBED
     assert footprint_cost(costs, *args) == INSCRIBED
     assert footprint_cost(costs, cm.resolution, cm.origin_x, cm.origin_y, 0.9, 0.0, 0.0, verts) == -3
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-0.3, 1.8), st.floats(-0.3, 1.8), st.floats(-7.0, 7.0))
+def test_vertex_cost_from_the_rollouts_cosine_and_sine_is_vertex_cost(seed: int, x: float, y: float,
+                                                                       th: float) -> None:
+    """The scorer passes the rollout's math.cos/math.sin of the heading: vertex_cost's value and cells."""
+    rng = np.random.default_rng(seed)
+    costs = rng.choice(np.array([0, 0, 40, 200, INSCRIBED, LETHAL, NO_INFORMATION], dtype=np.uint8),
+                       size=(150, 150), p=[0.6, 0.2, 0.1, 0.05, 0.03, 0.015, 0.005])
+    verts = DWAPlanner(replication()).footprint
+    plain = np.full((verts.shape[0], 2), -9, dtype=np.int64)
+    given_cs = plain.copy()
+    expected = vertex_cost(costs, 0.01, 0.0, 0.0, x, y, th, verts, plain)
+    got = vertex_cost_at(costs, 0.01, 0.0, 0.0, x, y, math.cos(th), math.sin(th), verts, given_cs)
+    assert got == expected
+    assert np.array_equal(given_cs, plain)
 
 
 def test_vertex_cost_bounds_footprint_cost_and_rejects_only_what_it_rejects():

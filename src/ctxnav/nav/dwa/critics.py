@@ -28,7 +28,8 @@ import numba
 import numpy as np
 
 __all__ = ["CriticParams", "adjusted_plan", "exact_value_reach", "footprint_cost", "line_cost", "map_value",
-           "monotone_reach", "new_map", "outline_cost", "seed_local_goal", "seed_plan", "settle", "vertex_cost"]
+           "monotone_reach", "new_map", "outline_cost", "seed_local_goal", "seed_plan", "settle", "vertex_cost",
+           "vertex_cost_at"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -179,12 +180,20 @@ def vertex_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y
     a vertex off the map or a lethal/unknown vertex cell means footprint_cost rejects the pose. The vertex
     cells go to ``out`` (K, 2: col, row) for :func:`outline_cost`.
     """
+    return vertex_cost_at(costs, res, ox, oy, x, y, np.cos(th), np.sin(th), verts, out)
+
+
+@numba.njit(cache=True)
+def vertex_cost_at(costs: np.ndarray, res: float, ox: float, oy: float, x: float, y: float, c: float, s: float,
+                   verts: np.ndarray, out: np.ndarray) -> int:
+    """Return :func:`vertex_cost` of a pose given its heading's cosine ``c`` and sine ``s``.
+
+    Why: the scorer has both from the rollout, which computed them for the same heading.
+    """
     ny, nx = costs.shape
     cc, cr = world_to_map(x, y, ox, oy, res, nx, ny)
     if cc < 0:
         return -3
-    c = np.cos(th)
-    s = np.sin(th)
     best = 0
     for i in range(verts.shape[0]):
         qx = x + verts[i, 0] * c - verts[i, 1] * s

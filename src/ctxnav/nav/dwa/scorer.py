@@ -36,7 +36,7 @@ from ctxnav.nav.dwa.critics import (
     outline_cost,
     seed_local_goal,
     seed_plan,
-    vertex_cost,
+    vertex_cost_at,
     world_to_map,
 )
 from ctxnav.nav.dwa.generator import GeneratorParams, rollout_steps, sample_passes_filters, samples
@@ -233,6 +233,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     py = np.empty((m, n_max))
     pth = np.empty((m, n_max))
     cells = np.full((m, n_max), -1, dtype=np.int64)
+    # each point's heading cosine and sine, for the nose and the footprint's vertices (the same values)
+    pcos = np.empty((m, n_max))
+    psin = np.empty((m, n_max))
     nose_cell = np.full(m, -1, dtype=np.int64)
     bound = np.full(m, np.inf)
     obs_lb = np.zeros(m)
@@ -274,6 +277,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             # one cosine and sine per point for the nose and the step (the same values either way)
             cos_t = math.cos(ct)
             sin_t = math.sin(ct)
+            pcos[k, i] = cos_t
+            psin[k, i] = sin_t
             if check_nose:
                 ncol, _ = world_to_map(cx + fpd * cos_t, cy + fpd * sin_t, ox, oy, res, nx, ny)
                 if ncol < 0:
@@ -306,8 +311,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             if gdist != 0.0 and goal_cell >= 0:
                 lb += gdist * float(abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow))
         if check_nose:
-            ncol, nrow = world_to_map(px[k, n - 1] + fpd * math.cos(pth[k, n - 1]),
-                                      py[k, n - 1] + fpd * math.sin(pth[k, n - 1]), ox, oy, res, nx, ny)
+            ncol, nrow = world_to_map(px[k, n - 1] + fpd * pcos[k, n - 1], py[k, n - 1] + fpd * psin[k, n - 1],
+                                      ox, oy, res, nx, ny)
             nose_cell[k] = nrow * nx + ncol
             if align != 0.0:
                 lb += align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
@@ -379,7 +384,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             # or losing samples are settled before any outline is rasterised
             for j in range(n):
                 i = 0 if j == 0 else n - j
-                f = vertex_cost(costs, res, ox, oy, px[k, i], py[k, i], pth[k, i], fverts, vcells[i])
+                f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[k, i], psin[k, i], fverts,
+                                   vcells[i])
                 if f < 0:
                     rejected = True
                     break
