@@ -17,7 +17,7 @@ default 1-4 m centred and 1-2 m forward windows at 0.05 m), the union is sampled
 read from per-row prefix sums. On large lattices (0.01 m) a rectangle of samples whose cells span a
 rectangle of 8 x 8-cell blocks that are all free or all occupied (summed-area tables over the block
 classes tell) is counted without looking each sample up (same samples, same answer); the paper's and the
-exact densities of a step classify the blocks in one pass over the grid.
+exact densities of a step classify the blocks in one pass over the blocks their two lattices can reach.
 """
 
 from __future__ import annotations
@@ -580,7 +580,7 @@ class DensitySampler:
         """Return ``densities(..., yaw)`` and ``densities(..., paper_yaw, count_unknown=True)`` of one grid.
 
         The same values as the two calls; on a large uint8 lattice both block classifications come from one
-        pass over the grid.
+        pass over the blocks the two lattices can reach (``density_pair_counts``).
 
         Raises:
             ObserverError: if the grid is not 2-D uint8/int8.
