@@ -16,6 +16,8 @@ from ctxnav.observe.density import (
     DensityWindow,
     block_sats,
     block_sats_pair,
+    block_sats_window,
+    density_pair_counts,
     lattice_counts,
     lattice_counts_sat,
     obstacle_density,
@@ -277,13 +279,31 @@ def test_the_paper_resolution_matches_the_numpy_oracle(seed: int, x: float, y: f
         assert abs(paper[k] - oracle) <= 2.0 / samples
 
 
+def block_tables_numpy(costs: np.ndarray, unknown: int) -> np.ndarray:
+    """Return the block-class summed-area tables of a grid block by block in numpy (the plain computation)."""
+    side = 1 << _BS
+    rows, cols = costs.shape
+    nbr, nbc = -(-rows // side), -(-cols // side)
+    occupied = (costs > 0) & (costs != unknown)
+    classes = np.zeros((2, nbr, nbc), dtype=np.int64)
+    for br in range(nbr):
+        for bc in range(nbc):
+            block = occupied[br * side:(br + 1) * side, bc * side:(bc + 1) * side]
+            classes[0, br, bc] = not block.any()
+            classes[1, br, bc] = block.all()
+    out = np.zeros((2, nbr + 1, nbc + 1), dtype=np.int64)
+    out[:, 1:, 1:] = classes.cumsum(1).cumsum(2)
+    return out
+
+
 def test_the_tables_count_the_free_and_the_occupied_blocks() -> None:
-    # 40 x 50 cells: blocks of 16, the last row of blocks clipped to 8 rows, the last column to 2 columns
-    costs = np.zeros((40, 50), dtype=np.uint8)
-    costs[0:16, 16:32] = LETHAL  # block (0, 1) all occupied
-    costs[16:32, 0:16] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
-    costs[20, 20] = 1  # (1, 1): one occupied cell makes it mixed
-    costs[32:40, 48:50] = INSCRIBED  # (2, 3): the clipped corner, all occupied
+    # 20 x 26 cells: blocks of 8, the last row of blocks clipped to 4 rows, the last column to 2 columns
+    assert _BS == 3
+    costs = np.zeros((20, 26), dtype=np.uint8)
+    costs[0:8, 8:16] = LETHAL  # block (0, 1) all occupied
+    costs[8:16, 0:8] = NO_INFORMATION  # (1, 0): unknown is free for the exact density
+    costs[10, 10] = 1  # (1, 1): one occupied cell makes it mixed
+    costs[16:20, 24:26] = INSCRIBED  # (2, 3): the clipped corner, all occupied
     sats = tables(costs, NO_INFORMATION)
     assert sats.shape == (2, 4, 5)
     free = np.array([[1, 0, 1, 1], [1, 2, 1, 1], [1, 1, 1, 0]])  # classes by hand, 1 where the class holds
@@ -296,12 +316,35 @@ def test_the_tables_count_the_free_and_the_occupied_blocks() -> None:
     assert paper[1, 2, 1] - paper[1, 1, 1] == 1
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 70), st.integers(1, 70), st.sampled_from([0.0, 0.01, 0.2]),
+       st.sampled_from([np.uint8, np.int8]))
+def test_the_tables_equal_the_plain_block_classes(seed: int, rows: int, cols: int, noise: float,
+                                                  dtype: type) -> None:
+    """The one-pass tables (8 column sums read as one word, clipped edge blocks) against numpy block by block."""
+    rng = np.random.default_rng(seed)
+    costs = np.zeros((rows, cols), dtype=dtype)
+    hi = 100 if dtype == np.int8 else 256
+    for _ in range(int(rng.integers(0, 6))):  # uniform rectangles: free, full and mixed blocks
+        r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+        costs[r0:r0 + rng.integers(1, 30), c0:c0 + rng.integers(1, 30)] = rng.integers(-1 if hi == 100 else 1, hi)
+    unknown = -1 if dtype == np.int8 else NO_INFORMATION
+    costs[rng.random((rows, cols)) < noise] = unknown
+    side = 1 << _BS
+    shape = (2, -(-rows // side) + 1, -(-cols // side) + 1)
+    a, b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
+    block_sats_pair(costs, unknown, 0, a, b)
+    assert np.array_equal(a, block_tables_numpy(costs, unknown))
+    assert np.array_equal(b, block_tables_numpy(costs, 0))
+
+
 def test_one_pass_makes_the_tables_of_both_unknown_values() -> None:
     rng = np.random.default_rng(3)
     costs = rng.choice(np.array([0, 0, 0, 1, 254, 255], dtype=np.uint8), size=(97, 131))
     costs[10:60, 20:90] = 0
     costs[60:97, 0:64] = 255
-    a, b = np.zeros((2, 8, 10), dtype=np.int32), np.zeros((2, 8, 10), dtype=np.int32)
+    shape = (2, -(-97 >> _BS) + 1, -(-131 >> _BS) + 1)
+    a, b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
     block_sats_pair(costs, NO_INFORMATION, 0, a, b)
     assert np.array_equal(a, tables(costs, NO_INFORMATION))
     assert np.array_equal(b, tables(costs, 0))
@@ -341,3 +384,62 @@ def test_runs_through_large_uniform_regions_count_as_the_plain_lookup(seed: int)
         x, y = rng.uniform(0.5, 3.5), rng.uniform(0.5, 3.5)
         fast, plain = sat_and_plain(costs, NO_INFORMATION, sampler, x, y, yaw)
         assert np.array_equal(fast, plain)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 60), st.integers(1, 60), st.integers(0, 8), st.integers(0, 8),
+       st.integers(0, 8), st.integers(0, 8))
+def test_the_tables_of_a_window_of_blocks_answer_its_rectangles(seed: int, rows: int, cols: int, r0: int, r1: int,
+                                                                 c0: int, c1: int) -> None:
+    """Every rectangle of blocks inside the window: the free and the full counts of the whole grid's tables."""
+    rng = np.random.default_rng(seed)
+    costs = np.zeros((rows, cols), dtype=np.uint8)
+    for _ in range(int(rng.integers(0, 6))):
+        ra, ca = rng.integers(0, rows), rng.integers(0, cols)
+        costs[ra:ra + rng.integers(1, 30), ca:ca + rng.integers(1, 30)] = rng.choice([LETHAL, 1, NO_INFORMATION])
+    side = 1 << _BS
+    shape = (2, -(-rows // side) + 1, -(-cols // side) + 1)
+    br0, br1 = sorted((min(r0, shape[1] - 1), min(r1, shape[1] - 1)))
+    bc0, bc1 = sorted((min(c0, shape[2] - 1), min(c1, shape[2] - 1)))
+    whole_a, whole_b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
+    block_sats_pair(costs, NO_INFORMATION, 0, whole_a, whole_b)
+    a, b = np.full(shape, -7, dtype=np.int32), np.full(shape, -7, dtype=np.int32)  # stale entries stay stale
+    block_sats_window(costs, NO_INFORMATION, 0, a, b, br0, br1, bc0, bc1)
+
+    def count(t: np.ndarray, k: int, p0: int, p1: int, q0: int, q1: int) -> int:
+        return int(t[k, p1, q1] - t[k, p0, q1] - t[k, p1, q0] + t[k, p0, q0])
+
+    for p0 in range(br0, br1):
+        for p1 in range(p0 + 1, br1 + 1):
+            for q0 in range(bc0, bc1):
+                for q1 in range(q0 + 1, bc1 + 1):
+                    for k in range(2):
+                        assert count(a, k, p0, p1, q0, q1) == count(whole_a, k, p0, p1, q0, q1)
+                        assert count(b, k, p0, p1, q0, q1) == count(whole_b, k, p0, p1, q0, q1)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-math.pi, math.pi), st.floats(-0.4, 0.4),
+       st.floats(-3.0, 8.0), st.floats(-3.0, 7.0), st.sampled_from([0.0, 0.02, 0.3]))
+def test_the_pair_counts_of_the_lattices_blocks_equal_the_plain_lookups(seed: int, yaw: float, turn: float, x: float,
+                                                                        y: float, noise: float) -> None:
+    """Tables over only the two lattices' blocks (windows inside, across the edges, off the grid): the plain counts."""
+    rng = np.random.default_rng(seed)
+    rows, cols = 437, 523
+    costs = np.zeros((rows, cols), dtype=np.uint8)
+    for _ in range(int(rng.integers(0, 15))):
+        r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+        costs[r0:r0 + rng.integers(1, 150), c0:c0 + rng.integers(1, 150)] = rng.choice([LETHAL, 1, NO_INFORMATION])
+    costs[rng.random((rows, cols)) < noise] = rng.choice([LETHAL, NO_INFORMATION])
+    sampler = DensitySampler(WINDOWS, 0.01)
+    la = sampler._lattices[0]
+    sats = np.full((2, -(-rows >> _BS) + 1, -(-cols >> _BS) + 1), -3, dtype=np.int32)
+    paper_sats = sats.copy()
+    got, paper_got = np.zeros(len(WINDOWS), dtype=np.int64), np.zeros(len(WINDOWS), dtype=np.int64)
+    density_pair_counts(costs, 0.01, 0.0, 0.0, x, y, yaw, yaw + turn, la.x0, la.y0, la.step, la.nx, la.ny,
+                        la.boxes, got, paper_got, sats, paper_sats)
+    for angle, unknown, counts in ((yaw, NO_INFORMATION, got), (yaw + turn, 0, paper_got)):
+        plain = np.zeros(len(WINDOWS), dtype=np.int64)
+        lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, angle, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
+                       np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), plain)
+        assert np.array_equal(counts, plain)
