@@ -675,3 +675,120 @@ def test_the_compiled_move_windows_equal_the_strips_and_runs_they_replace(seed, 
             b0 = min(max(moved.row0, 0), rows - 1)
             want.append([a0, b0, max(min(moved.col1, cols), a0 + 1), max(min(moved.row1, rows), b0 + 1)])
     assert _leaving_windows(grid, dcol, drow, gap).tolist() == want
+
+
+def _sources_master(rng: np.random.Generator, rows: int, cols: int, kind: str) -> np.ndarray:
+    """A master of lethal cells shaped like lidar returns: staircase lines, walls one cell wide, blobs, noise."""
+    master = np.zeros((rows, cols), dtype=np.uint8)
+    for _ in range(int(rng.integers(1, 6))):
+        r, c = int(rng.integers(0, rows)), int(rng.integers(0, cols))
+        length = int(rng.integers(1, 2 * rows))
+        if kind == "lines":
+            slope = float(rng.uniform(-3.0, 3.0))
+            for t in range(length):
+                rr, cc = r + t, c + int(round(slope * t))
+                if 0 <= rr < rows and 0 <= cc < cols:
+                    master[rr, cc] = LETHAL
+        elif kind == "walls":
+            master[r:r + length, c:c + int(rng.integers(1, 3))] = LETHAL
+        else:
+            master[r:r + int(rng.integers(1, 8)), c:c + int(rng.integers(1, 8))] = LETHAL
+    master[rng.random((rows, cols)) < (0.3 if kind == "noise" else 0.01)] = LETHAL
+    return master
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), kind=st.sampled_from(["lines", "walls", "blobs", "noise"]),
+       window=st.tuples(st.integers(0, 59), st.integers(0, 59), st.integers(1, 60), st.integers(1, 60)),
+       use_static=st.booleans())
+def test_chained_binary_stamps_equal_stamping_run_by_run(seed, kind, window, use_static) -> None:
+    # "noise" gives more runs than one batch (_RUN_BATCH): chains are cut between batches
+    rng = np.random.default_rng(seed)
+    master = _sources_master(rng, 60, 60, kind)
+    static = ((rng.random((60, 60)) < 0.3) & (master == LETHAL)).astype(np.uint8) if use_static else \
+        np.zeros((60, 60), dtype=np.uint8)
+    kernel = inflation_kernel(0.05, 0.2, 0.23, 10.0)  # radius 4 cells, binary
+    half = costmap._kernel_half_widths(kernel, 4)
+    r0, c0 = window[0], window[1]
+    r1, c1 = min(r0 + window[2], 60), min(c0 + window[3], 60)
+    chained = np.zeros((60, 60), dtype=np.uint8)
+    costmap._stamp_sources_shaped(master, 0, 60, 0, 60, r0, r1, c0, c1, kernel, 4, half, True, static, 0, 0,
+                                  use_static, costmap._NO_CELLS, -1, chained)
+    # the plain stamp: every run stamps every kernel row, reading the kernel's entries
+    plain = np.zeros((60, 60), dtype=np.uint8)
+    costmap._stamp_sources_shaped(master, 0, 60, 0, 60, r0, r1, c0, c1, kernel, 4, half, False, static, 0, 0,
+                                  use_static, costmap._NO_CELLS, -1, plain)
+    np.testing.assert_array_equal(chained, plain)
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), kind=st.sampled_from(["lines", "walls", "blobs", "noise"]),
+       window=st.tuples(st.integers(0, 49), st.integers(0, 52), st.integers(1, 50), st.integers(1, 53)),
+       binary=st.booleans(), use_static=st.booleans())
+def test_sources_from_the_obstacle_list_equal_scanning_the_master(seed, kind, window, binary, use_static) -> None:
+    # the master's lethal cells are the obstacle grid's and the static ones; the list holds the obstacle grid's
+    rng = np.random.default_rng(seed)
+    obstacle = _sources_master(rng, 50, 53, kind)  # 53 columns: rows and 64-byte blocks do not align
+    static = ((rng.random((50, 53)) < 0.1) if use_static else np.zeros((50, 53), dtype=bool)).astype(np.uint8)
+    master = np.where((obstacle == LETHAL) | (static != 0), LETHAL, 0).astype(np.uint8)
+    kernel = inflation_kernel(0.05, 0.2, 0.23 if binary else 0.09, 10.0)
+    half = costmap._kernel_half_widths(kernel, 4)
+    r0, c0 = window[0], window[1]
+    r1, c1 = min(r0 + window[2], 50), min(c0 + window[3], 53)
+    sr0, sr1, sc0, sc1 = max(r0 - 4, 0), min(r1 + 4, 50), max(c0 - 4, 0), min(c1 + 4, 53)
+    cells = np.zeros(master.size, dtype=np.int64)
+    n = costmap._lethal_cells(obstacle, 0, master.size, cells)
+    listed = np.zeros((50, 53), dtype=np.uint8)
+    costmap._stamp_sources_shaped(master, sr0, sr1, sc0, sc1, r0, r1, c0, c1, kernel, 4, half, binary, static, 0, 0,
+                                  use_static, cells, n, listed)
+    scanned = np.zeros((50, 53), dtype=np.uint8)
+    costmap._stamp_sources_shaped(master, sr0, sr1, sc0, sc1, r0, r1, c0, c1, kernel, 4, half, binary, static, 0, 0,
+                                  use_static, costmap._NO_CELLS, -1, scanned)
+    np.testing.assert_array_equal(listed, scanned)
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), shape=st.tuples(st.integers(1, 40), st.integers(1, 70)),
+       density=st.sampled_from([0.0, 0.003, 0.05, 0.5]), span=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)))
+def test_the_lethal_cell_list_is_the_grid_s_lethal_cells_in_flat_order(seed, shape, density, span) -> None:
+    rng = np.random.default_rng(seed)
+    grid = np.where(rng.random(shape) < density, LETHAL, 0).astype(np.uint8)
+    grid[rng.random(shape) < 0.05] = 7  # other nonzero values are not listed
+    lo, hi = sorted(int(f * grid.size) for f in span)
+    cells = np.zeros(grid.size, dtype=np.int64)
+    n = costmap._lethal_cells(grid, lo, hi, cells)
+    want = np.flatnonzero(grid.reshape(-1) == LETHAL)
+    np.testing.assert_array_equal(cells[:n], want[(want >= lo) & (want < hi)])
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), offset=st.tuples(st.integers(-30, 40), st.integers(-30, 40)),
+       binary=st.booleans(), with_static=st.booleans(), windows=st.lists(st.tuples(
+           st.integers(0, 35), st.integers(0, 35), st.integers(1, 36), st.integers(1, 36)), min_size=1, max_size=4))
+def test_the_fused_costs_pass_equals_the_layer_by_layer_pass(seed, offset, binary, with_static, windows) -> None:
+    # the fused pass writes each window once (layers' maximum) and stamps into the master; the generic pass
+    # is the layers' own update_costs, inflation from a scan of the master into a scratch grid
+    rng = np.random.default_rng(seed)
+    data = np.where(rng.random((40, 50)) < 0.05, OCCUPIED, FREE).astype(np.int8)
+    grid_map = OccupancyMap(data=data, resolution=0.05, origin=(0.0, 0.0, 0.0))
+    results = []
+    for fast in (True, False):
+        master = Costmap2D(np.zeros((36, 36), dtype=np.uint8), 0.05, offset[0] * 0.05, offset[1] * 0.05)
+        layers: list[Layer] = []
+        inflation = InflationLayer(inflation_radius_m=0.2, inscribed_radius_m=0.23 if binary else 0.09)
+        if with_static:
+            static = StaticLayer(grid_map)
+            inflation.set_static_sources(static)
+            layers.append(static)
+        obstacles = ObstacleLayer()
+        layers += [obstacles, inflation]
+        layered = LayeredCostmap(master, layers)
+        layered.update(Pose(0.0, 0.0, 0.0), None)
+        obstacles.grid[:] = _sources_master(np.random.default_rng(seed), 36, 36, "blobs")
+        boxes = np.array([(c0, r0, min(c0 + w, 36), min(r0 + h, 36)) for r0, c0, h, w in windows], dtype=np.int64)
+        if fast:
+            assert layered._fast_pass(boxes)
+        else:
+            layered._generic_pass([CellBounds(*b) for b in boxes.tolist()])
+        results.append(master.costs.copy())
+    np.testing.assert_array_equal(results[0], results[1])

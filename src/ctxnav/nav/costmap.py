@@ -517,6 +517,7 @@ class InflationLayer:
         self._scratch = np.zeros((0, 0), dtype=np.uint8)
         self._static: StaticLayer | None = None
         self._static_raw = np.zeros((1, 1), dtype=np.uint8)  # map cells
+        self.static_base: np.ndarray | None = None  # map cells (``set_static_sources``)
         self._static_lethal = np.zeros((1, 1), dtype=np.uint8)  # map cells
         # the static lethal mask on a zero margin around the map, so that it is read in place under any window
         # position (no master-aligned copy to shift with the window); map cell (0, 0) is at self._pad
@@ -536,6 +537,10 @@ class InflationLayer:
         _stamp_sources(static.costs, 0, rows, 0, cols, 0, rows, 0, cols, kernel, kernel.shape[0] // 2,
                        _DUMMY, 0, 0, False, raw)
         self._static_raw = raw
+        # a master cell's static costs and their inflation in one array, when no static cell is unknown (the
+        # inflation of an unknown cell is not the maximum); None otherwise
+        unknown = bool((static.costs == NO_INFORMATION).any()) or static._outside == NO_INFORMATION
+        self.static_base = None if unknown else np.maximum(static.costs, raw)
 
     def _set_kernel(self, kernel: np.ndarray) -> None:
         """Take a stamp with its row half widths and binary flag (computed once here, not in every costs pass)."""
@@ -609,7 +614,7 @@ class InflationLayer:
         _inflate_window(master.costs, bounds.row0, bounds.row1, bounds.col0, bounds.col1, self.kernel,
                         self.cell_radius, self._half, self._binary, self._static_raw, self._offset[1],
                         self._offset[0], mask, m_r, m_c, self._static is not None, self.inflate_unknown,
-                        self._scratch)
+                        self._scratch, _NO_CELLS, -1)
 
     def reset(self) -> None:
         """Nothing sensed to forget."""
@@ -617,6 +622,7 @@ class InflationLayer:
 
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
 _NO_HALF = np.full(1, -1, dtype=np.int64)  # the half widths of a costs pass without inflation
+_NO_CELLS = np.zeros(0, dtype=np.int64)  # no list of lethal cells (``_stamp_sources_shaped`` scans)
 
 
 @nb.njit(cache=True)
@@ -821,8 +827,31 @@ def _merge_windows(boxes, size_x, size_y, margin):
 @nb.njit(cache=True)
 def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
                 obstacle, has_inflation, kernel, radius, half, binary, static_raw, i_off_r, i_off_c, lethal_mask,
-                l_off_r, l_off_c, use_static, inflate_unknown, scratch):
-    """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass)."""
+                l_off_r, l_off_c, use_static, inflate_unknown, scratch, listed, cells, fused, static_base):
+    """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass).
+
+    ``listed``: the master's lethal cells that are not static sources are the obstacle layer's (no static
+    layer, or its lethal cells are the inflation's static sources), so the inflation takes them from one
+    list of the obstacle grid's lethal cells (``_lethal_cells`` into ``cells``, the grid's size) instead of
+    scanning the master around every window.
+    ``fused`` (with ``listed`` and inflation; no layer holds an unknown cell): every cell is the maximum of
+    its layers' costs, so each window is written once as the maximum of ``static_base`` (the static costs
+    and their precomputed inflation, ``InflationLayer.static_base``, at the inflation's offset; zero
+    without a static layer) and the obstacle grid, and the sources are stamped into the master itself
+    (a stamp adds no lethal cell, so the sources and their neighbours read the same).
+    """
+    if fused:
+        for w in range(windows.shape[0]):
+            _max_window(master, windows[w, 1], windows[w, 3], windows[w, 0], windows[w, 2], static_base, i_off_r,
+                        i_off_c, has_static, obstacle, has_obstacle)
+        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells)
+        rows, cols = master.shape
+        for w in range(windows.shape[0]):
+            c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
+            _stamp_sources_shaped(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
+                                  min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, half, binary, lethal_mask,
+                                  l_off_r, l_off_c, use_static, cells, n_cells, master)
+        return
     for w in range(windows.shape[0]):
         c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
         if has_static:
@@ -833,10 +862,48 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
         if has_obstacle:
             _combine_max(master, obstacle, r0, r1, c0, c1)
     if has_inflation:
+        n_cells = -1
+        if listed:
+            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells)
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
             _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, i_off_r, i_off_c,
-                            lethal_mask, l_off_r, l_off_c, use_static, inflate_unknown, scratch)
+                            lethal_mask, l_off_r, l_off_c, use_static, inflate_unknown, scratch, cells, n_cells)
+
+
+@nb.njit(cache=True)
+def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells):
+    """List into ``cells`` the obstacle grid's lethal cells in the rows the windows' sources lie in; return how many."""
+    rows, cols = master.shape
+    lo = rows
+    hi = 0
+    for w in range(windows.shape[0]):
+        lo = min(lo, max(windows[w, 1] - radius, 0))
+        hi = max(hi, min(windows[w, 3] + radius, rows))
+    if not has_obstacle or hi <= lo:
+        return 0
+    return _lethal_cells(obstacle, lo * cols, hi * cols, cells)
+
+
+@nb.njit(cache=True)
+def _max_window(master, r0, r1, c0, c1, base, off_r, off_c, has_base, obstacle, has_obstacle):
+    """Set master[r0:r1, c0:c1] to the maximum of ``base`` (master cell + offset; 0 off it) and ``obstacle``."""
+    brows, bcols = base.shape
+    ca = min(max(c0, -off_c), c1)
+    cb = max(min(c1, bcols - off_c), ca)
+    for r in range(r0, r1):
+        mrow = master[r, c0:c1]
+        br = r + off_r
+        if has_base and 0 <= br < brows:
+            _fill(master[r, c0:ca], 0)
+            _fill(master[r, cb:c1], 0)
+            _copy(master[r, ca:cb], base[br, ca + off_c:cb + off_c])
+        else:
+            _fill(mrow, 0)
+        if has_obstacle:
+            orow = obstacle[r, c0:c1]
+            for c in range(mrow.size):
+                mrow[c] = max(mrow[c], orow[c])
 
 
 def _merged(boxes: list[CellBounds]) -> list[CellBounds]:
@@ -901,6 +968,8 @@ class LayeredCostmap:
             self._fast_layers = (next((x for x in self.layers if isinstance(x, StaticLayer)), None),
                                  next((x for x in self.layers if isinstance(x, ObstacleLayer)), None),
                                  next((x for x in self.layers if isinstance(x, InflationLayer)), None))
+        # the flat indices of the obstacle grid's lethal cells, listed once per costs pass (``_costs_pass``)
+        self._cells = np.zeros(master.costs.size if self._inflation else 0, dtype=np.int64)
 
     @property
     def last_windows(self) -> list[CellBounds]:
@@ -993,6 +1062,12 @@ class LayeredCostmap:
             return False
         static, obstacle, inflation = self._fast_layers
         dummy = _DUMMY
+        # the master's lethal cells beyond the static sources are the obstacle layer's
+        listed = inflation is not None and (static is None or inflation._static is static)
+        # no layer holds an unknown cell: each cell is the maximum of its layers' costs
+        fused = (listed and self.default_value != NO_INFORMATION
+                 and (obstacle is None or obstacle.default_value != NO_INFORMATION)
+                 and (static is None or (inflation.static_base is not None and static._offset == inflation._offset)))
         _costs_pass(self.master.costs, arr, self.default_value,
                     static is not None, static.costs if static else dummy,
                     static._offset[1] if static else 0, static._offset[0] if static else 0,
@@ -1006,7 +1081,8 @@ class LayeredCostmap:
                     *(inflation.static_mask() if inflation else (dummy, 0, 0)),
                     bool(inflation is not None and inflation._static is not None),
                     bool(inflation.inflate_unknown) if inflation else False,
-                    inflation._scratch if inflation else dummy)
+                    inflation._scratch if inflation else dummy, listed, self._cells, fused,
+                    inflation.static_base if fused and static is not None else dummy)
         return True
 
     def _generic_pass(self, windows: list[CellBounds]) -> None:
@@ -1987,32 +2063,87 @@ def _stamp_run(out, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius, half):
                 dst[j] = max(dst[j], src[j])
 
 
-@nb.njit(cache=True, inline="always")
-def _stamp_run_binary(out, r, ca, cb, wr0, wr1, wc0, wc1, centre, radius, half):
-    """``_stamp_run`` for a binary stamp (``_kernel_is_binary``): one span per kernel row, no stamp reads.
+# a chain of binary stamps is at most this many source rows long (its cost grows with the square of its length)
+_CHAIN_ROWS = 48
 
-    Kernel row k covers columns ca - half[k] .. cb + half[k] with 253 (its left tail, middle and right
-    tail are one contiguous span); the centre row's middle (the run itself) then takes ``centre``.
+
+@nb.njit(cache=True)
+def _stamp_chains(out, runs, n, wr0, wr1, wc0, wc1, centre, radius, half):
+    """Max into out[W] the binary stamps (``_kernel_is_binary``) of the source runs ``runs[:n]`` (row, ca, cb).
+
+    The runs come in row order, each row's left to right. A run's stamp covers columns ca - half[k] ..
+    cb + half[k] of kernel row k with 253 and the run itself with ``centre``. Runs of consecutive rows whose
+    columns touch (8-connected) are chained, at most ``_CHAIN_ROWS`` rows: on any window row the spans of a
+    chain's runs overlap (every half width is >= 0), so their union is one span from the least left end to
+    the greatest right end, written once instead of once per run. A vertical wall of h rows costs h + 2R
+    spans instead of h·(2R + 1). Every half width must be >= 0.
     """
-    i0 = max(r - radius, wr0)
-    i1 = min(r + radius + 1, wr1)
-    for i in range(i0, i1):
-        hw = half[i - r + radius]
-        if hw < 0:
+    nxt = np.full(n, -1, dtype=np.int64)
+    head = np.ones(n, dtype=np.bool_)
+    length = np.ones(n, dtype=np.int64)
+    # link each run to an unlinked run of the row above that touches it (runs of a row are sorted and disjoint)
+    p0 = 0
+    p1 = 0
+    q = 0
+    while q < n:
+        r = runs[q, 0]
+        q1 = q
+        while q1 < n and runs[q1, 0] == r:
+            q1 += 1
+        if p1 > p0 and runs[p0, 0] == r - 1:
+            ptr = p0
+            for j in range(q, q1):
+                a = runs[j, 1]
+                b = runs[j, 2]
+                while ptr < p1 and runs[ptr, 2] < a - 1:
+                    ptr += 1
+                p = ptr
+                while p < p1 and runs[p, 1] <= b + 1:
+                    if nxt[p] < 0 and length[p] < _CHAIN_ROWS:
+                        nxt[p] = j
+                        head[j] = False
+                        length[j] = length[p] + 1
+                        break
+                    p += 1
+        p0 = q
+        p1 = q1
+        q = q1
+    ca = np.empty(_CHAIN_ROWS, dtype=np.int64)
+    cb = np.empty(_CHAIN_ROWS, dtype=np.int64)
+    for h in range(n):
+        if not head[h]:
             continue
-        j0 = max(ca - hw, wc0)
-        j1 = min(cb + hw + 1, wc1)
-        if j1 > j0:
-            dst = out[i, j0:j1]
-            for j in range(dst.size):
-                dst[j] = max(dst[j], np.uint8(253))
-        if i == r:
-            m0 = max(ca, wc0)
-            m1 = min(cb + 1, wc1)
-            if m1 > m0:
-                mid = out[i, m0:m1]
-                for j in range(mid.size):
-                    mid[j] = max(mid[j], centre)
+        g_n = 0
+        j = h
+        while j >= 0:
+            ca[g_n] = runs[j, 1]
+            cb[g_n] = runs[j, 2]
+            g_n += 1
+            j = nxt[j]
+        ra = runs[h, 0]
+        for i in range(max(ra - radius, wr0), min(ra + g_n + radius, wr1)):
+            # the chain's rows within the stamp's reach of window row i: g with |ra + g - i| <= radius
+            lo = ca[max(0, i - radius - ra)]
+            hi = lo
+            for g in range(max(0, i - radius - ra), min(g_n, i + radius - ra + 1)):
+                hw = half[i - ra - g + radius]
+                lo = min(lo, ca[g] - hw)
+                hi = max(hi, cb[g] + hw)
+            j0 = max(lo, wc0)
+            j1 = min(hi + 1, wc1)
+            if j1 > j0:
+                dst = out[i, j0:j1]
+                for jj in range(dst.size):
+                    dst[jj] = max(dst[jj], np.uint8(253))
+        for g in range(g_n):
+            r = ra + g
+            if wr0 <= r < wr1:
+                m0 = max(ca[g], wc0)
+                m1 = min(cb[g] + 1, wc1)
+                if m1 > m0:
+                    mid = out[r, m0:m1]
+                    for jj in range(mid.size):
+                        mid[jj] = max(mid[jj], centre)
 
 
 @nb.njit(cache=True)
@@ -2020,7 +2151,7 @@ def _kernel_is_binary(kernel, radius, half):
     """Return whether every nonzero stamp entry but the centre is 253 and each row's are one span around the centre.
 
     So it is when the inflation radius does not exceed the inscribed radius: the inflation is then a
-    dilation by a disk, and ``_stamp_run_binary`` stamps it.
+    dilation by a disk, and ``_stamp_chains`` stamps it.
     """
     for k in range(kernel.shape[0]):
         hw = half[k]
@@ -2059,14 +2190,67 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
     """
     half = _kernel_half_widths(kernel, radius)
     _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, half,
-                          _kernel_is_binary(kernel, radius, half), static_lethal, l_off_r, l_off_c, use_static, out)
+                          _kernel_is_binary(kernel, radius, half), static_lethal, l_off_r, l_off_c, use_static,
+                          _NO_CELLS, -1, out)
+
+
+# source runs are stamped in batches of this many (a batch's chains end with it: any split is exact)
+_RUN_BATCH = 512
 
 
 @nb.njit(cache=True)
 def _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, half, binary,
-                          static_lethal, l_off_r, l_off_c, use_static, out):
-    """``_stamp_sources`` given the stamp's row half widths and binary flag (``_kernel_half_widths``, ...)."""
-    centre = kernel[radius, radius]
+                          static_lethal, l_off_r, l_off_c, use_static, cells, n_cells, out):
+    """``_stamp_sources`` given the stamp's row half widths and binary flag (``_kernel_half_widths``, ...).
+
+    With ``n_cells`` >= 0 the lethal cells of S that are not static (with ``use_static``) are among the flat
+    indices ``cells[:n_cells]`` (ascending, ``_lethal_cells``; it may list more cells, outside S or static), so
+    that S is not scanned; with ``n_cells`` < 0 the master rows of S are scanned for them. A binary stamp whose rows all
+    have cells is stamped by chains of runs (``_stamp_chains``), any other run by run (``_stamp_run``).
+    """
+    chains = binary and half.min() >= 0
+    runs = np.empty((_RUN_BATCH, 3), dtype=np.int64)
+    n = 0
+    cols = master.shape[1]
+    if n_cells >= 0:
+        k = np.searchsorted(cells[:n_cells], sr0 * cols + sc0)
+        end = (sr1 - 1) * cols + sc1
+        start = -1
+        prev = -2
+        run_r = 0
+        while k < n_cells and cells[k] < end:
+            idx = cells[k]
+            k += 1
+            r = idx // cols
+            c = idx - r * cols
+            # the static flag last: its mask is large and read here a cell at a time
+            if (c < sc0 or c >= sc1 or not _is_source(master, r, c)
+                    or (use_static and static_lethal[r + l_off_r, c + l_off_c] != 0)):
+                continue
+            if start >= 0 and idx == prev + 1 and c > sc0:
+                prev = idx
+                continue
+            if start >= 0:
+                if n == _RUN_BATCH:
+                    _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+                    n = 0
+                runs[n, 0] = run_r
+                runs[n, 1] = start
+                runs[n, 2] = prev - run_r * cols
+                n += 1
+            start = c
+            prev = idx
+            run_r = r
+        if start >= 0:
+            if n == _RUN_BATCH:
+                _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+                n = 0
+            runs[n, 0] = run_r
+            runs[n, 1] = start
+            runs[n, 2] = prev - run_r * cols
+            n += 1
+        _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+        return
     flags = np.empty(max(sc1 - sc0, 0), dtype=np.uint8)
     for r in range(sr0, sr1):
         mrow = master[r, sc0:sc1]
@@ -2084,21 +2268,74 @@ def _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel
             continue
         _source_flags(master, r, sc0, sc1, static_lethal, l_off_r, l_off_c, use_static, flags)
         start = -1
-        for j in range(flags.size):
-            if flags[j] != 0:
+        for j in range(flags.size + 1):
+            if j < flags.size and flags[j] != 0:
                 if start < 0:
                     start = sc0 + j
             elif start >= 0:
-                if binary:
-                    _stamp_run_binary(out, r, start, sc0 + j - 1, wr0, wr1, wc0, wc1, centre, radius, half)
-                else:
-                    _stamp_run(out, r, start, sc0 + j - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
+                if n == _RUN_BATCH:
+                    _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+                    n = 0
+                runs[n, 0] = r
+                runs[n, 1] = start
+                runs[n, 2] = sc0 + j - 1
+                n += 1
                 start = -1
-        if start >= 0:
-            if binary:
-                _stamp_run_binary(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, centre, radius, half)
-            else:
-                _stamp_run(out, r, start, sc1 - 1, wr0, wr1, wc0, wc1, kernel, radius, half)
+    _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+
+
+@nb.njit(cache=True)
+def _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains):
+    """Max into out[W] the stamps of the source runs ``runs[:n]`` (row, ca, cb): by chains or run by run."""
+    if chains:
+        _stamp_chains(out, runs, n, wr0, wr1, wc0, wc1, kernel[radius, radius], radius, half)
+        return
+    for q in range(n):
+        _stamp_run(out, runs[q, 0], runs[q, 1], runs[q, 2], wr0, wr1, wc0, wc1, kernel, radius, half)
+
+
+@nb.njit(cache=True, inline="always")
+def _is_source(master, r, c):
+    """Return whether master cell (r, c) is lethal with a non-lethal 4-neighbour (off the grid: lethal).
+
+    ``_source_flags``'s test of one cell (without the static flag).
+    """
+    rows, cols = master.shape
+    lethal = np.uint8(254)
+    if master[r, c] != lethal:
+        return False
+    return ((r > 0 and master[r - 1, c] != lethal) or (r + 1 < rows and master[r + 1, c] != lethal)
+            or (c > 0 and master[r, c - 1] != lethal) or (c + 1 < cols and master[r, c + 1] != lethal))
+
+
+@nb.njit(cache=True)
+def _lethal_cells(grid, lo, hi, out):
+    """Write into ``out`` the flat indices in [lo, hi), ascending, of the lethal cells of ``grid``; return how many.
+
+    The obstacle grid's lethal cells are few: it is read 64 bytes at a time and a block of zeros skipped.
+    """
+    flat = grid.reshape(-1)
+    words = flat[:flat.size - flat.size % 8].view(np.uint64)
+    n = 0
+    w_lo = lo // 8
+    blocks = max((min(hi // 8, words.size) - w_lo) // 8, 0)
+    for k in range(blocks):
+        ws = words[w_lo + 8 * k:w_lo + 8 * k + 8]
+        if ws[0] | ws[1] | ws[2] | ws[3] | ws[4] | ws[5] | ws[6] | ws[7] == 0:
+            continue
+        for j in range(8):
+            if ws[j] == 0:
+                continue
+            for i in range(8 * (w_lo + 8 * k + j), 8 * (w_lo + 8 * k + j) + 8):
+                if i >= lo and flat[i] == 254:
+                    out[n] = i
+                    n += 1
+    # the cells after the last whole block
+    for i in range(max(lo, 8 * (w_lo + 8 * blocks)), hi):
+        if flat[i] == 254:
+            out[n] = i
+            n += 1
+    return n
 
 
 @nb.njit(cache=True, inline="always")
@@ -2148,12 +2385,13 @@ def _source_flags(master, r, sc0, sc1, static_lethal, l_off_r, l_off_c, use_stat
 
 @nb.njit(cache=True)
 def _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, off_r, off_c, static_lethal,
-                    l_off_r, l_off_c, use_static, inflate_unknown, scratch):
+                    l_off_r, l_off_c, use_static, inflate_unknown, scratch, cells, n_cells):
     """Inflate master[r0:r1, c0:c1] from the lethal cells within ``radius`` cells of that window.
 
     ``static_raw`` is the precomputed inflation of the static cells in map cells (master cell + (off_r,
     off_c); 0 off the map), ``static_lethal`` their mask (master cell + (l_off_r, l_off_c)), both used when
-    ``use_static``; ``half`` and ``binary`` describe the stamp (``_kernel_half_widths``, ``_kernel_is_binary``).
+    ``use_static``; ``half`` and ``binary`` describe the stamp (``_kernel_half_widths``, ``_kernel_is_binary``);
+    ``cells[:n_cells]`` lists the lethal non-static cells, or ``n_cells`` < 0 (``_stamp_sources_shaped``).
     """
     rows, cols = master.shape
     if use_static:
@@ -2163,7 +2401,7 @@ def _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static
             _fill(scratch[r, c0:c1], 0)
     _stamp_sources_shaped(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
                           min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, half, binary, static_lethal,
-                          l_off_r, l_off_c, use_static, scratch)
+                          l_off_r, l_off_c, use_static, cells, n_cells, scratch)
     unknown_floor = 1 if inflate_unknown else 253
     for r in range(r0, r1):
         mrow = master[r, c0:c1]
