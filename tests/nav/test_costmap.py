@@ -713,11 +713,11 @@ def test_chained_binary_stamps_equal_stamping_run_by_run(seed, kind, window, use
     r1, c1 = min(r0 + window[2], 60), min(c0 + window[3], 60)
     chained = np.zeros((60, 60), dtype=np.uint8)
     costmap._stamp_sources_shaped(master, 0, 60, 0, 60, r0, r1, c0, c1, kernel, 4, half, True, static, 0, 0,
-                                  use_static, costmap._NO_CELLS, -1, chained)
+                                  use_static, costmap._NO_CELLS, -1, costmap._NO_CELLS, chained)
     # the plain stamp: every run stamps every kernel row, reading the kernel's entries
     plain = np.zeros((60, 60), dtype=np.uint8)
     costmap._stamp_sources_shaped(master, 0, 60, 0, 60, r0, r1, c0, c1, kernel, 4, half, False, static, 0, 0,
-                                  use_static, costmap._NO_CELLS, -1, plain)
+                                  use_static, costmap._NO_CELLS, -1, costmap._NO_CELLS, plain)
     np.testing.assert_array_equal(chained, plain)
 
 
@@ -738,12 +738,15 @@ def test_sources_from_the_obstacle_list_equal_scanning_the_master(seed, kind, wi
     sr0, sr1, sc0, sc1 = max(r0 - 4, 0), min(r1 + 4, 50), max(c0 - 4, 0), min(c1 + 4, 53)
     cells = np.zeros(master.size, dtype=np.int64)
     n = costmap._lethal_cells(obstacle, 0, master.size, cells)
+    starts = np.zeros(51, dtype=np.int64)
+    costmap._row_starts(cells, n, 53, starts)
+    np.testing.assert_array_equal(starts, np.searchsorted(cells[:n], np.arange(51) * 53))
     listed = np.zeros((50, 53), dtype=np.uint8)
     costmap._stamp_sources_shaped(master, sr0, sr1, sc0, sc1, r0, r1, c0, c1, kernel, 4, half, binary, static, 0, 0,
-                                  use_static, cells, n, listed)
+                                  use_static, cells, n, starts, listed)
     scanned = np.zeros((50, 53), dtype=np.uint8)
     costmap._stamp_sources_shaped(master, sr0, sr1, sc0, sc1, r0, r1, c0, c1, kernel, 4, half, binary, static, 0, 0,
-                                  use_static, costmap._NO_CELLS, -1, scanned)
+                                  use_static, costmap._NO_CELLS, -1, costmap._NO_CELLS, scanned)
     np.testing.assert_array_equal(listed, scanned)
 
 
@@ -792,3 +795,40 @@ def test_the_fused_costs_pass_equals_the_layer_by_layer_pass(seed, offset, binar
             layered._generic_pass([CellBounds(*b) for b in boxes.tolist()])
         results.append(master.costs.copy())
     np.testing.assert_array_equal(results[0], results[1])
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(x0=st.integers(-50, 50), y0=st.integers(-50, 50), x1=st.integers(-50, 50), y1=st.integers(-50, 50),
+       cx=st.integers(-60, 60), cy=st.integers(-60, 60), end=st.integers(0, 110))
+def test_the_line_membership_test_equals_the_bresenham_division(x0, y0, x1, y1, cx, cy, end) -> None:
+    # the plain test: the minor-axis offset of the line's i-th cell is (da // 2 + i * db) // da
+    dx, dy = x1 - x0, y1 - y0
+    if abs(dx) >= abs(dy):
+        i, m, da, db = (cx - x0) * (1 if dx > 0 else -1), (cy - y0) * (1 if dy > 0 else -1), abs(dx), abs(dy)
+    else:
+        i, m, da, db = (cy - y0) * (1 if dy > 0 else -1), (cx - x0) * (1 if dx > 0 else -1), abs(dy), abs(dx)
+    want = 0 <= i <= end and (m == 0 if da == 0 else m == (da // 2 + i * db) // da)
+    assert bool(costmap._on_line(cx, cy, x0, y0, x1, y1, end)) == want
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), raytrace=st.sampled_from([0.0, 0.3, 1.0, 3.0, 1.4142135623730951]),
+       res=st.sampled_from([0.01, 0.05, 0.1]))
+def test_beam_lines_shorten_exactly_the_lines_beyond_the_raytrace_range(seed, raytrace, res) -> None:
+    rng = np.random.default_rng(seed)
+    n = 200
+    angles = rng.uniform(-math.pi, math.pi, n)
+    ranges = rng.uniform(0.0, 4.0, n)
+    ranges[rng.random(n) < 0.05] = math.inf
+    lines = np.zeros((n, 4), dtype=np.int64)
+    costmap._beam_lines(0.0, 0.0, res, 60, 70, 1.5, 1.3, 1.0, 0.0, np.cos(angles), np.sin(angles), ranges, 0.0, 5.0,
+                        raytrace, False, lines)
+    x0, y0 = int(1.5 / res), int(1.3 / res)
+    max_cells = max(0.0, math.ceil(raytrace / res))
+    for k in range(n):
+        if lines[k, 3]:
+            dx, dy = lines[k, 0] - x0, lines[k, 1] - y0
+            da = max(abs(dx), abs(dy))
+            dist = math.hypot(dx, dy)
+            scale = 1.0 if dist == 0.0 else min(1.0, max_cells / dist)
+            assert lines[k, 2] == min(int(scale * da), da)

@@ -614,7 +614,7 @@ class InflationLayer:
         _inflate_window(master.costs, bounds.row0, bounds.row1, bounds.col0, bounds.col1, self.kernel,
                         self.cell_radius, self._half, self._binary, self._static_raw, self._offset[1],
                         self._offset[0], mask, m_r, m_c, self._static is not None, self.inflate_unknown,
-                        self._scratch, _NO_CELLS, -1)
+                        self._scratch, _NO_CELLS, -1, _NO_CELLS)
 
     def reset(self) -> None:
         """Nothing sensed to forget."""
@@ -840,17 +840,18 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     without a static layer) and the obstacle grid, and the sources are stamped into the master itself
     (a stamp adds no lethal cell, so the sources and their neighbours read the same).
     """
+    starts = np.empty(master.shape[0] + 1, dtype=np.int64)  # the list's row starts (``_row_starts``)
     if fused:
         for w in range(windows.shape[0]):
             _max_window(master, windows[w, 1], windows[w, 3], windows[w, 0], windows[w, 2], static_base, i_off_r,
                         i_off_c, has_static, obstacle, has_obstacle)
-        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells)
+        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
         rows, cols = master.shape
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
             _stamp_sources_shaped(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
                                   min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, half, binary, lethal_mask,
-                                  l_off_r, l_off_c, use_static, cells, n_cells, master)
+                                  l_off_r, l_off_c, use_static, cells, n_cells, starts, master)
         return
     for w in range(windows.shape[0]):
         c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
@@ -864,25 +865,40 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     if has_inflation:
         n_cells = -1
         if listed:
-            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells)
+            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
             _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, i_off_r, i_off_c,
-                            lethal_mask, l_off_r, l_off_c, use_static, inflate_unknown, scratch, cells, n_cells)
+                            lethal_mask, l_off_r, l_off_c, use_static, inflate_unknown, scratch, cells, n_cells,
+                            starts)
 
 
 @nb.njit(cache=True)
-def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells):
-    """List into ``cells`` the obstacle grid's lethal cells in the rows the windows' sources lie in; return how many."""
+def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts):
+    """List into ``cells`` the obstacle grid's lethal cells in the rows the windows' sources lie in; return how many.
+
+    ``starts`` (rows + 1) gets each row's first entry (``_row_starts``).
+    """
     rows, cols = master.shape
     lo = rows
     hi = 0
     for w in range(windows.shape[0]):
         lo = min(lo, max(windows[w, 1] - radius, 0))
         hi = max(hi, min(windows[w, 3] + radius, rows))
-    if not has_obstacle or hi <= lo:
-        return 0
-    return _lethal_cells(obstacle, lo * cols, hi * cols, cells)
+    n = _lethal_cells(obstacle, lo * cols, hi * cols, cells) if has_obstacle and hi > lo else 0
+    _row_starts(cells, n, cols, starts)
+    return n
+
+
+@nb.njit(cache=True)
+def _row_starts(cells, n, cols, starts):
+    """Set starts[r] to the first entry of the ascending flat indices ``cells[:n]`` at or past row r (all rows + 1)."""
+    p = 0
+    for r in range(starts.size):
+        b = r * cols
+        while p < n and cells[p] < b:
+            p += 1
+        starts[r] = p
 
 
 @nb.njit(cache=True)
@@ -1619,11 +1635,16 @@ def _beam_lines(origin_x, origin_y, res, rows, cols, sx, sy, cos_yaw, sin_yaw, c
         dx = x1 - x0
         dy = y1 - y0
         da = max(abs(dx), abs(dy))
-        dist = math.hypot(dx, dy)
-        scale = 1.0 if dist == 0.0 else min(1.0, max_cells / dist)
+        end = da
+        # a line no longer than the raytrace range keeps all its cells (hypot(dx, dy) <= max_cells then, and
+        # scale is 1); the squares are exact integers in a float64
+        if float(dx * dx + dy * dy) > max_cells * max_cells:
+            dist = math.hypot(dx, dy)
+            scale = 1.0 if dist == 0.0 else min(1.0, max_cells / dist)
+            end = min(int(scale * da), da)
         lines[i, 0] = x1
         lines[i, 1] = y1
-        lines[i, 2] = min(int(scale * da), da)
+        lines[i, 2] = end
         lines[i, 3] = 1
 
 
@@ -1650,7 +1671,9 @@ def _on_line(cx, cy, x0, y0, x1, y1, end):
         return False
     if da == 0:
         return m == 0
-    return m == (da // 2 + i * db) // da
+    # m == (da // 2 + i * db) // da without the division (the numerator is >= 0 and da > 0)
+    t = da // 2 + i * db - m * da
+    return 0 <= t < da
 
 
 # odd polynomial t·P(t²) of atan on [0, 1] (least squares on Chebyshev nodes), off by at most 1.8e-6 rad
@@ -1768,7 +1791,6 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
     n = ranges.size
     inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
     flat = grid.reshape(-1)
-    words = flat[:flat.size - flat.size % 8].view(np.uint64)
     count = 0
     # the cells this scan marks: a lethal one among them ends lethal whether a beam clears it or not
     marks = np.empty(n, dtype=np.int64)
@@ -1791,33 +1813,26 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         c_lo = max(0, x0 - reach)
         c_hi = min(cols, x0 + reach + 1)
         mid_angle = angle_min + 0.5 * (n - 1) * angle_inc
-        # occupied cells are few: find them eight bytes at a time, row by row within reach of the sensor (in
-        # flat order, as the whole band was scanned before); the bytes past the last whole word one by one
-        n_words = words.size
-        for r in range(r_lo, r_hi):
-            a = r * cols + c_lo
-            b = r * cols + c_hi
-            w = a // 8
-            while w * 8 < b:
-                if w < n_words:
-                    if words[w] == 0:
-                        w += 1
-                        continue
-                    i_hi = min(w * 8 + 8, b)
-                else:
-                    i_hi = b
-                i_lo = max(w * 8, a)
-                w += 1
-                for idx in range(i_lo, i_hi):
-                    v = flat[idx]
-                    if v == 0 or (v == 254 and marked[idx] != 0):
-                        continue
-                    if _beam_clears(idx - r * cols, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0,
-                                    keep_dist, cos_yaw, sin_yaw, cos_a, sin_a):
-                        scratch[idx] = v
-                        log[count] = idx
-                        count += 1
-                        flat[idx] = 0
+        # occupied cells are few: list them (``_occupied_cells``, in flat order) within reach of the sensor, one
+        # range when the reach spans the rows; ``log`` then keeps the cleared ones (never ahead of the list)
+        m = 0
+        if c_lo == 0 and c_hi == cols:
+            m = _occupied_cells(grid, r_lo * cols, r_hi * cols, False, log, 0)
+        else:
+            for r in range(r_lo, r_hi):
+                m = _occupied_cells(grid, r * cols + c_lo, r * cols + c_hi, False, log, m)
+        for j in range(m):
+            idx = log[j]
+            v = flat[idx]
+            if v == 254 and marked[idx] != 0:
+                continue
+            r = idx // cols
+            if _beam_clears(idx - r * cols, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0, keep_dist,
+                            cos_yaw, sin_yaw, cos_a, sin_a):
+                scratch[idx] = v
+                log[count] = idx
+                count += 1
+                flat[idx] = 0
     for i in range(n):
         idx = marks[i]
         if idx < 0:
@@ -2191,7 +2206,7 @@ def _stamp_sources(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radiu
     half = _kernel_half_widths(kernel, radius)
     _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, half,
                           _kernel_is_binary(kernel, radius, half), static_lethal, l_off_r, l_off_c, use_static,
-                          _NO_CELLS, -1, out)
+                          _NO_CELLS, -1, _NO_CELLS, out)
 
 
 # source runs are stamped in batches of this many (a batch's chains end with it: any split is exact)
@@ -2200,55 +2215,53 @@ _RUN_BATCH = 512
 
 @nb.njit(cache=True)
 def _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel, radius, half, binary,
-                          static_lethal, l_off_r, l_off_c, use_static, cells, n_cells, out):
+                          static_lethal, l_off_r, l_off_c, use_static, cells, n_cells, starts, out):
     """``_stamp_sources`` given the stamp's row half widths and binary flag (``_kernel_half_widths``, ...).
 
     With ``n_cells`` >= 0 the lethal cells of S that are not static (with ``use_static``) are among the flat
-    indices ``cells[:n_cells]`` (ascending, ``_lethal_cells``; it may list more cells, outside S or static), so
-    that S is not scanned; with ``n_cells`` < 0 the master rows of S are scanned for them. A binary stamp whose rows all
-    have cells is stamped by chains of runs (``_stamp_chains``), any other run by run (``_stamp_run``).
+    indices ``cells[:n_cells]`` (ascending, ``_lethal_cells``; it may list more cells, outside S or static), row
+    r's being ``cells[starts[r]:starts[r + 1]]`` (``_row_starts``), so that S is not scanned; with ``n_cells`` < 0
+    the master rows of S are scanned for them. A binary stamp whose rows all have cells is stamped by chains of
+    runs (``_stamp_chains``), any other run by run (``_stamp_run``).
     """
     chains = binary and half.min() >= 0
     runs = np.empty((_RUN_BATCH, 3), dtype=np.int64)
     n = 0
     cols = master.shape[1]
     if n_cells >= 0:
-        k = np.searchsorted(cells[:n_cells], sr0 * cols + sc0)
-        end = (sr1 - 1) * cols + sc1
-        start = -1
-        prev = -2
-        run_r = 0
-        while k < n_cells and cells[k] < end:
-            idx = cells[k]
-            k += 1
-            r = idx // cols
-            c = idx - r * cols
-            # the static flag last: its mask is large and read here a cell at a time
-            if (c < sc0 or c >= sc1 or not _is_source(master, r, c)
-                    or (use_static and static_lethal[r + l_off_r, c + l_off_c] != 0)):
-                continue
-            if start >= 0 and idx == prev + 1 and c > sc0:
-                prev = idx
-                continue
+        for r in range(sr0, sr1):
+            start = -1
+            prev = -2
+            for k in range(starts[r], starts[r + 1]):
+                c = cells[k] - r * cols
+                if c < sc0:
+                    continue
+                if c >= sc1:
+                    break
+                # the static flag last: its mask is large and read here a cell at a time
+                if not _is_source(master, r, c) or (use_static and static_lethal[r + l_off_r, c + l_off_c] != 0):
+                    continue
+                if start >= 0 and c == prev + 1:
+                    prev = c
+                    continue
+                if start >= 0:
+                    if n == _RUN_BATCH:
+                        _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+                        n = 0
+                    runs[n, 0] = r
+                    runs[n, 1] = start
+                    runs[n, 2] = prev
+                    n += 1
+                start = c
+                prev = c
             if start >= 0:
                 if n == _RUN_BATCH:
                     _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
                     n = 0
-                runs[n, 0] = run_r
+                runs[n, 0] = r
                 runs[n, 1] = start
-                runs[n, 2] = prev - run_r * cols
+                runs[n, 2] = prev
                 n += 1
-            start = c
-            prev = idx
-            run_r = r
-        if start >= 0:
-            if n == _RUN_BATCH:
-                _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
-                n = 0
-            runs[n, 0] = run_r
-            runs[n, 1] = start
-            runs[n, 2] = prev - run_r * cols
-            n += 1
         _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
         return
     flags = np.empty(max(sc1 - sc0, 0), dtype=np.uint8)
@@ -2310,13 +2323,19 @@ def _is_source(master, r, c):
 
 @nb.njit(cache=True)
 def _lethal_cells(grid, lo, hi, out):
-    """Write into ``out`` the flat indices in [lo, hi), ascending, of the lethal cells of ``grid``; return how many.
+    """Write into ``out`` the flat indices in [lo, hi), ascending, of the lethal cells of ``grid``; return how many."""
+    return _occupied_cells(grid, lo, hi, True, out, 0)
 
-    The obstacle grid's lethal cells are few: it is read 64 bytes at a time and a block of zeros skipped.
+
+@nb.njit(cache=True)
+def _occupied_cells(grid, lo, hi, lethal_only, out, n):
+    """Write from ``out[n]`` on the flat indices in [lo, hi), ascending, of the nonzero (``lethal_only``: lethal)
+    cells of ``grid``; return the new count.
+
+    An obstacle grid's occupied cells are few: it is read 64 bytes at a time and a block of zeros skipped.
     """
     flat = grid.reshape(-1)
     words = flat[:flat.size - flat.size % 8].view(np.uint64)
-    n = 0
     w_lo = lo // 8
     blocks = max((min(hi // 8, words.size) - w_lo) // 8, 0)
     for k in range(blocks):
@@ -2327,12 +2346,14 @@ def _lethal_cells(grid, lo, hi, out):
             if ws[j] == 0:
                 continue
             for i in range(8 * (w_lo + 8 * k + j), 8 * (w_lo + 8 * k + j) + 8):
-                if i >= lo and flat[i] == 254:
+                v = flat[i]
+                if i >= lo and (v == 254 if lethal_only else v != 0):
                     out[n] = i
                     n += 1
     # the cells after the last whole block
     for i in range(max(lo, 8 * (w_lo + 8 * blocks)), hi):
-        if flat[i] == 254:
+        v = flat[i]
+        if v == 254 if lethal_only else v != 0:
             out[n] = i
             n += 1
     return n
@@ -2385,13 +2406,14 @@ def _source_flags(master, r, sc0, sc1, static_lethal, l_off_r, l_off_c, use_stat
 
 @nb.njit(cache=True)
 def _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, off_r, off_c, static_lethal,
-                    l_off_r, l_off_c, use_static, inflate_unknown, scratch, cells, n_cells):
+                    l_off_r, l_off_c, use_static, inflate_unknown, scratch, cells, n_cells, starts):
     """Inflate master[r0:r1, c0:c1] from the lethal cells within ``radius`` cells of that window.
 
     ``static_raw`` is the precomputed inflation of the static cells in map cells (master cell + (off_r,
     off_c); 0 off the map), ``static_lethal`` their mask (master cell + (l_off_r, l_off_c)), both used when
     ``use_static``; ``half`` and ``binary`` describe the stamp (``_kernel_half_widths``, ``_kernel_is_binary``);
-    ``cells[:n_cells]`` lists the lethal non-static cells, or ``n_cells`` < 0 (``_stamp_sources_shaped``).
+    ``cells[:n_cells]`` lists the lethal non-static cells (``starts``: each row's first), or ``n_cells`` < 0
+    (``_stamp_sources_shaped``).
     """
     rows, cols = master.shape
     if use_static:
@@ -2401,7 +2423,7 @@ def _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static
             _fill(scratch[r, c0:c1], 0)
     _stamp_sources_shaped(master, max(r0 - radius, 0), min(r1 + radius, rows), max(c0 - radius, 0),
                           min(c1 + radius, cols), r0, r1, c0, c1, kernel, radius, half, binary, static_lethal,
-                          l_off_r, l_off_c, use_static, cells, n_cells, scratch)
+                          l_off_r, l_off_c, use_static, cells, n_cells, starts, scratch)
     unknown_floor = 1 if inflate_unknown else 253
     for r in range(r0, r1):
         mrow = master[r, c0:c1]
