@@ -518,6 +518,7 @@ class InflationLayer:
         self._static: StaticLayer | None = None
         self._static_raw = np.zeros((1, 1), dtype=np.uint8)  # map cells
         self.static_base: np.ndarray | None = None  # map cells (``set_static_sources``)
+        self.static_base_t: np.ndarray | None = None  # its transpose
         self._static_lethal = np.zeros((1, 1), dtype=np.uint8)  # map cells
         # the static lethal mask on a zero margin around the map, so that it is read in place under any window
         # position (no master-aligned copy to shift with the window); map cell (0, 0) is at self._pad
@@ -540,7 +541,10 @@ class InflationLayer:
         # a master cell's static costs and their inflation in one array, when no static cell is unknown (the
         # inflation of an unknown cell is not the maximum); None otherwise
         unknown = bool((static.costs == NO_INFORMATION).any()) or static._outside == NO_INFORMATION
-        self.static_base = None if unknown else np.maximum(static.costs, raw)
+        base = np.maximum(static.costs, raw)
+        self.static_base = None if unknown else base
+        # its columns contiguous, for the column strips a rolling window enters
+        self.static_base_t = None if unknown else np.ascontiguousarray(base.T)
 
     def _set_kernel(self, kernel: np.ndarray) -> None:
         """Take a stamp with its row half widths and binary flag (computed once here, not in every costs pass)."""
@@ -827,7 +831,8 @@ def _merge_windows(boxes, size_x, size_y, margin):
 @nb.njit(cache=True)
 def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
                 obstacle, has_inflation, kernel, radius, half, binary, static_raw, i_off_r, i_off_c, lethal_mask,
-                l_off_r, l_off_c, use_static, inflate_unknown, scratch, listed, cells, fused, static_base):
+                l_off_r, l_off_c, use_static, inflate_unknown, scratch, listed, cells, fused, static_base,
+                static_base_t):
     """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass).
 
     ``listed``: the master's lethal cells that are not static sources are the obstacle layer's (no static
@@ -836,15 +841,16 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     scanning the master around every window.
     ``fused`` (with ``listed`` and inflation; no layer holds an unknown cell): every cell is the maximum of
     its layers' costs, so each window is written once as the maximum of ``static_base`` (the static costs
-    and their precomputed inflation, ``InflationLayer.static_base``, at the inflation's offset; zero
+    and their precomputed inflation, ``InflationLayer.static_base``, and ``static_base_t`` its transpose, at
+    the inflation's offset; zero
     without a static layer) and the obstacle grid, and the sources are stamped into the master itself
     (a stamp adds no lethal cell, so the sources and their neighbours read the same).
     """
     starts = np.empty(master.shape[0] + 1, dtype=np.int64)  # the list's row starts (``_row_starts``)
     if fused:
         for w in range(windows.shape[0]):
-            _max_window(master, windows[w, 1], windows[w, 3], windows[w, 0], windows[w, 2], static_base, i_off_r,
-                        i_off_c, has_static, obstacle, has_obstacle)
+            _max_window(master, windows[w, 1], windows[w, 3], windows[w, 0], windows[w, 2], static_base,
+                        static_base_t, i_off_r, i_off_c, has_static, obstacle, has_obstacle)
         n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
         rows, cols = master.shape
         for w in range(windows.shape[0]):
@@ -901,10 +907,30 @@ def _row_starts(cells, n, cols, starts):
         starts[r] = p
 
 
+_NARROW = 12  # a window at most this many columns wide is written cell by cell (``_max_window``)
+
+
 @nb.njit(cache=True)
-def _max_window(master, r0, r1, c0, c1, base, off_r, off_c, has_base, obstacle, has_obstacle):
-    """Set master[r0:r1, c0:c1] to the maximum of ``base`` (master cell + offset; 0 off it) and ``obstacle``."""
+def _max_window(master, r0, r1, c0, c1, base, base_t, off_r, off_c, has_base, obstacle, has_obstacle):
+    """Set master[r0:r1, c0:c1] to the maximum of ``base`` (master cell + offset; 0 off it) and ``obstacle``.
+
+    ``base_t`` is ``base`` transposed (C-contiguous), read for windows at most ``_NARROW`` columns wide.
+    """
     brows, bcols = base.shape
+    if c1 - c0 <= _NARROW:
+        # an entered column strip: column by column from the transposed base, whose columns are contiguous (a
+        # row of the base per master row is a cache miss each)
+        for c in range(c0, c1):
+            bc = c + off_c
+            on = has_base and 0 <= bc < bcols
+            for r in range(r0, r1):
+                v = np.uint8(0)
+                if on and 0 <= r + off_r < brows:
+                    v = base_t[bc, r + off_r]
+                if has_obstacle:
+                    v = max(v, obstacle[r, c])
+                master[r, c] = v
+        return
     ca = min(max(c0, -off_c), c1)
     cb = max(min(c1, bcols - off_c), ca)
     for r in range(r0, r1):
@@ -1098,7 +1124,8 @@ class LayeredCostmap:
                     bool(inflation is not None and inflation._static is not None),
                     bool(inflation.inflate_unknown) if inflation else False,
                     inflation._scratch if inflation else dummy, listed, self._cells, fused,
-                    inflation.static_base if fused and static is not None else dummy)
+                    inflation.static_base if fused and static is not None else dummy,
+                    inflation.static_base_t if fused and static is not None else dummy)
         return True
 
     def _generic_pass(self, windows: list[CellBounds]) -> None:
