@@ -841,10 +841,9 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     scanning the master around every window.
     ``fused`` (with ``listed`` and inflation; no layer holds an unknown cell): every cell is the maximum of
     its layers' costs, so each window is written once as the maximum of ``static_base`` (the static costs
-    and their precomputed inflation, ``InflationLayer.static_base``, and ``static_base_t`` its transpose, at
-    the inflation's offset; zero
-    without a static layer) and the obstacle grid, and the sources are stamped into the master itself
-    (a stamp adds no lethal cell, so the sources and their neighbours read the same).
+    and their precomputed inflation, ``InflationLayer.static_base``, at the inflation's offset; zero without
+    a static layer; ``static_base_t`` is its transpose) and the obstacle grid, and the sources are stamped
+    into the master itself (a stamp adds no lethal cell, so the sources and their neighbours read the same).
     """
     starts = np.empty(master.shape[0] + 1, dtype=np.int64)  # the list's row starts (``_row_starts``)
     if fused:
