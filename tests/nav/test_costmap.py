@@ -762,6 +762,11 @@ def test_the_lethal_cell_list_is_the_grid_s_lethal_cells_in_flat_order(seed, sha
     n = costmap._lethal_cells(grid, lo, hi, cells)
     want = np.flatnonzero(grid.reshape(-1) == LETHAL)
     np.testing.assert_array_equal(cells[:n], want[(want >= lo) & (want < hi)])
+    # every occupied cell, appended after a first entry (the raytrace lists row range after row range)
+    flat = grid.reshape(-1)
+    n = costmap._occupied_cells(flat, flat[:flat.size - flat.size % 8].view(np.uint64), lo, hi, False, cells, 1)
+    want = np.flatnonzero(flat)
+    np.testing.assert_array_equal(cells[1:n], want[(want >= lo) & (want < hi)])
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)

@@ -1841,12 +1841,13 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         mid_angle = angle_min + 0.5 * (n - 1) * angle_inc
         # occupied cells are few: list them (``_occupied_cells``, in flat order) within reach of the sensor, one
         # range when the reach spans the rows; ``log`` then keeps the cleared ones (never ahead of the list)
+        words = flat[:flat.size - flat.size % 8].view(np.uint64)
         m = 0
         if c_lo == 0 and c_hi == cols:
-            m = _occupied_cells(grid, r_lo * cols, r_hi * cols, False, log, 0)
+            m = _occupied_cells(flat, words, r_lo * cols, r_hi * cols, False, log, 0)
         else:
             for r in range(r_lo, r_hi):
-                m = _occupied_cells(grid, r * cols + c_lo, r * cols + c_hi, False, log, m)
+                m = _occupied_cells(flat, words, r * cols + c_lo, r * cols + c_hi, False, log, m)
         for j in range(m):
             idx = log[j]
             v = flat[idx]
@@ -2350,34 +2351,39 @@ def _is_source(master, r, c):
 @nb.njit(cache=True)
 def _lethal_cells(grid, lo, hi, out):
     """Write into ``out`` the flat indices in [lo, hi), ascending, of the lethal cells of ``grid``; return how many."""
-    return _occupied_cells(grid, lo, hi, True, out, 0)
+    flat = grid.reshape(-1)
+    return _occupied_cells(flat, flat[:flat.size - flat.size % 8].view(np.uint64), lo, hi, True, out, 0)
 
 
 @nb.njit(cache=True)
-def _occupied_cells(grid, lo, hi, lethal_only, out, n):
+def _occupied_cells(flat, words, lo, hi, lethal_only, out, n):
     """Write from ``out[n]`` on the flat indices in [lo, hi), ascending, of the nonzero (``lethal_only``: lethal)
-    cells of ``grid``; return the new count.
+    cells of a grid read flat; return the new count.
 
-    An obstacle grid's occupied cells are few: it is read 64 bytes at a time and a block of zeros skipped.
+    ``words`` is ``flat``'s whole 8-byte words. An obstacle grid's occupied cells are few: it is read 64 bytes
+    at a time and a block of zeros skipped, then a word at a time, the last bytes one by one.
     """
-    flat = grid.reshape(-1)
-    words = flat[:flat.size - flat.size % 8].view(np.uint64)
-    w_lo = lo // 8
-    blocks = max((min(hi // 8, words.size) - w_lo) // 8, 0)
-    for k in range(blocks):
-        ws = words[w_lo + 8 * k:w_lo + 8 * k + 8]
-        if ws[0] | ws[1] | ws[2] | ws[3] | ws[4] | ws[5] | ws[6] | ws[7] == 0:
-            continue
-        for j in range(8):
-            if ws[j] == 0:
+    w = lo // 8
+    w_hi = min(hi // 8, words.size)
+    while w < w_hi:
+        if w + 8 <= w_hi:
+            ws = words[w:w + 8]
+            if ws[0] | ws[1] | ws[2] | ws[3] | ws[4] | ws[5] | ws[6] | ws[7] == 0:
+                w += 8
                 continue
-            for i in range(8 * (w_lo + 8 * k + j), 8 * (w_lo + 8 * k + j) + 8):
+            k = 8
+        else:
+            k = 1
+        for j in range(w, w + k):
+            if words[j] == 0:
+                continue
+            for i in range(max(8 * j, lo), 8 * j + 8):
                 v = flat[i]
-                if i >= lo and (v == 254 if lethal_only else v != 0):
+                if v == 254 if lethal_only else v != 0:
                     out[n] = i
                     n += 1
-    # the cells after the last whole block
-    for i in range(max(lo, 8 * (w_lo + 8 * blocks)), hi):
+        w += k
+    for i in range(max(lo, 8 * w), hi):
         v = flat[i]
         if v == 254 if lethal_only else v != 0:
             out[n] = i
