@@ -2272,23 +2272,11 @@ def _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel
                     prev = c
                     continue
                 if start >= 0:
-                    if n == _RUN_BATCH:
-                        _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
-                        n = 0
-                    runs[n, 0] = r
-                    runs[n, 1] = start
-                    runs[n, 2] = prev
-                    n += 1
+                    n = _add_run(out, runs, n, r, start, prev, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
                 start = c
                 prev = c
             if start >= 0:
-                if n == _RUN_BATCH:
-                    _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
-                    n = 0
-                runs[n, 0] = r
-                runs[n, 1] = start
-                runs[n, 2] = prev
-                n += 1
+                n = _add_run(out, runs, n, r, start, prev, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
         _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
         return
     flags = np.empty(max(sc1 - sc0, 0), dtype=np.uint8)
@@ -2313,15 +2301,21 @@ def _stamp_sources_shaped(master, sr0, sr1, sc0, sc1, wr0, wr1, wc0, wc1, kernel
                 if start < 0:
                     start = sc0 + j
             elif start >= 0:
-                if n == _RUN_BATCH:
-                    _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
-                    n = 0
-                runs[n, 0] = r
-                runs[n, 1] = start
-                runs[n, 2] = sc0 + j - 1
-                n += 1
+                n = _add_run(out, runs, n, r, start, sc0 + j - 1, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
                 start = -1
     _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+
+
+@nb.njit(cache=True, inline="always")
+def _add_run(out, runs, n, r, ca, cb, wr0, wr1, wc0, wc1, kernel, radius, half, chains):
+    """Append the source run (r, ca, cb) to the batch ``runs[:n]``, stamping a full batch first; return the new n."""
+    if n == _RUN_BATCH:
+        _stamp_runs(out, runs, n, wr0, wr1, wc0, wc1, kernel, radius, half, chains)
+        n = 0
+    runs[n, 0] = r
+    runs[n, 1] = ca
+    runs[n, 2] = cb
+    return n + 1
 
 
 @nb.njit(cache=True)
