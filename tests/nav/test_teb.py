@@ -471,6 +471,16 @@ def test_banded_cholesky_equals_the_plain_solve_bit_for_bit(seed: int, nvar: int
         assert np.array_equal(L, L0) and np.array_equal(x, x0)
 
 
+def discs_and_field(rng: np.random.Generator, lazy: bool) -> tuple[Costmap2D, np.ndarray]:
+    """Return a 4 m costmap at 0.02 m with four random discs ahead of a band and its field (lazy or complete)."""
+    costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))
+    for _ in range(4):
+        add_disc(costmap, rng.uniform(-0.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.3))
+    res = costmap.resolution
+    field = tk.lazy_field_of_costs(costmap.costs, LETHAL, res, np.empty(tk.lazy_field_shape(*costmap.costs.shape)))
+    return costmap, (field if lazy else tk.complete_field(field, res))
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(3, 14), n_via=st.integers(0, 3), lazy=st.booleans(),
        iterations=st.integers(1, 8), weight=st.sampled_from([1.0, 50.0, 400.0]),
@@ -482,13 +492,8 @@ def test_lm_equals_the_plain_lm_bit_for_bit(seed: int, n: int, n_via: int, lazy:
     # fast and turning so that trials get rejected)
     rng = np.random.default_rng(seed)
     cfg = TEBParams(**{**PAPER, "weight_obstacle": weight}, footprint_model=TEBFootprintModel(type=model))
-    costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))
-    for _ in range(4):
-        add_disc(costmap, rng.uniform(-0.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.3))
+    costmap, field = discs_and_field(rng, lazy)
     res = costmap.resolution
-    field = tk.lazy_field_of_costs(costmap.costs, LETHAL, res, np.empty(tk.lazy_field_shape(*costmap.costs.shape)))
-    if not lazy:
-        field = tk.complete_field(field, res)
     x0 = random_band(rng, n=n, speed=rng.uniform(0.5, 3.0))
     params = make_params(cfg, start_v=rng.uniform(-0.2, 0.8), start_w=rng.uniform(-1, 1), goal_acc=bool(seed % 2))
     fp = footprint_model_points(cfg.footprint_model, RECT)
@@ -968,13 +973,8 @@ def test_penalty_rows_equal_the_plain_rows_bit_for_bit(seed: int, n: int, n_via:
     # residual, start index and derivative is the plain rows' (bands near obstacles, hinges active)
     rng = np.random.default_rng(seed)
     cfg = TEBParams(**PAPER, footprint_model=TEBFootprintModel(type=model))
-    costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))
-    for _ in range(4):
-        add_disc(costmap, rng.uniform(-0.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.3))
+    costmap, field = discs_and_field(rng, lazy)
     res = costmap.resolution
-    field = tk.lazy_field_of_costs(costmap.costs, LETHAL, res, np.empty(tk.lazy_field_shape(*costmap.costs.shape)))
-    if not lazy:
-        field = tk.complete_field(field, res)
     x = random_band(rng, n=n)
     params = make_params(cfg, start_v=rng.uniform(-0.2, 0.8), start_w=rng.uniform(-1, 1), goal_acc=goal_acc)
     fp = footprint_model_points(cfg.footprint_model, RECT)
