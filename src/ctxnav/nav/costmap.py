@@ -947,27 +947,6 @@ def _max_window(master, r0, r1, c0, c1, base, base_t, off_r, off_c, has_base, ob
                 mrow[c] = max(mrow[c], orow[c])
 
 
-def _merged(boxes: list[CellBounds]) -> list[CellBounds]:
-    """Return windows covering the same cells, overlapping ones merged (recomputing a cell twice is wasted work)."""
-    out: list[CellBounds] = []
-    for box in boxes:
-        if box.empty:
-            continue
-        merged = True
-        while merged:
-            merged = False
-            for i, other in enumerate(out):
-                union = box.union(other)
-                # crossing strips are kept apart: their union would be most of the grid
-                if union.area <= box.area + other.area:
-                    box = union
-                    del out[i]
-                    merged = True
-                    break
-        out.append(box)
-    return out
-
-
 class LayeredCostmap:
     """A master costmap and its ordered layers (after costmap_2d's ``LayeredCostmap``).
 
