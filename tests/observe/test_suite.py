@@ -236,3 +236,25 @@ def test_one_return_makes_the_scan_valid() -> None:
     ranges[360] = -np.inf
     m = _blind_step(ranges)
     assert m["scan_valid"] == 1.0 and m["d_obs"] == 0.0 and m["safety"] == 0.0
+
+
+@pytest.mark.parametrize("mode", ["paper", "exact"])
+def test_a_new_scan_geometry_gives_a_fresh_suites_values(mode: str) -> None:
+    # the ±90° beams and the paper's body distances are kept per scan geometry: a scan of other beams must not
+    # be read with the first scan's tables
+    rng = np.random.default_rng(5)
+    costmap = Costmap2D(np.zeros((100, 100), np.uint8), 0.05, 2.5, -2.5)
+    state = RobotState(Pose(5.0, 0.0, 0.0), v=0.8)
+    wide = Scan(rng.uniform(0.3, 4.0, LIDAR.beams), LIDAR.angle_min_rad, LIDAR.angle_increment_rad,
+                LIDAR.range_min_m, LIDAR.range_max_m)
+    narrow = Scan(rng.uniform(0.3, 4.0, 361), -math.pi / 2, math.pi / 360, LIDAR.range_min_m, LIDAR.range_max_m)
+    settings = ObserverSettings(mode=mode)
+    suite = ObserverSuite(settings)
+    suite.observe(0.0, state, wide, plan_along_x(), costmap)
+    again = suite.observe(0.05, state, narrow, plan_along_x(), costmap)
+    fresh = ObserverSuite(settings).observe(0.05, state, narrow, plan_along_x(), costmap)
+    keys = [c for c in again if not c.startswith("performance")]
+    assert [again[c] for c in keys] == [fresh[c] for c in keys]
+    back = suite.observe(0.1, state, wide, plan_along_x(), costmap)
+    fresh_wide = ObserverSuite(settings).observe(0.1, state, wide, plan_along_x(), costmap)
+    assert [back[c] for c in keys] == [fresh_wide[c] for c in keys]

@@ -117,9 +117,9 @@ class ObserverSuite:
         self._narrow_ranges = st.narrowness_ranges_m
         self._paper = st.mode == "paper"
         self._yaw_bin = st.od_yaw_bin_rad
-        self._beam_key: tuple[float, float, int] | None = None
+        # what depends on the scan geometry only (angle_min, increment, beams): the ±90° beams, the paper's body
+        self._geometry_key: tuple[float, float, int] | None = None
         self._beams = (0, 0)
-        self._body_key: tuple[float, float, int] | None = None
         self._body = np.zeros(0)
         self._no_body = np.zeros(0)  # exact mode: no paper clearance
         self._sampler: DensitySampler | None = None
@@ -142,21 +142,13 @@ class ObserverSuite:
         for p in self._perf:
             p.reset()
 
-    def _perpendicular(self, scan: Scan) -> tuple[int, int]:
-        """Return the ±90° beam indices, recomputed only when the scan geometry changes."""
+    def _scan_geometry(self, scan: Scan) -> None:
+        """Recompute the ±90° beam indices and the paper's body distance of every beam if the scan geometry changed."""
         key = (scan.angle_min_rad, scan.angle_increment_rad, scan.ranges.shape[0])
-        if key != self._beam_key:
+        if key != self._geometry_key:
             self._beams = perpendicular_beams(*key)
-            self._beam_key = key
-        return self._beams
-
-    def _paper_body(self, scan: Scan) -> np.ndarray:
-        """Return the paper's body distance of every beam, recomputed only when the scan geometry changes."""
-        key = (scan.angle_min_rad, scan.angle_increment_rad, scan.ranges.shape[0])
-        if key != self._body_key:
             self._body = paper_body_distances(*key)
-            self._body_key = key
-        return self._body
+            self._geometry_key = key
 
     def _density_sampler(self, resolution: float) -> DensitySampler:
         """Return the sampler for this costmap resolution, rebuilt only when the resolution changes."""
@@ -197,7 +189,8 @@ class ObserverSuite:
         paper = self._paper
 
         lx, ly, lyaw = self._lidar_pose
-        body = self._paper_body(scan) if paper else self._no_body
+        self._scan_geometry(scan)
+        body = self._body if paper else self._no_body
         valid, d_exact, d_obs = scan_clearances(ranges, scan.angle_min_rad, scan.angle_increment_rad, r_min, r_max,
                                                 self._polygon, lx, ly, lyaw, body)
         if valid:
@@ -215,7 +208,7 @@ class ObserverSuite:
         values.append(self._perf[0].record(t, start, advance))
         values.append(self._perf[1].record(t, start, advance))
 
-        left, right = self._perpendicular(scan)
+        left, right = self._beams
         r_left = float(ranges[left])
         r_right = float(ranges[right])
         d_left = beam_distance(r_left, r_min, r_max)
