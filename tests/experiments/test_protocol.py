@@ -95,7 +95,8 @@ def test_claims_per_mission_as_data_judged_on_the_averaged_runs_only(tmp_path):
     write_claims(tmp_path / "claims.json", claims)
     data = json.loads((tmp_path / "claims.json").read_text())
     assert data == json.loads(json.dumps(claims))
-    assert all(set(c) == {"protocol", "variant", "mission", "claim", "holds", "values"} for c in data)
+    assert all(set(c) == {"protocol", "variant", "mission", "claim", "holds", "values", "why"} for c in data)
+    assert all((c["why"] is None) == (c["holds"] is not False) for c in data)  # a failed claim says why
 
 
 def test_a_claim_whose_systems_were_not_run_is_undetermined():

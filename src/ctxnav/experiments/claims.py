@@ -19,6 +19,7 @@ class Claim:
     text: str
     supported: bool | None  # None: not enough data to tell
     evidence: str
+    why: str = ""  # for a claim that fails: the measured figures behind it
 
 
 def _per_mission(summary: pd.DataFrame, metric: str) -> dict[int, dict[str, float]]:
@@ -91,6 +92,15 @@ def _table(summary: pd.DataFrame, metric: str) -> dict[int, dict[str, float]]:
     return out
 
 
+def _means(summary: pd.DataFrame) -> dict[int, dict[str, dict[str, float]]]:
+    """Return mission -> system -> metric -> mean, every ``*_mean`` column of the summary."""
+    columns = [c for c in summary.columns if c.endswith("_mean")]
+    out: dict[int, dict[str, dict[str, float]]] = {}
+    for r in summary.to_dict("records"):
+        out.setdefault(int(r["mission"]), {})[str(r["system"])] = {c[:-5]: float(r[c]) for c in columns}
+    return out
+
+
 def _r(value: float, digits: int = 4) -> float | None:
     """Return a rounded number, or None for a missing or infinite one (JSON has neither)."""
     return round(value, digits) if isinstance(value, float | int) and math.isfinite(value) else None
@@ -101,8 +111,12 @@ def protocol_claims(summary: pd.DataFrame, protocol: str) -> list[dict[str, Any]
 
     Each record is ``{protocol, variant, mission, claim, holds, values}``; ``holds`` is None when a system
     the claim needs was not run, ``mission`` is ``"all"`` for a claim across missions. The paper protocol's
-    claims are judged on the raw figures and, separately, on the paper's post-processed ones.
+    claims are judged on the raw figures and, separately, on the paper's post-processed ones. A failed claim
+    also carries ``why``: one sentence with the measured figures behind it (``diagnosis.explain``).
     """
+    from ctxnav.experiments.diagnosis import explain
+
+    means = _means(summary)
     variants = [RAW] + ([POSTPROCESSED] if protocol == "paper" and "pp_avg_safety_mean" in summary else [])
     out: list[dict[str, Any]] = []
     for variant in variants:
@@ -111,8 +125,11 @@ def protocol_claims(summary: pd.DataFrame, protocol: str) -> list[dict[str, Any]
 
         def add(mission: int | str, claim: str, holds: bool | None, values: Mapping[str, Any],
                 variant: str = variant) -> None:
-            out.append({"protocol": protocol, "variant": variant, "mission": mission, "claim": claim,
-                        "holds": holds, "values": {k: _r(v) if isinstance(v, float) else v for k, v in values.items()}})
+            record = {"protocol": protocol, "variant": variant, "mission": mission, "claim": claim, "holds": holds,
+                      "values": {k: _r(v) if isinstance(v, float) else v for k, v in values.items()}}
+            table = means.get(mission, {}) if isinstance(mission, int) else {str(m): t for m, t in means.items()}
+            record["why"] = explain(record, table)
+            out.append(record)
 
         missions = sorted(safety)
         for m in missions:
@@ -172,13 +189,20 @@ def claims_by_protocol_markdown(claims: list[dict[str, Any]]) -> list[str]:
     groups = dict.fromkeys((c["protocol"], c["variant"]) for c in claims)
     for protocol, variant in groups:
         title = f"{protocol} protocol" + (", post-processed as the paper did" if variant == POSTPROCESSED else "")
-        lines += [f"**{title}**", "", "| mission | claim | ours | numbers |", "|---|---|---|---|"]
+        lines += [f"**{title}**", "", "| mission | claim | ours | numbers | why it fails (measured) |",
+                  "|---|---|---|---|---|"]
         for c in claims:
             if (c["protocol"], c["variant"]) == (protocol, variant):
                 numbers = ", ".join(f"{k} {_fmt(v)}" for k, v in c["values"].items())
-                lines.append(f"| {c['mission']} | {c['claim']} | {mark[c['holds']]} | {numbers} |")
+                why = _cell(c.get("why") or "")
+                lines.append(f"| {c['mission']} | {c['claim']} | {mark[c['holds']]} | {numbers} | {why} |")
         lines.append("")
     return lines
+
+
+def _cell(text: str) -> str:
+    """Return text safe inside a Markdown table cell."""
+    return text.replace("|", "\\|")
 
 
 def _fmt(value: Any) -> str:
@@ -196,18 +220,27 @@ def _fastest(values: dict[str, float]) -> str:
     return min(values, key=values.get)
 
 
-def model_claims(scores: pd.DataFrame) -> list[Claim]:
-    """Check the model-validation claim (store R² avg 0.85, min 0.74; MSE avg 0.0071) on scores.csv."""
+def model_claims(scores: pd.DataFrame, slow: Mapping[str, float] | None = None) -> list[Claim]:
+    """Check the model-validation claim (store R² avg 0.85, min 0.74; MSE avg 0.0071) on scores.csv.
+
+    ``slow`` (configuration -> share of store time below half its ``max_vel_x``) lets a failed R² claim
+    say why with the measured speeds (``diagnosis.explain_validation``).
+    """
+    from ctxnav.experiments.diagnosis import explain_validation
+
     val = scores[(scores["split"] == "validation")]
     if "chosen" in val.columns:
         val = val[val["chosen"].astype(bool)]
     if val.empty:
         return [Claim("validation R² in the store averages 0.85 (min 0.74)", None, "no validation scores")]
     r2, mse = val["r2"], val["mse"]
+    holds = bool(r2.mean() >= 0.85 and r2.min() >= 0.74)
+    why = "" if holds or "config" not in val else explain_validation(
+        {str(c): float(v) for c, v in zip(val["config"], r2, strict=True)}, slow or {})
     return [
-        Claim("validation R² in the store averages about 0.85 with none below 0.74",
-              bool(r2.mean() >= 0.85 and r2.min() >= 0.74),
-              f"ours: mean {r2.mean():.3f}, min {r2.min():.3f}, max {r2.max():.3f} over {len(val)} configurations"),
+        Claim("validation R² in the store averages about 0.85 with none below 0.74", holds,
+              f"ours: mean {r2.mean():.3f}, min {r2.min():.3f}, max {r2.max():.3f} over {len(val)} configurations",
+              why),
         Claim("validation MSE averages about 0.0071 (max 0.0114)", bool(mse.mean() <= 0.0114),
               f"ours: mean {mse.mean():.4f}, min {mse.min():.4f}, max {mse.max():.4f}"),
     ]
@@ -226,6 +259,6 @@ def analysis_claims(best_narrowness: str, best_density: str) -> list[Claim]:
 def claims_markdown(claims: list[Claim]) -> list[str]:
     """Return Markdown table lines for claims."""
     mark = {True: "supported", False: "**not supported**", None: "undetermined"}
-    lines = ["| claim | ours | evidence |", "|---|---|---|"]
-    lines += [f"| {c.text} | {mark[c.supported]} | {c.evidence} |" for c in claims]
+    lines = ["| claim | ours | evidence | why it fails (measured) |", "|---|---|---|---|"]
+    lines += [f"| {c.text} | {mark[c.supported]} | {c.evidence} | {_cell(c.why)} |" for c in claims]
     return lines

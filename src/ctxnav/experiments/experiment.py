@@ -22,6 +22,7 @@ from ctxnav.data.lock import output_lock
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.data.rundir import SUMMARY
 from ctxnav.errors import WriteError
+from ctxnav.experiments.diagnosis import DIAGNOSTIC_METRICS, run_diagnostics
 
 PAPER = "paper"
 SEEDED = "seeded"
@@ -33,7 +34,7 @@ ALL_SYSTEMS = (*PAPER_SYSTEMS, *BASELINES)
 LAYOUT_SEED = 100  # the paper protocol's one layout per mission; the seeded protocol's first seed
 RESULT_COLUMNS = ("protocol", "run", "mission", "system", "seed", "config", "outcome", "time_to_completion_s",
                   "avg_safety", "min_safety", "time_below_threshold_s", "adaptations", "contacts", "execution_s",
-                  "pp_time_to_completion_s", "pp_avg_safety", "pp_time_below_threshold_s")
+                  "pp_time_to_completion_s", "pp_avg_safety", "pp_time_below_threshold_s", *DIAGNOSTIC_METRICS)
 METRICS = ("time_to_completion_s", "avg_safety", "min_safety", "time_below_threshold_s", "adaptations")
 PP_METRICS = ("pp_time_to_completion_s", "pp_avg_safety", "pp_time_below_threshold_s")
 
@@ -528,7 +529,7 @@ def _run_figures(root: Path, job: ExperimentJob, cache: dict[str, dict[str, Any]
     from ctxnav.data.rundir import TIMESERIES
 
     frame = pd.read_parquet(run_dir / TIMESERIES)
-    s = {**s, **postprocess(frame, s), "qa_means": {
+    s = {**s, **postprocess(frame, s), **run_diagnostics(frame, s), "qa_means": {
         qa: float(pd.to_numeric(frame[c], errors="coerce").mean()) if c in frame else math.nan
         for qa, c in qa_columns.items()}}
     cache[job.run_id] = s
@@ -611,7 +612,7 @@ def _result_fields(s: Mapping[str, Any]) -> dict[str, Any]:
     return {"outcome": s["outcome"], "time_to_completion_s": s["time_to_completion_s"], "avg_safety": s["avg_safety"],
             "min_safety": s["min_safety"], "time_below_threshold_s": s["time_below_threshold_s"],
             "adaptations": len(s["adaptations"]), "contacts": int(s.get("contacts", s.get("collisions", 0))),
-            **{k: s[k] for k in ("execution_s", *PP_METRICS)}}
+            **{k: s[k] for k in ("execution_s", *PP_METRICS, *DIAGNOSTIC_METRICS)}}
 
 
 def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
@@ -625,7 +626,7 @@ def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
         results["protocol"] = SEEDED
     if "averaged" in results:
         results = results[results["averaged"].astype(bool)]
-    metrics = [m for m in (*METRICS, *PP_METRICS) if m in results]
+    metrics = [m for m in (*METRICS, *PP_METRICS, *DIAGNOSTIC_METRICS) if m in results]
     grouped = results.groupby(["protocol", "mission", "system"], sort=False)
     summary = grouped[metrics].agg(["mean", "std"])
     summary.columns = [f"{m}_{stat}" for m, stat in summary.columns]

@@ -101,9 +101,12 @@ def reproduce(out_dir: str | Path, settings: ReproduceSettings, *, backend: Back
     timings["experiment"], cpu["experiment"] = time.perf_counter() - t, _cpu_s() - c
     scores = pd.read_csv(root / "models" / "scores.csv")
     paper_scores = pd.read_csv(root / "models_paper" / "scores.csv")
+    from ctxnav.experiments.diagnosis import store_slow_shares
+
     path = write_reproduce_report(root, settings, analysis.best_narrowness, analysis.best_density, scores,
                                   exp.claims, timings, report.failed + len(exp.failures),
-                                  getattr(training, "chosen", None), paper_scores=paper_scores, cpu=cpu)
+                                  getattr(training, "chosen", None), paper_scores=paper_scores, cpu=cpu,
+                                  slow=store_slow_shares(frame))
     say(f"wrote {path}")
     return path
 
@@ -165,8 +168,13 @@ def _fmt(value: object, digits: int) -> str:
 
 def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str, best_od: str, scores: pd.DataFrame,
                            claims: list, timings: dict[str, float], failures: int, chosen=None, *,
-                           paper_scores: pd.DataFrame | None = None, cpu: dict[str, float] | None = None) -> Path:
-    """Write report.md: each of the paper's claims per protocol, and whether our results support it, with numbers."""
+                           paper_scores: pd.DataFrame | None = None, cpu: dict[str, float] | None = None,
+                           slow: dict[str, float] | None = None) -> Path:
+    """Write report.md: each of the paper's claims per protocol, and whether our results support it, with numbers.
+
+    ``slow`` (configuration -> share of its store time below half its ``max_vel_x``) lets a failed model
+    claim say why.
+    """
     spec = settings.campaign
     n_env = len(spec.corridors.widths) * len(spec.corridors.clutters) * spec.corridors.instances
     cpu_line = ("CPU time (this process and its workers): " + ", ".join(f"{k} {v:.0f} s" for k, v in cpu.items())
@@ -183,12 +191,13 @@ def write_reproduce_report(root: Path, settings: ReproduceSettings, best_n: str,
         "## Environment metrics (paper §III-B)", "", *claims_markdown(analysis_claims(best_n, best_od)), "",
         "Details: `analysis/correlations.md`, heat maps `analysis/heatmap_safety.png`.", "",
         "## Quality models (paper §IV-B)", "",
-        "CV-chosen families (the seeded protocol's models, `models/`):", "", *claims_markdown(model_claims(scores)), "",
+        "CV-chosen families (the seeded protocol's models, `models/`):", "",
+        *claims_markdown(model_claims(scores, slow)), "",
     ]
     lines += validation_markdown(scores)
     if paper_scores is not None:
         lines += ["The paper's family (the paper protocol's models, `models_paper/`):", "",
-                  *claims_markdown(model_claims(paper_scores)), "", *validation_markdown(paper_scores)]
+                  *claims_markdown(model_claims(paper_scores, slow)), "", *validation_markdown(paper_scores)]
     lines += ["Details: `models/report.md`, `models_paper/report.md`.", "", "## Experiment (paper §V)", "",
               "Each claim per protocol (`docs/protocol.md`); the same as data in `experiment/claims.json`. The "
               "post-processed variant is the paper's own: relaunch windows dropped, the held time subtracted.", "",
