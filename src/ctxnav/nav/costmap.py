@@ -9,7 +9,6 @@ covers the whole static map and recomputes only the window the last scan touched
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
@@ -17,6 +16,9 @@ from typing import NamedTuple, Protocol, TypeVar, runtime_checkable
 
 import numba as nb
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ctxnav.nav.errors import ConfigError
@@ -1946,31 +1948,53 @@ def _copy(dst, src):
 
 def shift_grid(grid: np.ndarray, dcol: int, drow: int, fill: int) -> None:
     """Move contents in place so that new[r, c] = old[r + drow, c + dcol]; uncovered cells get ``fill``."""
-    rows, cols = grid.shape
-    if abs(dcol) >= cols or abs(drow) >= rows:
-        grid.fill(fill)
-        return
     if not grid.flags.c_contiguous:
         raise ValueError("shift_grid needs a C-contiguous grid")
-    # one flat copy moves every row; the cells that wrapped across a row end are refilled
+    _shift(grid, dcol, drow, fill)
+
+
+@nb.njit(cache=True)
+def _shift(grid, dcol, drow, fill):
+    """``shift_grid`` of a C-contiguous grid in one compiled call: one flat move, then the uncovered cells refilled."""
+    rows, cols = grid.shape
+    if abs(dcol) >= cols or abs(drow) >= rows:
+        grid.reshape(-1)[:] = fill
+        return
+    # one flat move shifts every row; the cells that wrapped across a row end are refilled
     k = drow * cols + dcol
     if k != 0:
-        _move_flat(grid, k)
+        _move_flat(grid.reshape(-1), k)
     _fill_entered(grid, dcol, drow, fill)
 
 
-def _move_flat(grid: np.ndarray, k: int) -> None:
-    """Set new[i] = old[i + k] in place over a C-contiguous array read flat, with one memmove (|k| < size).
+@intrinsic
+def _memmove_cells(typingctx, arr, dst, src, count):
+    """memmove ``count`` cells of a C-contiguous 1-D array from index ``src`` to index ``dst`` (a compiled call)."""
+    sig = types.void(arr, types.intp, types.intp, types.intp)
 
-    numpy copies an overlapping source to a temporary first: a fresh grid-sized buffer every shift.
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        item = context.get_abi_sizeof(context.get_data_type(signature.args[0].dtype))
+        dst_ptr = builder.gep(ary.data, [args[1]])
+        src_ptr = builder.gep(ary.data, [args[2]])
+        cgutils.raw_memmove(builder, dst_ptr, src_ptr, args[3], item)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@nb.njit(cache=True)
+def _move_flat(flat, k):
+    """Set new[i] = old[i + k] in place over a C-contiguous 1-D array, with one memmove (0 < |k| < size).
+
+    A numpy (or numba) slice assignment copies an overlapping source to a fresh temporary of the whole size
+    first; a memmove called through ctypes costs a few µs of Python per move.
     """
-    base = grid.ctypes.data
-    size = grid.itemsize
-    n = grid.size
+    n = flat.size
     if k > 0:
-        ctypes.memmove(base, base + k * size, (n - k) * size)
+        _memmove_cells(flat, 0, k, n - k)
     else:
-        ctypes.memmove(base - k * size, base, (n + k) * size)
+        _memmove_cells(flat, -k, 0, n + k)
 
 
 @nb.njit(cache=True)
