@@ -296,6 +296,34 @@ def test_local_costmap_on_store_scans_matches_oracle_while_driving() -> None:
     assert np.array_equal(costs, _oracle(costs == LETHAL, 0.5))
 
 
+def test_a_deep_copy_shares_the_map_arrays_and_updates_as_a_fresh_costmap() -> None:
+    import copy
+
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    packed = pack_obstacles([Obstacle("cylinder", 6.0, 0.7, 0.5), Obstacle("box", 7.2, -0.6, 0.4, 0.3)])
+    cfg = LocalCostmapSettings(use_static_layer=True, resolution=0.025)
+    template_local = LocalCostmap(cfg, static_map=grid_map)
+    template_global = GlobalCostmap(grid_map)
+    before = (template_local.costmap.costs.copy(), template_global.costmap.costs.copy())
+    for _ in range(2):  # a second copy after the first one moved and sensed
+        local, global_ = copy.deepcopy(template_local), copy.deepcopy(template_global)
+        fresh_local, fresh_global = LocalCostmap(cfg, static_map=grid_map), GlobalCostmap(grid_map)
+        for copied, template in ((local, template_local), (global_, template_global)):
+            static, inflation = copied.layers[0], copied.layers[-1]
+            assert static.costs is template.layers[0].costs and inflation._static is static
+            assert inflation.static_base is template.layers[-1].static_base
+            assert copied.costmap.costs is not template.costmap.costs
+        for i in range(40):  # 6 m along the store
+            pose = Pose(4.0 + 0.15 * i, 0.2 * math.sin(i / 5), 0.1 * i)
+            scan = lidar.scan(pose.x, pose.y, pose.yaw, packed)
+            for a, b in ((local, fresh_local), (global_, fresh_global)):
+                assert np.array_equal(a.update(pose, scan).costs, b.update(pose, scan).costs)
+        assert (local.costmap.costs == LETHAL).sum() > 50
+        assert np.array_equal(template_local.costmap.costs, before[0])
+        assert np.array_equal(template_global.costmap.costs, before[1])
+
+
 def test_clear_forgets_obstacles() -> None:
     local = LocalCostmap()
     local.update(Pose(0.0, 0.0, 0.0), _scan([1.0, 1.0, 1.2]))

@@ -9,6 +9,7 @@ covers the whole static map and recomputes only the window the last scan touched
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
@@ -299,6 +300,10 @@ class StaticLayer:
     def reset(self) -> None:
         """Copy the whole window again at the next update."""
         self._needs_full = True
+
+    def __deepcopy__(self, memo: dict[int, object]) -> StaticLayer:
+        """Copy the layer but share the map's costs, which nothing writes after ``__init__``."""
+        return _copy_sharing(self, memo, (self.costs,))
 
 
 class ObstacleLayer:
@@ -624,6 +629,30 @@ class InflationLayer:
 
     def reset(self) -> None:
         """Nothing sensed to forget."""
+
+    def __deepcopy__(self, memo: dict[int, object]) -> InflationLayer:
+        """Copy the layer but share its map-sized arrays, which nothing writes after they are built.
+
+        (``set_static_sources`` builds them; ``_cover_window`` replaces the padded mask, never writes it.)
+        A mission copies its template costmaps every run: these are most of their bytes (tens of MB at 0.01 m).
+        """
+        return _copy_sharing(self, memo, (self._static_raw, self.static_base, self.static_base_t,
+                                          self._static_lethal, self._lethal_pad, self.kernel))
+
+
+_LayerT = TypeVar("_LayerT", StaticLayer, InflationLayer)
+
+
+def _copy_sharing(obj: _LayerT, memo: dict[int, object], shared: tuple[np.ndarray | None, ...]) -> _LayerT:
+    """Return a deep copy of a layer whose arrays ``shared`` are the same objects in the copy."""
+    for arr in shared:
+        if arr is not None:
+            memo.setdefault(id(arr), arr)
+    new = object.__new__(type(obj))
+    memo[id(obj)] = new
+    for key, value in vars(obj).items():
+        setattr(new, key, copy.deepcopy(value, memo))
+    return new
 
 
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
