@@ -324,6 +324,50 @@ def test_a_deep_copy_shares_the_map_arrays_and_updates_as_a_fresh_costmap() -> N
         assert np.array_equal(template_global.costmap.costs, before[1])
 
 
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), lo=st.integers(0, 400), span=st.integers(0, 400))
+def test_the_merged_listing_is_the_sorted_union_in_the_range(seed: int, lo: int, span: int) -> None:
+    rng = np.random.default_rng(seed)
+    a = np.unique(rng.integers(0, 400, int(rng.integers(0, 60))))
+    b = np.unique(np.concatenate([rng.integers(0, 400, int(rng.integers(0, 20))), a[:int(rng.integers(0, 5))]]))
+    out = np.zeros(a.size + b.size, dtype=np.int64)
+    n = costmap._merged_cells(a.astype(np.int64), a.size, b.astype(np.int64), b.size, lo, lo + span, out)
+    union = np.union1d(a, b)
+    assert out[:n].tolist() == union[(union >= lo) & (union < lo + span)].tolist()
+
+
+@pytest.mark.parametrize("resolution", [0.01, 0.025])
+def test_the_costs_pass_from_the_raytrace_listing_equals_the_one_that_scans_the_grid(resolution: float) -> None:
+    # the listing (cells nonzero before the scan, and those it marked) is a superset of the grid's lethal cells
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    packed = pack_obstacles([Obstacle("cylinder", 6.0, 0.7, 0.5), Obstacle("box", 7.2, -0.6, 0.4, 0.3)])
+    cfg = LocalCostmapSettings(use_static_layer=True, resolution=resolution)
+    listed, scanned = LocalCostmap(cfg, static_map=grid_map), LocalCostmap(cfg, static_map=grid_map)
+    layered = scanned._layered
+    costs_pass = layered.update_costs
+
+    def void_then_pass() -> CellBounds:
+        scanned.obstacle_layer.listing[:] = 0
+        return costs_pass()
+
+    layered.update_costs = void_then_pass
+    used = 0
+    for i in range(30):
+        pose = Pose(4.0 + 0.1 * i, 0.3 * math.sin(i / 4), 0.15 * i)
+        scan = lidar.scan(pose.x, pose.y, pose.yaw, packed)
+        got = listed.update(pose, scan).costs
+        layer = listed.obstacle_layer
+        n_occ, lo, hi, n_fresh = layer.listing.tolist()
+        if lo < hi:
+            used += 1
+            flat = layer.grid.reshape(-1)
+            nonzero = np.flatnonzero(flat[lo:hi]) + lo
+            assert set(nonzero.tolist()) <= set(layer._occ[:n_occ].tolist()) | set(layer._fresh[:n_fresh].tolist())
+        assert np.array_equal(got, scanned.update(pose, scan).costs)
+    assert used > 0 and (got == LETHAL).sum() > 50
+
+
 def test_clear_forgets_obstacles() -> None:
     local = LocalCostmap()
     local.update(Pose(0.0, 0.0, 0.0), _scan([1.0, 1.0, 1.2]))

@@ -362,15 +362,24 @@ class ObstacleLayer:
         self._scratch = np.zeros(0, dtype=np.uint8)
         self._marked = np.zeros(0, dtype=np.uint8)
         self._log = np.zeros(0, dtype=np.int64)
+        # the last fast raytrace's listed cells (``_raytrace_scan_fast``'s occ, fresh, listing): the costs pass
+        # takes the grid's lethal cells from them instead of a scan of the grid. Valid while the grid gains
+        # nonzero cells only from that raytrace's marks (clearing keeps them a superset); a move, a new grid or
+        # the reference raytrace voids them (listing[1] = listing[2] = 0)
+        self._occ = np.zeros(0, dtype=np.int64)
+        self._fresh = np.zeros(0, dtype=np.int64)
+        self.listing = np.zeros(4, dtype=np.int64)
 
     def match_size(self, master: Costmap2D) -> None:
         """Allocate an empty grid of the master's size."""
         self._master = master
         self.grid = np.full(master.costs.shape, self.default_value, dtype=np.uint8)
+        self.listing[:] = 0
 
     def update_origin(self, master: Costmap2D, dcol: int, drow: int) -> None:
         """Shift the sensed cells so that they stay at their world positions; new cells start empty."""
         shift_grid(self.grid, dcol, drow, self.default_value)
+        self.listing[:] = 0
         self._pending = NO_BOUNDS
 
     def _start_changes(self) -> np.ndarray:
@@ -414,6 +423,7 @@ class ObstacleLayer:
         keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
         ranges = np.asarray(ranges, dtype=np.float64)
         if self.reference:
+            self.listing[:] = 0
             _raytrace_scan(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, math.cos(yaw),
                            math.sin(yaw), self._cos, self._sin, ranges, float(scan.range_min_m),
                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
@@ -425,13 +435,16 @@ class ObstacleLayer:
             self._scratch = np.zeros(self.grid.size, dtype=np.uint8)
             self._marked = np.zeros(self.grid.size, dtype=np.uint8)
             self._log = np.zeros(self.grid.size, dtype=np.int64)
+            self._occ = np.zeros(self.grid.size, dtype=np.int64)
+        if self._fresh.size != ranges.size:
+            self._fresh = np.zeros(ranges.size, dtype=np.int64)
         _raytrace_scan_fast(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
                             math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                             self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
                             *(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
-                            self.hidden_mask is not None)
+                            self.hidden_mask is not None, self._occ, self._fresh, self.listing)
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
         """Set FREE the cells under the footprint at the robot pose (costmap_2d ``setConvexPolygonCost``).
@@ -468,6 +481,7 @@ class ObstacleLayer:
         ex = int(math.floor((robot.x - half + reset_distance_m - master.origin_x) / res))
         ey = int(math.floor((robot.y - half + reset_distance_m - master.origin_y) / res))
         changed = self._start_changes()
+        self.listing[:] = 0  # the default value may be unknown (nonzero)
         _clear_outside_square(self.grid, sx, sy, ex, ey, self.default_value, changed)
         bounds = self._changes()
         self._pending = self._pending.union(bounds)
@@ -497,6 +511,7 @@ class ObstacleLayer:
     def reset(self) -> None:
         """Forget every sensed cell (the recovery behaviour "clear costmaps")."""
         self.grid.fill(self.default_value)
+        self.listing[:] = 0
 
 
 class InflationLayer:
@@ -658,6 +673,7 @@ def _copy_sharing(obj: _LayerT, memo: dict[int, object], shared: tuple[np.ndarra
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
 _NO_HALF = np.full(1, -1, dtype=np.int64)  # the half widths of a costs pass without inflation
 _NO_CELLS = np.zeros(0, dtype=np.int64)  # no list of lethal cells (``_stamp_sources_shaped`` scans)
+_NO_LISTING = np.zeros(4, dtype=np.int64)  # no raytrace listing (``_listed_cells`` scans)
 
 
 @nb.njit(cache=True)
@@ -863,7 +879,7 @@ def _merge_windows(boxes, size_x, size_y, margin):
 def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
                 obstacle, has_inflation, kernel, radius, half, binary, static_raw, i_off_r, i_off_c, lethal_mask,
                 l_off_r, l_off_c, use_static, inflate_unknown, scratch, listed, cells, fused, static_base,
-                static_base_t):
+                static_base_t, occ, fresh, listing):
     """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass).
 
     ``listed``: the master's lethal cells that are not static sources are the obstacle layer's (no static
@@ -875,13 +891,14 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     and their precomputed inflation, ``InflationLayer.static_base``, at the inflation's offset; zero without
     a static layer; ``static_base_t`` is its transpose) and the obstacle grid, and the sources are stamped
     into the master itself (a stamp adds no lethal cell, so the sources and their neighbours read the same).
+    ``occ``, ``fresh``, ``listing``: the obstacle layer's last raytrace listing (``_listed_cells``).
     """
     starts = np.empty(master.shape[0] + 1, dtype=np.int64)  # the list's row starts (``_row_starts``)
     if fused:
         for w in range(windows.shape[0]):
             _max_window(master, windows[w, 1], windows[w, 3], windows[w, 0], windows[w, 2], static_base,
                         static_base_t, i_off_r, i_off_c, has_static, obstacle, has_obstacle)
-        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
+        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts, occ, fresh, listing)
         rows, cols = master.shape
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
@@ -901,7 +918,7 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     if has_inflation:
         n_cells = -1
         if listed:
-            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
+            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts, occ, fresh, listing)
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
             _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, i_off_r, i_off_c,
@@ -910,10 +927,13 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
 
 
 @nb.njit(cache=True)
-def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts):
+def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts, occ, fresh, listing):
     """List into ``cells`` the obstacle grid's lethal cells in the rows the windows' sources lie in; return how many.
 
-    ``starts`` (rows + 1) gets each row's first entry (``_row_starts``).
+    ``starts`` (rows + 1) gets each row's first entry (``_row_starts``). When those rows lie in the flat range
+    of the obstacle layer's last raytrace listing (``_raytrace_scan_fast``: ``occ``, ``fresh``, ``listing``),
+    the cells are that listing's (a superset: cells the scan or the footprint cleared since are listed too,
+    and ``_stamp_sources_shaped`` tests every listed cell) instead of a scan of the grid.
     """
     rows, cols = master.shape
     lo = rows
@@ -921,8 +941,41 @@ def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts
     for w in range(windows.shape[0]):
         lo = min(lo, max(windows[w, 1] - radius, 0))
         hi = max(hi, min(windows[w, 3] + radius, rows))
-    n = _lethal_cells(obstacle, lo * cols, hi * cols, cells) if has_obstacle and hi > lo else 0
+    n = 0
+    if has_obstacle and hi > lo:
+        if listing[1] < listing[2] and listing[1] <= lo * cols and hi * cols <= listing[2]:
+            n = _merged_cells(occ, listing[0], fresh, listing[3], lo * cols, hi * cols, cells)
+        else:
+            n = _lethal_cells(obstacle, lo * cols, hi * cols, cells)
     _row_starts(cells, n, cols, starts)
+    return n
+
+
+@nb.njit(cache=True)
+def _merged_cells(a, na, b, nb_, lo, hi, out):
+    """Write into ``out`` the union of the ascending a[:na] and b[:nb_] in [lo, hi), ascending; return how many."""
+    i = 0
+    j = 0
+    n = 0
+    while i < na and a[i] < lo:
+        i += 1
+    while j < nb_ and b[j] < lo:
+        j += 1
+    while i < na or j < nb_:
+        if j >= nb_ or (i < na and a[i] < b[j]):
+            v = a[i]
+            i += 1
+        elif i >= na or b[j] < a[i]:
+            v = b[j]
+            j += 1
+        else:
+            v = a[i]
+            i += 1
+            j += 1
+        if v >= hi:
+            break
+        out[n] = v
+        n += 1
     return n
 
 
@@ -1134,7 +1187,9 @@ class LayeredCostmap:
                     bool(inflation.inflate_unknown) if inflation else False,
                     inflation._scratch if inflation else dummy, listed, self._cells, fused,
                     inflation.static_base if fused and static is not None else dummy,
-                    inflation.static_base_t if fused and static is not None else dummy)
+                    inflation.static_base_t if fused and static is not None else dummy,
+                    obstacle._occ if obstacle else _NO_CELLS, obstacle._fresh if obstacle else _NO_CELLS,
+                    obstacle.listing if obstacle else _NO_LISTING)
         return True
 
     def _generic_pass(self, windows: list[CellBounds]) -> None:
@@ -1810,7 +1865,8 @@ def _beam_clears(c, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0, k
 @nb.njit(cache=True)
 def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
-                        keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden):
+                        keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden, occ,
+                        fresh, listing):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
 
     A cell is cleared when it is on some valid beam's line (clearing only sets cells free and precedes all
@@ -1822,9 +1878,15 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
     whatever this layer holds).
     A lethal cell that a return of this scan marks is not tested (it ends lethal either way); ``marked`` is a
     zero flat uint8 workspace of the grid's size, left zero.
+    ``listing`` (int64, 4) gets (n_occ, lo, hi, n_fresh): ``occ[:n_occ]`` are the flat indices in [lo, hi) of
+    the cells nonzero before the scan (``occ`` has the grid's size), ``fresh[:n_fresh]`` (``fresh`` has a
+    cell per beam) those this scan set lethal, ascending; lo = hi = 0 when the listed cells are not a flat
+    range (the sensor's reach spans part of the rows). Their union holds every nonzero cell in [lo, hi) after
+    the scan (``_listed_cells``).
     """
     rows, cols = grid.shape
     n = ranges.size
+    listing[:] = 0
     inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
     flat = grid.reshape(-1)
     count = 0
@@ -1854,12 +1916,15 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         words = flat[:flat.size - flat.size % 8].view(np.uint64)
         m = 0
         if c_lo == 0 and c_hi == cols:
-            m = _occupied_cells(flat, words, r_lo * cols, r_hi * cols, False, log, 0)
+            m = _occupied_cells(flat, words, r_lo * cols, r_hi * cols, False, occ, 0)
+            listing[0] = m
+            listing[1] = r_lo * cols
+            listing[2] = r_hi * cols
         else:
             for r in range(r_lo, r_hi):
-                m = _occupied_cells(flat, words, r * cols + c_lo, r * cols + c_hi, False, log, m)
+                m = _occupied_cells(flat, words, r * cols + c_lo, r * cols + c_hi, False, occ, m)
         for j in range(m):
-            idx = log[j]
+            idx = occ[j]
             v = flat[idx]
             if v == 254 and marked[idx] != 0:
                 continue
@@ -1870,6 +1935,7 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
                 log[count] = idx
                 count += 1
                 flat[idx] = 0
+    n_fresh = 0
     for i in range(n):
         idx = marks[i]
         if idx < 0:
@@ -1879,6 +1945,8 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         x1 = idx - y1 * cols
         if grid[y1, x1] != 254:
             grid[y1, x1] = 254
+            fresh[n_fresh] = idx
+            n_fresh += 1
             if scratch[idx] != 254 and not (use_hidden and hidden[y1 + h_off_r, x1 + h_off_c] != 0):
                 _note(changed, idx, cols)
     for j in range(count):
@@ -1887,6 +1955,8 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         if flat[idx] != scratch[idx] and not (use_hidden and hidden[r + h_off_r, idx - r * cols + h_off_c] != 0):
             _note(changed, idx, cols)
         scratch[idx] = 0
+    fresh[:n_fresh] = np.sort(fresh[:n_fresh])
+    listing[3] = n_fresh
 
 
 @nb.njit(cache=True)
