@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import sys
 from collections.abc import Callable, Sequence
 from typing import NamedTuple, Protocol, TypeVar, runtime_checkable
 
@@ -19,6 +20,7 @@ import numba as nb
 import numpy as np
 from numba import types
 from numba.core import cgutils
+from numba.cpython.unsafe.numbers import trailing_zeros
 from numba.extending import intrinsic
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -674,6 +676,7 @@ _DUMMY = np.zeros((1, 1), dtype=np.uint8)
 _NO_HALF = np.full(1, -1, dtype=np.int64)  # the half widths of a costs pass without inflation
 _NO_CELLS = np.zeros(0, dtype=np.int64)  # no list of lethal cells (``_stamp_sources_shaped`` scans)
 _NO_LISTING = np.zeros(4, dtype=np.int64)  # no raytrace listing (``_listed_cells`` scans)
+_LITTLE_ENDIAN = sys.byteorder == "little"  # ``_occupied_cells`` reads a word's bytes lowest address first
 
 
 @nb.njit(cache=True)
@@ -1017,18 +1020,24 @@ def _max_window(master, r0, r1, c0, c1, base, base_t, off_r, off_c, has_base, ob
     ca = min(max(c0, -off_c), c1)
     cb = max(min(c1, bcols - off_c), ca)
     for r in range(r0, r1):
-        mrow = master[r, c0:c1]
         br = r + off_r
-        if has_base and 0 <= br < brows:
-            _fill(master[r, c0:ca], 0)
-            _fill(master[r, cb:c1], 0)
-            _copy(master[r, ca:cb], base[br, ca + off_c:cb + off_c])
-        else:
-            _fill(mrow, 0)
-        if has_obstacle:
-            orow = obstacle[r, c0:c1]
-            for c in range(mrow.size):
-                mrow[c] = max(mrow[c], orow[c])
+        on = has_base and 0 <= br < brows
+        if not has_obstacle:
+            _fill(master[r, c0:c1], 0)
+            if on:
+                _copy(master[r, ca:cb], base[br, ca + off_c:cb + off_c])
+            continue
+        # the obstacle row where the base is 0 (off the map), their maximum on it: one pass per cell
+        if not on:
+            _copy(master[r, c0:c1], obstacle[r, c0:c1])
+            continue
+        _copy(master[r, c0:ca], obstacle[r, c0:ca])
+        _copy(master[r, cb:c1], obstacle[r, cb:c1])
+        mrow = master[r, ca:cb]
+        brow = base[br, ca + off_c:cb + off_c]
+        orow = obstacle[r, ca:cb]
+        for c in range(mrow.size):
+            mrow[c] = max(brow[c], orow[c])
 
 
 class LayeredCostmap:
@@ -2457,7 +2466,8 @@ def _occupied_cells(flat, words, lo, hi, lethal_only, out, n):
     cells of a grid read flat; return the new count.
 
     ``words`` is ``flat``'s whole 8-byte words. An obstacle grid's occupied cells are few: it is read 64 bytes
-    at a time and a block of zeros skipped, then a word at a time, the last bytes one by one.
+    at a time and a block of zeros skipped, then a word at a time (its nonzero bytes found by their trailing
+    zero bits), the last bytes one by one.
     """
     w = lo // 8
     w_hi = min(hi // 8, words.size)
@@ -2471,11 +2481,22 @@ def _occupied_cells(flat, words, lo, hi, lethal_only, out, n):
         else:
             k = 1
         for j in range(w, w + k):
-            if words[j] == 0:
+            x = words[j]
+            if not _LITTLE_ENDIAN:
+                if x == 0:
+                    continue
+                for i in range(max(8 * j, lo), 8 * j + 8):
+                    v = flat[i]
+                    if v == 254 if lethal_only else v != 0:
+                        out[n] = i
+                        n += 1
                 continue
-            for i in range(max(8 * j, lo), 8 * j + 8):
-                v = flat[i]
-                if v == 254 if lethal_only else v != 0:
+            # the word's nonzero bytes, lowest first (little-endian: byte t is cell 8j + t), and nothing else
+            while x != 0:
+                t = np.int64(trailing_zeros(x)) >> 3
+                x &= ~(np.uint64(255) << np.uint64(8 * t))
+                i = 8 * j + t
+                if i >= lo and (not lethal_only or flat[i] == 254):
                     out[n] = i
                     n += 1
         w += k
