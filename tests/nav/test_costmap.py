@@ -746,7 +746,16 @@ def test_the_compiled_move_windows_equal_the_strips_and_runs_they_replace(seed, 
             a0 = min(max(moved.col0, 0), cols - 1)
             b0 = min(max(moved.row0, 0), rows - 1)
             want.append([a0, b0, max(min(moved.col1, cols), a0 + 1), max(min(moved.row1, rows), b0 + 1)])
-    assert _leaving_windows(grid, dcol, drow, gap).tolist() == want
+    none = np.zeros(0, dtype=np.int64)
+    assert _leaving_windows(grid, dcol, drow, gap, none, none, np.zeros(4, dtype=np.int64)).tolist() == want
+    # from a raytrace listing of the whole grid: a superset of the lethal cells (cleared ones, other values), split
+    # between the cells occupied before the scan and those it marked
+    grid[(rng.random((rows, cols)) < 0.02) & (grid == 0)] = 7
+    listed = np.union1d(np.flatnonzero(grid), rng.integers(0, rows * cols, 5))
+    fresh_mask = rng.random(listed.size) < 0.3
+    occ, fresh = listed[~fresh_mask].astype(np.int64), listed[fresh_mask].astype(np.int64)
+    listing = np.array([occ.size, 0, rows * cols, fresh.size], dtype=np.int64)
+    assert _leaving_windows(grid, dcol, drow, gap, occ, fresh, listing).tolist() == want
 
 
 def _sources_master(rng: np.random.Generator, rows: int, cols: int, kind: str) -> np.ndarray:

@@ -692,6 +692,13 @@ def _leaving_runs(grid, col0, row0, col1, row1, along_rows, gap):
         for c in range(col0, col1):
             if grid[r, c] == 254:
                 hit[r - row0 if along_rows else c - col0] = True
+    return _hit_runs(hit, col0, row0, col1, row1, along_rows, gap)
+
+
+@nb.njit(cache=True)
+def _hit_runs(hit, col0, row0, col1, row1, along_rows, gap):
+    """Return ``_leaving_runs`` given which of the strip's rows (``along_rows``; else columns) hold a lethal cell."""
+    n = hit.size
     out = np.empty((n, 4), dtype=np.int64)
     k = 0
     lo = -1
@@ -750,20 +757,42 @@ def _entered_windows(rows, cols, dcol, drow):
 
 
 @nb.njit(cache=True)
-def _leaving_windows(grid, dcol, drow, gap):
+def _leaving_windows(grid, dcol, drow, gap, occ, fresh, listing):
     """Return the windows (k, 4) next to the lethal cells of ``grid`` that a move by (dcol, drow) cells drops.
 
     The runs of ``_leaving_runs`` along each edge the cells leave across, moved to the new cell
     coordinates and clamped to at least one cell inside the grid (``LayeredCostmap.move_origin``).
+    When the obstacle layer's raytrace listing (``occ``, ``fresh``, ``listing``: ``_raytrace_scan_fast``)
+    spans the whole grid, each strip's lethal cells are found among its cells instead of a scan of the strips.
     """
     rows, cols = grid.shape
     strips = _entered_windows(rows, cols, -dcol, -drow)
-    n = 0
     parts = [np.empty((0, 4), dtype=np.int64) for _ in range(strips.shape[0])]
-    for i in range(strips.shape[0]):
-        c0, r0, c1, r1 = strips[i, 0], strips[i, 1], strips[i, 2], strips[i, 3]
-        parts[i] = _leaving_runs(grid, c0, r0, c1, r1, c1 - c0 < cols, gap)
-        n += parts[i].shape[0]
+    if listing[1] == 0 and listing[2] == rows * cols and rows * cols > 0:
+        flat = grid.reshape(-1)
+        hits = np.zeros((strips.shape[0], max(rows, cols)), dtype=np.bool_)
+        for src in range(2):
+            cells = occ if src == 0 else fresh
+            for k in range(listing[0] if src == 0 else listing[3]):
+                i = cells[k]
+                if flat[i] != 254:
+                    continue
+                r = i // cols
+                c = i - r * cols
+                for s in range(strips.shape[0]):
+                    if strips[s, 0] <= c < strips[s, 2] and strips[s, 1] <= r < strips[s, 3]:
+                        hits[s, r - strips[s, 1] if strips[s, 2] - strips[s, 0] < cols else c - strips[s, 0]] = True
+        for s in range(strips.shape[0]):
+            c0, r0, c1, r1 = strips[s, 0], strips[s, 1], strips[s, 2], strips[s, 3]
+            along = c1 - c0 < cols
+            parts[s] = _hit_runs(hits[s, :r1 - r0 if along else c1 - c0], c0, r0, c1, r1, along, gap)
+    else:
+        for i in range(strips.shape[0]):
+            c0, r0, c1, r1 = strips[i, 0], strips[i, 1], strips[i, 2], strips[i, 3]
+            parts[i] = _leaving_runs(grid, c0, r0, c1, r1, c1 - c0 < cols, gap)
+    n = 0
+    for part in parts:
+        n += part.shape[0]
     out = np.empty((n, 4), dtype=np.int64)
     k = 0
     for part in parts:
@@ -1108,7 +1137,8 @@ class LayeredCostmap:
         """
         master = self.master
         # the cells next to where lethal obstacle cells leave, in the new cell coordinates
-        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1) for layer in self._obstacles]
+        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1, layer._occ, layer._fresh, layer.listing)
+                for layer in self._obstacles]
         master.origin_x = origin_x
         master.origin_y = origin_y
         pending = self._pending
