@@ -296,6 +296,78 @@ def test_local_costmap_on_store_scans_matches_oracle_while_driving() -> None:
     assert np.array_equal(costs, _oracle(costs == LETHAL, 0.5))
 
 
+def test_a_deep_copy_shares_the_map_arrays_and_updates_as_a_fresh_costmap() -> None:
+    import copy
+
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    packed = pack_obstacles([Obstacle("cylinder", 6.0, 0.7, 0.5), Obstacle("box", 7.2, -0.6, 0.4, 0.3)])
+    cfg = LocalCostmapSettings(use_static_layer=True, resolution=0.025)
+    template_local = LocalCostmap(cfg, static_map=grid_map)
+    template_global = GlobalCostmap(grid_map)
+    before = (template_local.costmap.costs.copy(), template_global.costmap.costs.copy())
+    for _ in range(2):  # a second copy after the first one moved and sensed
+        local, global_ = copy.deepcopy(template_local), copy.deepcopy(template_global)
+        fresh_local, fresh_global = LocalCostmap(cfg, static_map=grid_map), GlobalCostmap(grid_map)
+        for copied, template in ((local, template_local), (global_, template_global)):
+            static, inflation = copied.layers[0], copied.layers[-1]
+            assert static.costs is template.layers[0].costs and inflation._static is static
+            assert inflation.static_base is template.layers[-1].static_base
+            assert copied.costmap.costs is not template.costmap.costs
+        for i in range(40):  # 6 m along the store
+            pose = Pose(4.0 + 0.15 * i, 0.2 * math.sin(i / 5), 0.1 * i)
+            scan = lidar.scan(pose.x, pose.y, pose.yaw, packed)
+            for a, b in ((local, fresh_local), (global_, fresh_global)):
+                assert np.array_equal(a.update(pose, scan).costs, b.update(pose, scan).costs)
+        assert (local.costmap.costs == LETHAL).sum() > 50
+        assert np.array_equal(template_local.costmap.costs, before[0])
+        assert np.array_equal(template_global.costmap.costs, before[1])
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), lo=st.integers(0, 400), span=st.integers(0, 400))
+def test_the_merged_listing_is_the_sorted_union_in_the_range(seed: int, lo: int, span: int) -> None:
+    rng = np.random.default_rng(seed)
+    a = np.unique(rng.integers(0, 400, int(rng.integers(0, 60))))
+    b = np.unique(np.concatenate([rng.integers(0, 400, int(rng.integers(0, 20))), a[:int(rng.integers(0, 5))]]))
+    out = np.zeros(a.size + b.size, dtype=np.int64)
+    n = costmap._merged_cells(a.astype(np.int64), a.size, b.astype(np.int64), b.size, lo, lo + span, out)
+    union = np.union1d(a, b)
+    assert out[:n].tolist() == union[(union >= lo) & (union < lo + span)].tolist()
+
+
+@pytest.mark.parametrize("resolution", [0.01, 0.025])
+def test_the_costs_pass_from_the_raytrace_listing_equals_the_one_that_scans_the_grid(resolution: float) -> None:
+    # the listing (cells nonzero before the scan, and those it marked) is a superset of the grid's lethal cells
+    grid_map = build_store_map()
+    lidar = Lidar(StaticRayGrid.from_map(grid_map))
+    packed = pack_obstacles([Obstacle("cylinder", 6.0, 0.7, 0.5), Obstacle("box", 7.2, -0.6, 0.4, 0.3)])
+    cfg = LocalCostmapSettings(use_static_layer=True, resolution=resolution)
+    listed, scanned = LocalCostmap(cfg, static_map=grid_map), LocalCostmap(cfg, static_map=grid_map)
+    layered = scanned._layered
+    costs_pass = layered.update_costs
+
+    def void_then_pass() -> CellBounds:
+        scanned.obstacle_layer.listing[:] = 0
+        return costs_pass()
+
+    layered.update_costs = void_then_pass
+    used = 0
+    for i in range(30):
+        pose = Pose(4.0 + 0.1 * i, 0.3 * math.sin(i / 4), 0.15 * i)
+        scan = lidar.scan(pose.x, pose.y, pose.yaw, packed)
+        got = listed.update(pose, scan).costs
+        layer = listed.obstacle_layer
+        n_occ, lo, hi, n_fresh = layer.listing.tolist()
+        if lo < hi:
+            used += 1
+            flat = layer.grid.reshape(-1)
+            nonzero = np.flatnonzero(flat[lo:hi]) + lo
+            assert set(nonzero.tolist()) <= set(layer._occ[:n_occ].tolist()) | set(layer._fresh[:n_fresh].tolist())
+        assert np.array_equal(got, scanned.update(pose, scan).costs)
+    assert used > 0 and (got == LETHAL).sum() > 50
+
+
 def test_clear_forgets_obstacles() -> None:
     local = LocalCostmap()
     local.update(Pose(0.0, 0.0, 0.0), _scan([1.0, 1.0, 1.2]))
@@ -674,7 +746,16 @@ def test_the_compiled_move_windows_equal_the_strips_and_runs_they_replace(seed, 
             a0 = min(max(moved.col0, 0), cols - 1)
             b0 = min(max(moved.row0, 0), rows - 1)
             want.append([a0, b0, max(min(moved.col1, cols), a0 + 1), max(min(moved.row1, rows), b0 + 1)])
-    assert _leaving_windows(grid, dcol, drow, gap).tolist() == want
+    none = np.zeros(0, dtype=np.int64)
+    assert _leaving_windows(grid, dcol, drow, gap, none, none, np.zeros(4, dtype=np.int64)).tolist() == want
+    # from a raytrace listing of the whole grid: a superset of the lethal cells (cleared ones, other values), split
+    # between the cells occupied before the scan and those it marked
+    grid[(rng.random((rows, cols)) < 0.02) & (grid == 0)] = 7
+    listed = np.union1d(np.flatnonzero(grid), rng.integers(0, rows * cols, 5))
+    fresh_mask = rng.random(listed.size) < 0.3
+    occ, fresh = listed[~fresh_mask].astype(np.int64), listed[fresh_mask].astype(np.int64)
+    listing = np.array([occ.size, 0, rows * cols, fresh.size], dtype=np.int64)
+    assert _leaving_windows(grid, dcol, drow, gap, occ, fresh, listing).tolist() == want
 
 
 def _sources_master(rng: np.random.Generator, rows: int, cols: int, kind: str) -> np.ndarray:

@@ -9,14 +9,19 @@ covers the whole static map and recomputes only the window the last scan touched
 
 from __future__ import annotations
 
-import ctypes
+import copy
 import dataclasses
 import math
+import sys
 from collections.abc import Callable, Sequence
 from typing import NamedTuple, Protocol, TypeVar, runtime_checkable
 
 import numba as nb
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.cpython.unsafe.numbers import trailing_zeros
+from numba.extending import intrinsic
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ctxnav.nav.errors import ConfigError
@@ -298,6 +303,10 @@ class StaticLayer:
         """Copy the whole window again at the next update."""
         self._needs_full = True
 
+    def __deepcopy__(self, memo: dict[int, object]) -> StaticLayer:
+        """Copy the layer but share the map's costs, which nothing writes after ``__init__``."""
+        return _copy_sharing(self, memo, (self.costs,))
+
 
 class ObstacleLayer:
     """Lidar obstacles (costmap_2d ``ObstacleLayer``): clear along every beam, mark the returns, clear the footprint.
@@ -355,15 +364,24 @@ class ObstacleLayer:
         self._scratch = np.zeros(0, dtype=np.uint8)
         self._marked = np.zeros(0, dtype=np.uint8)
         self._log = np.zeros(0, dtype=np.int64)
+        # the last fast raytrace's listed cells (``_raytrace_scan_fast``'s occ, fresh, listing): the costs pass
+        # takes the grid's lethal cells from them instead of a scan of the grid. Valid while the grid gains
+        # nonzero cells only from that raytrace's marks (clearing keeps them a superset); a move, a new grid or
+        # the reference raytrace voids them (listing[1] = listing[2] = 0)
+        self._occ = np.zeros(0, dtype=np.int64)
+        self._fresh = np.zeros(0, dtype=np.int64)
+        self.listing = np.zeros(4, dtype=np.int64)
 
     def match_size(self, master: Costmap2D) -> None:
         """Allocate an empty grid of the master's size."""
         self._master = master
         self.grid = np.full(master.costs.shape, self.default_value, dtype=np.uint8)
+        self.listing[:] = 0
 
     def update_origin(self, master: Costmap2D, dcol: int, drow: int) -> None:
         """Shift the sensed cells so that they stay at their world positions; new cells start empty."""
         shift_grid(self.grid, dcol, drow, self.default_value)
+        self.listing[:] = 0
         self._pending = NO_BOUNDS
 
     def _start_changes(self) -> np.ndarray:
@@ -407,6 +425,7 @@ class ObstacleLayer:
         keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
         ranges = np.asarray(ranges, dtype=np.float64)
         if self.reference:
+            self.listing[:] = 0
             _raytrace_scan(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, math.cos(yaw),
                            math.sin(yaw), self._cos, self._sin, ranges, float(scan.range_min_m),
                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
@@ -418,13 +437,16 @@ class ObstacleLayer:
             self._scratch = np.zeros(self.grid.size, dtype=np.uint8)
             self._marked = np.zeros(self.grid.size, dtype=np.uint8)
             self._log = np.zeros(self.grid.size, dtype=np.int64)
+            self._occ = np.zeros(self.grid.size, dtype=np.int64)
+        if self._fresh.size != ranges.size:
+            self._fresh = np.zeros(ranges.size, dtype=np.int64)
         _raytrace_scan_fast(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
                             math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
                             float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
                             float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                             self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
                             *(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
-                            self.hidden_mask is not None)
+                            self.hidden_mask is not None, self._occ, self._fresh, self.listing)
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
         """Set FREE the cells under the footprint at the robot pose (costmap_2d ``setConvexPolygonCost``).
@@ -461,6 +483,7 @@ class ObstacleLayer:
         ex = int(math.floor((robot.x - half + reset_distance_m - master.origin_x) / res))
         ey = int(math.floor((robot.y - half + reset_distance_m - master.origin_y) / res))
         changed = self._start_changes()
+        self.listing[:] = 0  # the default value may be unknown (nonzero)
         _clear_outside_square(self.grid, sx, sy, ex, ey, self.default_value, changed)
         bounds = self._changes()
         self._pending = self._pending.union(bounds)
@@ -490,6 +513,7 @@ class ObstacleLayer:
     def reset(self) -> None:
         """Forget every sensed cell (the recovery behaviour "clear costmaps")."""
         self.grid.fill(self.default_value)
+        self.listing[:] = 0
 
 
 class InflationLayer:
@@ -623,10 +647,36 @@ class InflationLayer:
     def reset(self) -> None:
         """Nothing sensed to forget."""
 
+    def __deepcopy__(self, memo: dict[int, object]) -> InflationLayer:
+        """Copy the layer but share its map-sized arrays, which nothing writes after they are built.
+
+        (``set_static_sources`` builds them; ``_cover_window`` replaces the padded mask, never writes it.)
+        A mission copies its template costmaps every run: these are most of their bytes (tens of MB at 0.01 m).
+        """
+        return _copy_sharing(self, memo, (self._static_raw, self.static_base, self.static_base_t,
+                                          self._static_lethal, self._lethal_pad, self.kernel))
+
+
+_LayerT = TypeVar("_LayerT", StaticLayer, InflationLayer)
+
+
+def _copy_sharing(obj: _LayerT, memo: dict[int, object], shared: tuple[np.ndarray | None, ...]) -> _LayerT:
+    """Return a deep copy of a layer whose arrays ``shared`` are the same objects in the copy."""
+    for arr in shared:
+        if arr is not None:
+            memo.setdefault(id(arr), arr)
+    new = object.__new__(type(obj))
+    memo[id(obj)] = new
+    for key, value in vars(obj).items():
+        setattr(new, key, copy.deepcopy(value, memo))
+    return new
+
 
 _DUMMY = np.zeros((1, 1), dtype=np.uint8)
 _NO_HALF = np.full(1, -1, dtype=np.int64)  # the half widths of a costs pass without inflation
 _NO_CELLS = np.zeros(0, dtype=np.int64)  # no list of lethal cells (``_stamp_sources_shaped`` scans)
+_NO_LISTING = np.zeros(4, dtype=np.int64)  # no raytrace listing (``_listed_cells`` scans)
+_LITTLE_ENDIAN = sys.byteorder == "little"  # ``_occupied_cells`` reads a word's bytes lowest address first
 
 
 @nb.njit(cache=True)
@@ -642,6 +692,13 @@ def _leaving_runs(grid, col0, row0, col1, row1, along_rows, gap):
         for c in range(col0, col1):
             if grid[r, c] == 254:
                 hit[r - row0 if along_rows else c - col0] = True
+    return _hit_runs(hit, col0, row0, col1, row1, along_rows, gap)
+
+
+@nb.njit(cache=True)
+def _hit_runs(hit, col0, row0, col1, row1, along_rows, gap):
+    """Return ``_leaving_runs`` given which of the strip's rows (``along_rows``; else columns) hold a lethal cell."""
+    n = hit.size
     out = np.empty((n, 4), dtype=np.int64)
     k = 0
     lo = -1
@@ -700,20 +757,42 @@ def _entered_windows(rows, cols, dcol, drow):
 
 
 @nb.njit(cache=True)
-def _leaving_windows(grid, dcol, drow, gap):
+def _leaving_windows(grid, dcol, drow, gap, occ, fresh, listing):
     """Return the windows (k, 4) next to the lethal cells of ``grid`` that a move by (dcol, drow) cells drops.
 
     The runs of ``_leaving_runs`` along each edge the cells leave across, moved to the new cell
     coordinates and clamped to at least one cell inside the grid (``LayeredCostmap.move_origin``).
+    When the obstacle layer's raytrace listing (``occ``, ``fresh``, ``listing``: ``_raytrace_scan_fast``)
+    spans the whole grid, each strip's lethal cells are found among its cells instead of a scan of the strips.
     """
     rows, cols = grid.shape
     strips = _entered_windows(rows, cols, -dcol, -drow)
-    n = 0
     parts = [np.empty((0, 4), dtype=np.int64) for _ in range(strips.shape[0])]
-    for i in range(strips.shape[0]):
-        c0, r0, c1, r1 = strips[i, 0], strips[i, 1], strips[i, 2], strips[i, 3]
-        parts[i] = _leaving_runs(grid, c0, r0, c1, r1, c1 - c0 < cols, gap)
-        n += parts[i].shape[0]
+    if listing[1] == 0 and listing[2] == rows * cols and rows * cols > 0:
+        flat = grid.reshape(-1)
+        hits = np.zeros((strips.shape[0], max(rows, cols)), dtype=np.bool_)
+        for src in range(2):
+            cells = occ if src == 0 else fresh
+            for k in range(listing[0] if src == 0 else listing[3]):
+                i = cells[k]
+                if flat[i] != 254:
+                    continue
+                r = i // cols
+                c = i - r * cols
+                for s in range(strips.shape[0]):
+                    if strips[s, 0] <= c < strips[s, 2] and strips[s, 1] <= r < strips[s, 3]:
+                        hits[s, r - strips[s, 1] if strips[s, 2] - strips[s, 0] < cols else c - strips[s, 0]] = True
+        for s in range(strips.shape[0]):
+            c0, r0, c1, r1 = strips[s, 0], strips[s, 1], strips[s, 2], strips[s, 3]
+            along = c1 - c0 < cols
+            parts[s] = _hit_runs(hits[s, :r1 - r0 if along else c1 - c0], c0, r0, c1, r1, along, gap)
+    else:
+        for i in range(strips.shape[0]):
+            c0, r0, c1, r1 = strips[i, 0], strips[i, 1], strips[i, 2], strips[i, 3]
+            parts[i] = _leaving_runs(grid, c0, r0, c1, r1, c1 - c0 < cols, gap)
+    n = 0
+    for part in parts:
+        n += part.shape[0]
     out = np.empty((n, 4), dtype=np.int64)
     k = 0
     for part in parts:
@@ -832,7 +911,7 @@ def _merge_windows(boxes, size_x, size_y, margin):
 def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_off_c, s_outside, has_obstacle,
                 obstacle, has_inflation, kernel, radius, half, binary, static_raw, i_off_r, i_off_c, lethal_mask,
                 l_off_r, l_off_c, use_static, inflate_unknown, scratch, listed, cells, fused, static_base,
-                static_base_t):
+                static_base_t, occ, fresh, listing):
     """Recompute master windows from the static, obstacle and inflation layers (``LayeredCostmap``'s costs pass).
 
     ``listed``: the master's lethal cells that are not static sources are the obstacle layer's (no static
@@ -844,13 +923,14 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     and their precomputed inflation, ``InflationLayer.static_base``, at the inflation's offset; zero without
     a static layer; ``static_base_t`` is its transpose) and the obstacle grid, and the sources are stamped
     into the master itself (a stamp adds no lethal cell, so the sources and their neighbours read the same).
+    ``occ``, ``fresh``, ``listing``: the obstacle layer's last raytrace listing (``_listed_cells``).
     """
     starts = np.empty(master.shape[0] + 1, dtype=np.int64)  # the list's row starts (``_row_starts``)
     if fused:
         for w in range(windows.shape[0]):
             _max_window(master, windows[w, 1], windows[w, 3], windows[w, 0], windows[w, 2], static_base,
                         static_base_t, i_off_r, i_off_c, has_static, obstacle, has_obstacle)
-        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
+        n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts, occ, fresh, listing)
         rows, cols = master.shape
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
@@ -870,7 +950,7 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
     if has_inflation:
         n_cells = -1
         if listed:
-            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts)
+            n_cells = _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts, occ, fresh, listing)
         for w in range(windows.shape[0]):
             c0, r0, c1, r1 = windows[w, 0], windows[w, 1], windows[w, 2], windows[w, 3]
             _inflate_window(master, r0, r1, c0, c1, kernel, radius, half, binary, static_raw, i_off_r, i_off_c,
@@ -879,10 +959,13 @@ def _costs_pass(master, windows, default, has_static, static_costs, s_off_r, s_o
 
 
 @nb.njit(cache=True)
-def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts):
+def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts, occ, fresh, listing):
     """List into ``cells`` the obstacle grid's lethal cells in the rows the windows' sources lie in; return how many.
 
-    ``starts`` (rows + 1) gets each row's first entry (``_row_starts``).
+    ``starts`` (rows + 1) gets each row's first entry (``_row_starts``). When those rows lie in the flat range
+    of the obstacle layer's last raytrace listing (``_raytrace_scan_fast``: ``occ``, ``fresh``, ``listing``),
+    the cells are that listing's (a superset: cells the scan or the footprint cleared since are listed too,
+    and ``_stamp_sources_shaped`` tests every listed cell) instead of a scan of the grid.
     """
     rows, cols = master.shape
     lo = rows
@@ -890,8 +973,41 @@ def _listed_cells(master, windows, radius, obstacle, has_obstacle, cells, starts
     for w in range(windows.shape[0]):
         lo = min(lo, max(windows[w, 1] - radius, 0))
         hi = max(hi, min(windows[w, 3] + radius, rows))
-    n = _lethal_cells(obstacle, lo * cols, hi * cols, cells) if has_obstacle and hi > lo else 0
+    n = 0
+    if has_obstacle and hi > lo:
+        if listing[1] < listing[2] and listing[1] <= lo * cols and hi * cols <= listing[2]:
+            n = _merged_cells(occ, listing[0], fresh, listing[3], lo * cols, hi * cols, cells)
+        else:
+            n = _lethal_cells(obstacle, lo * cols, hi * cols, cells)
     _row_starts(cells, n, cols, starts)
+    return n
+
+
+@nb.njit(cache=True)
+def _merged_cells(a, na, b, nb_, lo, hi, out):
+    """Write into ``out`` the union of the ascending a[:na] and b[:nb_] in [lo, hi), ascending; return how many."""
+    i = 0
+    j = 0
+    n = 0
+    while i < na and a[i] < lo:
+        i += 1
+    while j < nb_ and b[j] < lo:
+        j += 1
+    while i < na or j < nb_:
+        if j >= nb_ or (i < na and a[i] < b[j]):
+            v = a[i]
+            i += 1
+        elif i >= na or b[j] < a[i]:
+            v = b[j]
+            j += 1
+        else:
+            v = a[i]
+            i += 1
+            j += 1
+        if v >= hi:
+            break
+        out[n] = v
+        n += 1
     return n
 
 
@@ -933,18 +1049,24 @@ def _max_window(master, r0, r1, c0, c1, base, base_t, off_r, off_c, has_base, ob
     ca = min(max(c0, -off_c), c1)
     cb = max(min(c1, bcols - off_c), ca)
     for r in range(r0, r1):
-        mrow = master[r, c0:c1]
         br = r + off_r
-        if has_base and 0 <= br < brows:
-            _fill(master[r, c0:ca], 0)
-            _fill(master[r, cb:c1], 0)
-            _copy(master[r, ca:cb], base[br, ca + off_c:cb + off_c])
-        else:
-            _fill(mrow, 0)
-        if has_obstacle:
-            orow = obstacle[r, c0:c1]
-            for c in range(mrow.size):
-                mrow[c] = max(mrow[c], orow[c])
+        on = has_base and 0 <= br < brows
+        if not has_obstacle:
+            _fill(master[r, c0:c1], 0)
+            if on:
+                _copy(master[r, ca:cb], base[br, ca + off_c:cb + off_c])
+            continue
+        # the obstacle row where the base is 0 (off the map), their maximum on it: one pass per cell
+        if not on:
+            _copy(master[r, c0:c1], obstacle[r, c0:c1])
+            continue
+        _copy(master[r, c0:ca], obstacle[r, c0:ca])
+        _copy(master[r, cb:c1], obstacle[r, cb:c1])
+        mrow = master[r, ca:cb]
+        brow = base[br, ca + off_c:cb + off_c]
+        orow = obstacle[r, ca:cb]
+        for c in range(mrow.size):
+            mrow[c] = max(brow[c], orow[c])
 
 
 class LayeredCostmap:
@@ -1015,7 +1137,8 @@ class LayeredCostmap:
         """
         master = self.master
         # the cells next to where lethal obstacle cells leave, in the new cell coordinates
-        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1) for layer in self._obstacles]
+        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1, layer._occ, layer._fresh, layer.listing)
+                for layer in self._obstacles]
         master.origin_x = origin_x
         master.origin_y = origin_y
         pending = self._pending
@@ -1103,7 +1226,9 @@ class LayeredCostmap:
                     bool(inflation.inflate_unknown) if inflation else False,
                     inflation._scratch if inflation else dummy, listed, self._cells, fused,
                     inflation.static_base if fused and static is not None else dummy,
-                    inflation.static_base_t if fused and static is not None else dummy)
+                    inflation.static_base_t if fused and static is not None else dummy,
+                    obstacle._occ if obstacle else _NO_CELLS, obstacle._fresh if obstacle else _NO_CELLS,
+                    obstacle.listing if obstacle else _NO_LISTING)
         return True
 
     def _generic_pass(self, windows: list[CellBounds]) -> None:
@@ -1779,7 +1904,8 @@ def _beam_clears(c, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0, k
 @nb.njit(cache=True)
 def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
                         angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
-                        keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden):
+                        keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden, occ,
+                        fresh, listing):
     """Give exactly ``_raytrace_scan``'s grid, visiting only the occupied cells instead of every beam cell.
 
     A cell is cleared when it is on some valid beam's line (clearing only sets cells free and precedes all
@@ -1791,9 +1917,15 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
     whatever this layer holds).
     A lethal cell that a return of this scan marks is not tested (it ends lethal either way); ``marked`` is a
     zero flat uint8 workspace of the grid's size, left zero.
+    ``listing`` (int64, 4) gets (n_occ, lo, hi, n_fresh): ``occ[:n_occ]`` are the flat indices in [lo, hi) of
+    the cells nonzero before the scan (``occ`` has the grid's size), ``fresh[:n_fresh]`` (``fresh`` has a
+    cell per beam) those this scan set lethal, ascending; lo = hi = 0 when the listed cells are not a flat
+    range (the sensor's reach spans part of the rows). Their union holds every nonzero cell in [lo, hi) after
+    the scan (``_listed_cells``).
     """
     rows, cols = grid.shape
     n = ranges.size
+    listing[:] = 0
     inside = sx >= origin_x and sy >= origin_y and sx < origin_x + cols * res and sy < origin_y + rows * res
     flat = grid.reshape(-1)
     count = 0
@@ -1823,12 +1955,15 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         words = flat[:flat.size - flat.size % 8].view(np.uint64)
         m = 0
         if c_lo == 0 and c_hi == cols:
-            m = _occupied_cells(flat, words, r_lo * cols, r_hi * cols, False, log, 0)
+            m = _occupied_cells(flat, words, r_lo * cols, r_hi * cols, False, occ, 0)
+            listing[0] = m
+            listing[1] = r_lo * cols
+            listing[2] = r_hi * cols
         else:
             for r in range(r_lo, r_hi):
-                m = _occupied_cells(flat, words, r * cols + c_lo, r * cols + c_hi, False, log, m)
+                m = _occupied_cells(flat, words, r * cols + c_lo, r * cols + c_hi, False, occ, m)
         for j in range(m):
-            idx = log[j]
+            idx = occ[j]
             v = flat[idx]
             if v == 254 and marked[idx] != 0:
                 continue
@@ -1839,6 +1974,7 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
                 log[count] = idx
                 count += 1
                 flat[idx] = 0
+    n_fresh = 0
     for i in range(n):
         idx = marks[i]
         if idx < 0:
@@ -1848,6 +1984,8 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         x1 = idx - y1 * cols
         if grid[y1, x1] != 254:
             grid[y1, x1] = 254
+            fresh[n_fresh] = idx
+            n_fresh += 1
             if scratch[idx] != 254 and not (use_hidden and hidden[y1 + h_off_r, x1 + h_off_c] != 0):
                 _note(changed, idx, cols)
     for j in range(count):
@@ -1856,6 +1994,8 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         if flat[idx] != scratch[idx] and not (use_hidden and hidden[r + h_off_r, idx - r * cols + h_off_c] != 0):
             _note(changed, idx, cols)
         scratch[idx] = 0
+    fresh[:n_fresh] = np.sort(fresh[:n_fresh])
+    listing[3] = n_fresh
 
 
 @nb.njit(cache=True)
@@ -1946,31 +2086,53 @@ def _copy(dst, src):
 
 def shift_grid(grid: np.ndarray, dcol: int, drow: int, fill: int) -> None:
     """Move contents in place so that new[r, c] = old[r + drow, c + dcol]; uncovered cells get ``fill``."""
-    rows, cols = grid.shape
-    if abs(dcol) >= cols or abs(drow) >= rows:
-        grid.fill(fill)
-        return
     if not grid.flags.c_contiguous:
         raise ValueError("shift_grid needs a C-contiguous grid")
-    # one flat copy moves every row; the cells that wrapped across a row end are refilled
+    _shift(grid, dcol, drow, fill)
+
+
+@nb.njit(cache=True)
+def _shift(grid, dcol, drow, fill):
+    """``shift_grid`` of a C-contiguous grid in one compiled call: one flat move, then the uncovered cells refilled."""
+    rows, cols = grid.shape
+    if abs(dcol) >= cols or abs(drow) >= rows:
+        grid.reshape(-1)[:] = fill
+        return
+    # one flat move shifts every row; the cells that wrapped across a row end are refilled
     k = drow * cols + dcol
     if k != 0:
-        _move_flat(grid, k)
+        _move_flat(grid.reshape(-1), k)
     _fill_entered(grid, dcol, drow, fill)
 
 
-def _move_flat(grid: np.ndarray, k: int) -> None:
-    """Set new[i] = old[i + k] in place over a C-contiguous array read flat, with one memmove (|k| < size).
+@intrinsic
+def _memmove_cells(typingctx, arr, dst, src, count):
+    """memmove ``count`` cells of a C-contiguous 1-D array from index ``src`` to index ``dst`` (a compiled call)."""
+    sig = types.void(arr, types.intp, types.intp, types.intp)
 
-    numpy copies an overlapping source to a temporary first: a fresh grid-sized buffer every shift.
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        item = context.get_abi_sizeof(context.get_data_type(signature.args[0].dtype))
+        dst_ptr = builder.gep(ary.data, [args[1]])
+        src_ptr = builder.gep(ary.data, [args[2]])
+        cgutils.raw_memmove(builder, dst_ptr, src_ptr, args[3], item)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@nb.njit(cache=True)
+def _move_flat(flat, k):
+    """Set new[i] = old[i + k] in place over a C-contiguous 1-D array, with one memmove (0 < |k| < size).
+
+    A numpy (or numba) slice assignment copies an overlapping source to a fresh temporary of the whole size
+    first; a memmove called through ctypes costs a few µs of Python per move.
     """
-    base = grid.ctypes.data
-    size = grid.itemsize
-    n = grid.size
+    n = flat.size
     if k > 0:
-        ctypes.memmove(base, base + k * size, (n - k) * size)
+        _memmove_cells(flat, 0, k, n - k)
     else:
-        ctypes.memmove(base - k * size, base, (n + k) * size)
+        _memmove_cells(flat, -k, 0, n + k)
 
 
 @nb.njit(cache=True)
@@ -2334,7 +2496,8 @@ def _occupied_cells(flat, words, lo, hi, lethal_only, out, n):
     cells of a grid read flat; return the new count.
 
     ``words`` is ``flat``'s whole 8-byte words. An obstacle grid's occupied cells are few: it is read 64 bytes
-    at a time and a block of zeros skipped, then a word at a time, the last bytes one by one.
+    at a time and a block of zeros skipped, then a word at a time (its nonzero bytes found by their trailing
+    zero bits), the last bytes one by one.
     """
     w = lo // 8
     w_hi = min(hi // 8, words.size)
@@ -2348,11 +2511,22 @@ def _occupied_cells(flat, words, lo, hi, lethal_only, out, n):
         else:
             k = 1
         for j in range(w, w + k):
-            if words[j] == 0:
+            x = words[j]
+            if not _LITTLE_ENDIAN:
+                if x == 0:
+                    continue
+                for i in range(max(8 * j, lo), 8 * j + 8):
+                    v = flat[i]
+                    if v == 254 if lethal_only else v != 0:
+                        out[n] = i
+                        n += 1
                 continue
-            for i in range(max(8 * j, lo), 8 * j + 8):
-                v = flat[i]
-                if v == 254 if lethal_only else v != 0:
+            # the word's nonzero bytes, lowest first (little-endian: byte t is cell 8j + t), and nothing else
+            while x != 0:
+                t = np.int64(trailing_zeros(x)) >> 3
+                x &= ~(np.uint64(255) << np.uint64(8 * t))
+                i = 8 * j + t
+                if i >= lo and (not lethal_only or flat[i] == 254):
                     out[n] = i
                     n += 1
         w += k
