@@ -128,6 +128,19 @@ def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat:
 
 
 @numba.njit(cache=True)
+def _outline_point(j: int, n: int, hint: int) -> int:
+    """Return the j-th rollout point the outline pass costs: 0, then ``hint`` (if > 0), then the rest from the end."""
+    if j == 0:
+        return 0
+    if hint <= 0:
+        return n - j
+    if j == 1:
+        return hint
+    i = n - j + 1
+    return i - 1 if i <= hint else i
+
+
+@numba.njit(cache=True)
 def _points_reachable(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
                       cells: np.ndarray, n: int) -> bool:
     """Return whether no point of a trajectory is an obstacle or unreachable in a map (its end known reachable).
@@ -332,6 +345,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     front_box = np.zeros(3, dtype=np.int64)
     best = -1
     best_cost = np.inf
+    # the rollout point whose outline last rejected a sample (0: none yet)
+    reject_hint = 0
     for oi in range(m):
         k = order[oi]
         if not alive[k]:
@@ -393,15 +408,19 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                     worst = f
             if not rejected and best >= 0 and occ * worst + cheap > best_cost + _SLACK * (1.0 + best_cost):
                 loses = True
-            # every rollout starts at the current pose: its footprint is costed once, first; the other points
-            # are scanned from the end, where a trajectory usually meets what rejects it (the max and any
-            # rejection do not depend on the order)
+            # every rollout starts at the current pose: its footprint is costed once, first; then the point
+            # whose outline rejected the last rejected sample (neighbouring samples meet the same obstacle
+            # after as many steps: beside a shelf at 0.01 m whole cycles are rejected there), then the others
+            # from the end, where a trajectory usually meets what rejects it (the max and any rejection do
+            # not depend on the order)
+            hint = reject_hint if reject_hint < n else 0
             for j in range(n if not (rejected or loses) else 0):
-                i = 0 if j == 0 else n - j
+                i = _outline_point(j, n, hint)
                 # the start pose's cost is known; elsewhere footprint_cost from the vertex cells of the pass above
                 f = start_cost if i == 0 and scale == 1.0 else outline_cost(costs, vcells[i], flat[cells[k, i]])
                 if f < 0:
                     rejected = True
+                    reject_hint = i
                     break
                 if f > worst:
                     worst = f
