@@ -128,6 +128,22 @@ def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat:
 
 
 @numba.njit(cache=True)
+def _wave_floor(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, idx: int, manhattan: int) -> int:
+    """Return a lower bound of a cell's map value from the wave's state without growing it.
+
+    A touched cell's value is final; an untouched one lies beyond the wave's front (the BFS has touched every
+    cell as near as the next cell it expands, whose neighbours are one farther), and never nearer than its
+    Manhattan distance to the target.
+    """
+    v = dist[idx]
+    if v != UNSET:
+        return v
+    if ht[0] < ht[1]:
+        return max(manhattan, dist[queue[ht[0]]] + 1)
+    return manhattan
+
+
+@numba.njit(cache=True)
 def _outline_point(j: int, n: int, hint: int) -> int:
     """Return the j-th rollout point the outline pass costs: 0, then ``hint`` (if > 0), then the rest from the end."""
     if j == 0:
@@ -252,6 +268,11 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     nose_cell = np.full(m, -1, dtype=np.int64)
     bound = np.full(m, np.inf)
     obs_lb = np.zeros(m)
+    # the bound's map terms: path and alignment (scaled), the Manhattan distances to the goal and front targets
+    lb_path = np.zeros(m)
+    lb_nose = np.zeros(m)
+    goal_man = np.zeros(m, dtype=np.int64)
+    front_man = np.zeros(m, dtype=np.int64)
     check_map = occ != 0.0 or pdist != 0.0 or gdist != 0.0
     check_nose = gdist != 0.0 or align != 0.0
     # every rollout starts at the current pose, so its footprint cost (unscaled) is a point of every unscaled
@@ -320,17 +341,21 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             ecol = e % nx
             erow = e // nx
             if pdist != 0.0:
-                lb += pdist * _manhattan_min_sorted(ecol, erow, sorted_cols, sorted_rows)
+                lb_path[k] = pdist * _manhattan_min_sorted(ecol, erow, sorted_cols, sorted_rows)
+                lb += lb_path[k]
             if gdist != 0.0 and goal_cell >= 0:
-                lb += gdist * float(abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow))
+                goal_man[k] = abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow)
+                lb += gdist * float(goal_man[k])
         if check_nose:
             ncol, nrow = world_to_map(px[k, n - 1] + fpd * pcos[k, n - 1], py[k, n - 1] + fpd * psin[k, n - 1],
                                       ox, oy, res, nx, ny)
             nose_cell[k] = nrow * nx + ncol
             if align != 0.0:
-                lb += align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
+                lb_nose[k] = align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
+                lb += lb_nose[k]
             if gdist != 0.0 and front_cell >= 0:
-                lb += gdist * float(abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow))
+                front_man[k] = abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow)
+                lb += gdist * float(front_man[k])
         bound[k] = lb
 
     # --- exact scores in order of increasing bound
@@ -353,9 +378,18 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             break  # dead samples sort last (bound inf)
         if best >= 0 and bound[k] > best_cost + _SLACK * (1.0 + best_cost):
             break
-        diag[D_SCORED] += 1
         n = steps[k]
         e = cells[k, n - 1]
+        slack = _SLACK * (1.0 + best_cost)
+        # the goal waves grown for the samples scored so far raise the bound of the others: a sample whose
+        # goal or front cell the wave has not touched lies farther than the wave's front (no wave grows for it)
+        fixed = occ * obs_lb[k] + twirl * abs(sw[k]) + lb_path[k] + lb_nose[k]
+        goal_lb = _wave_floor(goal_d, goal_q, goal_ht, e, goal_man[k]) if gdist != 0.0 and goal_cell >= 0 else 0
+        front_lb = (_wave_floor(front_d, front_q, front_ht, nose_cell[k], front_man[k])
+                    if gdist != 0.0 and front_cell >= 0 else 0)
+        if best >= 0 and fixed + gdist * float(goal_lb) + gdist * float(front_lb) > best_cost + slack:
+            continue
+        diag[D_SCORED] += 1
         gf = 0.0
         al = 0.0
         pa = 0.0
@@ -371,6 +405,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             if pa >= obstacle:
                 diag[D_REJECTED] += 1
                 continue
+        if best >= 0 and (gdist * gf + align * al + pdist * pa + gdist * float(goal_lb) + twirl * abs(sw[k])
+                          + occ * obs_lb[k]) > best_cost + slack:
+            continue
         if gdist != 0.0:
             value, goal_reach = _one_target_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows, ends,
                                                   alive, goal_reach, goal_box)
