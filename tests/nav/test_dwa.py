@@ -14,6 +14,7 @@ from ctxnav.nav.configs import load_configurations, planner_config
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.nav.dwa import DWAParams, DWAPlanner
 from ctxnav.nav.dwa.critics import (
+    SEARCH_STATE,
     UNSET,
     CriticParams,
     _blocked,
@@ -27,7 +28,12 @@ from ctxnav.nav.dwa.critics import (
     map_value,
     monotone_reach,
     new_map,
+    new_search,
     outline_cost,
+    search_floor,
+    search_value,
+    settle,
+    start_search,
     vertex_cost,
     vertex_cost_at,
 )
@@ -40,7 +46,14 @@ from ctxnav.nav.dwa.generator import (
     velocity_samples,
 )
 from ctxnav.nav.dwa.planner import _transformed_span
-from ctxnav.nav.dwa.scorer import CODE_ALL_REJECTED, CODE_OK, _manhattan_min, _manhattan_min_sorted
+from ctxnav.nav.dwa.scorer import (
+    CODE_ALL_REJECTED,
+    CODE_OK,
+    _manhattan_min,
+    _manhattan_min_sorted,
+    _outline_point,
+    _wave_floor,
+)
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
@@ -542,3 +555,75 @@ def test_sorted_manhattan_bound_is_the_plain_minimum(seeds, col, row) -> None:
     rows = np.array([r for _, r in seeds], dtype=np.int64)
     order = np.argsort(cols, kind="mergesort")
     assert _manhattan_min_sorted(col, row, cols[order], rows[order]) == _manhattan_min(col, row, cols, rows)
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10**6), ny=st.integers(1, 30), nx=st.integers(1, 30),
+       blocked=st.sampled_from([0.0, 0.1, 0.3, 0.5]), n_queries=st.integers(0, 8), budget=st.integers(1, 60))
+def test_one_target_search_values_and_floors_are_the_full_bfs(seed, ny, nx, blocked, n_queries, budget) -> None:
+    """The A* search answers every free cell with MapGrid's BFS value, its floors never exceed a cell's value.
+
+    Queries inside and outside the heuristic box, in random order, on a workspace reused by later searches
+    (older stamps read as unvisited); a search past its budget answers -1 and floors 0 from then on.
+    """
+    costs = _grid(seed, ny, nx, blocked)
+    flat = costs.ravel()
+    size = nx * ny
+    rng = np.random.default_rng(seed + 2)
+    search = new_search(size)
+    search[0, size] = 300  # the last search's number, and stale stamps of earlier searches
+    search[0, :size] = rng.integers(0, 301 << 32, size)
+    state = np.zeros(SEARCH_STATE, dtype=np.int64)
+    for _ in range(3):
+        target = int(rng.integers(size))
+        ref = bfs_map(costs, [(target % nx, target // nx)])
+        queries = rng.integers(-1, size, max(n_queries, 1)).astype(np.int64)
+        alive = rng.random(queries.shape[0]) < 0.8
+        limit = min(budget if seed % 2 else size, size // 4)
+        start_search(search, state, nx, target, queries, alive, limit)
+        for idx in rng.permutation(size):
+            for cell in rng.integers(0, size, 3):
+                assert search_floor(search, state, nx, int(cell)) <= ref[cell // nx, cell % nx]
+            if _blocked(flat[idx]) and idx != target:
+                continue
+            v = search_value(search, state, flat, nx, ny, int(idx))
+            if v < 0:
+                assert state[5] > limit
+                assert search_floor(search, state, nx, int(idx)) == 0
+                break
+            assert v == ref[idx // nx, idx % nx], (idx, v)
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10**6), ny=st.integers(1, 30), nx=st.integers(1, 30),
+       blocked=st.sampled_from([0.0, 0.1, 0.3]), steps=st.integers(0, 400))
+def test_wave_floor_never_exceeds_the_bfs_value(seed, ny, nx, blocked, steps) -> None:
+    """A partly grown one-target wave bounds every cell's value from below (exact where touched)."""
+    costs = _grid(seed, ny, nx, blocked)
+    flat = costs.ravel()
+    rng = np.random.default_rng(seed + 3)
+    dist, queue, ht = new_map(nx * ny)
+    target = int(rng.integers(nx * ny))
+    dist[target] = 0
+    queue[0] = target
+    ht[1] = 1
+    ref = bfs_map(costs, [(target % nx, target // nx)])
+    for stop in rng.permutation(nx * ny)[: min(steps, nx * ny) // 20 + 1]:
+        settle(dist, queue, ht, flat, nx, ny, int(stop))
+        for idx in range(nx * ny):
+            manhattan = abs(idx % nx - target % nx) + abs(idx // nx - target // nx)
+            floor = _wave_floor(dist, queue, ht, idx, manhattan)
+            assert floor <= ref[idx // nx, idx % nx], (idx, floor)
+            if dist[idx] != UNSET:
+                assert floor == ref[idx // nx, idx % nx]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 30])
+def test_outline_order_is_a_permutation_starting_at_the_start_pose(n) -> None:
+    """The outline pass visits every rollout point once: the start pose, the hint, then the rest from the end."""
+    for hint in range(n):
+        order = [_outline_point(j, n, hint) for j in range(n)]
+        assert sorted(order) == list(range(n))
+        assert order[0] == 0
+        rest = [i for i in range(n - 1, 0, -1) if i != hint]
+        assert order[1:] == ([hint] if hint else []) + rest

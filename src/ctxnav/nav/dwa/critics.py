@@ -28,8 +28,8 @@ import numba
 import numpy as np
 
 __all__ = ["CriticParams", "adjusted_plan", "exact_value_reach", "footprint_cost", "line_cost", "map_value",
-           "monotone_reach", "new_map", "outline_cost", "seed_local_goal", "seed_plan", "settle", "vertex_cost",
-           "vertex_cost_at"]
+           "monotone_reach", "new_map", "new_search", "outline_cost", "search_floor", "search_value",
+           "seed_local_goal", "seed_plan", "settle", "start_search", "vertex_cost", "vertex_cost_at"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -574,6 +574,225 @@ def exact_value_reach(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat:
     if reach[row - r_lo, col - c_lo]:
         return abs(sc - col) + abs(sr - row)
     return settle(dist, queue, ht, flat, nx, ny, idx)
+
+
+# a one-target search's state: [search number (0: not started), current estimate, cells on the three stacks,
+# expansions, expansion budget, status (0 running, 1 exhausted, 2 over budget), heuristic box c_lo, c_hi, r_lo, r_hi]
+SEARCH_STATE = 14
+
+
+@numba.njit(cache=True)
+def new_search(size: int) -> np.ndarray:
+    """Return the workspace of :func:`search_value` on a map of ``size`` cells (int64, 4 × (size + 1)).
+
+    Row 0: each cell's search stamp and distance (``search << 32 | distance << 1 | expanded``; a stamp of an
+    older search reads as unvisited, so nothing is cleared between searches), then the last search's number;
+    rows 1-3: the stacks of open cells by estimate modulo 3.
+    """
+    return np.zeros((4, size + 1), dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _box_h(col: int, row: int, state: np.ndarray) -> int:
+    """Return the Manhattan distance from a cell to the search's heuristic box (0 inside)."""
+    hx = state[10] - col if col < state[10] else (col - state[11] if col > state[11] else 0)
+    hy = state[12] - row if row < state[12] else (row - state[13] if row > state[13] else 0)
+    return hx + hy
+
+
+@numba.njit(cache=True)
+def _query_box(queries: np.ndarray, alive: np.ndarray, nx: int) -> tuple[int, int, int, int]:
+    """Return (c_lo, c_hi, r_lo, r_hi) of the alive query cells."""
+    c_lo = r_lo = 1 << 60
+    c_hi = r_hi = -1
+    for k in range(queries.shape[0]):
+        q = queries[k]
+        if alive[k] and q >= 0:
+            c_lo = min(c_lo, q % nx)
+            c_hi = max(c_hi, q % nx)
+            r_lo = min(r_lo, q // nx)
+            r_hi = max(r_hi, q // nx)
+    return c_lo, c_hi, r_lo, r_hi
+
+
+@numba.njit(cache=True)
+def start_search(search: np.ndarray, state: np.ndarray, nx: int, target: int, queries: np.ndarray,
+                 alive: np.ndarray, budget: int) -> None:
+    """Start a one-target search from ``target`` towards the box of the alive ``queries`` (cells, -1 none).
+
+    ``budget`` (expansions, at most cells / 4 so that the stacks fit: at most four pushes per expansion) ends
+    the search (status 2); the caller falls back to the wave.
+    """
+    keys = search[0]
+    size = search.shape[1] - 1
+    epoch = keys[size] + 1
+    if epoch >= 1 << 30:
+        keys[:] = 0
+        epoch = 1
+    keys[size] = epoch
+    state[:] = 0
+    state[0] = epoch
+    c_lo, c_hi, r_lo, r_hi = _query_box(queries, alive, nx)
+    if c_hi < 0:
+        c_lo = c_hi = target % nx
+        r_lo = r_hi = target // nx
+    state[10] = c_lo
+    state[11] = c_hi
+    state[12] = r_lo
+    state[13] = r_hi
+    f = _box_h(target % nx, target // nx, state)
+    state[1] = f
+    keys[target] = epoch << 32
+    search[1 + f % 3, 0] = target
+    state[2 + f % 3] = 1
+    state[6] = budget
+
+
+@numba.njit(cache=True)
+def search_value(search: np.ndarray, state: np.ndarray, flat: np.ndarray, nx: int, ny: int, idx: int) -> int:
+    """Return the one-target wave's value of a free cell of the query box; -1 once the search is over budget.
+
+    The wave's value of a free cell is its 4-connected distance from the target through free cells (the
+    target is expanded whatever its cost), or ``unreachable`` (cells + 1) without such a path. The search is
+    A* from the target with the Manhattan distance to the box of the cycle's query cells (consistent, so an
+    expanded cell's distance is final and cells are expanded in order of distance plus estimate): it expands
+    what the wave would only where that sum stays below the cells' distances, and resumes where it stopped
+    for the next query. A step changes the estimate by -1, 0 or 1, so three stacks (by the sum modulo 3) hold
+    the open cells.
+    """
+    size = nx * ny
+    keys = search[0]
+    epoch = state[0]
+    tag = epoch << 32
+    key = keys[idx]
+    if key >> 32 == epoch and key & 1:
+        return (key & 0xFFFFFFFF) >> 1
+    if state[7] == 1:
+        return size + 1
+    if state[7] == 2:
+        return -1
+    # the current estimate f, its stack b = f mod 3 and the three stacks' sizes, in locals while the search runs
+    f = state[1]
+    b = f % 3
+    n0 = state[2]
+    n1 = state[3]
+    n2 = state[4]
+    expanded = state[5]
+    budget = state[6]
+    c_lo = state[10]
+    c_hi = state[11]
+    r_lo = state[12]
+    r_hi = state[13]
+    inv_nx = 1.0 / nx
+    found = -1
+    while found < 0:
+        n = n0 if b == 0 else (n1 if b == 1 else n2)
+        if n == 0:
+            if n0 + n1 + n2 == 0:
+                state[7] = 1
+                found = size + 1
+                break
+            f += 1
+            b = 0 if b == 2 else b + 1
+            continue
+        n -= 1
+        if b == 0:
+            n0 = n
+        elif b == 1:
+            n1 = n
+        else:
+            n2 = n
+        c = search[1 + b, n]
+        key = keys[c]
+        if key & 1:
+            continue  # expanded already (a stale entry of a cell that got nearer while open)
+        keys[c] = key | 1
+        expanded += 1
+        if expanded > budget:
+            state[7] = 2
+            break
+        gc = (key & 0xFFFFFFFF) >> 1
+        d = gc + 1
+        # the row without an integer division: the float quotient is off by at most one
+        row = int(c * inv_nx)
+        col = c - row * nx
+        if col < 0:
+            col += nx
+            row -= 1
+        elif col >= nx:
+            col -= nx
+            row += 1
+        # the estimate's parts along the row and the column; a step changes one of them by -1, 0 or 1
+        hx = c_lo - col if col < c_lo else (col - c_hi if col > c_hi else 0)
+        hy = r_lo - row if row < r_lo else (row - r_hi if row > r_hi else 0)
+        for k in range(4):
+            if k == 0:
+                if col == 0:
+                    continue
+                nb = c - 1
+                h = hy + (c_lo - col + 1 if col - 1 < c_lo else (col - 1 - c_hi if col - 1 > c_hi else 0))
+            elif k == 1:
+                if col == nx - 1:
+                    continue
+                nb = c + 1
+                h = hy + (c_lo - col - 1 if col + 1 < c_lo else (col + 1 - c_hi if col + 1 > c_hi else 0))
+            elif k == 2:
+                if row == 0:
+                    continue
+                nb = c - nx
+                h = hx + (r_lo - row + 1 if row - 1 < r_lo else (row - 1 - r_hi if row - 1 > r_hi else 0))
+            else:
+                if row == ny - 1:
+                    continue
+                nb = c + nx
+                h = hx + (r_lo - row - 1 if row + 1 < r_lo else (row + 1 - r_hi if row + 1 > r_hi else 0))
+            if _blocked(flat[nb]):
+                continue
+            old = keys[nb]
+            # a cell of this search: an expanded one is final, an open one only gets nearer
+            if old >> 32 == epoch and (old & 1 or (old & 0xFFFFFFFF) >> 1 <= d):
+                continue
+            keys[nb] = tag | (d << 1)
+            # its estimate is f, f + 1 or f + 2 (consistent): the stack that many after b
+            bb = b + (d + h - f)
+            if bb >= 3:
+                bb -= 3
+            if bb == 0:
+                search[1, n0] = nb
+                n0 += 1
+            elif bb == 1:
+                search[2, n1] = nb
+                n1 += 1
+            else:
+                search[3, n2] = nb
+                n2 += 1
+        if c == idx:
+            found = gc
+    state[1] = f
+    state[2] = n0
+    state[3] = n1
+    state[4] = n2
+    state[5] = expanded
+    return found
+
+
+@numba.njit(cache=True)
+def search_floor(search: np.ndarray, state: np.ndarray, nx: int, idx: int) -> int:
+    """Return a lower bound of a cell's one-target map value from the search so far (0 before it starts).
+
+    Every cell whose distance plus estimate is below the current estimate is expanded, so an unexpanded
+    cell's distance is at least the current estimate minus its own; after an exhausted search it is
+    unreachable or blocked (at least the obstacle value, cells).
+    """
+    epoch = state[0]
+    if epoch == 0 or state[7] == 2:
+        return 0
+    key = search[0, idx]
+    if key >> 32 == epoch and key & 1:
+        return (key & 0xFFFFFFFF) >> 1
+    if state[7] == 1:
+        return search.shape[1] - 1
+    return max(0, state[1] - _box_h(idx % nx, idx // nx, state))
 
 
 @numba.njit(cache=True)

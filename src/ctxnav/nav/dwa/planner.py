@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ctxnav.nav.costmap import Costmap2D
-from ctxnav.nav.dwa.critics import CriticParams, OscillationFlags, new_map
+from ctxnav.nav.dwa.critics import CriticParams, OscillationFlags, new_map, new_search
 from ctxnav.nav.dwa.generator import GeneratorParams
 from ctxnav.nav.dwa.scorer import (
     CODE_NO_SAMPLES,
@@ -292,7 +292,7 @@ class DWAPlanner:
         costs = local_costmap_costs(costmap)
         size = costs.shape[0] * costs.shape[1]
         if self._workspace is None or self._ws_size != size:
-            self._workspace = new_map(size) + new_map(size) + new_map(size)
+            self._workspace = new_map(size) + new_map(size) + new_map(size) + (new_search(size), new_search(size))
             self._ws_size = size
         # plain tuples: numba types them in its compiled fast path, named tuples field by field in Python
         if self._cp_plain[0] != costmap.resolution:

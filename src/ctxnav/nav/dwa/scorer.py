@@ -18,14 +18,15 @@ import numba
 import numpy as np
 
 from ctxnav.nav.dwa.critics import (
+    SEARCH_STATE,
     UNSET,
     CriticParams,
     OscillationFlags,
     _blocked,
+    _monotone_path,
     adjusted_plan,
     clear_map,
     exact_value,
-    exact_value_reach,
     footprint_cost,
     footprint_scale,
     free_link,
@@ -34,8 +35,12 @@ from ctxnav.nav.dwa.critics import (
     monotone_reach,
     oscillation_rejects,
     outline_cost,
+    search_floor,
+    search_value,
     seed_local_goal,
     seed_plan,
+    settle,
+    start_search,
     vertex_cost_at,
     world_to_map,
 )
@@ -56,6 +61,8 @@ _SLACK = 1e-9
 # staircase scans a one-target map answers one by one before it builds its reach table over every alive
 # sample's cell: a cycle that scores a few samples pays what it did, one that scores many reads the table
 _SCANS_BEFORE_TABLE = 3
+# expansions of a cycle's one-target search before the wave takes over (the waves it replaces settle 17-37k cells)
+_SEARCH_BUDGET = 40000
 
 
 @numba.njit(cache=True)
@@ -97,34 +104,63 @@ def _manhattan_min_sorted(col: int, row: int, cols: np.ndarray, rows: np.ndarray
 @numba.njit(cache=True)
 def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
                       idx: int, tcols: np.ndarray, trows: np.ndarray, queries: np.ndarray, alive: np.ndarray,
-                      reach: np.ndarray, box: np.ndarray) -> tuple[int, np.ndarray]:
+                      reach: np.ndarray, box: np.ndarray, state: np.ndarray,
+                      search: np.ndarray) -> tuple[int, np.ndarray]:
     """Return (exact_value of a cell, the reach table) for the goal or goal_front map (at most one target).
 
     The first few cells that need a staircase scan get one each; then one table from the target over the
-    box of every alive sample's query cell (``queries``) answers the rest (the same answers, one scan). ``box``
-    holds [row low, col low, scans so far]; an empty ``reach`` is not built yet.
+    box of every alive sample's query cell (``queries``) answers the rest (the same answers, one scan). A free
+    cell without a staircase gets its value from :func:`_far_value` (``state``: its search). ``box`` holds
+    [row low, col low, scans so far]; an empty ``reach`` is not built yet.
     """
     if tcols.shape[0] != 1 or dist[idx] != UNSET or _blocked(flat[idx]):
         return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
-    if box[2] < _SCANS_BEFORE_TABLE:
-        box[2] += 1
-        return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
     sc = tcols[0]
     sr = trows[0]
-    if reach.shape[0] == 0:
-        c_lo = c_hi = sc
-        r_lo = r_hi = sr
-        for k in range(queries.shape[0]):
-            q = queries[k]
-            if alive[k] and q >= 0:
-                c_lo = min(c_lo, q % nx)
-                c_hi = max(c_hi, q % nx)
-                r_lo = min(r_lo, q // nx)
-                r_hi = max(r_hi, q // nx)
-        reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
-        box[0] = r_lo
-        box[1] = c_lo
-    return exact_value_reach(dist, queue, ht, flat, nx, ny, idx, sc, sr, reach, box[0], box[1]), reach
+    if state[0] != 0:
+        # a staircase failed this cycle: the search, already drawn to the query cells, answers the next ones for
+        # a fraction of a scan over the rectangle between the target and the cell
+        return _far_value(dist, queue, ht, flat, nx, ny, idx, sr * nx + sc, queries, alive, state, search), reach
+    col = idx % nx
+    row = idx // nx
+    if box[2] < _SCANS_BEFORE_TABLE:
+        box[2] += 1
+        stair = _monotone_path(flat, nx, sc, sr, col, row)
+    else:
+        if reach.shape[0] == 0:
+            c_lo = c_hi = sc
+            r_lo = r_hi = sr
+            for k in range(queries.shape[0]):
+                q = queries[k]
+                if alive[k] and q >= 0:
+                    c_lo = min(c_lo, q % nx)
+                    c_hi = max(c_hi, q % nx)
+                    r_lo = min(r_lo, q // nx)
+                    r_hi = max(r_hi, q // nx)
+            reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
+            box[0] = r_lo
+            box[1] = c_lo
+        stair = reach[row - box[0], col - box[1]]
+    if stair:
+        return abs(sc - col) + abs(sr - row), reach
+    return _far_value(dist, queue, ht, flat, nx, ny, idx, sr * nx + sc, queries, alive, state, search), reach
+
+
+@numba.njit(cache=True)
+def _far_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int, idx: int,
+               target: int, queries: np.ndarray, alive: np.ndarray, state: np.ndarray, search: np.ndarray) -> int:
+    """Return the one-target map value of a free untouched cell that no staircase joins to the target.
+
+    Why: when a shelf blocks the staircase at 0.01 m the wave has to settle every cell nearer than the cell
+    (17-37k); the cycle's A* search towards the query cells (:func:`critics.search_value`, started here)
+    finds the same distances looking at a fraction of them. Past its budget, the wave.
+    """
+    if state[0] == 0:
+        start_search(search, state, nx, target, queries, alive, min(_SEARCH_BUDGET, (nx * ny) // 4))
+    v = search_value(search, state, flat, nx, ny, idx)
+    if v >= 0:
+        return v
+    return settle(dist, queue, ht, flat, nx, ny, idx)
 
 
 @numba.njit(cache=True)
@@ -184,12 +220,14 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
               yaw: float, v0: float, w0: float, gp: GeneratorParams, cp: CriticParams, flags: OscillationFlags,
               verts: np.ndarray, path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
               goal_q: np.ndarray, goal_ht: np.ndarray, front_d: np.ndarray, front_q: np.ndarray,
-              front_ht: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
+              front_ht: np.ndarray, goal_search: np.ndarray,
+              front_search: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
     """Run one cycle of DWAPlanner::findBestPath; return (code, v, ω, total cost, diagnostics).
 
     ``costs`` is the local costmap (uint8 [row, col]); ``plan_xy`` the transformed, pruned plan (N ≥ 1, 2) in
     the costmap's frame; ``verts`` the footprint (K, 2) about base_link; the three map workspaces (distances,
-    queue, [head, tail], each of cells × rows) are cleared here and left grown for the caller to reuse.
+    queue, [head, tail], each of cells × rows) are cleared here and left grown for the caller to reuse;
+    ``goal_search`` and ``front_search`` are :func:`critics.new_search` workspaces (kept between cycles).
     """
     diag = np.zeros(N_DIAG, dtype=np.int64)
     ny, nx = costs.shape
@@ -366,8 +404,10 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         ends[k] = cells[k, steps[k] - 1] if alive[k] else -1
     goal_reach = np.zeros((0, 0), dtype=np.bool_)
     goal_box = np.zeros(3, dtype=np.int64)
+    goal_state = np.zeros(SEARCH_STATE, dtype=np.int64)
     front_reach = np.zeros((0, 0), dtype=np.bool_)
     front_box = np.zeros(3, dtype=np.int64)
+    front_state = np.zeros(SEARCH_STATE, dtype=np.int64)
     best = -1
     best_cost = np.inf
     # the rollout point whose outline last rejected a sample (0: none yet)
@@ -384,9 +424,14 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         # the goal waves grown for the samples scored so far raise the bound of the others: a sample whose
         # goal or front cell the wave has not touched lies farther than the wave's front (no wave grows for it)
         fixed = occ * obs_lb[k] + twirl * abs(sw[k]) + lb_path[k] + lb_nose[k]
-        goal_lb = _wave_floor(goal_d, goal_q, goal_ht, e, goal_man[k]) if gdist != 0.0 and goal_cell >= 0 else 0
-        front_lb = (_wave_floor(front_d, front_q, front_ht, nose_cell[k], front_man[k])
-                    if gdist != 0.0 and front_cell >= 0 else 0)
+        goal_lb = 0
+        front_lb = 0
+        if gdist != 0.0 and goal_cell >= 0:
+            goal_lb = max(_wave_floor(goal_d, goal_q, goal_ht, e, goal_man[k]),
+                          search_floor(goal_search, goal_state, nx, e))
+        if gdist != 0.0 and front_cell >= 0:
+            front_lb = max(_wave_floor(front_d, front_q, front_ht, nose_cell[k], front_man[k]),
+                           search_floor(front_search, front_state, nx, nose_cell[k]))
         if best >= 0 and fixed + gdist * float(goal_lb) + gdist * float(front_lb) > best_cost + slack:
             continue
         diag[D_SCORED] += 1
@@ -396,7 +441,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         go = 0.0
         if gdist != 0.0:
             value, front_reach = _one_target_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols,
-                                                   front_rows, nose_cell, alive, front_reach, front_box)
+                                                   front_rows, nose_cell, alive, front_reach, front_box,
+                                                   front_state, front_search)
             gf = float(value)
         if align != 0.0:
             al = float(exact_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k], seed_cols, seed_rows))
@@ -410,7 +456,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             continue
         if gdist != 0.0:
             value, goal_reach = _one_target_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows, ends,
-                                                  alive, goal_reach, goal_box)
+                                                  alive, goal_reach, goal_box, goal_state, goal_search)
             go = float(value)
             if go >= obstacle:
                 diag[D_REJECTED] += 1
@@ -491,7 +537,8 @@ def dwa_cycle_plain(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy
                     yaw: float, v0: float, w0: float, gp: tuple, cp: tuple, flags: tuple, verts: np.ndarray,
                     path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
                     goal_q: np.ndarray, goal_ht: np.ndarray, front_d: np.ndarray, front_q: np.ndarray,
-                    front_ht: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
+                    front_ht: np.ndarray, goal_search: np.ndarray,
+                    front_search: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
     """Run :func:`dwa_cycle` with its three parameter sets given as plain tuples (the named tuples' fields).
 
     Why: numba types a named-tuple argument field by field in Python on every call (~50-180 us for the three),
@@ -499,4 +546,4 @@ def dwa_cycle_plain(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy
     """
     return dwa_cycle(costs, res, ox, oy, plan_xy, x, y, yaw, v0, w0, GeneratorParams(*gp), CriticParams(*cp),
                      OscillationFlags(*flags), verts, path_d, path_q, path_ht, goal_d, goal_q, goal_ht, front_d,
-                     front_q, front_ht)
+                     front_q, front_ht, goal_search, front_search)
