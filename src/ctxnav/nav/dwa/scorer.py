@@ -435,6 +435,19 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         if best >= 0 and fixed + gdist * float(goal_lb) + gdist * float(front_lb) > best_cost + slack:
             continue
         diag[D_SCORED] += 1
+        if occ != 0.0 and 0 < reject_hint < n:
+            # the point whose outline rejected the last rejected sample, before any map value: in a cycle beside
+            # a shelf the obstacle critic rejects nearly every sample there, which discards it whatever the
+            # other critics say (the same vertex and outline costs as the passes below)
+            scale = footprint_scale(sv[k], cp) if cp.apply_footprint_scaling else 1.0
+            fverts = verts * scale if scale != 1.0 else verts
+            i = reject_hint
+            f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[k, i], psin[k, i], fverts, vcells[i])
+            if f >= 0:
+                f = outline_cost(costs, vcells[i], flat[cells[k, i]])
+            if f < 0:
+                diag[D_REJECTED] += 1
+                continue
         gf = 0.0
         al = 0.0
         pa = 0.0
