@@ -14,7 +14,9 @@ unreachable cell, and every map critic rejects a point off the map; each scores 
 
 The BFS maps are computed lazily: the wave grows only until the cell asked for is known (cells are settled
 in order of distance, so a value read early is final), and a point is known reachable without any wave when a
-free 4-connected step links it to a point already known reachable. The obstacle critic is
+free 4-connected step links it to a point already known reachable. A one-target map's value of a free cell
+can also come from an A* search towards the cycle's query cells (``search_value``): the same distance from
+fewer cells. The obstacle critic is
 ``costmap_model.cpp``'s: every footprint edge rasterised with ``LineIterator`` (Bresenham), a lethal or
 unknown cell on the outline or a vertex off the map rejects, the cost is the max of the outline's cells and
 the centre cell's, and the trajectory's cost the max over its points.

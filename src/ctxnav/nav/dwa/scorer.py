@@ -7,7 +7,9 @@ bound of every sample's total first (the obstacle critic's centre cells and the 
 where every rollout starts; the Manhattan distance to the BFS targets, which no 4-connected distance can
 beat) and scores the samples exactly in order of increasing bound, stopping once no bound can beat the best
 total; each exact total is summed in ROS's critic order, so ties and rounding are ROS's. The distance maps
-grow only as far as the scored samples need (``critics.settle``).
+grow only as far as the scored samples need (``critics.settle``); a goal or goal_front value that no free
+staircase gives comes from one A* search per map and cycle (``critics.search_value``), and the waves and
+searches grown so far raise the bounds of the samples not scored yet.
 """
 
 from __future__ import annotations
