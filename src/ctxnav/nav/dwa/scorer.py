@@ -7,7 +7,9 @@ bound of every sample's total first (the obstacle critic's centre cells and the 
 where every rollout starts; the Manhattan distance to the BFS targets, which no 4-connected distance can
 beat) and scores the samples exactly in order of increasing bound, stopping once no bound can beat the best
 total; each exact total is summed in ROS's critic order, so ties and rounding are ROS's. The distance maps
-grow only as far as the scored samples need (``critics.settle``).
+grow only as far as the scored samples need (``critics.settle``); a goal or goal_front value that no free
+staircase gives comes from one A* search per map and cycle (``critics.search_value``), and the waves and
+searches grown so far raise the bounds of the samples not scored yet.
 """
 
 from __future__ import annotations
@@ -18,14 +20,15 @@ import numba
 import numpy as np
 
 from ctxnav.nav.dwa.critics import (
+    SEARCH_STATE,
     UNSET,
     CriticParams,
     OscillationFlags,
     _blocked,
+    _monotone_path,
     adjusted_plan,
     clear_map,
     exact_value,
-    exact_value_reach,
     footprint_cost,
     footprint_scale,
     free_link,
@@ -34,8 +37,12 @@ from ctxnav.nav.dwa.critics import (
     monotone_reach,
     oscillation_rejects,
     outline_cost,
+    search_floor,
+    search_value,
     seed_local_goal,
     seed_plan,
+    settle,
+    start_search,
     vertex_cost_at,
     world_to_map,
 )
@@ -56,6 +63,8 @@ _SLACK = 1e-9
 # staircase scans a one-target map answers one by one before it builds its reach table over every alive
 # sample's cell: a cycle that scores a few samples pays what it did, one that scores many reads the table
 _SCANS_BEFORE_TABLE = 3
+# expansions of a cycle's one-target search before the wave takes over (the waves it replaces settle 17-37k cells)
+_SEARCH_BUDGET = 40000
 
 
 @numba.njit(cache=True)
@@ -97,34 +106,92 @@ def _manhattan_min_sorted(col: int, row: int, cols: np.ndarray, rows: np.ndarray
 @numba.njit(cache=True)
 def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int,
                       idx: int, tcols: np.ndarray, trows: np.ndarray, queries: np.ndarray, alive: np.ndarray,
-                      reach: np.ndarray, box: np.ndarray) -> tuple[int, np.ndarray]:
+                      reach: np.ndarray, box: np.ndarray, state: np.ndarray,
+                      search: np.ndarray) -> tuple[int, np.ndarray]:
     """Return (exact_value of a cell, the reach table) for the goal or goal_front map (at most one target).
 
     The first few cells that need a staircase scan get one each; then one table from the target over the
-    box of every alive sample's query cell (``queries``) answers the rest (the same answers, one scan). ``box``
-    holds [row low, col low, scans so far]; an empty ``reach`` is not built yet.
+    box of every alive sample's query cell (``queries``) answers the rest (the same answers, one scan). A free
+    cell without a staircase gets its value from :func:`_far_value` (``state``: its search). ``box`` holds
+    [row low, col low, scans so far]; an empty ``reach`` is not built yet.
     """
     if tcols.shape[0] != 1 or dist[idx] != UNSET or _blocked(flat[idx]):
         return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
-    if box[2] < _SCANS_BEFORE_TABLE:
-        box[2] += 1
-        return exact_value(dist, queue, ht, flat, nx, ny, idx, tcols, trows), reach
     sc = tcols[0]
     sr = trows[0]
-    if reach.shape[0] == 0:
-        c_lo = c_hi = sc
-        r_lo = r_hi = sr
-        for k in range(queries.shape[0]):
-            q = queries[k]
-            if alive[k] and q >= 0:
-                c_lo = min(c_lo, q % nx)
-                c_hi = max(c_hi, q % nx)
-                r_lo = min(r_lo, q // nx)
-                r_hi = max(r_hi, q // nx)
-        reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
-        box[0] = r_lo
-        box[1] = c_lo
-    return exact_value_reach(dist, queue, ht, flat, nx, ny, idx, sc, sr, reach, box[0], box[1]), reach
+    if state[0] != 0:
+        # a staircase failed this cycle: the search, already drawn to the query cells, answers the next ones for
+        # a fraction of a scan over the rectangle between the target and the cell
+        return _far_value(dist, queue, ht, flat, nx, ny, idx, sr * nx + sc, queries, alive, state, search), reach
+    col = idx % nx
+    row = idx // nx
+    if box[2] < _SCANS_BEFORE_TABLE:
+        box[2] += 1
+        stair = _monotone_path(flat, nx, sc, sr, col, row)
+    else:
+        if reach.shape[0] == 0:
+            c_lo = c_hi = sc
+            r_lo = r_hi = sr
+            for k in range(queries.shape[0]):
+                q = queries[k]
+                if alive[k] and q >= 0:
+                    c_lo = min(c_lo, q % nx)
+                    c_hi = max(c_hi, q % nx)
+                    r_lo = min(r_lo, q // nx)
+                    r_hi = max(r_hi, q // nx)
+            reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
+            box[0] = r_lo
+            box[1] = c_lo
+        stair = reach[row - box[0], col - box[1]]
+    if stair:
+        return abs(sc - col) + abs(sr - row), reach
+    return _far_value(dist, queue, ht, flat, nx, ny, idx, sr * nx + sc, queries, alive, state, search), reach
+
+
+@numba.njit(cache=True)
+def _far_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat: np.ndarray, nx: int, ny: int, idx: int,
+               target: int, queries: np.ndarray, alive: np.ndarray, state: np.ndarray, search: np.ndarray) -> int:
+    """Return the one-target map value of a free untouched cell that no staircase joins to the target.
+
+    Why: when a shelf blocks the staircase at 0.01 m the wave has to settle every cell nearer than the cell
+    (17-37k); the cycle's A* search towards the query cells (:func:`critics.search_value`, started here)
+    finds the same distances looking at a fraction of them. Past its budget, the wave.
+    """
+    if state[0] == 0:
+        start_search(search, state, nx, target, queries, alive, min(_SEARCH_BUDGET, (nx * ny) // 4))
+    v = search_value(search, state, flat, nx, ny, idx)
+    if v >= 0:
+        return v
+    return settle(dist, queue, ht, flat, nx, ny, idx)
+
+
+@numba.njit(cache=True)
+def _wave_floor(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, idx: int, manhattan: int) -> int:
+    """Return a lower bound of a cell's map value from the wave's state without growing it.
+
+    A touched cell's value is final; an untouched one lies beyond the wave's front (the BFS has touched every
+    cell as near as the next cell it expands, whose neighbours are one farther), and never nearer than its
+    Manhattan distance to the target.
+    """
+    v = dist[idx]
+    if v != UNSET:
+        return v
+    if ht[0] < ht[1]:
+        return max(manhattan, dist[queue[ht[0]]] + 1)
+    return manhattan
+
+
+@numba.njit(cache=True)
+def _outline_point(j: int, n: int, hint: int) -> int:
+    """Return the j-th rollout point the outline pass costs: 0, then ``hint`` (if > 0), then the rest from the end."""
+    if j == 0:
+        return 0
+    if hint <= 0:
+        return n - j
+    if j == 1:
+        return hint
+    i = n - j + 1
+    return i - 1 if i <= hint else i
 
 
 @numba.njit(cache=True)
@@ -155,12 +222,14 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
               yaw: float, v0: float, w0: float, gp: GeneratorParams, cp: CriticParams, flags: OscillationFlags,
               verts: np.ndarray, path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
               goal_q: np.ndarray, goal_ht: np.ndarray, front_d: np.ndarray, front_q: np.ndarray,
-              front_ht: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
+              front_ht: np.ndarray, goal_search: np.ndarray,
+              front_search: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
     """Run one cycle of DWAPlanner::findBestPath; return (code, v, ω, total cost, diagnostics).
 
     ``costs`` is the local costmap (uint8 [row, col]); ``plan_xy`` the transformed, pruned plan (N ≥ 1, 2) in
     the costmap's frame; ``verts`` the footprint (K, 2) about base_link; the three map workspaces (distances,
-    queue, [head, tail], each of cells × rows) are cleared here and left grown for the caller to reuse.
+    queue, [head, tail], each of cells × rows) are cleared here and left grown for the caller to reuse;
+    ``goal_search`` and ``front_search`` are :func:`critics.new_search` workspaces (kept between cycles).
     """
     diag = np.zeros(N_DIAG, dtype=np.int64)
     ny, nx = costs.shape
@@ -239,6 +308,11 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
     nose_cell = np.full(m, -1, dtype=np.int64)
     bound = np.full(m, np.inf)
     obs_lb = np.zeros(m)
+    # the bound's map terms: path and alignment (scaled), the Manhattan distances to the goal and front targets
+    lb_path = np.zeros(m)
+    lb_nose = np.zeros(m)
+    goal_man = np.zeros(m, dtype=np.int64)
+    front_man = np.zeros(m, dtype=np.int64)
     check_map = occ != 0.0 or pdist != 0.0 or gdist != 0.0
     check_nose = gdist != 0.0 or align != 0.0
     # every rollout starts at the current pose, so its footprint cost (unscaled) is a point of every unscaled
@@ -307,17 +381,21 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             ecol = e % nx
             erow = e // nx
             if pdist != 0.0:
-                lb += pdist * _manhattan_min_sorted(ecol, erow, sorted_cols, sorted_rows)
+                lb_path[k] = pdist * _manhattan_min_sorted(ecol, erow, sorted_cols, sorted_rows)
+                lb += lb_path[k]
             if gdist != 0.0 and goal_cell >= 0:
-                lb += gdist * float(abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow))
+                goal_man[k] = abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow)
+                lb += gdist * float(goal_man[k])
         if check_nose:
             ncol, nrow = world_to_map(px[k, n - 1] + fpd * pcos[k, n - 1], py[k, n - 1] + fpd * psin[k, n - 1],
                                       ox, oy, res, nx, ny)
             nose_cell[k] = nrow * nx + ncol
             if align != 0.0:
-                lb += align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
+                lb_nose[k] = align * _manhattan_min_sorted(ncol, nrow, sorted_cols, sorted_rows)
+                lb += lb_nose[k]
             if gdist != 0.0 and front_cell >= 0:
-                lb += gdist * float(abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow))
+                front_man[k] = abs(front_cell % nx - ncol) + abs(front_cell // nx - nrow)
+                lb += gdist * float(front_man[k])
         bound[k] = lb
 
     # --- exact scores in order of increasing bound
@@ -328,26 +406,58 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         ends[k] = cells[k, steps[k] - 1] if alive[k] else -1
     goal_reach = np.zeros((0, 0), dtype=np.bool_)
     goal_box = np.zeros(3, dtype=np.int64)
+    goal_state = np.zeros(SEARCH_STATE, dtype=np.int64)
     front_reach = np.zeros((0, 0), dtype=np.bool_)
     front_box = np.zeros(3, dtype=np.int64)
+    front_state = np.zeros(SEARCH_STATE, dtype=np.int64)
     best = -1
     best_cost = np.inf
+    # the rollout point whose outline last rejected a sample (0: none yet)
+    reject_hint = 0
     for oi in range(m):
         k = order[oi]
         if not alive[k]:
             break  # dead samples sort last (bound inf)
         if best >= 0 and bound[k] > best_cost + _SLACK * (1.0 + best_cost):
             break
-        diag[D_SCORED] += 1
         n = steps[k]
         e = cells[k, n - 1]
+        slack = _SLACK * (1.0 + best_cost)
+        # the goal waves grown for the samples scored so far raise the bound of the others: a sample whose
+        # goal or front cell the wave has not touched lies farther than the wave's front (no wave grows for it)
+        fixed = occ * obs_lb[k] + twirl * abs(sw[k]) + lb_path[k] + lb_nose[k]
+        goal_lb = 0
+        front_lb = 0
+        if gdist != 0.0 and goal_cell >= 0:
+            goal_lb = max(_wave_floor(goal_d, goal_q, goal_ht, e, goal_man[k]),
+                          search_floor(goal_search, goal_state, nx, e))
+        if gdist != 0.0 and front_cell >= 0:
+            front_lb = max(_wave_floor(front_d, front_q, front_ht, nose_cell[k], front_man[k]),
+                           search_floor(front_search, front_state, nx, nose_cell[k]))
+        if best >= 0 and fixed + gdist * float(goal_lb) + gdist * float(front_lb) > best_cost + slack:
+            continue
+        diag[D_SCORED] += 1
+        if occ != 0.0 and 0 < reject_hint < n:
+            # the point whose outline rejected the last rejected sample, before any map value: in a cycle beside
+            # a shelf the obstacle critic rejects nearly every sample there, which discards it whatever the
+            # other critics say (the same vertex and outline costs as the passes below)
+            scale = footprint_scale(sv[k], cp) if cp.apply_footprint_scaling else 1.0
+            fverts = verts * scale if scale != 1.0 else verts
+            i = reject_hint
+            f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[k, i], psin[k, i], fverts, vcells[i])
+            if f >= 0:
+                f = outline_cost(costs, vcells[i], flat[cells[k, i]])
+            if f < 0:
+                diag[D_REJECTED] += 1
+                continue
         gf = 0.0
         al = 0.0
         pa = 0.0
         go = 0.0
         if gdist != 0.0:
             value, front_reach = _one_target_value(front_d, front_q, front_ht, flat, nx, ny, nose_cell[k], front_cols,
-                                                   front_rows, nose_cell, alive, front_reach, front_box)
+                                                   front_rows, nose_cell, alive, front_reach, front_box,
+                                                   front_state, front_search)
             gf = float(value)
         if align != 0.0:
             al = float(exact_value(path_d, path_q, path_ht, flat, nx, ny, nose_cell[k], seed_cols, seed_rows))
@@ -356,9 +466,12 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             if pa >= obstacle:
                 diag[D_REJECTED] += 1
                 continue
+        if best >= 0 and (gdist * gf + align * al + pdist * pa + gdist * float(goal_lb) + twirl * abs(sw[k])
+                          + occ * obs_lb[k]) > best_cost + slack:
+            continue
         if gdist != 0.0:
             value, goal_reach = _one_target_value(goal_d, goal_q, goal_ht, flat, nx, ny, e, goal_cols, goal_rows, ends,
-                                                  alive, goal_reach, goal_box)
+                                                  alive, goal_reach, goal_box, goal_state, goal_search)
             go = float(value)
             if go >= obstacle:
                 diag[D_REJECTED] += 1
@@ -393,15 +506,19 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                     worst = f
             if not rejected and best >= 0 and occ * worst + cheap > best_cost + _SLACK * (1.0 + best_cost):
                 loses = True
-            # every rollout starts at the current pose: its footprint is costed once, first; the other points
-            # are scanned from the end, where a trajectory usually meets what rejects it (the max and any
-            # rejection do not depend on the order)
+            # every rollout starts at the current pose: its footprint is costed once, first; then the point
+            # whose outline rejected the last rejected sample (neighbouring samples meet the same obstacle
+            # after as many steps: beside a shelf at 0.01 m whole cycles are rejected there), then the others
+            # from the end, where a trajectory usually meets what rejects it (the max and any rejection do
+            # not depend on the order)
+            hint = reject_hint if reject_hint < n else 0
             for j in range(n if not (rejected or loses) else 0):
-                i = 0 if j == 0 else n - j
+                i = _outline_point(j, n, hint)
                 # the start pose's cost is known; elsewhere footprint_cost from the vertex cells of the pass above
                 f = start_cost if i == 0 and scale == 1.0 else outline_cost(costs, vcells[i], flat[cells[k, i]])
                 if f < 0:
                     rejected = True
+                    reject_hint = i
                     break
                 if f > worst:
                     worst = f
@@ -435,7 +552,8 @@ def dwa_cycle_plain(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy
                     yaw: float, v0: float, w0: float, gp: tuple, cp: tuple, flags: tuple, verts: np.ndarray,
                     path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
                     goal_q: np.ndarray, goal_ht: np.ndarray, front_d: np.ndarray, front_q: np.ndarray,
-                    front_ht: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
+                    front_ht: np.ndarray, goal_search: np.ndarray,
+                    front_search: np.ndarray) -> tuple[int, float, float, float, np.ndarray]:
     """Run :func:`dwa_cycle` with its three parameter sets given as plain tuples (the named tuples' fields).
 
     Why: numba types a named-tuple argument field by field in Python on every call (~50-180 us for the three),
@@ -443,4 +561,4 @@ def dwa_cycle_plain(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy
     """
     return dwa_cycle(costs, res, ox, oy, plan_xy, x, y, yaw, v0, w0, GeneratorParams(*gp), CriticParams(*cp),
                      OscillationFlags(*flags), verts, path_d, path_q, path_ht, goal_d, goal_q, goal_ht, front_d,
-                     front_q, front_ht)
+                     front_q, front_ht, goal_search, front_search)
