@@ -471,6 +471,36 @@ def test_banded_cholesky_equals_the_plain_solve_bit_for_bit(seed: int, nvar: int
         assert np.array_equal(L, L0) and np.array_equal(x, x0)
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), nvar=st.integers(1, 60), definite=st.floats(-0.5, 2.0),
+       density=st.sampled_from([0.1, 0.3, 0.6, 1.0]))
+def test_solves_at_several_dampings_from_one_band_start_equal_the_plain_solves(seed: int, nvar: int, definite: float,
+                                                                               density: float) -> None:
+    # an LM iteration finds the rows' first columns of H once and solves at rising dampings, some refused, in one
+    # factor array: every solve gives the plain solve's bits and refusals
+    rng = np.random.default_rng(seed)
+    bw = tk.BANDWIDTH
+    a = np.triu(np.tril(rng.normal(size=(nvar, nvar)) * (rng.random((nvar, nvar)) < density), bw), -bw)
+    dense = np.triu(np.tril(a @ a.T, bw), -bw) + definite * nvar * np.eye(nvar)
+    band = np.zeros((nvar, bw + 1))
+    for k in range(min(bw + 1, nvar)):
+        band[:nvar - k, k] = np.diagonal(dense, -k)
+    rhs = rng.normal(size=nvar) * (rng.random(nvar) < density + 0.2)
+    rhs[rng.random(nvar) < 0.3] = -0.0
+    L = np.full_like(band, np.nan)  # whatever an earlier iteration left
+    inside = np.arange(bw + 1)[None, :] <= np.arange(nvar)[:, None]  # L[i, k] is chol[i, i - k]: k <= i
+    first_of = np.empty(nvar, dtype=np.int64)
+    tk.band_starts(band, L, first_of)
+    for damping in (0.0, 1e-9, 1e-3, 0.5, 8.0, 1e3):
+        x = np.full(nvar, np.nan)
+        ok = tk.banded_cholesky_solve_from(band, damping, rhs, L, x, first_of)
+        L0, x0 = np.zeros_like(band), np.full(nvar, np.nan)
+        assert ok == banded_cholesky_solve_plain(band, damping, rhs, L0, x0)
+        if ok:
+            assert np.array_equal(L.view(np.int64)[inside], L0.view(np.int64)[inside])
+            assert np.array_equal(x.view(np.int64), x0.view(np.int64))
+
+
 def discs_and_field(rng: np.random.Generator, lazy: bool) -> tuple[Costmap2D, np.ndarray]:
     """Return a 4 m costmap at 0.02 m with four random discs ahead of a band and its field (lazy or complete)."""
     costmap = empty_costmap(4.0, 0.02, (-1.0, -2.0))

@@ -1078,6 +1078,39 @@ def banded_cholesky_solve(H: np.ndarray, damping: float, rhs: np.ndarray, L: np.
 
     Returns False when the matrix is not positive definite.
     """
+    first_of = np.empty(H.shape[0], dtype=np.int64)
+    band_starts(H, L, first_of)
+    return banded_cholesky_solve_from(H, damping, rhs, L, out, first_of)
+
+
+@nb.njit(cache=True)
+def band_starts(H: np.ndarray, L: np.ndarray, first_of: np.ndarray) -> None:
+    """Write each row's first nonzero column of the banded ``H`` into ``first_of`` and zero ``L`` left of it.
+
+    What ``banded_cholesky_solve_from`` needs of ``H`` besides its entries: computed once per ``H``, for the
+    solves at every damping an LM iteration tries (the damping only adds to the diagonal, which is never
+    left of a row's first column).
+    """
+    nvar, width = H.shape
+    bw = width - 1
+    for i in range(nvar):
+        lo = max(0, i - bw)
+        first = lo
+        while first < i and H[first, i - first] == 0.0 and math.copysign(1.0, H[first, i - first]) > 0.0:
+            first += 1
+        first_of[i] = first
+        for j in range(lo, first):
+            L[i, i - j] = 0.0
+
+
+@nb.njit(cache=True)
+def banded_cholesky_solve_from(H: np.ndarray, damping: float, rhs: np.ndarray, L: np.ndarray, out: np.ndarray,
+                               first_of: np.ndarray) -> bool:
+    """Return ``banded_cholesky_solve(H, damping, rhs, L, out)`` given ``band_starts(H, L, first_of)``.
+
+    ``L``'s entries left of each row's first column must be the +0.0 ``band_starts`` wrote (the factor never
+    writes them).
+    """
     nvar, width = H.shape
     bw = width - 1
     # L[i, k] = chol[i, i - k]; row i's entries start as A's and take off chol[i, k] · chol[j, k] for k = lo, lo + 1,
@@ -1089,12 +1122,7 @@ def banded_cholesky_solve(H: np.ndarray, damping: float, rhs: np.ndarray, L: np.
     # variables' rows start well inside the band: an inactive acceleration hinge couples nothing.
     acc = np.empty(width)
     for i in range(nvar):
-        lo = max(0, i - bw)
-        first = lo
-        while first < i and H[first, i - first] == 0.0 and math.copysign(1.0, H[first, i - first]) > 0.0:
-            first += 1
-        for j in range(lo, first):
-            L[i, i - j] = 0.0
+        first = first_of[i]
         for j in range(first, i + 1):
             acc[i - j] = H[j, i - j]
         acc[0] += damping
@@ -1159,6 +1187,7 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
     step = np.zeros(nvar)
     trial = np.empty(nvar)
     neg = np.empty(nvar)
+    first_of = np.empty(nvar, dtype=np.int64)
     dt_min = p[P_DT_MIN]
     m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
     cost = 0.0
@@ -1166,6 +1195,8 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
     nu = 2.0
     for _ in range(iterations):
         cost = accumulate_normal(R, S, J, m, fixed, H, grad)
+        # the trials of an iteration solve with the same H: its rows' first columns are found once
+        band_starts(H, L, first_of)
         if lam < 0.0:
             hmax = 0.0
             for i in range(nvar):
@@ -1176,7 +1207,7 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
         improved = False
         converged = False
         for _trial in range(MAX_TRIALS):
-            if not banded_cholesky_solve(H, lam, neg, L, step):
+            if not banded_cholesky_solve_from(H, lam, neg, L, step, first_of):
                 lam *= nu
                 nu *= 2.0
                 continue
@@ -1464,8 +1495,8 @@ def local_goal_index(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float
     The progress index moves to the nearest plan pose within ``lookahead`` + 1 m along the plan; the goal is
     the last pose after it within ``lookahead`` whose run from the progress index stays within ``cutoff`` of
     the robot (rx, ry) and strictly inside (x_lo, x_hi) × (y_lo, y_hi), pulled back to the pose after the
-    last one whose field value is at least ``half_width``. The field is sampled at the same points as the
-    plain version, so a lazy field computes the same rows.
+    last one whose field value is at least ``half_width`` (the same index as testing every pose in order, as the
+    plain version does; the poses are tested from the goal back, so fewer rows of a lazy field are computed).
     """
     window = _search_right(s, s[i0] + lookahead + 1.0)
     best = np.inf
@@ -1487,16 +1518,15 @@ def local_goal_index(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float
         if not (near and inside):
             last = j - 1
             break
-    # a goal inside an obstacle cannot be reached: pull it back along the plan to free space
-    free = -1
-    clear_last = True
-    for j in range(1, last + 1):
-        clear = sample_field(field, ox, oy, res, float(poses[i0 + j, 0]), float(poses[i0 + j, 1]))[0] >= half_width
-        if clear:
-            free = j - 1
-        clear_last = clear
-    if free >= 0 and not clear_last:
-        last = free + 1
+    # a goal inside an obstacle cannot be reached: pull it back along the plan to the last free pose before it;
+    # the poses are tested from the goal back, so a clear goal samples one point (a lazy field computes only the
+    # rows the band reads, not every row the plan crosses)
+    if last >= 1 and not sample_field(field, ox, oy, res, float(poses[i0 + last, 0]),
+                                      float(poses[i0 + last, 1]))[0] >= half_width:
+        for j in range(last - 1, 0, -1):
+            if sample_field(field, ox, oy, res, float(poses[i0 + j, 0]), float(poses[i0 + j, 1]))[0] >= half_width:
+                last = j
+                break
     return i0, i0 + last
 
 
