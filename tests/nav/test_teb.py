@@ -901,8 +901,8 @@ def test_feasibility_is_checked_with_the_padded_robot_polygon() -> None:
     boxer = TEBPlanner(TEBParams(**PAPER), default_robot())
     small = TEBPlanner(TEBParams(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
     field = DistanceField.from_costmap(costmap)
-    assert boxer._infeasible(band, costmap, field) == "the band's first poses collide with lethal cells"
-    assert small._infeasible(band, costmap, field) == ""
+    assert boxer._infeasible(band, costmap, field)[0] == "the band's first poses collide with lethal cells"
+    assert small._infeasible(band, costmap, field)[0] == ""
 
 
 def _local_goal_index_numpy(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float, robot: np.ndarray,

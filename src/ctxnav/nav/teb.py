@@ -456,8 +456,9 @@ def prune_band(band: TEBBand, start: np.ndarray, goal: np.ndarray, min_samples: 
             break
         best, nearest = d, i
     if nearest > 0:
-        poses = np.delete(poses, np.s_[1:nearest + 1], axis=0)
-        dts = np.delete(dts, np.s_[1:nearest + 1])
+        # the same arrays as np.delete(poses, np.s_[1:nearest + 1], axis=0), without its index bookkeeping
+        poses = np.concatenate((poses[:1], poses[nearest + 1:]))
+        dts = np.concatenate((dts[:1], dts[nearest + 1:]))
     poses[0] = start
     poses[-1] = goal
     # a pose left on top of the robot gives a zero first segment: its speed has no gradient (sigmoid sign),
@@ -616,7 +617,8 @@ class TEBPlanner:
         goal_acc = goal_idx == len(plan) - 1 and not cfg.free_goal_vel
         path_xy = plan.poses[self._plan_index + 1:goal_idx, :2]
         via = self._via_points(path_xy)
-        tried: list[tuple[TEBBand, float, float, str]] = []
+        # (band, cost, clearance, why infeasible or '', its first segment's (v, ω))
+        tried: list[tuple[TEBBand, float, float, str, tuple[float, float]]] = []
         if self._band is not None and self._warm_startable(goal):
             tried.append(self._attempt(prune_band(self._band, robot, goal, cfg.min_samples), state, field, via,
                                        goal_acc, local_costmap, warm=True))
@@ -646,25 +648,28 @@ class TEBPlanner:
         if not feasible:
             return self._fail(tried[0][3])
         clear = [t for t in feasible if t[2] >= 0.0]
-        band, cost, _, _ = min(clear or feasible, key=lambda t: t[1])
+        band, cost, _, _, command = min(clear or feasible, key=lambda t: t[1])
         keep = warm is not None and not warm[3] and warm[2] >= 0.0 and not stalled
         if keep and cost > SWITCH_HYSTERESIS * warm[1]:
             # keep the running band unless an alternative is clearly cheaper (teb's selection hysteresis)
-            band, cost = warm[0], warm[1]
+            band, cost, command = warm[0], warm[1], warm[4]
         self._band = band
         self.last_cost = cost
-        v, w = band_command(band)
+        v, w = command
         v = min(max(v, -cfg.max_vel_x_backwards), cfg.max_vel_x)
         w = min(max(w, -cfg.max_vel_theta), cfg.max_vel_theta)
         return VelocityCommand(Twist(v, w), PlannerStatus.OK)
 
     def _attempt(self, band: TEBBand, state: RobotState, field: DistanceField, via: np.ndarray, goal_acc: bool,
-                 costmap: Costmap2D, *, warm: bool = False) -> tuple[TEBBand, float, float, str]:
-        """Optimise one initial band; return (band, cost, clearance along it, why infeasible or '')."""
+                 costmap: Costmap2D, *, warm: bool = False) -> tuple[TEBBand, float, float, str, tuple[float, float]]:
+        """Optimise one initial band; return (band, cost, clearance along it, why infeasible or '', command).
+
+        The command is ``band_command(band)`` of a feasible band ((nan, nan) otherwise).
+        """
         band, cost = self._optimize(band, state, field, via, goal_acc=goal_acc, warm=warm)
-        reason = self._infeasible(band, costmap, field)
+        reason, command = self._infeasible(band, costmap, field)
         clearance = field.band_clearance(band, self._footprint) if not reason else -math.inf
-        return band, cost, clearance, reason
+        return band, cost, clearance, reason, command
 
     def _fail(self, reason: str) -> VelocityCommand:
         self._band = None
@@ -751,17 +756,21 @@ class TEBPlanner:
             first)
         return TEBBand(poses, dts), float(cost)
 
-    def _infeasible(self, band: TEBBand, costmap: Costmap2D, field: DistanceField) -> str:
-        """Return why the band cannot be followed ('' when it can); ``field`` is the costmap's."""
+    def _infeasible(self, band: TEBBand, costmap: Costmap2D, field: DistanceField) -> tuple[str, tuple[float, float]]:
+        """Return why the band cannot be followed ('' when it can) and, if it is checked that far, its command.
+
+        ``field`` is the costmap's; the command is ``band_command(band)`` ((nan, nan) before it is computed).
+        """
+        unchecked = (math.nan, math.nan)
         if not (tk.all_finite(band.poses) and tk.all_finite(band.dts)):
-            return "the band is not finite"
+            return "the band is not finite", unchecked
         inscribed, circumscribed = self._feasibility_radii
         step = max(inscribed, costmap.resolution)
         if tk.band_collides(band.poses, self.config.feasibility_check_no_poses, costmap.costs, costmap.origin_x,
                             costmap.origin_y, costmap.resolution, self._feasibility_polygon.vertices, circumscribed,
                             step, LETHAL, field.grid):
-            return "the band's first poses collide with lethal cells"
+            return "the band's first poses collide with lethal cells", unchecked
         v, w = band_command(band)
         if abs(v) < 1e-3 and abs(w) < 1e-3:
-            return "the band makes no progress"
-        return ""
+            return "the band makes no progress", (v, w)
+        return "", (v, w)
