@@ -285,6 +285,20 @@ def test_a_lone_lethal_cell_anywhere_in_a_free_row_is_found(cols: int) -> None:
                 assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
 
 
+@pytest.mark.parametrize("cols", [37, 203])
+def test_a_run_from_any_cell_of_a_free_row_is_found(cols: int) -> None:
+    # a row whose inside words hold no lethal cell is passed in one sweep: runs starting at any alignment, ending
+    # in the row's first bytes, its inside words or its last bytes, and runs open where the inside words begin
+    for row in range(3):
+        for c in range(cols):
+            for length in (2, 7, 9, 17):
+                costs = np.full((3, cols), 17, dtype=np.uint8)
+                costs[row, c:c + length] = LETHAL
+                eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+                field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(3, cols), np.nan))
+                assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
+
+
 def test_a_grid_wider_than_the_exact_envelope_is_filled_at_once() -> None:
     # past EXACT_ENVELOPE_CELLS the rows' integer envelope might part from _edt_1d's float one: the eager field
     cols = tk.EXACT_ENVELOPE_CELLS + 3
