@@ -815,20 +815,8 @@ def motion_rows(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarr
 
     Writes every pose's heading cosine and sine into ``cos_t`` and ``sin_t`` (``obstacle_rows`` reads them).
     """
-    seg = max(n - 1, 0)
-    return motion_rows_into(x, n, p, R, S, J, cos_t, sin_t, np.empty(seg), np.empty(seg), np.empty((seg, 7)),
-                            np.empty((seg, 7)), np.empty(WINDOW), np.empty(WINDOW))
-
-
-@nb.njit(cache=True)
-def motion_rows_into(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.ndarray, J: np.ndarray,
-                     cos_t: np.ndarray, sin_t: np.ndarray, vel: np.ndarray, omg: np.ndarray, dvel: np.ndarray,
-                     domg: np.ndarray, g: np.ndarray, h: np.ndarray) -> int:
-    """Return ``motion_rows`` with its work arrays given: ``vel``, ``omg`` (n - 1,), ``dvel``, ``domg`` (n - 1, 7),
-    ``g``, ``h`` (``WINDOW``,), any contents (an LM run reuses them for every trial instead of allocating six
-    arrays per trial)."""
-    g[:] = 0.0
-    h[:] = 0.0
+    g = np.zeros(WINDOW)
+    h = np.zeros(WINDOW)
     eps = p[P_EPS]
     # the weights' square roots, once (as _emit takes them row by row)
     sw_vel_x = math.sqrt(p[P_W_VEL_X])
@@ -843,8 +831,10 @@ def motion_rows_into(x: np.ndarray, n: int, p: np.ndarray, R: np.ndarray, S: np.
     # zeroed window) and every pose's heading cosine and sine, computed once: the velocity, acceleration,
     # kinematics and obstacle rows read them several times each
     seg = max(n - 1, 0)
-    dvel[:, :] = 0.0
-    domg[:, :] = 0.0
+    vel = np.empty(seg)
+    omg = np.empty(seg)
+    dvel = np.zeros((seg, 7))
+    domg = np.zeros((seg, 7))
     for i in range(n):
         cos_t[i] = math.cos(x[4 * i + 2])
         sin_t[i] = math.sin(x[4 * i + 2])
@@ -1208,13 +1198,6 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
     trial = np.empty(nvar)
     neg = np.empty(nvar)
     first_of = np.empty(nvar, dtype=np.int64)
-    seg = max(n - 1, 0)
-    vel = np.empty(seg)
-    omg = np.empty(seg)
-    dvel = np.empty((seg, 7))
-    domg = np.empty((seg, 7))
-    g = np.empty(WINDOW)
-    h = np.empty(WINDOW)
     dt_min = p[P_DT_MIN]
     m = build_rows(x, n, p, footprint, field, fox, foy, fres, via, via_pose, obstacle_bound, R, S, J)
     cost = 0.0
@@ -1247,8 +1230,7 @@ def lm_optimize(x: np.ndarray, n: int, fixed: np.ndarray, p: np.ndarray, footpri
             for i in range(nvar):
                 trial[i] = x[i] + step[i]
             _clamp_dts(trial, n, dt_min)
-            m_new = motion_rows_into(trial, n, p, R_trial, S_trial, J_trial, cos_t, sin_t, vel, omg, dvel, domg,
-                                     g, h)
+            m_new = motion_rows(trial, n, p, R_trial, S_trial, J_trial, cos_t, sin_t)
             new_cost = 0.0
             for row in range(m_new):
                 new_cost += R_trial[row] * R_trial[row]
