@@ -464,28 +464,26 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
     above = _brackets(rows, cols)
     below = above + cols
     # each rim column's nearest rim rows above and below: the rows of a cycle lie close together, so the last
-    # search's bracket usually holds; otherwise the search moves on from where it ended, a step or two. Then
-    # the squared distance along the column to its nearest rim cell (a rim column has a rim row on at least one
-    # side, so it is at most rows²), in the same pass
+    # search's bracket usually holds; otherwise the search moves on from where it ended, a step or two
+    for j in range(m):
+        if r > aux[above + j] and r <= aux[below + j]:
+            continue
+        q = aux[listed + j]
+        lo = start + aux[2 + q]
+        hi = start + aux[3 + q]
+        a = aux[cursors + j]
+        while a < hi and aux[a] < r:
+            a += 1
+        while a > lo and aux[a - 1] >= r:
+            a -= 1
+        aux[cursors + j] = a
+        aux[above + j] = aux[a - 1] if a > lo else -_FAR_ROW
+        aux[below + j] = aux[a] if a < hi else _FAR_ROW
+    # the squared distance along each rim column to its nearest rim cell (a branch-free loop); a rim column has
+    # a rim row on at least one side, so it is at most rows²
     heights = np.empty(m, dtype=np.int64)
     for j in range(m):
-        up = aux[above + j]
-        dn = aux[below + j]
-        if not (r > up and r <= dn):
-            q = aux[listed + j]
-            lo = start + aux[2 + q]
-            hi = start + aux[3 + q]
-            a = aux[cursors + j]
-            while a < hi and aux[a] < r:
-                a += 1
-            while a > lo and aux[a - 1] >= r:
-                a -= 1
-            aux[cursors + j] = a
-            up = aux[a - 1] if a > lo else -_FAR_ROW
-            dn = aux[a] if a < hi else _FAR_ROW
-            aux[above + j] = up
-            aux[below + j] = dn
-        dq = min(dn - r, r - up)
+        dq = min(aux[below + j] - r, r - aux[above + j])
         heights[j] = dq * dq
     # the lower envelope in integers: every parabola height, apex and intersection numerator is an integer far
     # below 2**53, so _edt_1d's float divisions are correctly rounded rationals whose order (intersections with
@@ -525,12 +523,14 @@ def _lazy_row(field: np.ndarray, r: int, resolution: float) -> None:
                 q1 = np.int64(cols - 1)
             vj = v[j]
             hj = fv[j] - vj * vj
-            # the squared distance and its metres in one loop, which vectorises
             for q in range(q0, q1 + 1):
                 e = q - vj
-                d = float(e * e + hj)
-                orow[q] = FAR_M if d >= far_sq else math.sqrt(d) * resolution
+                orow[q] = float(e * e + hj)
             q0 = max(q0, q1 + 1)
+        # the square roots in a loop of their own, which vectorises
+        for q in range(cols):
+            d = orow[q]
+            orow[q] = FAR_M if d >= far_sq else math.sqrt(d) * resolution
     # lethal cells read minus their distance (depth below the rim)
     roff = _row_runs(cols)
     head = _aux_head(rows, cols)
