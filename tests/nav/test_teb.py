@@ -285,6 +285,20 @@ def test_a_lone_lethal_cell_anywhere_in_a_free_row_is_found(cols: int) -> None:
                 assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
 
 
+@pytest.mark.parametrize("cols", [37, 203])
+def test_a_run_from_any_cell_of_a_free_row_is_found(cols: int) -> None:
+    # a row whose inside words hold no lethal cell is passed in one sweep: runs starting at any alignment, ending
+    # in the row's first bytes, its inside words or its last bytes, and runs open where the inside words begin
+    for row in range(3):
+        for c in range(cols):
+            for length in (2, 7, 9, 17):
+                costs = np.full((3, cols), 17, dtype=np.uint8)
+                costs[row, c:c + length] = LETHAL
+                eager = tk.signed_distance_field(costs == LETHAL, 0.01)
+                field = tk.lazy_field_of_costs(costs, LETHAL, 0.01, np.full(tk.lazy_field_shape(3, cols), np.nan))
+                assert np.array_equal(tk.complete_field(field, 0.01).view(np.int64), eager.view(np.int64))
+
+
 def test_a_grid_wider_than_the_exact_envelope_is_filled_at_once() -> None:
     # past EXACT_ENVELOPE_CELLS the rows' integer envelope might part from _edt_1d's float one: the eager field
     cols = tk.EXACT_ENVELOPE_CELLS + 3
@@ -469,6 +483,36 @@ def test_banded_cholesky_equals_the_plain_solve_bit_for_bit(seed: int, nvar: int
     assert ok == ok0
     if ok:
         assert np.array_equal(L, L0) and np.array_equal(x, x0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), nvar=st.integers(1, 60), definite=st.floats(-0.5, 2.0),
+       density=st.sampled_from([0.1, 0.3, 0.6, 1.0]))
+def test_solves_at_several_dampings_from_one_band_start_equal_the_plain_solves(seed: int, nvar: int, definite: float,
+                                                                               density: float) -> None:
+    # an LM iteration finds the rows' first columns of H once and solves at rising dampings, some refused, in one
+    # factor array: every solve gives the plain solve's bits and refusals
+    rng = np.random.default_rng(seed)
+    bw = tk.BANDWIDTH
+    a = np.triu(np.tril(rng.normal(size=(nvar, nvar)) * (rng.random((nvar, nvar)) < density), bw), -bw)
+    dense = np.triu(np.tril(a @ a.T, bw), -bw) + definite * nvar * np.eye(nvar)
+    band = np.zeros((nvar, bw + 1))
+    for k in range(min(bw + 1, nvar)):
+        band[:nvar - k, k] = np.diagonal(dense, -k)
+    rhs = rng.normal(size=nvar) * (rng.random(nvar) < density + 0.2)
+    rhs[rng.random(nvar) < 0.3] = -0.0
+    L = np.full_like(band, np.nan)  # whatever an earlier iteration left
+    inside = np.arange(bw + 1)[None, :] <= np.arange(nvar)[:, None]  # L[i, k] is chol[i, i - k]: k <= i
+    first_of = np.empty(nvar, dtype=np.int64)
+    tk.band_starts(band, L, first_of)
+    for damping in (0.0, 1e-9, 1e-3, 0.5, 8.0, 1e3):
+        x = np.full(nvar, np.nan)
+        ok = tk.banded_cholesky_solve_from(band, damping, rhs, L, x, first_of)
+        L0, x0 = np.zeros_like(band), np.full(nvar, np.nan)
+        assert ok == banded_cholesky_solve_plain(band, damping, rhs, L0, x0)
+        if ok:
+            assert np.array_equal(L.view(np.int64)[inside], L0.view(np.int64)[inside])
+            assert np.array_equal(x.view(np.int64), x0.view(np.int64))
 
 
 def discs_and_field(rng: np.random.Generator, lazy: bool) -> tuple[Costmap2D, np.ndarray]:
@@ -871,8 +915,8 @@ def test_feasibility_is_checked_with_the_padded_robot_polygon() -> None:
     boxer = TEBPlanner(TEBParams(**PAPER), default_robot())
     small = TEBPlanner(TEBParams(**PAPER), RobotDescription(name="small", footprint=RECT.vertices.tolist()))
     field = DistanceField.from_costmap(costmap)
-    assert boxer._infeasible(band, costmap, field) == "the band's first poses collide with lethal cells"
-    assert small._infeasible(band, costmap, field) == ""
+    assert boxer._infeasible(band, costmap, field)[0] == "the band's first poses collide with lethal cells"
+    assert small._infeasible(band, costmap, field)[0] == ""
 
 
 def _local_goal_index_numpy(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float, robot: np.ndarray,
