@@ -1504,9 +1504,10 @@ def local_goal_index(poses: np.ndarray, s: np.ndarray, i0: int, lookahead: float
 
     The progress index moves to the nearest plan pose within ``lookahead`` + 1 m along the plan; the goal is
     the last pose after it within ``lookahead`` whose run from the progress index stays within ``cutoff`` of
-    the robot (rx, ry) and strictly inside (x_lo, x_hi) × (y_lo, y_hi), pulled back to the pose after the
-    last one whose field value is at least ``half_width`` (the same index as testing every pose in order, as the
-    plain version does; the poses are tested from the goal back, so fewer rows of a lazy field are computed).
+    the robot (rx, ry) and strictly inside (x_lo, x_hi) × (y_lo, y_hi); a goal whose field value is below
+    ``half_width`` is pulled back to the last pose after the progress index whose value is at least that (kept
+    when there is none). The poses are tested from the goal back, so fewer rows of a lazy field are computed;
+    the index is the plain version's, which tests every pose in order.
     """
     window = _search_right(s, s[i0] + lookahead + 1.0)
     best = np.inf
