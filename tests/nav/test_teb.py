@@ -450,6 +450,17 @@ def test_banded_cholesky_matches_dense_solve() -> None:
     assert not tk.banded_cholesky_solve(-band, 0.0, rhs, np.zeros_like(band), out)
 
 
+def _random_band(rng: np.random.Generator, nvar: int, definite: float, density: float) -> np.ndarray:
+    """Return the lower band of a random symmetric banded matrix, from clearly to not positive definite."""
+    bw = tk.BANDWIDTH
+    a = np.triu(np.tril(rng.normal(size=(nvar, nvar)) * (rng.random((nvar, nvar)) < density), bw), -bw)
+    dense = np.triu(np.tril(a @ a.T, bw), -bw) + definite * nvar * np.eye(nvar)
+    band = np.zeros((nvar, bw + 1))
+    for k in range(min(bw + 1, nvar)):
+        band[:nvar - k, k] = np.diagonal(dense, -k)
+    return band
+
+
 @settings(max_examples=80, deadline=None)
 @given(seed=st.integers(0, 2 ** 31 - 1), nvar=st.integers(1, 60), damping=st.sampled_from([0.0, 1e-9, 1e-3, 0.5, 1e3]),
        definite=st.floats(-0.5, 2.0), fixed=st.booleans(), density=st.sampled_from([0.1, 0.3, 0.6, 1.0]))
@@ -460,12 +471,7 @@ def test_banded_cholesky_equals_the_plain_solve_bit_for_bit(seed: int, nvar: int
     # entry, so the same bits, and the same refusals (sparse to full bands, matrices from clearly to barely to not
     # positive definite, with identity rows as the fixed variables get)
     rng = np.random.default_rng(seed)
-    bw = tk.BANDWIDTH
-    a = np.triu(np.tril(rng.normal(size=(nvar, nvar)) * (rng.random((nvar, nvar)) < density), bw), -bw)
-    dense = np.triu(np.tril(a @ a.T, bw), -bw) + definite * nvar * np.eye(nvar)
-    band = np.zeros((nvar, bw + 1))
-    for k in range(min(bw + 1, nvar)):
-        band[:nvar - k, k] = np.diagonal(dense, -k)
+    band = _random_band(rng, nvar, definite, density)
     if fixed:
         band[:min(3, nvar)] = 0.0
         band[:min(3, nvar), 0] = 1.0
@@ -493,16 +499,11 @@ def test_solves_at_several_dampings_from_one_band_start_equal_the_plain_solves(s
     # an LM iteration finds the rows' first columns of H once and solves at rising dampings, some refused, in one
     # factor array: every solve gives the plain solve's bits and refusals
     rng = np.random.default_rng(seed)
-    bw = tk.BANDWIDTH
-    a = np.triu(np.tril(rng.normal(size=(nvar, nvar)) * (rng.random((nvar, nvar)) < density), bw), -bw)
-    dense = np.triu(np.tril(a @ a.T, bw), -bw) + definite * nvar * np.eye(nvar)
-    band = np.zeros((nvar, bw + 1))
-    for k in range(min(bw + 1, nvar)):
-        band[:nvar - k, k] = np.diagonal(dense, -k)
+    band = _random_band(rng, nvar, definite, density)
     rhs = rng.normal(size=nvar) * (rng.random(nvar) < density + 0.2)
     rhs[rng.random(nvar) < 0.3] = -0.0
     L = np.full_like(band, np.nan)  # whatever an earlier iteration left
-    inside = np.arange(bw + 1)[None, :] <= np.arange(nvar)[:, None]  # L[i, k] is chol[i, i - k]: k <= i
+    inside = np.arange(tk.BANDWIDTH + 1)[None, :] <= np.arange(nvar)[:, None]  # L[i, k] is chol[i, i - k]: k <= i
     first_of = np.empty(nvar, dtype=np.int64)
     tk.band_starts(band, L, first_of)
     for damping in (0.0, 1e-9, 1e-3, 0.5, 8.0, 1e3):

@@ -603,8 +603,8 @@ def _box_h(col: int, row: int, state: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _query_box(queries: np.ndarray, alive: np.ndarray, nx: int) -> tuple[int, int, int, int]:
-    """Return (c_lo, c_hi, r_lo, r_hi) of the alive query cells."""
+def query_box(queries: np.ndarray, alive: np.ndarray, nx: int) -> tuple[int, int, int, int]:
+    """Return (c_lo, c_hi, r_lo, r_hi) of the alive query cells (an empty box, lo > hi, without any)."""
     c_lo = r_lo = 1 << 60
     c_hi = r_hi = -1
     for k in range(queries.shape[0]):
@@ -634,7 +634,7 @@ def start_search(search: np.ndarray, state: np.ndarray, nx: int, target: int, qu
     keys[size] = epoch
     state[:] = 0
     state[0] = epoch
-    c_lo, c_hi, r_lo, r_hi = _query_box(queries, alive, nx)
+    c_lo, c_hi, r_lo, r_hi = query_box(queries, alive, nx)
     if c_hi < 0:
         c_lo = c_hi = target % nx
         r_lo = r_hi = target // nx

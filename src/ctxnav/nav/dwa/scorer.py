@@ -37,6 +37,7 @@ from ctxnav.nav.dwa.critics import (
     monotone_reach,
     oscillation_rejects,
     outline_cost,
+    query_box,
     search_floor,
     search_value,
     seed_local_goal,
@@ -130,15 +131,8 @@ def _one_target_value(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat:
         stair = _monotone_path(flat, nx, sc, sr, col, row)
     else:
         if reach.shape[0] == 0:
-            c_lo = c_hi = sc
-            r_lo = r_hi = sr
-            for k in range(queries.shape[0]):
-                q = queries[k]
-                if alive[k] and q >= 0:
-                    c_lo = min(c_lo, q % nx)
-                    c_hi = max(c_hi, q % nx)
-                    r_lo = min(r_lo, q // nx)
-                    r_hi = max(r_hi, q // nx)
+            c_lo, c_hi, r_lo, r_hi = query_box(queries, alive, nx)
+            c_lo, c_hi, r_lo, r_hi = min(c_lo, sc), max(c_hi, sc), min(r_lo, sr), max(r_hi, sr)  # and the start
             reach = monotone_reach(flat, nx, sc, sr, c_lo, c_hi, r_lo, r_hi)
             box[0] = r_lo
             box[1] = c_lo
