@@ -18,6 +18,7 @@ import pandas as pd
 from ctxnav.experiments.paper_results import PAPER_EXPERIMENT
 
 STANDING_SPEED = 0.05  # m/s: below this the robot stands (or creeps in place) for the standing time
+STARTUP_S = 1.5  # s: the speed shares skip the start-up from rest, as ctxnav evaluate's do
 DIAGNOSTIC_METRICS = ("held_s", "standing_s", "first_switch_s", "below_before_switch_s", "off_start_s",
                       "slower_design_s")
 
@@ -169,19 +170,18 @@ def explain(claim: Mapping[str, Any], table: Mapping[str, Mapping[str, float]]) 
 def store_slow_shares(frame: pd.DataFrame, max_vel_x: Mapping[str, float] | None = None) -> dict[str, float]:
     """Return each configuration's mean share of time below half its ``max_vel_x`` over its store runs.
 
-    The share is ``evaluate.metrics.below_half_share`` of each run (after the start-up), averaged over the
-    configuration's runs of every ``store*`` environment of a campaign's rows.
+    A run's share is that of its rows from ``STARTUP_S`` on whose |v| is below half the limit, the figure
+    ``ctxnav evaluate`` reports as ``below_half_share`` (evaluate is a top layer beside this one, so the lines
+    are not shared); the shares are averaged over the configuration's runs of every ``store*`` environment.
     """
-    from ctxnav.evaluate.metrics import below_half_share
-
     limits = _packaged_max_vel_x() if max_vel_x is None else max_vel_x
     store = frame[frame["env_type"].astype(str).str.startswith("store")]
     out: dict[str, list[float]] = {}
     for (config, _), rows in store.groupby(["config", "run_id"], sort=True):
-        if str(config) in limits:
-            share = below_half_share(rows, limits[str(config)])
-            if math.isfinite(share):
-                out.setdefault(str(config), []).append(share)
+        t = rows["t"].to_numpy(dtype=float)
+        speeds = np.abs(rows["v"].to_numpy(dtype=float)[t >= STARTUP_S - 1e-9])
+        if str(config) in limits and speeds.size:
+            out.setdefault(str(config), []).append(float(np.mean(speeds < 0.5 * limits[str(config)])))
     return {c: float(np.mean(v)) for c, v in out.items()}
 
 
