@@ -40,7 +40,6 @@ def test_run_diagnostics_counts_each_window_by_hand():
     frame, summary = _frame()
     d = run_diagnostics(frame, summary, LIMITS)
     assert set(d) == set(DIAGNOSTIC_METRICS)
-    assert d["held_s"] == pytest.approx(0.2)
     assert d["standing_s"] == pytest.approx(3 * 0.05)  # rows 0, 1, 15; rows 10-13 are held
     assert d["first_switch_s"] == pytest.approx(0.5)
     assert d["below_before_switch_s"] == pytest.approx(3 * 0.05)
@@ -53,7 +52,7 @@ def test_run_without_adaptation_has_no_first_switch_and_all_its_time_below_count
     frame["config"] = "slow"
     d = run_diagnostics(frame, {"adaptations": []}, LIMITS)
     assert math.isnan(d["first_switch_s"])
-    assert d["held_s"] == 0.0 and d["off_start_s"] == 0.0 and d["slower_design_s"] == 0.0
+    assert d["off_start_s"] == 0.0 and d["slower_design_s"] == 0.0
     assert d["below_before_switch_s"] == pytest.approx(4 * 0.05)
     assert d["standing_s"] == pytest.approx(7 * 0.05)  # nothing is held now
 
@@ -73,7 +72,7 @@ def _results(qm_time: float, qm_held: float) -> pd.DataFrame:
             rows.append({"protocol": "paper", "run": 1, "mission": mission, "system": system, "seed": 100,
                          "config": "c", "outcome": "reached", "time_to_completion_s": ttc, "avg_safety": safety,
                          "min_safety": 0.1, "time_below_threshold_s": below, "adaptations": n, "contacts": 0,
-                         "execution_s": held, "held_s": held, "standing_s": 0.5,
+                         "execution_s": held, "standing_s": 0.5,
                          "first_switch_s": 4.0 if n else math.nan,
                          "below_before_switch_s": 0.25, "off_start_s": 20.0 if n else 0.0,
                          "slower_design_s": 12.0 if system == "MROS_qm" else 0.0})

@@ -43,7 +43,7 @@ def test_same_seeds_give_the_same_table(models_dir, tmp_path):
     lines = tables[0].splitlines()
     assert lines[0] == ("protocol,run,mission,system,seed,config,outcome,time_to_completion_s,avg_safety,min_safety,"
                         "time_below_threshold_s,adaptations,contacts,execution_s,pp_time_to_completion_s,"
-                        "pp_avg_safety,pp_time_below_threshold_s,held_s,standing_s,first_switch_s,"
+                        "pp_avg_safety,pp_time_below_threshold_s,standing_s,first_switch_s,"
                         "below_before_switch_s,off_start_s,slower_design_s")
     assert sorted(line.split(",")[3] for line in lines[1:]) == ["MROS", "MROS_qm", "S0", "S1"]
     assert len({line.split(",")[4] for line in lines[1:]}) == 1  # one seed shared by every system

@@ -19,8 +19,8 @@ from ctxnav.experiments.paper_results import PAPER_EXPERIMENT
 
 STANDING_SPEED = 0.05  # m/s: below this the robot stands (or creeps in place) for the standing time
 STARTUP_S = 1.5  # s: the speed shares skip the start-up from rest, as ctxnav evaluate's do
-DIAGNOSTIC_METRICS = ("held_s", "standing_s", "first_switch_s", "below_before_switch_s", "off_start_s",
-                      "slower_design_s")
+# beside these, explain reads the run's ``execution_s`` (the time the executor held the robot still)
+DIAGNOSTIC_METRICS = ("standing_s", "first_switch_s", "below_before_switch_s", "off_start_s", "slower_design_s")
 
 
 @lru_cache(maxsize=1)
@@ -32,27 +32,32 @@ def _packaged_max_vel_x() -> dict[str, float]:
             if "max_vel_x" in c.params}
 
 
+def execution_windows(t: np.ndarray, adaptations: list[Mapping[str, Any]]) -> np.ndarray:
+    """Return which times ``t`` lie inside an adaptation's execution window ``[t_a, t_a + execution_s)``."""
+    held = np.zeros(len(t), dtype=bool)
+    for a in adaptations:
+        e = float(a.get("execution_s", 0.0))
+        if e > 0.0:
+            held |= (t >= float(a["t"]) - 1e-9) & (t < float(a["t"]) + e - 1e-9)
+    return held
+
+
 def run_diagnostics(frame: pd.DataFrame, summary: Mapping[str, Any],
                     max_vel_x: Mapping[str, float] | None = None) -> dict[str, float]:
     """Return the figures ``explain`` reads from one run.
 
-    ``held_s`` is the time the executor held the robot still (the relaunches); ``standing_s`` the time
-    outside those windows with |v| below ``STANDING_SPEED``; ``first_switch_s`` the time of the first
-    adaptation (NaN without one); ``below_before_switch_s`` the time under the safety threshold before it
-    (the whole run's without one); ``off_start_s`` the time the run drove a design other than its first and
-    ``slower_design_s`` the time it drove one with a lower ``max_vel_x`` than its first (``max_vel_x``: the
-    configurations' limits, the packaged ones by default).
+    ``standing_s`` is the time outside the execution windows with |v| below ``STANDING_SPEED``;
+    ``first_switch_s`` the time of the first adaptation (NaN without one); ``below_before_switch_s`` the time
+    under the safety threshold before it (the whole run's without one); ``off_start_s`` the time the run drove
+    a design other than its first and ``slower_design_s`` the time it drove one with a lower ``max_vel_x`` than
+    its first (``max_vel_x``: the configurations' limits, the packaged ones by default).
     """
     limits = _packaged_max_vel_x() if max_vel_x is None else max_vel_x
     threshold = float(summary.get("safety_threshold", 0.6))
     adaptations = list(summary.get("adaptations", []))
     t = frame["t"].to_numpy(dtype=float) if "t" in frame else np.zeros(0)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    held = np.zeros(len(t), dtype=bool)
-    for a in adaptations:
-        e = float(a.get("execution_s", 0.0))
-        if e > 0.0:
-            held |= (t >= float(a["t"]) - 1e-9) & (t < float(a["t"]) + e - 1e-9)
+    held = execution_windows(t, adaptations)
     v = np.abs(frame["v"].to_numpy(dtype=float)) if "v" in frame else np.zeros(len(t))
     first = float(adaptations[0]["t"]) if adaptations else math.nan
     before = t < first - 1e-9 if adaptations else np.ones(len(t), dtype=bool)
@@ -66,8 +71,7 @@ def run_diagnostics(frame: pd.DataFrame, summary: Mapping[str, Any],
         slower_s = float(np.sum(slower)) * dt
     else:
         off_start = slower_s = 0.0
-    return {"held_s": round(float(sum(float(a.get("execution_s", 0.0)) for a in adaptations)), 3),
-            "standing_s": round(float(np.sum((v < STANDING_SPEED) & ~held)) * dt, 3),
+    return {"standing_s": round(float(np.sum((v < STANDING_SPEED) & ~held)) * dt, 3),
             "first_switch_s": round(first, 3) if adaptations else math.nan,
             "below_before_switch_s": round(float(np.sum(below & before)) * dt, 3),
             "off_start_s": round(off_start, 3), "slower_design_s": round(slower_s, 3)}
@@ -94,7 +98,7 @@ def _switching(table: Mapping[str, Mapping[str, float]], system: str) -> str:
     if not math.isfinite(n) or n == 0:
         return f"{system} never switched"
     first = _get(table, system, "first_switch_s")
-    return (f"{system} made {_times(n)} (the first at {_s(first)}), was held {_s(_get(table, system, 'held_s'))} "
+    return (f"{system} made {_times(n)} (the first at {_s(first)}), was held {_s(_get(table, system, 'execution_s'))} "
             f"and drove a design with a lower max_vel_x than its first for "
             f"{_s(_get(table, system, 'slower_design_s'))}")
 
@@ -140,7 +144,7 @@ def explain(claim: Mapping[str, Any], table: Mapping[str, Mapping[str, float]]) 
                 f"{_s(_get(table, 'MROS_qm', 'below_before_switch_s'))} of MROS_qm's came before its first switch")
     if text.startswith("MROS_qm completes the mission faster than S0"):
         qm, s0 = numeric.get("MROS_qm", math.nan), numeric.get("S0", math.nan)
-        held = _get(table, "MROS_qm", "held_s")
+        held = _get(table, "MROS_qm", "execution_s")
         return (f"MROS_qm is {qm - s0:.2f} s slower; it was held {_s(held)} by "
                 f"{_times(_get(table, 'MROS_qm', 'adaptations'))}, stood {_s(_get(table, 'MROS_qm', 'standing_s'))} "
                 f"besides and drove a design with a lower max_vel_x than its first for "
@@ -150,7 +154,7 @@ def explain(claim: Mapping[str, Any], table: Mapping[str, Mapping[str, float]]) 
                 f"{_switching(table, 'MROS')}")
     if text.startswith("(baseline) MROS_qm is safer on average than the random baseline"):
         gap = numeric.get("random", math.nan) - numeric.get("MROS_qm", math.nan)
-        total, held = _get(table, "random", "time_to_completion_s"), _get(table, "random", "held_s")
+        total, held = _get(table, "random", "time_to_completion_s"), _get(table, "random", "execution_s")
         standing = _get(table, "random", "standing_s")
         still = (f"it was held {_s(held)} by {_times(_get(table, 'random', 'adaptations'))} and stood {_s(standing)} "
                  f"besides (a robot standing still reads safety 1), and " if held + standing > 0.25 * total else "")
@@ -160,7 +164,8 @@ def explain(claim: Mapping[str, Any], table: Mapping[str, Mapping[str, float]]) 
     if text.startswith("MROS_qm is slower than MROS in two"):
         parts = []
         for key, per in table.items():
-            qm, mros = (f"{name} held {_s(_get(per, name, 'held_s'))} by {_times(_get(per, name, 'adaptations'))}, "
+            qm, mros = (f"{name} held {_s(_get(per, name, 'execution_s'))} by "
+                        f"{_times(_get(per, name, 'adaptations'))}, "
                         f"slower designs {_s(_get(per, name, 'slower_design_s'))}" for name in ("MROS_qm", "MROS"))
             parts.append(f"M{key}: {qm}; {mros}")
         return f"slower in missions {values.get('slower_in')}; " + "; ".join(parts)

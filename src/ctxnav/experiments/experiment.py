@@ -22,7 +22,7 @@ from ctxnav.data.lock import output_lock
 from ctxnav.data.outdir import check_output_dir, prepare_output_dir
 from ctxnav.data.rundir import SUMMARY
 from ctxnav.errors import WriteError
-from ctxnav.experiments.diagnosis import DIAGNOSTIC_METRICS, run_diagnostics
+from ctxnav.experiments.diagnosis import DIAGNOSTIC_METRICS, execution_windows, run_diagnostics
 
 PAPER = "paper"
 SEEDED = "seeded"
@@ -547,10 +547,7 @@ def postprocess(frame: pd.DataFrame, summary: Mapping[str, Any]) -> dict[str, fl
     adaptations = summary.get("adaptations", [])
     held = [float(a.get("execution_s", 0.0)) for a in adaptations]
     t = frame["t"].to_numpy(dtype=float)
-    keep = np.ones(len(t), dtype=bool)
-    for a, e in zip(adaptations, held, strict=True):
-        if e > 0.0:
-            keep &= ~((t >= float(a["t"]) - 1e-9) & (t < float(a["t"]) + e - 1e-9))
+    keep = ~execution_windows(t, adaptations)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     safety = frame["safety"].to_numpy(dtype=float)[keep] if "safety" in frame else np.array([])
     safety = safety[~np.isnan(safety)]
@@ -626,7 +623,7 @@ def summarize_results(results: pd.DataFrame) -> pd.DataFrame:
         results["protocol"] = SEEDED
     if "averaged" in results:
         results = results[results["averaged"].astype(bool)]
-    metrics = [m for m in (*METRICS, *PP_METRICS, *DIAGNOSTIC_METRICS) if m in results]
+    metrics = [m for m in (*METRICS, "execution_s", *PP_METRICS, *DIAGNOSTIC_METRICS) if m in results]
     grouped = results.groupby(["protocol", "mission", "system"], sort=False)
     summary = grouped[metrics].agg(["mean", "std"])
     summary.columns = [f"{m}_{stat}" for m, stat in summary.columns]
