@@ -58,3 +58,28 @@ def run_benchmark(path: Path, *, quick: bool = False) -> list[dict[str, Any]]:
     sys.modules[spec.name] = module  # dataclasses defined in the module look themselves up here
     spec.loader.exec_module(module)
     return list(module.run(quick=quick))
+
+
+def combine_repeats(rounds: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Merge the figures of repeated rounds into one figure per benchmark name: the median and the range.
+
+    Each merged figure is the round whose value is the median (the lower middle one of an even count), so its
+    baseline and details belong to one real run, with ``runs`` (every round's value, in round order), ``range``
+    ([min, max]) and ``ratio_range`` when the figures have a ratio. Names keep their first round's order.
+    """
+    by_name: dict[str, list[dict[str, Any]]] = {}
+    for figures in rounds:
+        for fig in figures:
+            by_name.setdefault(fig["benchmark"], []).append(fig)
+    merged = []
+    for figs in by_name.values():
+        ordered = sorted(figs, key=lambda f: f["value"])
+        out = dict(ordered[(len(ordered) - 1) // 2])
+        values = [f["value"] for f in figs]
+        out["runs"] = values
+        out["range"] = [min(values), max(values)]
+        ratios = [f["ratio"] for f in figs if isinstance(f.get("ratio"), (int, float))]
+        if ratios:
+            out["ratio_range"] = [min(ratios), max(ratios)]
+        merged.append(out)
+    return merged

@@ -963,24 +963,41 @@ def bench(
     names: Annotated[list[str] | None, typer.Argument(help="sim dwa teb costmap observe models reason loop")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object per line per figure")] = False,
     quick: Annotated[bool, typer.Option("--quick", help="fewer repetitions")] = False,
+    repeat: Annotated[int, typer.Option("--repeat", help="rounds of the chosen benchmarks; figures give the "
+                                        "median round and the range (a VM's speed drifts between minutes)")] = 1,
 ) -> None:
     """Run speed benchmarks (medians, with ratios against a baseline measured in the same run)."""
-    from ctxnav.benchrunner import available_benchmarks, run_benchmark
+    from ctxnav.benchrunner import available_benchmarks, combine_repeats, run_benchmark
 
     known = available_benchmarks()
     chosen = names or list(known)
     for name in chosen:
         if name not in known:
             raise OptionError(f"NAMES: unknown benchmark {name!r} (give one of {', '.join(known)})")
-    table = Table("benchmark", "value", "unit", "baseline", "ratio")
-    for name in chosen:
-        for fig in run_benchmark(known[name], quick=quick):
-            if as_json:
-                sys.stdout.write(json.dumps(fig) + "\n")
-                sys.stdout.flush()
-            else:
-                table.add_row(fig["benchmark"], f"{fig['value']:.4g}", fig["unit"],
-                              str(fig.get("baseline", "")), str(fig.get("ratio", "")))
+    if repeat < 1:
+        raise OptionError(f"--repeat: must be at least 1, got {repeat}")
+    table = Table("benchmark", "value", "unit", "baseline", "ratio", *(("range", "runs") if repeat > 1 else ()))
+
+    def emit(fig: dict[str, Any]) -> None:
+        if as_json:
+            sys.stdout.write(json.dumps(fig) + "\n")
+            sys.stdout.flush()
+            return
+        extra = ()
+        if repeat > 1:
+            extra = (f"{fig['range'][0]:.4g}–{fig['range'][1]:.4g}", " ".join(f"{v:.4g}" for v in fig["runs"]))
+        table.add_row(fig["benchmark"], f"{fig['value']:.4g}", fig["unit"], str(fig.get("baseline", "")),
+                      str(fig.get("ratio", "")), *extra)
+
+    if repeat == 1:
+        for name in chosen:
+            for fig in run_benchmark(known[name], quick=quick):
+                emit(fig)
+    else:
+        # rounds over every chosen benchmark in turn, so that a slow minute of the machine touches each alike
+        rounds = [[fig for name in chosen for fig in run_benchmark(known[name], quick=quick)] for _ in range(repeat)]
+        for fig in combine_repeats(rounds):
+            emit(fig)
     if not as_json:
         console.print(table)
 
