@@ -14,6 +14,7 @@ from ctxnav.observe.density import (
     _BS,
     DensitySampler,
     DensityWindow,
+    _occupied_table,
     block_sats,
     block_sats_pair,
     block_sats_window,
@@ -443,3 +444,11 @@ def test_the_pair_counts_of_the_lattices_blocks_equal_the_plain_lookups(seed: in
         lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, angle, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
                        np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), plain)
         assert np.array_equal(counts, plain)
+
+
+@pytest.mark.parametrize(("dtype", "unknown"), [(np.uint8, NO_INFORMATION), (np.uint8, 0), (np.int8, -1), (np.int8, 0)])
+def test_the_occupied_table_equals_the_comparisons(dtype: type, unknown: int) -> None:
+    """Every byte of a cell, read as the grid's type: occupied exactly when > 0 and not the unknown value."""
+    values = np.arange(256, dtype=np.uint8).view(dtype)
+    expected = ((values > 0) & (values != unknown)).astype(np.int64)
+    assert np.array_equal(_occupied_table(np.zeros((2, 3), dtype=dtype), unknown), expected)

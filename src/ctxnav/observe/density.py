@@ -304,6 +304,21 @@ def _put_rect(stack: np.ndarray, k: int, i0: int, i1: int, j0: int, j1: int) -> 
 
 
 @nb.njit(cache=True)
+def _occupied_table(costs: np.ndarray, unknown: int) -> np.ndarray:
+    """Return 1 or 0 for every byte of a grid cell: whether the value it holds is occupied (> 0, not ``unknown``)."""
+    # one table load per sample instead of two comparisons; the bytes read as the grid's own type
+    values = np.empty(256, dtype=costs.dtype)
+    raw = values.view(np.uint8)
+    for q in range(256):
+        raw[q] = q
+    table = np.empty(256, dtype=np.int64)
+    for q in range(256):
+        val = values[q]
+        table[q] = (val > 0) & (val != unknown)
+    return table
+
+
+@nb.njit(cache=True)
 def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
                        x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
                        boxes: np.ndarray, out: np.ndarray, sats: np.ndarray) -> None:
@@ -319,7 +334,9 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
     ``lattice_counts``; so is a small rectangle with a corner off the grid.
     """
     rows, cols = costs.shape
-    flat = costs.ravel()
+    # the cells as bytes, so that a cell's value indexes ``occupied`` (int8 -1 reads 255)
+    flat = costs.ravel().view(np.uint8)
+    occupied = _occupied_table(costs, unknown)
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / resolution
@@ -337,6 +354,12 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
         v = y0 + (j + 0.5) * step
         row_x[j] = (x + c * u - s * v - origin_x) * inv
         row_y[j] = (y + s * u + c * v - origin_y) * inv
+    # each lattice column's offset from its row's first sample (the same products as ``i * di_x``)
+    col_x = np.empty(nx)
+    col_y = np.empty(nx)
+    for i in range(nx):
+        col_x[i] = i * di_x
+        col_y[i] = i * di_y
     # the distinct box edges along a row (x) and a column (y), ascending, and each box's four of them
     edges_x = np.unique(boxes[:, :2])
     edges_y = np.unique(boxes[:, 2:])
@@ -399,15 +422,14 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
                         gyr = row_y[j]
                         if inside:
                             for t in range(i0, i1):
-                                val = flat[int(gyr + t * di_y) * cols + int(gxr + t * di_x)]
-                                acc += (val > 0) & (val != unknown)
+                                # an unsigned index needs no wraparound check
+                                acc += occupied[flat[np.uint64(int(gyr + col_y[t]) * cols + int(gxr + col_x[t]))]]
                         else:
                             for t in range(i0, i1):
-                                gx = gxr + t * di_x
-                                gy = gyr + t * di_y
+                                gx = gxr + col_x[t]
+                                gy = gyr + col_y[t]
                                 if (gx >= 0.0) & (gx < f_cols) & (gy >= 0.0) & (gy < f_rows):
-                                    val = flat[int(gy) * cols + int(gx)]
-                                    acc += (val > 0) & (val != unknown)
+                                    acc += occupied[flat[np.uint64(int(gy) * cols + int(gx))]]
                     continue
                 # halve across the longer side; the first half is taken next
                 if i1 - i0 >= j1 - j0:
