@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from ctxnav.nav.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap2D
 from ctxnav.observe.density import (
     _BS,
+    _LANE,
     DensitySampler,
     DensityWindow,
     _occupied_table,
@@ -31,12 +32,31 @@ WINDOWS = ([DensityWindow(s) for s in (1.0, 2.0, 3.0, 4.0)]
            + [DensityWindow(1.0, forward=True), DensityWindow(2.0, forward=True)])
 
 
-def tables(costs: np.ndarray, unknown: int) -> np.ndarray:
-    """Return the block-class summed-area tables of a grid (the work array of ``lattice_counts_sat``)."""
-    rows, cols = costs.shape
-    sats = np.zeros((2, -(-rows >> _BS) + 1, -(-cols >> _BS) + 1), dtype=np.int32)
+def packed_shape(rows: int, cols: int) -> tuple[int, int]:
+    """Return the shape of a grid's packed block tables (the work array of ``lattice_counts_sat``)."""
+    return -(-rows >> _BS) + 1, -(-cols >> _BS) + 1
+
+
+def unpack(packed: np.ndarray, lanes: int = 0) -> np.ndarray:
+    """Return the free (``[0]``) and the full (``[1]``) block tables of one "unknown" value from the packed ones."""
+    shift = 2 * _LANE * lanes
+    mask = (1 << _LANE) - 1
+    return np.stack([(packed >> np.uint64(shift)) & np.uint64(mask),
+                     (packed >> np.uint64(shift + _LANE)) & np.uint64(mask)]).astype(np.int64)
+
+
+def packed_tables(costs: np.ndarray, unknown: int) -> np.ndarray:
+    """Return the packed block tables of a grid for one "unknown" value (``block_sats``)."""
+    sats = np.zeros(packed_shape(*costs.shape), dtype=np.uint64)
     block_sats(costs, unknown, sats)
     return sats
+
+
+def tables(costs: np.ndarray, unknown: int) -> np.ndarray:
+    """Return the block-class summed-area tables of a grid, free then full (unpacked ``block_sats``)."""
+    sats = packed_tables(costs, unknown)
+    assert np.array_equal(unpack(sats, 0), unpack(sats, 1))  # both lane pairs hold the one value's tables
+    return unpack(sats, 0)
 
 
 def sat_and_plain(costs: np.ndarray, unknown: int, sampler: DensitySampler, x: float, y: float,
@@ -48,7 +68,7 @@ def sat_and_plain(costs: np.ndarray, unknown: int, sampler: DensitySampler, x: f
     lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
                    np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), a)
     lattice_counts_sat(costs, unknown, 0.01, 0.0, 0.0, x, y, yaw, la.x0, la.y0, la.step, la.nx, la.ny,
-                       la.boxes, b, tables(costs, unknown))
+                       la.boxes, b, packed_tables(costs, unknown), 0)
     return b, a
 
 
@@ -306,7 +326,7 @@ def test_the_tables_count_the_free_and_the_occupied_blocks() -> None:
     costs[10, 10] = 1  # (1, 1): one occupied cell makes it mixed
     costs[16:20, 24:26] = INSCRIBED  # (2, 3): the clipped corner, all occupied
     sats = tables(costs, NO_INFORMATION)
-    assert sats.shape == (2, 4, 5)
+    assert packed_shape(20, 26) == (4, 5) and sats.shape == (2, 4, 5)
     free = np.array([[1, 0, 1, 1], [1, 2, 1, 1], [1, 1, 1, 0]])  # classes by hand, 1 where the class holds
     full = np.array([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]])
     for k, cls in enumerate((free, full)):
@@ -331,12 +351,10 @@ def test_the_tables_equal_the_plain_block_classes(seed: int, rows: int, cols: in
         costs[r0:r0 + rng.integers(1, 30), c0:c0 + rng.integers(1, 30)] = rng.integers(-1 if hi == 100 else 1, hi)
     unknown = -1 if dtype == np.int8 else NO_INFORMATION
     costs[rng.random((rows, cols)) < noise] = unknown
-    side = 1 << _BS
-    shape = (2, -(-rows // side) + 1, -(-cols // side) + 1)
-    a, b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
-    block_sats_pair(costs, unknown, 0, a, b)
-    assert np.array_equal(a, block_tables_numpy(costs, unknown))
-    assert np.array_equal(b, block_tables_numpy(costs, 0))
+    packed = np.zeros(packed_shape(rows, cols), dtype=np.uint64)
+    block_sats_pair(costs, unknown, 0, packed)
+    assert np.array_equal(unpack(packed, 0), block_tables_numpy(costs, unknown))
+    assert np.array_equal(unpack(packed, 1), block_tables_numpy(costs, 0))
 
 
 def test_one_pass_makes_the_tables_of_both_unknown_values() -> None:
@@ -344,9 +362,9 @@ def test_one_pass_makes_the_tables_of_both_unknown_values() -> None:
     costs = rng.choice(np.array([0, 0, 0, 1, 254, 255], dtype=np.uint8), size=(97, 131))
     costs[10:60, 20:90] = 0
     costs[60:97, 0:64] = 255
-    shape = (2, -(-97 >> _BS) + 1, -(-131 >> _BS) + 1)
-    a, b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
-    block_sats_pair(costs, NO_INFORMATION, 0, a, b)
+    packed = np.zeros(packed_shape(97, 131), dtype=np.uint64)
+    block_sats_pair(costs, NO_INFORMATION, 0, packed)
+    a, b = unpack(packed, 0), unpack(packed, 1)
     assert np.array_equal(a, tables(costs, NO_INFORMATION))
     assert np.array_equal(b, tables(costs, 0))
     assert a[0, -1, -1] > b[0, -1, -1]  # unknown blocks are free for one, occupied for the other
@@ -398,14 +416,15 @@ def test_the_tables_of_a_window_of_blocks_answer_its_rectangles(seed: int, rows:
     for _ in range(int(rng.integers(0, 6))):
         ra, ca = rng.integers(0, rows), rng.integers(0, cols)
         costs[ra:ra + rng.integers(1, 30), ca:ca + rng.integers(1, 30)] = rng.choice([LETHAL, 1, NO_INFORMATION])
-    side = 1 << _BS
-    shape = (2, -(-rows // side) + 1, -(-cols // side) + 1)
-    br0, br1 = sorted((min(r0, shape[1] - 1), min(r1, shape[1] - 1)))
-    bc0, bc1 = sorted((min(c0, shape[2] - 1), min(c1, shape[2] - 1)))
-    whole_a, whole_b = np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=np.int32)
-    block_sats_pair(costs, NO_INFORMATION, 0, whole_a, whole_b)
-    a, b = np.full(shape, -7, dtype=np.int32), np.full(shape, -7, dtype=np.int32)  # stale entries stay stale
-    block_sats_window(costs, NO_INFORMATION, 0, a, b, br0, br1, bc0, bc1)
+    shape = packed_shape(rows, cols)
+    br0, br1 = sorted((min(r0, shape[0] - 1), min(r1, shape[0] - 1)))
+    bc0, bc1 = sorted((min(c0, shape[1] - 1), min(c1, shape[1] - 1)))
+    whole = np.zeros(shape, dtype=np.uint64)
+    block_sats_pair(costs, NO_INFORMATION, 0, whole)
+    whole_a, whole_b = unpack(whole, 0), unpack(whole, 1)
+    stale = np.full(shape, 0x0007_0007_0007_0007, dtype=np.uint64)  # stale entries stay stale
+    block_sats_window(costs, NO_INFORMATION, 0, stale, br0, br1, bc0, bc1)
+    a, b = unpack(stale, 0), unpack(stale, 1)
 
     def count(t: np.ndarray, k: int, p0: int, p1: int, q0: int, q1: int) -> int:
         return int(t[k, p1, q1] - t[k, p0, q1] - t[k, p1, q0] + t[k, p0, q0])
@@ -434,11 +453,10 @@ def test_the_pair_counts_of_the_lattices_blocks_equal_the_plain_lookups(seed: in
     costs[rng.random((rows, cols)) < noise] = rng.choice([LETHAL, NO_INFORMATION])
     sampler = DensitySampler(WINDOWS, 0.01)
     la = sampler._lattices[0]
-    sats = np.full((2, -(-rows >> _BS) + 1, -(-cols >> _BS) + 1), -3, dtype=np.int32)
-    paper_sats = sats.copy()
+    sats = np.full(packed_shape(rows, cols), 0x0003_0003_0003_0003, dtype=np.uint64)  # stale entries
     got, paper_got = np.zeros(len(WINDOWS), dtype=np.int64), np.zeros(len(WINDOWS), dtype=np.int64)
     density_pair_counts(costs, 0.01, 0.0, 0.0, x, y, yaw, yaw + turn, la.x0, la.y0, la.step, la.nx, la.ny,
-                        la.boxes, got, paper_got, sats, paper_sats)
+                        la.boxes, got, paper_got, sats)
     for angle, unknown, counts in ((yaw, NO_INFORMATION, got), (yaw + turn, 0, paper_got)):
         plain = np.zeros(len(WINDOWS), dtype=np.int64)
         lattice_counts(costs, unknown, 0.01, 0.0, 0.0, x, y, angle, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
@@ -452,3 +470,21 @@ def test_the_occupied_table_equals_the_comparisons(dtype: type, unknown: int) ->
     values = np.arange(256, dtype=np.uint8).view(dtype)
     expected = ((values > 0) & (values != unknown)).astype(np.int64)
     assert np.array_equal(_occupied_table(np.zeros((2, 3), dtype=dtype), unknown), expected)
+
+
+@pytest.mark.parametrize("fill", [0, LETHAL])
+def test_a_rectangle_of_more_blocks_than_a_lane_counts_counts_as_the_plain_lookup(fill: int) -> None:
+    """A 20 m window turned 45 degrees spans more than 2**16 blocks, whose packed counts wrap: the plain counts."""
+    costs = np.full((2900, 2900), fill, dtype=np.uint8)
+    costs[1450:1454, 1450:1454] = LETHAL - fill  # one mixed block: the window is not uniform as a whole
+    costs[400:2500, 1460:1480] = LETHAL - fill  # and a strip across it
+    sampler = DensitySampler([DensityWindow(20.0)], 0.01)
+    la = sampler._lattices[0]
+    assert (la.nx * math.sqrt(2) / (1 << _BS)) ** 2 > 1 << _LANE
+    fast, plain = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    pose = (14.5, 14.5, math.pi / 4)
+    lattice_counts(costs, NO_INFORMATION, 0.01, 0.0, 0.0, *pose, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
+                   np.zeros(la.nx, dtype=np.int64), np.zeros(la.nx + 1, dtype=np.int64), plain)
+    lattice_counts_sat(costs, NO_INFORMATION, 0.01, 0.0, 0.0, *pose, la.x0, la.y0, la.step, la.nx, la.ny, la.boxes,
+                       fast, packed_tables(costs, NO_INFORMATION), 0)
+    assert fast[0] == plain[0]

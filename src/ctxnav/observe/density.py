@@ -152,28 +152,32 @@ def lattice_counts(costs: np.ndarray, unknown: int, resolution: float, origin_x:
 _BS = 3  # ``block_sats_pair`` reads 2**_BS column sums as one uint64: the side must stay 8
 _LEAF = 64  # a mixed rectangle of at most this many samples is looked up sample by sample, not halved
 _SAT_MIN_SAMPLES = 20_000  # below this many lattice samples the plain lookup is as fast
+_LANE = 16  # bits of each of the four block counts packed in a ``block_sats`` entry
 _STACK = 96  # rectangles pending in ``lattice_counts_sat`` (depth first: one more per halving, log2 of the samples)
 
 
 @nb.njit(cache=True)
 def block_sats(costs: np.ndarray, unknown: int, out: np.ndarray) -> None:
-    """Summed-area tables of the grid's all-free (``out[0]``) and all-occupied (``out[1]``) blocks of 8 x 8 cells.
+    """Summed-area tables of the grid's all-free and all-occupied blocks of 8 x 8 cells, packed in ``out``.
 
-    ``out`` is int32 (2, nbr + 1, nbc + 1) with nbr = ceil(rows / 8), nbc = ceil(cols / 8); edge blocks
-    are clipped to the grid. ``out[k, r, c]`` counts the blocks of class k in block rows < r and columns < c.
+    ``out`` is uint64 (nbr + 1, nbc + 1) with nbr = ceil(rows / 8), nbc = ceil(cols / 8); edge blocks are
+    clipped to the grid. ``out[r, c]`` holds four 16-bit counts of the blocks in block rows < r and columns
+    < c (``_LANE`` bits each, lowest first): free and occupied for ``unknown``, then the same two again
+    (``block_sats_pair`` with both values ``unknown``). The entries wrap modulo 2**64; a rectangle's
+    differences are exact while each of its counts stays below 2**16 (``lattice_counts_sat``).
     """
-    block_sats_pair(costs, unknown, unknown, out, out)
+    block_sats_pair(costs, unknown, unknown, out)
 
 
 @nb.njit(cache=True)
-def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray, out_b: np.ndarray) -> None:
-    """``block_sats`` of one grid for two "unknown" values in one pass over it (``out_b`` may be ``out_a``)."""
-    block_sats_window(costs, unknown_a, unknown_b, out_a, out_b, 0, out_a.shape[1] - 1, 0, out_a.shape[2] - 1)
+def block_sats_pair(costs: np.ndarray, unknown_a: int, unknown_b: int, out: np.ndarray) -> None:
+    """``block_sats`` of one grid for two "unknown" values in one pass over it (``unknown_a`` in the low lanes)."""
+    block_sats_window(costs, unknown_a, unknown_b, out, 0, out.shape[0] - 1, 0, out.shape[1] - 1)
 
 
 @nb.njit(cache=True)
-def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: np.ndarray, out_b: np.ndarray,
-                      br0: int, br1: int, bc0: int, bc1: int) -> None:
+def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out: np.ndarray, br0: int, br1: int,
+                      bc0: int, bc1: int) -> None:
     """``block_sats_pair`` valid for the rectangles of blocks within block rows [br0, br1) and columns [bc0, bc1).
 
     Only those blocks are classified (the blocks outside count in neither class), so the tables answer a
@@ -193,7 +197,7 @@ def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: 
     # per column: occupied cells in this block row (<= 8); a block of 8 whole columns reads its 8 sums as one
     # 64-bit word (0: all free, 8 rows x 0x0101...01: all occupied), the clipped last block column one by one
     whole = cols >> _BS
-    nbc = out_a.shape[2] - 1
+    nbc = out.shape[1] - 1
     sum_a = np.zeros(nbc * b, dtype=np.uint8)
     sum_b = np.zeros(nbc * b, dtype=np.uint8)
     words_a = sum_a.view(np.uint64)
@@ -202,15 +206,16 @@ def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: 
         return
     c_lo = bc0 * b
     c_hi = min(cols, bc1 * b)
-    for k in range(2):
-        for bc in range(bc0, bc1 + 1):
-            out_a[k, br0, bc] = 0
-            out_b[k, br0, bc] = 0
+    for bc in range(bc0, bc1 + 1):
+        out[br0, bc] = 0
     # the window's columns as slices indexed from 0: an index known to be non-negative needs no wraparound
     # check, so the comparisons vectorise
     span_a = sum_a[c_lo:c_hi]
     span_b = sum_b[c_lo:c_hi]
     width = c_hi - c_lo
+    lane_full_a = np.uint64(_LANE)
+    lane_free_b = np.uint64(2 * _LANE)
+    lane_full_b = np.uint64(3 * _LANE)
     for br in range(br0, br1):
         span_a[:] = 0
         span_b[:] = 0
@@ -223,20 +228,17 @@ def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: 
                 positive = v > zero
                 span_a[c] += np.uint8(positive & (v != ua))
                 span_b[c] += np.uint8(positive & (v != ub))
-        for k in range(2):
-            out_a[k, br + 1, bc0] = 0
-            out_b[k, br + 1, bc0] = 0
-        free_a = full_a = free_b = full_b = 0  # blocks of each class so far in this block row
+        out[br + 1, bc0] = 0
+        # the four classes' counts so far in this block row, one 16-bit lane each: one add per block
+        run = np.uint64(0)
         n_rows = r1 - r0
         full_word = np.uint64(n_rows) * np.uint64(0x0101010101010101)
         for bc in range(bc0, bc1):
             if bc < whole:
                 wa = words_a[bc]
                 wb = words_b[bc]
-                free_a += wa == 0
-                full_a += wa == full_word
-                free_b += wb == 0
-                full_b += wb == full_word
+                run += (np.uint64(wa == 0) | (np.uint64(wa == full_word) << lane_full_a)
+                        | (np.uint64(wb == 0) << lane_free_b) | (np.uint64(wb == full_word) << lane_full_b))
             else:
                 c0 = bc * b
                 c1 = min(cols, c0 + b)
@@ -246,14 +248,9 @@ def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out_a: 
                     acc_a += sum_a[c]
                     acc_b += sum_b[c]
                 n = n_rows * (c1 - c0)
-                free_a += acc_a == 0
-                full_a += acc_a == n
-                free_b += acc_b == 0
-                full_b += acc_b == n
-            out_a[0, br + 1, bc + 1] = out_a[0, br, bc + 1] + free_a
-            out_a[1, br + 1, bc + 1] = out_a[1, br, bc + 1] + full_a
-            out_b[0, br + 1, bc + 1] = out_b[0, br, bc + 1] + free_b
-            out_b[1, br + 1, bc + 1] = out_b[1, br, bc + 1] + full_b
+                run += (np.uint64(acc_a == 0) | (np.uint64(acc_a == n) << lane_full_a)
+                        | (np.uint64(acc_b == 0) << lane_free_b) | (np.uint64(acc_b == n) << lane_full_b))
+            out[br + 1, bc + 1] = out[br, bc + 1] + run
 
 
 @nb.njit(cache=True)
@@ -321,10 +318,11 @@ def _occupied_table(costs: np.ndarray, unknown: int) -> np.ndarray:
 @nb.njit(cache=True)
 def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origin_x: float, origin_y: float,
                        x: float, y: float, yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
-                       boxes: np.ndarray, out: np.ndarray, sats: np.ndarray) -> None:
+                       boxes: np.ndarray, out: np.ndarray, sats: np.ndarray, lanes: int) -> None:
     """``lattice_counts`` with the same samples and answer, counting rectangles of samples in uniform blocks at once.
 
-    ``sats`` holds the grid's ``block_sats``. The lattice is cut at the boxes' edges into rectangles of
+    ``sats`` holds the grid's ``block_sats`` (``block_sats_pair``), whose tables for ``unknown`` are its first
+    (``lanes`` 0) or its second two lanes (``lanes`` 1). The lattice is cut at the boxes' edges into rectangles of
     samples; a rectangle is counted in one step when the blocks of its four corner samples span a rectangle
     of blocks that are all free or all occupied. A sample's grid coordinates are computed as in
     ``lattice_counts`` and are monotone in its column and in its row index (each rounding step is), so every
@@ -365,8 +363,10 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
     edges_y = np.unique(boxes[:, 2:])
     n_x = edges_x.size - 1
     n_y = edges_y.size - 1
-    free = sats[0]
-    full = sats[1]
+    # this lattice's two counts of a rectangle's packed entry: the free blocks at `free_at`, the full ones above
+    free_at = np.uint64(2 * _LANE * lanes)
+    full_at = np.uint64(2 * _LANE * lanes + _LANE)
+    lane_mask = np.uint64((1 << _LANE) - 1)
     cut = np.zeros(n_y * n_x, dtype=np.int64)  # each cut rectangle's count
     stack = np.empty((_STACK, 4), dtype=np.int64)
     for p in range(n_y):
@@ -403,10 +403,14 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
                     bx1 = int(hi_x) >> _BS
                     by1 = int(hi_y) >> _BS
                     blocks = (bx1 - bx0 + 1) * (by1 - by0 + 1)
-                    n_free = free[by1 + 1, bx1 + 1] - free[by0, bx1 + 1] - free[by1 + 1, bx0] + free[by0, bx0]
+                    # the rectangle of blocks' four counts at once, exact in each lane below 2**16 blocks (in a
+                    # larger rectangle a lane may wrap, but it stays below ``blocks``: never a uniform verdict,
+                    # and a rectangle looked up is exact whatever the counts)
+                    d = sats[by1 + 1, bx1 + 1] - sats[by0, bx1 + 1] - sats[by1 + 1, bx0] + sats[by0, bx0]
+                    n_free = np.int64((d >> free_at) & lane_mask)
                     if n_free == blocks:
                         continue
-                    n_full = full[by1 + 1, bx1 + 1] - full[by0, bx1 + 1] - full[by1 + 1, bx0] + full[by0, bx0]
+                    n_full = np.int64((d >> full_at) & lane_mask)
                     if n_full == blocks:
                         acc += area
                         continue
@@ -457,8 +461,7 @@ def lattice_counts_sat(costs: np.ndarray, unknown: int, resolution: float, origi
 @nb.njit(cache=True)
 def density_pair_counts(costs: np.ndarray, resolution: float, origin_x: float, origin_y: float, x: float, y: float,
                         yaw: float, paper_yaw: float, x0: float, y0: float, step: float, nx: int, ny: int,
-                        boxes: np.ndarray, out: np.ndarray, paper_out: np.ndarray, sats: np.ndarray,
-                        paper_sats: np.ndarray) -> None:
+                        boxes: np.ndarray, out: np.ndarray, paper_out: np.ndarray, sats: np.ndarray) -> None:
     """Count a uint8 grid's exact (at ``yaw``) and paper (unknown counted, at ``paper_yaw``) samples of a lattice.
 
     ``lattice_counts_sat`` twice, the block tables of both from one pass over only the blocks that the two
@@ -469,11 +472,11 @@ def density_pair_counts(costs: np.ndarray, resolution: float, origin_x: float, o
     p = lattice_cell_bounds(resolution, origin_x, origin_y, x, y, paper_yaw, x0, y0, step, nx, ny)
     bc0, bc1 = _block_span(min(a[0], p[0]), max(a[1], p[1]), cols)
     br0, br1 = _block_span(min(a[2], p[2]), max(a[3], p[3]), rows)
-    block_sats_window(costs, NO_INFORMATION, 0, sats, paper_sats, br0, br1, bc0, bc1)
+    block_sats_window(costs, NO_INFORMATION, 0, sats, br0, br1, bc0, bc1)
     lattice_counts_sat(costs, NO_INFORMATION, resolution, origin_x, origin_y, x, y, yaw, x0, y0, step, nx, ny,
-                       boxes, out, sats)
+                       boxes, out, sats, 0)
     lattice_counts_sat(costs, 0, resolution, origin_x, origin_y, x, y, paper_yaw, x0, y0, step, nx, ny, boxes,
-                       paper_out, paper_sats)
+                       paper_out, sats, 1)
 
 
 def _unknown_value(costs: np.ndarray) -> int:
@@ -514,8 +517,8 @@ class DensitySampler:
             for (i0, i1, j0, j1), k in zip(la.boxes, la.members, strict=True):
                 totals[k] = (i1 - i0) * (j1 - j0)
         self._totals = totals
-        # summed-area tables of the block classes (exact, then paper), sized to the grid on first use
-        self._sats: tuple[np.ndarray, ...] = ()
+        # packed summed-area tables of the block classes (exact, then paper), sized to the grid on first use
+        self._sats = np.zeros((0, 0), dtype=np.uint64)
 
     @property
     def shared_lattice(self) -> bool:
@@ -526,12 +529,12 @@ class DensitySampler:
         """Return the number of samples of each window (the denominators)."""
         return self._totals.copy()
 
-    def _sat_grids(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """Return two ``block_sats`` work arrays for a grid of ``shape`` (rows, cols)."""
-        want = (2, -(-shape[0] >> _BS) + 1, -(-shape[1] >> _BS) + 1)
-        if not self._sats or self._sats[0].shape != want:
-            self._sats = (np.zeros(want, dtype=np.int32), np.zeros(want, dtype=np.int32))
-        return self._sats[0], self._sats[1]
+    def _sat_grid(self, shape: tuple[int, ...]) -> np.ndarray:
+        """Return the ``block_sats`` work array for a grid of ``shape`` (rows, cols)."""
+        want = (-(-shape[0] >> _BS) + 1, -(-shape[1] >> _BS) + 1)
+        if self._sats.shape != want:
+            self._sats = np.zeros(want, dtype=np.uint64)
+        return self._sats
 
     def _grid(self, costs: np.ndarray, count_unknown: bool) -> tuple[np.ndarray, int]:
         """Return the grid to sample and the value that is not occupied besides 0."""
@@ -553,7 +556,7 @@ class DensitySampler:
         la = self._lattices[0]
         counts = self._counts[0]
         lattice_counts_sat(costs, unknown, self.resolution, origin_x, origin_y, x, y, yaw, la.x0, la.y0,
-                           la.step, la.nx, la.ny, la.boxes, counts, sats)
+                           la.step, la.nx, la.ny, la.boxes, counts, sats, 0)
         return counts / self._totals
 
     def densities(self, costs: np.ndarray, origin_x: float, origin_y: float, x: float, y: float,
@@ -578,7 +581,7 @@ class DensitySampler:
         """
         costs, unknown = self._grid(costs, count_unknown)
         if self._uses_sats():
-            sats, _ = self._sat_grids(costs.shape)
+            sats = self._sat_grid(costs.shape)
             block_sats(costs, unknown, sats)
             return self._sat_counts(costs, unknown, origin_x, origin_y, x, y, yaw, sats)
         if len(self._lattices) == 1:
@@ -610,11 +613,11 @@ class DensitySampler:
         if not (self._uses_sats() and costs.ndim == 2 and costs.dtype == np.uint8):
             return (self.densities(costs, origin_x, origin_y, x, y, yaw),
                     self.densities(costs, origin_x, origin_y, x, y, paper_yaw, count_unknown=True))
-        sats, paper_sats = self._sat_grids(costs.shape)
+        sats = self._sat_grid(costs.shape)
         la = self._lattices[0]
         counts, paper_counts = self._pair_counts
         density_pair_counts(costs, self.resolution, origin_x, origin_y, x, y, yaw, paper_yaw, la.x0, la.y0, la.step,
-                            la.nx, la.ny, la.boxes, counts, paper_counts, sats, paper_sats)
+                            la.nx, la.ny, la.boxes, counts, paper_counts, sats)
         return counts / self._totals, paper_counts / self._totals
 
     def densities_in(self, costmap: Costmap2D, x: float, y: float, yaw: float) -> np.ndarray:
