@@ -213,6 +213,11 @@ def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out: np
     span_a = sum_a[c_lo:c_hi]
     span_b = sum_b[c_lo:c_hi]
     width = c_hi - c_lo
+    n_blocks = bc1 - bc0
+    n_whole = max(0, min(bc1, whole) - bc0)
+    incs = np.empty(n_blocks, dtype=np.uint64)
+    whole_a = words_a[bc0:bc0 + n_whole]
+    whole_b = words_b[bc0:bc0 + n_whole]
     lane_full_a = np.uint64(_LANE)
     lane_free_b = np.uint64(2 * _LANE)
     lane_full_b = np.uint64(3 * _LANE)
@@ -229,28 +234,32 @@ def block_sats_window(costs: np.ndarray, unknown_a: int, unknown_b: int, out: np
                 span_a[c] += np.uint8(positive & (v != ua))
                 span_b[c] += np.uint8(positive & (v != ub))
         out[br + 1, bc0] = 0
-        # the four classes' counts so far in this block row, one 16-bit lane each: one add per block
-        run = np.uint64(0)
         n_rows = r1 - r0
         full_word = np.uint64(n_rows) * np.uint64(0x0101010101010101)
-        for bc in range(bc0, bc1):
-            if bc < whole:
-                wa = words_a[bc]
-                wb = words_b[bc]
-                run += (np.uint64(wa == 0) | (np.uint64(wa == full_word) << lane_full_a)
-                        | (np.uint64(wb == 0) << lane_free_b) | (np.uint64(wb == full_word) << lane_full_b))
-            else:
-                c0 = bc * b
-                c1 = min(cols, c0 + b)
-                acc_a = 0
-                acc_b = 0
-                for c in range(c0, c1):
-                    acc_a += sum_a[c]
-                    acc_b += sum_b[c]
-                n = n_rows * (c1 - c0)
-                run += (np.uint64(acc_a == 0) | (np.uint64(acc_a == n) << lane_full_a)
-                        | (np.uint64(acc_b == 0) << lane_free_b) | (np.uint64(acc_b == n) << lane_full_b))
-            out[br + 1, bc + 1] = out[br, bc + 1] + run
+        # each block's classes as one increment of the four 16-bit lanes (the whole blocks in a loop of their own,
+        # without branches, so that it vectorises), then the row's running sums added to the row above
+        for k in range(n_whole):
+            wa = whole_a[k]
+            wb = whole_b[k]
+            incs[k] = (np.uint64(wa == 0) | (np.uint64(wa == full_word) << lane_full_a)
+                       | (np.uint64(wb == 0) << lane_free_b) | (np.uint64(wb == full_word) << lane_full_b))
+        for bc in range(bc0 + n_whole, bc1):
+            c0 = bc * b
+            c1 = min(cols, c0 + b)
+            acc_a = 0
+            acc_b = 0
+            for c in range(c0, c1):
+                acc_a += sum_a[c]
+                acc_b += sum_b[c]
+            n = n_rows * (c1 - c0)
+            incs[bc - bc0] = (np.uint64(acc_a == 0) | (np.uint64(acc_a == n) << lane_full_a)
+                              | (np.uint64(acc_b == 0) << lane_free_b) | (np.uint64(acc_b == n) << lane_full_b))
+        above = out[br, bc0 + 1:bc1 + 1]
+        below = out[br + 1, bc0 + 1:bc1 + 1]
+        run = np.uint64(0)
+        for k in range(n_blocks):
+            run += incs[k]
+            below[k] = above[k] + run
 
 
 @nb.njit(cache=True)
