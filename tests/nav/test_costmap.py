@@ -918,3 +918,28 @@ def test_beam_lines_shorten_exactly_the_lines_beyond_the_raytrace_range(seed, ra
             dist = math.hypot(dx, dy)
             scale = 1.0 if dist == 0.0 else min(1.0, max_cells / dist)
             assert lines[k, 2] == min(int(scale * da), da)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), fov=st.sampled_from([1.5 * math.pi, math.pi, 0.3, 2.0 * math.pi]),
+       yaw=st.floats(-math.pi, math.pi))
+def test_the_fast_raytrace_equals_the_reference_with_obstacles_all_around_the_sensor(seed, fov, yaw) -> None:
+    # a scan short of a full circle skips the candidate beams past its first and last beam without visiting
+    # them: the occupied cells behind the sensor (every candidate there) must stay as the reference leaves them
+    rng = np.random.default_rng(seed)
+    grids = []
+    n = 90
+    ranges = rng.uniform(0.1, 1.2, n)
+    ranges[rng.random(n) < 0.2] = math.inf
+    occupied = np.where(rng.random((50, 50)) < 0.15, LETHAL, FREE_SPACE).astype(np.uint8)
+    for reference in (False, True):
+        master = Costmap2D(np.zeros((50, 50), dtype=np.uint8), RES, 0.0, 0.0)
+        layer = ObstacleLayer(obstacle_range_m=1.0, raytrace_range_m=1.5)
+        layer.match_size(master)
+        layer.reference = reference
+        layer.grid[:] = occupied
+        scan = Scan(ranges, -0.5 * fov, fov / n, 0.05, 2.0)
+        layer.mark_and_clear(scan, 1.23, 1.31, yaw)
+        grids.append(layer.grid.copy())
+    np.testing.assert_array_equal(grids[0], grids[1])
+    assert (grids[0] != occupied).any()

@@ -1882,6 +1882,11 @@ def _beam_clears(c, r, v, px, py, yaw, mid_angle, angle_inc, n, lines, x0, y0, k
     ex = c + 0.5 - px
     ey = r + 0.5 - py
     k0, k1 = _candidate_beams(ex, ey, yaw, mid_angle, angle_inc, n)
+    if abs(angle_inc * n - 2.0 * math.pi) > 1e-6:
+        # not a full circle: the loop skips the candidates before the first and after the last beam, so they are
+        # not visited (every candidate of a cell behind a 270° scan is one, and its modulo costs a division)
+        k0 = max(k0, 0)
+        k1 = min(k1, n - 1)
     for kk in range(k0, k1 + 1):
         k = kk
         if k < 0 or k >= n:
