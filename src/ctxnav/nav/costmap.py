@@ -381,6 +381,10 @@ class ObstacleLayer:
     def update_origin(self, master: Costmap2D, dcol: int, drow: int) -> None:
         """Shift the sensed cells so that they stay at their world positions; new cells start empty."""
         shift_grid(self.grid, dcol, drow, self.default_value)
+        self._grid_moved()
+
+    def _grid_moved(self) -> None:
+        """The rest of ``update_origin`` once the grid is shifted (``LayeredCostmap.move_origin``: ``_move_grids``)."""
         self.listing[:] = 0
         self._pending = NO_BOUNDS
 
@@ -417,20 +421,33 @@ class ObstacleLayer:
         master = self._master
         if master is None:
             raise ConfigError(f"{self.name}: layer used before match_size")
-        ranges = scan.ranges
-        key = (ranges.size, scan.angle_min_rad, scan.angle_increment_rad)
-        if key != self._trig_key:
-            angles = scan.angles()
-            self._cos, self._sin, self._trig_key = np.cos(angles), np.sin(angles), key
-        keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
-        ranges = np.asarray(ranges, dtype=np.float64)
         if self.reference:
+            ranges = self._prepare_scan(scan)
+            keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
             self.listing[:] = 0
             _raytrace_scan(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, math.cos(yaw),
                            math.sin(yaw), self._cos, self._sin, ranges, float(scan.range_min_m),
                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
                            self.inf_is_invalid, keep, changed)
             return
+        before, after = self._fast_args(scan, x, y, yaw)
+        _raytrace_scan_fast(*before, changed, *after)
+
+    def _prepare_scan(self, scan: Scan) -> np.ndarray:
+        """Tabulate the beams' cosines and sines for the scan's geometry (once per geometry); return its ranges."""
+        ranges = scan.ranges
+        key = (ranges.size, scan.angle_min_rad, scan.angle_increment_rad)
+        if key != self._trig_key:
+            angles = scan.angles()
+            self._cos, self._sin, self._trig_key = np.cos(angles), np.sin(angles), key
+        return np.asarray(ranges, dtype=np.float64)
+
+    def _fast_args(self, scan: Scan, x: float, y: float, yaw: float) -> tuple[tuple, tuple]:
+        """Return ``_raytrace_scan_fast``'s arguments before and after its change record (the layer has a master)."""
+        master = self._master
+        assert master is not None
+        ranges = self._prepare_scan(scan)
+        keep = GRAZE_KEEP_CELLS if self.keep_grazed_obstacles else -1.0
         if self._lines.shape[0] != ranges.size:
             self._lines = np.zeros((ranges.size, 4), dtype=np.int64)
         if self._scratch.size != self.grid.size:
@@ -440,13 +457,14 @@ class ObstacleLayer:
             self._occ = np.zeros(self.grid.size, dtype=np.int64)
         if self._fresh.size != ranges.size:
             self._fresh = np.zeros(ranges.size, dtype=np.int64)
-        _raytrace_scan_fast(self.grid, master.origin_x, master.origin_y, master.resolution, x, y, yaw,
-                            math.cos(yaw), math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad),
-                            float(scan.angle_increment_rad), ranges, float(scan.range_min_m),
-                            float(scan.range_max_m), self.obstacle_range_m, self.raytrace_range_m,
-                            self.inf_is_invalid, keep, self._lines, self._scratch, self._log, self._marked, changed,
-                            *(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
-                            self.hidden_mask is not None, self._occ, self._fresh, self.listing)
+        before = (self.grid, master.origin_x, master.origin_y, master.resolution, x, y, yaw, math.cos(yaw),
+                  math.sin(yaw), self._cos, self._sin, float(scan.angle_min_rad), float(scan.angle_increment_rad),
+                  ranges, float(scan.range_min_m), float(scan.range_max_m), self.obstacle_range_m,
+                  self.raytrace_range_m, self.inf_is_invalid, keep, self._lines, self._scratch, self._log,
+                  self._marked)
+        after = (*(self.hidden_mask() if self.hidden_mask is not None else (_DUMMY, 0, 0)),
+                 self.hidden_mask is not None, self._occ, self._fresh, self.listing)
+        return before, after
 
     def clear_footprint(self, robot: Pose) -> CellBounds:
         """Set FREE the cells under the footprint at the robot pose (costmap_2d ``setConvexPolygonCost``).
@@ -498,6 +516,18 @@ class ObstacleLayer:
         if scan is None and not clear:
             return out
         # one change record for the scan and the footprint: each tile's window covers the changes of both
+        key = (*self.grid.shape, self.tile_cells)
+        if scan is not None and not self.reference and key == self._changed_key and self._master is not None:
+            # the record's reset, the raytrace, the footprint clearing and the changed tiles in one compiled call
+            origin = getattr(scan, "origin", None) or robot
+            before, after = self._fast_args(scan, origin.x, origin.y, origin.yaw)
+            vertices = self.footprint.vertices if clear and self.footprint is not None else _NO_VERTICES
+            hit, c0, r0, c1, r1 = _sense_and_clear(*before, self._changed, *after, clear, vertices, robot.x, robot.y,
+                                                   robot.yaw)
+            if hit.shape[0] == 0:
+                return out
+            self._changed_boxes.append(hit)
+            return out.union(CellBounds(c0, r0, c1, r1))
         changed = self._start_changes()
         if scan is not None:
             origin = getattr(scan, "origin", None) or robot
@@ -808,6 +838,20 @@ def _leaving_windows(grid, dcol, drow, gap, occ, fresh, listing):
 
 
 @nb.njit(cache=True)
+def _move_grids(master, master_fill, obstacle, obstacle_fill, dcol, drow, gap, occ, fresh, listing):
+    """Move the master and the obstacle grid by (dcol, drow) cells (``shift_grid``); return (leaving, entered).
+
+    ``leaving``: ``_leaving_windows`` of the obstacle grid before the move; ``entered``: ``_entered_windows``.
+    One compiled call for ``LayeredCostmap.move_origin``'s grid work; the listing is voided (the grid moved).
+    """
+    leaving = _leaving_windows(obstacle, dcol, drow, gap, occ, fresh, listing)
+    _shift(master, dcol, drow, master_fill)
+    _shift(obstacle, dcol, drow, obstacle_fill)
+    listing[:] = 0
+    return leaving, _entered_windows(master.shape[0], master.shape[1], dcol, drow)
+
+
+@nb.njit(cache=True)
 def _reset_tiles(changed):
     """Mark every tile of a change record (``_new_change_record``) unchanged: those it lists as touched."""
     n = changed[2]
@@ -864,6 +908,22 @@ def _grown_boxes(boxes, cells):
             out[i, 2] += cells
             out[i, 3] += cells
     return out
+
+
+@nb.njit(cache=True)
+def _pending_windows(boxes, n_grow, cells, size_x, size_y):
+    """Return ``_merge_windows`` of the windows (k, 4) whose first ``n_grow`` are ``_grown_boxes`` by ``cells``, and
+    the merged windows' union (col0, row0, col1, row1) ((0, 0, 0, 0) when none is left).
+
+    ``LayeredCostmap.update_bounds``'s window work in one compiled call; ``boxes`` is not written.
+    """
+    grown = _grown_boxes(boxes, cells)
+    grown[n_grow:] = boxes[n_grow:]
+    merged = _merge_windows(grown, size_x, size_y, cells)
+    if merged.shape[0] == 0:
+        return merged, 0, 0, 0, 0
+    c0, r0, c1, r1 = _boxes_union(merged)
+    return merged, c0, r0, c1, r1
 
 
 @nb.njit(cache=True)
@@ -1136,25 +1196,45 @@ class LayeredCostmap:
         obstacle-layer lethal cells left the window across it.
         """
         master = self.master
-        # the cells next to where lethal obstacle cells leave, in the new cell coordinates
-        left = [_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1, layer._occ, layer._fresh, layer.listing)
-                for layer in self._obstacles]
-        master.origin_x = origin_x
-        master.origin_y = origin_y
         pending = self._pending
         self._pending = _NO_WINDOWS
-        shift_grid(master.costs, dcol, drow, self.default_value)
-        for layer in self.layers:
-            layer.update_origin(master, dcol, drow)
+        if (self._fast_layers is not None and len(self._obstacles) == 1 and master.costs.flags.c_contiguous
+                and self._obstacles[0].grid.flags.c_contiguous):
+            # one compiled call: the obstacle layer's leaving windows, both grids' shifts, the entered windows
+            obstacle = self._obstacles[0]
+            left, entered = _move_grids(master.costs, self.default_value, obstacle.grid, obstacle.default_value,
+                                        dcol, drow, 2 * self._grow + 1, obstacle._occ, obstacle._fresh,
+                                        obstacle.listing)
+            master.origin_x = origin_x
+            master.origin_y = origin_y
+            for layer in self.layers:
+                if layer is obstacle:
+                    obstacle._grid_moved()
+                else:
+                    layer.update_origin(master, dcol, drow)
+            left_parts = [left] if left.shape[0] else []
+        else:
+            # the cells next to where lethal obstacle cells leave, in the new cell coordinates
+            left_parts = [w for w in (_leaving_windows(layer.grid, dcol, drow, 2 * self._grow + 1, layer._occ,
+                                                       layer._fresh, layer.listing) for layer in self._obstacles)
+                          if w.shape[0]]
+            master.origin_x = origin_x
+            master.origin_y = origin_y
+            shift_grid(master.costs, dcol, drow, self.default_value)
+            for layer in self.layers:
+                layer.update_origin(master, dcol, drow)
+            entered = _entered_windows(*master.costs.shape, dcol, drow)
         # windows from before the move, in the new cell coordinates (clipped later; an empty one stays empty)
-        offset = np.array([-dcol, -drow, -dcol, -drow], dtype=np.int64)
-        self._extra = [b + offset for b in self._extra]
-        if pending.shape[0]:
-            self._extra.append(pending + offset)
-        self._exact = [b + offset for b in self._exact]
-        self._exact.append(_entered_windows(*master.costs.shape, dcol, drow))
+        if self._extra or self._exact or pending.shape[0]:
+            # (usually none: a bounds and a costs pass ran since the last move)
+            offset = np.array([-dcol, -drow, -dcol, -drow], dtype=np.int64)
+            self._extra = [b + offset for b in self._extra]
+            if pending.shape[0]:
+                self._extra.append(pending + offset)
+            self._exact = [b + offset for b in self._exact]
+        self._exact.append(entered)
         # grown by the inflation radius in the bounds pass
-        self._extra += [w for w in left if w.shape[0]]
+        self._extra += left_parts
 
     def update_bounds(self, robot: Pose, scan: Scan | None) -> CellBounds:
         """Run the bounds pass (the layers take the scan), add its windows to the pending ones; return their union."""
@@ -1178,11 +1258,15 @@ class LayeredCostmap:
                     parts.append(np.array(windows, dtype=np.int64).reshape(-1, 4))
             elif not changed.empty:
                 parts.append(np.array([changed], dtype=np.int64))
-        grown = _grown_boxes(np.concatenate(parts) if parts else _NO_WINDOWS, self._grow)
-        self._pending = _merge_windows(np.concatenate((grown, *self._exact, self._pending)), master.size_x,
-                                       master.size_y, self._grow)
+        # the changed windows (grown by the inflation radius), the exact ones and the pending ones, in one array and
+        # one compiled call
+        n_grow = 0
+        for part in parts:
+            n_grow += part.shape[0]
+        boxes = np.concatenate((*parts, *self._exact, self._pending))
         self._exact = []
-        return CellBounds(*_boxes_union(self._pending)) if self._pending.shape[0] else NO_BOUNDS
+        self._pending, c0, r0, c1, r1 = _pending_windows(boxes, n_grow, self._grow, master.size_x, master.size_y)
+        return CellBounds(c0, r0, c1, r1) if self._pending.shape[0] else NO_BOUNDS
 
     def update_costs(self) -> CellBounds:
         """Run the costs pass over the pending windows; return their union.
@@ -2001,6 +2085,33 @@ def _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin
         scratch[idx] = 0
     fresh[:n_fresh] = np.sort(fresh[:n_fresh])
     listing[3] = n_fresh
+
+
+_NO_VERTICES = np.zeros((0, 2))  # no footprint to clear (``_sense_and_clear``)
+
+
+@nb.njit(cache=True)
+def _sense_and_clear(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min, angle_inc,
+                     ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid, keep_dist, lines,
+                     scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden, occ, fresh, listing, clear,
+                     vertices, x, y, robot_yaw):
+    """One obstacle-layer bounds pass: reset the change record, ``_raytrace_scan_fast``, then with ``clear``
+    ``_clear_polygon`` of ``vertices`` at the robot pose (x, y, robot_yaw); return (``_hit_tiles``, their union).
+
+    The union is (col0, row0, col1, row1) of the changed tiles' windows, (0, 0, 0, 0) when none changed.
+    """
+    _reset_tiles(changed)
+    _raytrace_scan_fast(grid, origin_x, origin_y, res, sx, sy, yaw, cos_yaw, sin_yaw, cos_a, sin_a, angle_min,
+                        angle_inc, ranges, range_min, range_max, obstacle_range, raytrace_range, inf_is_invalid,
+                        keep_dist, lines, scratch, log, marked, changed, hidden, h_off_r, h_off_c, use_hidden, occ,
+                        fresh, listing)
+    if clear:
+        _clear_polygon(grid, vertices, x, y, robot_yaw, origin_x, origin_y, res, changed)
+    hit = _hit_tiles(changed)
+    if hit.shape[0] == 0:
+        return hit, 0, 0, 0, 0
+    c0, r0, c1, r1 = _boxes_union(hit)
+    return hit, c0, r0, c1, r1
 
 
 @nb.njit(cache=True)
