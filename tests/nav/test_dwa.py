@@ -53,6 +53,7 @@ from ctxnav.nav.dwa.scorer import (
     _manhattan_min_sorted,
     _outline_point,
     _wave_floor,
+    heading_tables,
 )
 from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
@@ -627,3 +628,25 @@ def test_outline_order_is_a_permutation_starting_at_the_start_pose(n) -> None:
         assert order[0] == 0
         rest = [i for i in range(n - 1, 0, -1) if i != hint]
         assert order[1:] == ([hint] if hint else []) + rest
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(-0.9, 0.9), st.floats(-1.0, 1.0), st.sampled_from([0.0, -0.0, 0.3, -2.9, 3.1]),
+       st.sampled_from([1.0, 1.7]), st.integers(0, 2**32 - 1))
+def test_heading_tables_are_the_rollouts_cosines_and_sines(v, w, yaw, sim_time, seed) -> None:
+    """Every alive sample's table row holds math.cos/math.sin of its rollout's headings, bit for bit."""
+    gp = replication(sim_time=sim_time).generator_params()
+    sv, sw = samples(v, w, gp)
+    rng = np.random.default_rng(seed)
+    alive = np.array([sample_passes_filters(a, b, gp) and rng.random() < 0.9 for a, b in zip(sv, sw, strict=True)],
+                     dtype=np.bool_)
+    steps = np.array([rollout_steps(a, b, gp) if ok else 0 for a, b, ok in zip(sv, sw, alive, strict=True)],
+                     dtype=np.int64)
+    head, cos_t, sin_t = heading_tables(yaw, sw, steps, alive, gp.sim_time)
+    for k in np.flatnonzero(alive):
+        pts = rollout(0.0, 0.0, yaw, sv[k], sw[k], gp)
+        for i in range(steps[k]):
+            assert cos_t[head[k], i] == math.cos(pts[i, 2])
+            # the sign of a zero sine too
+            assert math.copysign(1.0, sin_t[head[k], i]) == math.copysign(1.0, math.sin(pts[i, 2]))
+            assert sin_t[head[k], i] == math.sin(pts[i, 2])

@@ -212,6 +212,50 @@ def _points_reachable(dist: np.ndarray, queue: np.ndarray, ht: np.ndarray, flat:
 
 
 @numba.njit(cache=True)
+def heading_tables(yaw: float, sw: np.ndarray, steps: np.ndarray, alive: np.ndarray,
+                   sim_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (table row of each sample, cosines, sines) of the alive samples' rollout headings.
+
+    A rollout's i-th heading is yaw plus i times its step ω·(sim_time / n), added one step at a time, so two
+    samples with the same step (the same float: every v of one ω when ω sets n, every ω = 0 sample) have the
+    same headings; they share a row, filled as far as the longest of them goes (point i: ``cos[row, i]``).
+    """
+    m = sw.shape[0]
+    n_max = 1
+    for k in range(m):
+        if alive[k]:
+            n_max = max(n_max, steps[k])
+    head = np.full(m, -1, dtype=np.int64)
+    row_step = np.empty(m)
+    row_len = np.zeros(m, dtype=np.int64)
+    n_rows = 0
+    for k in range(m):
+        if not alive[k]:
+            continue
+        dt = sim_time / steps[k]
+        inc = sw[k] * dt
+        r = 0
+        # the same bits: a step of -0.0 keeps a heading of -0.0 where +0.0 would make it +0.0
+        while r < n_rows and not (row_step[r] == inc and math.copysign(1.0, row_step[r]) == math.copysign(1.0, inc)):
+            r += 1
+        if r == n_rows:
+            row_step[r] = inc
+            n_rows += 1
+        head[k] = r
+        row_len[r] = max(row_len[r], steps[k])
+    cos_t = np.empty((max(n_rows, 1), n_max))
+    sin_t = np.empty((max(n_rows, 1), n_max))
+    for r in range(n_rows):
+        ct = yaw
+        for i in range(row_len[r]):
+            # libm per point, as the rollout computes them
+            cos_t[r, i] = math.cos(ct)
+            sin_t[r, i] = math.sin(ct)
+            ct += row_step[r]
+    return head, cos_t, sin_t
+
+
+@numba.njit(cache=True)
 def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.ndarray, x: float, y: float,
               yaw: float, v0: float, w0: float, gp: GeneratorParams, cp: CriticParams, flags: OscillationFlags,
               verts: np.ndarray, path_d: np.ndarray, path_q: np.ndarray, path_ht: np.ndarray, goal_d: np.ndarray,
@@ -294,11 +338,9 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         return CODE_NO_SAMPLES, 0.0, 0.0, -1.0, diag
     px = np.empty((m, n_max))
     py = np.empty((m, n_max))
-    pth = np.empty((m, n_max))
     cells = np.full((m, n_max), -1, dtype=np.int64)
-    # each point's heading cosine and sine, for the nose and the footprint's vertices (the same values)
-    pcos = np.empty((m, n_max))
-    psin = np.empty((m, n_max))
+    # each point's heading cosine and sine, for the step, the nose and the footprint's vertices (the same values)
+    head, pcos, psin = heading_tables(yaw, sw, steps, alive, gp.sim_time)
     nose_cell = np.full(m, -1, dtype=np.int64)
     bound = np.full(m, np.inf)
     obs_lb = np.zeros(m)
@@ -320,13 +362,13 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
         dt = gp.sim_time / n
         v = sv[k]
         w = sw[k]
-        cx, cy, ct = x, y, yaw
+        cx, cy = x, y
+        hk = head[k]
         ok = True
         centre_max = 0
         for i in range(n):
             px[k, i] = cx
             py[k, i] = cy
-            pth[k, i] = ct
             col, row = world_to_map(cx, cy, ox, oy, res, nx, ny)
             if col < 0:
                 if check_map:
@@ -342,11 +384,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                 if _blocked(c) and ((pdist != 0.0 and path_d[idx] != 0) or (gdist != 0.0 and goal_d[idx] != 0)):
                     ok = False
                     break
-            # one cosine and sine per point for the nose and the step (the same values either way)
-            cos_t = math.cos(ct)
-            sin_t = math.sin(ct)
-            pcos[k, i] = cos_t
-            psin[k, i] = sin_t
+            cos_t = pcos[hk, i]
+            sin_t = psin[hk, i]
             if check_nose:
                 ncol, _ = world_to_map(cx + fpd * cos_t, cy + fpd * sin_t, ox, oy, res, nx, ny)
                 if ncol < 0:
@@ -354,7 +393,6 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                     break
             cx += v * cos_t * dt
             cy += v * sin_t * dt
-            ct += w * dt
         if not ok:
             alive[k] = False
             diag[D_REJECTED] += 1
@@ -381,7 +419,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
                 goal_man[k] = abs(goal_cell % nx - ecol) + abs(goal_cell // nx - erow)
                 lb += gdist * float(goal_man[k])
         if check_nose:
-            ncol, nrow = world_to_map(px[k, n - 1] + fpd * pcos[k, n - 1], py[k, n - 1] + fpd * psin[k, n - 1],
+            ncol, nrow = world_to_map(px[k, n - 1] + fpd * pcos[hk, n - 1], py[k, n - 1] + fpd * psin[hk, n - 1],
                                       ox, oy, res, nx, ny)
             nose_cell[k] = nrow * nx + ncol
             if align != 0.0:
@@ -438,7 +476,8 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             scale = footprint_scale(sv[k], cp) if cp.apply_footprint_scaling else 1.0
             fverts = verts * scale if scale != 1.0 else verts
             i = reject_hint
-            f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[k, i], psin[k, i], fverts, vcells[i])
+            f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[head[k], i], psin[head[k], i], fverts,
+                               vcells[i])
             if f >= 0:
                 f = outline_cost(costs, vcells[i], flat[cells[k, i]])
             if f < 0:
@@ -491,7 +530,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             # or losing samples are settled before any outline is rasterised
             for j in range(n):
                 i = 0 if j == 0 else n - j
-                f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[k, i], psin[k, i], fverts,
+                f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[head[k], i], psin[head[k], i], fverts,
                                    vcells[i])
                 if f < 0:
                     rejected = True
