@@ -25,11 +25,13 @@ from ctxnav.nav.dwa.critics import (
     footprint_cost,
     footprint_scale,
     line_cost,
+    line_cost_flat,
     map_value,
     monotone_reach,
     new_map,
     new_search,
     outline_cost,
+    outline_cost_flat,
     search_floor,
     search_value,
     settle,
@@ -650,3 +652,20 @@ def test_heading_tables_are_the_rollouts_cosines_and_sines(v, w, yaw, sim_time, 
             # the sign of a zero sine too
             assert math.copysign(1.0, sin_t[head[k], i]) == math.copysign(1.0, math.sin(pts[i, 2]))
             assert sin_t[head[k], i] == math.sin(pts[i, 2])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(1, 40))
+def test_flat_line_and_outline_costs_are_the_2d_ones(seed, ny, nx) -> None:
+    """line_cost_flat and outline_cost_flat give line_cost's and outline_cost's values (lines either way)."""
+    rng = np.random.default_rng(seed)
+    costs = rng.choice(np.array([0, 0, 40, 200, INSCRIBED, LETHAL, NO_INFORMATION], dtype=np.uint8),
+                       size=(ny, nx), p=[0.6, 0.2, 0.1, 0.05, 0.03, 0.015, 0.005])
+    flat = costs.ravel()
+    for _ in range(20):
+        x0, x1 = rng.integers(0, nx, 2)
+        y0, y1 = rng.integers(0, ny, 2)
+        assert line_cost_flat(flat, nx, x0, y0, x1, y1) == line_cost(costs, x0, y0, x1, y1)
+        vcells = np.stack([rng.integers(0, nx, 4), rng.integers(0, ny, 4)], axis=1).astype(np.int64)
+        centre = int(rng.choice([0, 40, 252, INSCRIBED]))
+        assert outline_cost_flat(flat, nx, vcells, centre) == outline_cost(costs, vcells, centre)

@@ -29,9 +29,10 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["CriticParams", "adjusted_plan", "exact_value_reach", "footprint_cost", "line_cost", "map_value",
-           "monotone_reach", "new_map", "new_search", "outline_cost", "search_floor", "search_value",
-           "seed_local_goal", "seed_plan", "settle", "start_search", "vertex_cost", "vertex_cost_at"]
+__all__ = ["CriticParams", "adjusted_plan", "exact_value_reach", "footprint_cost", "line_cost", "line_cost_flat",
+           "map_value", "monotone_reach", "new_map", "new_search", "outline_cost", "outline_cost_flat",
+           "search_floor", "search_value", "seed_local_goal", "seed_plan", "settle", "start_search", "vertex_cost",
+           "vertex_cost_at"]
 
 INSCRIBED = 253
 LETHAL = 254
@@ -237,6 +238,57 @@ def outline_cost(costs: np.ndarray, vcells: np.ndarray, centre: int) -> int:
         return line
     if line > best:
         best = line
+    return best if best > centre else centre
+
+
+@numba.njit(cache=True)
+def line_cost_flat(flat: np.ndarray, nx: int, x0: int, y0: int, x1: int, y1: int) -> int:
+    """Return :func:`line_cost` on the costmap's flat cells (row-major, ``nx`` columns).
+
+    Why: the outline pass is the cycle's hot loop; a flat index moved by one precomputed step per pixel (plus
+    the minor step when Bresenham's sum overflows) replaces two coordinates and a 2-D index, and one test per
+    cell where the cost does not rise replaces three (lethal and unknown are the two largest costs, above any
+    best so far, since a line returns on them). The same pixels in the same order, so the same result.
+    """
+    dx = abs(x1 - x0)
+    dy = abs(y1 - y0)
+    sx = 1 if x1 >= x0 else -1
+    sy = nx if y1 >= y0 else -nx
+    if dx >= dy:
+        major, minor, den, numadd = sx, sy, dx, dy
+    else:
+        major, minor, den, numadd = sy, sx, dy, dx
+    num = den // 2
+    idx = y0 * nx + x0
+    best = 0
+    for _ in range(den + 1):
+        c = flat[idx]
+        if c > best:
+            if c == NO_INFORMATION:
+                return -2
+            if c == LETHAL:
+                return -1
+            best = c
+        num += numadd
+        if num >= den:
+            num -= den
+            idx += minor
+        idx += major
+    return best
+
+
+@numba.njit(cache=True)
+def outline_cost_flat(flat: np.ndarray, nx: int, vcells: np.ndarray, centre: int) -> int:
+    """Return :func:`outline_cost` with the lines of :func:`line_cost_flat` (same edges, same order)."""
+    n = vcells.shape[0]
+    best = 0
+    for i in range(n):
+        j = i + 1 if i < n - 1 else 0
+        line = line_cost_flat(flat, nx, vcells[i, 0], vcells[i, 1], vcells[j, 0], vcells[j, 1])
+        if line < 0:
+            return line
+        if line > best:
+            best = line
     return best if best > centre else centre
 
 

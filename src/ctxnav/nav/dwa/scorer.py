@@ -36,7 +36,7 @@ from ctxnav.nav.dwa.critics import (
     map_value,
     monotone_reach,
     oscillation_rejects,
-    outline_cost,
+    outline_cost_flat,
     query_box,
     search_floor,
     search_value,
@@ -479,7 +479,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             f = vertex_cost_at(costs, res, ox, oy, px[k, i], py[k, i], pcos[head[k], i], psin[head[k], i], fverts,
                                vcells[i])
             if f >= 0:
-                f = outline_cost(costs, vcells[i], flat[cells[k, i]])
+                f = outline_cost_flat(flat, nx, vcells[i], flat[cells[k, i]])
             if f < 0:
                 diag[D_REJECTED] += 1
                 continue
@@ -548,7 +548,7 @@ def dwa_cycle(costs: np.ndarray, res: float, ox: float, oy: float, plan_xy: np.n
             for j in range(n if not (rejected or loses) else 0):
                 i = _outline_point(j, n, hint)
                 # the start pose's cost is known; elsewhere footprint_cost from the vertex cells of the pass above
-                f = start_cost if i == 0 and scale == 1.0 else outline_cost(costs, vcells[i], flat[cells[k, i]])
+                f = start_cost if i == 0 and scale == 1.0 else outline_cost_flat(flat, nx, vcells[i], flat[cells[k, i]])
                 if f < 0:
                     rejected = True
                     reject_hint = i
