@@ -61,7 +61,7 @@ from ctxnav.nav.planner import GlobalPlan, LocalPlanner, PlannerStatus
 from ctxnav.sim.robot import RobotState
 from ctxnav.world.geometry import Pose
 from ctxnav.world.robot import default_robot
-from tests.reference.dwa_reference import bfs_map
+from tests.reference.dwa_reference import bfs_map, line_cells
 
 
 def replication(name: str = "dwa_v1_a1_b0", **changes) -> DWAParams:
@@ -654,18 +654,37 @@ def test_heading_tables_are_the_rollouts_cosines_and_sines(v, w, yaw, sim_time, 
             assert sin_t[head[k], i] == math.sin(pts[i, 2])
 
 
+def _plain_line_cost(costs: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> int:
+    """costmap_model's lineCost over the plain LineIterator cells: the max cost, -1 at lethal, -2 at unknown."""
+    best = 0
+    for x, y in line_cells(x0, y0, x1, y1):
+        c = int(costs[y, x])
+        if c == NO_INFORMATION:
+            return -2
+        if c == LETHAL:
+            return -1
+        best = max(best, c)
+    return best
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(1, 40))
-def test_flat_line_and_outline_costs_are_the_2d_ones(seed, ny, nx) -> None:
-    """line_cost_flat and outline_cost_flat give line_cost's and outline_cost's values (lines either way)."""
+def test_line_and_outline_costs_are_the_plain_line_iterators(seed, ny, nx) -> None:
+    """line_cost(_flat) and outline_cost(_flat) give the plain LineIterator's values (lines either way)."""
     rng = np.random.default_rng(seed)
     costs = rng.choice(np.array([0, 0, 40, 200, INSCRIBED, LETHAL, NO_INFORMATION], dtype=np.uint8),
                        size=(ny, nx), p=[0.6, 0.2, 0.1, 0.05, 0.03, 0.015, 0.005])
     flat = costs.ravel()
     for _ in range(20):
-        x0, x1 = rng.integers(0, nx, 2)
-        y0, y1 = rng.integers(0, ny, 2)
-        assert line_cost_flat(flat, nx, x0, y0, x1, y1) == line_cost(costs, x0, y0, x1, y1)
+        x0, x1 = (int(v) for v in rng.integers(0, nx, 2))
+        y0, y1 = (int(v) for v in rng.integers(0, ny, 2))
+        plain = _plain_line_cost(costs, x0, y0, x1, y1)
+        assert line_cost_flat(flat, nx, x0, y0, x1, y1) == plain
+        assert line_cost(costs, x0, y0, x1, y1) == plain
         vcells = np.stack([rng.integers(0, nx, 4), rng.integers(0, ny, 4)], axis=1).astype(np.int64)
         centre = int(rng.choice([0, 40, 252, INSCRIBED]))
-        assert outline_cost_flat(flat, nx, vcells, centre) == outline_cost(costs, vcells, centre)
+        lines = [_plain_line_cost(costs, *vcells[i], *vcells[(i + 1) % 4]) for i in range(4)]
+        first_reject = next((v for v in lines if v < 0), None)
+        expected = first_reject if first_reject is not None else max(max(lines), centre)
+        assert outline_cost_flat(flat, nx, vcells, centre) == expected
+        assert outline_cost(costs, vcells, centre) == expected

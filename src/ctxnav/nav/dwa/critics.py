@@ -98,34 +98,7 @@ def world_to_map(wx: float, wy: float, ox: float, oy: float, res: float, nx: int
 @numba.njit(cache=True)
 def line_cost(costs: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> int:
     """Return the max cost along costmap_2d's LineIterator from (x0, y0) to (x1, y1); -1 lethal, -2 unknown."""
-    dx = abs(x1 - x0)
-    dy = abs(y1 - y0)
-    sx = 1 if x1 >= x0 else -1
-    sy = 1 if y1 >= y0 else -1
-    if dx >= dy:
-        xinc1, xinc2, yinc1, yinc2 = 0, sx, sy, 0
-        den, num, numadd, numpixels = dx, dx // 2, dy, dx
-    else:
-        xinc1, xinc2, yinc1, yinc2 = sx, 0, 0, sy
-        den, num, numadd, numpixels = dy, dy // 2, dx, dy
-    x, y = x0, y0
-    best = 0
-    for _ in range(numpixels + 1):
-        c = costs[y, x]
-        if c == NO_INFORMATION:
-            return -2
-        if c == LETHAL:
-            return -1
-        if c > best:
-            best = c
-        num += numadd
-        if num >= den:
-            num -= den
-            x += xinc1
-            y += yinc1
-        x += xinc2
-        y += yinc2
-    return best
+    return line_cost_flat(costs.ravel(), costs.shape[1], x0, y0, x1, y1)
 
 
 @numba.njit(cache=True)
@@ -136,6 +109,7 @@ def footprint_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float
     cc, cr = world_to_map(x, y, ox, oy, res, nx, ny)
     if cc < 0:
         return -3
+    flat = costs.ravel()
     c = np.cos(th)
     s = np.sin(th)
     n = verts.shape[0]
@@ -158,13 +132,13 @@ def footprint_cost(costs: np.ndarray, res: float, ox: float, oy: float, x: float
         qc, qr = world_to_map(qx, qy, ox, oy, res, nx, ny)
         if qc < 0:
             return -3
-        line = line_cost(costs, pc, pr, qc, qr)
+        line = line_cost_flat(flat, nx, pc, pr, qc, qr)
         if line < 0:
             return line
         if line > best:
             best = line
         pc, pr = qc, qr
-    line = line_cost(costs, lc, lr, fc, fr)
+    line = line_cost_flat(flat, nx, lc, lr, fc, fr)
     if line < 0:
         return line
     if line > best:
@@ -225,30 +199,17 @@ def outline_cost(costs: np.ndarray, vcells: np.ndarray, centre: int) -> int:
     The lines of footprint_cost (edges i -> i+1, then the closing edge last -> first) between the cells
     :func:`vertex_cost` found, so the result is footprint_cost's without transforming the vertices again.
     """
-    n = vcells.shape[0]
-    best = 0
-    for i in range(n - 1):
-        line = line_cost(costs, vcells[i, 0], vcells[i, 1], vcells[i + 1, 0], vcells[i + 1, 1])
-        if line < 0:
-            return line
-        if line > best:
-            best = line
-    line = line_cost(costs, vcells[n - 1, 0], vcells[n - 1, 1], vcells[0, 0], vcells[0, 1])
-    if line < 0:
-        return line
-    if line > best:
-        best = line
-    return best if best > centre else centre
+    return outline_cost_flat(costs.ravel(), costs.shape[1], vcells, centre)
 
 
 @numba.njit(cache=True)
 def line_cost_flat(flat: np.ndarray, nx: int, x0: int, y0: int, x1: int, y1: int) -> int:
-    """Return :func:`line_cost` on the costmap's flat cells (row-major, ``nx`` columns).
+    """Return :func:`line_cost` on the costmap's flat cells (row-major, ``nx`` columns): the one line walk.
 
-    Why: the outline pass is the cycle's hot loop; a flat index moved by one precomputed step per pixel (plus
-    the minor step when Bresenham's sum overflows) replaces two coordinates and a 2-D index, and one test per
-    cell where the cost does not rise replaces three (lethal and unknown are the two largest costs, above any
-    best so far, since a line returns on them). The same pixels in the same order, so the same result.
+    Why flat: the outline pass is the cycle's hot loop; a flat index moved by one precomputed step per pixel
+    (plus the minor step when Bresenham's sum overflows) replaces two coordinates and a 2-D index, and one test
+    per cell where the cost does not rise replaces three (lethal and unknown are the two largest costs, above
+    any best so far, since a line returns on them). The pixels are costmap_2d LineIterator's, in its order.
     """
     dx = abs(x1 - x0)
     dy = abs(y1 - y0)
