@@ -7,6 +7,10 @@ performance every cycle, the obstacle densities once per local costmap publicati
 paper's 0.01 m (``loop_rtf_dwa``, ``loop_rtf_teb``) and at 0.05 m (``..._005``). The baseline in the same
 run is the same loop without observers; the observers' share is their own wall time summed inside the
 loop (``observer_us_per_step``, per control cycle); ``cpu_us_per_step`` is the process's CPU time.
+
+At 0.01 m the ``loop_budget_<planner>_<part>`` rows say where a step's CPU time goes, measured in runs of
+their own (``step_budget.PartTimers``: each part's exclusive time, summed over the seeds' missions and
+divided by their steps); ``rest`` is the mission loop's own Python (the whole step minus the parts).
 """
 
 from __future__ import annotations
@@ -15,16 +19,36 @@ import statistics
 import time
 
 from ctxnav.nav.configs import load_configurations
-from ctxnav.nav.costmap import Costmap2D, LocalCostmapSettings
+from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, LocalCostmap, LocalCostmapSettings
+from ctxnav.nav.costmap_publisher import CostmapPublisher
+from ctxnav.nav.dwa import DWAPlanner
+from ctxnav.nav.global_planner import GlobalPlanner
 from ctxnav.nav.mission import MissionRunner, MissionSettings
+from ctxnav.nav.move_base import MoveBase
 from ctxnav.nav.planner import GlobalPlan
+from ctxnav.nav.teb import TEBPlanner
 from ctxnav.observe import ObserverSettings, ObserverSuite
-from ctxnav.sim.lidar import Scan
+from ctxnav.sim.lidar import Lidar, Scan
 from ctxnav.sim.robot import RobotState
+from ctxnav.sim.simulator import Simulator
 from ctxnav.world.scenario import Scenario
 from ctxnav.world.store import build_store_map, store_scenario
 
 from harness import result
+from step_budget import PartTimers
+
+# the parts of a control step, in the loop's order (each method's time without the wrapped calls it makes)
+STEP_PARTS: dict[str, list[tuple[type, str]]] = {
+    "local_costmap": [(LocalCostmap, "update")],
+    "costmap_publisher": [(CostmapPublisher, "updated")],
+    "global_costmap": [(GlobalCostmap, "sense"), (GlobalCostmap, "refresh")],
+    "observers": [(ObserverSuite, "observe")],
+    "move_base": [(MoveBase, "cycle")],
+    "global_planner": [(GlobalPlanner, "plan")],
+    "local_planner": [(DWAPlanner, "compute_velocity"), (TEBPlanner, "compute_velocity")],
+    "simulator": [(Simulator, "step")],
+    "lidar": [(Lidar, "scan")],
+}
 
 
 class _TimedObserver:
@@ -54,6 +78,22 @@ def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tupl
     wall = time.perf_counter() - t0
     steps = max(1, len(res.rows))
     return res.time_s / wall, wall / steps, res.outcome, (observer.seconds / steps if observer else 0.0), cpu / steps
+
+
+def step_budget(runner: MissionRunner, config: str, seeds: list[int]) -> tuple[dict[str, float], float]:
+    """Return ({part: exclusive CPU µs per step}, whole step's CPU µs) over the seeds' missions, observers on."""
+    steps = 0
+    cpu = 0.0
+    with PartTimers(STEP_PARTS) as timers:
+        for seed in seeds:
+            c0 = time.process_time()
+            res = runner.run(config, seed=seed, observer=ObserverSuite(ObserverSettings()))
+            cpu += time.process_time() - c0
+            steps += max(1, len(res.rows))
+    parts = {name: timers.seconds[name] / steps * 1e6 for name in STEP_PARTS}
+    whole = cpu / steps * 1e6
+    parts["rest"] = whole - sum(parts.values())
+    return parts, whole
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -86,4 +126,11 @@ def run(quick: bool = False) -> list[dict]:
                               observer_us_per_step=round(observer_us, 1),
                               observer_share=round(observer_us / step_us, 3),
                               outcomes=[r[2] for r in full]))
+        if res == 0.01:
+            kind = name.removeprefix("loop_rtf_")
+            parts, whole = step_budget(runner, config, seeds)
+            for part, us in parts.items():
+                figures.append(result(f"loop_budget_{kind}_{part}", us, "us per step", config=config,
+                                      local_resolution_m=res, baseline="whole step (CPU)",
+                                      baseline_value=round(whole, 1), ratio=round(us / whole, 3)))
     return figures

@@ -64,3 +64,26 @@ def test_bench_repeat_runs_rounds_and_prints_the_median(monkeypatch, tmp_path):
     assert fig["value"] == 2.0 and fig["runs"] == [1.0, 2.0, 3.0]
     bad = CliRunner().invoke(app, ["bench", "x", "--repeat", "0"])
     assert bad.exit_code == 2 and "--repeat" in bad.output
+
+
+def test_the_table_folds_long_benchmark_names_instead_of_cutting_them(monkeypatch, tmp_path):
+    from typer.testing import CliRunner
+
+    from ctxnav.cli import app
+
+    folder = tmp_path / "benchmarks"
+    folder.mkdir()
+    (folder / "harness.py").write_text("")
+    names = ["loop_budget_dwa_local_costmap", "loop_budget_dwa_local_planner"]
+    (folder / "bench_x.py").write_text(
+        "def run(quick=False):\n"
+        f"    return [{{'benchmark': n, 'value': 1.0, 'unit': 'us per step', 'baseline': 'whole step (CPU)',"
+        f" 'ratio': 0.5}} for n in {names!r}]\n")
+    monkeypatch.setenv("CTXNAV_BENCHMARKS", str(folder))
+    monkeypatch.setenv("COLUMNS", "60")
+    out = CliRunner().invoke(app, ["bench", "x"])
+    assert out.exit_code == 0, out.output
+    # the first column's pieces, joined line by line, spell each whole name
+    firsts = [line.split("│")[1].strip() for line in out.output.splitlines() if line.startswith("│")]
+    joined = "".join(firsts)
+    assert all(name in joined for name in names) and "…" not in out.output

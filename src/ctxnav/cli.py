@@ -14,7 +14,7 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
+from rich.table import Column, Table
 from rich.text import Text
 from typer.core import TyperGroup, TyperOption
 
@@ -976,7 +976,9 @@ def bench(
             raise OptionError(f"NAMES: unknown benchmark {name!r} (give one of {', '.join(known)})")
     if repeat < 1:
         raise OptionError(f"--repeat: must be at least 1, got {repeat}")
-    table = Table("benchmark", "value", "unit", "baseline", "ratio", *(("range", "runs") if repeat > 1 else ()))
+    # a benchmark's name is folded, never cut short: names that differ only at their ends stay apart
+    table = Table(Column("benchmark", overflow="fold"), "value", "unit", "baseline", "ratio",
+                  *(("range", "runs") if repeat > 1 else ()))
 
     def emit(fig: dict[str, Any]) -> None:
         if as_json:
