@@ -33,9 +33,9 @@ from ctxnav.sim.robot import RobotState
 from ctxnav.sim.simulator import Simulator
 from ctxnav.world.scenario import Scenario
 from ctxnav.world.store import build_store_map, store_scenario
+from step_budget import PartTimers
 
 from harness import result
-from step_budget import PartTimers
 
 # the parts of a control step, in the loop's order (each method's time without the wrapped calls it makes)
 STEP_PARTS: dict[str, list[tuple[type, str]]] = {

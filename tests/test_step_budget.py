@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from benchmarks.step_budget import PartTimers
 
 
@@ -55,10 +54,9 @@ def test_the_methods_are_restored_after_the_block_and_after_an_error():
     clock = _FakeClock()
     inner_cls, outer_cls = _classes(clock)
     original = inner_cls.__dict__["work"]
-    with pytest.raises(RuntimeError):
-        with PartTimers({"inner": [(inner_cls, "work")]}, clock=clock):
-            assert inner_cls.__dict__["work"] is not original
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), PartTimers({"inner": [(inner_cls, "work")]}, clock=clock):
+        assert inner_cls.__dict__["work"] is not original
+        raise RuntimeError("boom")
     assert inner_cls.__dict__["work"] is original
     # an exception inside a wrapped call is still charged, and the stack does not leak into the next call
     clock.t = 0.0
@@ -81,9 +79,9 @@ def test_a_method_named_twice_or_missing_is_refused_and_nothing_stays_wrapped():
     with pytest.raises(ValueError, match="two parts"):
         PartTimers({"a": [(inner_cls, "work")], "b": [(inner_cls, "work")]})
     original = outer_cls.__dict__["work"]
-    with pytest.raises(AttributeError, match="no instance method 'nothing'"):
-        with PartTimers({"a": [(outer_cls, "work")], "b": [(inner_cls, "nothing")]}):
-            pass
+    with (pytest.raises(AttributeError, match="no instance method 'nothing'"),
+          PartTimers({"a": [(outer_cls, "work")], "b": [(inner_cls, "nothing")]})):
+        pass
     assert outer_cls.__dict__["work"] is original
 
 
