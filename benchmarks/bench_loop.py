@@ -10,7 +10,8 @@ loop (``observer_us_per_step``, per control cycle); ``cpu_us_per_step`` is the p
 
 At 0.01 m the ``loop_budget_<planner>_<part>`` rows say where a step's CPU time goes, measured in runs of
 their own (``step_budget.PartTimers``: each part's exclusive time, summed over the seeds' missions and
-divided by their steps); ``rest`` is the mission loop's own Python (the whole step minus the parts).
+divided by their steps); the whole step is the missions' CPU time less the timing wrappers' measured cost, and
+``rest`` is the mission loop's own Python (the whole step minus the parts).
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ def step_budget(runner: MissionRunner, config: str, seeds: list[int]) -> tuple[d
             cpu += time.process_time() - c0
             steps += max(1, len(res.rows))
     parts = {name: timers.seconds[name] / steps * 1e6 for name in STEP_PARTS}
-    whole = cpu / steps * 1e6
+    # the wrappers' own cost is the timing's, not the loop's
+    whole = (cpu - timers.overhead_total_s) / steps * 1e6
     parts["rest"] = whole - sum(parts.values())
     return parts, whole
 

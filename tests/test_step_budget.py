@@ -50,6 +50,32 @@ def test_a_caller_is_charged_its_own_time_without_its_wrapped_callees():
     assert timers.seconds == {"outer": 0.0, "inner": 0.0} and timers.calls == {"outer": 0, "inner": 0}
 
 
+def test_a_wrappers_cost_is_taken_off_its_caller_and_counted_once_per_call():
+    clock = _FakeClock()
+    inner_cls, outer_cls = _classes(clock)
+    outer = outer_cls()
+    with PartTimers({"outer": [(outer_cls, "work")], "inner": [(inner_cls, "work")]}, clock=clock,
+                    overhead_s=0.5) as timers:
+        outer.work()
+        outer.work()
+        outer.inner.work()
+    # outer: 2 × (7 − (2 + 0.5)); inner unchanged; five timed calls
+    assert timers.seconds == {"outer": 9.0, "inner": 6.0}
+    assert timers.overhead_total_s == 2.5
+    timers.reset()
+    assert timers.overhead_total_s == 0.0
+
+
+def test_the_measured_cost_of_a_wrapper_is_small_and_not_negative():
+    clock = _FakeClock()
+    inner_cls, _ = _classes(clock)
+    # a clock that never moves measures no cost
+    with PartTimers({"inner": [(inner_cls, "work")]}, clock=clock) as timers:
+        assert timers.overhead_s == 0.0
+    with PartTimers({"inner": [(inner_cls, "work")]}) as timers:
+        assert 0.0 <= timers.overhead_s < 1e-4 and timers.overhead_total_s == 0.0
+
+
 def test_the_methods_are_restored_after_the_block_and_after_an_error():
     clock = _FakeClock()
     inner_cls, outer_cls = _classes(clock)
