@@ -20,17 +20,15 @@ import statistics
 import time
 
 from ctxnav.nav.configs import load_configurations
-from ctxnav.nav.costmap import Costmap2D, GlobalCostmap, LocalCostmap, LocalCostmapSettings
+from ctxnav.nav.costmap import GlobalCostmap, LocalCostmap, LocalCostmapSettings
 from ctxnav.nav.costmap_publisher import CostmapPublisher
 from ctxnav.nav.dwa import DWAPlanner
 from ctxnav.nav.global_planner import GlobalPlanner
 from ctxnav.nav.mission import MissionRunner, MissionSettings
 from ctxnav.nav.move_base import MoveBase
-from ctxnav.nav.planner import GlobalPlan
 from ctxnav.nav.teb import TEBPlanner
 from ctxnav.observe import ObserverSettings, ObserverSuite
-from ctxnav.sim.lidar import Lidar, Scan
-from ctxnav.sim.robot import RobotState
+from ctxnav.sim.lidar import Lidar
 from ctxnav.sim.simulator import Simulator
 from ctxnav.world.scenario import Scenario
 from ctxnav.world.store import build_store_map, store_scenario
@@ -52,33 +50,19 @@ STEP_PARTS: dict[str, list[tuple[type, str]]] = {
 }
 
 
-class _TimedObserver:
-    """The observer suite with the wall time of its calls summed (the loop's own cost of observing)."""
-
-    def __init__(self) -> None:
-        """Build the default suite."""
-        self.suite = ObserverSuite(ObserverSettings())
-        self.seconds = 0.0
-
-    def observe(self, t: float, state: RobotState, scan: Scan, plan: GlobalPlan | None,
-                local_costmap: Costmap2D, *, contact: bool = False) -> dict[str, float]:
-        """Observe and add the call's wall time."""
-        t0 = time.perf_counter()
-        out = self.suite.observe(t, state, scan, plan, local_costmap, contact=contact)
-        self.seconds += time.perf_counter() - t0
-        return out
-
-
 def _rtf(runner: MissionRunner, config: str, seed: int, observers: bool) -> tuple[float, float, str, float, float]:
     """Return (real-time factor, wall s per step, outcome, observer s per step, CPU s per step) of one mission."""
-    observer = _TimedObserver() if observers else None
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    res = runner.run(config, seed=seed, observer=observer)
-    cpu = time.process_time() - c0
-    wall = time.perf_counter() - t0
+    # the observers' wall time summed inside the loop (the loop's own cost of observing), wrapper cost included
+    timed = PartTimers({"observers": [(ObserverSuite, "observe")]}, clock=time.perf_counter, overhead_s=0.0)
+    observer = ObserverSuite(ObserverSettings()) if observers else None
+    with timed:
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        res = runner.run(config, seed=seed, observer=observer)
+        cpu = time.process_time() - c0
+        wall = time.perf_counter() - t0
     steps = max(1, len(res.rows))
-    return res.time_s / wall, wall / steps, res.outcome, (observer.seconds / steps if observer else 0.0), cpu / steps
+    return res.time_s / wall, wall / steps, res.outcome, timed.seconds["observers"] / steps, cpu / steps
 
 
 def step_budget(runner: MissionRunner, config: str, seeds: list[int]) -> tuple[dict[str, float], float]:
